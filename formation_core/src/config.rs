@@ -1,0 +1,501 @@
+//! Formation and scenario files (YAML).
+//!
+//! A file has a `formation:` section (agents, leaders, sensing graph, θ, gains, law, rate) and an
+//! optional `scenario:` section (maneuver table, interpolation, duration, initial states). A
+//! scenario may also come from a second file holding only a `scenario:` section.
+//!
+//! Parsing is strict (`deny_unknown_fields`); [`FormationFile::validate`] then checks everything
+//! that does not need the paper's mathematics (ids, references, finiteness) and names the item
+//! that is wrong. Angles may be numbers or strings such as `"pi/8"`, `"-3*pi/16"`, `"0.25*pi"`.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::Path;
+
+use serde::{Deserialize, Deserializer, Serialize};
+
+use crate::error::{FormationError, Result};
+
+/// An agent identifier (1-based, as in the paper).
+pub type AgentId = u32;
+
+/// A real number that may be written as an expression of π in YAML (`"pi/8"`, `"-3*pi/16"`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(transparent)]
+pub struct Real(pub f64);
+
+impl Real {
+    pub fn value(self) -> f64 {
+        self.0
+    }
+}
+
+/// Parse `a`, `pi`, `-pi`, `a*pi`, `pi/b`, `a*pi/b`, `a/b` (a, b decimal numbers).
+pub fn parse_real(text: &str) -> std::result::Result<f64, String> {
+    let s: String = text.chars().filter(|c| !c.is_whitespace()).collect();
+    if s.is_empty() {
+        return Err("empty number".into());
+    }
+    let num = |t: &str| -> std::result::Result<f64, String> {
+        if t.eq_ignore_ascii_case("pi") {
+            return Ok(std::f64::consts::PI);
+        }
+        if let Some(rest) = t.strip_prefix('-') {
+            if rest.eq_ignore_ascii_case("pi") {
+                return Ok(-std::f64::consts::PI);
+            }
+        }
+        t.parse::<f64>().map_err(|_| format!("`{text}` is not a number or an expression like \"3*pi/16\""))
+    };
+    let (top, bottom) = match s.split_once('/') {
+        Some((a, b)) => (a, Some(b)),
+        None => (s.as_str(), None),
+    };
+    let mut value = 1.0;
+    for factor in top.split('*') {
+        value *= num(factor)?;
+    }
+    if let Some(b) = bottom {
+        let d = num(b)?;
+        if d == 0.0 {
+            return Err(format!("`{text}` divides by zero"));
+        }
+        value /= d;
+    }
+    if !value.is_finite() {
+        return Err(format!("`{text}` is not finite"));
+    }
+    Ok(value)
+}
+
+impl<'de> Deserialize<'de> for Real {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Raw {
+            Num(f64),
+            Text(String),
+        }
+        match Raw::deserialize(d)? {
+            Raw::Num(v) => Ok(Real(v)),
+            Raw::Text(t) => parse_real(&t).map(Real).map_err(serde::de::Error::custom),
+        }
+    }
+}
+
+/// One agent's nominal pose g̃_k = (x, y, φ).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AgentSpec {
+    pub id: AgentId,
+    pub x: Real,
+    pub y: Real,
+    pub phi: Real,
+}
+
+/// θ: a number (rad) or `auto` (choose per Remark design_feasibility, extended per NOTES.md §6).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub enum ThetaSpec {
+    Value(f64),
+    Auto,
+}
+
+impl Default for ThetaSpec {
+    fn default() -> Self {
+        ThetaSpec::Value(0.0)
+    }
+}
+
+impl<'de> Deserialize<'de> for ThetaSpec {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Raw {
+            Num(f64),
+            Text(String),
+        }
+        match Raw::deserialize(d)? {
+            Raw::Num(v) => Ok(ThetaSpec::Value(v)),
+            Raw::Text(t) if t.trim() == "auto" => Ok(ThetaSpec::Auto),
+            Raw::Text(t) => parse_real(&t).map(ThetaSpec::Value).map_err(|e| {
+                serde::de::Error::custom(format!("theta: {e} (or write `auto`)"))
+            }),
+        }
+    }
+}
+
+/// The follower control law.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum LawKind {
+    /// Moving-leader law equ_mluf (Theorem the_dd), loop resolved by the per-DEP sweep.
+    #[default]
+    Tracking,
+    /// Stationary-leader law (uk) with the diagonal stabilizing matrix D (Theorem th convergence).
+    Gain,
+}
+
+impl std::str::FromStr for LawKind {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "tracking" => Ok(LawKind::Tracking),
+            "gain" => Ok(LawKind::Gain),
+            other => Err(format!("unknown law `{other}` (expected tracking or gain)")),
+        }
+    }
+}
+
+impl std::fmt::Display for LawKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            LawKind::Tracking => "tracking",
+            LawKind::Gain => "gain",
+        })
+    }
+}
+
+fn default_k_l() -> f64 {
+    3.0
+}
+fn default_k_f() -> f64 {
+    2.0
+}
+fn default_rate() -> f64 {
+    100.0
+}
+
+/// Control gains k_l (leaders) and k_f (followers) of equ_mluf.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Gains {
+    #[serde(default = "default_k_l")]
+    pub k_l: f64,
+    #[serde(default = "default_k_f")]
+    pub k_f: f64,
+}
+
+impl Default for Gains {
+    fn default() -> Self {
+        Gains { k_l: default_k_l(), k_f: default_k_f() }
+    }
+}
+
+/// A DEP given explicitly: entry agents [i, j] (a_1 senses i, a_ℓ senses j) and inner path a_1..a_ℓ.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DepSpec {
+    pub entries: [AgentId; 2],
+    pub inner: Vec<AgentId>,
+}
+
+/// The `formation:` section.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FormationSpec {
+    pub agents: Vec<AgentSpec>,
+    pub leaders: Vec<AgentId>,
+    /// follower id → the agents it senses (must be exactly two).
+    pub sensing: BTreeMap<AgentId, Vec<AgentId>>,
+    #[serde(default)]
+    pub deps: Option<Vec<DepSpec>>,
+    #[serde(default)]
+    pub theta: ThetaSpec,
+    #[serde(default)]
+    pub gains: Gains,
+    #[serde(default)]
+    pub law: LawKind,
+    #[serde(default = "default_rate")]
+    pub control_rate: f64,
+}
+
+/// Interpolation of the maneuver table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Interpolation {
+    #[default]
+    NaturalCubic,
+    Pchip,
+}
+
+impl std::str::FromStr for Interpolation {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "natural_cubic" => Ok(Interpolation::NaturalCubic),
+            "pchip" | "" => Ok(Interpolation::Pchip),
+            other => Err(format!("unknown interpolation `{other}` (expected natural_cubic or pchip)")),
+        }
+    }
+}
+
+impl std::fmt::Display for Interpolation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Interpolation::NaturalCubic => "natural_cubic",
+            Interpolation::Pchip => "pchip",
+        })
+    }
+}
+
+fn default_spread() -> f64 {
+    5.0
+}
+
+/// Seeded random initial states: x, y uniform in g*_k(0) ± spread; φ uniform in [−π, π).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RandomInitial {
+    pub seed: u64,
+    #[serde(default = "default_spread")]
+    pub position_spread: f64,
+}
+
+/// Initial states: explicit per agent, or seeded random.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum InitialSpec {
+    /// agent id → [x, y, φ]
+    Explicit(BTreeMap<AgentId, [Real; 3]>),
+    Random(RandomInitial),
+}
+
+impl Default for InitialSpec {
+    fn default() -> Self {
+        InitialSpec::Random(RandomInitial { seed: 0, position_spread: default_spread() })
+    }
+}
+
+/// One row of the maneuver table in the paper's column order: t, s_x, τ_x, s_y, τ_y, s_φ, τ_φ.
+pub type TableRow = [Real; 7];
+
+/// The `scenario:` section.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioSpec {
+    #[serde(default)]
+    pub interpolation: Interpolation,
+    pub table: Vec<TableRow>,
+    /// Seconds; defaults to the last table time.
+    #[serde(default)]
+    pub duration: Option<f64>,
+    #[serde(default)]
+    pub initial: InitialSpec,
+}
+
+/// A whole file: `formation:` and optionally `scenario:`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FormationFile {
+    pub formation: FormationSpec,
+    #[serde(default)]
+    pub scenario: Option<ScenarioSpec>,
+}
+
+/// A file holding only a scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    pub scenario: ScenarioSpec,
+}
+
+fn read(path: &Path) -> Result<String> {
+    std::fs::read_to_string(path)
+        .map_err(|e| FormationError::Io { path: path.display().to_string(), message: e.to_string() })
+}
+
+impl FormationFile {
+    /// Parse YAML text (strict) and validate it.
+    pub fn from_yaml(text: &str, origin: &str) -> Result<Self> {
+        let file: FormationFile = serde_yaml::from_str(text)
+            .map_err(|e| FormationError::Parse { path: origin.to_string(), message: e.to_string() })?;
+        file.validate()?;
+        Ok(file)
+    }
+
+    /// Read and validate a formation file.
+    pub fn load(path: &Path) -> Result<Self> {
+        Self::from_yaml(&read(path)?, &path.display().to_string())
+    }
+
+    /// Read a formation file and, if given, replace its scenario by the one in `scenario_path`
+    /// (a file with a `scenario:` section, or a full formation file whose scenario is used).
+    pub fn load_with_scenario(path: &Path, scenario_path: Option<&Path>) -> Result<Self> {
+        let mut file = Self::load(path)?;
+        if let Some(sp) = scenario_path {
+            let text = read(sp)?;
+            let origin = sp.display().to_string();
+            let scenario = match serde_yaml::from_str::<ScenarioFile>(&text) {
+                Ok(s) => s.scenario,
+                Err(first) => match serde_yaml::from_str::<FormationFile>(&text) {
+                    Ok(FormationFile { scenario: Some(s), .. }) => s,
+                    _ => return Err(FormationError::Parse { path: origin, message: first.to_string() }),
+                },
+            };
+            file.scenario = Some(scenario);
+            file.validate()?;
+        }
+        Ok(file)
+    }
+
+    /// Checks that need no mathematics: ids, references, counts, finiteness.
+    pub fn validate(&self) -> Result<()> {
+        let f = &self.formation;
+        let bad = |item: String, message: String| Err(FormationError::Invalid { item, message });
+        if f.agents.is_empty() {
+            return bad("formation.agents".into(), "no agents".into());
+        }
+        let mut ids = BTreeSet::new();
+        for a in &f.agents {
+            if a.id == 0 {
+                return bad(format!("agent {}", a.id), "ids start at 1".into());
+            }
+            if !ids.insert(a.id) {
+                return bad(format!("agent {}", a.id), "duplicate id".into());
+            }
+            for (name, v) in [("x", a.x.0), ("y", a.y.0), ("phi", a.phi.0)] {
+                if !v.is_finite() {
+                    return bad(format!("agent {}", a.id), format!("{name} = {v} is not finite"));
+                }
+            }
+        }
+        let mut leaders = BTreeSet::new();
+        for &l in &f.leaders {
+            if !ids.contains(&l) {
+                return bad(format!("leader {l}"), "is not a listed agent".into());
+            }
+            if !leaders.insert(l) {
+                return bad(format!("leader {l}"), "listed twice".into());
+            }
+        }
+        if leaders.len() != 2 {
+            return bad(
+                "formation.leaders".into(),
+                format!("{} leaders given; the method uses exactly two (Lemma leader_selection, DEP-induced graph)", leaders.len()),
+            );
+        }
+        for (&k, sensed) in &f.sensing {
+            if !ids.contains(&k) {
+                return bad(format!("sensing of agent {k}"), "agent is not listed".into());
+            }
+            if leaders.contains(&k) {
+                return bad(format!("sensing of agent {k}"), "leaders sense no one in this method (they use their absolute pose)".into());
+            }
+            if sensed.len() != 2 {
+                return bad(
+                    format!("follower {k}"),
+                    format!("senses {} agents {:?}; every follower must sense exactly two", sensed.len(), sensed),
+                );
+            }
+            for &i in sensed {
+                if !ids.contains(&i) {
+                    return bad(format!("edge ({i}, {k})"), format!("agent {i} is not listed"));
+                }
+                if i == k {
+                    return bad(format!("edge ({i}, {k})"), "an agent cannot sense itself".into());
+                }
+            }
+            if sensed[0] == sensed[1] {
+                return bad(format!("follower {k}"), format!("senses agent {} twice", sensed[0]));
+            }
+        }
+        for &k in &ids {
+            if !leaders.contains(&k) && !f.sensing.contains_key(&k) {
+                return bad(format!("follower {k}"), "has no sensing entry; every follower must sense exactly two agents".into());
+            }
+        }
+        if let ThetaSpec::Value(t) = f.theta {
+            if !t.is_finite() {
+                return bad("formation.theta".into(), format!("{t} is not finite"));
+            }
+        }
+        for (name, v) in [("gains.k_l", f.gains.k_l), ("gains.k_f", f.gains.k_f)] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(format!("formation.{name}"), format!("{v} must be a finite positive number"));
+            }
+        }
+        if !(f.control_rate.is_finite() && f.control_rate > 0.0) {
+            return bad("formation.control_rate".into(), format!("{} must be a finite positive rate in Hz", f.control_rate));
+        }
+        if let Some(deps) = &f.deps {
+            for (h, d) in deps.iter().enumerate() {
+                for &a in d.entries.iter().chain(d.inner.iter()) {
+                    if !ids.contains(&a) {
+                        return bad(format!("deps[{h}]"), format!("agent {a} is not listed"));
+                    }
+                }
+                if d.inner.is_empty() {
+                    return bad(format!("deps[{h}]"), "a DEP has at least one inner agent".into());
+                }
+            }
+        }
+        if let Some(s) = &self.scenario {
+            if s.table.is_empty() {
+                return bad("scenario.table".into(), "empty maneuver table".into());
+            }
+            let mut last = f64::NEG_INFINITY;
+            for (r, row) in s.table.iter().enumerate() {
+                for (c, v) in row.iter().enumerate() {
+                    if !v.0.is_finite() {
+                        return bad(format!("scenario.table row {r} column {c}"), format!("{} is not finite", v.0));
+                    }
+                }
+                if row[0].0 <= last {
+                    return bad(format!("scenario.table row {r}"), format!("time {} does not increase", row[0].0));
+                }
+                last = row[0].0;
+            }
+            if let Some(d) = s.duration {
+                if !(d.is_finite() && d > 0.0) {
+                    return bad("scenario.duration".into(), format!("{d} must be a finite positive number of seconds"));
+                }
+            }
+            match &s.initial {
+                InitialSpec::Explicit(map) => {
+                    for &k in &ids {
+                        match map.get(&k) {
+                            None => return bad(format!("scenario.initial agent {k}"), "missing initial state".into()),
+                            Some(v) if v.iter().any(|x| !x.0.is_finite()) => {
+                                return bad(format!("scenario.initial agent {k}"), "not finite".into())
+                            }
+                            _ => {}
+                        }
+                    }
+                    for k in map.keys() {
+                        if !ids.contains(k) {
+                            return bad(format!("scenario.initial agent {k}"), "is not a listed agent".into());
+                        }
+                    }
+                }
+                InitialSpec::Random(r) => {
+                    if !(r.position_spread.is_finite() && r.position_spread >= 0.0) {
+                        return bad("scenario.initial.random.position_spread".into(), "must be finite and >= 0".into());
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Agent ids in ascending order.
+    pub fn agent_ids(&self) -> Vec<AgentId> {
+        let mut v: Vec<AgentId> = self.formation.agents.iter().map(|a| a.id).collect();
+        v.sort_unstable();
+        v
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_pi_expressions() {
+        let pi = std::f64::consts::PI;
+        assert_eq!(parse_real("pi/8").unwrap(), pi / 8.0);
+        assert_eq!(parse_real("-3*pi/16").unwrap(), -3.0 * pi / 16.0);
+        assert_eq!(parse_real("-pi/4").unwrap(), -pi / 4.0);
+        assert_eq!(parse_real("0.5").unwrap(), 0.5);
+        assert!(parse_real("pie").is_err());
+        assert!(parse_real("1/0").is_err());
+    }
+}

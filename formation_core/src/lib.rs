@@ -1,0 +1,11 @@
+//! formation_core — the mathematics of distributed non-uniform scaling formation control
+//! (He & Jing, "Distributed Non-Uniform Scaling Control of Multi-Agent Formation via
+//! Matrix-Valued Constraints"), with the corrections of `shared/paper/NOTES.md`.
+//!
+//! No ROS, no DDS: every node is a thin shell around these functions, and every law can be
+//! tested here without a network.
+
+pub mod config;
+pub mod error;
+
+pub use error::{FormationError, Result};
