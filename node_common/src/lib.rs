@@ -1,1 +1,50 @@
-//! formation_node
+//! `formation_node`: what every node binary of the formation-control system shares.
+//!
+//! * [`args`]: `--ros-args` parsing (`-p`, `--params-file`, `-r`, `__ns`, `__node`, `--log-level`);
+//! * [`params`]: [`ParamValue`], params-file matching, typed access;
+//! * [`context`]: the ros2-client `Context` on `ROS_DOMAIN_ID`, node creation;
+//! * [`names`]: topic name expansion and remapping;
+//! * [`qos`]: named QoS profiles;
+//! * [`clock`]: ROS time, `use_sim_time` with `/clock` (`rosgraph_msgs/msg/Clock`);
+//! * [`shutdown`]: SIGINT/SIGTERM handling and orderly teardown;
+//! * [`logging`]: stderr + `/rosout`, `ros_info!` …;
+//! * [`netns`]: the private-network wrapper for tests;
+//! * [`NodeShell`]: all of the above in one start-up call.
+//!
+//! ```no_run
+//! # async fn run() -> formation_node::Result<()> {
+//! use formation_node::{qos, NodeShell};
+//! use formation_msgs::msg::ManeuverGoal;
+//! let mut shell = NodeShell::start("planner_node", "/", std::env::args())?;
+//! let rate = shell.params().get_f64_or("control_rate", 100.0)?;
+//! let sub = shell.subscription::<ManeuverGoal>("/formation/maneuver_goal", qos::commands())?;
+//! formation_node::ros_info!(shell, "started at {rate} Hz");
+//! shell.shutdown_token().wait().await;
+//! drop(sub);
+//! shell.shutdown().await
+//! # }
+//! ```
+
+pub mod args;
+pub mod clock;
+pub mod context;
+pub mod error;
+pub mod logging;
+pub mod names;
+pub mod netns;
+pub mod params;
+pub mod qos;
+pub mod shell;
+pub mod shutdown;
+
+pub use args::{LogLevel, RemapRule, RosArgs};
+pub use clock::Clock;
+pub use error::{Error, ParamSource, Result};
+pub use logging::NodeLogger;
+pub use names::NameResolver;
+pub use params::{ParamValue, Params};
+pub use shell::NodeShell;
+pub use shutdown::ShutdownToken;
+
+/// Re-exports so that node crates need not name ros2-client for the common types.
+pub use ros2_client::{Publisher, QosProfile, ROSTime, Subscription};

@@ -1,0 +1,78 @@
+//! The ros2-client [`Context`] on the domain given by `ROS_DOMAIN_ID`, and node creation.
+
+use ros2_client::{Context, Node, NodeOptions};
+
+use crate::{
+    error::{Error, Result},
+    names::NameResolver,
+    params::Params,
+};
+
+/// Highest usable domain id (the RTPS port formula overflows above 232).
+pub const MAX_DOMAIN_ID: u16 = 232;
+
+/// Parse a `ROS_DOMAIN_ID` value: unset or empty (after trimming) is 0.
+pub fn parse_domain_id(value: Option<&str>) -> Result<u16> {
+    let Some(raw) = value else { return Ok(0) };
+    let v = raw.trim();
+    if v.is_empty() {
+        return Ok(0);
+    }
+    let n: u64 = v.parse().map_err(|_| Error::DomainId {
+        value: raw.to_string(),
+        reason: format!("not a non-negative integer (expected 0..={MAX_DOMAIN_ID})"),
+    })?;
+    if n > MAX_DOMAIN_ID as u64 {
+        return Err(Error::DomainId { value: raw.to_string(), reason: format!("out of range 0..={MAX_DOMAIN_ID}") });
+    }
+    Ok(n as u16)
+}
+
+/// The domain id from the environment variable `ROS_DOMAIN_ID`.
+pub fn domain_id_from_env() -> Result<u16> {
+    match std::env::var("ROS_DOMAIN_ID") {
+        Ok(v) => parse_domain_id(Some(&v)),
+        Err(std::env::VarError::NotPresent) => Ok(0),
+        Err(std::env::VarError::NotUnicode(v)) => {
+            Err(Error::DomainId { value: v.to_string_lossy().into_owned(), reason: "not valid UTF-8".into() })
+        }
+    }
+}
+
+/// A Context on `domain`.
+pub fn create_context_on(domain: u16) -> Result<Context> {
+    let dp = rustdds::DomainParticipantBuilder::new(domain)
+        .build()
+        .map_err(|e| Error::dds(format!("create DDS participant on domain {domain}"), e))?;
+    Context::from_domain_participant(dp).map_err(|e| Error::dds("create ROS 2 context", e))
+}
+
+/// A Context on the domain from `ROS_DOMAIN_ID` (0 if unset).
+pub fn create_context() -> Result<Context> {
+    create_context_on(domain_id_from_env()?)
+}
+
+/// Node options: rosout on, parameter services on, every parameter in `params` declared (so
+/// `ros2 param list/get` see them), undeclared parameters allowed.
+pub fn node_options(params: &Params) -> NodeOptions {
+    let mut opts = NodeOptions::new()
+        .enable_rosout(true)
+        .read_rosout(false)
+        .start_parameter_services(true)
+        .allow_undeclared_parameters(true);
+    for (name, value) in params.iter() {
+        // ros2-client requires use_sim_time to be a bool; a wrong type is reported by
+        // the caller through Params::get_bool, so only declare it when it is one.
+        if name == "use_sim_time" && value.as_bool().is_none() {
+            continue;
+        }
+        opts = opts.declare_parameter(name, value.to_ros());
+    }
+    opts
+}
+
+/// Create the node named by `names` (namespace and base name) with [`node_options`].
+pub fn create_node(ctx: &Context, names: &NameResolver, params: &Params) -> Result<Node> {
+    let nn = names.ros_node_name()?;
+    ctx.new_node(nn, node_options(params)).map_err(|e| Error::dds(format!("create node {}", names.node_fqn()), e))
+}

@@ -1,0 +1,93 @@
+//! Typed errors of `formation_node`.
+
+use std::path::PathBuf;
+
+/// Where a parameter value came from (used in error messages).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum ParamSource {
+    /// `-p name:=value` / `--param name:=value` on the command line.
+    CommandLine,
+    /// A `--params-file` YAML file.
+    File(PathBuf),
+    /// Set by the program (a default or `Params::set`).
+    Program,
+}
+
+impl std::fmt::Display for ParamSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ParamSource::CommandLine => write!(f, "command line (-p)"),
+            ParamSource::File(p) => write!(f, "file {}", p.display()),
+            ParamSource::Program => write!(f, "program"),
+        }
+    }
+}
+
+/// Every error this crate reports.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// Malformed `--ros-args` section.
+    #[error("bad --ros-args: {0}")]
+    Args(String),
+
+    /// A `-p` value or a params-file value that is not a supported ROS parameter value.
+    #[error("parameter '{name}' from {source_desc}: {reason}")]
+    BadParamValue { name: String, source_desc: ParamSource, reason: String },
+
+    /// A params file that cannot be read.
+    #[error("cannot read parameters file {}: {source}", path.display())]
+    ParamsFileIo { path: PathBuf, #[source] source: std::io::Error },
+
+    /// A params file that is not valid YAML or has the wrong structure.
+    #[error("parameters file {}: {reason}", path.display())]
+    ParamsFileFormat { path: PathBuf, reason: String },
+
+    /// A required parameter that nobody set.
+    #[error("missing parameter '{name}' (expected {expected}); set it in a --params-file or with -p {name}:=VALUE")]
+    MissingParam { name: String, expected: &'static str },
+
+    /// A parameter of the wrong type.
+    #[error("parameter '{name}' (from {source_desc}): expected {expected}, found {found}")]
+    ParamType { name: String, expected: &'static str, found: String, source_desc: ParamSource },
+
+    /// An invalid node name, namespace or topic name.
+    #[error("invalid name '{name}': {reason}")]
+    Name { name: String, reason: String },
+
+    /// `ROS_DOMAIN_ID` is not a domain id.
+    #[error("invalid ROS_DOMAIN_ID '{value}': {reason}")]
+    DomainId { value: String, reason: String },
+
+    /// DDS / ros2-client entity creation failed.
+    #[error("{what}: {reason}")]
+    Dds { what: String, reason: String },
+
+    /// Called outside a tokio runtime.
+    #[error("{0} must be called inside a tokio runtime")]
+    NoRuntime(&'static str),
+
+    /// Installing signal handlers failed.
+    #[error("cannot install signal handler: {0}")]
+    Signal(#[source] std::io::Error),
+
+    /// The sim-time clock stopped (its subscription ended).
+    #[error("the /clock source is gone (node shutting down)")]
+    ClockClosed,
+
+    /// Shutdown problem (e.g. the spinner task failed).
+    #[error("shutdown: {0}")]
+    Shutdown(String),
+
+    /// Something about the private network namespace wrapper.
+    #[error("netns: {0}")]
+    Netns(String),
+}
+
+impl Error {
+    pub(crate) fn dds(what: impl Into<String>, e: impl std::fmt::Debug) -> Self {
+        Error::Dds { what: what.into(), reason: format!("{e:?}") }
+    }
+}
+
+/// `Result` with this crate's [`Error`].
+pub type Result<T> = std::result::Result<T, Error>;

@@ -1,0 +1,262 @@
+//! Logging to stderr (ROS console format) and to `/rosout`.
+//!
+//! * [`init`] installs a `log` crate backend: `log::info!(..)` anywhere in the program prints
+//!   `[INFO] [1712345678.123456789] [agent_3.agent_node]: text` on stderr and, once a node is
+//!   attached ([`attach_rosout`], done by `NodeShell`), publishes it on `/rosout`.
+//!   Records from the DDS stack (`rustdds`, `ros2_client`, `mio`, …) go to stderr only, at
+//!   `warn` and above (`FORMATION_DDS_LOG=info|debug|…` changes that).
+//! * The level is `--log-level` (default `info`).
+//! * Macros [`ros_info!`](crate::ros_info) etc. log through a specific [`NodeLogger`].
+
+use std::{
+    cell::Cell,
+    io::Write,
+    sync::{Arc, Mutex, OnceLock},
+};
+
+use ros2_client::{
+    builtin_interfaces::Time,
+    log::LogLevel as RosLevel,
+    rosout::{NodeLoggingHandle, RosoutRaw},
+};
+
+use crate::args::LogLevel;
+
+/// A node's logger: its ROS logger name (`agent_3.agent_node`) and its rosout writer.
+#[derive(Clone)]
+pub struct NodeLogger {
+    name: Arc<str>,
+    rosout: Option<Arc<NodeLoggingHandle>>,
+    level: log::LevelFilter,
+}
+
+impl std::fmt::Debug for NodeLogger {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("NodeLogger").field("name", &self.name).field("rosout", &self.rosout.is_some()).finish()
+    }
+}
+
+/// The ROS logger name of a node: namespace tokens and name joined by '.'.
+pub fn logger_name(node_fqn: &str) -> String {
+    node_fqn.trim_start_matches('/').replace('/', ".")
+}
+
+fn ros_level(l: log::Level, fatal: bool) -> RosLevel {
+    match l {
+        _ if fatal => RosLevel::Fatal,
+        log::Level::Error => RosLevel::Error,
+        log::Level::Warn => RosLevel::Warn,
+        log::Level::Info => RosLevel::Info,
+        log::Level::Debug | log::Level::Trace => RosLevel::Debug,
+    }
+}
+
+fn level_tag(l: log::Level, fatal: bool) -> &'static str {
+    match l {
+        _ if fatal => "FATAL",
+        log::Level::Error => "ERROR",
+        log::Level::Warn => "WARN",
+        log::Level::Info => "INFO",
+        log::Level::Debug => "DEBUG",
+        log::Level::Trace => "TRACE",
+    }
+}
+
+thread_local! {
+    /// Set while publishing to rosout, so that DDS logging from inside the publish does not
+    /// recurse into rosout.
+    static IN_ROSOUT: Cell<bool> = const { Cell::new(false) };
+}
+
+fn write_stderr(level: &str, logger: &str, msg: &std::fmt::Arguments<'_>) {
+    let t = crate::clock::wall_now().to_nanos();
+    let (s, ns) = (t.div_euclid(1_000_000_000), t.rem_euclid(1_000_000_000));
+    let mut err = std::io::stderr().lock();
+    let _ = writeln!(err, "[{level}] [{s}.{ns:09}] [{logger}]: {msg}");
+}
+
+impl NodeLogger {
+    /// A logger without rosout (stderr only).
+    pub fn stderr_only(name: &str, level: LogLevel) -> NodeLogger {
+        NodeLogger { name: name.into(), rosout: None, level: level.to_filter() }
+    }
+
+    /// A logger for a node (stderr + rosout).
+    pub fn for_node(node: &ros2_client::Node, level: LogLevel) -> NodeLogger {
+        NodeLogger {
+            name: logger_name(&node.fully_qualified_name()).into(),
+            rosout: Some(Arc::new(node.logging_handle())),
+            level: level.to_filter(),
+        }
+    }
+
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    pub fn enabled(&self, level: log::Level) -> bool {
+        level <= self.level
+    }
+
+    /// Log one message (what the macros call).
+    pub fn log(&self, level: log::Level, fatal: bool, file: &str, line: u32, function: &str, args: std::fmt::Arguments<'_>) {
+        if !self.enabled(level) && !fatal {
+            return;
+        }
+        write_stderr(level_tag(level, fatal), &self.name, &args);
+        if let Some(h) = &self.rosout {
+            if IN_ROSOUT.with(|c| c.replace(true)) {
+                return; // already inside a rosout publish on this thread
+            }
+            let msg = args.to_string();
+            h.rosout_raw(Time::now(), ros_level(level, fatal), &self.name, &msg, file, function, line);
+            IN_ROSOUT.with(|c| c.set(false));
+        }
+    }
+}
+
+/// Things the `ros_*!` macros accept: `NodeShell`, `NodeLogger`.
+pub trait AsLogger {
+    fn as_logger(&self) -> &NodeLogger;
+}
+impl AsLogger for NodeLogger {
+    fn as_logger(&self) -> &NodeLogger {
+        self
+    }
+}
+impl<T: AsLogger + ?Sized> AsLogger for &T {
+    fn as_logger(&self) -> &NodeLogger {
+        (**self).as_logger()
+    }
+}
+
+/// `ros_info!(shell, "x = {}", x)`: log at info to stderr and rosout of that node.
+#[macro_export]
+macro_rules! ros_info {
+    ($n:expr, $($arg:tt)+) => {
+        $crate::logging::AsLogger::as_logger(&$n).log(::log::Level::Info, false, file!(), line!(), module_path!(), format_args!($($arg)+))
+    };
+}
+/// Like [`ros_info!`] at debug level.
+#[macro_export]
+macro_rules! ros_debug {
+    ($n:expr, $($arg:tt)+) => {
+        $crate::logging::AsLogger::as_logger(&$n).log(::log::Level::Debug, false, file!(), line!(), module_path!(), format_args!($($arg)+))
+    };
+}
+/// Like [`ros_info!`] at warn level.
+#[macro_export]
+macro_rules! ros_warn {
+    ($n:expr, $($arg:tt)+) => {
+        $crate::logging::AsLogger::as_logger(&$n).log(::log::Level::Warn, false, file!(), line!(), module_path!(), format_args!($($arg)+))
+    };
+}
+/// Like [`ros_info!`] at error level.
+#[macro_export]
+macro_rules! ros_error {
+    ($n:expr, $($arg:tt)+) => {
+        $crate::logging::AsLogger::as_logger(&$n).log(::log::Level::Error, false, file!(), line!(), module_path!(), format_args!($($arg)+))
+    };
+}
+/// Like [`ros_info!`] at fatal level (always printed).
+#[macro_export]
+macro_rules! ros_fatal {
+    ($n:expr, $($arg:tt)+) => {
+        $crate::logging::AsLogger::as_logger(&$n).log(::log::Level::Error, true, file!(), line!(), module_path!(), format_args!($($arg)+))
+    };
+}
+
+// ------------------------------------------------------------------------------------------
+// `log` crate backend
+
+struct Backend {
+    node: Mutex<Option<NodeLogger>>,
+    default_name: Mutex<String>,
+    app_level: Mutex<log::LevelFilter>,
+    dds_level: log::LevelFilter,
+}
+
+static BACKEND: OnceLock<Backend> = OnceLock::new();
+
+const DDS_TARGETS: &[&str] = &["rustdds", "ros2_client", "mio", "polling", "async_io", "async_channel", "tokio", "tracing", "socket2"];
+
+fn is_dds_target(target: &str) -> bool {
+    DDS_TARGETS.iter().any(|t| target == *t || target.starts_with(&format!("{t}::")))
+}
+
+struct Facade;
+
+impl log::Log for Facade {
+    fn enabled(&self, m: &log::Metadata<'_>) -> bool {
+        let Some(b) = BACKEND.get() else { return false };
+        let lvl = if is_dds_target(m.target()) { b.dds_level } else { *b.app_level.lock().unwrap_or_else(|e| e.into_inner()) };
+        m.level() <= lvl
+    }
+
+    fn log(&self, r: &log::Record<'_>) {
+        if !self.enabled(r.metadata()) {
+            return;
+        }
+        let Some(b) = BACKEND.get() else { return };
+        if is_dds_target(r.target()) {
+            write_stderr(level_tag(r.level(), false), r.target(), r.args());
+            return;
+        }
+        let node = b.node.lock().unwrap_or_else(|e| e.into_inner()).clone();
+        match node {
+            Some(n) => n.log(r.level(), false, r.file().unwrap_or("?"), r.line().unwrap_or(0), r.module_path().unwrap_or("?"), *r.args()),
+            None => {
+                let name = b.default_name.lock().unwrap_or_else(|e| e.into_inner()).clone();
+                write_stderr(level_tag(r.level(), false), &name, r.args());
+            }
+        }
+    }
+
+    fn flush(&self) {
+        let _ = std::io::stderr().flush();
+    }
+}
+
+/// Install the `log` backend (once per process; later calls only change the level and name).
+/// `name` is the logger name used before a node is attached. Returns false if another `log`
+/// backend was installed first (then only the `ros_*!` macros reach rosout).
+pub fn init(name: &str, level: LogLevel) -> bool {
+    let dds_level = std::env::var("FORMATION_DDS_LOG")
+        .ok()
+        .and_then(|v| v.parse::<log::LevelFilter>().ok())
+        .unwrap_or(log::LevelFilter::Warn);
+    let mut fresh = false;
+    let b = BACKEND.get_or_init(|| {
+        fresh = true;
+        Backend {
+            node: Mutex::new(None),
+            default_name: Mutex::new(name.to_string()),
+            app_level: Mutex::new(level.to_filter()),
+            dds_level,
+        }
+    });
+    if fresh {
+        if log::set_logger(&Facade).is_err() {
+            return false;
+        }
+    } else {
+        *b.default_name.lock().unwrap_or_else(|e| e.into_inner()) = name.to_string();
+        *b.app_level.lock().unwrap_or_else(|e| e.into_inner()) = level.to_filter();
+    }
+    log::set_max_level(level.to_filter().max(dds_level));
+    true
+}
+
+/// Route `log` records to this node's rosout as well.
+pub fn attach_rosout(logger: &NodeLogger) {
+    if let Some(b) = BACKEND.get() {
+        *b.node.lock().unwrap_or_else(|e| e.into_inner()) = Some(logger.clone());
+    }
+}
+
+/// Stop routing `log` records to rosout (before the node is dropped).
+pub fn detach_rosout() {
+    if let Some(b) = BACKEND.get() {
+        *b.node.lock().unwrap_or_else(|e| e.into_inner()) = None;
+    }
+}

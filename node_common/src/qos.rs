@@ -1,0 +1,69 @@
+//! Named QoS profiles. Every policy is set explicitly (ros2-client's defaults are *not* ROS's:
+//! its default subscription is best-effort keep-last 1).
+//!
+//! | profile | reliability | durability | history | use |
+//! |---|---|---|---|---|
+//! | [`sensor_data`] | best-effort | volatile | keep-last 5 | high-rate data where only the newest sample matters (ROS `SensorDataQoS`) |
+//! | [`control`] | reliable | volatile | keep-last 10 | in-loop measurements, sweep messages, velocity commands (`/agent_k/gps`, `relative/*`, `sweep`, `cmd_vel*`) |
+//! | [`commands`] | reliable | volatile | keep-last 10 | user commands (`/formation/maneuver_goal`, `mission`), `/formation/state`; the ROS default profile, what `ros2 topic pub` uses |
+//! | [`latched`] | reliable | transient-local | keep-last 1 | state a late joiner needs (`/formation/maneuver`, `planner_status`) |
+//! | [`clock`] | reliable | volatile | keep-last 10 | the `/clock` publisher (DESIGN.md) |
+//! | [`clock_subscription`] | best-effort | volatile | keep-last 1 | the `/clock` subscription (rclcpp `ClockQoS`); matches both reliable and best-effort clock publishers |
+//!
+//! Common to all: deadline, lifespan and liveliness lease infinite, automatic liveliness; a
+//! reliable `publish` waits up to 100 ms for send-window space (then returns `WouldBlock`).
+//! Reliable/best-effort and volatile/transient-local match as in DDS: a best-effort reader
+//! matches a reliable writer, not the other way round; a transient-local reader needs a
+//! transient-local writer.
+
+use std::time::Duration;
+
+use ros2_client::qos::{Durability, History, Liveliness, QosProfile, Reliability, WhenFull};
+
+/// How long a reliable `publish` waits for send-window space.
+pub const RELIABLE_MAX_BLOCKING: Duration = Duration::from_millis(100);
+
+fn base(reliability: Reliability, durability: Durability, depth: usize) -> QosProfile {
+    QosProfile::subscription_default()
+        .reliability(reliability)
+        .durability(durability)
+        .history(History::KeepLast { depth })
+        .deadline(None)
+        .lifespan(None)
+        .liveliness(Liveliness::Automatic)
+        .liveliness_lease(None)
+}
+
+fn reliable() -> Reliability {
+    Reliability::Reliable { when_full: WhenFull::Wait(RELIABLE_MAX_BLOCKING) }
+}
+
+/// Best-effort, volatile, keep-last 5.
+pub fn sensor_data() -> QosProfile {
+    base(Reliability::BestEffort, Durability::Volatile, 5)
+}
+
+/// Reliable, volatile, keep-last 10: in-loop measurements, commands, sweep.
+pub fn control() -> QosProfile {
+    base(reliable(), Durability::Volatile, 10)
+}
+
+/// Reliable, volatile, keep-last 10: user commands (the ROS default profile).
+pub fn commands() -> QosProfile {
+    base(reliable(), Durability::Volatile, 10)
+}
+
+/// Reliable, transient-local, keep-last 1: latched state. Use it on *both* sides.
+pub fn latched() -> QosProfile {
+    base(reliable(), Durability::TransientLocal, 1)
+}
+
+/// Reliable, volatile, keep-last 10: the `/clock` publisher.
+pub fn clock() -> QosProfile {
+    base(reliable(), Durability::Volatile, 10)
+}
+
+/// Best-effort, volatile, keep-last 1: the `/clock` subscription.
+pub fn clock_subscription() -> QosProfile {
+    base(Reliability::BestEffort, Durability::Volatile, 1)
+}

@@ -1,0 +1,276 @@
+//! [`NodeShell`]: args → params → context → node → spinner → clock, in one call, and the
+//! orderly reverse on [`NodeShell::shutdown`].
+
+use std::time::Duration;
+
+use formation_msgs::RosMessage;
+use ros2_client::{Context, Message, Node, Publisher, QosProfile, ROSTime, Subscription};
+use tokio::task::JoinHandle;
+
+use crate::{
+    args::{LogLevel, RosArgs},
+    clock::{self, Clock},
+    context,
+    error::{Error, Result},
+    logging::{self, AsLogger, NodeLogger},
+    names::NameResolver,
+    params::Params,
+    shutdown::{self, ShutdownToken},
+};
+
+/// Options of [`NodeShell::start_with`].
+#[derive(Debug, Clone)]
+pub struct ShellOptions {
+    /// Trigger the shutdown token on SIGINT/SIGTERM (default true).
+    pub signal_handlers: bool,
+    /// Install the `log` backend (default true).
+    pub install_logger: bool,
+    /// Domain id; `None` = from `ROS_DOMAIN_ID`.
+    pub domain_id: Option<u16>,
+    /// How long [`NodeShell::shutdown`] waits for the spinner (default 5 s).
+    pub stop_timeout: Duration,
+}
+
+impl Default for ShellOptions {
+    fn default() -> Self {
+        ShellOptions { signal_handlers: true, install_logger: true, domain_id: None, stop_timeout: Duration::from_secs(5) }
+    }
+}
+
+/// A running ROS 2 node with everything a formation node needs.
+///
+/// Drop every publisher and subscription obtained from it before calling
+/// [`Self::shutdown`] (they belong to the node's DDS participant).
+pub struct NodeShell {
+    args: RosArgs,
+    params: Params,
+    names: NameResolver,
+    clock: Clock,
+    logger: NodeLogger,
+    token: ShutdownToken,
+    stop_timeout: Duration,
+    // Teardown order: clock task, spinner, node, context.
+    clock_task: Option<JoinHandle<()>>,
+    signal_task: Option<JoinHandle<()>>,
+    spinner: Option<JoinHandle<std::result::Result<(), String>>>,
+    node: Option<Node>,
+    context: Option<Context>,
+}
+
+impl NodeShell {
+    /// Start a node called `default_name` in `default_ns` (both overridable with
+    /// `-r __node:=` / `-r __ns:=`), from the full command line `argv` (e.g. `std::env::args()`).
+    /// Must be called inside a tokio runtime.
+    pub fn start<I, S>(default_name: &str, default_ns: &str, argv: I) -> Result<NodeShell>
+    where
+        I: IntoIterator<Item = S>,
+        S: Into<String>,
+    {
+        Self::start_with(default_name, default_ns, argv, ShellOptions::default())
+    }
+
+    /// [`Self::start`] with options.
+    pub fn start_with<I, S>(default_name: &str, default_ns: &str, argv: I, opts: ShellOptions) -> Result<NodeShell>
+    where
+        I: IntoIterator<Item = S>,
+        S: Into<String>,
+    {
+        let rt = tokio::runtime::Handle::try_current().map_err(|_| Error::NoRuntime("NodeShell::start"))?;
+        let args = RosArgs::parse(argv)?;
+        let name = args.node_name(default_name);
+        let ns = args.namespace(default_name, default_ns);
+        let names = NameResolver::new(&ns, &name, default_name, args.remaps())?;
+        let fqn = names.node_fqn();
+        let lname = logging::logger_name(&fqn);
+        let level = args.log_level_for(&lname).unwrap_or(LogLevel::Info);
+        if opts.install_logger {
+            logging::init(&lname, level);
+        }
+        for ign in args.ignored() {
+            log::warn!("ignoring ROS argument '{ign}' (not supported)");
+        }
+        let params = args.params_for(&fqn)?;
+        let use_sim_time = params.get_bool_or("use_sim_time", false)?;
+
+        let domain = match opts.domain_id {
+            Some(d) => d,
+            None => context::domain_id_from_env()?,
+        };
+        let ctx = context::create_context_on(domain)?;
+        let mut node = context::create_node(&ctx, &names, &params)?;
+        let logger = NodeLogger::for_node(&node, level);
+        if opts.install_logger {
+            logging::attach_rosout(&logger);
+        }
+
+        let spinner = node.spinner().map_err(|e| Error::dds("create spinner", e))?;
+        let spinner_task = rt.spawn(async move { spinner.spin().await.map_err(|e| format!("{e:?}")) });
+
+        let (clock, clock_task) = if use_sim_time {
+            let topic = names.resolve_name("/clock")?;
+            let (c, t) = clock::spawn_sim_clock(&mut node, &topic)?;
+            (c, Some(t))
+        } else {
+            (Clock::wall(), None)
+        };
+
+        let token = ShutdownToken::new();
+        let signal_task = if opts.signal_handlers { Some(shutdown::install_signal_handlers(&token)?) } else { None };
+
+        log::debug!("node {fqn} on domain {domain}, use_sim_time={use_sim_time}, {} parameters", params.len());
+        Ok(NodeShell {
+            args,
+            params,
+            names,
+            clock,
+            logger,
+            token,
+            stop_timeout: opts.stop_timeout,
+            clock_task,
+            signal_task,
+            spinner: Some(spinner_task),
+            node: Some(node),
+            context: Some(ctx),
+        })
+    }
+
+    /// The parsed command line.
+    pub fn args(&self) -> &RosArgs {
+        &self.args
+    }
+    /// Non-ROS arguments (program name first if it was in `argv`), for clap.
+    pub fn app_args(&self) -> &[String] {
+        self.args.app_args()
+    }
+    /// The node's parameters (files + `-p`).
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+    /// Base name after `__node` remapping.
+    pub fn name(&self) -> &str {
+        self.names.node_name()
+    }
+    /// Namespace after `__ns` remapping.
+    pub fn namespace(&self) -> &str {
+        self.names.namespace()
+    }
+    /// `/ns/name`.
+    pub fn fully_qualified_name(&self) -> String {
+        self.names.node_fqn()
+    }
+    /// The name resolver (expansion + remaps).
+    pub fn names(&self) -> &NameResolver {
+        &self.names
+    }
+    /// Fully qualified, remapped topic name.
+    pub fn resolve_topic(&self, topic: &str) -> Result<String> {
+        self.names.resolve(topic)
+    }
+    /// The ros2-client node (for services, parameters, graph queries).
+    pub fn node(&self) -> &Node {
+        self.node.as_ref().expect("the node exists until shutdown")
+    }
+    pub fn node_mut(&mut self) -> &mut Node {
+        self.node.as_mut().expect("the node exists until shutdown")
+    }
+    pub fn context(&self) -> &Context {
+        self.context.as_ref().expect("the context exists until shutdown")
+    }
+    /// DDS domain id in use.
+    pub fn domain_id(&self) -> u16 {
+        self.context().domain_id()
+    }
+    pub fn clock(&self) -> &Clock {
+        &self.clock
+    }
+    /// ROS time now (sim time if `use_sim_time`).
+    pub fn now(&self) -> ROSTime {
+        self.clock.now()
+    }
+    /// [`Self::now`] as a message time, for headers.
+    pub fn now_msg(&self) -> formation_msgs::builtin_interfaces::Time {
+        self.clock.now_msg()
+    }
+    pub fn use_sim_time(&self) -> bool {
+        self.clock.is_sim()
+    }
+    pub fn logger(&self) -> &NodeLogger {
+        &self.logger
+    }
+    /// Triggered by SIGINT/SIGTERM or [`ShutdownToken::trigger`].
+    pub fn shutdown_token(&self) -> ShutdownToken {
+        self.token.clone()
+    }
+
+    /// A publisher on `topic` (relative names are in the node namespace; remaps apply).
+    pub fn publisher<T>(&mut self, topic: &str, qos: QosProfile) -> Result<Publisher<T>>
+    where
+        T: Message + RosMessage,
+    {
+        let name = self.names.resolve_name(topic)?;
+        let node = self.node_mut();
+        let t = node
+            .create_topic(&name, T::message_type_name(), &qos)
+            .map_err(|e| Error::dds(format!("create topic {name} ({})", T::ros_type_name()), e))?;
+        node.create_publisher::<T>(&t, Some(qos)).map_err(|e| Error::dds(format!("create publisher on {name}"), e))
+    }
+
+    /// A subscription on `topic` (relative names are in the node namespace; remaps apply).
+    pub fn subscription<T>(&mut self, topic: &str, qos: QosProfile) -> Result<Subscription<T>>
+    where
+        T: Message + RosMessage + 'static,
+    {
+        let name = self.names.resolve_name(topic)?;
+        let node = self.node_mut();
+        let t = node
+            .create_topic(&name, T::message_type_name(), &qos)
+            .map_err(|e| Error::dds(format!("create topic {name} ({})", T::ros_type_name()), e))?;
+        node.create_subscription::<T>(&t, Some(qos)).map_err(|e| Error::dds(format!("create subscription on {name}"), e))
+    }
+
+    /// Orderly teardown: stop the clock task, stop the spinner and wait for it, drop the node,
+    /// then the context. Drop publishers and subscriptions first.
+    pub async fn shutdown(mut self) -> Result<()> {
+        logging::detach_rosout();
+        if let Some(t) = self.clock_task.take() {
+            t.abort();
+            let _ = t.await;
+        }
+        if let Some(t) = self.signal_task.take() {
+            t.abort();
+        }
+        let node = self.node.take();
+        let ctx = self.context.take();
+        match (node, ctx) {
+            (Some(node), Some(ctx)) => shutdown::stop_node(node, self.spinner.take(), ctx, self.stop_timeout).await,
+            _ => Ok(()),
+        }
+    }
+}
+
+impl AsLogger for NodeShell {
+    fn as_logger(&self) -> &NodeLogger {
+        &self.logger
+    }
+}
+
+impl Drop for NodeShell {
+    /// Best effort when [`NodeShell::shutdown`] was not called: stop tasks, node, context.
+    fn drop(&mut self) {
+        if self.node.is_none() {
+            return;
+        }
+        logging::detach_rosout();
+        if let Some(t) = self.clock_task.take() {
+            t.abort();
+        }
+        if let Some(t) = self.signal_task.take() {
+            t.abort();
+        }
+        if let Some(n) = &self.node {
+            n.stop_spinner();
+        }
+        self.node.take();
+        self.context.take();
+    }
+}
