@@ -9,3 +9,11 @@ pub mod config;
 pub mod error;
 
 pub use error::{FormationError, Result};
+pub mod design;
+pub mod geometry;
+pub mod graph;
+pub mod laplacian;
+pub mod laws;
+pub mod params;
+pub use design::{check, CheckReport, Design};
+pub use params::{AgentParams, FollowerParams, LeaderParams, ParamValue};
