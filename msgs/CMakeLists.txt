@@ -1,0 +1,26 @@
+cmake_minimum_required(VERSION 3.8)
+project(formation_msgs)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(builtin_interfaces REQUIRED)
+find_package(std_msgs REQUIRED)
+find_package(geometry_msgs REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/AgentPose.msg"
+  "msg/AgentState.msg"
+  "msg/FormationState.msg"
+  "msg/ManeuverGoal.msg"
+  "msg/ManeuverState.msg"
+  "msg/ManeuverWaypoint.msg"
+  "msg/Mission.msg"
+  "msg/PlannerStatus.msg"
+  "msg/RelativeState.msg"
+  "msg/SweepMessage.msg"
+  DEPENDENCIES std_msgs geometry_msgs builtin_interfaces
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+
+ament_package()
