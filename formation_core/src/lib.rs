@@ -17,3 +17,5 @@ pub mod laws;
 pub mod params;
 pub use design::{check, CheckReport, Design};
 pub use params::{AgentParams, FollowerParams, LeaderParams, ParamValue};
+pub mod maneuver;
+pub mod summary;

@@ -1,0 +1,315 @@
+//! Run summaries and trajectory CSV files, shared by the centralized simulator (`formation
+//! simulate`) and the distributed world node, so that both are judged by the same numbers.
+//!
+//! Independent of the simulator: it only sees times, errors and poses.
+//!
+//! CSV layout (one row per recorded instant, agents in ascending id order):
+//! `t,x1,y1,phi1,x1_star,y1_star,phi1_star,x2,...` — `x<k>, y<k>, phi<k>` the pose g_k and
+//! `x<k>_star, ...` the target g*_k. Numbers are written in Rust's shortest round-trip form, so
+//! reading a file back gives the exact values.
+
+use std::collections::BTreeMap;
+use std::io::{BufRead, BufWriter, Write};
+use std::path::Path;
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+use crate::config::AgentId;
+use crate::error::{FormationError, Result};
+
+/// The times (s) at which `error_at` reports the error, besides `"end"`.
+pub const REPORT_TIMES: [f64; 3] = [5.0, 10.0, 20.0];
+
+/// Summary of a run (written as `summary.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// max over the samples with t in `window` of max_k ‖g_k − g*_k‖ (NaN when the window holds
+    /// no sample, +∞ when a sample is NaN or infinite; both are written as JSON null).
+    #[serde(serialize_with = "ser_nan_null", deserialize_with = "de_null_nan")]
+    pub max_error_window: f64,
+    pub window: [f64; 2],
+    /// max_k ‖g_k − g*_k‖ at the sample nearest each of 5, 10, 20 s (keys "5", "10", "20"), and at
+    /// the last sample ("end"). A report time later than the last sample by more than half a
+    /// sample interval is left out (the run did not reach it).
+    pub error_at: BTreeMap<String, f64>,
+    /// Anything else the producer adds (mode, rate, law, seed, ...), flattened into the object.
+    #[serde(flatten)]
+    pub extra: BTreeMap<String, serde_json::Value>,
+}
+
+fn ser_nan_null<S: Serializer>(v: &f64, s: S) -> std::result::Result<S::Ok, S::Error> {
+    if v.is_finite() {
+        s.serialize_f64(*v)
+    } else {
+        s.serialize_none()
+    }
+}
+
+fn de_null_nan<'de, D: Deserializer<'de>>(d: D) -> std::result::Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+/// Key of a report time in `error_at` ("5", "10", "20", "2.5", ...).
+pub fn time_key(t: f64) -> String {
+    if t.fract() == 0.0 && t.abs() < 1e15 {
+        format!("{}", t as i64)
+    } else {
+        format!("{t}")
+    }
+}
+
+/// Index of the sample nearest `time` (t sorted ascending, non-empty).
+pub fn nearest_index(t: &[f64], time: f64) -> usize {
+    let p = t.partition_point(|&x| x < time);
+    if p == 0 {
+        0
+    } else if p >= t.len() {
+        t.len() - 1
+    } else if (t[p] - time).abs() < (time - t[p - 1]).abs() {
+        p
+    } else {
+        p - 1
+    }
+}
+
+/// Summarize a run: `max_err[i]` = max over agents of ‖g_k − g*_k‖ at `t[i]` (t ascending).
+pub fn summarize(t: &[f64], max_err: &[f64], window: (f64, f64)) -> Summary {
+    assert_eq!(t.len(), max_err.len(), "summarize: t and max_err differ in length");
+    let max_error_window = t
+        .iter()
+        .zip(max_err)
+        .filter(|(&ti, _)| ti >= window.0 && ti <= window.1)
+        // a NaN sample (diverged run) counts as +∞, never as "small"
+        .map(|(_, &e)| if e.is_nan() { f64::INFINITY } else { e })
+        .fold(f64::NAN, f64::max);
+    let mut error_at = BTreeMap::new();
+    if !t.is_empty() {
+        let last = *t.last().unwrap();
+        let half_step = if t.len() > 1 { 0.5 * (last - t[t.len() - 2]) } else { 0.0 };
+        for &rt in &REPORT_TIMES {
+            if rt <= last + half_step + 1e-9 {
+                error_at.insert(time_key(rt), max_err[nearest_index(t, rt)]);
+            }
+        }
+        error_at.insert("end".to_string(), *max_err.last().unwrap());
+    }
+    Summary { max_error_window, window: [window.0, window.1], error_at, extra: BTreeMap::new() }
+}
+
+/// max_k ‖g_k − g*_k‖ for one instant.
+pub fn max_error(g: &[Vector3<f64>], g_star: &[Vector3<f64>]) -> f64 {
+    g.iter().zip(g_star).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max)
+}
+
+impl Summary {
+    pub fn with(mut self, key: &str, value: impl Into<serde_json::Value>) -> Self {
+        self.extra.insert(key.to_string(), value.into());
+        self
+    }
+
+    pub fn to_json_pretty(&self) -> String {
+        serde_json::to_string_pretty(self).expect("summary serializes")
+    }
+
+    pub fn write_json(&self, path: &Path) -> Result<()> {
+        std::fs::write(path, self.to_json_pretty() + "\n").map_err(|e| io_err(path, e))
+    }
+
+    pub fn read_json(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| io_err(path, e))?;
+        serde_json::from_str(&text)
+            .map_err(|e| FormationError::Parse { path: path.display().to_string(), message: e.to_string() })
+    }
+}
+
+fn io_err(path: &Path, e: std::io::Error) -> FormationError {
+    FormationError::Io { path: path.display().to_string(), message: e.to_string() }
+}
+
+/// The CSV header for these agents.
+pub fn trajectory_csv_header(ids: &[AgentId]) -> String {
+    let mut h = String::from("t");
+    for k in ids {
+        for name in ["x", "y", "phi"] {
+            h.push_str(&format!(",{name}{k}"));
+        }
+        for name in ["x", "y", "phi"] {
+            h.push_str(&format!(",{name}{k}_star"));
+        }
+    }
+    h
+}
+
+/// One CSV row (no newline).
+pub fn trajectory_csv_row(t: f64, g: &[Vector3<f64>], g_star: &[Vector3<f64>]) -> String {
+    let mut line = format!("{t}");
+    for (a, b) in g.iter().zip(g_star) {
+        for v in a.iter().chain(b.iter()) {
+            line.push(',');
+            line.push_str(&format!("{v}"));
+        }
+    }
+    line
+}
+
+/// Write a trajectory: `g[i][a]` is agent `ids[a]`'s pose at `t[i]`, `g_star` likewise.
+pub fn write_trajectory_csv(
+    path: &Path,
+    ids: &[AgentId],
+    t: &[f64],
+    g: &[Vec<Vector3<f64>>],
+    g_star: &[Vec<Vector3<f64>>],
+) -> Result<()> {
+    if g.len() != t.len() || g_star.len() != t.len() {
+        return Err(FormationError::Invalid {
+            item: path.display().to_string(),
+            message: format!("{} times, {} poses, {} targets", t.len(), g.len(), g_star.len()),
+        });
+    }
+    let file = std::fs::File::create(path).map_err(|e| io_err(path, e))?;
+    let mut w = BufWriter::new(file);
+    let mut go = || -> std::io::Result<()> {
+        writeln!(w, "{}", trajectory_csv_header(ids))?;
+        for i in 0..t.len() {
+            if g[i].len() != ids.len() || g_star[i].len() != ids.len() {
+                return Err(std::io::Error::other(format!(
+                    "row {i}: {} poses / {} targets for {} agents",
+                    g[i].len(),
+                    g_star[i].len(),
+                    ids.len()
+                )));
+            }
+            writeln!(w, "{}", trajectory_csv_row(t[i], &g[i], &g_star[i]))?;
+        }
+        w.flush()
+    };
+    go().map_err(|e| io_err(path, e))
+}
+
+/// A trajectory read back from CSV: (ids, t, g, g_star).
+pub type TrajectoryTable = (Vec<AgentId>, Vec<f64>, Vec<Vec<Vector3<f64>>>, Vec<Vec<Vector3<f64>>>);
+
+/// Read a file written by [`write_trajectory_csv`] (or by the world node). Agents come in the
+/// order of the header. Blank lines are skipped.
+pub fn read_trajectory_csv(path: &Path) -> Result<TrajectoryTable> {
+    let file = std::fs::File::open(path).map_err(|e| io_err(path, e))?;
+    let reader = std::io::BufReader::new(file);
+    let origin = path.display().to_string();
+    let parse_err = |line: usize, message: String| FormationError::Parse {
+        path: origin.clone(),
+        message: format!("line {line}: {message}"),
+    };
+    let mut lines = reader.lines().enumerate();
+    let header = match lines.next() {
+        Some((_, l)) => l.map_err(|e| io_err(path, e))?,
+        None => return Err(parse_err(1, "empty file (no header)".into())),
+    };
+    let cols: Vec<&str> = header.trim().split(',').map(str::trim).collect();
+    if cols.first() != Some(&"t") || (cols.len() - 1) % 6 != 0 {
+        return Err(parse_err(1, format!("header must be `t` then 6 columns per agent, got `{header}`")));
+    }
+    let mut ids = Vec::new();
+    for (a, chunk) in cols[1..].chunks(6).enumerate() {
+        let id: AgentId = chunk[0]
+            .strip_prefix('x')
+            .and_then(|s| s.parse().ok())
+            .ok_or_else(|| parse_err(1, format!("column {} `{}` is not x<id>", 1 + 6 * a, chunk[0])))?;
+        let want = [
+            format!("x{id}"),
+            format!("y{id}"),
+            format!("phi{id}"),
+            format!("x{id}_star"),
+            format!("y{id}_star"),
+            format!("phi{id}_star"),
+        ];
+        for (c, w) in chunk.iter().zip(&want) {
+            if c != w {
+                return Err(parse_err(1, format!("expected column `{w}`, found `{c}`")));
+            }
+        }
+        ids.push(id);
+    }
+    let n = ids.len();
+    let (mut t, mut g, mut gs) = (Vec::new(), Vec::new(), Vec::new());
+    for (ln, line) in lines {
+        let line = line.map_err(|e| io_err(path, e))?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let vals: Vec<f64> = line
+            .split(',')
+            .map(|v| v.trim().parse::<f64>())
+            .collect::<std::result::Result<_, _>>()
+            .map_err(|e| parse_err(ln + 1, format!("not a number: {e}")))?;
+        if vals.len() != 1 + 6 * n {
+            return Err(parse_err(ln + 1, format!("{} values, expected {}", vals.len(), 1 + 6 * n)));
+        }
+        t.push(vals[0]);
+        let mut row_g = Vec::with_capacity(n);
+        let mut row_s = Vec::with_capacity(n);
+        for a in 0..n {
+            let b = 1 + 6 * a;
+            row_g.push(Vector3::new(vals[b], vals[b + 1], vals[b + 2]));
+            row_s.push(Vector3::new(vals[b + 3], vals[b + 4], vals[b + 5]));
+        }
+        g.push(row_g);
+        gs.push(row_s);
+    }
+    Ok((ids, t, g, gs))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn summary_window_and_report_times() {
+        let t: Vec<f64> = (0..=4500).map(|i| i as f64 * 0.01).collect();
+        let e: Vec<f64> = t.iter().map(|&x| (-x).exp()).collect();
+        let s = summarize(&t, &e, (40.0, 45.0));
+        assert!((s.max_error_window - (-40.0f64).exp()).abs() < 1e-25);
+        assert_eq!(s.window, [40.0, 45.0]);
+        assert_eq!(s.error_at.keys().cloned().collect::<Vec<_>>(), vec!["10", "20", "5", "end"]);
+        assert!((s.error_at["5"] - (-5.0f64).exp()).abs() < 1e-15);
+        assert!((s.error_at["end"] - (-45.0f64).exp()).abs() < 1e-25);
+        // nearest sample, not the one before
+        assert_eq!(nearest_index(&[0.0, 4.0, 5.9], 5.0), 2);
+        assert_eq!(nearest_index(&[0.0, 4.9, 5.9], 5.0), 1);
+        // a short run has no "20"
+        let s = summarize(&t[..1100], &e[..1100], (40.0, 45.0));
+        assert!(s.error_at.contains_key("10") && !s.error_at.contains_key("20"));
+        assert!(s.max_error_window.is_nan());
+        let json = s.clone().with("mode", "sampled").to_json_pretty();
+        assert!(json.contains("\"max_error_window\": null") && json.contains("\"mode\": \"sampled\""));
+        let back: Summary = serde_json::from_str(&json).unwrap();
+        assert!(back.max_error_window.is_nan());
+        assert_eq!(back.extra["mode"], "sampled");
+    }
+
+    #[test]
+    fn csv_round_trip() {
+        let dir = std::env::temp_dir().join(format!("fc_summary_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("traj.csv");
+        let ids = [1, 2, 10];
+        let t = vec![0.0, 0.01, 0.1 + 0.2];
+        let g: Vec<Vec<Vector3<f64>>> = (0..3)
+            .map(|i| ids.iter().map(|&k| Vector3::new(k as f64, 1.0 / 3.0 + i as f64, -1e-300)).collect())
+            .collect();
+        let gs: Vec<Vec<Vector3<f64>>> =
+            g.iter().map(|r| r.iter().map(|v| v * std::f64::consts::PI).collect()).collect();
+        write_trajectory_csv(&path, &ids, &t, &g, &gs).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(text.starts_with("t,x1,y1,phi1,x1_star,y1_star,phi1_star,x2,"));
+        assert!(text.lines().next().unwrap().ends_with(",phi10_star"));
+        let (ids2, t2, g2, gs2) = read_trajectory_csv(&path).unwrap();
+        assert_eq!((ids2, t2, g2, gs2), (ids.to_vec(), t, g, gs));
+        std::fs::write(&path, "t,x1,y1\n").unwrap();
+        assert!(read_trajectory_csv(&path).is_err());
+        std::fs::write(&path, "t,x1,y1,phi1,x1_star,y1_star,phi1_star\n0,1,2,3,4,5\n").unwrap();
+        let e = read_trajectory_csv(&path).unwrap_err().to_string();
+        assert!(e.contains("line 2"), "{e}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}
