@@ -64,6 +64,11 @@ impl ParamValue {
         if text.trim().is_empty() {
             return Ok(ParamValue::Str(text.to_string()));
         }
+        let t = text.trim();
+        let digits = t.strip_prefix(['-', '+']).unwrap_or(t);
+        if !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit()) && t.parse::<i64>().is_err() {
+            return Err(format!("integer {t} does not fit in a 64-bit signed integer"));
+        }
         let v: serde_yaml::Value = serde_yaml::from_str(text).map_err(|e| format!("not a YAML value: {e}"))?;
         ParamValue::from_yaml(&v)
     }
