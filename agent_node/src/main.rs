@@ -1,1 +1,152 @@
-fn main() {}
+//! `agent_node`: one follower as a ROS 2 process.
+//!
+//! Subscribes only to topics about its two neighbours: `relative/agent_<i>` (its own
+//! measurements, in its namespace) and `/agent_<i>/sweep` (their sweep messages). Publishes its
+//! `sweep`, `cmd_vel` (geometry_msgs/Twist) and `cmd_vel_stamped` (TwistStamped, stamped with the
+//! sensor stamp it answers). Parameters: the output of `formation params FILE --agent K`.
+
+use anyhow::{Context as _, Result};
+use agent_node::{FollowerStep, Input, Output, SweepKind};
+use formation_core::params::FollowerParams;
+use formation_msgs::builtin_interfaces::Time;
+use formation_msgs::geometry_msgs::{Twist, TwistStamped, Vector3 as RosVector3};
+use formation_msgs::msg::{RelativeState, SweepMessage};
+use formation_msgs::std_msgs::Header;
+use formation_node::{core_lookup, qos, NodeShell};
+use futures::StreamExt;
+use nalgebra::Vector3;
+use tokio::sync::mpsc;
+
+fn twist(v: &Vector3<f64>) -> Twist {
+    Twist { linear: RosVector3 { x: v[0], y: v[1], z: 0.0 }, angular: RosVector3 { x: 0.0, y: 0.0, z: v[2] } }
+}
+
+async fn run(mut shell: NodeShell) -> Result<()> {
+    let p = FollowerParams::from_lookup(&core_lookup(shell.params())).context("agent parameters (see `formation params FILE --agent K`)")?;
+    let id = p.agent_id;
+    let neighbours = p.neighbors;
+    log::info!(
+        "follower {id}: senses {neighbours:?}, law {}, DEP {} position {}, sweep left {} ({}), right {}",
+        p.law,
+        p.dep_index,
+        p.dep_position,
+        p.sweep_left,
+        if p.sweep_left_is_inner { "beta" } else { "velocity" },
+        p.sweep_right
+    );
+    let mut step = FollowerStep::new(p);
+
+    let sweep_pub = shell.publisher::<SweepMessage>("sweep", qos::control())?;
+    let cmd_pub = shell.publisher::<Twist>("cmd_vel", qos::control())?;
+    let cmd_stamped_pub = shell.publisher::<TwistStamped>("cmd_vel_stamped", qos::control())?;
+
+    let (tx, mut rx) = mpsc::unbounded_channel::<Input>();
+    for &i in &neighbours {
+        let rel = shell.subscription::<RelativeState>(&format!("relative/agent_{i}"), qos::control())?;
+        let tx1 = tx.clone();
+        tokio::spawn(async move {
+            let mut s = std::pin::pin!(rel.async_stream());
+            while let Some(r) = s.next().await {
+                match r {
+                    Ok((m, _)) => {
+                        if m.target_id != i {
+                            log::warn!("relative/agent_{i}: message about agent {} ignored", m.target_id);
+                            continue;
+                        }
+                        let input = Input::Relative {
+                            step: m.step,
+                            stamp: m.header.stamp.to_secs_f64(),
+                            target: m.target_id,
+                            g_rel: Vector3::new(m.pose.x, m.pose.y, m.pose.theta),
+                        };
+                        if tx1.send(input).is_err() {
+                            break;
+                        }
+                    }
+                    Err(e) => log::warn!("relative/agent_{i}: read error {e:?}"),
+                }
+            }
+        });
+        let sw = shell.subscription::<SweepMessage>(&format!("/agent_{i}/sweep"), qos::control())?;
+        let tx2 = tx.clone();
+        tokio::spawn(async move {
+            let mut s = std::pin::pin!(sw.async_stream());
+            while let Some(r) = s.next().await {
+                match r {
+                    Ok((m, _)) => {
+                        let kind = match m.kind {
+                            SweepMessage::KIND_BETA => SweepKind::Beta,
+                            SweepMessage::KIND_VELOCITY => SweepKind::Velocity,
+                            other => {
+                                log::warn!("/agent_{i}/sweep: unknown kind {other} ignored");
+                                continue;
+                            }
+                        };
+                        let input = Input::Sweep {
+                            step: m.step,
+                            stamp: m.header.stamp.to_secs_f64(),
+                            sender: m.sender_id,
+                            kind,
+                            value: Vector3::from(m.value),
+                        };
+                        if tx2.send(input).is_err() {
+                            break;
+                        }
+                    }
+                    Err(e) => log::warn!("/agent_{i}/sweep: read error {e:?}"),
+                }
+            }
+        });
+    }
+    drop(tx);
+    let token = shell.shutdown_token();
+    let mut report = tokio::time::interval(std::time::Duration::from_secs(10));
+    loop {
+        tokio::select! {
+            input = rx.recv() => {
+                let Some(input) = input else { break };
+                match step.handle(input) {
+                    Ok(outputs) => for out in outputs {
+                        match out {
+                            Output::Sweep { step: k, stamp, kind, value } => {
+                                let msg = SweepMessage {
+                                    header: Header { stamp: Time::from_secs_f64(stamp), frame_id: "world".into() },
+                                    sender_id: id,
+                                    step: k,
+                                    kind: match kind { SweepKind::Beta => SweepMessage::KIND_BETA, SweepKind::Velocity => SweepMessage::KIND_VELOCITY },
+                                    value: [value[0], value[1], value[2]],
+                                };
+                                if let Err(e) = sweep_pub.publish(msg) { log::warn!("publish sweep: {e:?}"); }
+                            }
+                            Output::Command { stamp, velocity, .. } => {
+                                if let Err(e) = cmd_pub.publish(twist(&velocity)) { log::warn!("publish cmd_vel: {e:?}"); }
+                                let stamped = TwistStamped {
+                                    header: Header { stamp: Time::from_secs_f64(stamp), frame_id: "world".into() },
+                                    twist: twist(&velocity),
+                                };
+                                if let Err(e) = cmd_stamped_pub.publish(stamped) { log::warn!("publish cmd_vel_stamped: {e:?}"); }
+                            }
+                        }
+                    },
+                    Err(why) => log::warn!("follower {id}: ignored input: {why}"),
+                }
+            }
+            _ = report.tick() => {
+                log::debug!("follower {id}: {:?}", step.counters);
+            }
+            _ = token.wait() => break,
+        }
+    }
+    log::info!("follower {id}: stopping; {:?}", step.counters);
+    drop((sweep_pub, cmd_pub, cmd_stamped_pub));
+    shell.shutdown().await?;
+    Ok(())
+}
+
+fn main() -> Result<()> {
+    let rt = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
+    rt.block_on(async {
+        let shell = NodeShell::start("agent_node", "/", std::env::args())?;
+        run(shell).await
+    })
+}

@@ -1,1 +1,145 @@
-fn main() {}
+//! `leader_node`: one leader as a ROS 2 process.
+//!
+//! Subscribes to its GPS (`gps`, in its namespace) and to `/formation/maneuver`; publishes
+//! `cmd_vel`, `cmd_vel_stamped` and its `sweep` velocity (what the followers that sense it need).
+//! Parameters: the output of `formation params FILE --agent K`, plus `sync_maneuver` (lockstep:
+//! wait for the planner's sample of each tick) and `maneuver_timeout` (s).
+
+use std::time::Duration;
+
+use anyhow::{Context as _, Result};
+use formation_core::params::LeaderParams;
+use formation_msgs::builtin_interfaces::Time;
+use formation_msgs::geometry_msgs::{Twist, TwistStamped, Vector3 as RosVector3};
+use formation_msgs::msg::{AgentPose, ManeuverState, SweepMessage};
+use formation_msgs::std_msgs::Header;
+use formation_node::{core_lookup, qos, NodeShell};
+use futures::StreamExt;
+use leader_node::{Command, Fix, LeaderStep, Maneuver};
+use nalgebra::Vector3;
+use tokio::sync::mpsc;
+
+enum Event {
+    Fix(Fix),
+    Maneuver(Maneuver),
+}
+
+fn twist(v: &Vector3<f64>) -> Twist {
+    Twist { linear: RosVector3 { x: v[0], y: v[1], z: 0.0 }, angular: RosVector3 { x: 0.0, y: 0.0, z: v[2] } }
+}
+
+async fn run(mut shell: NodeShell) -> Result<()> {
+    let p = LeaderParams::from_lookup(&core_lookup(shell.params())).context("leader parameters (see `formation params FILE --agent K`)")?;
+    let sync = shell.params().get_bool_or("sync_maneuver", false)?;
+    let timeout = Duration::from_secs_f64(shell.params().get_f64_or("maneuver_timeout", 1.0)?.max(0.001));
+    let id = p.agent_id;
+    log::info!("leader {id}: nominal {:?}, k_l {}, sync_maneuver {sync}", p.nominal, p.k_l);
+    let mut step = LeaderStep::new(p, sync);
+
+    let sweep_pub = shell.publisher::<SweepMessage>("sweep", qos::control())?;
+    let cmd_pub = shell.publisher::<Twist>("cmd_vel", qos::control())?;
+    let cmd_stamped_pub = shell.publisher::<TwistStamped>("cmd_vel_stamped", qos::control())?;
+
+    let (tx, mut rx) = mpsc::unbounded_channel::<Event>();
+    let gps = shell.subscription::<AgentPose>("gps", qos::control())?;
+    let tx1 = tx.clone();
+    tokio::spawn(async move {
+        let mut s = std::pin::pin!(gps.async_stream());
+        while let Some(r) = s.next().await {
+            match r {
+                Ok((m, _)) => {
+                    let fix = Fix { step: m.step, stamp: m.header.stamp.to_secs_f64(), pose: Vector3::new(m.pose.x, m.pose.y, m.pose.theta) };
+                    if tx1.send(Event::Fix(fix)).is_err() {
+                        break;
+                    }
+                }
+                Err(e) => log::warn!("gps: read error {e:?}"),
+            }
+        }
+    });
+    let man = shell.subscription::<ManeuverState>("/formation/maneuver", qos::latched())?;
+    let tx2 = tx.clone();
+    tokio::spawn(async move {
+        let mut s = std::pin::pin!(man.async_stream());
+        while let Some(r) = s.next().await {
+            match r {
+                Ok((m, _)) => {
+                    let v = Vector3::from;
+                    let ev = Event::Maneuver(Maneuver {
+                        stamp: m.header.stamp.to_secs_f64(),
+                        s: v(m.s),
+                        tau: v(m.tau),
+                        s_dot: v(m.s_dot),
+                        tau_dot: v(m.tau_dot),
+                    });
+                    if tx2.send(ev).is_err() {
+                        break;
+                    }
+                }
+                Err(e) => log::warn!("/formation/maneuver: read error {e:?}"),
+            }
+        }
+    });
+    drop(tx);
+
+    let publish = |c: Command| {
+        let header = Header { stamp: Time::from_secs_f64(c.stamp), frame_id: "world".into() };
+        let msg = SweepMessage {
+            header: header.clone(),
+            sender_id: id,
+            step: c.step,
+            kind: SweepMessage::KIND_VELOCITY,
+            value: [c.velocity[0], c.velocity[1], c.velocity[2]],
+        };
+        if let Err(e) = sweep_pub.publish(msg) {
+            log::warn!("publish sweep: {e:?}");
+        }
+        if let Err(e) = cmd_pub.publish(twist(&c.velocity)) {
+            log::warn!("publish cmd_vel: {e:?}");
+        }
+        if let Err(e) = cmd_stamped_pub.publish(TwistStamped { header, twist: twist(&c.velocity) }) {
+            log::warn!("publish cmd_vel_stamped: {e:?}");
+        }
+    };
+
+    let token = shell.shutdown_token();
+    let mut waiting_since: Option<tokio::time::Instant> = None;
+    loop {
+        let flush_at = waiting_since.map(|t| t + timeout);
+        tokio::select! {
+            ev = rx.recv() => {
+                let Some(ev) = ev else { break };
+                let r = match ev {
+                    Event::Fix(f) => step.on_fix(f),
+                    Event::Maneuver(m) => step.on_maneuver(m),
+                };
+                match r {
+                    Ok(Some(c)) => publish(c),
+                    Ok(None) => {}
+                    Err(e) => log::warn!("leader {id}: ignored input: {e}"),
+                }
+                waiting_since = if step.has_pending() { waiting_since.or(Some(tokio::time::Instant::now())) } else { None };
+            }
+            _ = async { match flush_at { Some(t) => tokio::time::sleep_until(t).await, None => std::future::pending().await } } => {
+                if let Some(c) = step.flush() {
+                    log::warn!("leader {id}: no maneuver sample for t = {:.3} s after {:.1} s; extrapolated {:.3} s", c.stamp, timeout.as_secs_f64(), c.extrapolated);
+                    publish(c);
+                }
+                waiting_since = None;
+            }
+            _ = token.wait() => break,
+        }
+    }
+    log::info!("leader {id}: stopping; {:?}", step.counters);
+    drop((sweep_pub, cmd_pub, cmd_stamped_pub));
+    shell.shutdown().await?;
+    Ok(())
+}
+
+fn main() -> Result<()> {
+    let rt = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
+    rt.block_on(async {
+        let shell = NodeShell::start("leader_node", "/", std::env::args())?;
+        run(shell).await
+    })
+}

@@ -1,1 +1,544 @@
-fn main() {}
+//! `world_node`: the simulated world as a ROS 2 node.
+//!
+//! Publishes `/clock`, each follower's relative measurements of exactly the agents it senses,
+//! each leader's GPS, and `/formation/state`; integrates every agent's `cmd_vel_stamped`.
+//! Modes: `lockstep` (deterministic: tick k waits for every agent's command for tick k) and
+//! `realtime` (paced by the wall clock; late or missing commands are counted).
+//!
+//! Parameters: formation_file (required), scenario_file, mode (lockstep|realtime), rate,
+//! duration, seed, real_time_factor, physics_substeps, step_timeout, startup_timeout,
+//! out_dir, window_start, window_end, state_rate.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context as _, Result};
+use formation_core::config::{AgentId, FormationFile, InitialSpec};
+use formation_core::design::Design;
+use formation_core::initial::initial_states;
+use formation_core::maneuver::ManeuverTrajectory;
+use formation_core::summary;
+use formation_msgs::builtin_interfaces::Time;
+use formation_msgs::geometry_msgs::{Pose2D, Twist, TwistStamped, Vector3 as RosVector3};
+use formation_msgs::msg::{AgentPose, AgentState, FormationState, ManeuverState, RelativeState};
+use formation_msgs::rosgraph_msgs::Clock;
+use formation_msgs::std_msgs::Header;
+use formation_node::{qos, NodeShell};
+use futures::StreamExt;
+use nalgebra::Vector3;
+use formation_node::{Publisher, Subscription};
+use tokio::sync::mpsc;
+use world_node::{LatencyStats, Maneuver, World};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    Lockstep,
+    Realtime,
+}
+
+struct Settings {
+    file: FormationFile,
+    mode: Mode,
+    rate: f64,
+    duration: f64,
+    rtf: f64,
+    substeps: u32,
+    step_timeout: Duration,
+    startup_timeout: Duration,
+    out_dir: Option<PathBuf>,
+    window: (f64, f64),
+    state_every: u64,
+    seed: Option<u64>,
+}
+
+fn settings(shell: &NodeShell) -> Result<Settings> {
+    let p = shell.params();
+    let formation_file = p.get_string("formation_file").context("parameter formation_file (path of the formation YAML) is required")?;
+    let scenario_file = p.get_string_or("scenario_file", String::new())?;
+    let mut file = FormationFile::load_with_scenario(
+        std::path::Path::new(&formation_file),
+        (!scenario_file.is_empty()).then(|| std::path::Path::new(scenario_file.as_str())),
+    )?;
+    let seed = p.get_i64_or("seed", -1)?;
+    let seed = (seed >= 0).then_some(seed as u64);
+    if let (Some(seed), Some(sc)) = (seed, file.scenario.as_mut()) {
+        if let InitialSpec::Random(r) = &mut sc.initial {
+            r.seed = seed;
+        }
+    }
+    let mode = match p.get_string_or("mode", "lockstep".into())?.as_str() {
+        "lockstep" => Mode::Lockstep,
+        "realtime" => Mode::Realtime,
+        other => bail!("parameter mode: `{other}` is not lockstep or realtime"),
+    };
+    let rate = p.get_f64_or("rate", file.formation.control_rate)?;
+    if !(rate.is_finite() && rate > 0.0) {
+        bail!("parameter rate: {rate} must be a positive number of Hz");
+    }
+    let scenario_duration = file
+        .scenario
+        .as_ref()
+        .map(|s| s.duration.unwrap_or_else(|| s.table.last().map(|r| r[0].0).unwrap_or(0.0)))
+        .unwrap_or(10.0);
+    let duration = p.get_f64_or("duration", scenario_duration)?;
+    let rtf = p.get_f64_or("real_time_factor", 1.0)?;
+    if !(rtf.is_finite() && rtf > 0.0) {
+        bail!("parameter real_time_factor: {rtf} must be positive");
+    }
+    let substeps = p.get_i64_or("physics_substeps", 4)?.max(1) as u32;
+    let step_timeout = Duration::from_secs_f64(p.get_f64_or("step_timeout", 2.0)?.max(0.001));
+    let startup_timeout = Duration::from_secs_f64(p.get_f64_or("startup_timeout", 60.0)?.max(0.001));
+    let out_dir = p.get_string_or("out_dir", String::new())?;
+    let window = (p.get_f64_or("window_start", 40.0)?, p.get_f64_or("window_end", 45.0)?);
+    let state_rate = p.get_f64_or("state_rate", 10.0)?;
+    let state_every = ((rate / state_rate.max(1e-3)).round() as u64).max(1);
+    Ok(Settings {
+        file,
+        mode,
+        rate,
+        duration,
+        rtf,
+        substeps,
+        step_timeout,
+        startup_timeout,
+        out_dir: (!out_dir.is_empty()).then(|| PathBuf::from(out_dir)),
+        window,
+        state_every,
+        seed,
+    })
+}
+
+fn pose(v: &Vector3<f64>) -> Pose2D {
+    Pose2D { x: v[0], y: v[1], theta: v[2] }
+}
+
+fn twist(v: &Vector3<f64>) -> Twist {
+    Twist { linear: RosVector3 { x: v[0], y: v[1], z: 0.0 }, angular: RosVector3 { x: 0.0, y: 0.0, z: v[2] } }
+}
+
+fn header(t: f64) -> Header {
+    Header { stamp: Time::from_secs_f64(t), frame_id: "world".into() }
+}
+
+/// What the subscription tasks forward.
+enum Event {
+    Command { id: AgentId, stamp: f64, velocity: Vector3<f64>, received: Instant },
+    Maneuver(Maneuver),
+    Rejected(String),
+}
+
+fn forward_commands(id: AgentId, sub: Subscription<TwistStamped>, tx: mpsc::UnboundedSender<Event>) {
+    tokio::spawn(async move {
+        let mut stream = std::pin::pin!(sub.async_stream());
+        while let Some(r) = stream.next().await {
+            let ev = match r {
+                Ok((m, _)) => Event::Command {
+                    id,
+                    stamp: m.header.stamp.to_secs_f64(),
+                    velocity: Vector3::new(m.twist.linear.x, m.twist.linear.y, m.twist.angular.z),
+                    received: Instant::now(),
+                },
+                Err(e) => Event::Rejected(format!("agent {id}: cmd_vel_stamped read error: {e:?}")),
+            };
+            if tx.send(ev).is_err() {
+                break;
+            }
+        }
+    });
+}
+
+fn forward_maneuver(sub: Subscription<ManeuverState>, tx: mpsc::UnboundedSender<Event>) {
+    tokio::spawn(async move {
+        let mut stream = std::pin::pin!(sub.async_stream());
+        while let Some(r) = stream.next().await {
+            let ev = match r {
+                Ok((m, _)) => {
+                    let v = |a: [f64; 3]| Vector3::from(a);
+                    Event::Maneuver(Maneuver {
+                        stamp: m.header.stamp.to_secs_f64(),
+                        s: v(m.s),
+                        tau: v(m.tau),
+                        s_dot: v(m.s_dot),
+                        tau_dot: v(m.tau_dot),
+                    })
+                }
+                Err(e) => Event::Rejected(format!("/formation/maneuver read error: {e:?}")),
+            };
+            if tx.send(ev).is_err() {
+                break;
+            }
+        }
+    });
+}
+
+struct Io {
+    clock: Publisher<Clock>,
+    state: Publisher<FormationState>,
+    gps: BTreeMap<AgentId, Publisher<AgentPose>>,
+    relative: Vec<((AgentId, AgentId), Publisher<RelativeState>)>,
+}
+
+/// Bookkeeping of a run, reported in summary.json.
+#[derive(Default)]
+struct Record {
+    t: Vec<f64>,
+    g: Vec<Vec<Vector3<f64>>>,
+    g_star: Vec<Vec<Vector3<f64>>>,
+    max_err: Vec<f64>,
+    missed: u64,
+    missed_by_agent: BTreeMap<AgentId, u64>,
+    late: u64,
+    step_timeouts: u64,
+    maneuver_missing: u64,
+    rejected: u64,
+    latency: LatencyStats,
+}
+
+struct Sim {
+    world: World,
+    maneuver: Option<Maneuver>,
+    h: f64,
+    record: Record,
+    /// wall instant at which each step's sensor data went out
+    sent_at: Vec<Instant>,
+}
+
+impl Sim {
+    fn apply(&mut self, ev: Event) {
+        match ev {
+            Event::Command { id, stamp, velocity, received } => {
+                let step = (stamp / self.h).round();
+                if step >= 0.0 {
+                    if let Some(sent) = self.sent_at.get(step as usize) {
+                        self.record.latency.push(received.duration_since(*sent).as_secs_f64() * 1e3);
+                    }
+                }
+                // never go back to an older command
+                if self.world.command_stamp(id).is_some_and(|s| s > stamp + 1e-9) {
+                    self.record.late += 1;
+                    return;
+                }
+                if let Err(e) = self.world.set_command(id, stamp, velocity) {
+                    self.record.rejected += 1;
+                    log::warn!("rejected command: {e}");
+                }
+            }
+            Event::Maneuver(m) => {
+                if [m.s, m.tau, m.s_dot, m.tau_dot].iter().all(|v| v.iter().all(|x| x.is_finite())) {
+                    if self.maneuver.map_or(true, |old| m.stamp >= old.stamp) {
+                        self.maneuver = Some(m);
+                    }
+                } else {
+                    self.record.rejected += 1;
+                    log::warn!("rejected a non-finite maneuver sample");
+                }
+            }
+            Event::Rejected(msg) => {
+                self.record.rejected += 1;
+                log::warn!("{msg}");
+            }
+        }
+    }
+
+    fn publish_sensors(&mut self, io: &Io, step: u64) {
+        let t = self.world.t;
+        let _ = io.clock.publish(Clock { clock: Time::from_secs_f64(t) });
+        for g in self.world.gps() {
+            if let Some(p) = io.gps.get(&g.agent) {
+                let _ = p.publish(AgentPose { header: header(t), agent_id: g.agent, step, pose: pose(&g.pose) });
+            }
+        }
+        let rel: BTreeMap<(AgentId, AgentId), _> =
+            self.world.relatives().into_iter().map(|r| ((r.observer, r.target), r)).collect();
+        for (key, p) in &io.relative {
+            if let Some(r) = rel.get(key) {
+                let _ = p.publish(RelativeState {
+                    header: header(t),
+                    observer_id: r.observer,
+                    target_id: r.target,
+                    step,
+                    pose: pose(&r.pose),
+                    twist: twist(&r.velocity),
+                });
+            }
+        }
+        if self.sent_at.len() as u64 <= step {
+            self.sent_at.resize(step as usize + 1, Instant::now());
+        }
+        self.sent_at[step as usize] = Instant::now();
+    }
+
+    /// Record tick `step` (state at t_k against g*(t_k)) and maybe publish FormationState.
+    fn record(&mut self, io: &Io, step: u64, publish_state: bool) {
+        let t = self.world.t;
+        let (s, tau) = match self.maneuver {
+            Some(m) => m.at(t),
+            None => {
+                self.record.maneuver_missing += 1;
+                return;
+            }
+        };
+        let rows = self.world.rows(&s, &tau);
+        let targets: Vec<Vector3<f64>> = rows.iter().map(|r| r.target).collect();
+        let max_err = rows.iter().map(|r| r.error).fold(0.0, f64::max);
+        self.record.t.push(t);
+        self.record.g.push(self.world.recorded_states(&targets));
+        self.record.g_star.push(targets);
+        self.record.max_err.push(max_err);
+        if publish_state {
+            let agents = rows
+                .iter()
+                .map(|r| AgentState {
+                    id: r.id,
+                    is_leader: r.is_leader,
+                    pose: pose(&r.pose),
+                    target: pose(&r.target),
+                    command: [r.command[0], r.command[1], r.command[2]],
+                    error: r.error,
+                })
+                .collect();
+            let _ = io.state.publish(FormationState {
+                header: header(t),
+                step,
+                s: [s[0], s[1], s[2]],
+                tau: [tau[0], tau[1], tau[2]],
+                agents,
+                max_error: max_err,
+                missed_commands: self.record.missed,
+            });
+        }
+    }
+
+    fn all_answered(&self, t: f64) -> bool {
+        self.world.ids().iter().all(|&id| self.world.command_stamp(id).is_some_and(|s| (s - t).abs() < 1e-6 || s > t))
+    }
+
+    fn maneuver_ready(&self, t: f64) -> bool {
+        self.maneuver.is_some_and(|m| m.stamp + 1e-6 >= t)
+    }
+}
+
+async fn wait_matched(shell: &NodeShell, io: &Io, cmd_subs: &[(AgentId, usize)], deadline: Instant) -> Result<()> {
+    let _ = cmd_subs;
+    loop {
+        let node = shell.node();
+        let mut missing = Vec::new();
+        for (&id, p) in &io.gps {
+            if p.get_subscription_count(node) == 0 {
+                missing.push(format!("leader {id} (gps)"));
+            }
+        }
+        for ((k, i), p) in &io.relative {
+            if p.get_subscription_count(node) == 0 {
+                missing.push(format!("follower {k} (relative/agent_{i})"));
+            }
+        }
+        if missing.is_empty() {
+            return Ok(());
+        }
+        if Instant::now() > deadline {
+            bail!("startup timeout: no subscriber yet for {}", missing.join(", "));
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+}
+
+async fn run(mut shell: NodeShell) -> Result<()> {
+    let st = settings(&shell)?;
+    let design = Design::new(&st.file)?;
+    let scenario = st.file.scenario.clone().context("the formation file has no scenario (needed for the initial states)")?;
+    let maneuver = ManeuverTrajectory::from_scenario(&scenario)?;
+    let initial = initial_states(&design, &scenario, &maneuver);
+    let sensing: BTreeMap<AgentId, [AgentId; 2]> =
+        st.file.formation.sensing.iter().map(|(&k, v)| (k, [v[0], v[1]])).collect();
+    let world = World::new(&design, sensing.clone(), initial);
+    let h = 1.0 / st.rate;
+    let steps = (st.duration * st.rate).round() as u64;
+
+    let io = Io {
+        clock: shell.publisher::<Clock>("/clock", qos::clock())?,
+        state: shell.publisher::<FormationState>("/formation/state", qos::commands())?,
+        gps: design
+            .leaders
+            .iter()
+            .map(|&l| Ok((l, shell.publisher::<AgentPose>(&format!("/agent_{l}/gps"), qos::control())?)))
+            .collect::<Result<_>>()?,
+        relative: sensing
+            .iter()
+            .flat_map(|(&k, s)| s.iter().map(move |&i| (k, i)))
+            .map(|(k, i)| Ok(((k, i), shell.publisher::<RelativeState>(&format!("/agent_{k}/relative/agent_{i}"), qos::control())?)))
+            .collect::<Result<_>>()?,
+    };
+    let (tx, mut rx) = mpsc::unbounded_channel();
+    for &id in &design.ids {
+        let sub = shell.subscription::<TwistStamped>(&format!("/agent_{id}/cmd_vel_stamped"), qos::control())?;
+        forward_commands(id, sub, tx.clone());
+    }
+    forward_maneuver(shell.subscription::<ManeuverState>("/formation/maneuver", qos::latched())?, tx.clone());
+    drop(tx);
+    let token = shell.shutdown_token();
+
+    log::info!(
+        "world: {} agents, {:?} mode at {} Hz for {} s ({} steps), law {}, seed {:?}",
+        design.ids.len(),
+        st.mode,
+        st.rate,
+        st.duration,
+        steps,
+        design.law,
+        st.seed
+    );
+    let started = Instant::now();
+    let mut sim = Sim { world, maneuver: None, h, record: Record::default(), sent_at: Vec::new() };
+
+    // Startup: every sensor topic has its subscriber, and the planner's latched maneuver is in.
+    let startup_deadline = Instant::now() + st.startup_timeout;
+    tokio::select! {
+        r = wait_matched(&shell, &io, &[], startup_deadline) => r?,
+        _ = token.wait() => { log::info!("interrupted during startup"); return finish(shell, io, sim, &st, &design, started, true).await; }
+    }
+    while sim.maneuver.is_none() {
+        let left = startup_deadline.saturating_duration_since(Instant::now());
+        tokio::select! {
+            ev = rx.recv() => match ev { Some(ev) => sim.apply(ev), None => bail!("all subscriptions closed") },
+            _ = tokio::time::sleep(left) => bail!("startup timeout: no /formation/maneuver from the planner"),
+            _ = token.wait() => return finish(shell, io, sim, &st, &design, started, true).await,
+        }
+    }
+    log::info!("world: all sensors matched after {:.2} s; starting", started.elapsed().as_secs_f64());
+
+    let mut interrupted = false;
+    match st.mode {
+        Mode::Lockstep => {
+            'steps: for k in 0..=steps {
+                sim.world.t = k as f64 * h;
+                let t = sim.world.t;
+                sim.publish_sensors(&io, k);
+                let timeout = if k == 0 { st.startup_timeout } else { st.step_timeout };
+                let deadline = tokio::time::Instant::now() + timeout;
+                while !(sim.all_answered(t) && sim.maneuver_ready(t)) {
+                    tokio::select! {
+                        ev = rx.recv() => match ev { Some(ev) => sim.apply(ev), None => break 'steps },
+                        _ = tokio::time::sleep_until(deadline) => {
+                            sim.record.step_timeouts += 1;
+                            let missing: Vec<AgentId> = sim.world.ids().iter().copied()
+                                .filter(|&id| !sim.world.command_stamp(id).is_some_and(|s| s + 1e-6 >= t)).collect();
+                            for &id in &missing { *sim.record.missed_by_agent.entry(id).or_default() += 1; }
+                            sim.record.missed += missing.len() as u64;
+                            log::warn!("step {k} (t = {t:.3} s): timeout after {:.1} s waiting for agents {missing:?}{}",
+                                timeout.as_secs_f64(), if sim.maneuver_ready(t) { "" } else { " and the planner" });
+                            break;
+                        }
+                        _ = token.wait() => { interrupted = true; break 'steps; }
+                    }
+                }
+                sim.record(&io, k, k % st.state_every == 0);
+                if k % (st.rate as u64 * 5).max(1) == 0 {
+                    log::info!("t = {t:5.1} s  max error {:.3e}", sim.record.max_err.last().copied().unwrap_or(f64::NAN));
+                }
+                if k < steps {
+                    sim.world.integrate(h);
+                }
+            }
+        }
+        Mode::Realtime => {
+            let dt = h / st.substeps as f64;
+            let period = Duration::from_secs_f64(dt / st.rtf);
+            let mut interval = tokio::time::interval(period);
+            interval.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Burst);
+            let total = steps * st.substeps as u64;
+            let mut j: u64 = 0;
+            sim.world.t = 0.0;
+            'rt: loop {
+                tokio::select! {
+                    _ = interval.tick() => {
+                        if j % st.substeps as u64 == 0 {
+                            let k = j / st.substeps as u64;
+                            let t = k as f64 * h;
+                            sim.world.t = t;
+                            // deadline: each agent's command for the previous tick must be in by now
+                            if k > 0 {
+                                let prev = t - h;
+                                for &id in sim.world.ids().to_vec().iter() {
+                                    if !sim.world.command_stamp(id).is_some_and(|s| s + 1e-6 >= prev) {
+                                        sim.record.missed += 1;
+                                        *sim.record.missed_by_agent.entry(id).or_default() += 1;
+                                    }
+                                }
+                            }
+                            sim.record(&io, k, k % st.state_every == 0);
+                            if k % (st.rate as u64 * 5).max(1) == 0 {
+                                log::info!("t = {t:5.1} s  max error {:.3e}  missed {}", sim.record.max_err.last().copied().unwrap_or(f64::NAN), sim.record.missed);
+                            }
+                            if j >= total { break 'rt; }
+                            sim.publish_sensors(&io, k);
+                        } else {
+                            let _ = io.clock.publish(Clock { clock: Time::from_secs_f64(sim.world.t) });
+                        }
+                        sim.world.integrate(dt);
+                        j += 1;
+                    }
+                    ev = rx.recv() => match ev { Some(ev) => sim.apply(ev), None => break 'rt },
+                    _ = token.wait() => { interrupted = true; break 'rt; }
+                }
+            }
+        }
+    }
+    finish(shell, io, sim, &st, &design, started, interrupted).await
+}
+
+async fn finish(shell: NodeShell, io: Io, sim: Sim, st: &Settings, design: &Design, started: Instant, interrupted: bool) -> Result<()> {
+    let wall = started.elapsed().as_secs_f64();
+    let rec = &sim.record;
+    if let Some(dir) = &st.out_dir {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        if !rec.t.is_empty() {
+            summary::write_trajectory_csv(&dir.join("trajectory.csv"), &design.ids, &rec.t, &rec.g, &rec.g_star)?;
+            let mut s = summary::summarize(&rec.t, &rec.max_err, st.window);
+            let lat = rec.latency.percentiles();
+            let extra = serde_json::json!({
+                "source": "distributed",
+                "mode": match st.mode { Mode::Lockstep => "lockstep", Mode::Realtime => "realtime" },
+                "rate": st.rate,
+                "law": design.law.to_string(),
+                "seed": st.seed,
+                "duration": st.duration,
+                "real_time_factor": st.rtf,
+                "steps_recorded": rec.t.len(),
+                "interrupted": interrupted,
+                "wall_time_s": wall,
+                "missed_deadlines": rec.missed,
+                "missed_by_agent": rec.missed_by_agent,
+                "late_commands": rec.late,
+                "step_timeouts": rec.step_timeouts,
+                "rejected_messages": rec.rejected,
+                "latency_ms": lat.map(|(p50, p99, max)| serde_json::json!({"p50": p50, "p99": p99, "max": max, "samples": rec.latency.len()})),
+            });
+            if let serde_json::Value::Object(map) = extra {
+                s.extra.extend(map);
+            }
+            std::fs::write(dir.join("summary.json"), serde_json::to_string_pretty(&s)?)?;
+            log::info!("wrote {}/summary.json: max_error_window {:.3e}", dir.display(), s.max_error_window);
+        }
+    }
+    log::info!(
+        "world done in {wall:.1} s wall: {} steps, missed {}, timeouts {}, latency {:?}",
+        rec.t.len(),
+        rec.missed,
+        rec.step_timeouts,
+        rec.latency.percentiles()
+    );
+    drop(io);
+    drop(sim);
+    shell.shutdown().await?;
+    Ok(())
+}
+
+fn main() -> Result<()> {
+    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
+    rt.block_on(async {
+        let shell = NodeShell::start("world_node", "/", std::env::args())?;
+        run(shell).await
+    })
+}

@@ -1,0 +1,215 @@
+//! The follower's event-driven control step, without DDS.
+//!
+//! A follower k senses exactly two agents. For each sensor tick (`step`) it receives two
+//! relative measurements from the world and, with the tracking law, the sweep messages of its
+//! two neighbours for the same step (NOTES.md, "Exact resolution"):
+//!
+//! 1. when both relative measurements and the left input x_L (β of the previous inner agent, or
+//!    the velocity of the entry agent) are known: β_r = sweep_forward(..) — sent as `BETA`;
+//! 2. when β_r and the right neighbour's velocity are known: v_r = sweep_backward(..) — sent as
+//!    `VELOCITY` and applied as the command.
+//!
+//! With the gain law (uk) only the two relative measurements are needed.
+//! [`FollowerStep::handle`] is a pure state machine: inputs in, outputs out. The ROS shell in
+//! `main.rs` only moves messages.
+
+use std::collections::BTreeMap;
+
+use formation_core::config::{AgentId, LawKind};
+use formation_core::laws;
+use formation_core::params::FollowerParams;
+use nalgebra::Vector3;
+
+/// What the shell feeds in.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Input {
+    /// `g_target − g_self` measured at tick `step` (world-aligned frame, yaw wrapped).
+    Relative { step: u64, stamp: f64, target: AgentId, g_rel: Vector3<f64> },
+    /// A neighbour's sweep message.
+    Sweep { step: u64, stamp: f64, sender: AgentId, kind: SweepKind, value: Vector3<f64> },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SweepKind {
+    Beta,
+    Velocity,
+}
+
+/// What the shell must publish.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Output {
+    /// Publish on this agent's sweep topic.
+    Sweep { step: u64, stamp: f64, kind: SweepKind, value: Vector3<f64> },
+    /// Publish as `cmd_vel` / `cmd_vel_stamped` (stamp = the sensor stamp it answers).
+    Command { step: u64, stamp: f64, velocity: Vector3<f64> },
+}
+
+/// Why an input was ignored (counted, never fatal).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Rejected {
+    NotANeighbour { sender: AgentId },
+    NotFinite { sender: AgentId },
+    Stale { step: u64, newest: u64 },
+}
+
+impl std::fmt::Display for Rejected {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Rejected::NotANeighbour { sender } => write!(f, "message about agent {sender}, which this agent does not sense"),
+            Rejected::NotFinite { sender } => write!(f, "non-finite value in a message about agent {sender}"),
+            Rejected::Stale { step, newest } => write!(f, "message for step {step}, older than the window ending at step {newest}"),
+        }
+    }
+}
+
+#[derive(Debug, Default, Clone)]
+struct StepState {
+    stamp: f64,
+    /// Relative measurements of neighbors[0], neighbors[1].
+    rel: [Option<Vector3<f64>>; 2],
+    /// Left input x_L (β of the previous inner agent, or the entry's velocity).
+    left: Option<Vector3<f64>>,
+    /// Right neighbour's velocity.
+    right: Option<Vector3<f64>>,
+    beta: Option<Vector3<f64>>,
+    done: bool,
+}
+
+/// Steps older than the newest one by more than this are dropped.
+pub const STEP_WINDOW: u64 = 64;
+
+/// Counters a node reports.
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
+pub struct Counters {
+    pub commands: u64,
+    pub rejected: u64,
+    /// Steps that completed after a newer step had already completed (their command is dropped).
+    pub superseded: u64,
+}
+
+/// The follower's per-step state machine.
+pub struct FollowerStep {
+    p: FollowerParams,
+    steps: BTreeMap<u64, StepState>,
+    last_command_step: Option<u64>,
+    pub counters: Counters,
+}
+
+impl FollowerStep {
+    pub fn new(p: FollowerParams) -> Self {
+        FollowerStep { p, steps: BTreeMap::new(), last_command_step: None, counters: Counters::default() }
+    }
+
+    pub fn params(&self) -> &FollowerParams {
+        &self.p
+    }
+
+    /// The two agents whose topics this follower subscribes to.
+    pub fn neighbours(&self) -> [AgentId; 2] {
+        self.p.neighbors
+    }
+
+    fn slot(&self, id: AgentId) -> Option<usize> {
+        self.p.neighbors.iter().position(|&n| n == id)
+    }
+
+    /// Feed one input; returns what to publish, or why the input was ignored.
+    pub fn handle(&mut self, input: Input) -> Result<Vec<Output>, Rejected> {
+        let (step, stamp) = match &input {
+            Input::Relative { step, stamp, .. } | Input::Sweep { step, stamp, .. } => (*step, *stamp),
+        };
+        let newest = self.steps.keys().next_back().copied().unwrap_or(step);
+        if step + STEP_WINDOW < newest {
+            self.counters.rejected += 1;
+            return Err(Rejected::Stale { step, newest });
+        }
+        let res = self.apply(input, step, stamp);
+        if res.is_err() {
+            self.counters.rejected += 1;
+        }
+        let out = res?;
+        // drop old steps
+        let newest = self.steps.keys().next_back().copied().unwrap_or(step);
+        while let Some((&first, _)) = self.steps.iter().next() {
+            if first + STEP_WINDOW < newest {
+                self.steps.remove(&first);
+            } else {
+                break;
+            }
+        }
+        Ok(out)
+    }
+
+    fn apply(&mut self, input: Input, step: u64, stamp: f64) -> Result<Vec<Output>, Rejected> {
+        match input {
+            Input::Relative { target, g_rel, .. } => {
+                let slot = self.slot(target).ok_or(Rejected::NotANeighbour { sender: target })?;
+                if !g_rel.iter().all(|v| v.is_finite()) {
+                    return Err(Rejected::NotFinite { sender: target });
+                }
+                let st = self.steps.entry(step).or_default();
+                st.stamp = stamp;
+                st.rel[slot] = Some(g_rel);
+            }
+            Input::Sweep { sender, kind, value, .. } => {
+                if self.slot(sender).is_none() {
+                    return Err(Rejected::NotANeighbour { sender });
+                }
+                if !value.iter().all(|v| v.is_finite()) {
+                    return Err(Rejected::NotFinite { sender });
+                }
+                if self.p.law == LawKind::Gain {
+                    return Ok(vec![]);
+                }
+                let st = self.steps.entry(step).or_default();
+                st.stamp = stamp;
+                if sender == self.p.sweep_left {
+                    let wanted = if self.p.sweep_left_is_inner { SweepKind::Beta } else { SweepKind::Velocity };
+                    if kind == wanted {
+                        st.left = Some(value);
+                    }
+                }
+                if sender == self.p.sweep_right && kind == SweepKind::Velocity {
+                    st.right = Some(value);
+                }
+            }
+        }
+        Ok(self.progress(step))
+    }
+
+    /// Advance step `step` as far as its inputs allow.
+    fn progress(&mut self, step: u64) -> Vec<Output> {
+        let p = &self.p;
+        let Some(st) = self.steps.get_mut(&step) else { return vec![] };
+        if st.done {
+            return vec![];
+        }
+        let (Some(r0), Some(r1)) = (st.rel[0], st.rel[1]) else { return vec![] };
+        let mut out = Vec::new();
+        let velocity = match p.law {
+            LawKind::Gain => laws::gain_law(p, &r0, &r1),
+            LawKind::Tracking => {
+                let rel_of = |id: AgentId| if id == p.neighbors[0] { r0 } else { r1 };
+                if st.beta.is_none() {
+                    let Some(x_left) = st.left else { return out };
+                    let beta = laws::sweep_forward(p, &rel_of(p.sweep_left), &rel_of(p.sweep_right), &x_left);
+                    st.beta = Some(beta);
+                    out.push(Output::Sweep { step, stamp: st.stamp, kind: SweepKind::Beta, value: beta });
+                }
+                let Some(v_right) = st.right else { return out };
+                laws::sweep_backward(p, &st.beta.expect("set above"), &v_right)
+            }
+        };
+        st.done = true;
+        let stamp = st.stamp;
+        out.push(Output::Sweep { step, stamp, kind: SweepKind::Velocity, value: velocity });
+        if self.last_command_step.is_some_and(|last| last > step) {
+            self.counters.superseded += 1;
+        } else {
+            self.last_command_step = Some(step);
+            self.counters.commands += 1;
+            out.push(Output::Command { step, stamp, velocity });
+        }
+        out
+    }
+}

@@ -1,0 +1,176 @@
+#!/usr/bin/env bash
+# run_example.sh — the paper's example as separate ROS 2 processes:
+#   world_node, planner_node, one leader_node per leader, one agent_node per follower.
+#
+# By default everything runs in a private network namespace (launch_scripts/netns.sh), so DDS
+# discovery never leaves this machine; --host-network joins the host network instead, to meet a
+# real ROS 2 graph (set ROS_DOMAIN_ID as usual).
+#
+# usage: launch_scripts/run_example.sh [--mode lockstep|realtime] [--rate HZ] [--law tracking|gain]
+#          [--out DIR] [--scenario FILE] [--formation FILE] [--duration S] [--real-time-factor X]
+#          [--seed N] [--host-network] [--release] [--no-build] [--reverse-order] [--late ID:SECONDS]
+#          [--quiet]
+# Leaves in the output folder: logs/*.log, params/*.yaml, trajectory.csv, summary.json, *.png.
+set -euo pipefail
+
+HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+ROOT=$(dirname "$HERE")
+
+MODE=lockstep RATE=100 LAW="" OUT="$ROOT/out/example" SCENARIO="" FORMATION="$ROOT/config/paper_example.yaml"
+DURATION="" RTF=1 SEED="" HOSTNET=0 PROFILE=debug BUILD=1 REVERSE=0 LATE="" QUIET=0
+STEP_TIMEOUT=5 STARTUP_TIMEOUT=90
+
+die() { echo "run_example: $*" >&2; exit 2; }
+need() { [ $# -ge 2 ] || die "$1 needs a value"; }
+ORIG_ARGS=("$@")
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --mode) need "$@"; MODE=$2; shift 2 ;;
+    --rate) need "$@"; RATE=$2; shift 2 ;;
+    --law) need "$@"; LAW=$2; shift 2 ;;
+    --out) need "$@"; OUT=$2; shift 2 ;;
+    --scenario) need "$@"; SCENARIO=$2; shift 2 ;;
+    --formation) need "$@"; FORMATION=$2; shift 2 ;;
+    --duration) need "$@"; DURATION=$2; shift 2 ;;
+    --real-time-factor) need "$@"; RTF=$2; shift 2 ;;
+    --seed) need "$@"; SEED=$2; shift 2 ;;
+    --late) need "$@"; LATE=$2; shift 2 ;;
+    --step-timeout) need "$@"; STEP_TIMEOUT=$2; shift 2 ;;
+    --host-network) HOSTNET=1; shift ;;
+    --release) PROFILE=release; shift ;;
+    --no-build) BUILD=0; shift ;;
+    --reverse-order) REVERSE=1; shift ;;
+    --quiet) QUIET=1; shift ;;
+    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
+    *) die "unknown option '$1' (see --help)" ;;
+  esac
+done
+case "$MODE" in lockstep|realtime) ;; *) die "--mode must be lockstep or realtime, not '$MODE'" ;; esac
+case "$LAW" in ""|tracking|gain) ;; *) die "--law must be tracking or gain, not '$LAW'" ;; esac
+[ -f "$FORMATION" ] || die "formation file '$FORMATION' not found"
+[ -z "$SCENARIO" ] || [ -f "$SCENARIO" ] || die "scenario file '$SCENARIO' not found"
+FORMATION=$(cd "$(dirname "$FORMATION")" && pwd)/$(basename "$FORMATION")
+[ -z "$SCENARIO" ] || SCENARIO=$(cd "$(dirname "$SCENARIO")" && pwd)/$(basename "$SCENARIO")
+
+# Into the private network namespace (unless asked for the host network).
+if [ "$HOSTNET" = 0 ] && [ "${FORMATION_NETNS:-}" != 1 ]; then
+  exec "$HERE/netns.sh" "$0" "${ORIG_ARGS[@]}"
+fi
+
+say() { [ "$QUIET" = 1 ] || echo "$*"; }
+
+if [ "$BUILD" = 1 ]; then
+  say "building (cargo, $PROFILE) ..."
+  flags=(); [ "$PROFILE" = release ] && flags=(--release)
+  (cd "$ROOT" && cargo build -q "${flags[@]}" -p world_node -p planner_node -p leader_node -p agent_node -p formation_cli)
+fi
+BIN="${CARGO_TARGET_DIR:-$ROOT/target}/$PROFILE"
+for b in world_node planner_node leader_node agent_node formation; do
+  [ -x "$BIN/$b" ] || die "missing binary $BIN/$b (run without --no-build)"
+done
+
+mkdir -p "$OUT/logs" "$OUT/params"
+OUT=$(cd "$OUT" && pwd)
+rm -f "$OUT"/logs/*.log "$OUT"/params/*.yaml "$OUT/summary.json" "$OUT/trajectory.csv"
+
+"$BIN/formation" check "$FORMATION" > "$OUT/check.txt" || { cat "$OUT/check.txt"; die "the formation is not admissible"; }
+"$BIN/formation" params "$FORMATION" --all --out-dir "$OUT/params" > /dev/null
+
+LEADERS=() FOLLOWERS=()
+for f in "$OUT"/params/agent_*.yaml; do
+  id=$(basename "$f" .yaml); id=${id#agent_}
+  if grep -q 'role: *leader' "$f"; then LEADERS+=("$id"); else FOLLOWERS+=("$id"); fi
+done
+IFS=$'\n' LEADERS=($(sort -n <<<"${LEADERS[*]}")) FOLLOWERS=($(sort -n <<<"${FOLLOWERS[*]}")); unset IFS
+
+PIDS=() NAMES=()
+cleanup() {
+  local rc=$?
+  trap - EXIT INT TERM
+  for pid in "${PIDS[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
+  for _ in $(seq 50); do
+    local alive=0
+    for pid in "${PIDS[@]}"; do kill -0 "$pid" 2>/dev/null && alive=1; done
+    [ "$alive" = 0 ] && break
+    sleep 0.1
+  done
+  for pid in "${PIDS[@]}"; do kill -KILL "$pid" 2>/dev/null || true; done
+  wait 2>/dev/null || true
+  exit "$rc"
+}
+trap cleanup EXIT
+trap 'echo "run_example: interrupted, stopping all processes" >&2; exit 130' INT TERM
+
+start() { # name cmd...
+  local name=$1; shift
+  "$@" > "$OUT/logs/$name.log" 2>&1 &
+  PIDS+=($!) NAMES+=("$name")
+  say "  started $name (pid $!)"
+}
+
+SIM=(-p use_sim_time:=true)
+SCEN=(); [ -n "$SCENARIO" ] && SCEN=(-p "scenario_file:=$SCENARIO")
+LAWP=(); [ -n "$LAW" ] && LAWP=(-p "law:=$LAW")
+WORLD=(-p "formation_file:=$FORMATION" "${SCEN[@]}" -p "mode:=$MODE" -p "rate:=$RATE" -p "out_dir:=$OUT"
+       -p "real_time_factor:=$RTF" -p "step_timeout:=$STEP_TIMEOUT" -p "startup_timeout:=$STARTUP_TIMEOUT")
+[ -n "$DURATION" ] && WORLD+=(-p "duration:=$DURATION")
+[ -n "$SEED" ] && WORLD+=(-p "seed:=$SEED")
+[ -n "$LAW" ] && WORLD+=(-p "law:=$LAW")
+SYNC=false; [ "$MODE" = lockstep ] && SYNC=true
+
+start_agent() { # id
+  local id=$1
+  if [[ " ${LEADERS[*]} " == *" $id "* ]]; then
+    start "leader_$id" "$BIN/leader_node" --ros-args -r __node:=leader_node -r "__ns:=/agent_$id" \
+      --params-file "$OUT/params/agent_$id.yaml" "${SIM[@]}" -p "sync_maneuver:=$SYNC"
+  else
+    start "agent_$id" "$BIN/agent_node" --ros-args -r __node:=agent_node -r "__ns:=/agent_$id" \
+      --params-file "$OUT/params/agent_$id.yaml" "${SIM[@]}" "${LAWP[@]}"
+  fi
+}
+
+LATE_ID=${LATE%%:*} LATE_S=${LATE#*:}
+ORDER=("${LEADERS[@]}" "${FOLLOWERS[@]}")
+[ "$REVERSE" = 1 ] && ORDER=($(printf '%s\n' "${ORDER[@]}" | tac))
+
+say "formation: $FORMATION (${#LEADERS[@]} leaders, ${#FOLLOWERS[@]} followers); mode $MODE at $RATE Hz; output $OUT"
+[ "$REVERSE" = 1 ] || start world "$BIN/world_node" --ros-args -r __node:=world_node "${WORLD[@]}"
+[ "$REVERSE" = 1 ] || start planner "$BIN/planner_node" --ros-args -r __node:=planner_node -p "formation_file:=$FORMATION" "${SCEN[@]}" "${SIM[@]}" -p "publish_rate:=$RATE"
+for id in "${ORDER[@]}"; do
+  [ -n "$LATE" ] && [ "$id" = "$LATE_ID" ] && continue
+  start_agent "$id"
+done
+if [ "$REVERSE" = 1 ]; then
+  start planner "$BIN/planner_node" --ros-args -r __node:=planner_node -p "formation_file:=$FORMATION" "${SCEN[@]}" "${SIM[@]}" -p "publish_rate:=$RATE"
+  start world "$BIN/world_node" --ros-args -r __node:=world_node "${WORLD[@]}"
+fi
+if [ -n "$LATE" ]; then
+  say "  agent $LATE_ID starts ${LATE_S} s late"
+  sleep "$LATE_S"
+  start_agent "$LATE_ID"
+fi
+WORLD_PID=""
+for i in "${!NAMES[@]}"; do [ "${NAMES[$i]}" = world ] && WORLD_PID=${PIDS[$i]}; done
+say "running ${#PIDS[@]} processes; progress (world log):"
+
+# Progress: the world's periodic lines, until it exits.
+if [ "$QUIET" = 0 ]; then
+  tail -n +1 -F --pid="$WORLD_PID" "$OUT/logs/world.log" 2>/dev/null | grep --line-buffered -E "t = |timeout|done|wrote|ERROR|error" &
+fi
+set +e
+wait "$WORLD_PID"; WORLD_RC=$?
+set -e
+sleep 0.2
+# a node that died early is an error worth seeing
+for i in "${!NAMES[@]}"; do
+  if ! kill -0 "${PIDS[$i]}" 2>/dev/null && [ "${NAMES[$i]}" != world ]; then
+    echo "run_example: ${NAMES[$i]} exited early; its log:" >&2; tail -n 20 "$OUT/logs/${NAMES[$i]}.log" >&2
+  fi
+done
+[ "$WORLD_RC" = 0 ] || { echo "run_example: world_node failed (exit $WORLD_RC); last lines:" >&2; tail -n 30 "$OUT/logs/world.log" >&2; exit 1; }
+[ -f "$OUT/summary.json" ] || die "world_node wrote no summary.json"
+"$BIN/formation" plot "$OUT" --formation "$FORMATION" > "$OUT/logs/plot.log" 2>&1 || echo "run_example: plotting failed (see $OUT/logs/plot.log)" >&2
+say "summary ($OUT/summary.json):"
+[ "$QUIET" = 1 ] || cat "$OUT/summary.json"
+say ""
+say "plots: $(ls "$OUT"/*.png 2>/dev/null | tr '\n' ' ')"

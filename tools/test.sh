@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# tools/test.sh — the whole test suite, from a fresh clone: installs what it needs (a Python venv
+# with cyclonedds for the interop tests), builds, and runs every test inside a private network
+# namespace (launch_scripts/netns.sh), so no DDS traffic leaves this machine.
+#   usage: bash tools/test.sh [extra cargo test args]
+set -euo pipefail
+ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$ROOT"
+bash tools/setup_python.sh
+export PATH="$ROOT/.venv/bin:$PATH"
+echo "== build"
+cargo build --workspace --all-targets
+echo "== unit and component tests"
+launch_scripts/netns.sh cargo test --workspace --exclude formation_tests "$@"
+echo "== multi-process system tests (one at a time)"
+launch_scripts/netns.sh cargo test -p formation_tests "$@" -- --test-threads=1
+echo "== all tests passed"
