@@ -1,1 +1,142 @@
-//! formation_tests
+//! Helpers for the multi-process system tests: locate the built binaries, run
+//! `launch_scripts/run_example.sh` or `formation` with a deadline, read summaries.
+//!
+//! The binaries must have been built (`cargo build --workspace`, as `tools/test.sh` does); the
+//! tests fail with that instruction otherwise. DDS traffic stays in a private network namespace:
+//! `run_example.sh` enters one unless the tests already run inside `launch_scripts/netns.sh`.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context, Result};
+use serde_json::Value;
+
+/// The repository root.
+pub fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("tests/ has a parent").to_path_buf()
+}
+
+/// Directory of the built binaries (debug profile).
+pub fn bin_dir() -> PathBuf {
+    let target = std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| root().join("target"));
+    target.join("debug")
+}
+
+/// Path of a built binary, or an error saying how to build it.
+pub fn binary(name: &str) -> Result<PathBuf> {
+    let p = bin_dir().join(name);
+    if !p.exists() {
+        bail!("{} is not built: run `cargo build --workspace` first (tools/test.sh does)", p.display());
+    }
+    Ok(p)
+}
+
+/// A child killed (SIGTERM, then SIGKILL) when dropped: tests never leave processes behind.
+pub struct Guard(pub Option<Child>);
+
+impl Guard {
+    pub fn pid(&self) -> u32 {
+        self.0.as_ref().map(|c| c.id()).unwrap_or(0)
+    }
+
+    /// Wait for exit until `deadline`; on timeout, stop the child and fail.
+    pub fn wait_until(&mut self, deadline: Instant, what: &str) -> Result<ExitStatus> {
+        let child = self.0.as_mut().context("no child")?;
+        loop {
+            if let Some(st) = child.try_wait()? {
+                self.0 = None;
+                return Ok(st);
+            }
+            if Instant::now() > deadline {
+                self.stop();
+                bail!("{what}: did not finish in time; stopped it");
+            }
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+
+    /// SIGTERM, up to 10 s for a clean exit, then SIGKILL.
+    pub fn stop(&mut self) {
+        if let Some(mut child) = self.0.take() {
+            let _ = Command::new("kill").arg("-TERM").arg(child.id().to_string()).status();
+            let end = Instant::now() + Duration::from_secs(10);
+            while Instant::now() < end {
+                if let Ok(Some(_)) = child.try_wait() {
+                    return;
+                }
+                std::thread::sleep(Duration::from_millis(100));
+            }
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
+}
+
+impl Drop for Guard {
+    fn drop(&mut self) {
+        self.stop();
+    }
+}
+
+/// Start `run_example.sh` with `args` (plus `--no-build --quiet --out out`) in the background.
+pub fn spawn_example(out: &Path, domain: u16, args: &[&str]) -> Result<Guard> {
+    for b in ["world_node", "planner_node", "leader_node", "agent_node", "formation"] {
+        binary(b)?;
+    }
+    let script = root().join("launch_scripts/run_example.sh");
+    let log = std::fs::File::create(out.with_extension("console.log"))?;
+    let child = Command::new("bash")
+        .arg(script)
+        .args(["--no-build", "--quiet", "--out"])
+        .arg(out)
+        .args(args)
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .stdin(Stdio::null())
+        .stdout(log.try_clone()?)
+        .stderr(log)
+        .spawn()
+        .context("starting run_example.sh")?;
+    Ok(Guard(Some(child)))
+}
+
+/// Run `run_example.sh` to completion (deadline `limit`) and return its summary.json.
+pub fn run_example(out: &Path, domain: u16, args: &[&str], limit: Duration) -> Result<Value> {
+    let mut g = spawn_example(out, domain, args)?;
+    let st = g.wait_until(Instant::now() + limit, "run_example.sh")?;
+    if !st.success() {
+        let console = std::fs::read_to_string(out.with_extension("console.log")).unwrap_or_default();
+        let world = std::fs::read_to_string(out.join("logs/world.log")).unwrap_or_default();
+        let tail = |s: &str| s.lines().rev().take(30).collect::<Vec<_>>().into_iter().rev().collect::<Vec<_>>().join("\n");
+        bail!("run_example.sh {args:?} failed ({st}):\n{}\n--- world.log ---\n{}", tail(&console), tail(&world));
+    }
+    read_json(&out.join("summary.json"))
+}
+
+/// Run the `formation` CLI; returns stdout.
+pub fn formation(args: &[&str]) -> Result<String> {
+    let out = Command::new(binary("formation")?).args(args).output()?;
+    if !out.status.success() {
+        bail!("formation {args:?} failed: {}", String::from_utf8_lossy(&out.stderr));
+    }
+    Ok(String::from_utf8(out.stdout)?)
+}
+
+pub fn read_json(path: &Path) -> Result<Value> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
+}
+
+/// A number field of a summary, or an error naming it.
+pub fn num(v: &Value, path: &[&str]) -> Result<f64> {
+    let mut cur = v;
+    for p in path {
+        cur = cur.get(p).with_context(|| format!("summary has no field {path:?}: {v}"))?;
+    }
+    cur.as_f64().with_context(|| format!("summary field {path:?} is not a number: {cur}"))
+}
+
+/// The paper example's formation file.
+pub fn paper_example() -> PathBuf {
+    root().join("config/paper_example.yaml")
+}
