@@ -36,6 +36,12 @@ pub enum LogLevel {
     Fatal,
 }
 
+impl From<LogLevel> for log::LevelFilter {
+    fn from(l: LogLevel) -> Self {
+        l.to_filter()
+    }
+}
+
 impl LogLevel {
     pub fn parse(s: &str) -> Option<LogLevel> {
         match s.to_ascii_lowercase().as_str() {

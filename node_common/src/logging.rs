@@ -77,8 +77,12 @@ fn write_stderr(level: &str, logger: &str, msg: &std::fmt::Arguments<'_>) {
 
 impl NodeLogger {
     /// A logger without rosout (stderr only).
-    pub fn stderr_only(name: &str, level: LogLevel) -> NodeLogger {
-        NodeLogger { name: name.into(), rosout: None, level: level.to_filter() }
+    pub fn stderr_only(name: &str, level: impl Into<log::LevelFilter>) -> NodeLogger {
+        NodeLogger { name: name.into(), rosout: None, level: level.into() }
+    }
+
+    pub fn level(&self) -> log::LevelFilter {
+        self.level
     }
 
     /// A logger for a node (stderr + rosout).
@@ -174,11 +178,29 @@ struct Backend {
     default_name: Mutex<String>,
     app_level: Mutex<log::LevelFilter>,
     dds_level: log::LevelFilter,
+    dds_level_explicit: bool,
 }
 
 static BACKEND: OnceLock<Backend> = OnceLock::new();
 
 const DDS_TARGETS: &[&str] = &["rustdds", "ros2_client", "mio", "polling", "async_io", "async_channel", "tokio", "tracing", "socket2"];
+
+/// DDS-stack warnings that are routine here: RustDDS warns on every UDP datagram above the MTU.
+/// Shown only at error level unless `FORMATION_DDS_LOG` is set.
+const NOISY_TARGETS: &[&str] = &["rustdds::network::udp_sender"];
+
+fn dds_level_for(target: &str, configured: log::LevelFilter, explicit: bool) -> log::LevelFilter {
+    if !explicit {
+        let noisy = NOISY_TARGETS.iter().any(|t| target.starts_with(t))
+            // ros2-client warns "ROS_DISTRO is not set" in every process started outside a ROS
+            // environment (a mismatching ROS_DISTRO is still reported).
+            || (target.starts_with("ros2_client::distributions") && std::env::var_os("ROS_DISTRO").is_none());
+        if noisy {
+            return configured.min(log::LevelFilter::Error);
+        }
+    }
+    configured
+}
 
 fn is_dds_target(target: &str) -> bool {
     DDS_TARGETS.iter().any(|t| target == *t || target.starts_with(&format!("{t}::")))
@@ -189,7 +211,9 @@ struct Facade;
 impl log::Log for Facade {
     fn enabled(&self, m: &log::Metadata<'_>) -> bool {
         let Some(b) = BACKEND.get() else { return false };
-        let lvl = if is_dds_target(m.target()) { b.dds_level } else { *b.app_level.lock().unwrap_or_else(|e| e.into_inner()) };
+        let lvl = if is_dds_target(m.target()) {
+            dds_level_for(m.target(), b.dds_level, b.dds_level_explicit)
+        } else { *b.app_level.lock().unwrap_or_else(|e| e.into_inner()) };
         m.level() <= lvl
     }
 
@@ -221,10 +245,8 @@ impl log::Log for Facade {
 /// `name` is the logger name used before a node is attached. Returns false if another `log`
 /// backend was installed first (then only the `ros_*!` macros reach rosout).
 pub fn init(name: &str, level: LogLevel) -> bool {
-    let dds_level = std::env::var("FORMATION_DDS_LOG")
-        .ok()
-        .and_then(|v| v.parse::<log::LevelFilter>().ok())
-        .unwrap_or(log::LevelFilter::Warn);
+    let explicit = std::env::var("FORMATION_DDS_LOG").ok().and_then(|v| v.parse::<log::LevelFilter>().ok());
+    let dds_level = explicit.unwrap_or(log::LevelFilter::Warn);
     let mut fresh = false;
     let b = BACKEND.get_or_init(|| {
         fresh = true;
@@ -233,6 +255,7 @@ pub fn init(name: &str, level: LogLevel) -> bool {
             default_name: Mutex::new(name.to_string()),
             app_level: Mutex::new(level.to_filter()),
             dds_level,
+            dds_level_explicit: explicit.is_some(),
         }
     });
     if fresh {

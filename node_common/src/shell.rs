@@ -232,6 +232,8 @@ impl NodeShell {
     /// then the context. Drop publishers and subscriptions first.
     pub async fn shutdown(mut self) -> Result<()> {
         logging::detach_rosout();
+        // Our logger holds the node's rosout writer: release it before the context goes.
+        self.logger = NodeLogger::stderr_only(self.logger.name(), self.logger.level());
         if let Some(t) = self.clock_task.take() {
             t.abort();
             let _ = t.await;
@@ -261,15 +263,14 @@ impl Drop for NodeShell {
             return;
         }
         logging::detach_rosout();
+        self.logger = NodeLogger::stderr_only(self.logger.name(), self.logger.level());
         if let Some(t) = self.clock_task.take() {
-            t.abort();
+            t.abort(); // the subscription is dropped when the runtime next polls / drops the task
         }
         if let Some(t) = self.signal_task.take() {
             t.abort();
         }
-        if let Some(n) = &self.node {
-            n.stop_spinner();
-        }
+        // Node::drop signals the spinner; the spinner task and the context may outlive this.
         self.node.take();
         self.context.take();
     }

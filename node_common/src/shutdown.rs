@@ -106,15 +106,21 @@ pub fn install_signal_handlers(token: &ShutdownToken) -> Result<JoinHandle<()>> 
     }
 }
 
-/// Tear down a node: stop its spinner, wait (at most `timeout`) for the spinner task, then drop
-/// the node and finally the context. Drop every publisher and subscription of the node first.
+/// Tear down a node: drop the node (its `Drop` tells the spinner to stop), wait (at most
+/// `timeout`) for the spinner task to end, then drop the context. Drop every publisher,
+/// subscription and rosout handle ([`crate::logging::NodeLogger`]) of the node first.
+///
+/// Why this order: a DDS writer dropped after its participant logs "Cannot remove Writer", so the
+/// context goes last, after the spinner (which holds the parameter-events writer). Calling
+/// `node.stop_spinner()` first would make the node's own `Drop` log "Cannot notify spin task to
+/// stop: Closed" (the spinner is gone by then), so the node's `Drop` is the stop signal.
 pub async fn stop_node(
     node: Node,
     spinner: Option<JoinHandle<std::result::Result<(), String>>>,
     context: Context,
     timeout: Duration,
 ) -> Result<()> {
-    node.stop_spinner();
+    drop(node);
     let mut res = Ok(());
     if let Some(task) = spinner {
         match tokio::time::timeout(timeout, task).await {
@@ -124,7 +130,6 @@ pub async fn stop_node(
             Err(_) => res = Err(Error::Shutdown(format!("spinner did not stop within {timeout:?}"))),
         }
     }
-    drop(node);
     drop(context);
     res
 }
