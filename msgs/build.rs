@@ -94,7 +94,10 @@ enum Base {
     Prim(Prim),
     /// `string` or `string<=N` (same wire format).
     Str,
-    Nested { pkg: String, name: String },
+    Nested {
+        pkg: String,
+        name: String,
+    },
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -194,7 +197,9 @@ fn parse_type(ctx: &Ctx, pkg: &str, s: &str) -> (Base, Arr) {
                     .parse::<usize>()
                     .unwrap_or_else(|_| ctx.fail(format!("bad array size in `{s}`")));
                 if n == 0 || n > 32 {
-                    ctx.fail(format!("fixed array size {n} unsupported (1..=32) in `{s}`"));
+                    ctx.fail(format!(
+                        "fixed array size {n} unsupported (1..=32) in `{s}`"
+                    ));
                 }
                 Arr::Fixed(n)
             };
@@ -223,14 +228,17 @@ fn parse_type(ctx: &Ctx, pkg: &str, s: &str) -> (Base, Arr) {
         if !is_snake(p) || !is_camel(n) {
             ctx.fail(format!("unknown or malformed type `{elem}`"));
         }
-        Base::Nested { pkg: p.to_string(), name: n.to_string() }
+        Base::Nested {
+            pkg: p.to_string(),
+            name: n.to_string(),
+        }
     };
     (base, arr)
 }
 
 fn parse_msg(pkg: &str, name: &str, path: &Path) -> MsgDef {
-    let text = fs::read_to_string(path)
-        .unwrap_or_else(|e| panic!("{}: cannot read: {e}", path.display()));
+    let text =
+        fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: cannot read: {e}", path.display()));
     let mut def = MsgDef {
         pkg: pkg.to_string(),
         name: name.to_string(),
@@ -242,7 +250,10 @@ fn parse_msg(pkg: &str, name: &str, path: &Path) -> MsgDef {
     let mut seen_item = false;
     let mut names = BTreeSet::new();
     for (i, raw) in text.lines().enumerate() {
-        let ctx = Ctx { file: path, line: i + 1 };
+        let ctx = Ctx {
+            file: path,
+            line: i + 1,
+        };
         let (code, comment) = split_comment(raw);
         let code = code.trim();
         if code.is_empty() {
@@ -268,7 +279,9 @@ fn parse_msg(pkg: &str, name: &str, path: &Path) -> MsgDef {
             .split_once(char::is_whitespace)
             .unwrap_or_else(|| ctx.fail(format!("expected `TYPE NAME`, got `{code}`")));
         let rest = rest.trim();
-        let name_end = rest.find(|c: char| c.is_whitespace() || c == '=').unwrap_or(rest.len());
+        let name_end = rest
+            .find(|c: char| c.is_whitespace() || c == '=')
+            .unwrap_or(rest.len());
         let item_name = &rest[..name_end];
         let after = rest[name_end..].trim_start();
         let (base, arr) = parse_type(&ctx, pkg, ty);
@@ -288,13 +301,20 @@ fn parse_msg(pkg: &str, name: &str, path: &Path) -> MsgDef {
             }
             // Validate now, so that errors point at the .msg line.
             literal(&ctx, &base, &value, true);
-            def.consts.push(Const { base, name: item_name.to_string(), value, doc });
+            def.consts.push(Const {
+                base,
+                name: item_name.to_string(),
+                value,
+                doc,
+            });
         } else {
             if !is_snake(item_name) {
                 ctx.fail(format!("field name `{item_name}` must be lower_snake_case"));
             }
             if matches!(item_name, "self" | "super" | "crate") {
-                ctx.fail(format!("field name `{item_name}` cannot be a Rust identifier"));
+                ctx.fail(format!(
+                    "field name `{item_name}` cannot be a Rust identifier"
+                ));
             }
             let default = if after.is_empty() {
                 None
@@ -312,7 +332,13 @@ fn parse_msg(pkg: &str, name: &str, path: &Path) -> MsgDef {
                 default_expr(&ctx, &fake);
                 Some(after.to_string())
             };
-            def.fields.push(Field { base, arr, name: item_name.to_string(), default, doc });
+            def.fields.push(Field {
+                base,
+                arr,
+                name: item_name.to_string(),
+                default,
+                doc,
+            });
         }
     }
     if def.fields.is_empty() {
@@ -371,14 +397,18 @@ fn literal(ctx: &Ctx, base: &Base, v: &str, for_const: bool) -> String {
             _ => ctx.fail(format!("bad bool `{v}`")),
         },
         Base::Prim(p @ (Prim::F32 | Prim::F64)) => {
-            let x: f64 = v.parse().unwrap_or_else(|_| ctx.fail(format!("bad float `{v}`")));
+            let x: f64 = v
+                .parse()
+                .unwrap_or_else(|_| ctx.fail(format!("bad float `{v}`")));
             if !x.is_finite() {
                 ctx.fail(format!("non-finite float `{v}`"));
             }
             format!("{x:?}_{}", p.rust())
         }
         Base::Prim(p) => {
-            let x: i128 = v.parse().unwrap_or_else(|_| ctx.fail(format!("bad integer `{v}`")));
+            let x: i128 = v
+                .parse()
+                .unwrap_or_else(|_| ctx.fail(format!("bad integer `{v}`")));
             let (lo, hi) = p.int_range().unwrap();
             if x < lo || x > hi {
                 ctx.fail(format!("{v} out of range for {}", p.rust()));
@@ -411,9 +441,10 @@ fn default_expr(ctx: &Ctx, f: &Field) -> String {
                 .map(|s| literal(ctx, &f.base, s, false))
                 .collect();
             match f.arr {
-                Arr::Fixed(n) if items.len() != n => {
-                    ctx.fail(format!("default has {} elements, array has {n}", items.len()))
-                }
+                Arr::Fixed(n) if items.len() != n => ctx.fail(format!(
+                    "default has {} elements, array has {n}",
+                    items.len()
+                )),
                 Arr::Fixed(_) => format!("[{}]", items.join(", ")),
                 _ => format!("vec![{}]", items.join(", ")),
             }
@@ -534,18 +565,30 @@ fn emit(def: &MsgDef, traits: &Traits, out: &mut String) {
     if has_defaults {
         // The context only matters for errors, which parse_msg already reported.
         let dummy = PathBuf::from(format!("{}/{}.msg", def.pkg, def.name));
-        let ctx = Ctx { file: &dummy, line: 0 };
+        let ctx = Ctx {
+            file: &dummy,
+            line: 0,
+        };
         writeln!(out, "impl ::core::default::Default for {} {{", def.name).unwrap();
         writeln!(out, "    fn default() -> Self {{\n        Self {{").unwrap();
         for f in &def.fields {
-            writeln!(out, "            {}: {},", ident(&f.name), default_expr(&ctx, f)).unwrap();
+            writeln!(
+                out,
+                "            {}: {},",
+                ident(&f.name),
+                default_expr(&ctx, f)
+            )
+            .unwrap();
         }
         writeln!(out, "        }}\n    }}\n}}\n").unwrap();
     }
 
     if !def.consts.is_empty() {
         let dummy = PathBuf::from(format!("{}/{}.msg", def.pkg, def.name));
-        let ctx = Ctx { file: &dummy, line: 0 };
+        let ctx = Ctx {
+            file: &dummy,
+            line: 0,
+        };
         writeln!(out, "impl {} {{", def.name).unwrap();
         for c in &def.consts {
             write_doc(out, "    ", &c.doc);
@@ -554,8 +597,13 @@ fn emit(def: &MsgDef, traits: &Traits, out: &mut String) {
                 Base::Prim(p) => p.rust().to_string(),
                 Base::Nested { .. } => unreachable!(),
             };
-            writeln!(out, "    pub const {}: {ty} = {};", c.name, literal(&ctx, &c.base, &c.value, true))
-                .unwrap();
+            writeln!(
+                out,
+                "    pub const {}: {ty} = {};",
+                c.name,
+                literal(&ctx, &c.base, &c.value, true)
+            )
+            .unwrap();
         }
         writeln!(out, "}}\n").unwrap();
     }
@@ -567,8 +615,12 @@ fn emit(def: &MsgDef, traits: &Traits, out: &mut String) {
         p = def.pkg
     )
     .unwrap();
-    writeln!(out, "#[cfg(feature = \"ros2\")]\nimpl ::ros2_client::Message for {} {{}}\n", def.name)
-        .unwrap();
+    writeln!(
+        out,
+        "#[cfg(feature = \"ros2\")]\nimpl ::ros2_client::Message for {} {{}}\n",
+        def.name
+    )
+    .unwrap();
 }
 
 fn msg_files(dir: &Path) -> Vec<(String, PathBuf)> {
@@ -595,7 +647,10 @@ fn main() {
             if !is_camel(&name) {
                 panic!("{}: message name must be CamelCase", path.display());
             }
-            packages.entry(pkg.to_string()).or_default().push(parse_msg(pkg, &name, &path));
+            packages
+                .entry(pkg.to_string())
+                .or_default()
+                .push(parse_msg(pkg, &name, &path));
         }
     };
     add_dir(OWN_PACKAGE, &root.join("msg"));

@@ -149,7 +149,10 @@ pub mod std_msgs {
     impl Header {
         /// A header with this stamp and frame id.
         pub fn new(stamp: crate::builtin_interfaces::Time, frame_id: impl Into<String>) -> Self {
-            Header { stamp, frame_id: frame_id.into() }
+            Header {
+                stamp,
+                frame_id: frame_id.into(),
+            }
         }
     }
 
@@ -190,7 +193,12 @@ pub mod geometry_msgs {
         /// The rotation by `yaw` radians about z.
         pub fn from_yaw(yaw: f64) -> Self {
             let h = 0.5 * yaw;
-            Quaternion { x: 0.0, y: 0.0, z: h.sin(), w: h.cos() }
+            Quaternion {
+                x: 0.0,
+                y: 0.0,
+                z: h.sin(),
+                w: h.cos(),
+            }
         }
     }
 }
@@ -235,7 +243,11 @@ mod tests {
         let q = geometry_msgs::Quaternion::default();
         assert_eq!((q.x, q.y, q.z, q.w), (0.0, 0.0, 0.0, 1.0));
         assert_eq!(geometry_msgs::Pose::default().orientation.w, 1.0);
-        let g = msg::ManeuverGoal { s: [1.0, 2.0, 1.0], tau: [5.0, 0.0, 0.0], duration: 4.0 };
+        let g = msg::ManeuverGoal {
+            s: [1.0, 2.0, 1.0],
+            tau: [5.0, 0.0, 0.0],
+            duration: 4.0,
+        };
         assert_eq!(g.clone(), g);
     }
 
@@ -249,10 +261,19 @@ mod tests {
         assert_eq!(t.to_secs_f64(), -1.5);
         let t = Time::from_secs_f64(0.999_999_999_9);
         assert_eq!((t.sec, t.nanosec), (1, 0));
-        assert_eq!(Time::from_nanos(-1), Time { sec: -1, nanosec: 999_999_999 });
+        assert_eq!(
+            Time::from_nanos(-1),
+            Time {
+                sec: -1,
+                nanosec: 999_999_999
+            }
+        );
         assert_eq!(Time::from_nanos(-1).to_nanos(), -1);
         assert!(Time::from_secs_f64(-0.5) < Time::ZERO && Time::ZERO < Time::from_nanos(1));
-        assert_eq!(Duration::from(std::time::Duration::from_millis(1500)).to_secs_f64(), 1.5);
+        assert_eq!(
+            Duration::from(std::time::Duration::from_millis(1500)).to_secs_f64(),
+            1.5
+        );
         let h = std_msgs::Header::new(Time::from_secs_f64(3.0), "world");
         assert_eq!(h.frame_id, "world");
         assert_eq!(h.stamp.sec, 3);
