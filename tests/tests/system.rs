@@ -80,3 +80,71 @@ fn any_start_order_and_a_late_node() {
     let log = std::fs::read_to_string(out.join("logs/agent_5.log")).unwrap();
     assert!(log.contains("follower 5"), "agent 5 log: {log}");
 }
+
+/// Each follower process subscribes to its two neighbours' topics and to nothing else about other
+/// agents — read from outside the processes: ros_discovery_info (which reader belongs to which
+/// node) joined with the DDS built-in subscription topic (which topic each reader is on), by a
+/// Python Cyclone DDS peer.
+#[test]
+fn followers_subscribe_only_to_their_neighbours() {
+    assert_eq!(
+        std::env::var("FORMATION_NETNS").as_deref(),
+        Ok("1"),
+        "run this test inside the private network namespace: launch_scripts/netns.sh cargo test -p formation_tests"
+    );
+    let python = root().join(".venv/bin/python");
+    assert!(python.exists(), "no Python venv: run `bash tools/setup_python.sh`");
+    let dir = tmp();
+    let out = dir.path().join("graph");
+    let domain = 15u16;
+    let mut run = spawn_example(&out, domain, &["--mode", "realtime", "--duration", "60", "--seed", "7"]).unwrap();
+    let probe = std::process::Command::new(&python)
+        .arg(root().join("tests/python/graph_probe.py"))
+        .args(["--seconds", "60", "--expect-nodes", "11"])
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .output()
+        .unwrap();
+    run.stop();
+    assert!(probe.status.success(), "graph_probe failed: {}", String::from_utf8_lossy(&probe.stderr));
+    let graph: serde_json::Value = serde_json::from_slice(&probe.stdout).unwrap();
+    let nodes = graph["nodes"].as_object().unwrap();
+    let file = std::fs::read_to_string(paper_example()).unwrap();
+    // the sensing graph, from the formation file: "  k: [i, j]"
+    let mut sensing = Vec::new();
+    let mut in_sensing = false;
+    for line in file.lines() {
+        let t = line.trim();
+        if t.starts_with("sensing:") {
+            in_sensing = true;
+            continue;
+        }
+        if in_sensing {
+            if let Some((k, rest)) = t.split_once(": [") {
+                if let Ok(k) = k.parse::<u32>() {
+                    let ij: Vec<u32> = rest.trim_end_matches(']').split(',').map(|x| x.trim().parse().unwrap()).collect();
+                    sensing.push((k, ij));
+                    continue;
+                }
+            }
+            if !t.starts_with('#') && !t.is_empty() {
+                in_sensing = false;
+            }
+        }
+    }
+    assert_eq!(sensing.len(), 7, "parsed sensing graph {sensing:?}");
+    assert!(nodes.len() >= 11, "expected 11 nodes, the probe saw {:?}", nodes.keys().collect::<Vec<_>>());
+    for (k, ij) in &sensing {
+        let fqn = format!("/agent_{k}/agent_node");
+        let node = nodes.get(&fqn).unwrap_or_else(|| panic!("{fqn} not in the graph: {:?}", nodes.keys().collect::<Vec<_>>()));
+        let subs: Vec<String> = node["subscriptions"].as_array().unwrap().iter().map(|v| v.as_str().unwrap().to_string()).collect();
+        let mut expected: Vec<String> = ij.iter().flat_map(|i| [format!("/agent_{k}/relative/agent_{i}"), format!("/agent_{i}/sweep")]).collect();
+        expected.sort();
+        // what is about agents at all (its own parameter services and /clock are not)
+        let mut about_agents: Vec<String> = subs.iter().filter(|s| s.starts_with("/agent_") && !s.starts_with(&format!("{fqn}/"))).cloned().collect();
+        about_agents.sort();
+        assert_eq!(about_agents, expected, "{fqn} subscribes to {subs:?}");
+        let others: Vec<&String> = subs.iter().filter(|s| !s.starts_with("/agent_") && s.as_str() != "/clock" && s.as_str() != "/parameter_events").collect();
+        assert!(others.is_empty(), "{fqn} also subscribes to {others:?}");
+    }
+    assert!(graph["unresolved"].as_array().unwrap().is_empty(), "unresolved endpoints: {}", graph["unresolved"]);
+}
