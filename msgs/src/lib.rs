@@ -218,6 +218,13 @@ pub mod visualization_msgs {
     include!(concat!(env!("OUT_DIR"), "/visualization_msgs.rs"));
 }
 
+/// Generated from `tests/defs/parser_test/*.msg`: exercises the build.rs parser.
+#[cfg(test)]
+#[allow(dead_code)]
+mod parser_test {
+    include!(concat!(env!("OUT_DIR"), "/parser_test.rs"));
+}
+
 #[cfg(test)]
 mod tests {
     use super::builtin_interfaces::{Duration, Time};
@@ -277,6 +284,70 @@ mod tests {
         let h = std_msgs::Header::new(Time::from_secs_f64(3.0), "world");
         assert_eq!(h.frame_id, "world");
         assert_eq!(h.stamp.sec, 3);
+    }
+
+    #[test]
+    #[allow(clippy::type_complexity)]
+    fn parser_subset() {
+        use parser_test::{Empty, Everything, Inner};
+        assert_eq!(Everything::NEG, -128i8);
+        assert_eq!(Everything::BIG, u64::MAX);
+        assert_eq!(Everything::HALF, 0.5f64);
+        assert_eq!(Everything::TEN, 10.0f32);
+        const { assert!(Everything::YES) };
+        assert_eq!(Everything::GREETING, "hi # not a comment");
+        assert_eq!(Everything::BARE, "plain text");
+        let e = Everything::default();
+        assert_eq!(e.with_default, -5);
+        assert_eq!(e.vec_default, [1.0, -2.0, 3.5]);
+        assert_eq!(e.str_default, "a#b");
+        assert!(e.flag_default);
+        assert_eq!(e.inner, Inner { x: 2.5 });
+        assert_eq!(e.inner_pair, [Inner { x: 2.5 }; 2]);
+        assert_eq!(e.r#type, 0);
+        let _: (
+            u8,
+            u8,
+            i8,
+            u8,
+            [i32; 4],
+            Vec<f64>,
+            Vec<u8>,
+            [String; 2],
+            Vec<Inner>,
+        ) = (
+            e.by,
+            e.ch,
+            e.i8v,
+            e.u8v,
+            e.fixed,
+            e.unbounded,
+            e.bounded,
+            e.strings,
+            e.inners,
+        );
+        let _: (i16, u16, i32, u32, i64, u64, f32, f64, String, String, bool) = (
+            e.i16v,
+            e.u16v,
+            e.i32v,
+            e.u32v,
+            e.i64v,
+            e.u64v,
+            e.f32v,
+            e.f64v,
+            e.s,
+            e.bounded_s,
+            e.b,
+        );
+        // rosidl's placeholder member for a message without fields.
+        assert_eq!(
+            Empty::default(),
+            Empty {
+                structure_needs_at_least_one_member: 0
+            }
+        );
+        assert_eq!(<Everything as RosMessage>::PACKAGE, "parser_test");
+        assert!(!ALL_MESSAGE_TYPES.iter().any(|(p, _)| *p == "parser_test"));
     }
 
     #[cfg(feature = "ros2")]
