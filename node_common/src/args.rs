@@ -171,7 +171,6 @@ impl RosArgs {
             Some((n, p)) => (Some(n.to_string()), p),
             None => (None, lhs),
         };
-        let name = name;
         if name.is_empty() {
             return Err(Error::Args(format!("-p '{v}': empty parameter name")));
         }

@@ -49,3 +49,51 @@ pub fn check() -> Result<()> {
         )))
     }
 }
+
+/// For `#[test]`s that use DDS. Outside a private namespace: re-run test `test_name` of this test
+/// binary inside `netns.sh` (with `envs` added), wait at most `timeout` (then kill it by PID),
+/// and return `Ok(true)` if it passed — the caller then returns. Inside: return `Ok(false)` —
+/// the caller runs the test body.
+///
+/// ```no_run
+/// #[test]
+/// fn talks_dds() {
+///     if formation_node::netns::rerun_test_inside("talks_dds", &[], std::time::Duration::from_secs(120)).unwrap() {
+///         return;
+///     }
+///     // ... DDS code, now inside the namespace ...
+/// }
+/// ```
+pub fn rerun_test_inside(test_name: &str, envs: &[(&str, &str)], timeout: std::time::Duration) -> Result<bool> {
+    if inside() {
+        return Ok(false);
+    }
+    check()?;
+    let exe = std::env::current_exe().map_err(|e| Error::Netns(format!("current_exe: {e}")))?;
+    let mut cmd = command(&exe);
+    cmd.args([test_name, "--exact", "--nocapture", "--test-threads=1"]);
+    for (k, v) in envs {
+        cmd.env(k, v);
+    }
+    let mut child = cmd.spawn().map_err(|e| Error::Netns(format!("spawn {}: {e}", exe.display())))?;
+    let deadline = std::time::Instant::now() + timeout;
+    let status = loop {
+        match child.try_wait() {
+            Ok(Some(st)) => break st,
+            Ok(None) => {}
+            Err(e) => return Err(Error::Netns(format!("wait: {e}"))),
+        }
+        if std::time::Instant::now() > deadline {
+            let pid = child.id();
+            let _ = child.kill();
+            let _ = child.wait();
+            return Err(Error::Netns(format!("test '{test_name}' inside netns.sh did not finish within {timeout:?}; killed pid {pid}")));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    };
+    if status.success() {
+        Ok(true)
+    } else {
+        Err(Error::Netns(format!("test '{test_name}' failed inside netns.sh: {status}")))
+    }
+}

@@ -142,28 +142,8 @@ fn interop_with_cyclone_dds() {
         return;
     };
 
-    if !netns::inside() {
-        // Re-run exactly this test inside a private network namespace.
-        netns::check().expect("launch_scripts/netns.sh must work for the interop test");
-        let exe = std::env::current_exe().expect("current_exe");
-        let mut child = netns::command(&exe)
-            .args([TEST_NAME, "--exact", "--nocapture", "--test-threads=1"])
-            .env("ROS_DOMAIN_ID", DOMAIN)
-            .spawn()
-            .expect("spawn the test inside netns.sh");
-        let deadline = Instant::now() + Duration::from_secs(180);
-        let status = loop {
-            if let Some(st) = child.try_wait().expect("try_wait") {
-                break st;
-            }
-            if Instant::now() > deadline {
-                let _ = child.kill();
-                let _ = child.wait();
-                panic!("interop test inside netns.sh did not finish within 180 s (killed pid {})", child.id());
-            }
-            std::thread::sleep(Duration::from_millis(50));
-        };
-        assert!(status.success(), "interop test inside netns.sh failed: {status}");
+    // Re-run exactly this test inside a private network namespace, on domain 17.
+    if netns::rerun_test_inside(TEST_NAME, &[("ROS_DOMAIN_ID", DOMAIN)], Duration::from_secs(180)).unwrap() {
         return;
     }
 
