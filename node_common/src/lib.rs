@@ -27,6 +27,7 @@
 
 pub mod args;
 pub mod clock;
+pub mod core_params;
 pub mod context;
 pub mod error;
 pub mod logging;
@@ -39,6 +40,7 @@ pub mod shutdown;
 
 pub use args::{LogLevel, RemapRule, RosArgs};
 pub use clock::Clock;
+pub use core_params::core_lookup;
 pub use error::{Error, ParamSource, Result};
 pub use logging::NodeLogger;
 pub use names::NameResolver;
