@@ -14,7 +14,6 @@ import re
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
-from launch_ros.actions import Node  # noqa: F401  (ExecuteProcess is used: our binaries are not ament packages)
 from launch.actions import ExecuteProcess
 
 

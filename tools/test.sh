@@ -8,6 +8,7 @@ ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$ROOT"
 bash tools/setup_python.sh
 export PATH="$ROOT/.venv/bin:$PATH"
+export FORMATION_REQUIRE_INTEROP=1   # the Cyclone DDS interop tests must run, not skip
 echo "== build"
 cargo build --workspace --all-targets
 echo "== unit and component tests"

@@ -4,7 +4,7 @@
 //! | profile | reliability | durability | history | use |
 //! |---|---|---|---|---|
 //! | [`sensor_data`] | best-effort | volatile | keep-last 5 | high-rate data where only the newest sample matters (ROS `SensorDataQoS`) |
-//! | [`control`] | reliable | volatile | keep-last 10 | in-loop measurements, sweep messages, velocity commands (`/agent_k/gps`, `relative/*`, `sweep`, `cmd_vel*`) |
+//! | [`control`] | reliable | transient-local | keep-last 20 | in-loop measurements, sweep messages, velocity commands (`/agent_k/gps`, `relative/*`, `sweep`, `cmd_vel*`) |
 //! | [`commands`] | reliable | volatile | keep-last 10 | user commands (`/formation/maneuver_goal`, `mission`), `/formation/state`; the ROS default profile, what `ros2 topic pub` uses |
 //! | [`latched`] | reliable | transient-local | keep-last 1 | state a late joiner needs (`/formation/maneuver`, `planner_status`) |
 //! | [`clock`] | reliable | volatile | keep-last 10 | the `/clock` publisher (DESIGN.md) |
@@ -43,10 +43,16 @@ pub fn sensor_data() -> QosProfile {
     base(Reliability::BestEffort, Durability::Volatile, 5)
 }
 
-/// Reliable, volatile, keep-last 10: in-loop measurements, commands, sweep.
+/// Reliable, transient-local, keep-last [`CONTROL_DEPTH`]: in-loop measurements, commands,
+/// sweep messages. Transient-local so that a participant matched late (a node started late, or
+/// discovery finishing after the first tick) still receives the recent samples of the control
+/// loop instead of stalling it; receivers ignore steps they no longer need.
 pub fn control() -> QosProfile {
-    base(reliable(), Durability::Volatile, 10)
+    base(reliable(), Durability::TransientLocal, CONTROL_DEPTH)
 }
+
+/// History depth of [`control`].
+pub const CONTROL_DEPTH: usize = 20;
 
 /// Reliable, volatile, keep-last 10: user commands (the ROS default profile).
 pub fn commands() -> QosProfile {
