@@ -1,1 +1,419 @@
-fn main() {}
+//! `planner_node`: the maneuver planner as a ROS 2 process (node `/planner_node`).
+//!
+//! Publishes `/formation/maneuver` (ManeuverState, latched) at `publish_rate` and
+//! `/formation/planner_status` (PlannerStatus, latched); subscribes `/formation/maneuver_goal`
+//! (ManeuverGoal) and `/formation/mission` (Mission), reliable volatile keep-last 10.
+//!
+//! Timing: with `use_sim_time:=true` the node publishes on `/clock` ticks: whenever the clock
+//! reaches the next publish instant (a multiple of 1/publish_rate), one sample stamped exactly
+//! with that tick's time; one more sample, stamped 0, at start-up (the world waits for it before
+//! its first tick). Otherwise it publishes on a wall-clock timer, stamped with the wall time.
+//!
+//! Parameters (`-p name:=value` or a params file):
+//!
+//! | name | default | meaning |
+//! |---|---|---|
+//! | `formation_file` | (required) | formation YAML (nominal configuration; its `scenario:` if any) |
+//! | `scenario_file` | "" | a scenario YAML replacing the formation file's scenario |
+//! | `use_scenario` | true | false: ignore any scenario, start holding `initial_s/initial_tau` |
+//! | `start_time` | 0.0 | clock time (s) of the table's t = 0; sim time: absolute, wall time: after node start |
+//! | `initial_s`, `initial_tau` | [1,1,1], [0,0,0] | held when there is no scenario |
+//! | `publish_rate` | 100.0 | Hz |
+//! | `max_speed`, `max_accel` | 0.0 | limits of eq:vel_constraint / eq:acc_constraint (0 = none) |
+//! | `default_duration` | 5.0 | s, for goals with duration 0 when no limit is set |
+//! | `theta` | from the file | θ (rad); needed only to override, `theta: auto` is resolved by the design |
+//! | `frame_id` | "world" | header frame id |
+
+use std::panic::AssertUnwindSafe;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::{bail, Context as _, Result};
+use formation_core::config::FormationFile;
+use formation_core::maneuver::{ManeuverSample, ManeuverTrajectory};
+use formation_msgs::builtin_interfaces::Time;
+use formation_msgs::msg::{ManeuverGoal, ManeuverState, Mission, PlannerStatus};
+use formation_msgs::rosgraph_msgs::Clock as ClockMsg;
+use formation_msgs::std_msgs::Header;
+use formation_node::{qos, NodeShell, Params, Publisher};
+use futures::StreamExt;
+use planner_node::{Goal, InitialPlan, Limits, MissionRequest, Nominal, Planner, PlannerConfig, Status, Waypoint};
+use tokio::sync::mpsc;
+
+/// Everything read from the parameters.
+#[derive(Debug, Clone)]
+struct Settings {
+    formation_file: PathBuf,
+    scenario_file: Option<PathBuf>,
+    use_scenario: bool,
+    start_time: f64,
+    initial_s: [f64; 3],
+    initial_tau: [f64; 3],
+    publish_rate: f64,
+    limits: Limits,
+    default_duration: f64,
+    theta: Option<f64>,
+    frame_id: String,
+}
+
+fn array3(params: &Params, name: &str, default: [f64; 3]) -> Result<[f64; 3]> {
+    let v = params.get_f64_array_or(name, default.to_vec())?;
+    let a: [f64; 3] = v.as_slice().try_into().map_err(|_| anyhow::anyhow!("parameter {name}: expected 3 numbers, got {v:?}"))?;
+    Ok(a)
+}
+
+fn limit(params: &Params, name: &str) -> Result<Option<f64>> {
+    let v = params.get_f64_or(name, 0.0)?;
+    if v.is_nan() {
+        bail!("parameter {name} = NaN (use 0 for no limit)");
+    }
+    Ok(if v > 0.0 { Some(v) } else { None })
+}
+
+fn settings(params: &Params) -> Result<Settings> {
+    let formation_file = params.get_string_or("formation_file", String::new())?;
+    if formation_file.is_empty() {
+        bail!("parameter formation_file is required (-p formation_file:=PATH): the planner needs the nominal formation for the attitude range and the limits");
+    }
+    let scenario_file = params.get_string_or("scenario_file", String::new())?;
+    let publish_rate = params.get_f64_or("publish_rate", 100.0)?;
+    if !(publish_rate.is_finite() && publish_rate > 0.0 && publish_rate <= 1e6) {
+        bail!("parameter publish_rate = {publish_rate}: must be a positive rate in Hz (at most 1e6)");
+    }
+    let start_time = params.get_f64_or("start_time", 0.0)?;
+    if !start_time.is_finite() {
+        bail!("parameter start_time = {start_time} is not finite");
+    }
+    let theta = if params.contains("theta") { Some(params.get_f64("theta")?) } else { None };
+    Ok(Settings {
+        formation_file: PathBuf::from(formation_file),
+        scenario_file: (!scenario_file.is_empty()).then(|| PathBuf::from(scenario_file)),
+        use_scenario: params.get_bool_or("use_scenario", true)?,
+        start_time,
+        initial_s: array3(params, "initial_s", [1.0, 1.0, 1.0])?,
+        initial_tau: array3(params, "initial_tau", [0.0, 0.0, 0.0])?,
+        publish_rate,
+        limits: Limits { max_speed: limit(params, "max_speed")?, max_accel: limit(params, "max_accel")? },
+        default_duration: params.get_f64_or("default_duration", 5.0)?,
+        theta,
+        frame_id: params.get_string_or("frame_id", "world".to_string())?,
+    })
+}
+
+/// Planner time is clock time minus the origin (0 in sim time, node start in wall time), so
+/// `start_time` is absolute in sim time and relative to the node start in wall time.
+fn build_planner(st: &Settings) -> Result<Planner> {
+    let file = FormationFile::load_with_scenario(&st.formation_file, st.scenario_file.as_deref())
+        .with_context(|| format!("loading {}", st.formation_file.display()))?;
+    let theta = match (st.theta, file.formation.theta) {
+        (Some(t), _) => Some(t),
+        (None, formation_core::config::ThetaSpec::Auto) => {
+            let d = formation_core::design::Design::new(&file).context("resolving theta: auto (design)")?;
+            Some(d.theta)
+        }
+        _ => None,
+    };
+    let nominal = Nominal::from_file(&file, theta).map_err(anyhow::Error::msg)?;
+    let initial = match (&file.scenario, st.use_scenario) {
+        (Some(sc), true) => {
+            let traj = ManeuverTrajectory::from_scenario(sc)?;
+            let duration = sc.duration.unwrap_or(traj.end());
+            let origin = st.scenario_file.as_ref().unwrap_or(&st.formation_file).display().to_string();
+            InitialPlan::Table { traj, start_time: st.start_time, duration, origin }
+        }
+        _ => InitialPlan::Hold { s: st.initial_s, tau: st.initial_tau },
+    };
+    let config = PlannerConfig { limits: st.limits, default_duration: st.default_duration };
+    Planner::new(nominal, config, initial).map_err(anyhow::Error::msg)
+}
+
+enum Event {
+    Tick(Time),
+    Goal(ManeuverGoal),
+    Mission(Mission),
+}
+
+/// Forward a subscription's messages into the event channel; read errors are logged and skipped.
+/// (A macro: the subscription stream's `Send`-ness is only known for concrete message types.)
+macro_rules! forward {
+    ($sub:expr, $topic:expr, $tx:expr, $wrap:expr) => {{
+        let sub = $sub;
+        let tx: mpsc::UnboundedSender<Event> = $tx;
+        let topic: &'static str = $topic;
+        tokio::spawn(async move {
+            let mut s = std::pin::pin!(sub.async_stream());
+            while let Some(r) = s.next().await {
+                match r {
+                    Ok((m, _)) => {
+                        if tx.send($wrap(m)).is_err() {
+                            break;
+                        }
+                    }
+                    Err(e) => log::warn!("{topic}: message dropped (read/deserialization error: {e:?})"),
+                }
+            }
+        })
+    }};
+}
+
+struct Io {
+    maneuver: Publisher<ManeuverState>,
+    status: Publisher<PlannerStatus>,
+    frame_id: String,
+    errors: u64,
+}
+
+impl Io {
+    fn header(&self, stamp: Time) -> Header {
+        Header { stamp, frame_id: self.frame_id.clone() }
+    }
+
+    fn note_error(&mut self, what: &str, e: impl std::fmt::Debug) {
+        self.errors += 1;
+        if self.errors <= 10 || self.errors % 1000 == 0 {
+            log::warn!("publish {what} failed ({} so far): {e:?}", self.errors);
+        }
+    }
+
+    fn publish_sample(&mut self, stamp: Time, m: &ManeuverSample) {
+        let a = |v: &nalgebra::Vector3<f64>| [v[0], v[1], v[2]];
+        let msg = ManeuverState { header: self.header(stamp), s: a(&m.s), tau: a(&m.tau), s_dot: a(&m.s_dot), tau_dot: a(&m.tau_dot) };
+        if let Err(e) = self.maneuver.publish(msg) {
+            self.note_error("/formation/maneuver", e);
+        }
+    }
+
+    fn publish_status(&mut self, stamp: Time, st: &Status, origin: f64) {
+        let msg = PlannerStatus {
+            header: self.header(stamp),
+            status: st.status,
+            reason: st.reason.clone(),
+            s_goal: st.s_goal,
+            tau_goal: st.tau_goal,
+            t_end: st.t_end + origin,
+        };
+        if let Err(e) = self.status.publish(msg) {
+            self.note_error("/formation/planner_status", e);
+        }
+    }
+}
+
+/// The planner plus the mapping between clock time and planner time.
+struct Core {
+    planner: Planner,
+    /// Clock nanoseconds of planner t = 0.
+    origin_ns: i64,
+}
+
+impl Core {
+    fn t(&self, stamp: &Time) -> f64 {
+        (stamp.to_nanos() - self.origin_ns) as f64 * 1e-9
+    }
+    fn origin_secs(&self) -> f64 {
+        self.origin_ns as f64 * 1e-9
+    }
+
+    fn drain_status(&mut self, io: &mut Io, stamp: Time) {
+        let t = self.t(&stamp);
+        let origin = self.origin_secs();
+        while let Some(st) = self.planner.poll_status(t) {
+            log::info!("status {}: {}", status_name(st.status), st.reason);
+            io.publish_status(stamp, &st, origin);
+        }
+    }
+
+    /// Run a request on the planner; a panic (a bug) restores the previous planner and rejects.
+    fn guarded(&mut self, f: impl FnOnce(&mut Planner) -> std::result::Result<Status, Status>) -> std::result::Result<Status, Status> {
+        let backup = self.planner.clone();
+        match std::panic::catch_unwind(AssertUnwindSafe(|| f(&mut self.planner))) {
+            Ok(r) => r,
+            Err(_) => {
+                self.planner = backup;
+                let p = self.planner.plan();
+                Err(Status {
+                    status: planner_node::STATUS_REJECTED,
+                    reason: "rejected: internal error while planning (bug; see stderr); plan unchanged".into(),
+                    s_goal: p.s_goal.into(),
+                    tau_goal: p.tau_goal.into(),
+                    t_end: p.t_end,
+                })
+            }
+        }
+    }
+
+    fn answer(&mut self, io: &mut Io, stamp: Time, r: std::result::Result<Status, Status>) {
+        let origin = self.origin_secs();
+        match &r {
+            Ok(st) => log::info!("{}", st.reason),
+            Err(st) => log::warn!("{}", st.reason),
+        }
+        let st = match r {
+            Ok(s) | Err(s) => s,
+        };
+        io.publish_status(stamp, &st, origin);
+        self.drain_status(io, stamp);
+    }
+}
+
+fn status_name(code: u8) -> &'static str {
+    match code {
+        PlannerStatus::STATUS_IDLE => "IDLE",
+        PlannerStatus::STATUS_ACCEPTED => "ACCEPTED",
+        PlannerStatus::STATUS_EXECUTING => "EXECUTING",
+        PlannerStatus::STATUS_DONE => "DONE",
+        PlannerStatus::STATUS_REJECTED => "REJECTED",
+        _ => "?",
+    }
+}
+
+fn goal_of(m: &ManeuverGoal) -> Goal {
+    Goal { s: m.s, tau: m.tau, duration: m.duration }
+}
+
+fn mission_of(m: &Mission) -> MissionRequest {
+    MissionRequest {
+        interpolation: m.interpolation.clone(),
+        waypoints: m.waypoints.iter().map(|w| Waypoint { t: w.t, s: w.s, tau: w.tau }).collect(),
+    }
+}
+
+async fn run(mut shell: NodeShell) -> Result<()> {
+    let st = settings(shell.params())?;
+    let sim = shell.use_sim_time();
+    let period_ns = ((1e9 / st.publish_rate).round() as i64).max(1);
+    // Planner time origin: sim time 0, or the wall time at start.
+    let origin_ns = if sim { 0 } else { shell.now().to_nanos() };
+    let planner = build_planner(&st)?;
+    let mut core = Core { planner, origin_ns };
+
+    let mut io = Io {
+        maneuver: shell.publisher::<ManeuverState>("/formation/maneuver", qos::latched())?,
+        status: shell.publisher::<PlannerStatus>("/formation/planner_status", qos::latched())?,
+        frame_id: st.frame_id.clone(),
+        errors: 0,
+    };
+    let (tx, mut rx) = mpsc::unbounded_channel::<Event>();
+    let mut tasks = vec![
+        forward!(shell.subscription::<ManeuverGoal>("/formation/maneuver_goal", qos::commands())?, "/formation/maneuver_goal", tx.clone(), Event::Goal),
+        forward!(shell.subscription::<Mission>("/formation/mission", qos::commands())?, "/formation/mission", tx.clone(), Event::Mission),
+    ];
+    if sim {
+        // Our own reliable, queued /clock reader: every tick is seen, in order (the shell's clock
+        // keeps only the newest value).
+        let mut q = qos::clock();
+        q = q.history(ros2_client::qos::History::KeepLast { depth: 100 });
+        tasks.push(forward!(shell.subscription::<ClockMsg>("/clock", q)?, "/clock", tx.clone(), |c: ClockMsg| Event::Tick(c.clock)));
+    }
+    drop(tx);
+
+    log::info!(
+        "planner {} started: {} ({}), publish_rate {} Hz, {}, limits: max_speed {}, max_accel {}; {}",
+        shell.fully_qualified_name(),
+        st.formation_file.display(),
+        st.scenario_file.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| "no scenario file".into()),
+        st.publish_rate,
+        if sim { "sim time (publishing on /clock ticks)" } else { "wall time" },
+        st.limits.max_speed.map_or("none".into(), |v| v.to_string()),
+        st.limits.max_accel.map_or("none".into(), |v| v.to_string()),
+        core.planner.plan().description,
+    );
+
+    for w in core.planner.plan_warnings(f64::NEG_INFINITY) {
+        log::warn!("the initial scenario violates a constraint (kept; goals will be checked): {w}");
+    }
+
+    // Initial sample and status (latched): stamped with the clock now (0 before the first /clock).
+    let now = formation_node::clock::to_msg(shell.now());
+    io.publish_sample(now, &core.planner.sample(core.t(&now)));
+    core.drain_status(&mut io, now);
+
+    let token = shell.shutdown_token();
+    let mut last_tick: Option<i64> = None;
+    let mut next_ns: i64 = i64::MIN; // publish at the first tick
+    let mut timer = tokio::time::interval(Duration::from_nanos(period_ns as u64));
+    timer.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    // Clock "now" for requests: the last tick seen (sim) or the wall clock.
+    let clock_now = |last_tick: Option<i64>, shell: &NodeShell| -> Time {
+        if sim {
+            Time::from_nanos(last_tick.unwrap_or(0))
+        } else {
+            formation_node::clock::to_msg(shell.now())
+        }
+    };
+    loop {
+        tokio::select! {
+            _ = token.wait() => { log::info!("shutdown requested"); break; }
+            _ = timer.tick(), if !sim => {
+                let now = clock_now(None, &shell);
+                io.publish_sample(now, &core.planner.sample(core.t(&now)));
+                core.drain_status(&mut io, now);
+            }
+            ev = rx.recv() => {
+                let Some(ev) = ev else { log::warn!("all subscriptions closed"); break };
+                match ev {
+                    Event::Tick(stamp) => {
+                        let ns = stamp.to_nanos();
+                        if let Some(last) = last_tick {
+                            if ns < last {
+                                log::warn!("/clock went back from {:.6} s to {:.6} s; restarting the publish schedule", last as f64 * 1e-9, ns as f64 * 1e-9);
+                                next_ns = i64::MIN;
+                            }
+                        }
+                        last_tick = Some(ns);
+                        if ns >= next_ns {
+                            io.publish_sample(stamp, &core.planner.sample(core.t(&stamp)));
+                            next_ns = (ns.div_euclid(period_ns) + 1).saturating_mul(period_ns);
+                        }
+                        core.drain_status(&mut io, stamp);
+                    }
+                    Event::Goal(m) => {
+                        let now = clock_now(last_tick, &shell);
+                        let t = core.t(&now);
+                        log::info!("goal received at t = {:.3} s: s = {:?}, tau = {:?}, duration = {}", now.to_secs_f64(), m.s, m.tau, m.duration);
+                        let g = goal_of(&m);
+                        let r = core.guarded(|p| p.on_goal(&g, t));
+                        core.answer(&mut io, now, r);
+                    }
+                    Event::Mission(m) => {
+                        let now = clock_now(last_tick, &shell);
+                        let t = core.t(&now);
+                        log::info!("mission received at t = {:.3} s: {} waypoints, interpolation {:?}", now.to_secs_f64(), m.waypoints.len(), m.interpolation);
+                        let req = mission_of(&m);
+                        let r = core.guarded(|p| p.on_mission(&req, t));
+                        core.answer(&mut io, now, r);
+                    }
+                }
+            }
+        }
+    }
+    for t in &tasks {
+        t.abort();
+    }
+    for t in tasks {
+        let _ = t.await;
+    }
+    drop(io);
+    shell.shutdown().await?;
+    Ok(())
+}
+
+fn main() -> std::process::ExitCode {
+    let rt = match tokio::runtime::Builder::new_current_thread().enable_all().build() {
+        Ok(rt) => rt,
+        Err(e) => {
+            eprintln!("planner_node: cannot start the runtime: {e}");
+            return std::process::ExitCode::FAILURE;
+        }
+    };
+    let r = rt.block_on(async {
+        let shell = NodeShell::start("planner_node", "/", std::env::args())?;
+        run(shell).await
+    });
+    match r {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("planner_node: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
