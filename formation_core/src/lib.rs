@@ -19,3 +19,5 @@ pub use design::{check, CheckReport, Design};
 pub use params::{AgentParams, FollowerParams, LeaderParams, ParamValue};
 pub mod maneuver;
 pub mod summary;
+pub mod initial;
+pub mod sim;

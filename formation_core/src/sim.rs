@@ -1,0 +1,274 @@
+//! The centralized reference simulator: ground truth for the distributed system's tests.
+//!
+//! It deliberately shares nothing with the distributed implementation beyond the per-agent
+//! `laws::leader_law` and `laws::gain_law`: the moving-leader (tracking) law is resolved
+//! globally, not by the sweep. The global M is assembled from `Design::laplacian_blocks()`
+//! (dense, agents in id order), partitioned into follower/leader rows and columns, and M_ff is
+//! LU-factored once. Then (NOTES.md, "Exact resolution"; stacking equ_mluf over the followers
+//! gives M_f ġ = −k_f M_f g; the products M_ff⁻¹M_fl and M_ff⁻¹M_f are formed once from the LU
+//! factors, so each step costs two dense mat-vec products):
+//!
+//! - leaders: ġ_l = −k_l (g_l − g_l*(t)) + ġ_l*(t)  (`leader_law`);
+//! - tracking law: ġ_f = −M_ff⁻¹ (M_fl ġ_l + k_f M_f g);
+//! - gain law (uk): ġ_k = `gain_law(params_k, g_i − g_k, g_j − g_k)` per follower, leaders as above.
+//!
+//! Modes: [`SimMode::Sampled`] — zero-order hold at `rate`: u_k computed at t_k from the states at
+//! t_k, g_{k+1} = g_k + h u_k (exact for single integrators with held commands), recorded at
+//! every control step; [`SimMode::Continuous`] — classical RK4 with `step` (default 1e-3 s),
+//! recorded every ~0.01 s.
+//!
+//! Relative yaw is **not** wrapped here (φ_i − φ_k is the plain difference of unwrapped states);
+//! a real sensor wraps it to (−π, π] (NOTES.md, last item), which matters only for a formation
+//! that leaves [−π, π).
+
+use nalgebra::{DMatrix, Vector3};
+
+use crate::config::{AgentId, LawKind};
+use crate::design::Design;
+use crate::error::{FormationError, Result};
+use crate::geometry::{target, target_rate};
+use crate::laws::{gain_law, leader_law};
+use crate::maneuver::Maneuver;
+use crate::params::{AgentParams, FollowerParams};
+
+/// Default RK4 step of the continuous mode (s).
+pub const DEFAULT_STEP: f64 = 1e-3;
+/// Recording interval of the continuous mode (s).
+pub const CONTINUOUS_RECORD_INTERVAL: f64 = 0.01;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SimMode {
+    /// Zero-order hold at `rate` Hz.
+    Sampled { rate: f64 },
+    /// RK4 with `step` seconds.
+    Continuous { step: f64 },
+}
+
+impl SimMode {
+    pub fn continuous() -> Self {
+        SimMode::Continuous { step: DEFAULT_STEP }
+    }
+}
+
+/// A recorded run: `g[i][a]` is the pose of agent `ids[a]` at `t[i]`, `g_star` the target.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Trajectory {
+    pub ids: Vec<AgentId>,
+    pub t: Vec<f64>,
+    pub g: Vec<Vec<Vector3<f64>>>,
+    pub g_star: Vec<Vec<Vector3<f64>>>,
+}
+
+impl Trajectory {
+    /// max over agents of ‖g_k − g*_k‖ at each recorded time.
+    pub fn max_errors(&self) -> Vec<f64> {
+        self.g.iter().zip(&self.g_star).map(|(g, s)| crate::summary::max_error(g, s)).collect()
+    }
+
+    /// ‖g_k − g*_k‖ per agent (outer: time, inner: agent).
+    pub fn errors(&self) -> Vec<Vec<f64>> {
+        self.g.iter().zip(&self.g_star).map(|(g, s)| g.iter().zip(s).map(|(a, b)| (a - b).norm()).collect()).collect()
+    }
+}
+
+/// The assembled global system.
+pub struct Simulator<'a> {
+    design: &'a Design,
+    law: LawKind,
+    leaders_idx: [usize; 2],
+    followers_idx: Vec<usize>,
+    /// −M_ff⁻¹ M_fl (3n_f × 6) and −k_f M_ff⁻¹ M_f (3n_f × 3n), row-major, obtained once from
+    /// the LU factors of M_ff (solving for the columns), so that each evaluation is two
+    /// mat-vec products: ġ_f = A ġ_l + B g.
+    a_fl: Vec<f64>,
+    b_f: Vec<f64>,
+    /// gain law: per follower (index, index of i, index of j, params)
+    gain: Vec<(usize, usize, usize, FollowerParams)>,
+}
+
+impl<'a> Simulator<'a> {
+    /// Assemble M from the design's Laplacian blocks and factor M_ff.
+    pub fn new(design: &'a Design, law: LawKind) -> Result<Self> {
+        let n = design.ids.len();
+        let idx = |id: AgentId| -> Result<usize> {
+            design.index_of(id).ok_or_else(|| FormationError::Invalid {
+                item: format!("agent {id}"),
+                message: "appears in the Laplacian but is not an agent".into(),
+            })
+        };
+        let mut m = DMatrix::<f64>::zeros(3 * n, 3 * n);
+        for (r, c, b) in design.laplacian_blocks() {
+            let (r, c) = (idx(r)?, idx(c)?);
+            let mut view = m.fixed_view_mut::<3, 3>(3 * r, 3 * c);
+            view += b;
+        }
+        let leaders_idx = [idx(design.leaders[0])?, idx(design.leaders[1])?];
+        let followers_idx: Vec<usize> = (0..n).filter(|a| !leaders_idx.contains(a)).collect();
+        let nf = followers_idx.len();
+        let rows: Vec<usize> = followers_idx.iter().flat_map(|&a| 3 * a..3 * a + 3).collect();
+        let lcols: Vec<usize> = leaders_idx.iter().flat_map(|&a| 3 * a..3 * a + 3).collect();
+        let m_f = m.select_rows(rows.iter());
+        let m_ff = m_f.select_columns(rows.iter());
+        let m_fl = m_f.select_columns(lcols.iter());
+        let lu_ff = m_ff.lu();
+        if nf > 0 {
+            // Singular (or numerically singular) M_ff: refuse rather than integrate garbage.
+            let u = lu_ff.u();
+            let (mx, mn) = u.diagonal().iter().fold((0.0f64, f64::INFINITY), |(a, b), &d| (a.max(d.abs()), b.min(d.abs())));
+            if !(mn > 1e-12 * mx.max(1e-300)) {
+                return Err(FormationError::Numeric {
+                    item: "M_ff".into(),
+                    message: format!("singular (pivot ratio {:e}); the follower states are not determined by the leaders", mn / mx),
+                });
+            }
+        }
+        let ncols = 3 * n;
+        let (a_fl, b_f) = if nf > 0 {
+            let a = lu_ff.solve(&m_fl).expect("checked non-singular") * -1.0;
+            let b = lu_ff.solve(&m_f).expect("checked non-singular") * -design.gains.k_f;
+            let row_major = |m: &DMatrix<f64>| -> Vec<f64> {
+                (0..m.nrows()).flat_map(|r| (0..m.ncols()).map(move |c| (r, c))).map(|(r, c)| m[(r, c)]).collect()
+            };
+            (row_major(&a), row_major(&b))
+        } else {
+            (vec![], vec![])
+        };
+        debug_assert_eq!(b_f.len(), 3 * nf * ncols);
+        let mut gain = Vec::new();
+        if law == LawKind::Gain {
+            for &a in &followers_idx {
+                match design.agent_params(design.ids[a])? {
+                    AgentParams::Follower(p) => {
+                        let (i, j) = (idx(p.neighbors[0])?, idx(p.neighbors[1])?);
+                        gain.push((a, i, j, p));
+                    }
+                    AgentParams::Leader(_) => unreachable!("followers have follower params"),
+                }
+            }
+        }
+        Ok(Simulator { design, law, leaders_idx, followers_idx, a_fl, b_f, gain })
+    }
+
+    /// Targets g*(t) (by index in ids) for a maneuver sample.
+    pub fn targets(&self, maneuver: &dyn Maneuver, t: f64) -> Vec<Vector3<f64>> {
+        let m = maneuver.eval(t);
+        self.design.nominal.iter().map(|g| target(g, self.design.theta, &m.s, &m.tau)).collect()
+    }
+
+    /// ġ for all agents (by index in ids) at state `g`, time `t`.
+    pub fn velocity(&self, maneuver: &dyn Maneuver, t: f64, g: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+        let d = self.design;
+        let m = maneuver.eval(t);
+        let mut u = vec![Vector3::zeros(); g.len()];
+        for &l in &self.leaders_idx {
+            let gs = target(&d.nominal[l], d.theta, &m.s, &m.tau);
+            let gsd = target_rate(&d.nominal[l], d.theta, &m.s_dot, &m.tau_dot);
+            u[l] = leader_law(&g[l], &gs, &gsd, d.gains.k_l);
+        }
+        match self.law {
+            LawKind::Tracking => {
+                if self.followers_idx.is_empty() {
+                    return u;
+                }
+                let gl: [f64; 6] = {
+                    let (a, b) = (u[self.leaders_idx[0]], u[self.leaders_idx[1]]);
+                    [a[0], a[1], a[2], b[0], b[1], b[2]]
+                };
+                // plain slices: this is the hot loop of every test (keep it cheap in debug builds)
+                let flat: Vec<f64> = g.iter().flat_map(|v| [v.x, v.y, v.z]).collect();
+                let ncols = flat.len();
+                for (r, &a) in self.followers_idx.iter().enumerate() {
+                    let mut v = [0.0; 3];
+                    for (q, vq) in v.iter_mut().enumerate() {
+                        let row = 3 * r + q;
+                        let ar = &self.a_fl[6 * row..6 * row + 6];
+                        let br = &self.b_f[ncols * row..ncols * row + ncols];
+                        let mut acc: f64 = ar.iter().zip(&gl).map(|(x, y)| x * y).sum();
+                        acc += br.iter().zip(&flat).map(|(x, y)| x * y).sum::<f64>();
+                        *vq = acc;
+                    }
+                    u[a] = Vector3::new(v[0], v[1], v[2]);
+                }
+            }
+            LawKind::Gain => {
+                for (a, i, j, p) in &self.gain {
+                    u[*a] = gain_law(p, &(g[*i] - g[*a]), &(g[*j] - g[*a]));
+                }
+            }
+        }
+        u
+    }
+
+    /// Simulate from `g0` (by index in ids) over [0, duration].
+    pub fn run(&self, maneuver: &dyn Maneuver, g0: &[Vector3<f64>], mode: SimMode, duration: f64) -> Result<Trajectory> {
+        let bad = |message: String| Err(FormationError::Invalid { item: "simulation".into(), message });
+        if g0.len() != self.design.ids.len() {
+            return bad(format!("{} initial states for {} agents", g0.len(), self.design.ids.len()));
+        }
+        if !(duration.is_finite() && duration >= 0.0) {
+            return bad(format!("duration {duration} must be finite and >= 0"));
+        }
+        let mut traj = Trajectory { ids: self.design.ids.clone(), ..Default::default() };
+        let record = |t: f64, g: &[Vector3<f64>], traj: &mut Trajectory| {
+            traj.t.push(t);
+            traj.g.push(g.to_vec());
+            traj.g_star.push(self.targets(maneuver, t));
+        };
+        let mut g = g0.to_vec();
+        match mode {
+            SimMode::Sampled { rate } => {
+                if !(rate.is_finite() && rate > 0.0) {
+                    return bad(format!("rate {rate} must be a finite positive number of Hz"));
+                }
+                let h = 1.0 / rate;
+                let steps = (duration * rate - 1e-9).ceil().max(0.0) as usize;
+                for k in 0..steps {
+                    let t = k as f64 * h;
+                    record(t, &g, &mut traj);
+                    let u = self.velocity(maneuver, t, &g);
+                    for (x, v) in g.iter_mut().zip(&u) {
+                        *x += h * v;
+                    }
+                }
+                record(steps as f64 * h, &g, &mut traj);
+            }
+            SimMode::Continuous { step } => {
+                if !(step.is_finite() && step > 0.0) {
+                    return bad(format!("step {step} must be a finite positive number of seconds"));
+                }
+                let steps = (duration / step - 1e-9).ceil().max(0.0) as usize;
+                let every = ((CONTINUOUS_RECORD_INTERVAL / step).round() as usize).max(1);
+                let add = |a: &[Vector3<f64>], b: &[Vector3<f64>], c: f64| -> Vec<Vector3<f64>> {
+                    a.iter().zip(b).map(|(x, y)| x + c * y).collect()
+                };
+                for k in 0..steps {
+                    let t = k as f64 * step;
+                    if k % every == 0 {
+                        record(t, &g, &mut traj);
+                    }
+                    let k1 = self.velocity(maneuver, t, &g);
+                    let k2 = self.velocity(maneuver, t + step / 2.0, &add(&g, &k1, step / 2.0));
+                    let k3 = self.velocity(maneuver, t + step / 2.0, &add(&g, &k2, step / 2.0));
+                    let k4 = self.velocity(maneuver, t + step, &add(&g, &k3, step));
+                    for a in 0..g.len() {
+                        g[a] += step / 6.0 * (k1[a] + 2.0 * k2[a] + 2.0 * k3[a] + k4[a]);
+                    }
+                }
+                record(steps as f64 * step, &g, &mut traj);
+            }
+        }
+        Ok(traj)
+    }
+}
+
+/// One call: assemble, and run from `g0`.
+pub fn simulate(
+    design: &Design,
+    law: LawKind,
+    maneuver: &dyn Maneuver,
+    g0: &[Vector3<f64>],
+    mode: SimMode,
+    duration: f64,
+) -> Result<Trajectory> {
+    Simulator::new(design, law)?.run(maneuver, g0, mode, duration)
+}
