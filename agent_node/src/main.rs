@@ -40,11 +40,12 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let cmd_pub = shell.publisher::<Twist>("cmd_vel", qos::control())?;
     let cmd_stamped_pub = shell.publisher::<TwistStamped>("cmd_vel_stamped", qos::control())?;
 
+    let mut readers: Vec<tokio::task::JoinHandle<()>> = Vec::new();
     let (tx, mut rx) = mpsc::unbounded_channel::<Input>();
     for &i in &neighbours {
         let rel = shell.subscription::<RelativeState>(&format!("relative/agent_{i}"), qos::control())?;
         let tx1 = tx.clone();
-        tokio::spawn(async move {
+        readers.push(tokio::spawn(async move {
             let mut s = std::pin::pin!(rel.async_stream());
             while let Some(r) = s.next().await {
                 match r {
@@ -66,10 +67,10 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                     Err(e) => log::warn!("relative/agent_{i}: read error {e:?}"),
                 }
             }
-        });
+        }));
         let sw = shell.subscription::<SweepMessage>(&format!("/agent_{i}/sweep"), qos::control())?;
         let tx2 = tx.clone();
-        tokio::spawn(async move {
+        readers.push(tokio::spawn(async move {
             let mut s = std::pin::pin!(sw.async_stream());
             while let Some(r) = s.next().await {
                 match r {
@@ -96,7 +97,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                     Err(e) => log::warn!("/agent_{i}/sweep: read error {e:?}"),
                 }
             }
-        });
+        }));
     }
     drop(tx);
     let token = shell.shutdown_token();
@@ -138,6 +139,12 @@ async fn run(mut shell: NodeShell) -> Result<()> {
         }
     }
     log::info!("follower {id}: stopping; {:?}", step.counters);
+    for r in &readers {
+        r.abort();
+    }
+    for r in readers {
+        let _ = r.await;
+    }
     drop((sweep_pub, cmd_pub, cmd_stamped_pub));
     shell.shutdown().await?;
     Ok(())

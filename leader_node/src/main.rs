@@ -40,10 +40,11 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let cmd_pub = shell.publisher::<Twist>("cmd_vel", qos::control())?;
     let cmd_stamped_pub = shell.publisher::<TwistStamped>("cmd_vel_stamped", qos::control())?;
 
+    let mut readers: Vec<tokio::task::JoinHandle<()>> = Vec::new();
     let (tx, mut rx) = mpsc::unbounded_channel::<Event>();
     let gps = shell.subscription::<AgentPose>("gps", qos::control())?;
     let tx1 = tx.clone();
-    tokio::spawn(async move {
+    readers.push(tokio::spawn(async move {
         let mut s = std::pin::pin!(gps.async_stream());
         while let Some(r) = s.next().await {
             match r {
@@ -56,10 +57,10 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                 Err(e) => log::warn!("gps: read error {e:?}"),
             }
         }
-    });
+    }));
     let man = shell.subscription::<ManeuverState>("/formation/maneuver", qos::latched())?;
     let tx2 = tx.clone();
-    tokio::spawn(async move {
+    readers.push(tokio::spawn(async move {
         let mut s = std::pin::pin!(man.async_stream());
         while let Some(r) = s.next().await {
             match r {
@@ -79,7 +80,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                 Err(e) => log::warn!("/formation/maneuver: read error {e:?}"),
             }
         }
-    });
+    }));
     drop(tx);
 
     let publish = |c: Command| {
@@ -131,6 +132,12 @@ async fn run(mut shell: NodeShell) -> Result<()> {
         }
     }
     log::info!("leader {id}: stopping; {:?}", step.counters);
+    for r in &readers {
+        r.abort();
+    }
+    for r in readers {
+        let _ = r.await;
+    }
     drop((sweep_pub, cmd_pub, cmd_stamped_pub));
     shell.shutdown().await?;
     Ok(())

@@ -128,7 +128,7 @@ enum Event {
     Rejected(String),
 }
 
-fn forward_commands(id: AgentId, sub: Subscription<TwistStamped>, tx: mpsc::UnboundedSender<Event>) {
+fn forward_commands(id: AgentId, sub: Subscription<TwistStamped>, tx: mpsc::UnboundedSender<Event>) -> tokio::task::JoinHandle<()> {
     tokio::spawn(async move {
         let mut stream = std::pin::pin!(sub.async_stream());
         while let Some(r) = stream.next().await {
@@ -145,10 +145,10 @@ fn forward_commands(id: AgentId, sub: Subscription<TwistStamped>, tx: mpsc::Unbo
                 break;
             }
         }
-    });
+    })
 }
 
-fn forward_maneuver(sub: Subscription<ManeuverState>, tx: mpsc::UnboundedSender<Event>) {
+fn forward_maneuver(sub: Subscription<ManeuverState>, tx: mpsc::UnboundedSender<Event>) -> tokio::task::JoinHandle<()> {
     tokio::spawn(async move {
         let mut stream = std::pin::pin!(sub.async_stream());
         while let Some(r) = stream.next().await {
@@ -169,10 +169,12 @@ fn forward_maneuver(sub: Subscription<ManeuverState>, tx: mpsc::UnboundedSender<
                 break;
             }
         }
-    });
+    })
 }
 
 struct Io {
+    /// the tasks that own the subscriptions (stopped before the node shuts down)
+    readers: Vec<tokio::task::JoinHandle<()>>,
     clock: Publisher<Clock>,
     state: Publisher<FormationState>,
     gps: BTreeMap<AgentId, Publisher<AgentPose>>,
@@ -321,6 +323,8 @@ impl Sim {
 
 async fn wait_matched(shell: &NodeShell, io: &Io, cmd_subs: &[(AgentId, usize)], deadline: Instant) -> Result<()> {
     let _ = cmd_subs;
+    // the node learns of its own writers through the spinner; asking earlier only logs errors
+    tokio::time::sleep(Duration::from_millis(500)).await;
     loop {
         let node = shell.node();
         let mut missing = Vec::new();
@@ -340,7 +344,7 @@ async fn wait_matched(shell: &NodeShell, io: &Io, cmd_subs: &[(AgentId, usize)],
         if Instant::now() > deadline {
             bail!("startup timeout: no subscriber yet for {}", missing.join(", "));
         }
-        tokio::time::sleep(Duration::from_millis(50)).await;
+        tokio::time::sleep(Duration::from_millis(100)).await;
     }
 }
 
@@ -356,7 +360,8 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let h = 1.0 / st.rate;
     let steps = (st.duration * st.rate).round() as u64;
 
-    let io = Io {
+    let mut io = Io {
+        readers: Vec::new(),
         clock: shell.publisher::<Clock>("/clock", qos::clock())?,
         state: shell.publisher::<FormationState>("/formation/state", qos::commands())?,
         gps: design
@@ -373,9 +378,9 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let (tx, mut rx) = mpsc::unbounded_channel();
     for &id in &design.ids {
         let sub = shell.subscription::<TwistStamped>(&format!("/agent_{id}/cmd_vel_stamped"), qos::control())?;
-        forward_commands(id, sub, tx.clone());
+        io.readers.push(forward_commands(id, sub, tx.clone()));
     }
-    forward_maneuver(shell.subscription::<ManeuverState>("/formation/maneuver", qos::latched())?, tx.clone());
+    io.readers.push(forward_maneuver(shell.subscription::<ManeuverState>("/formation/maneuver", qos::latched())?, tx.clone()));
     drop(tx);
     let token = shell.shutdown_token();
 
@@ -488,7 +493,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     finish(shell, io, sim, &st, &design, started, interrupted).await
 }
 
-async fn finish(shell: NodeShell, io: Io, sim: Sim, st: &Settings, design: &Design, started: Instant, interrupted: bool) -> Result<()> {
+async fn finish(shell: NodeShell, mut io: Io, sim: Sim, st: &Settings, design: &Design, started: Instant, interrupted: bool) -> Result<()> {
     let wall = started.elapsed().as_secs_f64();
     let rec = &sim.record;
     if let Some(dir) = &st.out_dir {
@@ -529,6 +534,12 @@ async fn finish(shell: NodeShell, io: Io, sim: Sim, st: &Settings, design: &Desi
         rec.step_timeouts,
         rec.latency.percentiles()
     );
+    for r in &io.readers {
+        r.abort();
+    }
+    for r in io.readers.drain(..) {
+        let _ = r.await;
+    }
     drop(io);
     drop(sim);
     shell.shutdown().await?;
