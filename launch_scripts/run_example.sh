@@ -77,7 +77,11 @@ rm -f "$OUT"/logs/*.log "$OUT"/params/*.yaml "$OUT/summary.json" "$OUT/trajector
 "$BIN/formation" params "$FORMATION" --all --out-dir "$OUT/params" > /dev/null
 
 LEADERS=() FOLLOWERS=()
-for f in "$OUT"/params/agent_*.yaml; do
+shopt -s nullglob
+PARAM_FILES=("$OUT"/params/agent_*.yaml)
+shopt -u nullglob
+[ ${#PARAM_FILES[@]} -gt 0 ] || die "'formation params $FORMATION --all' wrote no agent_*.yaml into $OUT/params"
+for f in "${PARAM_FILES[@]}"; do
   id=$(basename "$f" .yaml); id=${id#agent_}
   if grep -q 'role: *leader' "$f"; then LEADERS+=("$id"); else FOLLOWERS+=("$id"); fi
 done
