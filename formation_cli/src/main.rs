@@ -1,1 +1,383 @@
-fn main() {}
+//! `formation` — design checks, targets, per-agent parameters, the centralized reference
+//! simulation and plots for distributed non-uniform scaling formation control (He & Jing).
+//!
+//! Exit status: 0 success; 1 the formation is not admissible (`check`, or a command that needs an
+//! admissible design); 2 bad input (unreadable or malformed file, unknown field, invalid item,
+//! bad option), reported as one line `error: ...` naming the item.
+
+mod plot;
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use formation_core::config::{FormationFile, InitialSpec, LawKind, RandomInitial};
+use formation_core::design::{check, Design};
+use formation_core::geometry::{target, target_rate};
+use formation_core::initial::initial_states;
+use formation_core::maneuver::ManeuverTrajectory;
+use formation_core::sim::{SimMode, Simulator, DEFAULT_STEP};
+use formation_core::summary::{read_trajectory_csv, summarize, write_trajectory_csv};
+use formation_core::FormationError;
+use serde_json::json;
+
+use plot::{plot_all, PlotInfo};
+
+#[derive(Parser, Debug)]
+#[command(name = "formation", version, about = "Distributed non-uniform scaling formation control (He & Jing): design, simulation, plots")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand, Debug)]
+enum Cmd {
+    /// Check a formation against the paper's conditions (exit 1 when not admissible).
+    Check {
+        file: PathBuf,
+        /// Print the full report as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Print the targets g*_k(t) and rates ġ*_k(t) of the scenario's maneuver as JSON.
+    Targets {
+        file: PathBuf,
+        /// Time (s); repeatable.
+        #[arg(long = "at", required = true, allow_negative_numbers = true)]
+        at: Vec<f64>,
+        /// Take the scenario from this file instead.
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+    },
+    /// Run the centralized reference simulation; write trajectory.csv, summary.json, paths.png,
+    /// errors.png into --out.
+    Simulate {
+        file: PathBuf,
+        /// Take the scenario from this file instead (a `scenario:` file or a formation file).
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+        /// Zero-order-hold control rate in Hz (default: formation.control_rate).
+        #[arg(long, conflicts_with = "continuous")]
+        rate: Option<f64>,
+        /// Continuous time (RK4) instead of the sampled loop.
+        #[arg(long)]
+        continuous: bool,
+        /// RK4 step for --continuous (s).
+        #[arg(long, requires = "continuous")]
+        step: Option<f64>,
+        /// Follower law (default: formation.law).
+        #[arg(long)]
+        law: Option<LawKind>,
+        /// Seconds (default: scenario.duration, else the last table time).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Seed of the random initial states (replaces explicit initial states by random ones).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Window A:B (s) of `max_error_window` (default 40:45).
+        #[arg(long, value_parser = parse_window, default_value = "40:45")]
+        window: (f64, f64),
+        /// Output directory (created).
+        #[arg(long)]
+        out: PathBuf,
+        /// Skip the PNG plots.
+        #[arg(long)]
+        no_plots: bool,
+    },
+    /// Write the ROS 2 parameter file of one agent (stdout) or of all agents (--all --out-dir).
+    Params {
+        file: PathBuf,
+        #[arg(long, conflicts_with = "all", required_unless_present = "all")]
+        agent: Option<u32>,
+        #[arg(long, requires = "out_dir")]
+        all: bool,
+        #[arg(long)]
+        out_dir: Option<PathBuf>,
+    },
+    /// Plot DIR/trajectory.csv (from `simulate` or the world node) into DIR/paths.png and
+    /// DIR/errors.png.
+    Plot {
+        dir: PathBuf,
+        /// Formation file: sensing links in the snapshots and leaders marked.
+        #[arg(long)]
+        formation: Option<PathBuf>,
+    },
+}
+
+fn parse_window(s: &str) -> Result<(f64, f64), String> {
+    let (a, b) = s.split_once(':').ok_or_else(|| format!("`{s}`: expected A:B, e.g. 40:45"))?;
+    let a: f64 = a.trim().parse().map_err(|_| format!("`{a}` is not a number"))?;
+    let b: f64 = b.trim().parse().map_err(|_| format!("`{b}` is not a number"))?;
+    if !(a.is_finite() && b.is_finite() && a <= b) {
+        return Err(format!("`{s}`: need finite A <= B"));
+    }
+    Ok((a, b))
+}
+
+/// A failure with its exit status.
+struct Fail {
+    code: u8,
+    message: String,
+}
+
+impl From<FormationError> for Fail {
+    fn from(e: FormationError) -> Self {
+        let code = match e {
+            FormationError::NotAdmissible { .. } => 1,
+            _ => 2,
+        };
+        Fail { code, message: e.to_string() }
+    }
+}
+
+impl From<anyhow::Error> for Fail {
+    fn from(e: anyhow::Error) -> Self {
+        Fail { code: 2, message: format!("{e:#}") }
+    }
+}
+
+fn fail(message: impl Into<String>) -> Fail {
+    Fail { code: 2, message: message.into() }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(code) => ExitCode::from(code),
+        Err(f) => {
+            // one line, whatever the underlying message looks like
+            let one: String = f.message.split_whitespace().collect::<Vec<_>>().join(" ");
+            eprintln!("error: {one}");
+            ExitCode::from(f.code)
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<u8, Fail> {
+    match cli.cmd {
+        Cmd::Check { file, json } => cmd_check(&file, json),
+        Cmd::Targets { file, at, scenario } => cmd_targets(&file, scenario.as_deref(), &at),
+        Cmd::Simulate { file, scenario, rate, continuous, step, law, duration, seed, window, out, no_plots } => {
+            let mode = if continuous {
+                SimMode::Continuous { step: step.unwrap_or(DEFAULT_STEP) }
+            } else {
+                SimMode::Sampled { rate: rate.unwrap_or(f64::NAN) }
+            };
+            cmd_simulate(&file, scenario.as_deref(), mode, law, duration, seed, window, &out, !no_plots)
+        }
+        Cmd::Params { file, agent, all, out_dir } => cmd_params(&file, agent, all, out_dir.as_deref()),
+        Cmd::Plot { dir, formation } => cmd_plot(&dir, formation.as_deref()),
+    }
+}
+
+fn cmd_check(path: &Path, as_json: bool) -> Result<u8, Fail> {
+    let file = FormationFile::load(path)?;
+    let report = check(&file);
+    if as_json {
+        let text = serde_json::to_string_pretty(&report).map_err(|e| fail(format!("report: {e}")))?;
+        emit(&(text + "\n"));
+    } else {
+        emit(&report.to_human());
+    }
+    Ok(if report.admissible { 0 } else { 1 })
+}
+
+fn scenario_of(file: &FormationFile) -> Result<&formation_core::config::ScenarioSpec, Fail> {
+    file.scenario
+        .as_ref()
+        .ok_or_else(|| fail("scenario: the file has no `scenario:` section (give one with --scenario FILE)"))
+}
+
+fn cmd_targets(path: &Path, scenario: Option<&Path>, at: &[f64]) -> Result<u8, Fail> {
+    let file = FormationFile::load_with_scenario(path, scenario)?;
+    let sc = scenario_of(&file)?;
+    let man = ManeuverTrajectory::from_scenario(sc)?;
+    // Targets are geometry only: θ from the design report (resolves `auto`), nominal from the file.
+    let report = check(&file);
+    let theta = report.theta;
+    let mut agents: Vec<_> = file.formation.agents.iter().map(|a| (a.id, nalgebra::Vector3::new(a.x.0, a.y.0, a.phi.0))).collect();
+    agents.sort_by_key(|a| a.0);
+    #[derive(serde::Serialize)]
+    struct AgentTarget {
+        id: u32,
+        g: [f64; 3],
+        g_dot: [f64; 3],
+    }
+    #[derive(serde::Serialize)]
+    struct Sample {
+        t: f64,
+        s: [f64; 3],
+        tau: [f64; 3],
+        s_dot: [f64; 3],
+        tau_dot: [f64; 3],
+        agents: Vec<AgentTarget>,
+    }
+    let a3 = |v: &nalgebra::Vector3<f64>| [v.x, v.y, v.z];
+    let mut out = Vec::new();
+    for &t in at {
+        if !t.is_finite() {
+            return Err(fail(format!("--at {t}: not a finite time")));
+        }
+        let m = man.eval(t);
+        let agents = agents
+            .iter()
+            .map(|(id, g)| AgentTarget {
+                id: *id,
+                g: a3(&target(g, theta, &m.s, &m.tau)),
+                g_dot: a3(&target_rate(g, theta, &m.s_dot, &m.tau_dot)),
+            })
+            .collect();
+        out.push(Sample { t, s: a3(&m.s), tau: a3(&m.tau), s_dot: a3(&m.s_dot), tau_dot: a3(&m.tau_dot), agents });
+    }
+    emit(&(serde_json::to_string_pretty(&out).expect("json") + "\n"));
+    Ok(0)
+}
+
+/// Write to stdout; a closed pipe (`| head`) ends the program quietly instead of panicking.
+fn emit(text: &str) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    if out.write_all(text.as_bytes()).and_then(|_| out.flush()).is_err() {
+        std::process::exit(0);
+    }
+}
+
+fn plot_info(file: &FormationFile) -> PlotInfo {
+    let f = &file.formation;
+    PlotInfo {
+        leaders: f.leaders.clone(),
+        edges: f.sensing.iter().flat_map(|(&k, s)| s.iter().map(move |&i| (i, k))).collect(),
+        title: String::new(),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn cmd_simulate(
+    path: &Path,
+    scenario: Option<&Path>,
+    mode: SimMode,
+    law: Option<LawKind>,
+    duration: Option<f64>,
+    seed: Option<u64>,
+    window: (f64, f64),
+    out: &Path,
+    plots: bool,
+) -> Result<u8, Fail> {
+    let mut file = FormationFile::load_with_scenario(path, scenario)?;
+    if let Some(l) = law {
+        file.formation.law = l;
+    }
+    if let Some(seed) = seed {
+        let sc = file.scenario.as_mut().ok_or_else(|| fail("scenario: the file has no `scenario:` section"))?;
+        let spread = match &sc.initial {
+            InitialSpec::Random(r) => r.position_spread,
+            InitialSpec::Explicit(_) => RandomInitial { seed: 0, position_spread: 5.0 }.position_spread,
+        };
+        sc.initial = InitialSpec::Random(RandomInitial { seed, position_spread: spread });
+    }
+    let sc = scenario_of(&file)?.clone();
+    let design = Design::new(&file)?;
+    let law = design.law;
+    let mode = match mode {
+        SimMode::Sampled { rate } if rate.is_nan() => SimMode::Sampled { rate: design.control_rate },
+        m => m,
+    };
+    match mode {
+        SimMode::Sampled { rate } if !(rate.is_finite() && rate > 0.0) => {
+            return Err(fail(format!("--rate {rate}: must be a finite positive number of Hz")))
+        }
+        SimMode::Continuous { step } if !(step.is_finite() && step > 0.0) => {
+            return Err(fail(format!("--step {step}: must be a finite positive number of seconds")))
+        }
+        _ => {}
+    }
+    let man = ManeuverTrajectory::from_scenario(&sc)?;
+    let duration = duration.or(sc.duration).unwrap_or_else(|| man.end());
+    if !(duration.is_finite() && duration > 0.0) {
+        return Err(fail(format!("--duration {duration}: must be a finite positive number of seconds")));
+    }
+    let g0 = initial_states(&design, &sc, &man);
+    let sim = Simulator::new(&design, law)?;
+    let tr = sim.run(&man, &g0, mode, duration)?;
+    std::fs::create_dir_all(out).map_err(|e| fail(format!("{}: {e}", out.display())))?;
+    write_trajectory_csv(&out.join("trajectory.csv"), &tr.ids, &tr.t, &tr.g, &tr.g_star)?;
+    let (mode_name, rate, step) = match mode {
+        SimMode::Sampled { rate } => ("sampled", json!(rate), json!(null)),
+        SimMode::Continuous { step } => ("continuous", json!(null), json!(step)),
+    };
+    let seed = match &sc.initial {
+        InitialSpec::Random(r) => json!(r.seed),
+        InitialSpec::Explicit(_) => json!(null),
+    };
+    let summary = summarize(&tr.t, &tr.max_errors(), window)
+        .with("mode", mode_name)
+        .with("rate", rate)
+        .with("step", step)
+        .with("law", law.to_string())
+        .with("seed", seed)
+        .with("duration", duration)
+        .with("interpolation", sc.interpolation.to_string())
+        .with("n", design.ids.len())
+        .with("source", "centralized");
+    summary.write_json(&out.join("summary.json"))?;
+    if plots {
+        let mut info = plot_info(&file);
+        info.title = match mode {
+            SimMode::Sampled { rate } => format!("{law} law, sampled {rate} Hz"),
+            SimMode::Continuous { .. } => format!("{law} law, continuous"),
+        };
+        plot_all(out, &tr.ids, &tr.t, &tr.g, &tr.g_star, &info)?;
+    }
+    let fmt = |v: Option<&f64>| v.map(|x| format!("{x:.3e}")).unwrap_or_else(|| "-".into());
+    println!(
+        "{mode_name} {law}: max error over [{}, {}] = {:.3e}; at 5 s {}, 10 s {}, 20 s {}, end {}; wrote {}",
+        window.0,
+        window.1,
+        summary.max_error_window,
+        fmt(summary.error_at.get("5")),
+        fmt(summary.error_at.get("10")),
+        fmt(summary.error_at.get("20")),
+        fmt(summary.error_at.get("end")),
+        out.display()
+    );
+    Ok(0)
+}
+
+fn cmd_params(path: &Path, agent: Option<u32>, all: bool, out_dir: Option<&Path>) -> Result<u8, Fail> {
+    let file = FormationFile::load(path)?;
+    let design = Design::new(&file)?;
+    if all {
+        let dir = out_dir.ok_or_else(|| fail("--all needs --out-dir DIR"))?;
+        std::fs::create_dir_all(dir).map_err(|e| fail(format!("{}: {e}", dir.display())))?;
+        for &k in &design.ids {
+            let p = design.agent_params(k)?;
+            let target = dir.join(format!("agent_{k}.yaml"));
+            std::fs::write(&target, p.to_ros_params_yaml()).map_err(|e| fail(format!("{}: {e}", target.display())))?;
+        }
+        println!("wrote {} parameter files to {}", design.ids.len(), dir.display());
+    } else {
+        let k = agent.expect("clap requires --agent or --all");
+        if design.index_of(k).is_none() {
+            return Err(fail(format!("agent {k}: is not an agent of this formation (agents: {:?})", design.ids)));
+        }
+        emit(&design.agent_params(k)?.to_ros_params_yaml());
+    }
+    Ok(0)
+}
+
+fn cmd_plot(dir: &Path, formation: Option<&Path>) -> Result<u8, Fail> {
+    let (ids, t, g, gs) = read_trajectory_csv(&dir.join("trajectory.csv"))?;
+    let mut info = match formation {
+        Some(p) => plot_info(&FormationFile::load(p)?),
+        None => PlotInfo::default(),
+    };
+    if info.title.is_empty() {
+        info.title = dir.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    }
+    if t.is_empty() {
+        return Err(fail(format!("{}: no samples", dir.join("trajectory.csv").display())));
+    }
+    plot_all(dir, &ids, &t, &g, &gs, &info)?;
+    println!("wrote {} and {}", dir.join("paths.png").display(), dir.join("errors.png").display());
+    Ok(0)
+}

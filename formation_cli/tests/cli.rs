@@ -1,0 +1,269 @@
+//! The `formation` binary as scripts use it: names, shapes, exit codes, messages.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_formation"))
+}
+
+fn example() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_example.yaml")
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().expect("runs")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A copy of the example with `from` replaced by `to` (must occur).
+fn variant(dir: &Path, name: &str, from: &str, to: &str) -> PathBuf {
+    let text = std::fs::read_to_string(example()).unwrap();
+    assert!(text.contains(from), "example lacks `{from}`");
+    let p = dir.join(name);
+    std::fs::write(&p, text.replacen(from, to, 1)).unwrap();
+    p
+}
+
+fn assert_clean_error(o: &Output, code: i32, needle: &str) {
+    let err = stderr(o);
+    assert_eq!(o.status.code(), Some(code), "exit code; stderr: {err}");
+    assert!(!err.contains("panicked"), "panic: {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+    assert!(err.starts_with("error: "), "{err}");
+    assert!(err.contains(needle), "`{needle}` not in: {err}");
+}
+
+#[test]
+fn check_json_fields_on_the_example() {
+    let o = run(&["check", example().to_str().unwrap(), "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["n"], 9);
+    assert_eq!(v["leaders"], serde_json::json!([1, 2]));
+    assert_eq!(v["theta"], 0.0);
+    assert_eq!(v["admissible"], true);
+    assert_eq!(v["rank_m"], 21);
+    let deps = v["deps"].as_array().unwrap();
+    assert_eq!(deps.len(), 3);
+    let inner: Vec<usize> = deps.iter().map(|d| d["inner"].as_array().unwrap().len()).collect();
+    assert_eq!(inner, vec![3, 2, 2]);
+    let a = v["assumptions"].as_object().unwrap();
+    for key in ["ass_2rootrank", "ass_2rootstab", "ass_c"] {
+        assert_eq!(a[key]["ok"], true, "{key}");
+    }
+    assert_eq!(v["d"].as_array().unwrap().len(), 21, "3 per follower");
+    let lap = v["laplacian"].as_array().unwrap();
+    assert_eq!(lap.len(), 27);
+    assert!(lap.iter().all(|r| r.as_array().unwrap().len() == 27));
+    // every block row of M sums to zero (NOTES §1)
+    for r in lap {
+        let row: Vec<f64> = r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+        for c in 0..3 {
+            let s: f64 = (0..9).map(|b| row[3 * b + c]).sum();
+            assert!(s.abs() < 1e-9);
+        }
+    }
+}
+
+#[test]
+fn check_human_and_not_admissible() {
+    let o = run(&["check", example().to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0));
+    assert!(stdout(&o).contains("admissible"));
+    let dir = tempfile::tempdir().unwrap();
+    // agents 3 and 4 on the same x: an inner edge with p̃^x = 0 (Assumption ass_2rootrank)
+    let p = variant(dir.path(), "na.yaml", "- { id: 4, x: 1,  y: -1", "- { id: 4, x: 0,  y: -1");
+    let o = run(&["check", p.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", stdout(&o));
+    assert!(stdout(&o).contains("NOT admissible"));
+    let o = run(&["check", p.to_str().unwrap(), "--json"]);
+    assert_eq!(o.status.code(), Some(1));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["admissible"], false);
+    assert_eq!(v["assumptions"]["ass_2rootrank"]["ok"], false);
+    // commands that need a design refuse it with exit 1 and one line
+    let o = run(&["params", p.to_str().unwrap(), "--agent", "3"]);
+    assert_clean_error(&o, 1, "not admissible");
+}
+
+#[test]
+fn bad_inputs_give_one_clear_line_and_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let malformed = d.join("malformed.yaml");
+    std::fs::write(&malformed, "formation: [\n  agents: {\n").unwrap();
+    let cases: Vec<(PathBuf, &str)> = vec![
+        (malformed, "malformed.yaml"),
+        (variant(d, "unknown.yaml", "control_rate: 100.0", "control_rate: 100.0\n  bogus: 1"), "unknown field `bogus`"),
+        (variant(d, "dup.yaml", "- { id: 4, x: 1,", "- { id: 3, x: 1,"), "agent 3: duplicate id"),
+        (variant(d, "one.yaml", "    3: [2, 4]", "    3: [2]"), "follower 3"),
+        (variant(d, "three.yaml", "    3: [2, 4]", "    3: [2, 4, 5]"), "follower 3"),
+        (variant(d, "nan.yaml", "- { id: 5, x: -1, y: 0,", "- { id: 5, x: .nan, y: 0,"), "agent 5"),
+        (variant(d, "unknown_agent.yaml", "    7: [6, 1]", "    7: [6, 42]"), "42"),
+        (variant(d, "nan_table.yaml", "- [10, 0,   -15,", "- [10, .nan,   -15,"), "scenario.table row 2"),
+        (d.join("missing.yaml"), "missing.yaml"),
+    ];
+    for (p, needle) in &cases {
+        for cmd in [vec!["check"], vec!["targets"], vec!["params"]] {
+            let mut args: Vec<&str> = cmd.clone();
+            args.push(p.to_str().unwrap());
+            match cmd[0] {
+                "targets" => args.extend(["--at", "1"]),
+                "params" => args.extend(["--agent", "3"]),
+                _ => {}
+            }
+            let o = run(&args);
+            assert_clean_error(&o, 2, needle);
+        }
+    }
+    let three = &cases[4].0;
+    let err = stderr(&run(&["check", three.to_str().unwrap()]));
+    assert!(err.contains("exactly two"), "{err}");
+    // unknown agent for params
+    let o = run(&["params", example().to_str().unwrap(), "--agent", "42"]);
+    assert_clean_error(&o, 2, "agent 42");
+    // bad options (clap) exit 2 too
+    let o = run(&["simulate", example().to_str().unwrap(), "--law", "magic", "--out", d.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = run(&["simulate", example().to_str().unwrap(), "--window", "5", "--out", d.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(!stderr(&o).contains("panicked"));
+}
+
+#[test]
+fn targets_shape_and_values() {
+    let o = run(&["targets", example().to_str().unwrap(), "--at", "0", "--at", "27.5"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let list = v.as_array().unwrap();
+    assert_eq!(list.len(), 2);
+    assert_eq!(list[0]["t"], 0.0);
+    assert_eq!(list[1]["t"], 27.5);
+    assert_eq!(list[0]["s"], serde_json::json!([5.0, 2.5, 1.0]));
+    assert_eq!(list[0]["tau"], serde_json::json!([-47.0, 4.0, 0.0]));
+    let agents = list[0]["agents"].as_array().unwrap();
+    assert_eq!(agents.len(), 9);
+    assert_eq!(agents[0]["id"], 1);
+    // g*_1(0) = S g̃_1 + τ = (5·(−4) − 47, 2.5·(−2) + 4, π/8)
+    let g: Vec<f64> = agents[0]["g"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    assert!((g[0] + 67.0).abs() < 1e-12 && (g[1] + 1.0).abs() < 1e-12 && (g[2] - std::f64::consts::PI / 8.0).abs() < 1e-12);
+    assert_eq!(agents[0]["g_dot"].as_array().unwrap().len(), 3);
+    // natural spline: s_x(27.5) < 0 (NOTES)
+    assert!(list[1]["s"][0].as_f64().unwrap() < 0.0);
+}
+
+#[test]
+fn params_yaml_contents() {
+    let o = run(&["params", example().to_str().unwrap(), "--agent", "3"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let y = stdout(&o);
+    assert!(y.starts_with("/**:\n  ros__parameters:\n"), "{y}");
+    for needle in ["agent_id: 3", "role: follower", "law: tracking", "neighbors: [2, 4]", "k_f: 2", "sweep_left: 2", "sweep_right: 4", "w_jk: [", "d: ["] {
+        assert!(y.contains(needle), "`{needle}` missing:\n{y}");
+    }
+    let v: serde_yaml::Value = serde_yaml::from_str(&y).unwrap();
+    let p = &v["/**"]["ros__parameters"];
+    assert_eq!(p["w_jk"].as_sequence().unwrap().len(), 3);
+    let o = run(&["params", example().to_str().unwrap(), "--agent", "1"]);
+    let y = stdout(&o);
+    assert!(y.contains("role: leader") && y.contains("nominal: [") && y.contains("k_l: 3"), "{y}");
+    assert!(!y.contains("neighbors"));
+    let dir = tempfile::tempdir().unwrap();
+    let o = run(&["params", example().to_str().unwrap(), "--all", "--out-dir", dir.path().to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    for k in 1..=9 {
+        let text = std::fs::read_to_string(dir.path().join(format!("agent_{k}.yaml"))).unwrap();
+        assert!(text.contains(&format!("agent_id: {k}\n")));
+    }
+}
+
+fn is_png(p: &Path) -> bool {
+    std::fs::read(p).map(|b| b.len() > 1000 && b.starts_with(b"\x89PNG\r\n\x1a\n")).unwrap_or(false)
+}
+
+#[test]
+fn simulate_writes_csv_summary_and_plots() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let o = run(&["simulate", example().to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let w = s["max_error_window"].as_f64().unwrap();
+    assert!(w > 0.0 && w < 2e-3, "100 Hz window error {w}");
+    assert_eq!(s["window"], serde_json::json!([40.0, 45.0]));
+    for k in ["5", "10", "20", "end"] {
+        assert!(s["error_at"][k].is_number(), "error_at.{k}");
+    }
+    assert_eq!(s["mode"], "sampled");
+    assert_eq!(s["rate"], 100.0);
+    assert_eq!(s["law"], "tracking");
+    assert_eq!(s["seed"], 7);
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header = lines.next().unwrap();
+    assert!(header.starts_with("t,x1,y1,phi1,x1_star,y1_star,phi1_star,x2,"));
+    assert_eq!(header.split(',').count(), 1 + 6 * 9);
+    assert_eq!(lines.count(), 4501);
+    assert!(is_png(&out.join("paths.png")) && is_png(&out.join("errors.png")));
+
+    // `plot` regenerates the PNGs from the CSV alone (as written by the world node)
+    std::fs::remove_file(out.join("paths.png")).unwrap();
+    std::fs::remove_file(out.join("errors.png")).unwrap();
+    let o = run(&["plot", out.to_str().unwrap(), "--formation", example().to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(is_png(&out.join("paths.png")) && is_png(&out.join("errors.png")));
+    let o = run(&["plot", dir.path().to_str().unwrap()]);
+    assert_clean_error(&o, 2, "trajectory.csv");
+}
+
+#[test]
+fn simulate_options_and_no_fonts() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("gain");
+    let o = bin()
+        .env("FORMATION_NO_FONTS", "1")
+        .args(["simulate", example().to_str().unwrap(), "--rate", "20", "--law", "gain", "--duration", "6", "--seed", "3", "--window", "4:6"])
+        .args(["--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["rate"], 20.0);
+    assert_eq!(s["law"], "gain");
+    assert_eq!(s["seed"], 3);
+    assert_eq!(s["window"], serde_json::json!([4.0, 6.0]));
+    assert!(s["error_at"].get("10").is_none() && s["error_at"]["end"].is_number());
+    assert!(is_png(&out.join("paths.png")) && is_png(&out.join("errors.png")));
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 121);
+    // continuous: recorded every 0.01 s
+    let out = dir.path().join("cont");
+    let o = run(&["simulate", example().to_str().unwrap(), "--continuous", "--duration", "1", "--no-plots", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["mode"], "continuous");
+    assert!(s["max_error_window"].is_null(), "empty window is null");
+    assert_eq!(std::fs::read_to_string(out.join("trajectory.csv")).unwrap().lines().count(), 1 + 101);
+    // the same seed gives the same start
+    let a = dir.path().join("a");
+    let b = dir.path().join("b");
+    for d in [&a, &b] {
+        let o = run(&["simulate", example().to_str().unwrap(), "--duration", "0.05", "--no-plots", "--out", d.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(0));
+    }
+    assert_eq!(std::fs::read(a.join("trajectory.csv")).unwrap(), std::fs::read(b.join("trajectory.csv")).unwrap());
+    // --rate with --continuous is refused
+    let o = run(&["simulate", example().to_str().unwrap(), "--continuous", "--rate", "5", "--out", a.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = run(&["simulate", example().to_str().unwrap(), "--rate", "-1", "--out", a.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(!stderr(&o).contains("panicked"));
+}

@@ -1,0 +1,137 @@
+//! Design cost (check + D + every agent's parameters) on generated chains of DEPs:
+//! leaders 1, 2; DEP h has ℓ = 2 or 3 inner agents (alternating 2, 3, 2, 3, ...) and enters on the
+//! previous DEP's last two inner agents (the first on the leaders). Nominal poses are generic
+//! (deterministic pseudo-random), so all Assumptions hold with probability one; the generator
+//! checks that the design is admissible before timing.
+//!
+//! `cargo bench -p formation_core --bench design` — prints criterion's estimates and, per n, one
+//! line with the time per agent, so non-linear growth is visible.
+
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+use criterion::{criterion_group, BenchmarkId, Criterion};
+use formation_core::config::{AgentId, AgentSpec, FormationFile, FormationSpec, Gains, LawKind, Real, ThetaSpec};
+use formation_core::design::Design;
+
+/// SplitMix64: a tiny deterministic generator for the nominal poses.
+struct Mix(u64);
+impl Mix {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// A chain of DEPs with about `n` agents (exactly n when possible).
+pub fn chain(n: usize, seed: u64) -> FormationFile {
+    let mut rng = Mix(seed);
+    let mut sensing: BTreeMap<AgentId, Vec<AgentId>> = BTreeMap::new();
+    let mut entries: (AgentId, AgentId) = (1, 2);
+    let mut next: AgentId = 3;
+    let mut h = 0usize;
+    while (next as usize) <= n {
+        let left = n + 1 - next as usize;
+        let l = if left <= 3 { left } else if h % 2 == 0 { 2 } else { 3 };
+        let inner: Vec<AgentId> = (next..next + l as AgentId).collect();
+        for (r, &a) in inner.iter().enumerate() {
+            let left_n = if r == 0 { entries.0 } else { inner[r - 1] };
+            let right_n = if r + 1 == l { entries.1 } else { inner[r + 1] };
+            sensing.insert(a, vec![left_n, right_n]);
+        }
+        entries = if l >= 2 { (inner[l - 2], inner[l - 1]) } else { (entries.1, inner[0]) };
+        next += l as AgentId;
+        h += 1;
+    }
+    let agents = (1..next)
+        .map(|id| {
+            // a wandering band so that positions stay spread out but generic
+            let base = id as f64 * 0.7;
+            AgentSpec {
+                id,
+                x: Real(base + 3.0 * rng.next()),
+                y: Real(3.0 * rng.next() - 1.5 + (base * 0.05).sin() * 5.0),
+                phi: Real(std::f64::consts::PI * (2.0 * rng.next() - 1.0) * 0.9),
+            }
+        })
+        .collect();
+    FormationFile {
+        formation: FormationSpec {
+            agents,
+            leaders: vec![1, 2],
+            sensing,
+            deps: None,
+            theta: ThetaSpec::Value(0.3),
+            gains: Gains::default(),
+            law: LawKind::Tracking,
+            control_rate: 100.0,
+        },
+        scenario: None,
+    }
+}
+
+/// The measured work: design (with all checks and D) and every agent's parameters.
+fn design_all(file: &FormationFile) -> usize {
+    let d = Design::new(file).expect("generated chain is admissible");
+    let mut count = 0;
+    for &k in &d.ids {
+        let p = d.agent_params(k).expect("params");
+        count += p.to_ros_params_yaml().len();
+    }
+    count
+}
+
+fn find_admissible(n: usize) -> FormationFile {
+    for seed in 1..50u64 {
+        let f = chain(n, seed);
+        f.validate().expect("valid chain");
+        if Design::new(&f).is_ok() {
+            return f;
+        }
+    }
+    let f = chain(n, 1);
+    panic!("no admissible chain for n = {n}: {:?}", Design::new(&f).err());
+}
+
+fn bench(c: &mut Criterion) {
+    let sizes: Vec<usize> = std::env::var("DESIGN_BENCH_SIZES")
+        .ok()
+        .map(|s| s.split(',').filter_map(|x| x.trim().parse().ok()).collect())
+        .unwrap_or_else(|| vec![100, 1_000, 10_000, 100_000]);
+    let mut group = c.benchmark_group("design");
+    let mut lines = Vec::new();
+    for &n in &sizes {
+        let file = find_admissible(n);
+        let t0 = Instant::now();
+        let bytes = design_all(&file);
+        let once = t0.elapsed().as_secs_f64();
+        lines.push(format!(
+            "n = {n:>6}: one run {:>10.3} ms, {:>8.3} µs per agent ({} bytes of params)",
+            once * 1e3,
+            once * 1e6 / n as f64,
+            bytes
+        ));
+        eprintln!("{}", lines.last().unwrap());
+        group.sample_size(if n >= 100_000 { 10 } else if n >= 10_000 { 10 } else { 20 });
+        if n >= 10_000 {
+            group.measurement_time(std::time::Duration::from_secs((once * 12.0).ceil().max(3.0) as u64));
+        }
+        group.bench_with_input(BenchmarkId::from_parameter(n), &file, |b, f| b.iter(|| design_all(f)));
+    }
+    group.finish();
+    eprintln!("\nsingle-run times (first, un-warmed):");
+    for l in &lines {
+        eprintln!("  {l}");
+    }
+}
+
+criterion_group!(benches, bench);
+
+fn main() {
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}
