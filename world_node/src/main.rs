@@ -478,8 +478,6 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                             }
                             if j >= total { break 'rt; }
                             sim.publish_sensors(&io, k);
-                        } else {
-                            let _ = io.clock.publish(Clock { clock: Time::from_secs_f64(sim.world.t) });
                         }
                         sim.world.integrate(dt);
                         j += 1;
