@@ -1,0 +1,99 @@
+//! The leader's step: the law against a hand computation, lockstep synchronisation with the
+//! planner's samples, extrapolation, and bad input.
+
+use formation_core::params::LeaderParams;
+use leader_node::{Fix, LeaderStep, Maneuver};
+use nalgebra::Vector3;
+
+fn params() -> LeaderParams {
+    LeaderParams { agent_id: 1, control_rate: 100.0, theta: 0.3, nominal: [-4.0, -2.0, 0.4], k_l: 3.0 }
+}
+
+fn maneuver(stamp: f64) -> Maneuver {
+    Maneuver {
+        stamp,
+        s: Vector3::new(2.0, 0.5, -1.0),
+        tau: Vector3::new(1.0, -3.0, 0.2),
+        s_dot: Vector3::new(0.1, 0.2, 0.3),
+        tau_dot: Vector3::new(-1.0, 0.5, 0.0),
+    }
+}
+
+/// g* = Θ diag(s) Θᵀ g̃ + τ and ġ* likewise, written out by hand.
+fn by_hand(t: f64, m: &Maneuver) -> (Vector3<f64>, Vector3<f64>) {
+    let (c, s) = (0.3f64.cos(), 0.3f64.sin());
+    let (x, y, phi) = (-4.0, -2.0, 0.4);
+    // θ-frame nominal
+    let (xt, yt) = (c * x + s * y, -s * x + c * y);
+    let dt = t - m.stamp;
+    let sv = m.s + m.s_dot * dt;
+    let tau = m.tau + m.tau_dot * dt;
+    let back = |a: f64, b: f64| (c * a - s * b, s * a + c * b);
+    let (px, py) = back(sv[0] * xt, sv[1] * yt);
+    let (vx, vy) = back(m.s_dot[0] * xt, m.s_dot[1] * yt);
+    (
+        Vector3::new(px + tau[0], py + tau[1], sv[2] * phi + tau[2]),
+        Vector3::new(vx + m.tau_dot[0], vy + m.tau_dot[1], m.s_dot[2] * phi + m.tau_dot[2]),
+    )
+}
+
+#[test]
+fn law_matches_hand_computation_with_extrapolation() {
+    let mut l = LeaderStep::new(params(), false);
+    let m = maneuver(1.0);
+    assert!(l.on_maneuver(m).unwrap().is_none());
+    let pose = Vector3::new(3.0, 1.0, 0.5);
+    let c = l.on_fix(Fix { step: 102, stamp: 1.02, pose }).unwrap().expect("computes at once without sync");
+    let (g_star, g_star_dot) = by_hand(1.02, &m);
+    let want = -3.0 * (pose - g_star) + g_star_dot;
+    assert!((c.velocity - want).norm() < 1e-12, "{:?} vs {:?}", c.velocity, want);
+    assert!((c.extrapolated - 0.02).abs() < 1e-12);
+    assert_eq!(c.step, 102);
+}
+
+#[test]
+fn yaw_error_is_taken_modulo_two_pi() {
+    let mut l = LeaderStep::new(params(), false);
+    let m = maneuver(0.0);
+    l.on_maneuver(m).unwrap();
+    let (g_star, _) = by_hand(0.0, &m);
+    let mut pose = g_star;
+    pose[2] += 2.0 * std::f64::consts::PI; // same heading
+    let c = l.on_fix(Fix { step: 0, stamp: 0.0, pose }).unwrap().unwrap();
+    let (_, g_star_dot) = by_hand(0.0, &m);
+    assert!((c.velocity - g_star_dot).norm() < 1e-9, "a full turn is no error: {:?}", c.velocity);
+}
+
+#[test]
+fn sync_waits_for_the_tick_sample() {
+    let mut l = LeaderStep::new(params(), true);
+    l.on_maneuver(maneuver(0.99)).unwrap();
+    // the fix for t = 1.00 arrives before the planner's sample for 1.00: wait
+    assert!(l.on_fix(Fix { step: 100, stamp: 1.0, pose: Vector3::zeros() }).unwrap().is_none());
+    assert!(l.has_pending());
+    let m = maneuver(1.0);
+    let c = l.on_maneuver(m).unwrap().expect("the awaited sample releases the command");
+    assert_eq!(c.extrapolated, 0.0);
+    let (g_star, g_star_dot) = by_hand(1.0, &m);
+    assert!((c.velocity - (-3.0 * (-g_star) + g_star_dot)).norm() < 1e-12);
+    assert_eq!(l.counters.unsynced, 0);
+    // timeout path: flush computes from the newest sample and counts it
+    assert!(l.on_fix(Fix { step: 101, stamp: 1.01, pose: Vector3::zeros() }).unwrap().is_none());
+    let c = l.flush().expect("flush computes");
+    assert!((c.extrapolated - 0.01).abs() < 1e-9);
+    assert_eq!(l.counters.unsynced, 1);
+}
+
+#[test]
+fn rejects_non_finite_input_and_keeps_going() {
+    let mut l = LeaderStep::new(params(), false);
+    let mut bad = maneuver(0.0);
+    bad.s[1] = f64::NAN;
+    assert!(l.on_maneuver(bad).is_err());
+    assert!(l.on_fix(Fix { step: 0, stamp: 0.0, pose: Vector3::new(f64::INFINITY, 0.0, 0.0) }).is_err());
+    // no maneuver yet: nothing to compute, no panic
+    assert!(l.on_fix(Fix { step: 0, stamp: 0.0, pose: Vector3::zeros() }).unwrap().is_none());
+    l.on_maneuver(maneuver(0.0)).unwrap();
+    assert!(l.on_fix(Fix { step: 1, stamp: 0.01, pose: Vector3::zeros() }).unwrap().is_some());
+    assert_eq!(l.counters.rejected, 2);
+}
