@@ -66,6 +66,7 @@ class FormationView:
         self.counts = {"state": 0, "maneuver": 0, "status": 0}
         self.last_wall = {"state": None, "maneuver": None, "status": None}
         self.status_history = []  # (status, reason) transitions seen, for the table
+        self.stale_maneuvers = 0
         self.on_state_hooks = []
 
     def on_state(self, m):
@@ -75,8 +76,21 @@ class FormationView:
             h(m)
 
     def on_maneuver(self, m):
-        self.maneuver = m
+        # Keep the newest by stamp: a late-joining reader of the planner's latched writer may be
+        # sent a replay of older samples first (seen with the RustDDS planner), not just the last.
         self._seen("maneuver")
+        if self.maneuver is not None and (stamp_sec(m) or 0.0) < (stamp_sec(self.maneuver) or 0.0):
+            self.stale_maneuvers += 1
+            return
+        self.maneuver = m
+
+    def maneuver_caught_up(self, tol=0.5):
+        """The maneuver is about as recent as the state (or there is no state to compare)."""
+        if self.maneuver is None:
+            return False
+        if self.state is None:
+            return True
+        return (stamp_sec(self.maneuver) or 0.0) >= (stamp_sec(self.state) or 0.0) - tol
 
     def on_status(self, m):
         self.status = m
@@ -89,7 +103,8 @@ class FormationView:
         self.last_wall[key] = time.monotonic()
 
     def snapshot(self) -> dict:
-        out = {"state": None, "maneuver": None, "planner_status": None, "received": dict(self.counts)}
+        out = {"state": None, "maneuver": None, "planner_status": None,
+               "received": dict(self.counts, stale_maneuver=self.stale_maneuvers)}
         st = self.state
         if st is not None:
             agents = []
@@ -212,9 +227,9 @@ def main(argv=None):
     ap.add_argument("--csv", metavar="FILE", help="log max error (and per-agent errors) over time to FILE")
     ap.add_argument("--timeout", type=float, default=None, metavar="S",
                     help="--once: wait at most S s for data (default 10); live: stop after S s (default: never)")
-    ap.add_argument("--latched-wait", type=float, default=1.5, metavar="S",
+    ap.add_argument("--latched-wait", type=float, default=3.0, metavar="S",
                     help="--once: after the first FormationState, wait up to S s more for the latched "
-                         "maneuver and planner status (default 1.5)")
+                         "maneuver and planner status (default 3)")
     ap.add_argument("--rate", type=float, default=2.0, metavar="HZ", help="table refresh rate (default 2)")
     ap.add_argument("--no-clear", action="store_true", help="print each table below the last (default when not a tty)")
     ap.add_argument("--backend", choices=["auto", "rclpy", "cyclonedds"], default="auto")
@@ -249,11 +264,15 @@ def main(argv=None):
             state_at = None
             while time.monotonic() < deadline:
                 io.spin_once(0.05)
+                now = time.monotonic()
                 if view.state is not None:
                     if state_at is None:
-                        state_at = time.monotonic()
-                    if (view.maneuver is not None and view.status is not None) or \
-                            time.monotonic() - state_at >= a.latched_wait:
+                        state_at = now
+                    # Done when the latched topics are there and the maneuver is current (or its
+                    # stream has gone quiet: the planner may publish only while it changes).
+                    quiet = view.last_wall["maneuver"] is not None and now - view.last_wall["maneuver"] > 0.3
+                    if (view.status is not None and view.maneuver is not None
+                            and (view.maneuver_caught_up() or quiet)) or now - state_at >= a.latched_wait:
                         break
             snap = view.snapshot()
             snap["backend"] = io.name

@@ -143,12 +143,15 @@ class StatusWatch:
 
     def __init__(self):
         self.before = None       # the last status seen before publishing
+        self.last_before_wall = None
         self.published = False
         self.replies = []
 
     def on_status(self, m):
         if not self.published:
-            self.before = m
+            if self.before is None or (stamp_sec(m) or 0.0) >= (stamp_sec(self.before) or 0.0):
+                self.before = m
+            self.last_before_wall = time.monotonic()
             return
         if self.before is not None and m == self.before:
             return  # the stale latched sample delivered late
@@ -261,8 +264,14 @@ def main(argv=None):
             # Let the latched status that is already there arrive first, so it is not taken for
             # the reply (it is delivered when the reader matches the planner's writer, which is
             # discovered together with its subscription).
-            settle = time.monotonic() + 0.3
-            while time.monotonic() < settle:
+            # A late joiner may also be sent a replay of older statuses: wait until the status
+            # stream has been quiet for 0.3 s (at most 3 s).
+            t_start = time.monotonic()
+            while True:
+                now = time.monotonic()
+                last = watch.last_before_wall or t_start
+                if now - last >= 0.3 or now - t_start >= 3.0:
+                    break
                 io.spin_once(0.02)
             if watch.before is not None:
                 report("previous_status", f"planner status before: {STATUS_NAMES.get(watch.before['status'])} "

@@ -55,11 +55,16 @@ SCENE = {
 
 
 def qos(transient_local=False, depth=10):
-    return Qos(
+    policies = [
         Policy.Reliability.Reliable(duration(seconds=1)),
         Policy.Durability.TransientLocal if transient_local else Policy.Durability.Volatile,
         Policy.History.KeepLast(depth),
-    )
+    ]
+    if transient_local and depth > 1:
+        # What Cyclone keeps for late joiners (its default: the last sample only).
+        policies.append(Policy.DurabilityService(cleanup_delay=0, history=Policy.History.KeepLast(depth),
+                                                 max_samples=-1, max_instances=-1, max_samples_per_instance=-1))
+    return Qos(*policies)
 
 
 def emit(**kw):
@@ -68,11 +73,16 @@ def emit(**kw):
 
 def world(dp, a):
     ql, qd = qos(True, 1), qos()
+    # The maneuver writer keeps 50 samples, so that a late reader is sent a replay of older ones
+    # before the current one (what the RustDDS planner does); the monitor must show the newest.
+    qh = qos(True, 50)
     w_state = DataWriter(dp, Topic(dp, "rt/formation/state", FormationState, qos=qd), qos=qd)
-    w_man = DataWriter(dp, Topic(dp, "rt/formation/maneuver", ManeuverState, qos=ql), qos=ql)
+    w_man = DataWriter(dp, Topic(dp, "rt/formation/maneuver", ManeuverState, qos=ql), qos=qh)
     w_stat = DataWriter(dp, Topic(dp, "rt/formation/planner_status", PlannerStatus, qos=ql), qos=ql)
     sc = SCENE
     t0 = 10.0
+    for k in range(49):
+        w_man.write(ManeuverState(header=Header(stamp=Time.from_sec(t0 - 0.5 + 0.01 * k)), s=[9.0, 9.0, 9.0]))
     w_man.write(ManeuverState(header=Header(stamp=Time.from_sec(t0), frame_id="world"), s=list(sc["s"]),
                               tau=list(sc["tau"]), s_dot=list(sc["s_dot"]), tau_dot=list(sc["tau_dot"])))
     w_stat.write(PlannerStatus(header=Header(stamp=Time.from_sec(t0)), status=sc["status"], reason=sc["reason"],
@@ -95,8 +105,13 @@ def planner(dp, a):
     qd, ql = qos(), qos(True, 1)
     r_goal = DataReader(dp, Topic(dp, "rt/formation/maneuver_goal", ManeuverGoal, qos=qd), qos=qd)
     r_mis = DataReader(dp, Topic(dp, "rt/formation/mission", Mission, qos=qd), qos=qd)
-    w_stat = DataWriter(dp, Topic(dp, "rt/formation/planner_status", PlannerStatus, qos=ql), qos=ql)
-    # A stale latched status, as a real planner has: send_goal must not take it for the reply.
+    # Stale latched statuses, as a real planner has: send_goal must not take them for the reply.
+    # The writer keeps 5, so a late reader gets a replay of old ones (as from the RustDDS planner).
+    w_stat = DataWriter(dp, Topic(dp, "rt/formation/planner_status", PlannerStatus, qos=ql), qos=qos(True, 5))
+    w_stat.write(PlannerStatus(header=Header(stamp=Time.from_sec(0.0)), status=PlannerStatus.STATUS_EXECUTING,
+                               reason="executing: scenario table (old)"))
+    w_stat.write(PlannerStatus(header=Header(stamp=Time.from_sec(0.5)), status=PlannerStatus.STATUS_REJECTED,
+                               reason="goal rejected: an old one"))
     w_stat.write(PlannerStatus(header=Header(stamp=Time.from_sec(1.0)), status=PlannerStatus.STATUS_EXECUTING,
                                reason="executing: scenario table (before the goal)"))
     emit(event="ready")

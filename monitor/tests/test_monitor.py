@@ -132,6 +132,8 @@ class MonitorDdsTest(unittest.TestCase):
             self.assertEqual(got["error"], err)
         man = snap["maneuver"]
         self.assertIsNotNone(man, "latched /formation/maneuver not received")
+        # The newest of the replayed history, not the first or last to arrive.
+        self.assertGreater(snap["received"]["maneuver"], 1, "the stand-in replays 50 samples")
         self.assertEqual(man["stamp"], 10.0)
         vec_close(self, man["s"], sc["s"])
         vec_close(self, man["tau"], sc["tau"])
@@ -362,6 +364,31 @@ class PureTest(unittest.TestCase):
                                                         "duration": 4.0}})
         r = run("send_goal.py", ["--dry-run", "--s", "1", "2", "1", "--mission", "x.yaml"], dict(os.environ))
         self.assertEqual(r.returncode, 2)
+
+    def test_view_keeps_the_newest_maneuver(self):
+        v = FormationView()
+        mk = lambda t, s0: {"header": {"stamp": {"sec": t, "nanosec": 0}, "frame_id": ""},  # noqa: E731
+                            "s": [s0, 1, 1], "tau": [0, 0, 0], "s_dot": [0, 0, 0], "tau_dot": [0, 0, 0]}
+        v.on_maneuver(mk(5, 5.0))
+        v.on_maneuver(mk(3, 3.0))
+        v.on_maneuver(mk(6, 6.0))
+        v.on_maneuver(mk(4, 4.0))
+        snap = v.snapshot()
+        self.assertEqual(snap["maneuver"]["s"][0], 6.0)
+        self.assertEqual(snap["received"], {"state": 0, "maneuver": 4, "status": 0, "stale_maneuver": 2})
+
+    def test_status_watch_ignores_replayed_statuses(self):
+        w = send_goal.StatusWatch()
+        mk = lambda t, code, r: {"header": {"stamp": {"sec": t, "nanosec": 0}, "frame_id": ""}, "status": code,  # noqa: E731
+                                 "reason": r, "s_goal": [1, 1, 1], "tau_goal": [0, 0, 0], "t_end": 0.0}
+        w.on_status(mk(3, 2, "newest old"))
+        w.on_status(mk(1, 3, "older"))
+        self.assertEqual(w.before["reason"], "newest old")
+        w.published = True
+        w.on_status(mk(3, 2, "newest old"))  # delivered again
+        w.on_status(mk(2, 4, "stale"))
+        w.on_status(mk(4, 1, "accepted: ours"))
+        self.assertEqual([m["reason"] for m in w.replies], ["accepted: ours"])
 
     def test_view_handles_nan_and_empty(self):
         v = FormationView()
