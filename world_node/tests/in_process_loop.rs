@@ -1,0 +1,135 @@
+//! The whole distributed loop without DDS: the world's physics and sensors, each leader's
+//! `LeaderStep` and each follower's `FollowerStep`, messages routed only along the sensing graph,
+//! compared with the centralized reference simulator (`formation_core::sim`, exact M_ff solve,
+//! zero-order hold) on the paper's example. Same inputs, so the trajectories agree to rounding.
+
+use std::collections::{BTreeMap, VecDeque};
+use std::path::Path;
+
+use agent_node::{FollowerStep, Input, Output, SweepKind};
+use formation_core::config::{AgentId, FormationFile, LawKind};
+use formation_core::initial::initial_states;
+use formation_core::maneuver::ManeuverTrajectory;
+use formation_core::params::AgentParams;
+use formation_core::sim::{simulate, SimMode};
+use formation_core::Design;
+use leader_node::{Fix, LeaderStep, Maneuver};
+use nalgebra::Vector3;
+use world_node::World;
+
+#[test]
+fn distributed_steps_equal_the_centralized_reference() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_example.yaml");
+    let file = FormationFile::load(&path).unwrap();
+    let design = Design::new(&file).unwrap();
+    let scenario = file.scenario.clone().unwrap();
+    let traj = ManeuverTrajectory::from_scenario(&scenario).unwrap();
+    // random positions, yaw near the targets (so no relative yaw needs wrapping: the reference
+    // does not wrap)
+    let mut g0 = initial_states(&design, &scenario, &traj);
+    let s0 = traj.eval(0.0);
+    for (i, g) in g0.iter_mut().enumerate() {
+        let target = formation_core::geometry::target(&design.nominal[i], design.theta, &s0.s, &s0.tau);
+        g[2] = target[2] + 0.2 * ((i as f64) - 4.0) / 4.0;
+    }
+    let rate = 100.0;
+    let h = 1.0 / rate;
+    let duration = 12.0;
+    let reference = simulate(&design, LawKind::Tracking, &traj, &g0, SimMode::Sampled { rate }, duration).unwrap();
+
+    let sensing: BTreeMap<AgentId, [AgentId; 2]> = file.formation.sensing.iter().map(|(&k, v)| (k, [v[0], v[1]])).collect();
+    let mut world = World::new(&design, sensing, g0.clone());
+    let mut leaders: BTreeMap<AgentId, LeaderStep> = BTreeMap::new();
+    let mut followers: BTreeMap<AgentId, FollowerStep> = BTreeMap::new();
+    for &id in &design.ids {
+        match design.agent_params(id).unwrap() {
+            AgentParams::Leader(p) => {
+                leaders.insert(id, LeaderStep::new(p, true));
+            }
+            AgentParams::Follower(p) => {
+                followers.insert(id, FollowerStep::new(p));
+            }
+        }
+    }
+    let steps = (duration * rate).round() as u64;
+    let mut worst: f64 = 0.0;
+    for k in 0..=steps {
+        let t = k as f64 * h;
+        world.t = t;
+        // compare the state at t_k with the reference's sample at t_k
+        let i = reference.t.iter().position(|&rt| (rt - t).abs() < 1e-9).expect("reference sampled at each tick");
+        for (a, &id) in design.ids.iter().enumerate() {
+            let d = (world.state(id).unwrap() - reference.g[i][a]).norm();
+            worst = worst.max(d);
+        }
+        if k == steps {
+            break;
+        }
+        // sensors, planner sample, leaders
+        let m = traj.eval(t);
+        let sample = Maneuver { stamp: t, s: m.s, tau: m.tau, s_dot: m.s_dot, tau_dot: m.tau_dot };
+        let mut queue: VecDeque<(AgentId, Output)> = VecDeque::new();
+        let mut commands: BTreeMap<AgentId, Vector3<f64>> = BTreeMap::new();
+        for gps in world.gps() {
+            let l = leaders.get_mut(&gps.agent).unwrap();
+            assert!(l.on_fix(Fix { step: k, stamp: t, pose: gps.pose }).unwrap().is_none(), "sync: waits for the sample");
+            let c = l.on_maneuver(sample).unwrap().expect("sample releases the command");
+            commands.insert(gps.agent, c.velocity);
+            queue.push_back((gps.agent, Output::Sweep { step: k, stamp: t, kind: SweepKind::Velocity, value: c.velocity }));
+        }
+        for r in world.relatives() {
+            let outs = followers.get_mut(&r.observer).unwrap().handle(Input::Relative { step: k, stamp: t, target: r.target, g_rel: r.pose }).unwrap();
+            queue.extend(outs.into_iter().map(|o| (r.observer, o)));
+        }
+        while let Some((sender, out)) = queue.pop_front() {
+            match out {
+                Output::Command { velocity, .. } => {
+                    commands.insert(sender, velocity);
+                }
+                Output::Sweep { step, stamp, kind, value } => {
+                    for (&k2, f) in followers.iter_mut() {
+                        if f.neighbours().contains(&sender) {
+                            let outs = f.handle(Input::Sweep { step, stamp, sender, kind, value }).unwrap();
+                            queue.extend(outs.into_iter().map(|o| (k2, o)));
+                        }
+                    }
+                }
+            }
+        }
+        assert_eq!(commands.len(), design.ids.len(), "step {k}: every agent commands");
+        for (&id, v) in &commands {
+            world.set_command(id, t, *v).unwrap();
+        }
+        world.integrate(h);
+    }
+    eprintln!("max |g_distributed - g_reference| over {steps} steps: {worst:.3e}");
+    assert!(worst < 1e-8, "distributed loop departs from the reference by {worst:.3e}");
+}
+
+#[test]
+fn sensors_wrap_relative_yaw_and_errors_ignore_full_turns() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_example.yaml");
+    let file = FormationFile::load(&path).unwrap();
+    let design = Design::new(&file).unwrap();
+    let sensing: BTreeMap<AgentId, [AgentId; 2]> = file.formation.sensing.iter().map(|(&k, v)| (k, [v[0], v[1]])).collect();
+    let mut g0: Vec<Vector3<f64>> = design.nominal.clone();
+    let i3 = design.index_of(3).unwrap();
+    let i2 = design.index_of(2).unwrap();
+    g0[i3][2] = 3.0;
+    g0[i2][2] = -3.0;
+    let world = World::new(&design, sensing, g0.clone());
+    let rel = world.relatives().into_iter().find(|r| r.observer == 3 && r.target == 2).unwrap();
+    let want = -6.0 + 2.0 * std::f64::consts::PI;
+    assert!((rel.pose[2] - want).abs() < 1e-12, "wrapped relative yaw {} (want {want})", rel.pose[2]);
+    assert!((rel.pose[0] - (g0[i2][0] - g0[i3][0])).abs() < 1e-12);
+    // a full turn is no error
+    let e = world_node::tracking_error(&Vector3::new(1.0, 2.0, 0.5 + 2.0 * std::f64::consts::PI), &Vector3::new(1.0, 2.0, 0.5));
+    assert!(e < 1e-12);
+    // every follower gets exactly its two measurements
+    let mut count: BTreeMap<AgentId, usize> = BTreeMap::new();
+    for r in world.relatives() {
+        *count.entry(r.observer).or_default() += 1;
+        assert!(file.formation.sensing[&r.observer].contains(&r.target));
+    }
+    assert!(count.values().all(|&c| c == 2) && count.len() == 7);
+}
