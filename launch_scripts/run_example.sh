@@ -85,7 +85,8 @@ for f in "${PARAM_FILES[@]}"; do
   id=$(basename "$f" .yaml); id=${id#agent_}
   if grep -q 'role: *leader' "$f"; then LEADERS+=("$id"); else FOLLOWERS+=("$id"); fi
 done
-IFS=$'\n' LEADERS=($(sort -n <<<"${LEADERS[*]}")) FOLLOWERS=($(sort -n <<<"${FOLLOWERS[*]}")); unset IFS
+mapfile -t LEADERS < <(printf '%s\n' "${LEADERS[@]}" | sort -n)
+mapfile -t FOLLOWERS < <(printf '%s\n' "${FOLLOWERS[@]}" | sort -n)
 
 PIDS=() NAMES=()
 cleanup() {
@@ -135,7 +136,7 @@ start_agent() { # id
 
 LATE_ID=${LATE%%:*} LATE_S=${LATE#*:}
 ORDER=("${LEADERS[@]}" "${FOLLOWERS[@]}")
-[ "$REVERSE" = 1 ] && ORDER=($(printf '%s\n' "${ORDER[@]}" | tac))
+[ "$REVERSE" = 1 ] && mapfile -t ORDER < <(printf '%s\n' "${ORDER[@]}" | tac)
 
 say "formation: $FORMATION (${#LEADERS[@]} leaders, ${#FOLLOWERS[@]} followers); mode $MODE at $RATE Hz; output $OUT"
 [ "$REVERSE" = 1 ] || start world "$BIN/world_node" --ros-args -r __node:=world_node "${WORLD[@]}"
