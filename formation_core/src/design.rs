@@ -51,7 +51,7 @@ pub struct DepReport {
 pub struct DepSpectrum {
     pub dep: usize,
     pub coord: String,
-    /// How D was found: "closed_form_l1", "closed_form_l2", "fisher_fuller", "fisher_fuller_fallback".
+    /// How D was found: "closed_form_l1", "closed_form_l2", "closed_form_l2+improved", "fisher_fuller", "fisher_fuller_fallback".
     pub method: String,
     /// Eigenvalues [re, im] of D·M̂_ff^{h,q} before scaling.
     pub eigenvalues_unscaled: Vec<[f64; 2]>,
@@ -656,14 +656,15 @@ fn analyze(file: &FormationFile) -> (CheckReport, Option<Design>) {
     // rank M (Theorem the:rankL, Lemma LaplacianProperties).
     let n = ids.len();
     let want = (3 * n).saturating_sub(6);
-    if n < DENSE_LIMIT {
+    if n <= DENSE_LIMIT {
         let m = dense_m(&ids, &rows, theta);
-        rep.rank_m = Some(numeric_rank(&m));
-        rep.rank_method = "dense SVD".into();
-        if n <= DENSE_LIMIT {
-            rep.laplacian = Some((0..m.nrows()).map(|r| m.row(r).iter().copied().collect()).collect());
+        rep.laplacian = Some((0..m.nrows()).map(|r| m.row(r).iter().copied().collect()).collect());
+        if n < DENSE_LIMIT {
+            rep.rank_m = Some(numeric_rank(&m));
+            rep.rank_method = "dense SVD".into();
         }
-    } else {
+    }
+    if n >= DENSE_LIMIT {
         rep.rank_method = "per-DEP determinants (Lemma lem:PathG)".into();
         rep.rank_m = if m_ff_ok { Some(want) } else { None };
     }
@@ -813,6 +814,12 @@ fn design_d(ctx: &Ctx, dep: &Dep, t: &Tridiag, q: usize, theta: f64) -> Option<(
         let s2 = if k < j { 1.0 } else { -1.0 };
         let dv = vec![s1 * d1, s2 * d2];
         if min_re(&eig_of(t, &dv)) > 0.0 {
+            // Badly conditioned closed forms (slow sampled decay) are improved numerically.
+            if conditioning(t, &dv) < 0.1 {
+                let mut dv = dv;
+                improve(t, &mut dv);
+                return Some((dv, "closed_form_l2+improved".into()));
+            }
             return Some((dv, "closed_form_l2".into()));
         }
         return fisher_fuller(t).map(|d| (d, "fisher_fuller_fallback".into()));
@@ -896,10 +903,10 @@ fn conditioning(t: &Tridiag, d: &[f64]) -> f64 {
 /// Improve J by multiplicative coordinate search (keeps Re λ > 0).
 fn improve(t: &Tridiag, d: &mut [f64]) {
     let mut best = conditioning(t, d);
-    for _ in 0..30 {
+    for _ in 0..12 {
         let mut changed = false;
         for r in 0..d.len() {
-            for f in [4.0, 0.25, 1.5, 1.0 / 1.5, 1.1, 1.0 / 1.1] {
+            for f in [3.0, 1.0 / 3.0, 1.3, 1.0 / 1.3] {
                 let old = d[r];
                 d[r] = old * f;
                 let j = conditioning(t, d);
