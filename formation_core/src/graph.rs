@@ -113,8 +113,13 @@ impl SensingGraph {
     /// Orientation: a_1 is the end with the smaller id; for ℓ = 1 entries are ascending.
     pub fn find_deps(&self) -> std::result::Result<Vec<Dep>, Vec<String>> {
         let followers = self.followers();
+        let unsensed: Vec<AgentId> = followers.iter().copied().filter(|k| !self.sensing.contains_key(k)).collect();
+        if !unsensed.is_empty() {
+            return Err(vec![format!("followers {unsensed:?} sense no agents")]);
+        }
         let mutual = |k: AgentId| -> Vec<AgentId> {
-            self.sensing[&k].iter().copied().filter(|&a| !self.is_leader(a) && self.senses(a, k)).collect()
+            let s = self.sensing.get(&k).copied().unwrap_or([0, 0]);
+            s.into_iter().filter(|&a| a != 0 && !self.is_leader(a) && self.senses(a, k)).collect()
         };
         let mut comp_of: HashMap<AgentId, usize> = HashMap::new();
         let mut deps: Vec<Dep> = Vec::new();
@@ -158,12 +163,13 @@ impl SensingGraph {
         let set: BTreeSet<AgentId> = comp.iter().copied().collect();
         let outside = |k: AgentId| -> Vec<AgentId> {
             let m = mutual(k);
-            self.sensing[&k].iter().copied().filter(|a| !m.contains(a)).collect()
+            let s = self.sensing.get(&k).copied().unwrap_or([0, 0]);
+            s.into_iter().filter(|a| !m.contains(a)).collect()
         };
         let list = |v: &BTreeSet<AgentId>| v.iter().map(|a| a.to_string()).collect::<Vec<_>>().join(", ");
         if comp.len() == 1 {
             let k = comp[0];
-            let mut e = self.sensing[&k];
+            let mut e = self.sensing.get(&k).copied().unwrap_or([0, 0]);
             e.sort_unstable();
             return Ok(Dep { entries: e, inner: vec![k] });
         }
@@ -188,8 +194,9 @@ impl SensingGraph {
                 None => return Err(format!("followers {{{}}} do not form a bidirectional path", list(&set))),
             }
         }
-        let i = outside(ends[0])[0];
-        let j = outside(ends[1])[0];
+        let (Some(&i), Some(&j)) = (outside(ends[0]).first(), outside(ends[1]).first()) else {
+            return Err(format!("path {inner:?}: an end senses no agent outside the path"));
+        };
         for (end, e) in [(ends[0], i), (ends[1], j)] {
             if set.contains(&e) {
                 return Err(format!(

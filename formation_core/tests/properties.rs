@@ -266,3 +266,33 @@ fn generator_is_mostly_admissible() {
     eprintln!("{ok}/{total} admissible");
     assert!(ok * 10 >= total * 9, "{ok}/{total}");
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+
+    /// check never panics on arbitrary (valid-input) sensing graphs, and Design::new succeeds
+    /// exactly when check says admissible.
+    #[test]
+    fn check_never_panics(n in 3usize..9, picks in prop::collection::vec((0usize..100, 0usize..100), 7),
+                          poses in prop::collection::vec((-3i32..3, -3i32..3, -3i32..3), 9), theta_auto in any::<bool>()) {
+        let agents = (0..n).map(|i| AgentSpec { id: i as u32 + 1, x: Real(poses[i].0 as f64), y: Real(poses[i].1 as f64), phi: Real(poses[i].2 as f64 * 0.5) }).collect();
+        let mut sensing = BTreeMap::new();
+        for k in 3..=n as u32 {
+            let (a, b) = picks[(k - 3) as usize];
+            let others: Vec<u32> = (1..=n as u32).filter(|&x| x != k).collect();
+            let i = others[a % others.len()];
+            let rest: Vec<u32> = others.iter().copied().filter(|&x| x != i).collect();
+            let j = rest[b % rest.len()];
+            sensing.insert(k, vec![i, j]);
+        }
+        let f = FormationFile { formation: FormationSpec {
+            agents, leaders: vec![1, 2], sensing, deps: None,
+            theta: if theta_auto { ThetaSpec::Auto } else { ThetaSpec::Value(0.0) },
+            gains: Gains::default(), law: LawKind::Gain, control_rate: 50.0 }, scenario: None };
+        let r = check(&f);
+        prop_assert_eq!(r.admissible, Design::new(&f).is_ok());
+        if !r.admissible { prop_assert!(!r.failures.is_empty()); }
+        let _ = r.to_human();
+        let _ = serde_json::to_string(&r).unwrap();
+    }
+}
