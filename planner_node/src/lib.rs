@@ -715,7 +715,14 @@ impl Planner {
     /// Handle a ManeuverGoal at clock time `now`: `Ok(ACCEPTED status)` with the plan replaced,
     /// or `Err(REJECTED status)` with the plan unchanged.
     pub fn on_goal(&mut self, goal: &Goal, now: f64) -> Result<Status, Status> {
-        self.plan_goal(goal, now).map_err(|e| self.reject(format!("goal rejected: {e}")))
+        self.plan_goal(goal, now).map_err(|e| {
+            // a rejection names the request it answers: its s, tau (t_end = now)
+            let mut st = self.reject(format!("goal rejected: {e}"));
+            st.s_goal = goal.s;
+            st.tau_goal = goal.tau;
+            st.t_end = now;
+            st
+        })
     }
 
     fn plan_goal(&mut self, goal: &Goal, now: f64) -> Result<Status, String> {

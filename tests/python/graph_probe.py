@@ -45,7 +45,9 @@ def main():
     a = ap.parse_args()
 
     dp = DomainParticipant(int(os.environ.get("ROS_DOMAIN_ID", "0")))
-    q = qos(transient_local=True, depth=1)
+    # ros_discovery_info is keyless: every participant writes to the same instance, so the reader
+    # needs depth for all of them (their transient-local samples arrive together at match)
+    q = qos(transient_local=True, depth=256)
     info_reader = DataReader(dp, Topic(dp, "ros_discovery_info", ParticipantEntitiesInfo, qos=q), qos=q)
     subs_reader = BuiltinDataReader(dp, BuiltinTopicDcpsSubscription)
     pubs_reader = BuiltinDataReader(dp, BuiltinTopicDcpsPublication)
