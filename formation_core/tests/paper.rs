@@ -364,3 +364,20 @@ fn large_formation_is_linear() {
     assert!(r.laplacian.is_none());
     assert!(dt.as_secs_f64() < 20.0, "{dt:?}");
 }
+
+/// Prints the example's design numbers (run with --nocapture).
+#[test]
+fn print_paper_design() {
+    let r = check(&paper_file());
+    println!("{}", r.to_human());
+    let d = Design::new(&paper_file()).unwrap();
+    for (n, k) in d.followers().iter().enumerate() {
+        println!("agent {k}: d = {:?}", &r.d[3 * n..3 * n + 3]);
+    }
+    for s in &r.d_spectra {
+        println!("DEP {} {} {}: unscaled {:?} scale {:.4}", s.dep + 1, s.coord, s.method, s.eigenvalues_unscaled, s.scale);
+    }
+    if let formation_core::AgentParams::Follower(p) = d.agent_params(4).unwrap() {
+        println!("{}", formation_core::AgentParams::Follower(p).to_ros_params_yaml());
+    }
+}

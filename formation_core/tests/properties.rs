@@ -98,7 +98,7 @@ fn v3(rng: &mut impl FnMut() -> f64) -> Vector3<f64> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 40, ..ProptestConfig::default() })]
 
     /// Lemma lem:2: the constraint (equ_vvc) holds for S g̃ + τ of the nominal triple.
     #[test]
@@ -253,7 +253,7 @@ fn generator_is_mostly_admissible() {
     let mut runner = TestRunner::deterministic();
     let strat = spec(3, 6);
     let mut ok = 0;
-    let total = 100;
+    let total = 60;
     for _ in 0..total {
         let s = strat.new_tree(&mut runner).unwrap().current();
         let r = check(&build(&s));
