@@ -16,5 +16,5 @@ launch_scripts/netns.sh cargo test --workspace --exclude formation_tests "$@"
 echo "== monitor scripts (Cyclone DDS peers)"
 launch_scripts/netns.sh "$ROOT/.venv/bin/python" -m unittest discover -s monitor/tests
 echo "== multi-process system tests (one at a time)"
-launch_scripts/netns.sh cargo test -p formation_tests "$@" -- --test-threads=1
+launch_scripts/netns.sh cargo test -p formation_tests "$@" -- --test-threads=1 --nocapture
 echo "== all tests passed"
