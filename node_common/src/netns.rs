@@ -65,12 +65,18 @@ pub fn check() -> Result<()> {
 /// }
 /// ```
 pub fn rerun_test_inside(test_name: &str, envs: &[(&str, &str)], timeout: std::time::Duration) -> Result<bool> {
-    if inside() {
+    let env_ok = envs.iter().all(|(k, v)| std::env::var(k).as_deref() == Ok(*v));
+    if inside() && env_ok {
         return Ok(false);
     }
-    check()?;
     let exe = std::env::current_exe().map_err(|e| Error::Netns(format!("current_exe: {e}")))?;
-    let mut cmd = command(&exe);
+    // Already in a private namespace but with other environment: re-run here with `envs`.
+    let mut cmd = if inside() {
+        std::process::Command::new(&exe)
+    } else {
+        check()?;
+        command(&exe)
+    };
     cmd.args([test_name, "--exact", "--nocapture", "--test-threads=1"]);
     for (k, v) in envs {
         cmd.env(k, v);
