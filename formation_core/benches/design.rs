@@ -47,15 +47,18 @@ pub fn chain(n: usize, seed: u64) -> FormationFile {
         next += l as AgentId;
         h += 1;
     }
+    // Generic but well-conditioned poses: x and y increase along the chain with a small jitter
+    // (θ = 0: consecutive agents differ by ≥ 0.8 in x and ≥ 0.25 in y, further ones by more),
+    // and the yaw pattern repeats every 7 agents (agents that share a constraint are < 7 apart,
+    // so their yaw differences are ≥ 0.3).
     let agents = (1..next)
         .map(|id| {
-            // a wandering band so that positions stay spread out but generic
-            let base = id as f64 * 0.7;
+            let k = id as f64;
             AgentSpec {
                 id,
-                x: Real(base + 3.0 * rng.next()),
-                y: Real(3.0 * rng.next() - 1.5 + (base * 0.05).sin() * 5.0),
-                phi: Real(std::f64::consts::PI * (2.0 * rng.next() - 1.0) * 0.9),
+                x: Real(1.0 * k + 0.2 * rng.next()),
+                y: Real(0.8 * k + 0.2 * rng.next() + if id % 2 == 0 { 0.35 } else { 0.0 }),
+                phi: Real(0.4 * ((id % 7) as f64 - 3.0) + 0.05 * rng.next()),
             }
         })
         .collect();
@@ -65,7 +68,7 @@ pub fn chain(n: usize, seed: u64) -> FormationFile {
             leaders: vec![1, 2],
             sensing,
             deps: None,
-            theta: ThetaSpec::Value(0.3),
+            theta: ThetaSpec::Value(0.0),
             gains: Gains::default(),
             law: LawKind::Tracking,
             control_rate: 100.0,
@@ -86,15 +89,20 @@ fn design_all(file: &FormationFile) -> usize {
 }
 
 fn find_admissible(n: usize) -> FormationFile {
-    for seed in 1..50u64 {
+    for seed in 1..4u64 {
         let f = chain(n, seed);
         f.validate().expect("valid chain");
-        if Design::new(&f).is_ok() {
-            return f;
+        match Design::new(&f) {
+            Ok(_) => return f,
+            Err(e) => {
+                let e = e.to_string();
+                eprintln!("n = {n}, seed {seed}: not admissible: {}", &e[..e.len().min(500)]);
+            }
         }
     }
     let f = chain(n, 1);
-    panic!("no admissible chain for n = {n}: {:?}", Design::new(&f).err());
+    let e = Design::new(&f).err().map(|e| e.to_string()).unwrap_or_default();
+    panic!("no admissible chain for n = {n}: {}", &e[..e.len().min(2000)]);
 }
 
 fn bench(c: &mut Criterion) {
