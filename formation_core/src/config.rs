@@ -278,7 +278,7 @@ pub struct ScenarioSpec {
     /// Seconds; defaults to the last table time.
     #[serde(default)]
     pub duration: Option<f64>,
-    #[serde(default)]
+    #[serde(default, with = "serde_yaml::with::singleton_map")]
     pub initial: InitialSpec,
 }
 
