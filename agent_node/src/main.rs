@@ -8,18 +8,13 @@
 use anyhow::{Context as _, Result};
 use agent_node::{FollowerStep, Input, Output, SweepKind};
 use formation_core::params::FollowerParams;
-use formation_msgs::builtin_interfaces::Time;
-use formation_msgs::geometry_msgs::{Twist, TwistStamped, Vector3 as RosVector3};
+use formation_msgs::geometry_msgs::{Twist, TwistStamped};
 use formation_msgs::msg::{RelativeState, SweepMessage};
-use formation_msgs::std_msgs::Header;
+use formation_node::convert::{array_of, twist_of as twist, vector_of_pose2d, world_header};
 use formation_node::{core_lookup, qos, NodeShell};
 use futures::StreamExt;
 use nalgebra::Vector3;
 use tokio::sync::mpsc;
-
-fn twist(v: &Vector3<f64>) -> Twist {
-    Twist { linear: RosVector3 { x: v[0], y: v[1], z: 0.0 }, angular: RosVector3 { x: 0.0, y: 0.0, z: v[2] } }
-}
 
 async fn run(mut shell: NodeShell) -> Result<()> {
     let p = FollowerParams::from_lookup(&core_lookup(shell.params())).context("agent parameters (see `formation params FILE --agent K`)")?;
@@ -58,7 +53,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                             step: m.step,
                             stamp: m.header.stamp.to_secs_f64(),
                             target: m.target_id,
-                            g_rel: Vector3::new(m.pose.x, m.pose.y, m.pose.theta),
+                            g_rel: vector_of_pose2d(&m.pose),
                         };
                         if tx1.send(input).is_err() {
                             break;
@@ -111,18 +106,18 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                         match out {
                             Output::Sweep { step: k, stamp, kind, value } => {
                                 let msg = SweepMessage {
-                                    header: Header { stamp: Time::from_secs_f64(stamp), frame_id: "world".into() },
+                                    header: world_header(stamp),
                                     sender_id: id,
                                     step: k,
                                     kind: match kind { SweepKind::Beta => SweepMessage::KIND_BETA, SweepKind::Velocity => SweepMessage::KIND_VELOCITY },
-                                    value: [value[0], value[1], value[2]],
+                                    value: array_of(&value),
                                 };
                                 if let Err(e) = sweep_pub.publish(msg) { log::warn!("publish sweep: {e:?}"); }
                             }
                             Output::Command { stamp, velocity, .. } => {
                                 if let Err(e) = cmd_pub.publish(twist(&velocity)) { log::warn!("publish cmd_vel: {e:?}"); }
                                 let stamped = TwistStamped {
-                                    header: Header { stamp: Time::from_secs_f64(stamp), frame_id: "world".into() },
+                                    header: world_header(stamp),
                                     twist: twist(&velocity),
                                 };
                                 if let Err(e) = cmd_stamped_pub.publish(stamped) { log::warn!("publish cmd_vel_stamped: {e:?}"); }

@@ -44,6 +44,29 @@ pub trait Maneuver {
     fn eval(&self, t: f64) -> ManeuverSample;
 }
 
+/// A planner sample as the nodes receive it (formation_msgs/ManeuverState): s, τ and their rates
+/// valid at `stamp` (seconds).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StampedManeuver {
+    pub stamp: f64,
+    pub s: Vector3<f64>,
+    pub tau: Vector3<f64>,
+    pub s_dot: Vector3<f64>,
+    pub tau_dot: Vector3<f64>,
+}
+
+impl StampedManeuver {
+    /// The sample carried to time `t` by first-order extrapolation (rates held).
+    pub fn at(&self, t: f64) -> StampedManeuver {
+        let dt = t - self.stamp;
+        StampedManeuver { stamp: t, s: self.s + self.s_dot * dt, tau: self.tau + self.tau_dot * dt, ..*self }
+    }
+
+    pub fn is_finite(&self) -> bool {
+        self.stamp.is_finite() && [self.s, self.tau, self.s_dot, self.tau_dot].iter().all(|v| v.iter().all(|x| x.is_finite()))
+    }
+}
+
 /// One interpolated column: a piecewise cubic `y = a + b·dt + c·dt² + d·dt³` on `[x_i, x_{i+1}]`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Curve {

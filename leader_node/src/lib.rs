@@ -13,28 +13,8 @@ use formation_core::laws;
 use formation_core::params::LeaderParams;
 use nalgebra::Vector3;
 
-/// One planner sample (ManeuverState).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Maneuver {
-    pub stamp: f64,
-    pub s: Vector3<f64>,
-    pub tau: Vector3<f64>,
-    pub s_dot: Vector3<f64>,
-    pub tau_dot: Vector3<f64>,
-}
-
-impl Maneuver {
-    /// s, τ, ṡ, τ̇ at time t by first-order extrapolation.
-    pub fn at(&self, t: f64) -> Maneuver {
-        let dt = t - self.stamp;
-        Maneuver { stamp: t, s: self.s + self.s_dot * dt, tau: self.tau + self.tau_dot * dt, ..*self }
-    }
-
-    pub fn is_finite(&self) -> bool {
-        self.stamp.is_finite()
-            && [self.s, self.tau, self.s_dot, self.tau_dot].iter().all(|v| v.iter().all(|x| x.is_finite()))
-    }
-}
+/// One planner sample (ManeuverState), extrapolated to the GPS stamp with [`Maneuver::at`].
+pub use formation_core::maneuver::StampedManeuver as Maneuver;
 
 /// A GPS fix for a sensor tick.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -9,10 +9,9 @@ use std::time::Duration;
 
 use anyhow::{Context as _, Result};
 use formation_core::params::LeaderParams;
-use formation_msgs::builtin_interfaces::Time;
-use formation_msgs::geometry_msgs::{Twist, TwistStamped, Vector3 as RosVector3};
+use formation_msgs::geometry_msgs::{Twist, TwistStamped};
 use formation_msgs::msg::{AgentPose, ManeuverState, SweepMessage};
-use formation_msgs::std_msgs::Header;
+use formation_node::convert::{array_of, twist_of as twist, vector_of_pose2d, world_header};
 use formation_node::{core_lookup, qos, NodeShell};
 use futures::StreamExt;
 use leader_node::{Command, Fix, LeaderStep, Maneuver};
@@ -22,10 +21,6 @@ use tokio::sync::mpsc;
 enum Event {
     Fix(Fix),
     Maneuver(Maneuver),
-}
-
-fn twist(v: &Vector3<f64>) -> Twist {
-    Twist { linear: RosVector3 { x: v[0], y: v[1], z: 0.0 }, angular: RosVector3 { x: 0.0, y: 0.0, z: v[2] } }
 }
 
 async fn run(mut shell: NodeShell) -> Result<()> {
@@ -49,7 +44,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
         while let Some(r) = s.next().await {
             match r {
                 Ok((m, _)) => {
-                    let fix = Fix { step: m.step, stamp: m.header.stamp.to_secs_f64(), pose: Vector3::new(m.pose.x, m.pose.y, m.pose.theta) };
+                    let fix = Fix { step: m.step, stamp: m.header.stamp.to_secs_f64(), pose: vector_of_pose2d(&m.pose) };
                     if tx1.send(Event::Fix(fix)).is_err() {
                         break;
                     }
@@ -84,13 +79,13 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     drop(tx);
 
     let publish = |c: Command| {
-        let header = Header { stamp: Time::from_secs_f64(c.stamp), frame_id: "world".into() };
+        let header = world_header(c.stamp);
         let msg = SweepMessage {
             header: header.clone(),
             sender_id: id,
             step: c.step,
             kind: SweepMessage::KIND_VELOCITY,
-            value: [c.velocity[0], c.velocity[1], c.velocity[2]],
+            value: array_of(&c.velocity),
         };
         if let Err(e) = sweep_pub.publish(msg) {
             log::warn!("publish sweep: {e:?}");

@@ -29,6 +29,7 @@ pub mod args;
 pub mod clock;
 pub mod core_params;
 pub mod context;
+pub mod convert;
 pub mod error;
 pub mod logging;
 pub mod names;

@@ -35,13 +35,13 @@ fn paper_example_lockstep_matches_reference() {
     assert!(logs >= 11, "expected >= 11 process logs, found {logs}");
 }
 
-/// Realtime mode at 100 Hz (wall-paced, real-time factor 2): converges, and the summary reports
+/// Realtime mode at 100 Hz (wall-paced at real time): converges, and the summary reports
 /// missed deadlines and the sense → act latency.
 #[test]
 fn paper_example_realtime_converges_and_reports_latency() {
     let dir = tmp();
     let out = dir.path().join("realtime");
-    let got = run_example(&out, 12, &["--mode", "realtime", "--rate", "100", "--real-time-factor", "2", "--seed", "7"], Duration::from_secs(600)).unwrap();
+    let got = run_example(&out, 12, &["--mode", "realtime", "--rate", "100", "--real-time-factor", "1", "--seed", "7"], Duration::from_secs(600)).unwrap();
     eprintln!("realtime summary: {got}");
     let end = num(&got, &["error_at", "end"]).unwrap();
     let e20 = num(&got, &["error_at", "20"]).unwrap();
@@ -63,6 +63,9 @@ fn gain_law_with_stationary_leaders_converges() {
     let e5 = num(&got, &["error_at", "5"]).unwrap();
     let end = num(&got, &["error_at", "end"]).unwrap();
     assert!(end < 1e-3, "gain law did not converge: error at the end {end:.3e}");
+    assert_eq!(got["law"], "gain", "the run must use the gain law: {got}");
+    let log = std::fs::read_to_string(out.join("logs/agent_4.log")).unwrap();
+    assert!(log.contains("law gain"), "agent 4 does not run the gain law: {log}");
     assert!(end < e5, "error did not decrease: {e5:.3e} at 5 s, {end:.3e} at the end");
 }
 

@@ -13,22 +13,7 @@ use formation_core::geometry::{self, wrap_angle};
 use nalgebra::Vector3;
 
 /// One planner sample (ManeuverState) as the world sees it.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Maneuver {
-    pub stamp: f64,
-    pub s: Vector3<f64>,
-    pub tau: Vector3<f64>,
-    pub s_dot: Vector3<f64>,
-    pub tau_dot: Vector3<f64>,
-}
-
-impl Maneuver {
-    /// s, τ at time t by first-order extrapolation from this sample.
-    pub fn at(&self, t: f64) -> (Vector3<f64>, Vector3<f64>) {
-        let dt = t - self.stamp;
-        (self.s + self.s_dot * dt, self.tau + self.tau_dot * dt)
-    }
-}
+pub use formation_core::maneuver::StampedManeuver as Maneuver;
 
 /// A relative measurement to publish on `/agent_<observer>/relative/agent_<target>`.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -20,10 +20,10 @@ use formation_core::initial::initial_states;
 use formation_core::maneuver::ManeuverTrajectory;
 use formation_core::summary;
 use formation_msgs::builtin_interfaces::Time;
-use formation_msgs::geometry_msgs::{Pose2D, Twist, TwistStamped, Vector3 as RosVector3};
+use formation_msgs::geometry_msgs::TwistStamped;
 use formation_msgs::msg::{AgentPose, AgentState, FormationState, ManeuverState, RelativeState};
 use formation_msgs::rosgraph_msgs::Clock;
-use formation_msgs::std_msgs::Header;
+use formation_node::convert::{array_of, pose2d_of as pose, twist_of as twist, vector_of_twist, world_header as header};
 use formation_node::{qos, NodeShell};
 use futures::StreamExt;
 use nalgebra::Vector3;
@@ -50,6 +50,8 @@ struct Settings {
     window: (f64, f64),
     state_every: u64,
     seed: Option<u64>,
+    /// the followers' law, for the summary (the agents take it from their own parameters)
+    law: String,
 }
 
 fn settings(shell: &NodeShell) -> Result<Settings> {
@@ -93,7 +95,12 @@ fn settings(shell: &NodeShell) -> Result<Settings> {
     let window = (p.get_f64_or("window_start", 40.0)?, p.get_f64_or("window_end", 45.0)?);
     let state_rate = p.get_f64_or("state_rate", 10.0)?;
     let state_every = ((rate / state_rate.max(1e-3)).round() as u64).max(1);
+    let law = p.get_string_or("law", file.formation.law.to_string())?;
+    if law != "tracking" && law != "gain" {
+        bail!("parameter law: `{law}` is not tracking or gain");
+    }
     Ok(Settings {
+        law,
         file,
         mode,
         rate,
@@ -107,18 +114,6 @@ fn settings(shell: &NodeShell) -> Result<Settings> {
         state_every,
         seed,
     })
-}
-
-fn pose(v: &Vector3<f64>) -> Pose2D {
-    Pose2D { x: v[0], y: v[1], theta: v[2] }
-}
-
-fn twist(v: &Vector3<f64>) -> Twist {
-    Twist { linear: RosVector3 { x: v[0], y: v[1], z: 0.0 }, angular: RosVector3 { x: 0.0, y: 0.0, z: v[2] } }
-}
-
-fn header(t: f64) -> Header {
-    Header { stamp: Time::from_secs_f64(t), frame_id: "world".into() }
 }
 
 /// What the subscription tasks forward.
@@ -136,7 +131,7 @@ fn forward_commands(id: AgentId, sub: Subscription<TwistStamped>, tx: mpsc::Unbo
                 Ok((m, _)) => Event::Command {
                     id,
                     stamp: m.header.stamp.to_secs_f64(),
-                    velocity: Vector3::new(m.twist.linear.x, m.twist.linear.y, m.twist.angular.z),
+                    velocity: vector_of_twist(&m.twist),
                     received: Instant::now(),
                 },
                 Err(e) => Event::Rejected(format!("agent {id}: cmd_vel_stamped read error: {e:?}")),
@@ -227,7 +222,7 @@ impl Sim {
                 }
             }
             Event::Maneuver(m) => {
-                if [m.s, m.tau, m.s_dot, m.tau_dot].iter().all(|v| v.iter().all(|x| x.is_finite())) {
+                if m.is_finite() {
                     if self.maneuver.map_or(true, |old| m.stamp >= old.stamp) {
                         self.maneuver = Some(m);
                     }
@@ -275,7 +270,10 @@ impl Sim {
     fn record(&mut self, io: &Io, step: u64, publish_state: bool) {
         let t = self.world.t;
         let (s, tau) = match self.maneuver {
-            Some(m) => m.at(t),
+            Some(m) => {
+                let m = m.at(t);
+                (m.s, m.tau)
+            }
             None => {
                 self.record.maneuver_missing += 1;
                 return;
@@ -296,15 +294,15 @@ impl Sim {
                     is_leader: r.is_leader,
                     pose: pose(&r.pose),
                     target: pose(&r.target),
-                    command: [r.command[0], r.command[1], r.command[2]],
+                    command: array_of(&r.command),
                     error: r.error,
                 })
                 .collect();
             let _ = io.state.publish(FormationState {
                 header: header(t),
                 step,
-                s: [s[0], s[1], s[2]],
-                tau: [tau[0], tau[1], tau[2]],
+                s: array_of(&s),
+                tau: array_of(&tau),
                 agents,
                 max_error: max_err,
                 missed_commands: self.record.missed,
@@ -391,7 +389,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
         st.rate,
         st.duration,
         steps,
-        design.law,
+        st.law,
         st.seed
     );
     let started = Instant::now();
@@ -504,7 +502,7 @@ async fn finish(shell: NodeShell, mut io: Io, sim: Sim, st: &Settings, design: &
                 "source": "distributed",
                 "mode": match st.mode { Mode::Lockstep => "lockstep", Mode::Realtime => "realtime" },
                 "rate": st.rate,
-                "law": design.law.to_string(),
+                "law": st.law,
                 "seed": st.seed,
                 "duration": st.duration,
                 "real_time_factor": st.rtf,
