@@ -75,7 +75,8 @@ struct StepState {
     done: bool,
 }
 
-/// Steps older than the newest one by more than this are dropped.
+/// How many steps may be in progress at once, and how far behind the last completed step an input
+/// may be.
 pub const STEP_WINDOW: u64 = 64;
 
 /// Counters a node reports.
@@ -118,26 +119,45 @@ impl FollowerStep {
         let (step, stamp) = match &input {
             Input::Relative { step, stamp, .. } | Input::Sweep { step, stamp, .. } => (*step, *stamp),
         };
-        let newest = self.steps.keys().next_back().copied().unwrap_or(step);
-        if step + STEP_WINDOW < newest {
+        // What is wrong with the message itself comes first.
+        if let Err(why) = self.validate(&input) {
             self.counters.rejected += 1;
-            return Err(Rejected::Stale { step, newest });
+            return Err(why);
+        }
+        // Older than the window behind the last completed step: nothing can use it.
+        if let Some(done) = self.last_command_step {
+            if step + STEP_WINDOW < done {
+                self.counters.rejected += 1;
+                return Err(Rejected::Stale { step, newest: done });
+            }
         }
         let res = self.apply(input, step, stamp);
         if res.is_err() {
             self.counters.rejected += 1;
         }
         let out = res?;
-        // drop old steps
-        let newest = self.steps.keys().next_back().copied().unwrap_or(step);
-        while let Some((&first, _)) = self.steps.iter().next() {
-            if first + STEP_WINDOW < newest {
-                self.steps.remove(&first);
-            } else {
-                break;
-            }
+        // Keep at most STEP_WINDOW steps in progress; drop the one farthest from the last completed
+        // step (a stray message with an absurd step number cannot push real steps out).
+        while self.steps.len() > STEP_WINDOW as usize {
+            let anchor = self.last_command_step.unwrap_or(step);
+            let far = *self.steps.keys().max_by_key(|&&k| k.abs_diff(anchor)).expect("non-empty");
+            self.steps.remove(&far);
         }
         Ok(out)
+    }
+
+    fn validate(&self, input: &Input) -> Result<(), Rejected> {
+        let (sender, finite) = match input {
+            Input::Relative { target, g_rel, .. } => (*target, g_rel.iter().all(|v| v.is_finite())),
+            Input::Sweep { sender, value, .. } => (*sender, value.iter().all(|v| v.is_finite())),
+        };
+        if self.slot(sender).is_none() {
+            return Err(Rejected::NotANeighbour { sender });
+        }
+        if !finite {
+            return Err(Rejected::NotFinite { sender });
+        }
+        Ok(())
     }
 
     fn apply(&mut self, input: Input, step: u64, stamp: f64) -> Result<Vec<Output>, Rejected> {

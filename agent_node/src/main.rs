@@ -96,6 +96,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     }
     drop(tx);
     let token = shell.shutdown_token();
+    let mut rejected_logged: u64 = 0;
     let mut report = tokio::time::interval(std::time::Duration::from_secs(10));
     loop {
         tokio::select! {
@@ -124,7 +125,13 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                             }
                         }
                     },
-                    Err(why) => log::warn!("follower {id}: ignored input: {why}"),
+                    Err(why) => {
+                        // say why, without flooding the log: the first few, then every 100th
+                        rejected_logged += 1;
+                        if rejected_logged <= 10 || rejected_logged % 100 == 0 {
+                            log::warn!("follower {id}: ignored input ({rejected_logged} so far): {why}");
+                        }
+                    }
                 }
             }
             _ = report.tick() => {

@@ -129,3 +129,22 @@ fn ignores_strangers_and_garbage() {
     assert!(n.handle(Input::Sweep { step: 0, stamp: 0.0, sender: 3, kind: SweepKind::Beta, value: Vector3::new(f64::NAN, 0.0, 0.0) }).is_err());
     assert_eq!(n.counters.rejected, 2);
 }
+
+#[test]
+fn stray_step_numbers_do_not_block_real_steps() {
+    let (_file, design) = example();
+    let AgentParams::Follower(mut p) = design.agent_params(3).unwrap() else { unreachable!() };
+    p.law = LawKind::Gain; // needs only the two measurements
+    let mut n = FollowerStep::new(p.clone());
+    // a flood of finite messages for absurd step numbers
+    for k in 0..200u64 {
+        let _ = n.handle(Input::Relative { step: 1_000_000_000 + k, stamp: 0.0, target: p.neighbors[0], g_rel: Vector3::zeros() });
+    }
+    // a real step still completes
+    let outs: Vec<Output> = p
+        .neighbors
+        .iter()
+        .flat_map(|&i| n.handle(Input::Relative { step: 5, stamp: 0.05, target: i, g_rel: Vector3::new(1.0, 2.0, 0.1) }).unwrap())
+        .collect();
+    assert!(outs.iter().any(|o| matches!(o, Output::Command { step: 5, .. })), "step 5 completes: {outs:?}");
+}

@@ -151,3 +151,39 @@ fn followers_subscribe_only_to_their_neighbours() {
     }
     assert!(graph["unresolved"].as_array().unwrap().is_empty(), "unresolved endpoints: {}", graph["unresolved"]);
 }
+
+/// Malformed traffic from a foreign peer (NaN sweep values, wrong senders, unknown kinds, NaN and
+/// future-stamped commands, bad goals): every node rejects it, says why, and keeps going.
+#[test]
+fn nodes_reject_garbage_and_keep_going() {
+    assert_eq!(std::env::var("FORMATION_NETNS").as_deref(), Ok("1"), "run inside launch_scripts/netns.sh");
+    let python = root().join(".venv/bin/python");
+    assert!(python.exists(), "no Python venv: run `bash tools/setup_python.sh`");
+    let dir = tmp();
+    let out = dir.path().join("garbage");
+    let domain = 16u16;
+    let mut run = spawn_example(&out, domain, &["--mode", "realtime", "--duration", "20", "--seed", "7"]).unwrap();
+    std::thread::sleep(Duration::from_secs(6));
+    let peer = std::process::Command::new(&python)
+        .arg(root().join("tests/python/garbage_peer.py"))
+        .args(["--seconds", "4"])
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .output()
+        .unwrap();
+    assert!(peer.status.success(), "garbage_peer failed: {}", String::from_utf8_lossy(&peer.stderr));
+    let st = run.wait_until(std::time::Instant::now() + Duration::from_secs(120), "run_example.sh").unwrap();
+    assert!(st.success(), "the run failed after garbage: {}", std::fs::read_to_string(out.with_extension("console.log")).unwrap_or_default());
+    let got = read_json(&out.join("summary.json")).unwrap();
+    eprintln!("after garbage: {got}");
+    assert!(num(&got, &["rejected_messages"]).unwrap() > 0.0, "the world rejected nothing: {got}");
+    let end = num(&got, &["error_at", "end"]).unwrap();
+    assert!(end < 0.1, "did not keep converging: error at the end {end:.3e}");
+    let log = |name: &str| std::fs::read_to_string(out.join(format!("logs/{name}.log"))).unwrap();
+    let a4 = log("agent_4");
+    assert!(a4.contains("non-finite") && a4.contains("does not sense"), "agent 4 did not say why it ignored input:\n{a4}");
+    assert!(log("planner").contains("rejected"), "planner did not reject the bad goals");
+    assert!(log("world").contains("rejected"), "world did not reject the bad commands");
+    for name in ["world", "planner", "agent_4", "agent_5"] {
+        assert!(!log(name).contains("panicked"), "{name} panicked");
+    }
+}

@@ -205,11 +205,15 @@ impl Sim {
     fn apply(&mut self, ev: Event) {
         match ev {
             Event::Command { id, stamp, velocity, received } => {
-                let step = (stamp / self.h).round();
-                if step >= 0.0 {
-                    if let Some(sent) = self.sent_at.get(step as usize) {
-                        self.record.latency.push(received.duration_since(*sent).as_secs_f64() * 1e3);
-                    }
+                if !velocity.iter().all(|x| x.is_finite()) {
+                    self.record.rejected += 1;
+                    log::warn!("rejected a non-finite command from agent {id}: {:?}", velocity.as_slice());
+                    return;
+                }
+                if !stamp.is_finite() || stamp > self.world.t + 1e-6 {
+                    self.record.rejected += 1;
+                    log::warn!("rejected a command from agent {id} stamped {stamp} s, after the current tick {:.3} s", self.world.t);
+                    return;
                 }
                 // never go back to an older command
                 if self.world.command_stamp(id).is_some_and(|s| s > stamp + 1e-9) {
@@ -219,6 +223,13 @@ impl Sim {
                 if let Err(e) = self.world.set_command(id, stamp, velocity) {
                     self.record.rejected += 1;
                     log::warn!("rejected command: {e}");
+                    return;
+                }
+                let step = (stamp / self.h).round();
+                if step >= 0.0 {
+                    if let Some(sent) = self.sent_at.get(step as usize) {
+                        self.record.latency.push(received.duration_since(*sent).as_secs_f64() * 1e3);
+                    }
                 }
             }
             Event::Maneuver(m) => {

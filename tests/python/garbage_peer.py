@@ -1,0 +1,69 @@
+#!/usr/bin/env python3
+"""Inject malformed traffic into a running formation, as a buggy or hostile peer would.
+
+For --seconds S (default 4), at 20 Hz:
+  - /agent_3/sweep         SweepMessage with NaN values, a wrong sender id, an unknown kind;
+  - /agent_4/relative/agent_3  RelativeState about the wrong agent, and with NaN pose;
+  - /agent_5/cmd_vel_stamped   TwistStamped with NaN, and one stamped far in the future;
+  - /formation/maneuver_goal   ManeuverGoal with NaN s, and with a negative duration.
+Prints one JSON line with the counts. Domain: $ROS_DOMAIN_ID. Run inside launch_scripts/netns.sh.
+"""
+import argparse
+import json
+import math
+import os
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+
+from cyclonedds.domain import DomainParticipant  # noqa: E402
+from cyclonedds.pub import DataWriter  # noqa: E402
+from cyclonedds.topic import Topic  # noqa: E402
+
+from formation_idl import Header, ManeuverGoal, Pose2D, RelativeState, SweepMessage, Time, Twist, TwistStamped, Vector3  # noqa: E402
+from interop_peer import qos  # noqa: E402
+
+NAN = math.nan
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--seconds", type=float, default=4.0)
+    a = ap.parse_args()
+    dp = DomainParticipant(int(os.environ.get("ROS_DOMAIN_ID", "0")))
+    ctl = qos(transient_local=True, depth=20)
+    dflt = qos()
+    w = {
+        "sweep": DataWriter(dp, Topic(dp, "rt/agent_3/sweep", SweepMessage, qos=ctl), qos=ctl),
+        "rel": DataWriter(dp, Topic(dp, "rt/agent_4/relative/agent_3", RelativeState, qos=ctl), qos=ctl),
+        "cmd": DataWriter(dp, Topic(dp, "rt/agent_5/cmd_vel_stamped", TwistStamped, qos=ctl), qos=ctl),
+        "goal": DataWriter(dp, Topic(dp, "rt/formation/maneuver_goal", ManeuverGoal, qos=dflt), qos=dflt),
+    }
+    sent = {k: 0 for k in w}
+    end = time.monotonic() + a.seconds
+    k = 0
+    while time.monotonic() < end:
+        k += 1
+        h = Header(stamp=Time(sec=0, nanosec=0), frame_id="world")
+        w["sweep"].write(SweepMessage(header=h, sender_id=3, step=k, kind=0, value=[NAN, 0.0, 1.0]))
+        w["sweep"].write(SweepMessage(header=h, sender_id=9, step=k, kind=1, value=[1.0, 2.0, 3.0]))
+        w["sweep"].write(SweepMessage(header=h, sender_id=3, step=k, kind=7, value=[1.0, 2.0, 3.0]))
+        sent["sweep"] += 3
+        w["rel"].write(RelativeState(header=h, observer_id=4, target_id=9, step=k, pose=Pose2D(x=1.0, y=1.0, theta=0.0), twist=Twist()))
+        w["rel"].write(RelativeState(header=h, observer_id=4, target_id=3, step=k, pose=Pose2D(x=NAN, y=1.0, theta=0.0), twist=Twist()))
+        sent["rel"] += 2
+        w["cmd"].write(TwistStamped(header=h, twist=Twist(linear=Vector3(x=NAN, y=0.0, z=0.0), angular=Vector3())))
+        w["cmd"].write(TwistStamped(header=Header(stamp=Time(sec=2_000_000_000, nanosec=0), frame_id="world"), twist=Twist(linear=Vector3(x=9.0, y=9.0, z=0.0), angular=Vector3())))
+        sent["cmd"] += 2
+        w["goal"].write(ManeuverGoal(s=[NAN, 1.0, 1.0], tau=[0.0, 0.0, 0.0], duration=1.0))
+        w["goal"].write(ManeuverGoal(s=[1.0, 1.0, 1.0], tau=[0.0, 0.0, 0.0], duration=-1.0))
+        sent["goal"] += 2
+        time.sleep(0.05)
+    print(json.dumps({"sent": sent}), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
