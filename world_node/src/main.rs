@@ -168,6 +168,8 @@ fn forward_maneuver(sub: Subscription<ManeuverState>, tx: mpsc::UnboundedSender<
 }
 
 struct Io {
+    markers: Publisher<formation_msgs::visualization_msgs::MarkerArray>,
+    edges: Vec<(AgentId, AgentId)>,
     /// the tasks that own the subscriptions (stopped before the node shuts down)
     readers: Vec<tokio::task::JoinHandle<()>>,
     clock: Publisher<Clock>,
@@ -309,6 +311,7 @@ impl Sim {
                     error: r.error,
                 })
                 .collect();
+            let _ = io.markers.publish(world_node::markers::formation_markers(&header(t), &rows, &io.edges));
             let _ = io.state.publish(FormationState {
                 header: header(t),
                 step,
@@ -371,6 +374,8 @@ async fn run(mut shell: NodeShell) -> Result<()> {
 
     let mut io = Io {
         readers: Vec::new(),
+        markers: shell.publisher::<formation_msgs::visualization_msgs::MarkerArray>("/formation/markers", qos::commands())?,
+        edges: sensing.iter().flat_map(|(&k, s)| s.iter().map(move |&i| (i, k))).collect(),
         clock: shell.publisher::<Clock>("/clock", qos::clock())?,
         state: shell.publisher::<FormationState>("/formation/state", qos::commands())?,
         gps: design
