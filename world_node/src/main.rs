@@ -333,8 +333,8 @@ impl Sim {
     }
 }
 
-async fn wait_matched(shell: &NodeShell, io: &Io, cmd_subs: &[(AgentId, usize)], deadline: Instant) -> Result<()> {
-    let _ = cmd_subs;
+/// Wait until every sensor topic has its subscriber (the agent behind it is up).
+async fn wait_matched(shell: &NodeShell, io: &Io, deadline: Instant) -> Result<()> {
     // the node learns of its own writers through the spinner; asking earlier only logs errors
     tokio::time::sleep(Duration::from_millis(500)).await;
     loop {
@@ -414,7 +414,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     // Startup: every sensor topic has its subscriber, and the planner's latched maneuver is in.
     let startup_deadline = Instant::now() + st.startup_timeout;
     tokio::select! {
-        r = wait_matched(&shell, &io, &[], startup_deadline) => r?,
+        r = wait_matched(&shell, &io, startup_deadline) => r?,
         _ = token.wait() => { log::info!("interrupted during startup"); return finish(shell, io, sim, &st, &design, started, true).await; }
     }
     while sim.maneuver.is_none() {
