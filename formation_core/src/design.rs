@@ -6,7 +6,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::f64::consts::FRAC_PI_2;
 
-use nalgebra::{DMatrix, Matrix3, Vector3};
+use nalgebra::{DMatrix, Matrix2, Matrix3, Vector3};
 use serde::Serialize;
 
 use crate::config::{AgentId, FormationFile, Gains, LawKind, ThetaSpec};
@@ -174,7 +174,10 @@ impl Design {
     pub fn new(file: &FormationFile) -> Result<Design> {
         let (report, design) = analyze(file);
         match design {
-            Some(d) if report.admissible => Ok(d),
+            Some(mut d) if report.admissible => {
+                d.report = report;
+                Ok(d)
+            }
             _ => Err(FormationError::NotAdmissible { reasons: report.failures.clone() }),
         }
     }
@@ -481,7 +484,7 @@ fn analyze(file: &FormationFile) -> (CheckReport, Option<Design>) {
     // Assumption ass_c: per C-triple, p̃_ji ≠ 0 in every coordinate (W_kk invertible).
     let mut off = Vec::new();
     for (&k, s) in &sensing {
-        check_pair(&ctx, s[1], s[0], theta, &format!("C-triple ({}, {}, {k})", s[0], s[1]), &mut off);
+        check_pair(&ctx, s[1], s[0], theta, || format!("C-triple ({}, {}, {k})", s[0], s[1]), &mut off);
     }
     push_failures(&mut rep, "ass_c", "Assumption ass_c (W_kk singular)", &off);
     rep.assumptions.insert("ass_c".into(), report_of(off));
@@ -501,9 +504,9 @@ fn analyze(file: &FormationFile) -> (CheckReport, Option<Design>) {
         // Assumption ass_2rootrank (eq nondegeneracy condition).
         let mut off = Vec::new();
         for (h, d) in ds.iter().enumerate() {
-            check_pair(&ctx, d.entries[0], d.entries[1], theta, &format!("DEP {} entry pair", h + 1), &mut off);
+            check_pair(&ctx, d.entries[0], d.entries[1], theta, || format!("DEP {} entry pair", h + 1), &mut off);
             for w in d.inner.windows(2) {
-                check_pair(&ctx, w[0], w[1], theta, &format!("DEP {} inner edge", h + 1), &mut off);
+                check_pair(&ctx, w[0], w[1], theta, || format!("DEP {} inner edge", h + 1), &mut off);
             }
         }
         push_failures(&mut rep, "ass_2rootrank", "Assumption ass_2rootrank (M̂_ff singular)", &off);
@@ -525,9 +528,10 @@ fn analyze(file: &FormationFile) -> (CheckReport, Option<Design>) {
         // M̂_ff non-singular and sweep pivots (Lemma lem:PathG), per DEP per coordinate.
         let mut off_ff = Vec::new();
         let mut off_piv = Vec::new();
+        // The blocks, per DEP and coordinate (reused for D below).
+        let blocks: Vec<[Tridiag; 3]> = ds.iter().map(|d| [0, 1, 2].map(|q| dep_block(d, &rows, q))).collect();
         for (h, d) in ds.iter().enumerate() {
-            for q in 0..3 {
-                let t = dep_block(d, &rows, q);
+            for (q, t) in blocks[h].iter().enumerate() {
                 if !t.is_nonsingular() {
                     off_ff.push(Offending {
                         agents: d.inner.clone(),
@@ -563,11 +567,10 @@ fn analyze(file: &FormationFile) -> (CheckReport, Option<Design>) {
         let mut dvals: BTreeMap<AgentId, Vector3<f64>> = BTreeMap::new();
         if piv_ok {
             for (h, dep) in ds.iter().enumerate() {
-                for q in 0..3 {
-                    let t = dep_block(dep, &rows, q);
-                    match design_d(&ctx, dep, &t, q, theta) {
-                        Some((dv, method)) => {
-                            let sp = scale_d(&t, &dv, f.gains.k_f, h_step);
+                for (q, t) in blocks[h].iter().enumerate() {
+                    match design_d(&ctx, dep, t, q, theta) {
+                        Some((dv, method, known)) => {
+                            let sp = scale_d(t, &dv, known, f.gains.k_f, h_step);
                             match sp {
                                 Some((scale, eig0, eig, rho)) => {
                                     for (r, a) in dep.inner.iter().enumerate() {
@@ -697,7 +700,8 @@ fn analyze(file: &FormationFile) -> (CheckReport, Option<Design>) {
             control_rate: f.control_rate,
             deps: ds,
             followers,
-            report: rep.clone(),
+            // Filled in by Design::new (saves cloning the report).
+            report: CheckReport::default(),
         }),
         _ => None,
     };
@@ -721,11 +725,11 @@ fn push_failures(rep: &mut CheckReport, _name: &str, what: &str, off: &[Offendin
 }
 
 /// Add an offending item for each θ-frame coordinate where g̃_u − g̃_v vanishes.
-fn check_pair(ctx: &Ctx, u: AgentId, v: AgentId, theta: f64, note: &str, off: &mut Vec<Offending>) {
+fn check_pair(ctx: &Ctx, u: AgentId, v: AgentId, theta: f64, note: impl Fn() -> String, off: &mut Vec<Offending>) {
     let d = ctx.diff(u, v, theta);
     for q in 0..3 {
         if d[q].abs() <= ctx.tol(q) {
-            off.push(Offending { agents: vec![u, v], coord: Some(COORD[q].into()), value: Some(d[q]), note: note.into() });
+            off.push(Offending { agents: vec![u, v], coord: Some(COORD[q].into()), value: Some(d[q]), note: note() });
         }
     }
 }
@@ -734,7 +738,7 @@ fn check_pair(ctx: &Ctx, u: AgentId, v: AgentId, theta: f64, note: &str, off: &m
 fn rootstab_offending(ctx: &Ctx, d: &Dep, theta: f64) -> Vec<Offending> {
     let mut off = Vec::new();
     for &a in d.inner.iter().skip(1) {
-        check_pair(ctx, d.entries[0], a, theta, "ass_2rootstab", &mut off);
+        check_pair(ctx, d.entries[0], a, theta, || "ass_2rootstab".into(), &mut off);
     }
     off
 }
@@ -794,12 +798,13 @@ fn choose_theta(ctx: &Ctx, pairs: &BTreeSet<(AgentId, AgentId)>) -> std::result:
     Ok(choose_theta_from_directions(&psi))
 }
 
-/// A candidate D (per inner position) for one DEP block and coordinate, and the method used.
-fn design_d(ctx: &Ctx, dep: &Dep, t: &Tridiag, q: usize, theta: f64) -> Option<(Vec<f64>, String)> {
+/// A candidate D (per inner position) for one DEP block and coordinate, the method used, and the
+/// eigenvalues of diag(D)·T when they were already computed (exactly what [`eig_of`] returns).
+fn design_d(ctx: &Ctx, dep: &Dep, t: &Tridiag, q: usize, theta: f64) -> Option<(Vec<f64>, String, Option<Eigs>)> {
     let l = t.len();
     if l == 1 {
         // Theorem the_dsm, ℓ = 1: D = w_ijᵀ with (i, j) C-ordered, i.e. d = M̂_kk.
-        return Some((vec![t.diag[0]], "closed_form_l1".into()));
+        return Some((vec![t.diag[0]], "closed_form_l1".into(), None));
     }
     if l == 2 {
         // Theorem the_dsm, ℓ = 2, with the row-sign fix of NOTES §2: the closed form holds for the
@@ -813,29 +818,113 @@ fn design_d(ctx: &Ctx, dep: &Dep, t: &Tridiag, q: usize, theta: f64) -> Option<(
         let s1 = if i < lk { 1.0 } else { -1.0 };
         let s2 = if k < j { 1.0 } else { -1.0 };
         let dv = vec![s1 * d1, s2 * d2];
-        if min_re(&eig_of(t, &dv)) > 0.0 {
+        let e = eig_of(t, &dv);
+        if min_re(e.as_slice()) > 0.0 {
             // Badly conditioned closed forms (slow sampled decay) are improved numerically.
-            if conditioning(t, &dv) < 0.1 {
+            let j0 = conditioning_of(e.as_slice());
+            if j0 < 0.1 {
                 let mut dv = dv;
-                improve(t, &mut dv);
-                return Some((dv, "closed_form_l2+improved".into()));
+                let e = improve(t, &mut dv, j0, e);
+                return Some((dv, "closed_form_l2+improved".into(), Some(e)));
             }
-            return Some((dv, "closed_form_l2".into()));
+            return Some((dv, "closed_form_l2".into(), Some(e)));
         }
-        return fisher_fuller(t).map(|d| (d, "fisher_fuller_fallback".into()));
+        return fisher_fuller(t).map(|(d, e)| (d, "fisher_fuller_fallback".into(), e));
     }
-    fisher_fuller(t).map(|mut d| {
-        if l <= 40 {
-            improve(t, &mut d);
-        }
-        (d, "fisher_fuller".into())
+    fisher_fuller(t).map(|(mut d, e)| {
+        let e = if l <= 40 {
+            let e = e.unwrap_or_else(|| eig_of(t, &d));
+            let j0 = conditioning_of(e.as_slice());
+            Some(improve(t, &mut d, j0, e))
+        } else {
+            e
+        };
+        (d, "fisher_fuller".into(), e)
     })
 }
 
+/// Eigenvalues as [re, im]: up to 3 inline (no allocation), else on the heap.
+#[derive(Debug, Clone)]
+enum Eigs {
+    Inline([[f64; 2]; 3], usize),
+    Heap(Vec<[f64; 2]>),
+}
+
+impl Eigs {
+    fn as_slice(&self) -> &[[f64; 2]] {
+        match self {
+            Eigs::Inline(a, n) => &a[..*n],
+            Eigs::Heap(v) => v,
+        }
+    }
+}
+
 /// Eigenvalues of diag(d)·T as [re, im].
-fn eig_of(t: &Tridiag, d: &[f64]) -> Vec<[f64; 2]> {
-    let m = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(d)) * t.to_dense();
-    eig_dense(&m)
+fn eig_of(t: &Tridiag, d: &[f64]) -> Eigs {
+    eig_lead(&t.diag, &t.sub, &t.sup, d)
+}
+
+/// Eigenvalues of diag(d)·T_ℓ as [re, im], T_ℓ the leading ℓ×ℓ block (ℓ = d.len()) of the
+/// tridiagonal (diag, sub, sup). The same values in the same order as [`eig_dense`] of the dense
+/// product (same Schur iteration); ℓ ≤ 3 with fixed-size matrices, without allocating.
+fn eig_lead(diag: &[f64], sub: &[f64], sup: &[f64], d: &[f64]) -> Eigs {
+    let l = d.len();
+    if l > 3 {
+        let t = Tridiag { diag: diag[..l].to_vec(), sub: sub[..l].to_vec(), sup: sup[..l].to_vec() };
+        let m = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(d)) * t.to_dense();
+        return Eigs::Heap(eig_dense(&m));
+    }
+    // The dense tridiagonal B and the product diag(d)·B summed exactly as the dense product does
+    // (Σ_k A_rk B_kc in k order, zeros included), so signed zeros and non-finite entries match.
+    let mut b = [[0.0f64; 3]; 3];
+    for r in 0..l {
+        b[r][r] = diag[r];
+        if r > 0 {
+            b[r][r - 1] = sub[r];
+        }
+        if r + 1 < l {
+            b[r][r + 1] = sup[r];
+        }
+    }
+    let mut m = [[0.0f64; 3]; 3];
+    for r in 0..l {
+        let a = |k: usize| if k == r { d[r] } else { 0.0 };
+        for c in 0..l {
+            let mut s = a(0) * b[0][c];
+            for (k, bk) in b.iter().enumerate().take(l).skip(1) {
+                s += a(k) * bk[c];
+            }
+            m[r][c] = s;
+        }
+    }
+    let mut out = [[f64::NAN, 0.0]; 3];
+    if m.iter().take(l).any(|row| row.iter().take(l).any(|x| !x.is_finite())) {
+        return Eigs::Inline(out, l);
+    }
+    let ok = match l {
+        0 => true,
+        1 => {
+            out[0] = [m[0][0], 0.0];
+            true
+        }
+        2 => Matrix2::new(m[0][0], m[0][1], m[1][0], m[1][1]).try_schur(1e-14, 100_000).map(|s| {
+            for (o, c) in out.iter_mut().zip(s.complex_eigenvalues().iter()) {
+                *o = [c.re, c.im];
+            }
+        }).is_some(),
+        _ => Matrix3::new(m[0][0], m[0][1], m[0][2], m[1][0], m[1][1], m[1][2], m[2][0], m[2][1], m[2][2])
+            .try_schur(1e-14, 100_000)
+            .map(|s| {
+                for (o, c) in out.iter_mut().zip(s.complex_eigenvalues().iter()) {
+                    *o = [c.re, c.im];
+                }
+            })
+            .is_some(),
+    };
+    if !ok {
+        out = [[f64::NAN, 0.0]; 3];
+    }
+    Eigs::Inline(out, l)
 }
 
 /// Eigenvalues of a small dense real matrix as [re, im] (Schur; NaN if it fails to converge).
@@ -859,59 +948,77 @@ fn max_abs(e: &[[f64; 2]]) -> f64 {
 
 /// Constructive proof of Lemma lem:DiagonalStability (Fisher–Fuller): add rows one at a time;
 /// sign(d_r) = sign(f_r / f_{r−1}), magnitude shrunk until every eigenvalue of the growing
-/// leading block of D·T has a positive real part.
-fn fisher_fuller(t: &Tridiag) -> Option<Vec<f64>> {
+/// leading block of D·T has a positive real part. Also returns the eigenvalues of diag(d)·T
+/// when computed (ℓ ≥ 2).
+fn fisher_fuller(t: &Tridiag) -> Option<(Vec<f64>, Option<Eigs>)> {
     let ratios = t.minor_ratios();
     if ratios.iter().any(|p| !(p.is_finite() && *p != 0.0)) {
         return None;
     }
-    let mut d = vec![1.0 / ratios[0]];
-    for r in 1..t.len() {
-        let lead = Tridiag { diag: t.diag[..=r].to_vec(), sub: t.sub[..=r].to_vec(), sup: t.sup[..=r].to_vec() };
-        let prev = Tridiag { diag: t.diag[..r].to_vec(), sub: t.sub[..r].to_vec(), sup: t.sup[..r].to_vec() };
-        let e_prev = eig_of(&prev, &d);
-        let mut mag = min_re(&e_prev) / ratios[r].abs();
+    let mut d = Vec::with_capacity(t.len());
+    d.push(1.0 / ratios[0]);
+    // Eigenvalues of the accepted leading block diag(d)·T_r (eig_lead is deterministic, so
+    // reusing them is the same as recomputing them).
+    let mut e_acc: Option<Eigs> = None;
+    for &ratio in &ratios[1..] {
+        let e_prev = match e_acc.take() {
+            Some(e) => e,
+            None => eig_lead(&t.diag, &t.sub, &t.sup, &d),
+        };
+        let mut mag = min_re(e_prev.as_slice()) / ratio.abs();
         let mut found = false;
         for _ in 0..80 {
-            let mut trial = d.clone();
-            trial.push(ratios[r].signum() * mag);
-            if min_re(&eig_of(&lead, &trial)) > 0.0 {
-                d = trial;
+            d.push(ratio.signum() * mag);
+            let e = eig_lead(&t.diag, &t.sub, &t.sup, &d);
+            if min_re(e.as_slice()) > 0.0 {
+                e_acc = Some(e);
                 found = true;
                 break;
             }
+            d.pop();
             mag *= 0.25;
         }
         if !found {
             return None;
         }
     }
-    Some(d)
+    Some((d, e_acc))
 }
 
 /// Conditioning J = min Re λ / max |λ| of diag(d)·T (scale invariant).
+#[cfg(test)]
 fn conditioning(t: &Tridiag, d: &[f64]) -> f64 {
-    let e = eig_of(t, d);
-    let m = min_re(&e);
+    conditioning_of(eig_of(t, d).as_slice())
+}
+
+/// J from the eigenvalues.
+fn conditioning_of(e: &[[f64; 2]]) -> f64 {
+    let m = min_re(e);
     if m > 0.0 {
-        m / max_abs(&e)
+        m / max_abs(e)
     } else {
         f64::NEG_INFINITY
     }
 }
 
-/// Improve J by multiplicative coordinate search (keeps Re λ > 0).
-fn improve(t: &Tridiag, d: &mut [f64]) {
-    let mut best = conditioning(t, d);
+/// Improve J by multiplicative coordinate search (keeps Re λ > 0). `best` = J of the given d and
+/// `e` its eigenvalues; returns the eigenvalues of the final d.
+fn improve(t: &Tridiag, d: &mut [f64], mut best: f64, mut e: Eigs) -> Eigs {
     for _ in 0..12 {
         let mut changed = false;
         for r in 0..d.len() {
             for f in [3.0, 1.0 / 3.0, 1.3, 1.0 / 1.3] {
                 let old = d[r];
                 d[r] = old * f;
-                let j = conditioning(t, d);
+                if surely_not_better(t, d, best * (1.0 + 1e-9)) {
+                    d[r] = old;
+                    continue;
+                }
+                let ej = eig_of(t, d);
+                let j = conditioning_of(ej.as_slice());
                 if j > best * (1.0 + 1e-9) {
                     best = j;
+                    e = ej;
                     changed = true;
                 } else {
                     d[r] = old;
@@ -922,13 +1029,75 @@ fn improve(t: &Tridiag, d: &mut [f64]) {
             break;
         }
     }
+    e
+}
+
+/// Cheap, conservative pre-test for [`improve`]: true only when J(diag(d)·T) ≤ `bar` (bar > 0)
+/// is certain, so the exact (Schur) evaluation would reject the trial too. ℓ = 3 only: the
+/// eigenvalues from the characteristic cubic, trusted when J is below the bar by a margin of 0.01
+/// (J ≤ 1) and the block is not strongly non-normal (‖M‖_F ≤ 10 max |λ|), where both methods agree
+/// to ~1e-5 max |λ| even for a defective triple eigenvalue. Anything else is left to Schur.
+fn surely_not_better(t: &Tridiag, d: &[f64], bar: f64) -> bool {
+    if d.len() != 3 {
+        return false;
+    }
+    let (a0, a1, a2) = (d[0] * t.diag[0], d[1] * t.diag[1], d[2] * t.diag[2]);
+    let (b0, b1) = (d[0] * t.sup[0], d[1] * t.sup[1]);
+    let (c1, c2) = (d[1] * t.sub[1], d[2] * t.sub[2]);
+    let fro2 = a0 * a0 + a1 * a1 + a2 * a2 + b0 * b0 + b1 * b1 + c1 * c1 + c2 * c2;
+    // det(μI − (M − τI)) = μ³ + pμ + q with τ = tr M / 3.
+    let tau = (a0 + a1 + a2) / 3.0;
+    let (m0, m1, m2) = (a0 - tau, a1 - tau, a2 - tau);
+    let (bc0, bc1) = (b0 * c1, b1 * c2);
+    let p = m0 * m1 + m0 * m2 + m1 * m2 - bc0 - bc1;
+    let q = -(m0 * (m1 * m2 - bc1) - bc0 * m2);
+    let disc = (q / 2.0) * (q / 2.0) + (p / 3.0) * (p / 3.0) * (p / 3.0);
+    // (min Re λ, max |λ|²)
+    let (min_re, max_abs2) = if disc > 0.0 {
+        // One real root μ1 and a complex pair −μ1/2 ± iω.
+        let u = (-q / 2.0 - q.signum() * disc.sqrt()).cbrt();
+        let mu1 = if u != 0.0 { u - p / (3.0 * u) } else { 0.0 };
+        let w2 = 0.75 * mu1 * mu1 + p; // ω² = −(−3μ1²/4 − p)
+        let (r1, rc) = (mu1 + tau, tau - mu1 / 2.0);
+        if w2 >= 0.0 {
+            (r1.min(rc), (r1 * r1).max(rc * rc + w2))
+        } else {
+            // Rounding put the pair on the real axis: real roots rc ± √(−ω²).
+            let s = (-w2).sqrt();
+            (r1.min(rc - s), (r1 * r1).max((rc.abs() + s) * (rc.abs() + s)))
+        }
+    } else {
+        // Three real roots (trigonometric form).
+        let r = 2.0 * (-p / 3.0).max(0.0).sqrt();
+        if r == 0.0 {
+            (tau, tau * tau)
+        } else {
+            let arg = (3.0 * q / (p * r)).clamp(-1.0, 1.0);
+            let phi = arg.acos() / 3.0;
+            let mut lo = f64::INFINITY;
+            let mut hi: f64 = 0.0;
+            for k in 0..3 {
+                let x = tau + r * (phi - 2.0 * std::f64::consts::PI * k as f64 / 3.0).cos();
+                lo = lo.min(x);
+                hi = hi.max(x * x);
+            }
+            (lo, hi)
+        }
+    };
+    if !(min_re.is_finite() && max_abs2.is_finite() && fro2.is_finite() && max_abs2 > 0.0) {
+        return false;
+    }
+    if fro2 > 100.0 * max_abs2 {
+        return false;
+    }
+    min_re / max_abs2.sqrt() < bar - 0.01
 }
 
 /// Scale c for D: slowest continuous rate = k_f if the sampled law x⁺ = (I − h c D T) x is then
 /// stable, else the c ∈ (0, k_f / min Re λ] minimising its spectral radius (golden section; the
 /// radius is convex in c). Returns (c, unscaled eig, scaled eig, radius), None if Re λ ≤ 0.
-fn scale_d(t: &Tridiag, d: &[f64], k_f: f64, h: f64) -> Option<(f64, Vec<[f64; 2]>, Vec<[f64; 2]>, f64)> {
-    let e0 = eig_of(t, d);
+fn scale_d(t: &Tridiag, d: &[f64], known: Option<Eigs>, k_f: f64, h: f64) -> Option<(f64, Vec<[f64; 2]>, Vec<[f64; 2]>, f64)> {
+    let e0 = known.unwrap_or_else(|| eig_of(t, d)).as_slice().to_vec();
     let m = min_re(&e0);
     if !(m > 0.0) {
         return None;
@@ -953,4 +1122,95 @@ fn scale_d(t: &Tridiag, d: &[f64], k_f: f64, h: f64) -> Option<(f64, Vec<[f64; 2
     let e = e0.iter().map(|x| [c * x[0], c * x[1]]).collect();
     let r = rho(c);
     Some((c, e0, e, r))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    fn reference(t: &Tridiag, d: &[f64]) -> Vec<[f64; 2]> {
+        eig_dense(&(DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(d)) * t.to_dense()))
+    }
+
+    /// The stack path for ℓ ≤ 3 runs the same Schur iteration on the same entries as the dense
+    /// path: bit-identical values in the same order (NaN in the same cases), zeros of both signs.
+    #[test]
+    fn small_eigenvalues_match_dense_schur() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for case in 0..30_000 {
+            let l = 1 + case % 5;
+            let mut x = || -> f64 {
+                match rng.gen_range(0..12) {
+                    0 => 0.0,
+                    1 => -0.0,
+                    2 => 1.0,
+                    3 => rng.gen_range(-1e3..1e3),
+                    4 => rng.gen_range(-1e-3..1e-3),
+                    _ => rng.gen_range(-5.0..5.0),
+                }
+            };
+            let t = Tridiag {
+                diag: (0..l).map(|_| x()).collect(),
+                sub: (0..l).map(|r| if r == 0 { 0.0 } else { x() }).collect(),
+                sup: (0..l).map(|r| if r + 1 == l { 0.0 } else { x() }).collect(),
+            };
+            let d: Vec<f64> = (0..l).map(|_| x()).collect();
+            let want = reference(&t, &d);
+            let got = eig_of(&t, &d);
+            let bits = |e: &[[f64; 2]]| e.iter().map(|v| [v[0].to_bits(), v[1].to_bits()]).collect::<Vec<_>>();
+            assert_eq!(bits(got.as_slice()), bits(&want), "{t:?} {d:?}: {:?} vs {want:?}", got.as_slice());
+        }
+    }
+
+    /// The pre-test of `improve` never rejects a trial the exact evaluation would accept: random,
+    /// near-defective and strongly non-normal 3×3 blocks, bars just below the exact J.
+    #[test]
+    fn improve_pretest_is_conservative() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let mut hits = 0usize;
+        for case in 0..200_000 {
+            let kind = case % 4;
+            let mut x = |s: f64| rng.gen_range(-s..s);
+            let (t, d) = match kind {
+                // Generic.
+                0 | 1 => (
+                    Tridiag { diag: vec![x(5.0), x(5.0), x(5.0)], sub: vec![0.0, x(5.0), x(5.0)], sup: vec![x(5.0), x(5.0), 0.0] },
+                    vec![x(3.0), x(3.0), x(3.0)],
+                ),
+                // Nearly a triple eigenvalue (Jordan-like: equal diagonal, tiny sub-diagonal).
+                2 => {
+                    let a = x(2.0) + 3.0;
+                    let e = 10f64.powf(x(8.0) - 8.0);
+                    (Tridiag { diag: vec![a, a + e * x(1.0), a], sub: vec![0.0, e, e * x(1.0)], sup: vec![x(2.0), x(2.0), 0.0] }, vec![1.0, 1.0, 1.0])
+                }
+                // Strongly non-normal.
+                _ => {
+                    let big = 10f64.powf(x(3.0) + 1.0);
+                    (Tridiag { diag: vec![x(2.0), x(2.0), x(2.0)], sub: vec![0.0, x(1.0) / big, x(1.0)], sup: vec![big * x(1.0), x(1.0), 0.0] }, vec![x(2.0), x(2.0), x(2.0)])
+                }
+            };
+            let j = conditioning(&t, &d);
+            let base = if j.is_finite() { j } else { 0.5 };
+            for bar in [base - 1e-12, base - 1e-6, base - 0.005, base - 0.0099, base + 0.02, 0.05, 0.5, 1.0] {
+                if !(bar > 0.0) {
+                    continue;
+                }
+                if surely_not_better(&t, &d, bar) {
+                    hits += 1;
+                    assert!(!(j > bar), "kind {kind}: {t:?} {d:?}: J = {j}, bar = {bar}, eig {:?}", eig_of(&t, &d).as_slice());
+                }
+            }
+        }
+        assert!(hits > 100_000, "the pre-test should usually decide ({hits})");
+    }
+
+    #[test]
+    fn non_finite_blocks_give_nan() {
+        let t = Tridiag { diag: vec![1.0, f64::INFINITY], sub: vec![0.0, 1.0], sup: vec![1.0, 0.0] };
+        assert!(eig_of(&t, &[1.0, 1.0]).as_slice().iter().all(|e| e[0].is_nan()));
+        assert!(eig_of(&t, &[f64::NAN]).as_slice()[0][0].is_nan());
+        assert!(eig_of(&t, &[1e300, 1.0]).as_slice().iter().all(|e| e[0].is_nan()) == reference(&t, &[1e300, 1.0]).iter().all(|e| e[0].is_nan()));
+        let _ = conditioning(&t, &[1.0]);
+    }
 }
