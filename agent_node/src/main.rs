@@ -8,9 +8,9 @@
 use anyhow::{Context as _, Result};
 use agent_node::{FollowerStep, Input, Output, SweepKind};
 use formation_core::params::FollowerParams;
-use formation_msgs::geometry_msgs::{Twist, TwistStamped};
 use formation_msgs::msg::{RelativeState, SweepMessage};
-use formation_node::convert::{array_of, twist_of as twist, vector_of_pose2d, world_header};
+use formation_node::agent_io::{stop_readers, AgentOutputs};
+use formation_node::convert::vector_of_pose2d;
 use formation_node::{core_lookup, qos, NodeShell};
 use futures::StreamExt;
 use nalgebra::Vector3;
@@ -31,9 +31,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     );
     let mut step = FollowerStep::new(p);
 
-    let sweep_pub = shell.publisher::<SweepMessage>("sweep", qos::control())?;
-    let cmd_pub = shell.publisher::<Twist>("cmd_vel", qos::control())?;
-    let cmd_stamped_pub = shell.publisher::<TwistStamped>("cmd_vel_stamped", qos::control())?;
+    let publishers = AgentOutputs::new(&mut shell, id)?;
 
     let mut readers: Vec<tokio::task::JoinHandle<()>> = Vec::new();
     let (tx, mut rx) = mpsc::unbounded_channel::<Input>();
@@ -106,23 +104,10 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                     Ok(outputs) => for out in outputs {
                         match out {
                             Output::Sweep { step: k, stamp, kind, value } => {
-                                let msg = SweepMessage {
-                                    header: world_header(stamp),
-                                    sender_id: id,
-                                    step: k,
-                                    kind: match kind { SweepKind::Beta => SweepMessage::KIND_BETA, SweepKind::Velocity => SweepMessage::KIND_VELOCITY },
-                                    value: array_of(&value),
-                                };
-                                if let Err(e) = sweep_pub.publish(msg) { log::warn!("publish sweep: {e:?}"); }
+                                let kind = match kind { SweepKind::Beta => SweepMessage::KIND_BETA, SweepKind::Velocity => SweepMessage::KIND_VELOCITY };
+                                publishers.sweep(k, stamp, kind, &value);
                             }
-                            Output::Command { stamp, velocity, .. } => {
-                                if let Err(e) = cmd_pub.publish(twist(&velocity)) { log::warn!("publish cmd_vel: {e:?}"); }
-                                let stamped = TwistStamped {
-                                    header: world_header(stamp),
-                                    twist: twist(&velocity),
-                                };
-                                if let Err(e) = cmd_stamped_pub.publish(stamped) { log::warn!("publish cmd_vel_stamped: {e:?}"); }
-                            }
+                            Output::Command { stamp, velocity, .. } => publishers.command(stamp, &velocity),
                         }
                     },
                     Err(why) => {
@@ -141,13 +126,8 @@ async fn run(mut shell: NodeShell) -> Result<()> {
         }
     }
     log::info!("follower {id}: stopping; {:?}", step.counters);
-    for r in &readers {
-        r.abort();
-    }
-    for r in readers {
-        let _ = r.await;
-    }
-    drop((sweep_pub, cmd_pub, cmd_stamped_pub));
+    stop_readers(readers).await;
+    drop(publishers);
     shell.shutdown().await?;
     Ok(())
 }

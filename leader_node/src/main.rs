@@ -9,9 +9,9 @@ use std::time::Duration;
 
 use anyhow::{Context as _, Result};
 use formation_core::params::LeaderParams;
-use formation_msgs::geometry_msgs::{Twist, TwistStamped};
 use formation_msgs::msg::{AgentPose, ManeuverState, SweepMessage};
-use formation_node::convert::{array_of, twist_of as twist, vector_of_pose2d, world_header};
+use formation_node::agent_io::{stop_readers, AgentOutputs};
+use formation_node::convert::vector_of_pose2d;
 use formation_node::{core_lookup, qos, NodeShell};
 use futures::StreamExt;
 use leader_node::{Command, Fix, LeaderStep, Maneuver};
@@ -31,9 +31,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     log::info!("leader {id}: nominal {:?}, k_l {}, sync_maneuver {sync}", p.nominal, p.k_l);
     let mut step = LeaderStep::new(p, sync);
 
-    let sweep_pub = shell.publisher::<SweepMessage>("sweep", qos::control())?;
-    let cmd_pub = shell.publisher::<Twist>("cmd_vel", qos::control())?;
-    let cmd_stamped_pub = shell.publisher::<TwistStamped>("cmd_vel_stamped", qos::control())?;
+    let outputs = AgentOutputs::new(&mut shell, id)?;
 
     let mut readers: Vec<tokio::task::JoinHandle<()>> = Vec::new();
     let (tx, mut rx) = mpsc::unbounded_channel::<Event>();
@@ -79,23 +77,8 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     drop(tx);
 
     let publish = |c: Command| {
-        let header = world_header(c.stamp);
-        let msg = SweepMessage {
-            header: header.clone(),
-            sender_id: id,
-            step: c.step,
-            kind: SweepMessage::KIND_VELOCITY,
-            value: array_of(&c.velocity),
-        };
-        if let Err(e) = sweep_pub.publish(msg) {
-            log::warn!("publish sweep: {e:?}");
-        }
-        if let Err(e) = cmd_pub.publish(twist(&c.velocity)) {
-            log::warn!("publish cmd_vel: {e:?}");
-        }
-        if let Err(e) = cmd_stamped_pub.publish(TwistStamped { header, twist: twist(&c.velocity) }) {
-            log::warn!("publish cmd_vel_stamped: {e:?}");
-        }
+        outputs.sweep(c.step, c.stamp, SweepMessage::KIND_VELOCITY, &c.velocity);
+        outputs.command(c.stamp, &c.velocity);
     };
 
     let token = shell.shutdown_token();
@@ -127,13 +110,8 @@ async fn run(mut shell: NodeShell) -> Result<()> {
         }
     }
     log::info!("leader {id}: stopping; {:?}", step.counters);
-    for r in &readers {
-        r.abort();
-    }
-    for r in readers {
-        let _ = r.await;
-    }
-    drop((sweep_pub, cmd_pub, cmd_stamped_pub));
+    stop_readers(readers).await;
+    drop(outputs);
     shell.shutdown().await?;
     Ok(())
 }

@@ -25,6 +25,7 @@
 //! # }
 //! ```
 
+pub mod agent_io;
 pub mod args;
 pub mod clock;
 pub mod core_params;

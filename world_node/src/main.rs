@@ -546,12 +546,7 @@ async fn finish(shell: NodeShell, mut io: Io, sim: Sim, st: &Settings, design: &
         rec.step_timeouts,
         rec.latency.percentiles()
     );
-    for r in &io.readers {
-        r.abort();
-    }
-    for r in io.readers.drain(..) {
-        let _ = r.await;
-    }
+    formation_node::agent_io::stop_readers(std::mem::take(&mut io.readers)).await;
     drop(io);
     drop(sim);
     shell.shutdown().await?;
