@@ -52,17 +52,25 @@ case "$LAW" in ""|tracking|gain) ;; *) die "--law must be tracking or gain, not 
 FORMATION=$(cd "$(dirname "$FORMATION")" && pwd)/$(basename "$FORMATION")
 [ -z "$SCENARIO" ] || SCENARIO=$(cd "$(dirname "$SCENARIO")" && pwd)/$(basename "$SCENARIO")
 
-# Into the private network namespace (unless asked for the host network).
-if [ "$HOSTNET" = 0 ] && [ "${FORMATION_NETNS:-}" != 1 ]; then
-  exec "$HERE/netns.sh" "$0" "${ORIG_ARGS[@]}"
-fi
-
 say() { [ "$QUIET" = 1 ] || echo "$*"; }
 
+# Build first, outside any network namespace: cargo may need the registry, and a private
+# namespace has no network.
 if [ "$BUILD" = 1 ]; then
+  if [ "${FORMATION_NETNS:-}" = 1 ]; then
+    say "note: already inside a private network namespace; building offline (cargo --offline)"
+    offline=(--offline)
+  else
+    offline=()
+  fi
   say "building (cargo, $PROFILE) ..."
   flags=(); [ "$PROFILE" = release ] && flags=(--release)
-  (cd "$ROOT" && cargo build -q "${flags[@]}" -p world_node -p planner_node -p leader_node -p agent_node -p formation_cli)
+  (cd "$ROOT" && cargo build -q "${offline[@]}" "${flags[@]}" -p world_node -p planner_node -p leader_node -p agent_node -p formation_cli)
+fi
+
+# Then into the private network namespace (unless asked for the host network), without building again.
+if [ "$HOSTNET" = 0 ] && [ "${FORMATION_NETNS:-}" != 1 ]; then
+  exec "$HERE/netns.sh" "$0" "${ORIG_ARGS[@]}" --no-build
 fi
 BIN="${CARGO_TARGET_DIR:-$ROOT/target}/$PROFILE"
 for b in world_node planner_node leader_node agent_node formation; do

@@ -115,3 +115,22 @@ fn package_xml_is_valid_format3() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// rosidl_adapter copies .msg comments into IDL string literals through Python's
+/// `unicode_escape`; a line ending in a backslash makes `colcon build` fail
+/// ("\ at end of string"). The colcon build in tools/test.sh is the real check; this one names
+/// the file and line without a ROS toolchain.
+#[test]
+fn no_msg_line_ends_in_a_backslash() {
+    let mut bad = Vec::new();
+    for name in msg_files() {
+        let path = msgs_dir().join("msg").join(&name);
+        let text = std::fs::read_to_string(&path).unwrap();
+        for (i, line) in text.lines().enumerate() {
+            if line.trim_end().ends_with('\\') {
+                bad.push(format!("{}:{}: {line}", path.display(), i + 1));
+            }
+        }
+    }
+    assert!(bad.is_empty(), "lines ending in a backslash break rosidl:\n{}", bad.join("\n"));
+}
