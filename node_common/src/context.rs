@@ -52,13 +52,14 @@ pub fn create_context() -> Result<Context> {
     create_context_on(domain_id_from_env()?)
 }
 
-/// Node options: rosout on, parameter services on, every parameter in `params` declared (so
-/// `ros2 param list/get` see them), undeclared parameters allowed.
+/// Node options: rosout on, every parameter in `params` declared (so `ros2 param list/get` see
+/// them), undeclared parameters allowed. The parameter services are the project's
+/// ([`crate::spinner`]), not ros2-client's (which come only with its `Spinner`).
 pub fn node_options(params: &Params) -> NodeOptions {
     let mut opts = NodeOptions::new()
         .enable_rosout(true)
         .read_rosout(false)
-        .start_parameter_services(true)
+        .start_parameter_services(false)
         .allow_undeclared_parameters(true);
     for (name, value) in params.iter() {
         // ros2-client requires use_sim_time to be a bool; a wrong type is reported by

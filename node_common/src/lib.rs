@@ -7,6 +7,8 @@
 //! * [`qos`]: named QoS profiles;
 //! * [`clock`]: ROS time, `use_sim_time` with `/clock` (`rosgraph_msgs/msg/Clock`);
 //! * [`shutdown`]: SIGINT/SIGTERM handling and orderly teardown;
+//! * [`spinner`]: the node's background task (parameter services, match tracking), in place of
+//!   ros2-client's `Spinner`, which would also read `/clock` as `builtin_interfaces/Time`;
 //! * [`logging`]: stderr + `/rosout`, `ros_info!` …;
 //! * [`netns`]: the private-network wrapper for tests;
 //! * [`NodeShell`]: all of the above in one start-up call.
@@ -39,6 +41,7 @@ pub mod params;
 pub mod qos;
 pub mod shell;
 pub mod shutdown;
+pub mod spinner;
 
 pub use args::{LogLevel, RemapRule, RosArgs};
 pub use clock::Clock;

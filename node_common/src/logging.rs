@@ -202,20 +202,6 @@ fn dds_level_for(target: &str, configured: log::LevelFilter, explicit: bool) -> 
     configured
 }
 
-/// ros2-client's spinner always reads `rt/clock` as `builtin_interfaces/Time` (its own sim
-/// time); when a real `rosgraph_msgs/Clock` publisher appears, RustDDS logs an "Inconsistent
-/// topic update" error for every participant. It is harmless (the bytes are identical), so it is
-/// hidden unless `FORMATION_DDS_LOG` is set.
-fn is_known_clock_type_clash(r: &log::Record<'_>) -> bool {
-    if !r.target().starts_with("rustdds::discovery") {
-        return false;
-    }
-    let m = r.args().to_string();
-    m.contains("Inconsistent topic update")
-        && m.contains("builtin_interfaces::msg::dds_::Time_")
-        && m.contains("rosgraph_msgs::msg::dds_::Clock_")
-}
-
 fn is_dds_target(target: &str) -> bool {
     DDS_TARGETS.iter().any(|t| target == *t || target.starts_with(&format!("{t}::")))
 }
@@ -237,9 +223,6 @@ impl log::Log for Facade {
         }
         let Some(b) = BACKEND.get() else { return };
         if is_dds_target(r.target()) {
-            if !b.dds_level_explicit && is_known_clock_type_clash(r) {
-                return;
-            }
             write_stderr(level_tag(r.level(), false), r.target(), r.args());
             return;
         }

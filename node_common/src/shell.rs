@@ -1,7 +1,11 @@
 //! [`NodeShell`]: args → params → context → node → spinner → clock, in one call, and the
 //! orderly reverse on [`NodeShell::shutdown`].
 
-use std::time::Duration;
+use std::{
+    future::Future,
+    sync::{Arc, RwLock, RwLockReadGuard, RwLockWriteGuard},
+    time::Duration,
+};
 
 use formation_msgs::RosMessage;
 use ros2_client::{Context, Message, Node, Publisher, QosProfile, ROSTime, Subscription};
@@ -16,6 +20,7 @@ use crate::{
     names::NameResolver,
     params::Params,
     shutdown::{self, ShutdownToken},
+    spinner::{MatchTracker, Spinner},
 };
 
 /// Options of [`NodeShell::start_with`].
@@ -52,8 +57,9 @@ pub struct NodeShell {
     // Teardown order: clock task, spinner, node, context.
     clock_task: Option<JoinHandle<()>>,
     signal_task: Option<JoinHandle<()>>,
-    spinner: Option<JoinHandle<std::result::Result<(), String>>>,
-    node: Option<Node>,
+    spinner: Option<Spinner>,
+    matches: Arc<MatchTracker>,
+    node: Option<Arc<RwLock<Node>>>,
     context: Option<Context>,
 }
 
@@ -75,7 +81,7 @@ impl NodeShell {
         I: IntoIterator<Item = S>,
         S: Into<String>,
     {
-        let rt = tokio::runtime::Handle::try_current().map_err(|_| Error::NoRuntime("NodeShell::start"))?;
+        tokio::runtime::Handle::try_current().map_err(|_| Error::NoRuntime("NodeShell::start"))?;
         let args = RosArgs::parse(argv)?;
         let name = args.node_name(default_name);
         let ns = args.namespace(default_name, default_ns);
@@ -103,9 +109,8 @@ impl NodeShell {
             logging::attach_rosout(&logger);
         }
 
-        let spinner = node.spinner().map_err(|e| Error::dds("create spinner", e))?;
-        let spinner_task = rt.spawn(async move { spinner.spin().await.map_err(|e| format!("{e:?}")) });
-
+        // Our own spinner, not ros2-client's `node.spinner()`: that one would also read `/clock`
+        // as `builtin_interfaces/Time` (see `crate::spinner`).
         let (clock, clock_task) = if use_sim_time {
             let topic = names.resolve_name("/clock")?;
             let (c, t) = clock::spawn_sim_clock(&mut node, &topic)?;
@@ -113,6 +118,9 @@ impl NodeShell {
         } else {
             (Clock::wall(), None)
         };
+        let node = Arc::new(RwLock::new(node));
+        let spinner = Spinner::start(&node, &ctx)?;
+        let matches = Arc::clone(spinner.matches());
 
         let token = ShutdownToken::new();
         let signal_task = if opts.signal_handlers { Some(shutdown::install_signal_handlers(&token)?) } else { None };
@@ -128,7 +136,8 @@ impl NodeShell {
             stop_timeout: opts.stop_timeout,
             clock_task,
             signal_task,
-            spinner: Some(spinner_task),
+            spinner: Some(spinner),
+            matches,
             node: Some(node),
             context: Some(ctx),
         })
@@ -166,12 +175,46 @@ impl NodeShell {
     pub fn resolve_topic(&self, topic: &str) -> Result<String> {
         self.names.resolve(topic)
     }
-    /// The ros2-client node (for services, parameters, graph queries).
-    pub fn node(&self) -> &Node {
-        self.node.as_ref().expect("the node exists until shutdown")
+    /// The ros2-client node (for services, parameters, graph queries). The node is shared with
+    /// the spinner (it answers the parameter services from it): do not keep the guard across
+    /// an `.await`.
+    pub fn node(&self) -> RwLockReadGuard<'_, Node> {
+        self.node.as_ref().expect("the node exists until shutdown").read().unwrap_or_else(|e| e.into_inner())
     }
-    pub fn node_mut(&mut self) -> &mut Node {
-        self.node.as_mut().expect("the node exists until shutdown")
+    /// The node, for creating readers, writers and services. Do not keep the guard across an
+    /// `.await`.
+    pub fn node_mut(&mut self) -> RwLockWriteGuard<'_, Node> {
+        self.node.as_ref().expect("the node exists until shutdown").write().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Number of subscriptions (remote readers, in any process) matched with `publisher` now.
+    /// ros2-client's `Publisher::get_subscription_count(&node)` needs ros2-client's spinner,
+    /// which NodeShell does not run: use this.
+    pub fn subscription_count<T: serde::Serialize>(&self, publisher: &Publisher<T>) -> usize {
+        self.matches.subscription_count(publisher.guid())
+    }
+    /// Number of publishers (remote writers) matched with `subscription` now.
+    pub fn publisher_count<T>(&self, subscription: &Subscription<T>) -> usize
+    where
+        T: 'static,
+    {
+        self.matches.publisher_count(subscription.guid())
+    }
+    /// Resolves once `publisher` has a matched subscription (at once if it has one). The future
+    /// does not borrow the shell. In place of ros2-client's `Publisher::wait_for_subscription`.
+    pub fn wait_for_subscription<T: serde::Serialize>(&self, publisher: &Publisher<T>) -> impl Future<Output = ()> + Send + 'static {
+        self.matches.wait_for_subscription(publisher.guid())
+    }
+    /// Resolves once `subscription` has a matched publisher (at once if it has one).
+    pub fn wait_for_publisher<T>(&self, subscription: &Subscription<T>) -> impl Future<Output = ()> + Send + 'static
+    where
+        T: 'static,
+    {
+        self.matches.wait_for_publisher(subscription.guid())
+    }
+    /// The match tracker behind [`Self::subscription_count`] and friends.
+    pub fn matches(&self) -> &Arc<MatchTracker> {
+        &self.matches
     }
     pub fn context(&self) -> &Context {
         self.context.as_ref().expect("the context exists until shutdown")
@@ -208,7 +251,7 @@ impl NodeShell {
         T: Message + RosMessage,
     {
         let name = self.names.resolve_name(topic)?;
-        let node = self.node_mut();
+        let mut node = self.node_mut();
         let t = node
             .create_topic(&name, T::message_type_name(), &qos)
             .map_err(|e| Error::dds(format!("create topic {name} ({})", T::ros_type_name()), e))?;
@@ -221,7 +264,7 @@ impl NodeShell {
         T: Message + RosMessage + 'static,
     {
         let name = self.names.resolve_name(topic)?;
-        let node = self.node_mut();
+        let mut node = self.node_mut();
         let t = node
             .create_topic(&name, T::message_type_name(), &qos)
             .map_err(|e| Error::dds(format!("create topic {name} ({})", T::ros_type_name()), e))?;
@@ -270,7 +313,9 @@ impl Drop for NodeShell {
         if let Some(t) = self.signal_task.take() {
             t.abort();
         }
-        // Node::drop signals the spinner; the spinner task and the context may outlive this.
+        // Dropping the spinner stops its task at its next poll; the task and the context may
+        // outlive this.
+        self.spinner.take();
         self.node.take();
         self.context.take();
     }

@@ -1,12 +1,18 @@
 //! Graceful shutdown: a [`ShutdownToken`] triggered by SIGINT / SIGTERM (or by the program),
 //! and [`stop_node`], which tears a node down in the order RustDDS needs.
 
-use std::{sync::Arc, time::Duration};
+use std::{
+    sync::{Arc, RwLock},
+    time::Duration,
+};
 
 use ros2_client::{Context, Node};
 use tokio::{sync::watch, task::JoinHandle};
 
-use crate::error::{Error, Result};
+use crate::{
+    error::{Error, Result},
+    spinner::Spinner,
+};
 
 /// Which signal arrived.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -106,28 +112,24 @@ pub fn install_signal_handlers(token: &ShutdownToken) -> Result<JoinHandle<()>> 
     }
 }
 
-/// Tear down a node: drop the node (its `Drop` tells the spinner to stop), wait (at most
-/// `timeout`) for the spinner task to end, then drop the context. Drop every publisher,
-/// subscription and rosout handle ([`crate::logging::NodeLogger`]) of the node first.
+/// Tear down a node: stop the [`Spinner`] and wait (at most `timeout`) for it (its parameter
+/// services go with it), drop the node, then the context. Drop every publisher, subscription
+/// and rosout handle ([`crate::logging::NodeLogger`]) of the node first.
 ///
 /// Why this order: a DDS writer dropped after its participant logs "Cannot remove Writer", so the
-/// context goes last, after the spinner (which holds the parameter-events writer). Calling
-/// `node.stop_spinner()` first would make the node's own `Drop` log "Cannot notify spin task to
-/// stop: Closed" (the spinner is gone by then), so the node's `Drop` is the stop signal.
-pub async fn stop_node(
-    node: Node,
-    spinner: Option<JoinHandle<std::result::Result<(), String>>>,
-    context: Context,
-    timeout: Duration,
-) -> Result<()> {
-    drop(node);
-    let mut res = Ok(());
-    if let Some(task) = spinner {
-        match tokio::time::timeout(timeout, task).await {
-            Ok(Ok(Ok(()))) => {}
-            Ok(Ok(Err(e))) => res = Err(Error::Shutdown(format!("spinner failed: {e}"))),
-            Ok(Err(join)) => res = Err(Error::Shutdown(format!("spinner task: {join}"))),
-            Err(_) => res = Err(Error::Shutdown(format!("spinner did not stop within {timeout:?}"))),
+/// context goes last, after the spinner's service writers and the node's own writers
+/// (parameter events, rosout).
+pub async fn stop_node(node: Arc<RwLock<Node>>, spinner: Option<Spinner>, context: Context, timeout: Duration) -> Result<()> {
+    let res = match spinner {
+        Some(s) => s.stop(timeout).await,
+        None => Ok(()),
+    };
+    // The spinner holds only a weak reference: this is the last one unless the caller kept a clone.
+    match Arc::try_unwrap(node) {
+        Ok(lock) => drop(lock.into_inner().unwrap_or_else(|e| e.into_inner())),
+        Err(shared) => {
+            log::warn!("node still shared at shutdown; it is dropped with its last reference");
+            drop(shared);
         }
     }
     drop(context);

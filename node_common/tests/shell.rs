@@ -68,7 +68,7 @@ fn sim_clock_and_remaps() {
         let sub = world.subscription::<Twist>("/robot/cmd_vel", qos::control()).unwrap();
         let cmd = agent.publisher::<Twist>("cmd_vel", qos::control()).unwrap();
         let t1 = Instant::now();
-        tokio::time::timeout(T, cmd.wait_for_subscription(agent.node())).await.expect("cmd_vel subscription never matched");
+        tokio::time::timeout(T, agent.wait_for_subscription(&cmd)).await.expect("cmd_vel subscription never matched");
         let mut tw = Twist::default();
         tw.linear.x = 0.25;
         tw.angular.z = -1.0;

@@ -335,18 +335,15 @@ impl Sim {
 
 /// Wait until every sensor topic has its subscriber (the agent behind it is up).
 async fn wait_matched(shell: &NodeShell, io: &Io, deadline: Instant) -> Result<()> {
-    // the node learns of its own writers through the spinner; asking earlier only logs errors
-    tokio::time::sleep(Duration::from_millis(500)).await;
     loop {
-        let node = shell.node();
         let mut missing = Vec::new();
         for (&id, p) in &io.gps {
-            if p.get_subscription_count(node) == 0 {
+            if shell.subscription_count(p) == 0 {
                 missing.push(format!("leader {id} (gps)"));
             }
         }
         for ((k, i), p) in &io.relative {
-            if p.get_subscription_count(node) == 0 {
+            if shell.subscription_count(p) == 0 {
                 missing.push(format!("follower {k} (relative/agent_{i})"));
             }
         }
