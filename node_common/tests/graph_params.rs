@@ -17,6 +17,12 @@
 //!
 //! Needs Python with `cyclonedds` (`.venv` from tools/setup_python.sh, or `FORMATION_PYTHON`);
 //! skipped with a message otherwise (`FORMATION_REQUIRE_INTEROP=1` makes that a failure).
+//!
+//! The second test does the same through real ROS 2 (rclpy on Fast DDS, `rclpy_params_peer.py`):
+//! rclpy's `AsyncParameterClient` (what `ros2 param list/get/set/describe` use) and its graph API
+//! (`get_topic_names_and_types`, `get_subscriptions_info_by_topic`, what `ros2 topic list -t` and
+//! `ros2 topic info -v` show). Needs a venv with the ROS 2 Jazzy wheels (`FORMATION_ROS_PYTHON`,
+//! else `.venv` if it has rclpy); skipped otherwise (`FORMATION_REQUIRE_ROS=1`: a failure).
 
 use std::{
     collections::{BTreeMap, BTreeSet},
@@ -63,11 +69,16 @@ struct Peer {
 
 impl Peer {
     fn spawn(py: &PathBuf, args: &[&str]) -> Peer {
-        let script = workspace().join("node_common/tests/python/graph_params_peer.py");
+        Self::spawn_script(py, "graph_params_peer.py", args, &[])
+    }
+
+    fn spawn_script(py: &PathBuf, script: &str, args: &[&str], env: &[(String, String)]) -> Peer {
+        let script = workspace().join("node_common/tests/python").join(script);
         let mut child = netns::command(py)
             .arg(&script)
             .args(args)
             .args(["--timeout", "30"])
+            .envs(env.iter().cloned())
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
             .spawn()
@@ -282,4 +293,74 @@ async fn inside(py: PathBuf) {
     eprintln!("the agent's /clock reader was lost {:?} after its shutdown", t1.elapsed());
     drop(clock_pub);
     source.shutdown().await.expect("source shutdown");
+}
+
+// ------------------------------------------------------------------------------------------
+// rclpy
+
+const RCLPY_TEST: &str = "rclpy_sees_one_clock_type_and_sets_parameters";
+
+/// A Python with rclpy, and the environment the ROS 2 wheels need (the venv is the underlay).
+fn ros_python() -> Option<(PathBuf, Vec<(String, String)>)> {
+    let py = std::env::var_os("FORMATION_ROS_PYTHON").map(PathBuf::from).unwrap_or_else(|| workspace().join(".venv/bin/python"));
+    let venv = py.parent()?.parent()?.to_path_buf();
+    let v = venv.display().to_string();
+    let ld = match std::env::var("LD_LIBRARY_PATH") {
+        Ok(old) if !old.is_empty() => format!("{v}/lib:{old}"),
+        _ => format!("{v}/lib"),
+    };
+    let env = vec![
+        ("AMENT_PREFIX_PATH".to_string(), v.clone()),
+        ("CMAKE_PREFIX_PATH".to_string(), v.clone()),
+        ("LD_LIBRARY_PATH".to_string(), ld),
+        ("RMW_IMPLEMENTATION".to_string(), std::env::var("RMW_IMPLEMENTATION").unwrap_or_else(|_| "rmw_fastrtps_cpp".into())),
+    ];
+    let ok = std::process::Command::new(&py)
+        .args(["-c", "import rclpy, rclpy.parameter_client, rosgraph_msgs.msg"])
+        .envs(env.iter().cloned())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    ok.then_some((py, env))
+}
+
+#[test]
+fn rclpy_sees_one_clock_type_and_sets_parameters() {
+    let Some((py, env)) = ros_python() else {
+        let msg = format!("SKIPPED {RCLPY_TEST}: no Python with rclpy (ROS 2 Jazzy wheels; set FORMATION_ROS_PYTHON)");
+        assert!(std::env::var("FORMATION_REQUIRE_ROS").as_deref() != Ok("1"), "{msg}");
+        eprintln!("{msg}");
+        return;
+    };
+    if netns::rerun_test_inside(RCLPY_TEST, &[("ROS_DOMAIN_ID", "21")], Duration::from_secs(240)).unwrap() {
+        return;
+    }
+    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap();
+    rt.block_on(async {
+        let opts = ShellOptions { signal_handlers: false, ..Default::default() };
+        let args = ["a", "--ros-args", "-r", "__ns:=/agent_2", "-p", "use_sim_time:=true", "-p", "rate:=50.0"];
+        let agent = NodeShell::start_with("agent_node", "/", args, opts).expect("start agent");
+        let fqn = agent.fully_qualified_name();
+        let mut peer = Peer::spawn_script(&py, "rclpy_params_peer.py", &["--node", &fqn, "--param", "rate"], &env);
+        let list = peer.expect("list").await;
+        assert_eq!(str_set(list["names"].as_array().unwrap()), str_set(&[json!("rate"), json!("use_sim_time")]));
+        let get = peer.expect("get").await;
+        assert_eq!((&get["types"], &get["double"], &get["use_sim_time"]), (&json!([3, 1]), &json!(50.0), &json!(true)));
+        let set = peer.expect("set").await;
+        assert_eq!(set["results"], json!([[true, ""]]));
+        assert_eq!(peer.expect("get_after_set").await["double"], json!(100.0));
+        assert_eq!(agent.node().get_parameter("rate"), Some(ParameterValue::Double(100.0)), "the node holds the new value");
+        let bad = peer.expect("set_bad").await;
+        assert_eq!(bad["results"][0][0], false);
+        assert!(bad["results"][0][1].as_str().unwrap().contains("use_sim_time"), "{bad}");
+        assert_eq!(peer.expect("describe").await["descriptors"], json!([["rate", 3]]));
+        let g = peer.expect("graph").await;
+        eprintln!("rclpy graph: {g}");
+        assert_eq!(g["clock_types"], json!([["rosgraph_msgs/msg/Clock"]]), "one type on /clock");
+        assert_eq!(g["clock_subscriptions"], json!([["/agent_2", "agent_node", "rosgraph_msgs/msg/Clock"]]));
+        assert_eq!(g["clock_publishers"], json!([["/", "rclpy_params_peer", "rosgraph_msgs/msg/Clock"]]));
+        drop(peer);
+        agent.shutdown().await.expect("shutdown");
+    });
 }
