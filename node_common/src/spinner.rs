@@ -400,12 +400,12 @@ impl Spinner {
                 tokio::select! {
                     _ = &mut stop_rx => break,
                     Some(ev) = status.next() => { m.apply(&ev); }
-                    Some(r) = get.next() => answer(&s.get, "get_parameters", r, &weak, |n, q| get_parameters(n, q)).await,
-                    Some(r) = get_types.next() => answer(&s.get_types, "get_parameter_types", r, &weak, |n, q| get_parameter_types(n, q)).await,
-                    Some(r) = set.next() => answer(&s.set, "set_parameters", r, &weak, |n, q| set_parameters(n, q)).await,
-                    Some(r) = set_atomically.next() => answer(&s.set_atomically, "set_parameters_atomically", r, &weak, |n, q| set_parameters_atomically(n, q)).await,
-                    Some(r) = list.next() => answer(&s.list, "list_parameters", r, &weak, |n, q| list_parameters(n, q)).await,
-                    Some(r) = describe.next() => answer(&s.describe, "describe_parameters", r, &weak, |n, q| describe_parameters(n, q)).await,
+                    Some(r) = get.next() => answer(&s.get, "get_parameters", r, &weak, get_parameters).await,
+                    Some(r) = get_types.next() => answer(&s.get_types, "get_parameter_types", r, &weak, get_parameter_types).await,
+                    Some(r) = set.next() => answer(&s.set, "set_parameters", r, &weak, set_parameters).await,
+                    Some(r) = set_atomically.next() => answer(&s.set_atomically, "set_parameters_atomically", r, &weak, set_parameters_atomically).await,
+                    Some(r) = list.next() => answer(&s.list, "list_parameters", r, &weak, list_parameters).await,
+                    Some(r) = describe.next() => answer(&s.describe, "describe_parameters", r, &weak, describe_parameters).await,
                     else => break,
                 }
             }
