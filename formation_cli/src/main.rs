@@ -18,6 +18,9 @@ use formation_core::initial::initial_states;
 use formation_core::maneuver::ManeuverTrajectory;
 use formation_core::sim::{SimMode, Simulator, DEFAULT_STEP};
 use formation_core::summary::{read_trajectory_csv, summarize, write_trajectory_csv};
+use formation_core::config::ShapeFile;
+use formation_core::sensing_design::design_graph;
+use formation_core::shapes::{generate_shape, ShapeKind};
 use formation_core::FormationError;
 use serde_json::json;
 
@@ -94,6 +97,24 @@ enum Cmd {
         #[arg(long)]
         out_dir: Option<PathBuf>,
     },
+    /// Build the sensing graph for a SHAPE file (a formation file without `sensing:`, optional
+    /// `max_range`) and write the complete formation file (stdout without --out).
+    Design {
+        shape: PathBuf,
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Generate a formation of N agents (nominal shape, designed sensing graph, the paper's
+    /// scenario with random initial states of --seed) and write it (stdout without --out).
+    Generate {
+        n: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, default_value = "random")]
+        shape: ShapeKind,
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Plot DIR/trajectory.csv (from `simulate` or the world node) into DIR/paths.png and
     /// DIR/errors.png.
     Plot {
@@ -167,6 +188,16 @@ fn run(cli: Cli) -> Result<u8, Fail> {
         }
         Cmd::Params { file, agent, all, out_dir } => cmd_params(&file, agent, all, out_dir.as_deref()),
         Cmd::Plot { dir, formation } => cmd_plot(&dir, formation.as_deref()),
+        Cmd::Design { shape, out } => {
+            let file = ShapeFile::load(&shape)?;
+            let header = vec![format!("formation design {}", shape.display())];
+            cmd_design(&file, header, out.as_deref())
+        }
+        Cmd::Generate { n, seed, shape, out } => {
+            let file = generate_shape(n, seed, shape)?;
+            let header = vec![format!("formation generate {n} --seed {seed} --shape {}", format!("{shape:?}").to_lowercase())];
+            cmd_design(&file, header, out.as_deref())
+        }
     }
 }
 
@@ -361,6 +392,41 @@ fn cmd_params(path: &Path, agent: Option<u32>, all: bool, out_dir: Option<&Path>
             return Err(fail(format!("agent {k}: is not an agent of this formation (agents: {:?})", design.ids)));
         }
         emit(&design.agent_params(k)?.to_ros_params_yaml());
+    }
+    Ok(0)
+}
+
+/// Design the sensing graph, write the formation file, re-check what was written.
+fn cmd_design(shape: &ShapeFile, mut header: Vec<String>, out: Option<&Path>) -> Result<u8, Fail> {
+    let d = design_graph(shape)?;
+    let st = &d.stats;
+    header.push(format!(
+        "{} agents, {} DEPs (longest {} inner); longest sensing edge {:.4} m (lower bound {:.4}, {}); total {:.4} m (lower bound {:.4})",
+        st.n, st.deps, st.longest_dep, st.longest_edge, st.lower_bound_longest, st.lower_bound_method, st.total_length, st.lower_bound_total
+    ));
+    header.push(format!("theta = {} rad ({})", st.theta, match shape.formation.theta {
+        formation_core::config::ThetaSpec::Auto => "chosen by theta: auto",
+        _ => "given",
+    }));
+    if let Some(r) = shape.formation.max_range {
+        header.push(format!("max_range = {r} m (every sensing edge is within it)"));
+    }
+    let text = d.file.to_yaml(&header);
+    // What is written must pass `formation check` as written.
+    let back = FormationFile::from_yaml(&text, "designed formation")?;
+    let report = check(&back);
+    if !report.admissible {
+        return Err(Fail { code: 1, message: format!("internal: the written formation is not admissible: {}", report.failures.join("; ")) });
+    }
+    match out {
+        Some(p) => {
+            std::fs::write(p, &text).map_err(|e| fail(format!("{}: {e}", p.display())))?;
+            eprintln!("{}; wrote {}", st.to_human(), p.display());
+        }
+        None => {
+            eprintln!("{}", st.to_human());
+            emit(&text);
+        }
     }
     Ok(0)
 }

@@ -208,6 +208,96 @@ pub struct FormationSpec {
     pub control_rate: f64,
 }
 
+/// The `formation:` section of a SHAPE file for `formation design`: a formation without
+/// `sensing:` (and without `deps:`), optionally with the longest sensing edge allowed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShapeSpec {
+    pub agents: Vec<AgentSpec>,
+    pub leaders: Vec<AgentId>,
+    #[serde(default)]
+    pub theta: ThetaSpec,
+    #[serde(default)]
+    pub gains: Gains,
+    #[serde(default)]
+    pub law: LawKind,
+    #[serde(default = "default_rate")]
+    pub control_rate: f64,
+    /// Longest sensing edge allowed (m, distance of nominal positions); none: no limit.
+    #[serde(default)]
+    pub max_range: Option<f64>,
+}
+
+/// A SHAPE file: `formation:` (a [`ShapeSpec`]) and optionally `scenario:`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShapeFile {
+    pub formation: ShapeSpec,
+    #[serde(default)]
+    pub scenario: Option<ScenarioSpec>,
+}
+
+impl ShapeFile {
+    /// Parse YAML text (strict) and validate everything but the sensing graph.
+    pub fn from_yaml(text: &str, origin: &str) -> Result<Self> {
+        let file: ShapeFile = serde_yaml::from_str(text).map_err(|e| {
+            let mut message = e.to_string();
+            if message.contains("unknown field `sensing`") || message.contains("unknown field `deps`") {
+                message += " (a SHAPE file has no sensing graph: `formation design` builds it; `formation check` checks a complete file)";
+            }
+            FormationError::Parse { path: origin.to_string(), message }
+        })?;
+        file.validate()?;
+        Ok(file)
+    }
+
+    /// Read and validate a SHAPE file.
+    pub fn load(path: &Path) -> Result<Self> {
+        Self::from_yaml(&read(path)?, &path.display().to_string())
+    }
+
+    /// The formation file with the given sensing graph and DEPs (validated).
+    pub fn with_graph(&self, sensing: BTreeMap<AgentId, Vec<AgentId>>, deps: Option<Vec<DepSpec>>, theta: ThetaSpec) -> FormationFile {
+        let f = &self.formation;
+        FormationFile {
+            formation: FormationSpec {
+                agents: f.agents.clone(),
+                leaders: f.leaders.clone(),
+                sensing,
+                deps,
+                theta,
+                gains: f.gains,
+                law: f.law,
+                control_rate: f.control_rate,
+            },
+            scenario: self.scenario.clone(),
+        }
+    }
+
+    /// The checks of [`FormationFile::validate`] that do not concern the sensing graph, and
+    /// `max_range` finite and positive.
+    pub fn validate(&self) -> Result<()> {
+        if let Some(r) = self.formation.max_range {
+            if !(r.is_finite() && r > 0.0) {
+                return Err(FormationError::Invalid { item: "formation.max_range".into(), message: format!("{r} must be a finite positive distance (m)") });
+            }
+        }
+        // Validate as a formation whose followers sense the two leaders (a placeholder graph
+        // that is structurally valid whenever the leaders are).
+        let f = &self.formation;
+        let leaders: Vec<AgentId> = f.leaders.clone();
+        let mut sensing = BTreeMap::new();
+        if leaders.len() == 2 {
+            for a in &f.agents {
+                if !leaders.contains(&a.id) {
+                    sensing.insert(a.id, leaders.clone());
+                }
+            }
+        }
+        self.with_graph(sensing, None, f.theta).validate()
+    }
+}
+
 /// Interpolation of the maneuver table.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -474,6 +564,64 @@ impl FormationFile {
             }
         }
         Ok(())
+    }
+
+    /// The file as YAML that [`FormationFile::from_yaml`] reads back to an equal value (numbers
+    /// in Rust's shortest round-trip form), preceded by `header` lines as comments.
+    pub fn to_yaml(&self, header: &[String]) -> String {
+        use std::fmt::Write;
+        let f = &self.formation;
+        let list = |v: &[AgentId]| v.iter().map(|a| a.to_string()).collect::<Vec<_>>().join(", ");
+        let mut s = String::new();
+        for h in header {
+            let _ = writeln!(s, "# {h}");
+        }
+        s += "formation:\n  agents:\n";
+        for a in &f.agents {
+            let _ = writeln!(s, "    - {{ id: {}, x: {}, y: {}, phi: {} }}", a.id, a.x.0, a.y.0, a.phi.0);
+        }
+        let _ = writeln!(s, "  leaders: [{}]", list(&f.leaders));
+        s += "  sensing:\n";
+        for (k, v) in &f.sensing {
+            let _ = writeln!(s, "    {k}: [{}]", list(v));
+        }
+        if let Some(deps) = &f.deps {
+            s += "  deps:\n";
+            for d in deps {
+                let _ = writeln!(s, "    - {{ entries: [{}], inner: [{}] }}", list(&d.entries), list(&d.inner));
+            }
+        }
+        match f.theta {
+            ThetaSpec::Value(t) => {
+                let _ = writeln!(s, "  theta: {t}");
+            }
+            ThetaSpec::Auto => s += "  theta: auto\n",
+        }
+        let _ = writeln!(s, "  gains: {{ k_l: {}, k_f: {} }}", f.gains.k_l, f.gains.k_f);
+        let _ = writeln!(s, "  law: {}", f.law);
+        let _ = writeln!(s, "  control_rate: {}", f.control_rate);
+        if let Some(sc) = &self.scenario {
+            let _ = writeln!(s, "scenario:\n  interpolation: {}\n  table:", sc.interpolation);
+            for row in &sc.table {
+                let _ = writeln!(s, "    - [{}]", row.iter().map(|x| x.0.to_string()).collect::<Vec<_>>().join(", "));
+            }
+            if let Some(d) = sc.duration {
+                let _ = writeln!(s, "  duration: {d}");
+            }
+            s += "  initial:\n";
+            match &sc.initial {
+                InitialSpec::Random(r) => {
+                    let _ = writeln!(s, "    random: {{ seed: {}, position_spread: {} }}", r.seed, r.position_spread);
+                }
+                InitialSpec::Explicit(map) => {
+                    s += "    explicit:\n";
+                    for (k, v) in map {
+                        let _ = writeln!(s, "      {k}: [{}, {}, {}]", v[0].0, v[1].0, v[2].0);
+                    }
+                }
+            }
+        }
+        s
     }
 
     /// Agent ids in ascending order.

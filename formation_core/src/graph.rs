@@ -300,7 +300,7 @@ impl SensingGraph {
 
 /// Iterative Tarjan from `root`: discovery times (usize::MAX = unreached) and the articulation
 /// points other than the root, ascending.
-fn articulation_points(adj: &[Vec<usize>], root: usize) -> (Vec<usize>, Vec<usize>) {
+pub(crate) fn articulation_points(adj: &[Vec<usize>], root: usize) -> (Vec<usize>, Vec<usize>) {
     let n = adj.len();
     let mut disc = vec![usize::MAX; n];
     let mut low = vec![0usize; n];
@@ -337,7 +337,7 @@ fn articulation_points(adj: &[Vec<usize>], root: usize) -> (Vec<usize>, Vec<usiz
 }
 
 /// Vertices that cannot be reached from `root` once `removed` is deleted (excluding `removed`).
-fn unreachable_without(adj: &[Vec<usize>], root: usize, removed: usize) -> Vec<usize> {
+pub(crate) fn unreachable_without(adj: &[Vec<usize>], root: usize, removed: usize) -> Vec<usize> {
     let mut seen = vec![false; adj.len()];
     seen[removed] = true;
     seen[root] = true;

@@ -22,3 +22,5 @@ pub mod maneuver;
 pub mod summary;
 pub mod initial;
 pub mod sim;
+pub mod sensing_design;
+pub mod shapes;
