@@ -16,7 +16,7 @@ use formation_core::design::{check, Design};
 use formation_core::geometry::{target, target_rate};
 use formation_core::initial::initial_states;
 use formation_core::maneuver::ManeuverTrajectory;
-use formation_core::sim::{SimMode, Simulator, DEFAULT_STEP};
+use formation_core::sim::{SimMode, Simulator, YawModel, DEFAULT_STEP};
 use formation_core::summary::{read_trajectory_csv, summarize, write_trajectory_csv};
 use formation_core::config::ShapeFile;
 use formation_core::sensing_design::design_graph;
@@ -74,6 +74,10 @@ enum Cmd {
         /// Seconds (default: scenario.duration, else the last table time).
         #[arg(long)]
         duration: Option<f64>,
+        /// Relative-yaw measurements: `wrapped` to (−π, π] as the world node measures them, or the
+        /// paper's `linear` law on unwrapped states.
+        #[arg(long, default_value = "wrapped")]
+        yaw: YawModel,
         /// Seed of the random initial states (replaces explicit initial states by random ones).
         #[arg(long)]
         seed: Option<u64>,
@@ -178,13 +182,13 @@ fn run(cli: Cli) -> Result<u8, Fail> {
     match cli.cmd {
         Cmd::Check { file, json } => cmd_check(&file, json),
         Cmd::Targets { file, at, scenario } => cmd_targets(&file, scenario.as_deref(), &at),
-        Cmd::Simulate { file, scenario, rate, continuous, step, law, duration, seed, window, out, no_plots } => {
+        Cmd::Simulate { file, scenario, rate, continuous, step, law, duration, yaw, seed, window, out, no_plots } => {
             let mode = if continuous {
                 SimMode::Continuous { step: step.unwrap_or(DEFAULT_STEP) }
             } else {
                 SimMode::Sampled { rate: rate.unwrap_or(f64::NAN) }
             };
-            cmd_simulate(&file, scenario.as_deref(), mode, law, duration, seed, window, &out, !no_plots)
+            cmd_simulate(&file, scenario.as_deref(), mode, law, duration, yaw, seed, window, &out, !no_plots)
         }
         Cmd::Params { file, agent, all, out_dir } => cmd_params(&file, agent, all, out_dir.as_deref()),
         Cmd::Plot { dir, formation } => cmd_plot(&dir, formation.as_deref()),
@@ -289,6 +293,7 @@ fn cmd_simulate(
     mode: SimMode,
     law: Option<LawKind>,
     duration: Option<f64>,
+    yaw: YawModel,
     seed: Option<u64>,
     window: (f64, f64),
     out: &Path,
@@ -328,7 +333,7 @@ fn cmd_simulate(
         return Err(fail(format!("--duration {duration}: must be a finite positive number of seconds")));
     }
     let g0 = initial_states(&design, &sc, &man);
-    let sim = Simulator::new(&design, law)?;
+    let sim = Simulator::new(&design, law)?.with_yaw(yaw);
     let tr = sim.run(&man, &g0, mode, duration)?;
     std::fs::create_dir_all(out).map_err(|e| fail(format!("{}: {e}", out.display())))?;
     write_trajectory_csv(&out.join("trajectory.csv"), &tr.ids, &tr.t, &tr.g, &tr.g_star)?;
@@ -345,6 +350,7 @@ fn cmd_simulate(
         .with("rate", rate)
         .with("step", step)
         .with("law", law.to_string())
+        .with("yaw", yaw.to_string())
         .with("seed", seed)
         .with("duration", duration)
         .with("interpolation", sc.interpolation.to_string())

@@ -17,16 +17,21 @@
 //! every control step; [`SimMode::Continuous`] — classical RK4 with `step` (default 1e-3 s),
 //! recorded every ~0.01 s.
 //!
-//! Relative yaw is **not** wrapped here (φ_i − φ_k is the plain difference of unwrapped states);
-//! a real sensor wraps it to (−π, π] (NOTES.md, last item), which matters only for a formation
-//! that leaves [−π, π).
+//! Yaw ([`YawModel`]): by default the simulator models what the world node measures — every
+//! relative yaw φ_i − φ_k wrapped to (−π, π] (a real sensor cannot tell φ from φ + 2π) and each
+//! leader's yaw error φ_l − φ*_l wrapped likewise (the leader node compares headings modulo 2π);
+//! the tracking law then uses the stacked residuals r_k = w_jk∘Θᵀg̃_ik + w_ki∘Θᵀg̃_jk of the
+//! wrapped measurements in place of M_f g: ġ_f = −M_ff⁻¹ (M_fl ġ_l + k_f r). Recorded yaws are
+//! shifted by a multiple of 2π to the branch nearest the target, as the world records them (the
+//! wrapped system converges to the formation modulo 2π per agent, docs/PAPER_NOTES.md).
+//! [`YawModel::Linear`] is the paper's law verbatim: plain differences of the unwrapped states.
 
 use nalgebra::{DMatrix, Vector3};
 
 use crate::config::{AgentId, LawKind};
 use crate::design::Design;
 use crate::error::{FormationError, Result};
-use crate::geometry::{target, target_rate};
+use crate::geometry::{big_theta, target, target_rate, wrap_angle};
 use crate::laws::{gain_law, leader_law};
 use crate::maneuver::Maneuver;
 use crate::params::{AgentParams, FollowerParams};
@@ -35,6 +40,43 @@ use crate::params::{AgentParams, FollowerParams};
 pub const DEFAULT_STEP: f64 = 1e-3;
 /// Recording interval of the continuous mode (s).
 pub const CONTINUOUS_RECORD_INTERVAL: f64 = 0.01;
+
+/// How relative yaw is measured (module documentation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum YawModel {
+    /// Relative yaws and leader yaw errors wrapped to (−π, π], as the world node does.
+    #[default]
+    Wrapped,
+    /// The paper's linear law on unwrapped states.
+    Linear,
+}
+
+impl std::str::FromStr for YawModel {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "wrapped" => Ok(YawModel::Wrapped),
+            "linear" => Ok(YawModel::Linear),
+            other => Err(format!("unknown yaw model `{other}` (expected wrapped or linear)")),
+        }
+    }
+}
+
+impl std::fmt::Display for YawModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            YawModel::Wrapped => "wrapped",
+            YawModel::Linear => "linear",
+        })
+    }
+}
+
+/// g_i − g_k with the yaw component wrapped to (−π, π] (the relative-yaw sensor).
+pub fn wrapped_relative(g_i: &Vector3<f64>, g_k: &Vector3<f64>) -> Vector3<f64> {
+    let mut d = g_i - g_k;
+    d[2] = wrap_angle(d[2]);
+    d
+}
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum SimMode {
@@ -84,6 +126,11 @@ pub struct Simulator<'a> {
     b_f: Vec<f64>,
     /// gain law: per follower (index, index of i, index of j, params)
     gain: Vec<(usize, usize, usize, FollowerParams)>,
+    yaw: YawModel,
+    /// Wrapped tracking law: −k_f M_ff⁻¹ (3n_f × 3n_f, row-major) and per follower row
+    /// (index of i, index of j, w_jk, w_ki).
+    c_f: Vec<f64>,
+    rows: Vec<(usize, usize, Vector3<f64>, Vector3<f64>)>,
 }
 
 impl<'a> Simulator<'a> {
@@ -146,7 +193,41 @@ impl<'a> Simulator<'a> {
                 }
             }
         }
-        Ok(Simulator { design, law, leaders_idx, followers_idx, a_fl, b_f, gain })
+        let mut rows = Vec::with_capacity(nf);
+        for &a in &followers_idx {
+            let row = design.row(design.ids[a]).ok_or_else(|| FormationError::Invalid {
+                item: format!("agent {}", design.ids[a]),
+                message: "follower without a row of M".into(),
+            })?;
+            rows.push((idx(row.neighbors[0])?, idx(row.neighbors[1])?, row.w_jk, row.w_ki));
+        }
+        let c_f = if nf > 0 && law == LawKind::Tracking {
+            let c = lu_ff.solve(&DMatrix::<f64>::identity(3 * nf, 3 * nf)).expect("checked non-singular") * -design.gains.k_f;
+            (0..c.nrows()).flat_map(|r| (0..c.ncols()).map(move |col| (r, col))).map(|(r, col)| c[(r, col)]).collect()
+        } else {
+            vec![]
+        };
+        Ok(Simulator { design, law, leaders_idx, followers_idx, a_fl, b_f, gain, yaw: YawModel::default(), c_f, rows })
+    }
+
+    /// The same system with relative yaw measured per `yaw` (default [`YawModel::Wrapped`]).
+    pub fn with_yaw(mut self, yaw: YawModel) -> Self {
+        self.yaw = yaw;
+        self
+    }
+
+    pub fn yaw(&self) -> YawModel {
+        self.yaw
+    }
+
+    /// A state as recorded: wrapped model, yaw shifted by 2πm to the branch nearest the target.
+    fn recorded(&self, g: &[Vector3<f64>], targets: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+        match self.yaw {
+            YawModel::Linear => g.to_vec(),
+            YawModel::Wrapped => {
+                g.iter().zip(targets).map(|(x, gs)| Vector3::new(x[0], x[1], gs[2] + wrap_angle(x[2] - gs[2]))).collect()
+            }
+        }
     }
 
     /// Targets g*(t) (by index in ids) for a maneuver sample.
@@ -163,7 +244,11 @@ impl<'a> Simulator<'a> {
         for &l in &self.leaders_idx {
             let gs = target(&d.nominal[l], d.theta, &m.s, &m.tau);
             let gsd = target_rate(&d.nominal[l], d.theta, &m.s_dot, &m.tau_dot);
-            u[l] = leader_law(&g[l], &gs, &gsd, d.gains.k_l);
+            let mut gl = g[l];
+            if self.yaw == YawModel::Wrapped {
+                gl[2] = gs[2] + wrap_angle(g[l][2] - gs[2]);
+            }
+            u[l] = leader_law(&gl, &gs, &gsd, d.gains.k_l);
         }
         match self.law {
             LawKind::Tracking => {
@@ -174,6 +259,34 @@ impl<'a> Simulator<'a> {
                     let (a, b) = (u[self.leaders_idx[0]], u[self.leaders_idx[1]]);
                     [a[0], a[1], a[2], b[0], b[1], b[2]]
                 };
+                if self.yaw == YawModel::Wrapped {
+                    // r_k = w_jk∘Θᵀ g̃_ik + w_ki∘Θᵀ g̃_jk (wrapped measurements), ġ_f = A ġ_l + C r.
+                    let tt = big_theta(d.theta).transpose();
+                    let r: Vec<f64> = self
+                        .followers_idx
+                        .iter()
+                        .zip(&self.rows)
+                        .flat_map(|(&a, (i, j, w_jk, w_ki))| {
+                            let v = w_jk.component_mul(&(tt * wrapped_relative(&g[*i], &g[a])))
+                                + w_ki.component_mul(&(tt * wrapped_relative(&g[*j], &g[a])));
+                            [v[0], v[1], v[2]]
+                        })
+                        .collect();
+                    let nr = r.len();
+                    for (row_f, &a) in self.followers_idx.iter().enumerate() {
+                        let mut v = [0.0; 3];
+                        for (q, vq) in v.iter_mut().enumerate() {
+                            let row = 3 * row_f + q;
+                            let ar = &self.a_fl[6 * row..6 * row + 6];
+                            let cr = &self.c_f[nr * row..nr * row + nr];
+                            let mut acc: f64 = ar.iter().zip(&gl).map(|(x, y)| x * y).sum();
+                            acc += cr.iter().zip(&r).map(|(x, y)| x * y).sum::<f64>();
+                            *vq = acc;
+                        }
+                        u[a] = Vector3::new(v[0], v[1], v[2]);
+                    }
+                    return u;
+                }
                 // plain slices: this is the hot loop of every test (keep it cheap in debug builds)
                 let flat: Vec<f64> = g.iter().flat_map(|v| [v.x, v.y, v.z]).collect();
                 let ncols = flat.len();
@@ -192,7 +305,10 @@ impl<'a> Simulator<'a> {
             }
             LawKind::Gain => {
                 for (a, i, j, p) in &self.gain {
-                    u[*a] = gain_law(p, &(g[*i] - g[*a]), &(g[*j] - g[*a]));
+                    u[*a] = match self.yaw {
+                        YawModel::Linear => gain_law(p, &(g[*i] - g[*a]), &(g[*j] - g[*a])),
+                        YawModel::Wrapped => gain_law(p, &wrapped_relative(&g[*i], &g[*a]), &wrapped_relative(&g[*j], &g[*a])),
+                    };
                 }
             }
         }
@@ -210,9 +326,10 @@ impl<'a> Simulator<'a> {
         }
         let mut traj = Trajectory { ids: self.design.ids.clone(), ..Default::default() };
         let record = |t: f64, g: &[Vector3<f64>], traj: &mut Trajectory| {
+            let targets = self.targets(maneuver, t);
             traj.t.push(t);
-            traj.g.push(g.to_vec());
-            traj.g_star.push(self.targets(maneuver, t));
+            traj.g.push(self.recorded(g, &targets));
+            traj.g_star.push(targets);
         };
         let mut g = g0.to_vec();
         match mode {

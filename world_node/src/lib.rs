@@ -3,7 +3,9 @@
 //! The world is the only place that knows every agent's true state. It integrates
 //! ġ_k = (u_k, ω_k) (equ_dy) with each agent's latest command held (zero-order hold), produces
 //! each follower's relative measurements of exactly the agents it senses (relative yaw wrapped
-//! to (−π, π]), each leader's absolute pose, and the tracking errors against g*(t).
+//! to (−π, π] by default; parameter `yaw_measurement: linear` gives the plain difference, the
+//! paper's linear law — see [`relative_pose`]), each leader's absolute pose, and the tracking
+//! errors against g*(t).
 
 pub mod markers;
 
@@ -47,6 +49,23 @@ pub struct AgentRow {
     pub error: f64,
 }
 
+pub use formation_core::sim::YawModel;
+
+/// The relative measurement g_target − g_observer: yaw wrapped to (−π, π] ([`YawModel::Wrapped`],
+/// a real sensor) or the plain difference ([`YawModel::Linear`]). The centralized reference
+/// (`formation simulate --yaw`) models the same two.
+pub fn relative_pose(target: &Vector3<f64>, observer: &Vector3<f64>, yaw: YawModel) -> Vector3<f64> {
+    match yaw {
+        YawModel::Wrapped => formation_core::sim::wrapped_relative(target, observer),
+        YawModel::Linear => target - observer,
+    }
+}
+
+/// The `yaw_measurement` parameter: `wrapped` (default) or `linear`.
+pub fn yaw_measurement(value: &str) -> Result<YawModel, String> {
+    value.parse().map_err(|e| format!("parameter yaw_measurement: {e}"))
+}
+
 /// Tracking error ‖g − g*‖ with the yaw difference taken modulo 2π (a heading φ and φ + 2π
 /// are the same heading; the relative-yaw sensor cannot tell them apart).
 pub fn tracking_error(g: &Vector3<f64>, g_star: &Vector3<f64>) -> f64 {
@@ -67,6 +86,7 @@ pub struct World {
     /// stamp of the command currently held, per agent
     u_stamp: Vec<Option<f64>>,
     pub t: f64,
+    yaw: YawModel,
 }
 
 impl World {
@@ -84,7 +104,14 @@ impl World {
             u: vec![Vector3::zeros(); n],
             u_stamp: vec![None; n],
             t: 0.0,
+            yaw: YawModel::Wrapped,
         }
+    }
+
+    /// The same world measuring relative yaw per `yaw` (default wrapped).
+    pub fn with_yaw(mut self, yaw: YawModel) -> Self {
+        self.yaw = yaw;
+        self
     }
 
     pub fn ids(&self) -> &[AgentId] {
@@ -137,8 +164,7 @@ impl World {
             let (Some(ik), Some(gk)) = (self.index_of(k), self.state(k)) else { continue };
             for &i in sensed {
                 let Some(ii) = self.index_of(i) else { continue };
-                let mut d = self.g[ii] - gk;
-                d[2] = wrap_angle(d[2]);
+                let d = relative_pose(&self.g[ii], &gk, self.yaw);
                 out.push(RelativeOut { observer: k, target: i, pose: d, velocity: self.u[ii] - self.u[ik] });
             }
         }

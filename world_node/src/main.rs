@@ -368,7 +368,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let initial = initial_states(&design, &scenario, &maneuver);
     let sensing: BTreeMap<AgentId, [AgentId; 2]> =
         st.file.formation.sensing.iter().map(|(&k, v)| (k, [v[0], v[1]])).collect();
-    let world = World::new(&design, sensing.clone(), initial);
+    let world = World::new(&design, sensing.clone(), initial).with_yaw(world_node::yaw_measurement(&shell.params().get_string_or("yaw_measurement", "wrapped".into())?).map_err(anyhow::Error::msg)?);
     let h = 1.0 / st.rate;
     let steps = (st.duration * st.rate).round() as u64;
 

@@ -1,0 +1,224 @@
+//! `formation design` (formation_core::sensing_design) and `formation generate`
+//! (formation_core::shapes): every output passes the full check, its edges are measured against
+//! independent computations, and each impossible shape is refused with a message naming why.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use formation_core::config::{AgentId, AgentSpec, FormationFile, Real, ShapeFile, ThetaSpec};
+use formation_core::design::check;
+use formation_core::sensing_design::{design_graph, GraphDesign};
+use formation_core::shapes::{generate_shape, ShapeKind};
+use formation_core::FormationError;
+use proptest::prelude::*;
+
+fn paper() -> FormationFile {
+    FormationFile::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_example.yaml")).unwrap()
+}
+
+/// The paper example's nine nominal poses, leaders, θ and scenario, without its graph.
+fn paper_shape() -> ShapeFile {
+    let f = paper();
+    let text = f.to_yaml(&[]);
+    let mut shape_text = String::new();
+    let mut skip = false;
+    for l in text.lines() {
+        if l == "  sensing:" || l == "  deps:" {
+            skip = true;
+            continue;
+        }
+        if skip && l.starts_with("    ") {
+            continue;
+        }
+        skip = false;
+        shape_text += l;
+        shape_text += "\n";
+    }
+    ShapeFile::from_yaml(&shape_text, "paper shape").unwrap()
+}
+
+fn positions(f: &FormationFile) -> BTreeMap<AgentId, (f64, f64)> {
+    f.formation.agents.iter().map(|a| (a.id, (a.x.0, a.y.0))).collect()
+}
+
+/// Longest and total sensing edge of a complete file, from its `sensing:` map.
+fn edge_lengths(f: &FormationFile) -> (f64, f64) {
+    let p = positions(f);
+    let d = |a: AgentId, b: AgentId| (p[&a].0 - p[&b].0).hypot(p[&a].1 - p[&b].1);
+    let mut longest: f64 = 0.0;
+    let mut total = 0.0;
+    for (&k, s) in &f.formation.sensing {
+        for &i in s {
+            longest = longest.max(d(i, k));
+            total += d(i, k);
+        }
+    }
+    (longest, total)
+}
+
+/// Everything a designed file must satisfy, checked on the YAML as written.
+fn assert_good(d: &GraphDesign, shape: &ShapeFile) {
+    let text = d.file.to_yaml(&["test".into()]);
+    let back = FormationFile::from_yaml(&text, "designed").unwrap();
+    assert_eq!(back, d.file, "YAML round trip");
+    let rep = check(&back);
+    assert!(rep.admissible, "not admissible: {:?}", rep.failures);
+    for name in ["ass_c", "ass_2rootrank", "ass_2rootstab", "2_rooted", "rank_m", "m_ff_nonsingular"] {
+        assert!(rep.assumptions[name].ok, "{name}");
+    }
+    let n = shape.formation.agents.len();
+    assert_eq!(back.formation.sensing.len(), n - 2, "every follower senses");
+    assert!(back.formation.sensing.values().all(|s| s.len() == 2 && s[0] != s[1]));
+    let (longest, total) = edge_lengths(&back);
+    assert!((longest - d.stats.longest_edge).abs() < 1e-9 && (total - d.stats.total_length).abs() < 1e-6);
+    assert!(longest >= d.stats.lower_bound_longest - 1e-12, "bound above the result: {:?}", d.stats);
+    assert!(total >= d.stats.lower_bound_total - 1e-9, "total bound above the result: {:?}", d.stats);
+    if let Some(r) = shape.formation.max_range {
+        assert!(longest <= r + 1e-12, "edge {longest} beyond max_range {r}");
+    }
+    // the nominal poses and the scenario are the shape's
+    assert_eq!(back.formation.agents, shape.formation.agents);
+    assert_eq!(back.scenario, shape.scenario);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, .. ProptestConfig::default() })]
+    /// Random shapes, n = 9 … 500: every design passes the full check, edges ≥ the bounds.
+    #[test]
+    fn random_shapes_always_designed(n in 9usize..=500, seed in 0u64..1_000_000) {
+        let shape = generate_shape(n, seed, ShapeKind::Random).unwrap();
+        let d = design_graph(&shape).unwrap();
+        assert_good(&d, &shape);
+    }
+
+    /// The same with a given θ (not auto) and with a max_range just above the found optimum.
+    #[test]
+    fn random_shapes_given_theta_and_range(n in 9usize..=120, seed in 0u64..1_000_000) {
+        let mut shape = generate_shape(n, seed, ShapeKind::Random).unwrap();
+        shape.formation.theta = ThetaSpec::Value(0.3);
+        let d = design_graph(&shape).unwrap();
+        assert_good(&d, &shape);
+        shape.formation.max_range = Some(d.stats.longest_edge * 1.000001);
+        let d2 = design_graph(&shape).unwrap();
+        assert_good(&d2, &shape);
+    }
+}
+
+#[test]
+fn every_generated_kind_is_designed() {
+    for kind in [ShapeKind::Random, ShapeKind::Grid, ShapeKind::Ring, ShapeKind::Line] {
+        for n in [3usize, 4, 9, 21, 51, 200] {
+            let shape = generate_shape(n, 1, kind).unwrap();
+            let d = design_graph(&shape).unwrap_or_else(|e| panic!("{kind:?} n = {n}: {e}"));
+            assert_good(&d, &shape);
+        }
+    }
+}
+
+/// The generated 21- and 51-agent formations the system tests run are deterministic.
+#[test]
+fn generate_is_deterministic() {
+    for n in [21, 51] {
+        let a = design_graph(&generate_shape(n, 1, ShapeKind::Random).unwrap()).unwrap();
+        let b = design_graph(&generate_shape(n, 1, ShapeKind::Random).unwrap()).unwrap();
+        assert_eq!(a.file.to_yaml(&[]), b.file.to_yaml(&[]));
+        let c = design_graph(&generate_shape(n, 2, ShapeKind::Random).unwrap()).unwrap();
+        assert_ne!(a.file.formation.agents, c.file.formation.agents, "another seed, another shape");
+    }
+}
+
+/// The paper's nine poses (θ = 0): an admissible graph whose longest edge is no longer than
+/// the paper's graph (NOTES.md) and equal to the lower bound √10 (so optimal).
+#[test]
+fn paper_poses_designed_no_longer_than_papers_graph() {
+    let shape = paper_shape();
+    let d = design_graph(&shape).unwrap();
+    assert_good(&d, &shape);
+    let (paper_longest, paper_total) = edge_lengths(&paper());
+    assert!((paper_longest - 13f64.sqrt()).abs() < 1e-12, "the paper's graph: edges (2,3), (1,5) of length √13");
+    let (longest, total) = edge_lengths(&d.file);
+    eprintln!("paper graph: longest {paper_longest:.4}, total {paper_total:.4}; designed: longest {longest:.4}, total {total:.4}, bound {:.4}", d.stats.lower_bound_longest);
+    assert!(longest <= paper_longest + 1e-12);
+    assert!((d.stats.lower_bound_longest - 10f64.sqrt()).abs() < 1e-12, "{:?}", d.stats);
+    assert!((longest - d.stats.lower_bound_longest).abs() < 1e-12, "optimal: {:?}", d.stats);
+    // 2-connectivity below √10 fails: with every pair shorter than √10 some agent is a cut or
+    // unreachable, so max_range = 3.1 must be refused naming agents.
+    let mut tight = shape.clone();
+    tight.formation.max_range = Some(3.1);
+    let e = design_graph(&tight).unwrap_err().to_string();
+    assert!(e.contains("max_range") || e.contains("<= 3.1"), "{e}");
+    assert!(e.contains("agents ["), "{e}");
+}
+
+fn shape_of(points: &[(f64, f64, f64)], theta: ThetaSpec) -> ShapeFile {
+    let mut s = paper_shape();
+    s.formation.agents = points
+        .iter()
+        .enumerate()
+        .map(|(k, &(x, y, phi))| AgentSpec { id: k as AgentId + 1, x: Real(x), y: Real(y), phi: Real(phi) })
+        .collect();
+    s.formation.theta = theta;
+    s
+}
+
+fn refusal(s: &ShapeFile) -> String {
+    match design_graph(s) {
+        Ok(d) => panic!("designed {:?}", d.file.formation.sensing),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn refuses_fewer_than_three_agents() {
+    let s = shape_of(&[(0.0, 0.0, 0.1), (1.0, 2.0, 0.3)], ThetaSpec::Auto);
+    let e = refusal(&s);
+    assert!(e.contains("2 agents") && e.contains("at least 3"), "{e}");
+    assert!(matches!(design_graph(&s), Err(FormationError::Invalid { .. })));
+}
+
+#[test]
+fn refuses_leaders_at_the_same_point() {
+    let s = shape_of(&[(1.0, 1.0, 0.1), (1.0, 1.0, 0.5), (3.0, 2.0, -0.2), (0.0, 4.0, 0.3)], ThetaSpec::Auto);
+    let e = refusal(&s);
+    assert!(e.contains("leaders 1 and 2") && e.contains("same nominal position"), "{e}");
+}
+
+#[test]
+fn refuses_unreachable_agents_under_max_range() {
+    // agent 5 is 10 m from everyone else
+    let mut s = shape_of(&[(0.0, 0.0, 0.1), (1.0, 0.5, 0.5), (0.4, 1.2, -0.2), (1.3, 1.5, 0.3), (11.0, 12.0, -0.4)], ThetaSpec::Auto);
+    s.formation.max_range = Some(3.0);
+    let e = refusal(&s);
+    assert!(e.contains("agents [5]") && e.contains("3"), "{e}");
+    // agent 4 reaches the others only through agent 3 within range
+    let mut s = shape_of(&[(0.0, 0.0, 0.1), (1.0, 0.5, 0.5), (0.5, 2.0, -0.2), (0.8, 4.5, 0.3)], ThetaSpec::Auto);
+    s.formation.max_range = Some(2.6);
+    let e = refusal(&s);
+    assert!(e.contains("agents [4] reach the leaders only through agent 3"), "{e}");
+    // without the range both are designed
+    s.formation.max_range = None;
+    assert_good(&design_graph(&s).unwrap(), &s);
+}
+
+#[test]
+fn refuses_collinear_shapes_that_make_m_ff_singular() {
+    // a line along x at θ = 0: every y_theta difference is zero
+    let pts: Vec<(f64, f64, f64)> = (0..6).map(|k| (k as f64, 2.0, 0.1 * k as f64)).collect();
+    let e = refusal(&shape_of(&pts, ThetaSpec::Value(0.0)));
+    assert!(e.contains("collinear") && e.contains("y_theta") && e.contains("singular"), "{e}");
+    // along y at θ = π/2 … the same in x_theta… and one yaw for everyone
+    let pts: Vec<(f64, f64, f64)> = (0..6).map(|k| (k as f64, 0.5 * k as f64 + 0.1 * (k % 2) as f64, 0.25)).collect();
+    let e = refusal(&shape_of(&pts, ThetaSpec::Auto));
+    assert!(e.contains("same nominal yaw") && e.contains("singular"), "{e}");
+    // the same line at θ = auto is admissible (θ off the line's direction)
+    let pts: Vec<(f64, f64, f64)> = (0..6).map(|k| (k as f64, 2.0, 0.1 * k as f64)).collect();
+    let s = shape_of(&pts, ThetaSpec::Auto);
+    assert_good(&design_graph(&s).unwrap(), &s);
+}
+
+#[test]
+fn shape_files_with_a_graph_are_refused_with_a_hint() {
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_example.yaml")).unwrap();
+    let e = ShapeFile::from_yaml(&text, "paper_example.yaml").unwrap_err().to_string();
+    assert!(e.contains("sensing") && e.contains("formation design builds it") || e.contains("`formation design` builds it"), "{e}");
+}
