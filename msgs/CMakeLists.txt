@@ -15,6 +15,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ManeuverState.msg"
   "msg/ManeuverWaypoint.msg"
   "msg/Mission.msg"
+  "msg/Obstacle.msg"
+  "msg/ObstacleArray.msg"
   "msg/PlannerStatus.msg"
   "msg/RelativeState.msg"
   "msg/SweepMessage.msg"

@@ -280,6 +280,74 @@ pub struct ScenarioSpec {
     pub duration: Option<f64>,
     #[serde(default, with = "serde_yaml::with::singleton_map")]
     pub initial: InitialSpec,
+    /// Static convex obstacles (eq:obstacle_constraint) the planner keeps the targets away from.
+    #[serde(default)]
+    pub obstacles: Vec<ObstacleSpec>,
+    /// The planner's constraints (Section "Discussions for Practical Scenarios"); its parameters
+    /// override them.
+    #[serde(default)]
+    pub constraints: Option<ConstraintsSpec>,
+    /// A goal the planner plans at start-up, when the table ends (e.g. through the obstacles).
+    #[serde(default)]
+    pub goal: Option<GoalSpec>,
+}
+
+/// A static convex polygon obstacle: its vertices in order (either orientation).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleSpec {
+    #[serde(default)]
+    pub name: String,
+    pub vertices: Vec<[f64; 2]>,
+}
+
+/// Planner constraints: r of eq:collision_constraint, r_max of eq:range_constraint, r_a of
+/// eq:obstacle_constraint, v_max / a_max of eq:vel_constraint / eq:acc_constraint. Unset = none.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConstraintsSpec {
+    #[serde(default)]
+    pub safety_radius: Option<f64>,
+    #[serde(default)]
+    pub sensing_range: Option<f64>,
+    #[serde(default)]
+    pub obstacle_margin: Option<f64>,
+    #[serde(default)]
+    pub max_speed: Option<f64>,
+    #[serde(default)]
+    pub max_accel: Option<f64>,
+}
+
+/// A maneuver goal (the fields of ManeuverGoal); duration 0 = as fast as the limits allow.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GoalSpec {
+    pub s: [Real; 3],
+    pub tau: [Real; 3],
+    #[serde(default)]
+    pub duration: f64,
+}
+
+/// Whether `v` (≥ 3 finite vertices) is a convex polygon with non-zero area, in either order.
+pub fn is_convex_polygon(v: &[[f64; 2]]) -> bool {
+    let n = v.len();
+    if n < 3 || v.iter().flatten().any(|x| !x.is_finite()) {
+        return false;
+    }
+    let mut sign = 0.0_f64;
+    let mut area = 0.0;
+    for i in 0..n {
+        let (a, b, c) = (v[i], v[(i + 1) % n], v[(i + 2) % n]);
+        let cross = (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0]);
+        area += a[0] * b[1] - b[0] * a[1];
+        if cross != 0.0 {
+            if sign != 0.0 && cross.signum() != sign {
+                return false;
+            }
+            sign = cross.signum();
+        }
+    }
+    area.abs() > 0.0
 }
 
 /// A whole file: `formation:` and optionally `scenario:`.
@@ -470,6 +538,34 @@ impl FormationFile {
                     if !(r.position_spread.is_finite() && r.position_spread >= 0.0) {
                         return bad("scenario.initial.random.position_spread".into(), "must be finite and >= 0".into());
                     }
+                }
+            }
+            for (k, o) in s.obstacles.iter().enumerate() {
+                if !is_convex_polygon(&o.vertices) {
+                    return bad(
+                        format!("scenario.obstacles[{k}] {:?}", o.name),
+                        format!("vertices {:?} are not a convex polygon (>= 3 finite vertices in order, non-zero area)", o.vertices),
+                    );
+                }
+            }
+            if let Some(c) = &s.constraints {
+                for (name, v) in [
+                    ("safety_radius", c.safety_radius),
+                    ("sensing_range", c.sensing_range),
+                    ("obstacle_margin", c.obstacle_margin),
+                    ("max_speed", c.max_speed),
+                    ("max_accel", c.max_accel),
+                ] {
+                    if let Some(v) = v {
+                        if !(v.is_finite() && v > 0.0) {
+                            return bad(format!("scenario.constraints.{name}"), format!("{v} must be a finite positive number"));
+                        }
+                    }
+                }
+            }
+            if let Some(g) = &s.goal {
+                if g.s.iter().chain(g.tau.iter()).any(|x| !x.0.is_finite()) || !(g.duration.is_finite() && g.duration >= 0.0) {
+                    return bad("scenario.goal".into(), format!("{g:?}: s, tau must be finite and duration >= 0"));
                 }
             }
         }

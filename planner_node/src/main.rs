@@ -2,7 +2,15 @@
 //!
 //! Publishes `/formation/maneuver` (ManeuverState, latched) at `publish_rate` and
 //! `/formation/planner_status` (PlannerStatus, latched); subscribes `/formation/maneuver_goal`
-//! (ManeuverGoal) and `/formation/mission` (Mission), reliable volatile keep-last 10.
+//! (ManeuverGoal), `/formation/mission` (Mission), reliable volatile keep-last 10, and
+//! `/formation/obstacles` (ObstacleArray, latched: replaces the obstacles).
+//!
+//! Requests are planned on a worker thread (planner_node::worker), never on the publishing
+//! loop: the new plan starts `plan_lookahead` s after the request, from the old plan's state
+//! there, and is swapped in when ready. Every goal and mission gets exactly one answer on
+//! planner_status; a resend of the goal being executed is answered without re-planning. A
+//! scenario's `goal:` is planned at start-up (before the first sample), to start when the table
+//! ends.
 //!
 //! Timing: with `use_sim_time:=true` the node publishes on `/clock` ticks: whenever the clock
 //! reaches the next publish instant (a multiple of 1/publish_rate), one sample stamped exactly
@@ -19,12 +27,13 @@
 //! | `start_time` | 0.0 | clock time (s) of the table's t = 0; sim time: absolute, wall time: after node start |
 //! | `initial_s`, `initial_tau` | [1,1,1], [0,0,0] | held when there is no scenario |
 //! | `publish_rate` | 100.0 | Hz |
-//! | `max_speed`, `max_accel` | 0.0 | limits of eq:vel_constraint / eq:acc_constraint (0 = none) |
+//! | `max_speed`, `max_accel` | 0.0 | limits of eq:vel_constraint / eq:acc_constraint (0 = the scenario's `constraints:`, else none) |
+//! | `safety_radius`, `sensing_range`, `obstacle_margin` | 0.0 | r, r_max, r_a of eq:collision_constraint / eq:range_constraint / eq:obstacle_constraint (0 = the scenario's, else none) |
+//! | `plan_lookahead` | 0.1 | s from a request to the junction where its plan starts |
 //! | `default_duration` | 5.0 | s, for goals with duration 0 when no limit is set |
 //! | `theta` | from the file | θ (rad); needed only to override, `theta: auto` is resolved by the design |
 //! | `frame_id` | "world" | header frame id |
 
-use std::panic::AssertUnwindSafe;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -37,7 +46,9 @@ use formation_msgs::rosgraph_msgs::Clock as ClockMsg;
 use formation_msgs::std_msgs::Header;
 use formation_node::{qos, NodeShell, Params, Publisher};
 use futures::StreamExt;
-use planner_node::{Goal, InitialPlan, Limits, MissionRequest, Nominal, Planner, PlannerConfig, Status, Waypoint};
+use formation_msgs::msg::ObstacleArray;
+use planner_node::worker::{spawn_worker, Action, Dispatcher, Outcome, Request};
+use planner_node::{Constraints, ConvexPolygon, Goal, InitialPlan, Limits, MissionRequest, Nominal, Planner, PlannerConfig, Status, Waypoint};
 use tokio::sync::mpsc;
 
 /// Everything read from the parameters.
@@ -51,6 +62,10 @@ struct Settings {
     initial_tau: [f64; 3],
     publish_rate: f64,
     limits: Limits,
+    safety_radius: Option<f64>,
+    sensing_range: Option<f64>,
+    obstacle_margin: Option<f64>,
+    plan_lookahead: f64,
     default_duration: f64,
     theta: Option<f64>,
     frame_id: String,
@@ -94,6 +109,16 @@ fn settings(params: &Params) -> Result<Settings> {
         initial_tau: array3(params, "initial_tau", [0.0, 0.0, 0.0])?,
         publish_rate,
         limits: Limits { max_speed: limit(params, "max_speed")?, max_accel: limit(params, "max_accel")? },
+        safety_radius: limit(params, "safety_radius")?,
+        sensing_range: limit(params, "sensing_range")?,
+        obstacle_margin: limit(params, "obstacle_margin")?,
+        plan_lookahead: {
+            let v = params.get_f64_or("plan_lookahead", 0.1)?;
+            if !(v.is_finite() && v > 0.0 && v <= 60.0) {
+                bail!("parameter plan_lookahead = {v}: must be in (0, 60] s");
+            }
+            v
+        },
         default_duration: params.get_f64_or("default_duration", 5.0)?,
         theta,
         frame_id: params.get_string_or("frame_id", "world".to_string())?,
@@ -113,7 +138,7 @@ fn build_planner(st: &Settings) -> Result<Planner> {
         }
         _ => None,
     };
-    let nominal = Nominal::from_file(&file, theta).map_err(anyhow::Error::msg)?;
+    let nominal = Nominal::from_file(&file, theta)?;
     let initial = match (&file.scenario, st.use_scenario) {
         (Some(sc), true) => {
             let traj = ManeuverTrajectory::from_scenario(sc)?;
@@ -123,14 +148,41 @@ fn build_planner(st: &Settings) -> Result<Planner> {
         }
         _ => InitialPlan::Hold { s: st.initial_s, tau: st.initial_tau },
     };
-    let config = PlannerConfig { limits: st.limits, default_duration: st.default_duration };
-    Planner::new(nominal, config, initial).map_err(anyhow::Error::msg)
+    // Constraints: a parameter > 0 wins over the scenario's `constraints:`.
+    let sc = file.scenario.as_ref().and_then(|s| s.constraints).unwrap_or_default();
+    let obstacles = match &file.scenario {
+        Some(s) => s.obstacles.iter().enumerate().map(|(k, o)| ConvexPolygon::from_spec(k, o)).collect::<planner_node::Result<Vec<_>>>()?,
+        None => vec![],
+    };
+    let constraints = Constraints {
+        limits: Limits { max_speed: st.limits.max_speed.or(sc.max_speed), max_accel: st.limits.max_accel.or(sc.max_accel) },
+        safety_radius: st.safety_radius.or(sc.safety_radius),
+        sensing_range: st.sensing_range.or(sc.sensing_range),
+        obstacle_margin: st.obstacle_margin.or(sc.obstacle_margin).unwrap_or(0.0),
+        obstacles,
+    };
+    let config = PlannerConfig { constraints, default_duration: st.default_duration, ..Default::default() };
+    let mut planner = Planner::new(nominal, config, initial)?;
+    // The scenario's goal: planned now, starting when the table ends.
+    if let (Some(sc), true) = (&file.scenario, st.use_scenario) {
+        if let Some(g) = &sc.goal {
+            let goal = Goal { s: g.s.map(|x| x.0), tau: g.tau.map(|x| x.0), duration: g.duration };
+            let t_start = planner.plan().segment.span().map_or(st.start_time, |(_, b)| b).max(0.0);
+            let t = std::time::Instant::now();
+            let prepared = planner.prepare_goal(&goal, 0.0, t_start).context("the scenario's goal")?;
+            log::info!("scenario goal planned in {:.3} s: {}", t.elapsed().as_secs_f64(), prepared.plan.description);
+            planner.install(prepared, 0.0);
+        }
+    }
+    Ok(planner)
 }
 
 enum Event {
     Tick(Time),
     Goal(ManeuverGoal),
     Mission(Mission),
+    Obstacles(ObstacleArray),
+    Planned(Outcome),
 }
 
 /// Forward a subscription's messages into the event channel; read errors are logged and skipped.
@@ -161,6 +213,8 @@ struct Io {
     status: Publisher<PlannerStatus>,
     frame_id: String,
     errors: u64,
+    /// Stamp (clock ns) of the newest sample published: a new plan may start only after it.
+    published_ns: i64,
 }
 
 impl Io {
@@ -177,6 +231,7 @@ impl Io {
 
     fn publish_sample(&mut self, stamp: Time, m: &ManeuverSample) {
         let a = |v: &nalgebra::Vector3<f64>| [v[0], v[1], v[2]];
+        self.published_ns = self.published_ns.max(stamp.to_nanos());
         let msg = ManeuverState { header: self.header(stamp), s: a(&m.s), tau: a(&m.tau), s_dot: a(&m.s_dot), tau_dot: a(&m.tau_dot) };
         if let Err(e) = self.maneuver.publish(msg) {
             self.note_error("/formation/maneuver", e);
@@ -222,35 +277,26 @@ impl Core {
         }
     }
 
-    /// Run a request on the planner; a panic (a bug) restores the previous planner and rejects.
-    fn guarded(&mut self, f: impl FnOnce(&mut Planner) -> std::result::Result<Status, Status>) -> std::result::Result<Status, Status> {
-        let backup = self.planner.clone();
-        match std::panic::catch_unwind(AssertUnwindSafe(|| f(&mut self.planner))) {
-            Ok(r) => r,
-            Err(_) => {
-                self.planner = backup;
-                let p = self.planner.plan();
-                Err(Status {
-                    status: planner_node::STATUS_REJECTED,
-                    reason: "rejected: internal error while planning (bug; see stderr); plan unchanged".into(),
-                    s_goal: p.s_goal.into(),
-                    tau_goal: p.tau_goal.into(),
-                    t_end: p.t_end,
-                })
+    /// Carry out the dispatcher's actions: publish answers, hand jobs to the worker.
+    fn act(&mut self, io: &mut Io, stamp: Time, actions: Vec<Action>, jobs: &std::sync::mpsc::Sender<planner_node::worker::Job>) {
+        let origin = self.origin_secs();
+        for a in actions {
+            match a {
+                Action::Answer(st) => {
+                    if st.status == planner_node::STATUS_REJECTED {
+                        log::warn!("{}", st.reason);
+                    } else {
+                        log::info!("{}", st.reason);
+                    }
+                    io.publish_status(stamp, &st, origin);
+                }
+                Action::Dispatch(job) => {
+                    if jobs.send(job).is_err() {
+                        log::error!("the planning worker has stopped");
+                    }
+                }
             }
         }
-    }
-
-    fn answer(&mut self, io: &mut Io, stamp: Time, r: std::result::Result<Status, Status>) {
-        let origin = self.origin_secs();
-        match &r {
-            Ok(st) => log::info!("{}", st.reason),
-            Err(st) => log::warn!("{}", st.reason),
-        }
-        let st = match r {
-            Ok(s) | Err(s) => s,
-        };
-        io.publish_status(stamp, &st, origin);
         self.drain_status(io, stamp);
     }
 }
@@ -268,6 +314,21 @@ fn status_name(code: u8) -> &'static str {
 
 fn goal_of(m: &ManeuverGoal) -> Goal {
     Goal { s: m.s, tau: m.tau, duration: m.duration }
+}
+
+/// Obstacles of an ObstacleArray; Err names the bad one.
+fn obstacles_of(m: &ObstacleArray) -> planner_node::Result<Vec<ConvexPolygon>> {
+    m.obstacles
+        .iter()
+        .enumerate()
+        .map(|(k, o)| {
+            if o.x.len() != o.y.len() {
+                return Err(planner_node::PlannerError::field(format!("obstacles[{k}] ({:?})", o.name), format!("{} x / {} y", o.x.len(), o.y.len()), ": x and y differ in length"));
+            }
+            let v: Vec<[f64; 2]> = o.x.iter().zip(&o.y).map(|(x, y)| [*x, *y]).collect();
+            ConvexPolygon::new(if o.name.is_empty() { format!("#{k}") } else { o.name.clone() }, &v)
+        })
+        .collect()
 }
 
 fn mission_of(m: &Mission) -> MissionRequest {
@@ -291,12 +352,20 @@ async fn run(mut shell: NodeShell) -> Result<()> {
         status: shell.publisher::<PlannerStatus>("/formation/planner_status", qos::latched())?,
         frame_id: st.frame_id.clone(),
         errors: 0,
+        published_ns: i64::MIN,
     };
     let (tx, mut rx) = mpsc::unbounded_channel::<Event>();
     let mut tasks = vec![
         forward!(shell.subscription::<ManeuverGoal>("/formation/maneuver_goal", qos::commands())?, "/formation/maneuver_goal", tx.clone(), Event::Goal),
         forward!(shell.subscription::<Mission>("/formation/mission", qos::commands())?, "/formation/mission", tx.clone(), Event::Mission),
+        forward!(shell.subscription::<ObstacleArray>("/formation/obstacles", qos::latched())?, "/formation/obstacles", tx.clone(), Event::Obstacles),
     ];
+    // Planning off the control path: a worker thread, its outcomes back into the event channel.
+    let worker_tx = tx.clone();
+    let (jobs, worker) = spawn_worker(move |o| {
+        let _ = worker_tx.send(Event::Planned(o));
+    })?;
+    let mut dispatcher = Dispatcher::new(st.plan_lookahead);
     if sim {
         // Our own reliable, queued /clock reader: every tick is seen, in order (the shell's clock
         // keeps only the newest value).
@@ -370,22 +439,44 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                         let now = clock_now(last_tick, &shell);
                         let t = core.t(&now);
                         log::info!("goal received at t = {:.3} s: s = {:?}, tau = {:?}, duration = {}", now.to_secs_f64(), m.s, m.tau, m.duration);
-                        let g = goal_of(&m);
-                        let r = core.guarded(|p| p.on_goal(&g, t));
-                        core.answer(&mut io, now, r);
+                        let actions = dispatcher.on_request(Request::Goal(goal_of(&m)), &core.planner, t);
+                        core.act(&mut io, now, actions, &jobs);
                     }
                     Event::Mission(m) => {
                         let now = clock_now(last_tick, &shell);
                         let t = core.t(&now);
                         log::info!("mission received at t = {:.3} s: {} waypoints, interpolation {:?}", now.to_secs_f64(), m.waypoints.len(), m.interpolation);
-                        let req = mission_of(&m);
-                        let r = core.guarded(|p| p.on_mission(&req, t));
-                        core.answer(&mut io, now, r);
+                        let actions = dispatcher.on_request(Request::Mission(mission_of(&m)), &core.planner, t);
+                        core.act(&mut io, now, actions, &jobs);
+                    }
+                    Event::Planned(o) => {
+                        let now = clock_now(last_tick, &shell);
+                        let t = core.t(&now);
+                        log::info!("planned in {:.3} s (wall)", o.elapsed.as_secs_f64());
+                        let published = (io.published_ns.saturating_sub(core.origin_ns)) as f64 * 1e-9;
+                        let actions = dispatcher.on_outcome(o, &mut core.planner, t, published);
+                        core.act(&mut io, now, actions, &jobs);
+                    }
+                    Event::Obstacles(m) => {
+                        let now = clock_now(last_tick, &shell);
+                        match obstacles_of(&m) {
+                            Ok(obs) => {
+                                let n = obs.len();
+                                let warnings = core.planner.set_obstacles(obs, core.t(&now), (m.margin > 0.0).then_some(m.margin));
+                                log::info!("obstacles: {n} received on /formation/obstacles (replacing the previous set)");
+                                for w in warnings {
+                                    log::warn!("the running maneuver violates the new obstacles (kept): {w}");
+                                }
+                            }
+                            Err(e) => log::warn!("/formation/obstacles rejected (obstacles unchanged): {e}"),
+                        }
                     }
                 }
             }
         }
     }
+    drop(jobs);
+    let _ = worker.join();
     for t in &tasks {
         t.abort();
     }

@@ -1,4 +1,12 @@
 use super::*;
+use formation_core::config::Interpolation;
+use formation_core::maneuver::ManeuverTrajectory;
+use nalgebra::Vector3;
+use std::f64::consts::PI;
+
+fn v3(a: [f64; 3]) -> Vector3<f64> {
+    Vector3::new(a[0], a[1], a[2])
+}
 use formation_core::config::FormationFile;
 use formation_core::maneuver::smooth_transition;
 
@@ -16,7 +24,7 @@ fn nominal() -> Nominal {
 }
 
 fn planner_with(limits: Limits, initial: InitialPlan) -> Planner {
-    Planner::new(nominal(), PlannerConfig { limits, ..Default::default() }, initial).unwrap()
+    Planner::new(nominal(), PlannerConfig { constraints: Constraints { limits, ..Default::default() }, ..Default::default() }, initial).unwrap()
 }
 
 fn hold_planner(limits: Limits) -> Planner {
@@ -367,7 +375,7 @@ fn initial_scenario_statuses_and_hold_parameters() {
     assert_eq!((m.s, m.tau), (Vector3::new(2.0, 3.0, 0.5), Vector3::new(1.0, 2.0, 0.1)));
     // invalid initial hold / limits are refused at start-up (the node exits with the reason)
     assert!(Planner::new(nominal(), PlannerConfig::default(), InitialPlan::Hold { s: [1.0, 1.0, 9.0], tau: [0.0; 3] }).is_err());
-    let bad = PlannerConfig { limits: Limits { max_speed: Some(f64::NAN), max_accel: None }, ..Default::default() };
+    let bad = PlannerConfig { constraints: Constraints { limits: Limits { max_speed: Some(f64::NAN), max_accel: None }, ..Default::default() }, ..Default::default() };
     assert!(Planner::new(nominal(), bad, InitialPlan::Hold { s: [1.0; 3], tau: [0.0; 3] }).is_err());
 }
 

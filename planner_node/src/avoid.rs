@@ -1,0 +1,206 @@
+//! Obstacle planning (Section "Navigation in Complex Environments", eq:full_planning_problem):
+//! choose s(t), τ(t) so that every target keeps ≥ r_a from every obstacle while the other
+//! constraints hold, by shaping the straight minimum-jerk transition with smooth bumps
+//! ([`Detour`]) on s_x, s_y, τ_x, τ_y — non-uniform scaling along θ is what lets the team pass a
+//! gap narrower than it, and the bumps vanish at the end, so the goal shape is restored.
+//!
+//! The bump coefficients are found by COBYLA (crate `cobyla`, Powell's derivative-free
+//! constrained optimizer, as in NLopt) at a fixed duration: the cost is the paper's
+//! ∫ ‖ṡ‖² + ‖τ̇‖² + ‖s̈‖² + ‖τ̈‖² dt, the constraints are the windowed minima of each geometric
+//! clearance on a coarse time grid, with a small extra margin. The planner then fits the
+//! duration to the speed / acceleration limits (the paper's ρT term, taken to its limit: the
+//! shortest duration that meets them) and checks the result against every constraint.
+//!
+//! Why COBYLA rather than OpEn (`optimization_engine`): the constraints are minima over samples
+//! and agents — continuous but not differentiable — and COBYLA handles such inequality
+//! constraints directly, without gradients; OpEn's PANOC/ALM needs the cost gradient and
+//! constraint Jacobians (finite differences of a non-smooth function here) and a penalty or
+//! augmented-Lagrangian outer loop to tune. The problem is small (≤ 41 variables), where
+//! COBYLA's linear models converge in a few thousand cheap evaluations.
+
+use std::cell::{Cell, RefCell};
+
+use cobyla::{minimize, Func, RhoBeg, StopTols};
+use nalgebra::Vector3;
+
+use crate::constraints::{closest_obstacle, closest_pair, longest_edge, Checker};
+use crate::segment::{Detour, Kinematics, Quintic};
+
+/// Settings of the obstacle optimizer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DetourSettings {
+    /// Bumps per shaped component (K).
+    pub bumps: usize,
+    /// Time samples of the coarse grid the optimizer evaluates on.
+    pub samples: usize,
+    /// Windows of the grid, one constraint per window and kind.
+    pub windows: usize,
+    /// Most evaluations per optimizer run.
+    pub max_evals: usize,
+    /// Extra clearance the optimizer asks for, as a fraction of the margin / radius / limit.
+    pub slack: f64,
+}
+
+impl Default for DetourSettings {
+    fn default() -> Self {
+        DetourSettings { bumps: 7, samples: 200, windows: 20, max_evals: 3000, slack: 0.04 }
+    }
+}
+
+/// One evaluation: the cost and every constraint value (≥ 0 feasible).
+struct Eval {
+    x: Vec<f64>,
+    cost: f64,
+    cons: Vec<f64>,
+}
+
+struct Problem<'a> {
+    checker: &'a Checker<'a>,
+    start: Kinematics,
+    goal_s: Vector3<f64>,
+    goal_tau: Vector3<f64>,
+    t0: f64,
+    /// The duration the shape is optimized at.
+    duration: f64,
+    /// Scale of the s and τ coefficients.
+    scale: [f64; 4],
+    k: usize,
+    settings: &'a DetourSettings,
+    cache: RefCell<Option<Eval>>,
+    n_cons: usize,
+    evals: Cell<usize>,
+}
+
+impl Problem<'_> {
+    fn detour(&self, x: &[f64]) -> Detour {
+        let k = self.k;
+        let t = self.duration;
+        let coef = std::array::from_fn(|c| (0..k).map(|j| x[c * k + j] * self.scale[c]).collect());
+        Detour { base: Quintic::new(&self.start, self.goal_s, self.goal_tau, self.t0, t.max(1e-3)), coef }
+    }
+
+    fn evaluate(&self, x: &[f64]) -> Eval {
+        let d = self.detour(x);
+        let c = self.checker.constraints;
+        let nom = self.checker.nominal;
+        let n = self.settings.samples;
+        let w = self.settings.windows;
+        let slack = 1.0 + self.settings.slack;
+        let t_total = d.base.duration;
+        let dt = t_total / n as f64;
+        let mut cost = 0.0;
+        let kinds = self.n_cons / w;
+        let mut cons = vec![f64::INFINITY; self.n_cons];
+        for i in 0..=n {
+            let t = self.t0 + dt * i as f64;
+            let kin = d.eval(t);
+            let wgt = if i == 0 || i == n { 0.5 } else { 1.0 };
+            cost += wgt * dt * (kin.s_dot.norm_squared() + kin.tau_dot.norm_squared() + kin.s_ddot.norm_squared() + kin.tau_ddot.norm_squared());
+            let win = (i * w / (n + 1)).min(w - 1);
+            let mut slot = 0;
+            let mut put = |v: f64, cons: &mut Vec<f64>| {
+                let idx = win * kinds + slot;
+                cons[idx] = cons[idx].min(if v.is_nan() { -1e9 } else { v });
+                slot += 1;
+            };
+            if !c.obstacles.is_empty() {
+                let v = closest_obstacle(nom, &c.obstacles, &kin).map_or(0.0, |b| b.0 - c.obstacle_margin * slack - 0.01 * self.settings.slack.max(0.0));
+                put(v, &mut cons);
+            }
+            if let Some(r) = c.safety_radius {
+                put(closest_pair(nom, &kin).map_or(0.0, |b| b.0 - 2.0 * r * slack), &mut cons);
+            }
+            if let Some(rmax) = c.sensing_range {
+                put(longest_edge(nom, &kin).map_or(0.0, |b| rmax / slack - b.0), &mut cons);
+            }
+        }
+        Eval { x: x.to_vec(), cost, cons }
+    }
+
+    fn cached<R>(&self, x: &[f64], f: impl FnOnce(&Eval) -> R) -> R {
+        let mut c = self.cache.borrow_mut();
+        if c.as_ref().is_none_or(|e| e.x != x) {
+            self.evals.set(self.evals.get() + 1);
+            *c = Some(self.evaluate(x));
+        }
+        f(c.as_ref().expect("just set"))
+    }
+}
+
+/// Find a detour from `start` at `t0` to (goal_s, goal_tau) over `duration`, meeting the
+/// geometric constraints (obstacles, collision, sensing range); the caller fits the duration to
+/// the speed and acceleration limits (from rest the shape in u = (t − t0)/T does not depend on
+/// T). Err: why none was found (per starting guess: the optimizer's status and the worst
+/// constraint value).
+#[allow(clippy::too_many_arguments)]
+pub fn plan_detour(
+    checker: &Checker<'_>,
+    start: &Kinematics,
+    goal_s: Vector3<f64>,
+    goal_tau: Vector3<f64>,
+    t0: f64,
+    duration: f64,
+    settings: &DetourSettings,
+) -> Result<Detour, String> {
+    let k = settings.bumps.max(1);
+    let nom = checker.nominal;
+    let c = checker.constraints;
+    // formation extent (nominal positions) and path length set the coefficient scales
+    let extent = nom.agents.iter().map(|(_, g)| g[0].hypot(g[1])).fold(1.0_f64, f64::max);
+    let sc_s = start.s.xy().abs().max().max(goal_s.xy().abs().max()).max(0.5);
+    let sc_tau = ((goal_tau - start.tau).xy().norm()).max(extent * sc_s).max(1.0);
+    let kinds = [!c.obstacles.is_empty(), c.safety_radius.is_some(), c.sensing_range.is_some()]
+        .iter()
+        .filter(|b| **b)
+        .count();
+    let w = settings.windows.max(1);
+    let problem = Problem {
+        checker,
+        start: *start,
+        goal_s,
+        goal_tau,
+        t0,
+        duration,
+        scale: [sc_s, sc_s, sc_tau, sc_tau],
+        k,
+        settings,
+        cache: RefCell::new(None),
+        n_cons: kinds * w,
+        evals: Cell::new(0),
+    };
+    let nx = 4 * k;
+    let bounds = vec![(-2.0, 2.0); nx];
+    let cost = |x: &[f64], _: &mut ()| problem.cached(x, |e| e.cost);
+    let cons_fns: Vec<_> = (0..problem.n_cons)
+        .map(|i| {
+            let p = &problem;
+            move |x: &[f64], _: &mut ()| p.cached(x, |e| e.cons[i])
+        })
+        .collect();
+    let cons: Vec<&dyn Func<()>> = cons_fns.iter().map(|f| f as &dyn Func<()>).collect();
+    // Starting guesses: the straight transition, then one compressed along the θ-frame y axis,
+    // then along x (a gap across either axis), then both.
+    let mut tried = vec![];
+    for (cx, cy) in [(0.0, 0.0), (0.0, -0.6), (-0.6, 0.0), (-0.5, -0.5)] {
+        let mut x0 = vec![0.0; nx];
+        for j in 0..k {
+            x0[j] = cx;
+            x0[k + j] = cy;
+        }
+        let stop = StopTols { ftol_rel: 1e-6, xtol_abs: vec![1e-5; nx], ..StopTols::default() };
+        let before = problem.evals.get();
+        let (status, x) = match minimize(cost, &x0, &bounds, &cons, (), settings.max_evals, RhoBeg::All(0.3), Some(stop)) {
+            Ok((st, x, _)) => (format!("{st:?}"), x),
+            Err((st, x, _)) => (format!("{st:?}"), x),
+        };
+        let worst = problem.cached(&x, |e| e.cons.iter().copied().fold(f64::INFINITY, f64::min));
+        if worst >= 0.0 {
+            return Ok(problem.detour(&x));
+        }
+        tried.push(format!(
+            "start ({cx}, {cy}): COBYLA {status} after {} evaluations, worst constraint {worst:.4}",
+            problem.evals.get() - before
+        ));
+    }
+    Err(tried.join("; "))
+}

@@ -1,0 +1,388 @@
+//! The constraints of the paper's Section "Discussions for Practical Scenarios", checked along a
+//! whole plan: collision avoidance (eq:collision_constraint), sensing range
+//! (eq:range_constraint), speed and acceleration (eq:vel_constraint, eq:acc_constraint), static
+//! obstacles (eq:obstacle_constraint) and the attitude range (Section "Scaling and Translation of
+//! an Attitude Formation"). A failure is a [`Violation`] naming the constraint, the agents / edge
+//! / obstacle, the time and the value.
+//!
+//! Distances are checked on samples h apart with a margin covering the values between samples:
+//! f(t) ≥ f(t_k) − (h/2)|f'(t_k)| − (h²/8)·f''_max (f''_max bounded from the samples, factor
+//! 1.25), so a plan accepted here meets the constraint at every instant, not only at the samples.
+//! Speed and acceleration peaks are found by sampling plus golden-section refinement.
+
+// `!(x < bound)` is deliberate: it rejects NaN, which `x >= bound` would let through.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+use std::fmt;
+
+use nalgebra::Vector2;
+
+use crate::nominal::Nominal;
+use crate::obstacles::ConvexPolygon;
+use crate::segment::{Kinematics, Segment};
+
+/// Optional physical limits (eq:vel_constraint, eq:acc_constraint): the Euclidean norm of the
+/// 3-vector ġ*_i = (ẋ, ẏ, φ̇) (resp. g̈*_i), as the paper writes it, over the nominal agents.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Limits {
+    pub max_speed: Option<f64>,
+    pub max_accel: Option<f64>,
+}
+
+impl Limits {
+    pub fn any(&self) -> bool {
+        self.max_speed.is_some() || self.max_accel.is_some()
+    }
+}
+
+/// Every constraint a plan must meet (unset = not enforced).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Constraints {
+    pub limits: Limits,
+    /// r of eq:collision_constraint: every pair of targets stays ≥ 2r apart.
+    pub safety_radius: Option<f64>,
+    /// r_max of eq:range_constraint: every sensing edge stays ≤ r_max long.
+    pub sensing_range: Option<f64>,
+    /// r_a of eq:obstacle_constraint: every target stays ≥ r_a from every obstacle.
+    pub obstacle_margin: f64,
+    pub obstacles: Vec<ConvexPolygon>,
+}
+
+impl Constraints {
+    /// Whether a duration-independent geometric constraint is set (collision, range, obstacles).
+    pub fn geometric(&self) -> bool {
+        self.safety_radius.is_some() || self.sensing_range.is_some() || !self.obstacles.is_empty()
+    }
+}
+
+/// Which constraint failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ConstraintKind {
+    Finite,
+    Attitude,
+    Collision,
+    SensingRange,
+    Obstacle,
+    Speed,
+    Accel,
+}
+
+impl ConstraintKind {
+    /// The name used in messages and the paper's label.
+    pub fn name(self) -> &'static str {
+        match self {
+            ConstraintKind::Finite => "finite",
+            ConstraintKind::Attitude => "attitude range",
+            ConstraintKind::Collision => "collision (eq:collision_constraint)",
+            ConstraintKind::SensingRange => "sensing range (eq:range_constraint)",
+            ConstraintKind::Obstacle => "obstacle (eq:obstacle_constraint)",
+            ConstraintKind::Speed => "max_speed",
+            ConstraintKind::Accel => "max_accel",
+        }
+    }
+}
+
+/// A failed constraint: which, who (agents / edge / obstacle), when (s after the reference
+/// time), the value and the bound; `message` is the full human-readable reason.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Violation {
+    pub kind: ConstraintKind,
+    pub subject: String,
+    pub t: f64,
+    pub value: f64,
+    pub bound: f64,
+    pub message: String,
+}
+
+impl fmt::Display for Violation {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+pub(crate) fn fmt_num(x: f64) -> String {
+    if x == x.round() && x.abs() < 1e15 {
+        format!("{x:.1}")
+    } else {
+        format!("{x:.6}").trim_end_matches('0').to_string()
+    }
+}
+
+/// eq:collision_constraint at one instant: the closest pair of targets,
+/// ‖p*_i − p*_j‖ = ‖diag(s_x, s_y) p̃_ij,θ‖, with its rate and acceleration bounds.
+/// Returns (distance, rate, accel, i, j).
+pub fn closest_pair(nom: &Nominal, k: &Kinematics) -> Option<(f64, f64, f64, u32, u32)> {
+    let mut best: Option<(f64, f64, f64, u32, u32)> = None;
+    for (a, (i, gi)) in nom.agents.iter().enumerate() {
+        for (j, gj) in nom.agents.iter().skip(a + 1) {
+            let d = nom.offset_theta(gi, gj);
+            let p = Vector2::new(k.s[0] * d[0], k.s[1] * d[1]);
+            let v = Vector2::new(k.s_dot[0] * d[0], k.s_dot[1] * d[1]);
+            let acc = Vector2::new(k.s_ddot[0] * d[0], k.s_ddot[1] * d[1]);
+            let dist = p.norm();
+            if best.is_none_or(|b| dist < b.0) || dist.is_nan() {
+                best = Some((dist, v.norm(), acc.norm(), *i, *j));
+            }
+        }
+    }
+    best
+}
+
+/// eq:range_constraint at one instant: the longest sensing edge (i, k) (k senses i).
+/// Returns (length, rate, accel, i, k).
+pub fn longest_edge(nom: &Nominal, kin: &Kinematics) -> Option<(f64, f64, f64, u32, u32)> {
+    let mut best: Option<(f64, f64, f64, u32, u32)> = None;
+    for &(i, k) in &nom.edges {
+        let (Some(gi), Some(gk)) = (nom.agent(i), nom.agent(k)) else { continue };
+        let d = nom.offset_theta(gi, gk);
+        let p = Vector2::new(kin.s[0] * d[0], kin.s[1] * d[1]);
+        let v = Vector2::new(kin.s_dot[0] * d[0], kin.s_dot[1] * d[1]);
+        let acc = Vector2::new(kin.s_ddot[0] * d[0], kin.s_ddot[1] * d[1]);
+        let len = p.norm();
+        if best.is_none_or(|b| len > b.0) || len.is_nan() {
+            best = Some((len, v.norm(), acc.norm(), i, k));
+        }
+    }
+    best
+}
+
+/// eq:obstacle_constraint at one instant: the target closest to an obstacle (signed distance,
+/// negative inside). Returns (distance, rate, accel, agent, obstacle index).
+pub fn closest_obstacle(nom: &Nominal, obstacles: &[ConvexPolygon], k: &Kinematics) -> Option<(f64, f64, f64, u32, usize)> {
+    let mut best: Option<(f64, f64, f64, u32, usize)> = None;
+    for (id, g) in &nom.agents {
+        let p = nom.position(g, &k.s, &k.tau);
+        let v = nom.position(g, &k.s_dot, &k.tau_dot).norm();
+        let a = nom.position(g, &k.s_ddot, &k.tau_ddot).norm();
+        for (o, poly) in obstacles.iter().enumerate() {
+            let d = poly.signed_distance(&p);
+            if best.is_none_or(|b| d < b.0) || d.is_nan() {
+                best = Some((d, v, a, *id, o));
+            }
+        }
+    }
+    best
+}
+
+/// The part of a sampled distance that the values between samples h apart may lose:
+/// (h/2)|f'| + (h²/8)(|f''| bound), times 1.25; f'' ≤ relative acceleration + rate²/distance.
+fn sample_margin(h: f64, rate: f64, acc: f64, dist: f64) -> f64 {
+    let curv = if dist.abs() > 1e-9 { rate * rate / dist.abs() } else { 0.0 };
+    1.25 * (0.5 * h * rate + 0.125 * h * h * (acc + curv))
+}
+
+/// Peak of a scalar function on [a, b]: `n` uniform samples, then golden-section refinement
+/// around each sampled local maximum. Returns (peak, argmax); NaN counts as +∞.
+pub(crate) fn peak_of(f: &dyn Fn(f64) -> f64, a: f64, b: f64, n: usize) -> (f64, f64) {
+    let g = |t: f64| {
+        let v = f(t);
+        if v.is_nan() {
+            f64::INFINITY
+        } else {
+            v
+        }
+    };
+    let n = n.max(2);
+    let h = (b - a) / n as f64;
+    let ts: Vec<f64> = (0..=n).map(|k| if k == n { b } else { a + h * k as f64 }).collect();
+    let vs: Vec<f64> = ts.iter().map(|&t| g(t)).collect();
+    let mut best = (vs[0], ts[0]);
+    for k in 0..=n {
+        if vs[k] > best.0 {
+            best = (vs[k], ts[k]);
+        }
+    }
+    if !best.0.is_finite() || h <= 0.0 {
+        return best;
+    }
+    let gr = 0.5 * (5.0_f64.sqrt() - 1.0);
+    for k in 1..n {
+        if vs[k] >= vs[k - 1] && vs[k] >= vs[k + 1] && vs[k] > 0.0 {
+            let (mut lo, mut hi) = (ts[k - 1], ts[k + 1]);
+            let mut x1 = hi - gr * (hi - lo);
+            let mut x2 = lo + gr * (hi - lo);
+            let (mut f1, mut f2) = (g(x1), g(x2));
+            let tol = 1e-9 * (hi - lo);
+            for _ in 0..60 {
+                if f1 > f2 {
+                    hi = x2;
+                    x2 = x1;
+                    f2 = f1;
+                    x1 = hi - gr * (hi - lo);
+                    f1 = g(x1);
+                } else {
+                    lo = x1;
+                    x1 = x2;
+                    f1 = f2;
+                    x2 = lo + gr * (hi - lo);
+                    f2 = g(x2);
+                }
+                if hi - lo < tol {
+                    break;
+                }
+            }
+            for (v, t) in [(f1, x1), (f2, x2)] {
+                if v > best.0 {
+                    best = (v, t);
+                }
+            }
+        }
+    }
+    best
+}
+
+/// A checker of one plan against the constraints, over [a, b] with `n` samples; times in
+/// messages are relative to `now`.
+pub struct Checker<'a> {
+    pub nominal: &'a Nominal,
+    pub constraints: &'a Constraints,
+}
+
+impl Checker<'_> {
+    fn violation(&self, kind: ConstraintKind, subject: String, t: f64, value: f64, bound: f64, message: String) -> Violation {
+        Violation { kind, subject, t, value, bound, message }
+    }
+
+    /// Finiteness, attitude range, collision, sensing range and obstacles at every sample of
+    /// [a, b] (n + 1 samples), first failure in time.
+    pub fn check_geometry(&self, seg: &Segment, a: f64, b: f64, n: usize, now: f64) -> Result<(), Violation> {
+        let n = n.max(1);
+        let h = (b - a) / n as f64;
+        let c = self.constraints;
+        for k in 0..=n {
+            let t = if k == n { b } else { a + h * k as f64 };
+            let kin = seg.eval(t);
+            let rel = t - now;
+            if !kin.is_finite() {
+                return Err(self.violation(ConstraintKind::Finite, "s, tau".into(), rel, f64::NAN, 0.0, format!("the planned maneuver is not finite at t = now + {rel:.3} s (values too large)")));
+            }
+            if let Err(e) = self.nominal.check_attitude(kin.s[2], kin.tau[2]) {
+                return Err(self.violation(ConstraintKind::Attitude, "s[2], tau[2]".into(), rel, kin.s[2], 0.0, format!("the planned maneuver leaves the attitude range at t = now + {rel:.3} s: {e}")));
+            }
+            if let Some(r) = c.safety_radius {
+                if let Some((d, rate, acc, i, j)) = closest_pair(self.nominal, &kin) {
+                    if !(d - sample_margin(h, rate, acc, d) >= 2.0 * r) {
+                        return Err(self.violation(
+                            ConstraintKind::Collision,
+                            format!("agents {i} and {j}"),
+                            rel,
+                            d,
+                            2.0 * r,
+                            format!(
+                                "collision (eq:collision_constraint): agents {i} and {j} are {} apart at t = now + {rel:.3} s (s_x = {}, s_y = {}), less than 2r = {} (safety_radius r = {})",
+                                fmt_num(d), fmt_num(kin.s[0]), fmt_num(kin.s[1]), fmt_num(2.0 * r), fmt_num(r)
+                            ),
+                        ));
+                    }
+                }
+            }
+            if let Some(rmax) = c.sensing_range {
+                if let Some((len, rate, acc, i, j)) = longest_edge(self.nominal, &kin) {
+                    if !(len + sample_margin(h, rate, acc, 0.0) <= rmax) {
+                        return Err(self.violation(
+                            ConstraintKind::SensingRange,
+                            format!("edge ({i}, {j})"),
+                            rel,
+                            len,
+                            rmax,
+                            format!(
+                                "sensing range (eq:range_constraint): edge ({i}, {j}) (agent {j} senses {i}) is {} long at t = now + {rel:.3} s (s_x = {}, s_y = {}), more than sensing_range r_max = {}",
+                                fmt_num(len), fmt_num(kin.s[0]), fmt_num(kin.s[1]), fmt_num(rmax)
+                            ),
+                        ));
+                    }
+                }
+            }
+            if !c.obstacles.is_empty() {
+                if let Some((d, rate, acc, i, o)) = closest_obstacle(self.nominal, &c.obstacles, &kin) {
+                    if !(d - sample_margin(h, rate, acc, d) >= c.obstacle_margin) {
+                        let p = self.nominal.position(self.nominal.agent(i).unwrap(), &kin.s, &kin.tau);
+                        return Err(self.violation(
+                            ConstraintKind::Obstacle,
+                            format!("agent {i} and obstacle {}", c.obstacles[o].name),
+                            rel,
+                            d,
+                            c.obstacle_margin,
+                            format!(
+                                "obstacle (eq:obstacle_constraint): agent {i}'s target ({}, {}) is {} from obstacle {} at t = now + {rel:.3} s, less than obstacle_margin r_a = {}",
+                                fmt_num(p[0]), fmt_num(p[1]), fmt_num(d), c.obstacles[o].name, fmt_num(c.obstacle_margin)
+                            ),
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Peak agent speed and acceleration (eq:vel_constraint / eq:acc_constraint) of `seg` over
+    /// [a, b]: ((peak, t), (peak, t)).
+    pub fn peaks(&self, seg: &Segment, a: f64, b: f64, n: usize) -> ((f64, f64), (f64, f64)) {
+        let speed = |t: f64| {
+            let k = seg.eval(t);
+            self.nominal.peak_rate(&k.s_dot, &k.tau_dot).0
+        };
+        let accel = |t: f64| {
+            let k = seg.eval(t);
+            self.nominal.peak_rate(&k.s_ddot, &k.tau_ddot).0
+        };
+        let sp = peak_of(&speed, a, b, n);
+        let mut ac = peak_of(&accel, a, b, n);
+        // Piecewise-cubic tables have acceleration jumps at the knots (PCHIP): take both sides.
+        for t in seg.kinks() {
+            if t > a && t < b {
+                for tt in [t - 1e-9, t + 1e-9] {
+                    let v = accel(tt);
+                    if v > ac.0 {
+                        ac = (v, tt);
+                    }
+                }
+            }
+        }
+        (sp, ac)
+    }
+
+    /// Speed and acceleration limits over [a, b]; `extra` is appended to the message.
+    pub fn check_limits(&self, seg: &Segment, a: f64, b: f64, n: usize, now: f64, extra: &str) -> Result<(), Violation> {
+        let lim = self.constraints.limits;
+        if !lim.any() {
+            return Ok(());
+        }
+        let (sp, ac) = self.peaks(seg, a, b, n);
+        let tol = 1.0 + 1e-9;
+        if let Some(vmax) = lim.max_speed {
+            if !(sp.0 <= vmax * tol) {
+                let k = seg.eval(sp.1);
+                let (_, id) = self.nominal.peak_rate(&k.s_dot, &k.tau_dot);
+                return Err(self.violation(ConstraintKind::Speed, format!("agent {id}"), sp.1 - now, sp.0, vmax, format!(
+                    "max_speed: peak target speed {} (agent {id} at t = now + {:.3} s) exceeds max_speed = {}{extra}",
+                    fmt_num(sp.0),
+                    sp.1 - now,
+                    fmt_num(vmax)
+                )));
+            }
+        }
+        if let Some(amax) = lim.max_accel {
+            if !(ac.0 <= amax * tol) {
+                let k = seg.eval(ac.1);
+                let (_, id) = self.nominal.peak_rate(&k.s_ddot, &k.tau_ddot);
+                return Err(self.violation(ConstraintKind::Accel, format!("agent {id}"), ac.1 - now, ac.0, amax, format!(
+                    "max_accel: peak target acceleration {} (agent {id} at t = now + {:.3} s) exceeds max_accel = {}{extra}",
+                    fmt_num(ac.0),
+                    ac.1 - now,
+                    fmt_num(amax)
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// Every constraint over [a, b]: geometry (n_geo samples) then limits (n_lim samples).
+    pub fn check(&self, seg: &Segment, a: f64, b: f64, n_geo: usize, n_lim: usize, now: f64, extra: &str) -> Result<(), Violation> {
+        self.check_geometry(seg, a, b, n_geo, now).map_err(|mut v| {
+            v.message.push_str(extra);
+            v
+        })?;
+        self.check_limits(seg, a, b, n_lim, now, extra)
+    }
+}
