@@ -23,7 +23,7 @@ use std::cell::{Cell, RefCell};
 use cobyla::{minimize, Func, RhoBeg, StopTols};
 use nalgebra::Vector3;
 
-use crate::constraints::{closest_obstacle, closest_pair, longest_edge, Checker};
+use crate::constraints::{closest_pair, longest_edge, Checker};
 use crate::segment::{Detour, Kinematics, Quintic};
 
 /// Settings of the obstacle optimizer.
@@ -43,7 +43,7 @@ pub struct DetourSettings {
 
 impl Default for DetourSettings {
     fn default() -> Self {
-        DetourSettings { bumps: 7, samples: 200, windows: 20, max_evals: 3000, slack: 0.04 }
+        DetourSettings { bumps: 7, samples: 160, windows: 16, max_evals: 1500, slack: 0.03 }
     }
 }
 
@@ -69,6 +69,10 @@ struct Problem<'a> {
     cache: RefCell<Option<Eval>>,
     n_cons: usize,
     evals: Cell<usize>,
+    /// Cost normalisation (the straight transition's cost).
+    cost0: f64,
+    /// The best feasible point seen (cost, x): COBYLA's last iterate need not be it.
+    best: RefCell<Option<(f64, Vec<f64>)>>,
 }
 
 impl Problem<'_> {
@@ -104,8 +108,12 @@ impl Problem<'_> {
                 slot += 1;
             };
             if !c.obstacles.is_empty() {
-                let v = closest_obstacle(nom, &c.obstacles, &kin).map_or(0.0, |b| b.0 - c.obstacle_margin * slack - 0.01 * self.settings.slack.max(0.0));
-                put(v, &mut cons);
+                // one constraint per agent and window: smoother than the minimum over agents
+                for (_, g) in &nom.agents {
+                    let p = nom.position(g, &kin.s, &kin.tau);
+                    let d = c.obstacles.iter().map(|o| o.signed_distance(&p)).fold(f64::INFINITY, f64::min);
+                    put(d - c.obstacle_margin * slack - 0.01 * self.settings.slack, &mut cons);
+                }
             }
             if let Some(r) = c.safety_radius {
                 put(closest_pair(nom, &kin).map_or(0.0, |b| b.0 - 2.0 * r * slack), &mut cons);
@@ -113,6 +121,10 @@ impl Problem<'_> {
             if let Some(rmax) = c.sensing_range {
                 put(longest_edge(nom, &kin).map_or(0.0, |b| rmax / slack - b.0), &mut cons);
             }
+        }
+        let cost = cost / self.cost0;
+        if cons.iter().all(|c| *c >= 0.0) && self.best.borrow().as_ref().is_none_or(|b| cost < b.0) {
+            *self.best.borrow_mut() = Some((cost, x.to_vec()));
         }
         Eval { x: x.to_vec(), cost, cons }
     }
@@ -149,10 +161,7 @@ pub fn plan_detour(
     let extent = nom.agents.iter().map(|(_, g)| g[0].hypot(g[1])).fold(1.0_f64, f64::max);
     let sc_s = start.s.xy().abs().max().max(goal_s.xy().abs().max()).max(0.5);
     let sc_tau = ((goal_tau - start.tau).xy().norm()).max(extent * sc_s).max(1.0);
-    let kinds = [!c.obstacles.is_empty(), c.safety_radius.is_some(), c.sensing_range.is_some()]
-        .iter()
-        .filter(|b| **b)
-        .count();
+    let kinds = if c.obstacles.is_empty() { 0 } else { nom.agents.len() } + usize::from(c.safety_radius.is_some()) + usize::from(c.sensing_range.is_some());
     let w = settings.windows.max(1);
     let problem = Problem {
         checker,
@@ -167,7 +176,13 @@ pub fn plan_detour(
         cache: RefCell::new(None),
         n_cons: kinds * w,
         evals: Cell::new(0),
+        cost0: 1.0,
+        best: RefCell::new(None),
     };
+    let mut problem = problem;
+    problem.cost0 = problem.evaluate(&vec![0.0; 4 * k]).cost.max(1e-9);
+    *problem.best.borrow_mut() = None;
+    let problem = problem;
     let nx = 4 * k;
     let bounds = vec![(-2.0, 2.0); nx];
     let cost = |x: &[f64], _: &mut ()| problem.cached(x, |e| e.cost);
@@ -181,21 +196,21 @@ pub fn plan_detour(
     // Starting guesses: the straight transition, then one compressed along the θ-frame y axis,
     // then along x (a gap across either axis), then both.
     let mut tried = vec![];
-    for (cx, cy) in [(0.0, 0.0), (0.0, -0.6), (-0.6, 0.0), (-0.5, -0.5)] {
+    for (cx, cy) in [(0.0, -0.7), (-0.7, 0.0), (0.0, 0.0), (-0.5, -0.5)] {
         let mut x0 = vec![0.0; nx];
         for j in 0..k {
             x0[j] = cx;
             x0[k + j] = cy;
         }
-        let stop = StopTols { ftol_rel: 1e-6, xtol_abs: vec![1e-5; nx], ..StopTols::default() };
+        let stop = StopTols { ftol_rel: 1e-8, xtol_abs: vec![1e-7; nx], ..StopTols::default() };
         let before = problem.evals.get();
         let (status, x) = match minimize(cost, &x0, &bounds, &cons, (), settings.max_evals, RhoBeg::All(0.3), Some(stop)) {
             Ok((st, x, _)) => (format!("{st:?}"), x),
             Err((st, x, _)) => (format!("{st:?}"), x),
         };
         let worst = problem.cached(&x, |e| e.cons.iter().copied().fold(f64::INFINITY, f64::min));
-        if worst >= 0.0 {
-            return Ok(problem.detour(&x));
+        if let Some((_, xb)) = problem.best.borrow().as_ref() {
+            return Ok(problem.detour(xb));
         }
         tried.push(format!(
             "start ({cx}, {cy}): COBYLA {status} after {} evaluations, worst constraint {worst:.4}",
