@@ -1,9 +1,13 @@
 #!/usr/bin/env bash
-# Creates (if absent) the Python venv .venv at the repo root and installs tests/python/requirements.txt
-# (Eclipse Cyclone DDS Python binding, catkin_pkg, lxml) for the interop tests and monitors.
-# Idempotent: when every pinned requirement is already installed it returns within a second or so.
+# Creates (if absent) the Python venv .venv at the repo root, installs tests/python/requirements.txt
+# (Eclipse Cyclone DDS Python binding, catkin_pkg, lxml, PyYAML) for the interop tests and monitors,
+# then real ROS 2 Jazzy (tools/setup_ros.sh: rclpy on Fast DDS from PyPI wheels, formation_msgs
+# built with colcon from msgs/) unless FORMATION_NO_ROS=1.
+# Idempotent: when every pin is installed and formation_msgs is up to date it takes a few seconds.
 #   tools/setup_python.sh            # set up / check
 #   PYTHON=python3.11 tools/setup_python.sh
+#   FORMATION_NO_ROS=1 tools/setup_python.sh   # only the Cyclone DDS side
+# Needs the registries (pip): run it outside any network namespace.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 venv="$root/.venv"
@@ -19,29 +23,14 @@ if [ ! -x "$venv/bin/python" ]; then
 fi
 
 # Fast path: all pinned requirements already satisfied (no network access needed).
-if "$venv/bin/python" - "$req" <<'PY'
-import sys
-from importlib.metadata import version, PackageNotFoundError
-ok = True
-for line in open(sys.argv[1]):
-    line = line.split("#", 1)[0].strip()
-    if not line:
-        continue
-    name, _, want = line.partition("==")
-    try:
-        have = version(name.strip())
-    except PackageNotFoundError:
-        ok = False
-        continue
-    if want and have != want.strip():
-        ok = False
-sys.exit(0 if ok else 1)
-PY
-then
+if "$venv/bin/python" "$root/tools/pins_satisfied.py" "$req"; then
   echo "setup_python: $venv up to date"
 else
   echo "setup_python: installing $req"
   "$venv/bin/python" -m pip install --disable-pip-version-check -q -r "$req"
 fi
-"$venv/bin/python" -c "import cyclonedds.idl, catkin_pkg, lxml" \
+"$venv/bin/python" -c "import cyclonedds.idl, catkin_pkg, lxml, yaml" \
   || { echo "setup_python: imports failed" >&2; exit 1; }
+if [ "${FORMATION_NO_ROS:-}" != 1 ]; then
+  bash "$root/tools/setup_ros.sh"
+fi
