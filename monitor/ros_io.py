@@ -252,6 +252,61 @@ def _ros_to_dict(msg):
     return msg
 
 
+_FLOAT_TYPES = {"float", "double"}
+_INT_TYPES = {"int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64", "byte", "char", "octet"}
+
+
+def _ros_value(type_str, value, where):
+    """One field value for an rclpy message field of rosidl type ``type_str`` (as given by
+    ``get_fields_and_field_types()``: ``double``, ``double[3]``, ``sequence<pkg/Msg>``, ``pkg/Msg``...)."""
+    base, seq = type_str, False
+    if base.startswith("sequence<"):
+        base, seq = base[len("sequence<"):].split(">", 1)[0].split(",", 1)[0], True
+    elif base.endswith("]"):
+        base, _, n = base[:-1].partition("[")
+        seq = True
+        if n and not n.startswith("<=") and isinstance(value, (list, tuple)) and len(value) != int(n):
+            raise BackendError(f"{where}: needs exactly {n} values, got {len(value)}")
+    if seq:
+        if not isinstance(value, (list, tuple)):
+            raise BackendError(f"{where}: expected a list, got {value!r}")
+        return [_ros_value(base, v, f"{where}[{i}]") for i, v in enumerate(value)]
+    if "/" in base:
+        return dict_to_ros(_ros_class(base), value, where)
+    try:
+        if base in _FLOAT_TYPES:
+            return float(value)
+        if base in _INT_TYPES:
+            if isinstance(value, bool) or (isinstance(value, float) and not value.is_integer()):
+                raise ValueError
+            return int(value)
+        if base == "boolean":
+            if not isinstance(value, bool):
+                raise ValueError
+            return value
+    except (TypeError, ValueError):
+        raise BackendError(f"{where}: {value!r} is not a {base}") from None
+    return value  # strings
+
+
+def dict_to_ros(cls, d, where=None):
+    """An rclpy message of class ``cls`` from nested dicts/lists (the generated classes'
+    ``get_fields_and_field_types()``; what ``rosidl_runtime_py.set_message_fields`` does, which
+    the Jazzy wheels do not ship). Unknown fields are an error naming them; missing ones keep
+    their defaults."""
+    where = where or cls.__name__
+    if not isinstance(d, dict):
+        raise BackendError(f"{where}: expected a mapping, got {d!r}")
+    fields = cls.get_fields_and_field_types()
+    unknown = sorted(set(d) - set(fields))
+    if unknown:
+        raise BackendError(f"{where}: no field(s) {unknown} (fields: {', '.join(fields)})")
+    m = cls()
+    for name, value in d.items():
+        setattr(m, name, _ros_value(fields[name], value, f"{where}.{name}"))
+    return m
+
+
 class _RclpyPublisher(Publisher):
     def __init__(self, node, pub, cls):
         self._node, self._pub, self._cls = node, pub, cls
@@ -260,10 +315,7 @@ class _RclpyPublisher(Publisher):
         return self._pub.get_subscription_count()
 
     def publish(self, msg):
-        from rosidl_runtime_py.set_message import set_message_fields
-        m = self._cls()
-        set_message_fields(m, msg)  # converts nested dicts, lists, int -> float
-        self._pub.publish(m)
+        self._pub.publish(dict_to_ros(self._cls, msg))
 
     def wait_for_acks(self, timeout):
         from rclpy.duration import Duration

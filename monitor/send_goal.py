@@ -6,10 +6,16 @@
   send_goal.py --mission config/paper_example.yaml --interpolation pchip --wait-status
   send_goal.py --mission my_table.yaml --follow          # print status changes until DONE/REJECTED
 
-A goal is what `ros2 topic pub --once /formation/maneuver_goal formation_msgs/msg/ManeuverGoal
-"{...}"` does: reliable, volatile, keep-last 10; wait for a matching subscription (the planner),
-publish once, wait until it is acknowledged, linger a moment. --mission publishes a
-formation_msgs/msg/Mission on /formation/mission the same way.
+A goal is sent as `ros2 topic pub --once /formation/maneuver_goal formation_msgs/msg/ManeuverGoal
+"{...}"` sends it (reliable, volatile, keep-last 10; wait for a matching subscription, the
+planner; publish) and then, unlike `ros2 topic pub --once`, made sure of: send_goal.py waits for
+the planner's answer on /formation/planner_status (a status whose s_goal/tau_goal are the goal's
+s/tau) and publishes the same goal again every --resend seconds until that answer comes (the
+planner treats an identical repeat as a repeat, not a new plan). A sample published right after
+the match can be lost between Fast DDS and RustDDS (docs/upstream/rustdds-preemptive-acknack.md);
+the resend recovers it. --mission publishes a formation_msgs/msg/Mission on /formation/mission
+the same way (its answer: s_goal/tau_goal = the last waypoint's s/tau). --no-confirm: publish
+once and do not wait (the plain `ros2 topic pub --once` behaviour).
 
 Mission file (YAML): a formation config file (its scenario.table and scenario.interpolation), or
   interpolation: pchip               # or natural_cubic
@@ -27,8 +33,8 @@ between two changes: make it longer than the maneuver).
 Backends (--backend): rclpy when `import rclpy` and `formation_msgs` work, else Cyclone DDS.
 ROS_DOMAIN_ID is honoured.
 
-Exit status: 0 sent (and, with --wait-status/--follow, not rejected); 1 no subscriber matched or
-no reply within --timeout; 2 usage / bad input; 3 the planner REJECTED it.
+Exit status: 0 answered (not rejected; with --no-confirm: published); 1 no subscriber matched or
+no answer within --timeout; 2 usage / bad input; 3 the planner REJECTED it.
 """
 
 import argparse
@@ -41,7 +47,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-import mini_yaml  # noqa: E402
+import yaml  # noqa: E402
 from ros_io import (QOS_DEFAULT, QOS_LATCHED_READER, BackendError, open_backend, parse_real,  # noqa: E402
                     stamp_sec)
 
@@ -133,19 +139,46 @@ def mission_from_doc(doc, interpolation=None, name="mission file"):
     return {"interpolation": interp, "waypoints": wps}
 
 
+def load_yaml_text(text, name):
+    """PyYAML's safe_load, with a clear error naming the input."""
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        raise InputError(f"{name}: not valid YAML: {e}") from None
+
+
+def load_yaml_file(path):
+    try:
+        with open(path, encoding="utf-8") as f:
+            return load_yaml_text(f.read(), path)
+    except OSError as e:
+        raise InputError(f"cannot read {path}: {e.strerror}") from None
+
+
+def answer_key(type_name, msg):
+    """(s, tau) that the planner's answer to ``msg`` carries in s_goal/tau_goal."""
+    if type_name == MISSION[1]:
+        last = msg["waypoints"][-1]
+        return last["s"], last["tau"]
+    return msg["s"], msg["tau"]
+
+
 def _close(a, b, tol=1e-9):
     return all(math.isclose(x, y, rel_tol=tol, abs_tol=tol) for x, y in zip(a, b))
 
 
 class StatusWatch:
     """Collects PlannerStatus samples; tells the planner's reply apart from the latched status
-    that was there before we published."""
+    that was there before we published, and (with ``key``) keeps only the replies whose
+    s_goal/tau_goal are the request's."""
 
-    def __init__(self):
+    def __init__(self, key=None):
         self.before = None       # the last status seen before publishing
         self.last_before_wall = None
         self.published = False
         self.replies = []
+        self.others = 0          # newer statuses about other requests
+        self.key = key
 
     def on_status(self, m):
         if not self.published:
@@ -156,6 +189,12 @@ class StatusWatch:
         if self.before is not None and m == self.before:
             return  # the stale latched sample delivered late
         if self.before is not None and (stamp_sec(m) or 0.0) < (stamp_sec(self.before) or 0.0):
+            return
+        # A REJECTED newer than what was there counts as the answer whatever it carries: a
+        # rejected mission reports the plan that goes on, not the request.
+        if self.key is not None and m["status"] != REJECTED and not (
+                _close(m["s_goal"], self.key[0]) and _close(m["tau_goal"], self.key[1])):
+            self.others += 1
             return
         self.replies.append(m)
 
@@ -182,6 +221,10 @@ def main(argv=None):
                     help="how long to wait for a subscriber, and for each status reply (default 10)")
     ap.add_argument("--linger", type=float, default=0.2, metavar="S",
                     help="keep the publisher alive this long after the ack (default 0.2)")
+    ap.add_argument("--resend", type=float, default=1.0, metavar="S",
+                    help="publish the same request again every S s until the planner answered (default 1)")
+    ap.add_argument("--no-confirm", action="store_true",
+                    help="publish once and exit, without waiting for the answer (like ros2 topic pub --once)")
     ap.add_argument("--dry-run", action="store_true", help="print the message as JSON, send nothing")
     ap.add_argument("--json", action="store_true", help="report on stdout as JSON lines")
     ap.add_argument("--backend", choices=["auto", "rclpy", "cyclonedds"], default="auto")
@@ -198,22 +241,14 @@ def main(argv=None):
         if a.mission:
             if a.values or a.s or a.tau or a.duration is not None:
                 raise InputError("--mission excludes a goal (VALUES, --s, --tau, --duration)")
-            try:
-                doc = mini_yaml.load(a.mission)
-            except OSError as e:
-                raise InputError(f"cannot read {a.mission}: {e.strerror}") from None
-            except mini_yaml.YamlError as e:
-                raise InputError(str(e)) from None
+            doc = load_yaml_file(a.mission)
             (topic, type_name), msg = MISSION, mission_from_doc(doc, a.interpolation, a.mission)
         else:
             if a.interpolation:
                 raise InputError("--interpolation is for --mission")
             d = {}
             if a.values:
-                try:
-                    d = mini_yaml.loads(a.values, name="VALUES")
-                except mini_yaml.YamlError as e:
-                    raise InputError(str(e)) from None
+                d = load_yaml_text(a.values, "VALUES")
                 if d is None:
                     d = {}
                 if not isinstance(d, dict):
@@ -242,8 +277,11 @@ def main(argv=None):
         print(f"send_goal: {e}", file=sys.stderr)
         return 2
 
-    want_status = a.wait_status or a.follow
-    watch = StatusWatch()
+    if a.no_confirm and (a.wait_status or a.follow):
+        print("send_goal: --no-confirm excludes --wait-status / --follow", file=sys.stderr)
+        return 2
+    want_status = not a.no_confirm
+    watch = StatusWatch(key=answer_key(type_name, msg))
     try:
         if want_status:
             io.subscribe(*STATUS, QOS_LATCHED_READER, watch.on_status)
@@ -277,28 +315,37 @@ def main(argv=None):
                 report("previous_status", f"planner status before: {STATUS_NAMES.get(watch.before['status'])} "
                                           f"{watch.before['reason']}", status=status_json(watch.before))
 
-        # ------------------------------------------------------ publish once
+        # ------------------------------------------------------ publish (once with --no-confirm)
         watch.published = True
         pub.publish(msg)
-        acked = pub.wait_for_acks(a.timeout)
-        report("published", f"published on {topic}: {json.dumps(msg)}" + ("" if acked else "  (NOT acknowledged)"),
-               topic=topic, acked=acked, msg=msg)
-        linger_end = time.monotonic() + a.linger
-        while time.monotonic() < linger_end:
-            io.spin_once(0.02)
+        sends = 1
         if not want_status:
+            acked = pub.wait_for_acks(a.timeout)
+            report("published", f"published on {topic}: {json.dumps(msg)}" + ("" if acked else "  (NOT acknowledged)"),
+                   topic=topic, acked=acked, msg=msg)
+            linger_end = time.monotonic() + a.linger
+            while time.monotonic() < linger_end:
+                io.spin_once(0.02)
             return 0
+        report("published", f"published on {topic}: {json.dumps(msg)}", topic=topic, msg=msg)
 
-        # ------------------------------------------------------ the planner's reply
+        # ------------------------------------------------------ the planner's answer (resend until it comes)
         rc = None
         shown = 0
         deadline = time.monotonic() + a.timeout
+        next_send = time.monotonic() + a.resend
         while rc is None:
+            if not shown and not watch.replies and time.monotonic() >= next_send and a.resend > 0:
+                pub.publish(msg)
+                sends += 1
+                next_send = time.monotonic() + a.resend
+                report("resent", f"no answer yet: published again (#{sends})", sends=sends)
             while shown < len(watch.replies):
                 m = watch.replies[shown]
                 shown += 1
-                report("status", f"planner: {STATUS_NAMES.get(m['status'], m['status'])}: {m['reason']}",
-                       status=status_json(m))
+                if a.wait_status or a.follow or a.json:
+                    report("status", f"planner: {STATUS_NAMES.get(m['status'], m['status'])}: {m['reason']}",
+                           status=status_json(m), sends=sends)
                 deadline = time.monotonic() + a.timeout
                 if m["status"] == REJECTED:
                     rc = 3
@@ -309,7 +356,7 @@ def main(argv=None):
             if rc is not None:
                 break
             if time.monotonic() > deadline:
-                what = "further status change" if shown else "reply"
+                what = "further status change" if shown else f"answer (sent {sends} times)"
                 report("error", f"send_goal: no {what} on {STATUS[0]} within {a.timeout} s",
                        error=f"no {what} on {STATUS[0]} within {a.timeout} s")
                 return 1

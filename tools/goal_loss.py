@@ -88,7 +88,8 @@ def main(argv=None):
                     rclpy.spin_once(node, timeout_sec=0.05)
                 so, se = p.communicate()
                 ok = p.returncode == 0
-                r = {"rc": p.returncode, "stdout": so.strip().splitlines()[-3:], "stderr": se.strip()[-300:]}
+                r = {"rc": p.returncode, "stdout": so.strip().splitlines()[-3:], "stderr": se.strip()[-300:],
+                     "resends": so.count('"event": "resent"')}
             t_sent = time.monotonic()
             rs.spin_for(node, a.answer_wait, until=lambda: watch.answers(g["s"], g["tau"], since))
             ans = watch.answers(g["s"], g["tau"], since)
@@ -96,6 +97,8 @@ def main(argv=None):
             rec = {"i": i, "sent": ok, "answered": bool(ans), "sender_s": round(t_sent - t0, 3),
                    "wait_s": round(t_ans - t_sent, 3) if ans else None,
                    "status": ans[0]["status"] if ans else None}
+            if a.sender == "send_goal":
+                rec["resends"] = r["resends"]
             if not ok:
                 rec["sender"] = r
             results.append(rec)
@@ -116,6 +119,8 @@ def main(argv=None):
         "count": a.count, "sent": len(sent), "answered": len(answered), "lost": len(lost), "lost_indices": lost,
         "loss_rate": round(len(lost) / len(sent), 4) if sent else None,
         "rejected": sum(1 for r in answered if r["status"] == 4),
+        "resends": sum(r.get("resends", 0) for r in results) if a.sender == "send_goal" else None,
+        "goals_resent": sum(1 for r in results if r.get("resends")) if a.sender == "send_goal" else None,
         "seconds_per_goal_p50": round(statistics.median(per_goal), 3) if per_goal else None,
         "seconds_per_goal_max": round(max(per_goal), 3) if per_goal else None,
         "out": out,

@@ -145,7 +145,9 @@ def goal(i, duration=1.0):
 def readme_topics(readme=os.path.join(ROOT, "README.md")):
     """The README's topic table: [(topic pattern, type, qos text)]."""
     rows, in_table = [], False
-    for line in open(readme, encoding="utf-8"):
+    with open(readme, encoding="utf-8") as f:
+        lines = f.readlines()
+    for line in lines:
         if line.startswith("| topic | type | QoS |"):
             in_table = True
             continue
