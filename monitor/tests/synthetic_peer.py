@@ -126,9 +126,14 @@ def planner(dp, a):
             w_stat.write(PlannerStatus(header=Header(stamp=Time.from_sec(now)), status=code, reason=reason,
                                        s_goal=list(s), tau_goal=list(tau), t_end=t_end))
 
+    drop = a.drop_first
     while time.monotonic() < end:
         for g in r_goal.take(N=16):
             if isinstance(g, ManeuverGoal):
+                if drop:  # as a goal lost in transport: no answer
+                    drop = False
+                    emit(event="dropped", msg=to_dict(g))
+                    continue
                 emit(event="goal", msg=to_dict(g))
                 if g.duration < 0:
                     answer(False, f"goal rejected: duration = {g.duration} s is negative", [1, 1, 1], [0, 0, 0], 0.0)
@@ -150,6 +155,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("role", choices=["world", "planner"])
     ap.add_argument("--duration", type=float, default=20.0)
+    ap.add_argument("--drop-first", action="store_true", help="planner: ignore the first goal (no answer)")
     a = ap.parse_args()
     dp = DomainParticipant(int(os.environ.get("ROS_DOMAIN_ID", "0") or "0"))
     return world(dp, a) if a.role == "world" else planner(dp, a)

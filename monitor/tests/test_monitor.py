@@ -26,7 +26,7 @@ ROOT = os.path.dirname(MONITOR)
 sys.path.insert(0, MONITOR)
 sys.path.insert(0, HERE)
 
-import mini_yaml  # noqa: E402
+import yaml  # noqa: E402
 import send_goal  # noqa: E402
 from formation_monitor import FormationView  # noqa: E402
 from ros_io import parse_real  # noqa: E402
@@ -49,8 +49,9 @@ needs_dds = unittest.skipUnless(
 class Peer:
     """A synthetic_peer.py process (started and ended by this test, by its PID)."""
 
-    def __init__(self, role, env, duration=30.0):
-        self.p = subprocess.Popen([PY, os.path.join(HERE, "synthetic_peer.py"), role, "--duration", str(duration)],
+    def __init__(self, role, env, duration=30.0, extra=()):
+        self.p = subprocess.Popen([PY, os.path.join(HERE, "synthetic_peer.py"), role, "--duration", str(duration),
+                                   *extra],
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
         line = self.p.stdout.readline()
         if json.loads(line or "{}").get("event") != "ready":
@@ -83,7 +84,8 @@ def run(script, args, env, timeout=30):
 def fresh_env():
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(next(_domains))
-    env.pop("FORMATION_MONITOR_BACKEND", None)
+    # The stand-ins are Cyclone DDS; rclpy (tools/ros_env.sh) is tested in tests/python/test_ros2_system.py.
+    env["FORMATION_MONITOR_BACKEND"] = "cyclonedds"
     return env
 
 
@@ -148,13 +150,14 @@ class MonitorDdsTest(unittest.TestCase):
         vec_close(self, ps["tau_goal"], sc["tau_goal"])
         self.assertEqual(ps["t_end"], sc["t_end"])
 
-    def test_auto_backend_is_cyclonedds_without_rclpy(self):
-        try:
-            import rclpy  # noqa: F401
-            self.skipTest("rclpy is installed here")
-        except ImportError:
-            pass
-        r = run("formation_monitor.py", ["--once", "--timeout", "15"], self.env)
+    def test_auto_backend_is_cyclonedds_without_formation_msgs(self):
+        # The no-ROS fallback: without the colcon-built formation_msgs on the path (even with the
+        # rclpy wheel in the venv), --backend auto is Cyclone DDS.
+        env = dict(self.env)
+        env.pop("FORMATION_MONITOR_BACKEND")
+        env["PYTHONPATH"] = os.pathsep.join(p for p in env.get("PYTHONPATH", "").split(os.pathsep)
+                                            if p and "formation_msgs" not in p)
+        r = run("formation_monitor.py", ["--once", "--timeout", "15"], env)
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertEqual(json.loads(r.stdout)["backend"], "cyclonedds")
 
@@ -216,8 +219,7 @@ class SendGoalDdsTest(unittest.TestCase):
         ev = self.events(r.stdout)
         kinds = [e["event"] for e in ev]
         self.assertEqual(kinds[:2], ["waiting", "matched"])
-        pub = next(e for e in ev if e["event"] == "published")
-        self.assertTrue(pub["acked"])
+        self.assertEqual([e for e in ev if e["event"] == "resent"], [], "answered at once: no resend")
         st = [e for e in ev if e["event"] == "status"]
         self.assertEqual(len(st), 1, ev)
         # The reply, not the stale latched status that was there before.
@@ -240,6 +242,16 @@ class SendGoalDdsTest(unittest.TestCase):
         self.assertEqual(got[0]["msg"]["s"], [0.5, 2.0, 1.0])
         self.assertEqual(got[0]["msg"]["tau"], [-3.0, 4.25, math.pi / 4])
         self.assertEqual(got[0]["msg"]["duration"], 2.5)
+
+    def test_no_confirm_publishes_once_and_does_not_wait(self):
+        r = run("send_goal.py", ["--s", "1", "1.5", "1", "--no-confirm", "--json", "--backend", "cyclonedds"], self.env)
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        ev = self.events(r.stdout)
+        self.assertEqual([e["event"] for e in ev], ["waiting", "matched", "published"])
+        self.assertTrue(ev[-1]["acked"])
+        time.sleep(0.5)
+        got = [e for e in self.planner.stop() if e["event"] == "goal"]
+        self.assertEqual([g["msg"]["s"] for g in got], [[1.0, 1.5, 1.0]])
 
     def test_rejected_goal_exits_3(self):
         r = run("send_goal.py", ["--duration", "-1", "--wait-status", "--json", "--backend", "cyclonedds"], self.env)
@@ -283,6 +295,40 @@ class SendGoalDdsTest(unittest.TestCase):
 
 
 @needs_dds
+class SendGoalResendTest(unittest.TestCase):
+    """A planner stand-in that drops the first goal it receives (as a goal lost between Fast DDS
+    and RustDDS): send_goal.py publishes it again until the answer comes."""
+
+    def setUp(self):
+        self.env = fresh_env()
+        self.planner = Peer("planner", self.env, extra=("--drop-first",))
+
+    def tearDown(self):
+        self.planner.stop()
+
+    def test_a_dropped_goal_is_resent_until_answered(self):
+        r = run("send_goal.py", ["--s", "1", "2", "1", "--tau", "1", "0", "0", "--duration", "3", "--resend", "0.5",
+                                 "--json", "--backend", "cyclonedds"], self.env)
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        ev = [json.loads(x) for x in r.stdout.splitlines()]
+        self.assertEqual(len([e for e in ev if e["event"] == "resent"]), 1, ev)
+        st = [e for e in ev if e["event"] == "status"]
+        self.assertEqual(st[0]["status"]["s_goal"], [1.0, 2.0, 1.0])
+        self.assertEqual(st[0]["sends"], 2)
+        got = [e for e in self.planner.stop() if e["event"] in ("goal", "dropped")]
+        self.assertEqual([e["event"] for e in got], ["dropped", "goal"])
+        self.assertEqual(got[0]["msg"], got[1]["msg"])
+
+    def test_no_answer_is_an_error_after_the_timeout(self):
+        r = run("send_goal.py", ["--s", "1", "2", "1", "--resend", "5", "--timeout", "1.5", "--json",
+                                 "--backend", "cyclonedds"], self.env)
+        self.assertEqual(r.returncode, 1, r.stdout + r.stderr)
+        err = [json.loads(x) for x in r.stdout.splitlines()][-1]
+        self.assertEqual(err["event"], "error")
+        self.assertIn("no answer (sent 1 times)", err["error"])
+
+
+@needs_dds
 class SendGoalNoPlannerTest(unittest.TestCase):
     def test_no_subscriber(self):
         r = run("send_goal.py", ["--timeout", "1", "--backend", "cyclonedds"], fresh_env())
@@ -306,8 +352,8 @@ class PureTest(unittest.TestCase):
             with self.assertRaises(ValueError, msg=repr(bad)):
                 parse_real(bad)
 
-    def test_builtin_yaml_reads_the_configs(self):
-        doc = mini_yaml.load(os.path.join(ROOT, "config", "paper_example.yaml"), force_builtin=True)
+    def test_pyyaml_reads_the_configs_as_send_goal_expects(self):
+        doc = send_goal.load_yaml_file(os.path.join(ROOT, "config", "paper_example.yaml"))
         self.assertEqual(doc["formation"]["leaders"], [1, 2])
         self.assertEqual(doc["formation"]["agents"][0], {"id": 1, "x": -4, "y": -2, "phi": "pi/8"})
         self.assertEqual(doc["formation"]["sensing"][3], [2, 4])
@@ -315,30 +361,29 @@ class PureTest(unittest.TestCase):
         self.assertEqual(doc["scenario"]["interpolation"], "natural_cubic")
         self.assertEqual(doc["scenario"]["table"][5], [25, 0, 5, 4.5, 0, 0, "pi/4"])
         self.assertEqual(doc["scenario"]["initial"], {"random": {"seed": 7, "position_spread": 5.0}})
-        st = mini_yaml.load(os.path.join(ROOT, "config", "stationary_scenario.yaml"), force_builtin=True)
+        st = send_goal.load_yaml_file(os.path.join(ROOT, "config", "stationary_scenario.yaml"))
         self.assertEqual(st["scenario"]["table"], [[0, 1.5, 0, 1.0, 0, 1, 0]])
+        m = send_goal.mission_from_doc(doc)
+        self.assertEqual(m["waypoints"][5], {"t": 25.0, "s": [0.0, 4.5, 0.0], "tau": [5.0, 0.0, math.pi / 4]})
 
-    def test_builtin_yaml_subset(self):
-        text = ("a: 1  # comment\nb:\n- x\n- y: 2\n  z: [1, 2,\n    3]\nc: {p: 'it''s', q: \"a#b\"}\n"
-                "d:\n  - - 1\n    - 2\n  - ~\ne: true\nf: -0.5\n")
-        self.assertEqual(mini_yaml.loads(text, force_builtin=True),
-                         {"a": 1, "b": ["x", {"y": 2, "z": [1, 2, 3]}], "c": {"p": "it's", "q": "a#b"},
-                          "d": [[1, 2], None], "e": True, "f": -0.5})
-        self.assertEqual(mini_yaml.loads("{s: [1.0, 2.0, 1.0], tau: [5, 0, 0], duration: 4.0}", force_builtin=True),
-                         {"s": [1.0, 2.0, 1.0], "tau": [5, 0, 0], "duration": 4.0})
-        for bad in ("a: [1, 2", "a: &x 1", "a: |\n  text\n", "a: 1\n  b: 2\n"):
-            with self.assertRaises(mini_yaml.YamlError, msg=repr(bad)):
-                mini_yaml.loads(bad, force_builtin=True)
+    def test_bad_yaml_is_an_input_error_naming_the_input(self):
+        for bad in ("a: [1, 2", "{s: [1, 2, 1]", "a: 1\n  b: 2\n"):
+            with self.assertRaises(send_goal.InputError, msg=repr(bad)) as cm:
+                send_goal.load_yaml_text(bad, "VALUES")
+            self.assertIn("VALUES: not valid YAML", str(cm.exception))
+        with self.assertRaises(send_goal.InputError) as cm:
+            send_goal.load_yaml_file("/nonexistent/m.yaml")
+        self.assertIn("cannot read /nonexistent/m.yaml", str(cm.exception))
 
     def test_mission_formats(self):
-        table = mini_yaml.loads("interpolation: pchip\ntable:\n  - [0, 1, 0, 1, 0, 1, 0]\n"
-                                "  - [10, 2, 5, 3, -1, 1, \"-pi/4\"]\n", force_builtin=True)
+        table = yaml.safe_load("interpolation: pchip\ntable:\n  - [0, 1, 0, 1, 0, 1, 0]\n"
+                                "  - [10, 2, 5, 3, -1, 1, \"-pi/4\"]\n")
         m = send_goal.mission_from_doc(table)
         self.assertEqual(m, {"interpolation": "pchip", "waypoints": [
             {"t": 0.0, "s": [1.0, 1.0, 1.0], "tau": [0.0, 0.0, 0.0]},
             {"t": 10.0, "s": [2.0, 3.0, 1.0], "tau": [5.0, -1.0, -math.pi / 4]}]})
-        wps = mini_yaml.loads("waypoints:\n  - {t: 0, s: [1, 1, 1], tau: [0, 0, 0]}\n"
-                              "  - t: 4\n    s: [2, 2, 1]\n    tau: [1, 0, pi/2]\n", force_builtin=True)
+        wps = yaml.safe_load("waypoints:\n  - {t: 0, s: [1, 1, 1], tau: [0, 0, 0]}\n"
+                              "  - t: 4\n    s: [2, 2, 1]\n    tau: [1, 0, pi/2]\n")
         m = send_goal.mission_from_doc(wps, interpolation="natural_cubic")
         self.assertEqual(m["interpolation"], "natural_cubic")
         self.assertEqual(m["waypoints"][1], {"t": 4.0, "s": [2.0, 2.0, 1.0], "tau": [1.0, 0.0, math.pi / 2]})

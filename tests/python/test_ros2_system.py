@@ -304,8 +304,9 @@ class RealSystem(unittest.TestCase):
     # ------------------------------------------------------------------ the monitor scripts on rclpy
 
     def test_formation_monitor_once_on_rclpy(self):
-        r = subprocess.run([PY, os.path.join(ROOT, "monitor", "formation_monitor.py"), "--once", "--backend", "rclpy",
-                            "--timeout", "15"], capture_output=True, text=True, timeout=60)
+        # --backend auto: rclpy, since rclpy and formation_msgs import here
+        r = subprocess.run([PY, os.path.join(ROOT, "monitor", "formation_monitor.py"), "--once", "--timeout", "15"],
+                           capture_output=True, text=True, timeout=60)
         self.assertEqual(r.returncode, 0, r.stderr)
         snap = json.loads(r.stdout)
         self.assertEqual(snap["backend"], "rclpy")
