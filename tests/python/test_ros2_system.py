@@ -35,6 +35,9 @@ try:
 except ImportError:
     HAVE_ROS = False
 
+if os.environ.get("FORMATION_REQUIRE_INTEROP") == "1" and not (HAVE_ROS and rs.in_netns()):
+    raise SystemExit("test_ros2_system: FORMATION_REQUIRE_INTEROP=1 but rclpy/formation_msgs do not import or this "
+                     "is not inside launch_scripts/netns.sh (run tools/setup_ros.sh, . tools/ros_env.sh)")
 needs_ros = unittest.skipUnless(HAVE_ROS and rs.in_netns(),
                                 "needs rclpy + formation_msgs (. tools/ros_env.sh) inside launch_scripts/netns.sh")
 
