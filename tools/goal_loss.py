@@ -61,7 +61,8 @@ def main(argv=None):
         want = ["/planner_node"] + (["/world_node"] + [f.node_fqn(k) for k in f.ids] if a.system == "example" else [])
         missing = rs.wait_for_nodes(node, want, 90)
         if missing:
-            sys.exit(f"goal_loss: nodes not on the graph after 90 s: {missing}\n{system.tail()}")
+            sys.exit(f"goal_loss: nodes not on the graph after 90 s: {missing}\n{rs.graph_report(node)}\n"
+                     f"{system.tail()}")
         rs.spin_for(node, 2.0)  # the latched status, and the system settling
         py = sys.executable
         for i in range(a.count):

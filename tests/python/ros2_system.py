@@ -117,6 +117,20 @@ def wait_for_nodes(node, fqns, timeout=60.0):
     return missing()
 
 
+def graph_report(node):
+    """What the graph shows, for a failure message: the nodes, and the endpoints per owner
+    (endpoints whose participant announced no node show as _NODE_NAME_UNKNOWN_)."""
+    nodes = sorted((ns.rstrip("/") + "/" + n) for n, ns in node.get_node_names_and_namespaces())
+    owners = {}
+    for t, _ in node.get_topic_names_and_types():
+        for e in node.get_publishers_info_by_topic(t) + node.get_subscriptions_info_by_topic(t):
+            key = e.node_namespace.rstrip("/") + "/" + e.node_name
+            owners.setdefault(key, set()).add(t)
+    return (f"nodes on the graph: {nodes}\nendpoints per owner: " +
+            ", ".join(f"{k}: {len(v)}" for k, v in sorted(owners.items())) +
+            "\nunowned endpoints' topics: " + str(sorted(owners.get("_NODE_NAMESPACE_UNKNOWN_/_NODE_NAME_UNKNOWN_", []))))
+
+
 class StatusWatch:
     """Every PlannerStatus received (as dicts), from a transient-local reader (depth 10)."""
 

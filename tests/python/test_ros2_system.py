@@ -97,7 +97,7 @@ class RealSystem(unittest.TestCase):
         want = ["/world_node", "/planner_node"] + [cls.formation.node_fqn(k) for k in cls.formation.ids]
         missing = rs.wait_for_nodes(cls.node, want, 90)
         if missing:
-            out = cls.system.tail()
+            out = cls.system.tail() + "\n" + rs.graph_report(cls.node)
             cls.tearDownClass()
             raise AssertionError(f"nodes not on the rclpy graph after 90 s: {missing}\n{out}")
         # every node's endpoints discovered (not just the node): wait until the graph stops growing
