@@ -223,6 +223,9 @@ def main(argv=None):
                     help="keep the publisher alive this long after the ack (default 0.2)")
     ap.add_argument("--resend", type=float, default=1.0, metavar="S",
                     help="publish the same request again every S s until the planner answered (default 1)")
+    ap.add_argument("--settle", type=float, default=0.3, metavar="S",
+                    help="before publishing, wait until the status stream was quiet S s (at most 3 s; default 0.3); "
+                         "0: publish right after the match")
     ap.add_argument("--no-confirm", action="store_true",
                     help="publish once and exit, without waiting for the answer (like ros2 topic pub --once)")
     ap.add_argument("--dry-run", action="store_true", help="print the message as JSON, send nothing")
@@ -298,7 +301,7 @@ def main(argv=None):
                 return 1
             io.spin_once(0.02)
         report("matched", f"matched {pub.matched_count()} subscriber(s)", subscribers=pub.matched_count())
-        if want_status:
+        if want_status and a.settle > 0:
             # Let the latched status that is already there arrive first, so it is not taken for
             # the reply (it is delivered when the reader matches the planner's writer, which is
             # discovered together with its subscription).
@@ -308,7 +311,7 @@ def main(argv=None):
             while True:
                 now = time.monotonic()
                 last = watch.last_before_wall or t_start
-                if now - last >= 0.3 or now - t_start >= 3.0:
+                if now - last >= a.settle or now - t_start >= 3.0:
                     break
                 io.spin_once(0.02)
             if watch.before is not None:

@@ -44,6 +44,8 @@ def main(argv=None):
                     help="example: the whole paper example (11 processes); planner: planner_node alone, on wall "
                          "time (the minimal reproduction of docs/upstream/)")
     ap.add_argument("--out", default=None, help="run_example output folder (default: a temporary one)")
+    ap.add_argument("--send-goal-args", default="", metavar="ARGS",
+                    help='extra send_goal.py arguments, e.g. "--settle 0 --resend 0.5"')
     ap.add_argument("--verbose", action="store_true", help="one line per goal on stderr")
     a = ap.parse_args(argv)
     if not rs.in_netns():
@@ -83,7 +85,7 @@ def main(argv=None):
                            json.dumps(g), "--keep-alive", str(a.keep_alive)]
                 else:
                     cmd = [py, os.path.join(ROOT, "monitor", "send_goal.py"), json.dumps(g), "--backend", "rclpy",
-                           "--wait-status", "--json", "--timeout", "20"]
+                           "--wait-status", "--json", "--timeout", "20", *a.send_goal_args.split()]
                 p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
                 while p.poll() is None:  # keep the watcher spinning while the sender runs
                     rclpy.spin_once(node, timeout_sec=0.05)
@@ -116,7 +118,7 @@ def main(argv=None):
     lost = [r["i"] for r in sent if not r["answered"]]
     per_goal = [r["sender_s"] + r["wait_s"] for r in answered]
     summary = {
-        "system": a.system, "sender": a.sender, "keep_alive": a.keep_alive if a.sender != "send_goal" else None,
+        "system": a.system, "sender": a.sender, "send_goal_args": a.send_goal_args or None, "keep_alive": a.keep_alive if a.sender != "send_goal" else None,
         "count": a.count, "sent": len(sent), "answered": len(answered), "lost": len(lost), "lost_indices": lost,
         "loss_rate": round(len(lost) / len(sent), 4) if sent else None,
         "rejected": sum(1 for r in answered if r["status"] == 4),
