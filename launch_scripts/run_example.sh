@@ -7,9 +7,16 @@
 # real ROS 2 graph (set ROS_DOMAIN_ID as usual).
 #
 # usage: launch_scripts/run_example.sh [--mode lockstep|realtime] [--rate HZ] [--law tracking|gain]
-#          [--out DIR] [--scenario FILE] [--formation FILE] [--duration S] [--real-time-factor X]
-#          [--seed N] [--host-network] [--release] [--no-build] [--reverse-order] [--late ID:SECONDS]
-#          [--quiet]
+#          [--timing predictive|reactive] [--out DIR] [--scenario FILE] [--formation FILE]
+#          [--duration S] [--real-time-factor X] [--seed N] [--host-network] [--release|--debug]
+#          [--no-build] [--reverse-order] [--late ID:SECONDS] [--noise-pos M] [--noise-yaw RAD]
+#          [--loop-qos reliable|best_effort] [--quiet]
+# --timing: predictive (default in realtime) computes each command one tick ahead; reactive
+#   (default in lockstep, today's behaviour in realtime) answers each tick's measurements.
+# --loop-qos: reliability of the in-loop readers (measurements, sweep, cmd_vel_stamped); default
+#   reliable.
+# Build profile: realtime uses the release build unless --debug; lockstep the debug build unless
+#   --release.
 # Leaves in the output folder: logs/*.log, params/*.yaml, trajectory.csv, summary.json, *.png.
 set -euo pipefail
 
@@ -17,7 +24,8 @@ HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 ROOT=$(dirname "$HERE")
 
 MODE=lockstep RATE=100 LAW="" OUT="$ROOT/out/example" SCENARIO="" FORMATION="$ROOT/config/paper_example.yaml"
-DURATION="" RTF=1 SEED="" HOSTNET=0 PROFILE=debug BUILD=1 REVERSE=0 LATE="" QUIET=0
+DURATION="" RTF=1 SEED="" HOSTNET=0 PROFILE="" BUILD=1 REVERSE=0 LATE="" QUIET=0 TIMING=""
+NOISE_POS=0 NOISE_YAW=0 LOOP_QOS=""
 STEP_TIMEOUT=5 STARTUP_TIMEOUT=90
 
 die() { echo "run_example: $*" >&2; exit 2; }
@@ -28,6 +36,10 @@ while [ $# -gt 0 ]; do
     --mode) need "$@"; MODE=$2; shift 2 ;;
     --rate) need "$@"; RATE=$2; shift 2 ;;
     --law) need "$@"; LAW=$2; shift 2 ;;
+    --timing) need "$@"; TIMING=$2; shift 2 ;;
+    --noise-pos) need "$@"; NOISE_POS=$2; shift 2 ;;
+    --loop-qos) need "$@"; LOOP_QOS=$2; shift 2 ;;
+    --noise-yaw) need "$@"; NOISE_YAW=$2; shift 2 ;;
     --out) need "$@"; OUT=$2; shift 2 ;;
     --scenario) need "$@"; SCENARIO=$2; shift 2 ;;
     --formation) need "$@"; FORMATION=$2; shift 2 ;;
@@ -38,15 +50,21 @@ while [ $# -gt 0 ]; do
     --step-timeout) need "$@"; STEP_TIMEOUT=$2; shift 2 ;;
     --host-network) HOSTNET=1; shift ;;
     --release) PROFILE=release; shift ;;
+    --debug) PROFILE=debug; shift ;;
     --no-build) BUILD=0; shift ;;
     --reverse-order) REVERSE=1; shift ;;
     --quiet) QUIET=1; shift ;;
-    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,21p' "$0"; exit 0 ;;
     *) die "unknown option '$1' (see --help)" ;;
   esac
 done
 case "$MODE" in lockstep|realtime) ;; *) die "--mode must be lockstep or realtime, not '$MODE'" ;; esac
 case "$LAW" in ""|tracking|gain) ;; *) die "--law must be tracking or gain, not '$LAW'" ;; esac
+[ -n "$TIMING" ] || { [ "$MODE" = realtime ] && TIMING=predictive || TIMING=reactive; }
+case "$TIMING" in predictive|reactive) ;; *) die "--timing must be predictive or reactive, not '$TIMING'" ;; esac
+[ -n "$LOOP_QOS" ] || LOOP_QOS=reliable
+case "$LOOP_QOS" in reliable|best_effort) ;; *) die "--loop-qos must be reliable or best_effort, not '$LOOP_QOS'" ;; esac
+[ -n "$PROFILE" ] || { [ "$MODE" = realtime ] && PROFILE=release || PROFILE=debug; }
 [ -f "$FORMATION" ] || die "formation file '$FORMATION' not found"
 [ -z "$SCENARIO" ] || [ -f "$SCENARIO" ] || die "scenario file '$SCENARIO' not found"
 FORMATION=$(cd "$(dirname "$FORMATION")" && pwd)/$(basename "$FORMATION")
@@ -125,20 +143,30 @@ SIM=(-p use_sim_time:=true)
 SCEN=(); [ -n "$SCENARIO" ] && SCEN=(-p "scenario_file:=$SCENARIO")
 LAWP=(); [ -n "$LAW" ] && LAWP=(-p "law:=$LAW")
 WORLD=(-p "formation_file:=$FORMATION" "${SCEN[@]}" -p "mode:=$MODE" -p "rate:=$RATE" -p "out_dir:=$OUT"
-       -p "real_time_factor:=$RTF" -p "step_timeout:=$STEP_TIMEOUT" -p "startup_timeout:=$STARTUP_TIMEOUT")
+       -p "real_time_factor:=$RTF" -p "step_timeout:=$STEP_TIMEOUT" -p "startup_timeout:=$STARTUP_TIMEOUT"
+       -p "timing:=$TIMING" -p "noise_pos:=$NOISE_POS" -p "noise_yaw:=$NOISE_YAW" -p "loop_qos:=$LOOP_QOS")
 [ -n "$DURATION" ] && WORLD+=(-p "duration:=$DURATION")
 [ -n "$SEED" ] && WORLD+=(-p "seed:=$SEED")
 [ -n "$LAW" ] && WORLD+=(-p "law:=$LAW")
 SYNC=false; [ "$MODE" = lockstep ] && SYNC=true
+# predictive: the leader waits for the planner's sample of t_{k+1} (published at t_k), at most
+# half a period in realtime
+MTIMEOUT=1.0
+if [ "$TIMING" = predictive ]; then
+  SYNC=true
+  [ "$MODE" = realtime ] && MTIMEOUT=$(awk -v r="$RATE" 'BEGIN { printf "%.6f", 0.5 / r }')
+fi
+# every agent runs at the world's rate (T = 1 / rate for the prediction)
+AGENT=(-p "timing:=$TIMING" -p "control_rate:=$RATE" -p "loop_qos:=$LOOP_QOS")
 
 start_agent() { # id
   local id=$1
   if [[ " ${LEADERS[*]} " == *" $id "* ]]; then
     start "leader_$id" "$BIN/leader_node" --ros-args -r __node:=leader_node -r "__ns:=/agent_$id" \
-      --params-file "$OUT/params/agent_$id.yaml" "${SIM[@]}" -p "sync_maneuver:=$SYNC"
+      --params-file "$OUT/params/agent_$id.yaml" "${SIM[@]}" "${AGENT[@]}" -p "sync_maneuver:=$SYNC" -p "maneuver_timeout:=$MTIMEOUT"
   else
     start "agent_$id" "$BIN/agent_node" --ros-args -r __node:=agent_node -r "__ns:=/agent_$id" \
-      --params-file "$OUT/params/agent_$id.yaml" "${SIM[@]}" "${LAWP[@]}"
+      --params-file "$OUT/params/agent_$id.yaml" "${SIM[@]}" "${AGENT[@]}" "${LAWP[@]}"
   fi
 }
 
@@ -146,7 +174,7 @@ LATE_ID=${LATE%%:*} LATE_S=${LATE#*:}
 ORDER=("${LEADERS[@]}" "${FOLLOWERS[@]}")
 [ "$REVERSE" = 1 ] && mapfile -t ORDER < <(printf '%s\n' "${ORDER[@]}" | tac)
 
-say "formation: $FORMATION (${#LEADERS[@]} leaders, ${#FOLLOWERS[@]} followers); mode $MODE at $RATE Hz; output $OUT"
+say "formation: $FORMATION (${#LEADERS[@]} leaders, ${#FOLLOWERS[@]} followers); mode $MODE at $RATE Hz, timing $TIMING, $PROFILE build; output $OUT"
 [ "$REVERSE" = 1 ] || start world "$BIN/world_node" --ros-args -r __node:=world_node "${WORLD[@]}"
 [ "$REVERSE" = 1 ] || start planner "$BIN/planner_node" --ros-args -r __node:=planner_node -p "formation_file:=$FORMATION" "${SCEN[@]}" "${SIM[@]}" -p "publish_rate:=$RATE"
 for id in "${ORDER[@]}"; do

@@ -10,14 +10,24 @@
 //!    `VELOCITY` and applied as the command.
 //!
 //! With the gain law (uk) only the two relative measurements are needed.
+//!
+//! With [`Timing::Predictive`] the follower also runs step k+1 during period k: once step k is
+//! done and it knows its own u_i(k), both neighbours' u_j(k) (their `VELOCITY` sweep messages)
+//! and the *measured* rel_j(k), it predicts rel_j(k+1) = rel_j(k) + T·(u_j(k) − u_i(k)) (yaw
+//! wrapped to (−π, π] as the world's sensor does) — exact under the zero-order hold — and feeds
+//! the prediction to step k+1, whose command (stamped t_{k+1}) is then ready before t_{k+1}.
+//! Predictions are made only from measurements, so the predictor is one step, not open loop; a
+//! step whose prediction is missing (step 0, a lost message) runs reactively from its measurement.
 //! [`FollowerStep::handle`] is a pure state machine: inputs in, outputs out. The ROS shell in
 //! `main.rs` only moves messages.
 
 use std::collections::BTreeMap;
 
 use formation_core::config::{AgentId, LawKind};
+use formation_core::geometry::wrap_angle;
 use formation_core::laws;
 use formation_core::params::FollowerParams;
+pub use formation_node::timing::{next_stamp, Timing};
 use nalgebra::Vector3;
 
 /// What the shell feeds in.
@@ -40,7 +50,8 @@ pub enum SweepKind {
 pub enum Output {
     /// Publish on this agent's sweep topic.
     Sweep { step: u64, stamp: f64, kind: SweepKind, value: Vector3<f64> },
-    /// Publish as `cmd_vel` / `cmd_vel_stamped` (stamp = the sensor stamp it answers).
+    /// Publish as `cmd_vel` / `cmd_vel_stamped`; `stamp` = t_step, the time the command applies
+    /// from (reactive: the sensor stamp it answers, already past; predictive: the next tick).
     Command { step: u64, stamp: f64, velocity: Vector3<f64> },
 }
 
@@ -65,8 +76,17 @@ impl std::fmt::Display for Rejected {
 #[derive(Debug, Default, Clone)]
 struct StepState {
     stamp: f64,
-    /// Relative measurements of neighbors[0], neighbors[1].
+    /// Relative measurements of neighbors[0], neighbors[1] used by the sweep (measured, or
+    /// predicted from step − 1).
     rel: [Option<Vector3<f64>>; 2],
+    /// What the world measured (for the prediction of the next step).
+    measured: [Option<Vector3<f64>>; 2],
+    /// The neighbours' velocities u_j(step) (their VELOCITY sweep messages).
+    v_nb: [Option<Vector3<f64>>; 2],
+    /// This follower's velocity for the step, once done.
+    velocity: Option<Vector3<f64>>,
+    /// The prediction of step + 1 has been made.
+    predicted_next: bool,
     /// Left input x_L (β of the previous inner agent, or the entry's velocity).
     left: Option<Vector3<f64>>,
     /// Right neighbour's velocity.
@@ -86,19 +106,35 @@ pub struct Counters {
     pub rejected: u64,
     /// Steps that completed after a newer step had already completed (their command is dropped).
     pub superseded: u64,
+    /// Steps started from a prediction (predictive timing).
+    pub predicted: u64,
 }
 
 /// The follower's per-step state machine.
 pub struct FollowerStep {
     p: FollowerParams,
+    timing: Timing,
+    /// Control period T = 1 / control_rate.
+    h: f64,
     steps: BTreeMap<u64, StepState>,
     last_command_step: Option<u64>,
     pub counters: Counters,
 }
 
 impl FollowerStep {
+    /// Reactive timing (each step waits for its measurements).
     pub fn new(p: FollowerParams) -> Self {
-        FollowerStep { p, steps: BTreeMap::new(), last_command_step: None, counters: Counters::default() }
+        Self::with_timing(p, Timing::Reactive)
+    }
+
+    /// With the given timing; T = 1 / `p.control_rate`.
+    pub fn with_timing(p: FollowerParams, timing: Timing) -> Self {
+        let h = 1.0 / p.control_rate;
+        FollowerStep { p, timing, h, steps: BTreeMap::new(), last_command_step: None, counters: Counters::default() }
+    }
+
+    pub fn timing(&self) -> Timing {
+        self.timing
     }
 
     pub fn params(&self) -> &FollowerParams {
@@ -169,7 +205,12 @@ impl FollowerStep {
                 }
                 let st = self.steps.entry(step).or_default();
                 st.stamp = stamp;
-                st.rel[slot] = Some(g_rel);
+                st.measured[slot] = Some(g_rel);
+                // a prediction already in use is kept (the step's sweep must use one consistent
+                // input); the measurement serves the prediction of the next step
+                if st.rel[slot].is_none() {
+                    st.rel[slot] = Some(g_rel);
+                }
             }
             Input::Sweep { sender, kind, value, .. } => {
                 if self.slot(sender).is_none() {
@@ -178,8 +219,12 @@ impl FollowerStep {
                 if !value.iter().all(|v| v.is_finite()) {
                     return Err(Rejected::NotFinite { sender });
                 }
+                let slot = self.slot(sender).expect("checked above");
+                if kind == SweepKind::Velocity && self.timing == Timing::Predictive {
+                    self.steps.entry(step).or_default().v_nb[slot] = Some(value);
+                }
                 if self.p.law == LawKind::Gain {
-                    return Ok(vec![]);
+                    return Ok(self.predict(step));
                 }
                 let st = self.steps.entry(step).or_default();
                 st.stamp = stamp;
@@ -194,7 +239,48 @@ impl FollowerStep {
                 }
             }
         }
-        Ok(self.progress(step))
+        let mut out = self.progress(step);
+        out.extend(self.predict(step));
+        Ok(out)
+    }
+
+    /// Predictive timing: once step `k` is done and its measurements and both neighbours'
+    /// velocities are known, predict the relative measurements of step k+1 and advance it.
+    fn predict(&mut self, k: u64) -> Vec<Output> {
+        if self.timing != Timing::Predictive {
+            return vec![];
+        }
+        let h = self.h;
+        let Some(st) = self.steps.get_mut(&k) else { return vec![] };
+        if st.predicted_next {
+            return vec![];
+        }
+        let (Some(m0), Some(m1), Some(v0), Some(v1), Some(u)) = (st.measured[0], st.measured[1], st.v_nb[0], st.v_nb[1], st.velocity) else {
+            return vec![];
+        };
+        st.predicted_next = true;
+        let stamp = next_stamp(st.stamp, h);
+        let ahead = |m: Vector3<f64>, v: Vector3<f64>| {
+            let mut r = m + (v - u) * h;
+            r[2] = wrap_angle(r[2]);
+            r
+        };
+        let pred = [ahead(m0, v0), ahead(m1, v1)];
+        let next = self.steps.entry(k + 1).or_default();
+        if next.done || (next.rel[0].is_some() && next.rel[1].is_some()) {
+            return vec![]; // measured already (a late prediction): nothing to add
+        }
+        next.stamp = stamp;
+        for (slot, r) in pred.into_iter().enumerate() {
+            if next.rel[slot].is_none() {
+                next.rel[slot] = Some(r);
+            }
+        }
+        self.counters.predicted += 1;
+        let mut out = self.progress(k + 1);
+        // step k+1 may complete at once (gain law, or its sweep inputs already here)
+        out.extend(self.predict(k + 1));
+        out
     }
 
     /// Advance step `step` as far as its inputs allow.
@@ -221,6 +307,7 @@ impl FollowerStep {
             }
         };
         st.done = true;
+        st.velocity = Some(velocity);
         let stamp = st.stamp;
         out.push(Output::Sweep { step, stamp, kind: SweepKind::Velocity, value: velocity });
         if self.last_command_step.is_some_and(|last| last > step) {

@@ -7,10 +7,17 @@
 //! The planner's samples arrive at their own rate; the leader evaluates s, τ at the GPS stamp by
 //! first-order extrapolation from the newest sample not after it. With `sync` (lockstep mode)
 //! it waits for a sample stamped at the tick itself, so the run is deterministic.
+//!
+//! With [`Timing::Predictive`] the leader also computes the command for t_{k+1} as soon as the
+//! fix of t_k is in: g(t_{k+1}) = g(t_k) + T·u(k) exactly under the zero-order hold, and the
+//! planner publishes its sample for t_{k+1} at t_k. Each measured fix replaces the prediction
+//! (one step ahead only). A fix with no command yet for its own tick (step 0, or after a gap)
+//! is answered reactively first.
 
 use formation_core::geometry;
 use formation_core::laws;
 use formation_core::params::LeaderParams;
+pub use formation_node::timing::{next_stamp, Timing};
 use nalgebra::Vector3;
 
 /// One planner sample (ManeuverState), extrapolated to the GPS stamp with [`Maneuver::at`].
@@ -41,70 +48,154 @@ pub struct Counters {
     /// Ticks computed from an extrapolated (older) maneuver sample although `sync` was on.
     pub unsynced: u64,
     pub rejected: u64,
+    /// Commands computed from a predicted pose (predictive timing).
+    pub predicted: u64,
 }
 
 /// Tolerance when matching a sample stamp to a tick stamp.
 const STAMP_EPS: f64 = 1e-6;
 
+/// At most this many fixes wait for their planner sample.
+const MAX_PENDING: usize = 64;
+
+#[derive(Debug, Clone, Copy)]
+struct Target {
+    fix: Fix,
+    /// predicted from the previous tick (no further prediction is made from it)
+    predicted: bool,
+}
+
 pub struct LeaderStep {
     p: LeaderParams,
     sync: bool,
+    timing: Timing,
+    /// Control period T = 1 / control_rate.
+    h: f64,
     maneuvers: std::collections::VecDeque<Maneuver>,
-    pending: Option<Fix>,
+    pending: std::collections::VecDeque<Target>,
+    /// Recent own commands (step, velocity), newest last.
+    own: std::collections::VecDeque<(u64, Vector3<f64>)>,
     pub counters: Counters,
 }
 
 impl LeaderStep {
+    /// Reactive timing.
     pub fn new(p: LeaderParams, sync: bool) -> Self {
-        LeaderStep { p, sync, maneuvers: Default::default(), pending: None, counters: Counters::default() }
+        Self::with_timing(p, sync, Timing::Reactive)
+    }
+
+    /// With the given timing; T = 1 / `p.control_rate`.
+    pub fn with_timing(p: LeaderParams, sync: bool, timing: Timing) -> Self {
+        let h = 1.0 / p.control_rate;
+        LeaderStep { p, sync, timing, h, maneuvers: Default::default(), pending: Default::default(), own: Default::default(), counters: Counters::default() }
     }
 
     pub fn params(&self) -> &LeaderParams {
         &self.p
     }
 
-    /// A new planner sample. Returns a command if a pending fix was waiting for it.
-    pub fn on_maneuver(&mut self, m: Maneuver) -> Result<Option<Command>, String> {
+    pub fn timing(&self) -> Timing {
+        self.timing
+    }
+
+    /// A new planner sample. Returns the commands of the fixes that were waiting for it.
+    pub fn on_maneuver(&mut self, m: Maneuver) -> Result<Vec<Command>, String> {
         if !m.is_finite() {
             self.counters.rejected += 1;
             return Err("maneuver sample with a non-finite value".into());
         }
-        self.maneuvers.push_back(m);
+        // keep the samples ordered by stamp (the planner publishes ahead; any order is accepted)
+        let at = self.maneuvers.iter().rposition(|o| o.stamp <= m.stamp).map_or(0, |i| i + 1);
+        if at > 0 && (self.maneuvers[at - 1].stamp - m.stamp).abs() < STAMP_EPS {
+            self.maneuvers[at - 1] = m;
+        } else {
+            self.maneuvers.insert(at, m);
+        }
         while self.maneuvers.len() > 256 {
             self.maneuvers.pop_front();
         }
-        if let Some(fix) = self.pending {
-            if m.stamp + STAMP_EPS >= fix.stamp {
-                self.pending = None;
-                return Ok(self.compute(fix));
-            }
-        }
-        Ok(None)
+        Ok(self.drain())
     }
 
-    /// A GPS fix. Returns the command now, or None if it waits (sync) or has no maneuver yet.
-    pub fn on_fix(&mut self, fix: Fix) -> Result<Option<Command>, String> {
+    /// A GPS fix. Returns the commands computed now (none if it waits (sync) or has no maneuver
+    /// yet; predictive: the next tick's, and this tick's first if it had none).
+    pub fn on_fix(&mut self, fix: Fix) -> Result<Vec<Command>, String> {
         if !(fix.stamp.is_finite() && fix.pose.iter().all(|x| x.is_finite())) {
             self.counters.rejected += 1;
             return Err(format!("GPS fix for step {} with a non-finite value", fix.step));
         }
-        let have_exact = self.maneuvers.iter().any(|m| m.stamp + STAMP_EPS >= fix.stamp);
-        if self.sync && !have_exact {
-            self.pending = Some(fix);
-            return Ok(None);
+        let own = self.own.iter().rev().find(|(s, _)| *s == fix.step).map(|(_, v)| *v);
+        match (self.timing, own) {
+            (Timing::Predictive, Some(u)) => {
+                if let Some(t) = self.prediction(&fix, u) {
+                    self.pending.push_back(t);
+                }
+            }
+            _ => self.pending.push_back(Target { fix, predicted: false }),
         }
-        Ok(self.compute(fix))
+        while self.pending.len() > MAX_PENDING {
+            self.pending.pop_front();
+        }
+        Ok(self.drain())
     }
 
-    /// Give up waiting for the tick's maneuver sample (shell timeout): compute from the newest.
-    pub fn flush(&mut self) -> Option<Command> {
-        let fix = self.pending.take()?;
-        self.counters.unsynced += 1;
-        self.compute(fix)
+    /// Give up waiting for the ticks' maneuver samples (shell timeout): compute from the newest.
+    pub fn flush(&mut self) -> Vec<Command> {
+        let mut out = Vec::new();
+        while let Some(t) = self.pending.pop_front() {
+            self.counters.unsynced += 1;
+            out.extend(self.process(t));
+        }
+        out
     }
 
     pub fn has_pending(&self) -> bool {
-        self.pending.is_some()
+        !self.pending.is_empty()
+    }
+
+    /// The pose at t_{k+1} = g(t_k) + T·u(k), unless that tick is already computed or waiting.
+    fn prediction(&self, fix: &Fix, u: Vector3<f64>) -> Option<Target> {
+        let step = fix.step + 1;
+        if self.own.iter().any(|(s, _)| *s >= step) || self.pending.iter().any(|t| t.fix.step >= step) {
+            return None;
+        }
+        let pose = fix.pose + u * self.h;
+        Some(Target { fix: Fix { step, stamp: next_stamp(fix.stamp, self.h), pose }, predicted: true })
+    }
+
+    /// Compute every waiting fix whose sample is in (all of them without sync), in order.
+    fn drain(&mut self) -> Vec<Command> {
+        let mut out = Vec::new();
+        while let Some(t) = self.pending.front().copied() {
+            if self.sync && !self.maneuvers.iter().any(|m| m.stamp + STAMP_EPS >= t.fix.stamp) {
+                break;
+            }
+            self.pending.pop_front();
+            out.extend(self.process(t));
+        }
+        out
+    }
+
+    fn process(&mut self, t: Target) -> Vec<Command> {
+        let Some(c) = self.compute(t.fix) else { return vec![] };
+        if t.predicted {
+            self.counters.predicted += 1;
+        }
+        self.own.push_back((c.step, c.velocity));
+        while self.own.len() > 8 {
+            self.own.pop_front();
+        }
+        let mut out = vec![c];
+        if self.timing == Timing::Predictive && !t.predicted {
+            if let Some(next) = self.prediction(&t.fix, c.velocity) {
+                if !self.sync || self.maneuvers.iter().any(|m| m.stamp + STAMP_EPS >= next.fix.stamp) {
+                    out.extend(self.process(next));
+                } else {
+                    self.pending.push_front(next);
+                }
+            }
+        }
+        out
     }
 
     fn compute(&mut self, fix: Fix) -> Option<Command> {

@@ -41,9 +41,9 @@ fn by_hand(t: f64, m: &Maneuver) -> (Vector3<f64>, Vector3<f64>) {
 fn law_matches_hand_computation_with_extrapolation() {
     let mut l = LeaderStep::new(params(), false);
     let m = maneuver(1.0);
-    assert!(l.on_maneuver(m).unwrap().is_none());
+    assert!(l.on_maneuver(m).unwrap().is_empty());
     let pose = Vector3::new(3.0, 1.0, 0.5);
-    let c = l.on_fix(Fix { step: 102, stamp: 1.02, pose }).unwrap().expect("computes at once without sync");
+    let c = l.on_fix(Fix { step: 102, stamp: 1.02, pose }).unwrap().pop().expect("computes at once without sync");
     let (g_star, g_star_dot) = by_hand(1.02, &m);
     let want = -3.0 * (pose - g_star) + g_star_dot;
     assert!((c.velocity - want).norm() < 1e-12, "{:?} vs {:?}", c.velocity, want);
@@ -59,7 +59,7 @@ fn yaw_error_is_taken_modulo_two_pi() {
     let (g_star, _) = by_hand(0.0, &m);
     let mut pose = g_star;
     pose[2] += 2.0 * std::f64::consts::PI; // same heading
-    let c = l.on_fix(Fix { step: 0, stamp: 0.0, pose }).unwrap().unwrap();
+    let c = l.on_fix(Fix { step: 0, stamp: 0.0, pose }).unwrap().pop().unwrap();
     let (_, g_star_dot) = by_hand(0.0, &m);
     assert!((c.velocity - g_star_dot).norm() < 1e-9, "a full turn is no error: {:?}", c.velocity);
 }
@@ -69,17 +69,17 @@ fn sync_waits_for_the_tick_sample() {
     let mut l = LeaderStep::new(params(), true);
     l.on_maneuver(maneuver(0.99)).unwrap();
     // the fix for t = 1.00 arrives before the planner's sample for 1.00: wait
-    assert!(l.on_fix(Fix { step: 100, stamp: 1.0, pose: Vector3::zeros() }).unwrap().is_none());
+    assert!(l.on_fix(Fix { step: 100, stamp: 1.0, pose: Vector3::zeros() }).unwrap().is_empty());
     assert!(l.has_pending());
     let m = maneuver(1.0);
-    let c = l.on_maneuver(m).unwrap().expect("the awaited sample releases the command");
+    let c = l.on_maneuver(m).unwrap().pop().expect("the awaited sample releases the command");
     assert_eq!(c.extrapolated, 0.0);
     let (g_star, g_star_dot) = by_hand(1.0, &m);
     assert!((c.velocity - (-3.0 * (-g_star) + g_star_dot)).norm() < 1e-12);
     assert_eq!(l.counters.unsynced, 0);
     // timeout path: flush computes from the newest sample and counts it
-    assert!(l.on_fix(Fix { step: 101, stamp: 1.01, pose: Vector3::zeros() }).unwrap().is_none());
-    let c = l.flush().expect("flush computes");
+    assert!(l.on_fix(Fix { step: 101, stamp: 1.01, pose: Vector3::zeros() }).unwrap().is_empty());
+    let c = l.flush().pop().expect("flush computes");
     assert!((c.extrapolated - 0.01).abs() < 1e-9);
     assert_eq!(l.counters.unsynced, 1);
 }
@@ -92,8 +92,8 @@ fn rejects_non_finite_input_and_keeps_going() {
     assert!(l.on_maneuver(bad).is_err());
     assert!(l.on_fix(Fix { step: 0, stamp: 0.0, pose: Vector3::new(f64::INFINITY, 0.0, 0.0) }).is_err());
     // no maneuver yet: nothing to compute, no panic
-    assert!(l.on_fix(Fix { step: 0, stamp: 0.0, pose: Vector3::zeros() }).unwrap().is_none());
+    assert!(l.on_fix(Fix { step: 0, stamp: 0.0, pose: Vector3::zeros() }).unwrap().is_empty());
     l.on_maneuver(maneuver(0.0)).unwrap();
-    assert!(l.on_fix(Fix { step: 1, stamp: 0.01, pose: Vector3::zeros() }).unwrap().is_some());
+    assert!(l.on_fix(Fix { step: 1, stamp: 0.01, pose: Vector3::zeros() }).unwrap().len() == 1);
     assert_eq!(l.counters.rejected, 2);
 }

@@ -1,7 +1,11 @@
 //! What every agent process (leader or follower) publishes, in its namespace: `sweep`
-//! (formation_msgs/SweepMessage), `cmd_vel` (geometry_msgs/Twist) and `cmd_vel_stamped`
-//! (geometry_msgs/TwistStamped, stamped with the sensor stamp the command answers), all with the
-//! [`qos::control`] profile; and the orderly stop of the tasks that own its subscriptions.
+//! (formation_msgs/SweepMessage) and `cmd_vel_stamped` (geometry_msgs/TwistStamped, stamped with
+//! the time the command applies from) with the [`qos::control`] profile, and `cmd_vel`
+//! (geometry_msgs/Twist) with [`qos::cmd_vel`] (volatile: a robot base must never be replayed a
+//! stale command); the `cmd_vel` schedule of predictive timing ([`TwistSchedule`]); the zero
+//! command on shutdown; and the orderly stop of the tasks that own the subscriptions.
+
+use std::collections::VecDeque;
 
 use formation_msgs::geometry_msgs::{Twist, TwistStamped};
 use formation_msgs::msg::SweepMessage;
@@ -26,7 +30,7 @@ impl AgentOutputs {
         Ok(AgentOutputs {
             id,
             sweep: shell.publisher("sweep", qos::control())?,
-            cmd: shell.publisher("cmd_vel", qos::control())?,
+            cmd: shell.publisher("cmd_vel", qos::cmd_vel())?,
             cmd_stamped: shell.publisher("cmd_vel_stamped", qos::control())?,
         })
     }
@@ -39,15 +43,89 @@ impl AgentOutputs {
         }
     }
 
-    /// Publish a velocity command on `cmd_vel` and `cmd_vel_stamped`.
+    /// Publish a velocity command on `cmd_vel` and `cmd_vel_stamped` (reactive timing: it applies
+    /// now).
     pub fn command(&self, stamp: f64, velocity: &Vector3<f64>) {
-        if let Err(e) = self.cmd.publish(twist_of(velocity)) {
-            log::warn!("publish cmd_vel: {e:?}");
-        }
+        self.twist(velocity);
+        self.stamped(stamp, velocity);
+    }
+
+    /// Publish on `cmd_vel_stamped` only: the command that applies from `stamp`.
+    pub fn stamped(&self, stamp: f64, velocity: &Vector3<f64>) {
         let stamped = TwistStamped { header: world_header(stamp), twist: twist_of(velocity) };
         if let Err(e) = self.cmd_stamped.publish(stamped) {
             log::warn!("publish cmd_vel_stamped: {e:?}");
         }
+    }
+
+    /// Publish on `cmd_vel` only (the robot base's command, now).
+    pub fn twist(&self, velocity: &Vector3<f64>) {
+        if let Err(e) = self.cmd.publish(twist_of(velocity)) {
+            log::warn!("publish cmd_vel: {e:?}");
+        }
+    }
+
+    /// On shutdown: a zero Twist on `cmd_vel` (the base stops instead of holding the last
+    /// command).
+    pub fn stop(&self) {
+        self.twist(&Vector3::zeros());
+    }
+}
+
+/// Commands waiting for their tick (predictive timing): `cmd_vel` carries the command for
+/// t_{k+1} only once the node's clock reaches t_{k+1}.
+#[derive(Debug, Default, Clone)]
+pub struct TwistSchedule {
+    /// (stamp, velocity), ordered by stamp.
+    queue: VecDeque<(f64, Vector3<f64>)>,
+}
+
+impl TwistSchedule {
+    /// At most this many commands wait (older ones are dropped).
+    pub const MAX: usize = 16;
+
+    /// Schedule `velocity` for `stamp` (replaces a command for the same stamp).
+    pub fn push(&mut self, stamp: f64, velocity: Vector3<f64>) {
+        let at = self.queue.iter().rposition(|(s, _)| *s <= stamp).map_or(0, |i| i + 1);
+        if at > 0 && (self.queue[at - 1].0 - stamp).abs() < 1e-9 {
+            self.queue[at - 1].1 = velocity;
+        } else {
+            self.queue.insert(at, (stamp, velocity));
+        }
+        while self.queue.len() > Self::MAX {
+            self.queue.pop_front();
+        }
+    }
+
+    /// The stamp of the next command to publish.
+    pub fn next_due(&self) -> Option<f64> {
+        self.queue.front().map(|(s, _)| *s)
+    }
+
+    /// The newest command due at `now` (dropping the older due ones), if any.
+    pub fn pop_due(&mut self, now: f64) -> Option<Vector3<f64>> {
+        let mut due = None;
+        while let Some(&(s, v)) = self.queue.front() {
+            if s > now + 1e-9 {
+                break;
+            }
+            self.queue.pop_front();
+            due = Some(v);
+        }
+        due
+    }
+}
+
+/// Wait until `clock` reaches `t` seconds (forever if `t` is None, or the clock source is gone).
+pub async fn wait_until_secs(clock: &crate::Clock, t: Option<f64>) {
+    match t {
+        Some(t) => {
+            let at = ros2_client::ROSTime::from_nanos((t * 1e9).round() as i64);
+            if clock.wait_until(at).await.is_err() {
+                std::future::pending::<()>().await;
+            }
+        }
+        None => std::future::pending().await,
     }
 }
 
@@ -59,5 +137,23 @@ pub async fn stop_readers(readers: Vec<JoinHandle<()>>) {
     }
     for r in readers {
         let _ = r.await;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn schedule_releases_commands_at_their_stamp() {
+        let mut s = TwistSchedule::default();
+        s.push(0.02, Vector3::new(2.0, 0.0, 0.0));
+        s.push(0.01, Vector3::new(1.0, 0.0, 0.0));
+        assert_eq!(s.next_due(), Some(0.01));
+        assert_eq!(s.pop_due(0.005), None);
+        assert_eq!(s.pop_due(0.01), Some(Vector3::new(1.0, 0.0, 0.0)));
+        s.push(0.02, Vector3::new(3.0, 0.0, 0.0)); // replaces
+        assert_eq!(s.pop_due(0.5), Some(Vector3::new(3.0, 0.0, 0.0)));
+        assert_eq!(s.next_due(), None);
     }
 }

@@ -42,6 +42,8 @@ pub mod qos;
 pub mod shell;
 pub mod shutdown;
 pub mod spinner;
+pub mod timing;
+pub mod usage;
 
 pub use args::{LogLevel, RemapRule, RosArgs};
 pub use clock::Clock;
@@ -52,6 +54,7 @@ pub use names::NameResolver;
 pub use params::{ParamValue, Params};
 pub use shell::NodeShell;
 pub use shutdown::ShutdownToken;
+pub use timing::Timing;
 
 /// Re-exports so that node crates need not name ros2-client for the common types.
 pub use ros2_client::{Publisher, QosProfile, ROSTime, Subscription};

@@ -4,7 +4,9 @@
 //! | profile | reliability | durability | history | use |
 //! |---|---|---|---|---|
 //! | [`sensor_data`] | best-effort | volatile | keep-last 5 | high-rate data where only the newest sample matters (ROS `SensorDataQoS`) |
-//! | [`control`] | reliable | transient-local | keep-last 20 | in-loop measurements, sweep messages, velocity commands (`/agent_k/gps`, `relative/*`, `sweep`, `cmd_vel*`) |
+//! | [`control`] | reliable | transient-local | keep-last 20 | in-loop measurements, sweep messages, stamped commands (`/agent_k/gps`, `relative/*`, `sweep`, `cmd_vel_stamped`) |
+//! | [`control_reader`]`(BestEffort)` | best-effort | volatile | keep-last 20 | the in-loop *readers* with `loop_qos:=best_effort` (matches the control writers; no ACKNACK/heartbeat traffic, a lost sample is a missed tick) |
+//! | [`cmd_vel`] | reliable | volatile | keep-last 1 | `cmd_vel` (a robot base must never be replayed a stale command) |
 //! | [`commands`] | reliable | volatile | keep-last 10 | user commands (`/formation/maneuver_goal`, `mission`), `/formation/state`; the ROS default profile, what `ros2 topic pub` uses |
 //! | [`latched`] | reliable | transient-local | keep-last 1 | state a late joiner needs (`/formation/maneuver`, `planner_status`) |
 //! | [`clock`] | reliable | volatile | keep-last 10 | the `/clock` publisher (DESIGN.md) |
@@ -51,8 +53,52 @@ pub fn control() -> QosProfile {
     base(reliable(), Durability::TransientLocal, CONTROL_DEPTH)
 }
 
+/// Reliability of the in-loop readers (node parameter `loop_qos`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LoopQos {
+    /// [`control`] on both sides (lockstep: every sample must arrive).
+    Reliable,
+    /// Best-effort, volatile readers: data stale one tick later is not repaired (realtime).
+    BestEffort,
+}
+
+impl std::str::FromStr for LoopQos {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "reliable" => Ok(LoopQos::Reliable),
+            "best_effort" => Ok(LoopQos::BestEffort),
+            other => Err(format!("parameter loop_qos: `{other}` is not reliable or best_effort")),
+        }
+    }
+}
+
+impl std::fmt::Display for LoopQos {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            LoopQos::Reliable => "reliable",
+            LoopQos::BestEffort => "best_effort",
+        })
+    }
+}
+
+/// The QoS of an in-loop reader (measurements, sweep messages, stamped commands): [`control`],
+/// or best-effort volatile keep-last [`CONTROL_DEPTH`], which matches a [`control`] writer.
+pub fn control_reader(q: LoopQos) -> QosProfile {
+    match q {
+        LoopQos::Reliable => control(),
+        LoopQos::BestEffort => base(Reliability::BestEffort, Durability::Volatile, CONTROL_DEPTH),
+    }
+}
+
 /// History depth of [`control`].
 pub const CONTROL_DEPTH: usize = 20;
+
+/// Reliable, volatile, keep-last 1: `cmd_vel`. Volatile so that a base that (re)connects never
+/// gets an old command replayed; matches ROS's default (reliable, volatile) subscriptions.
+pub fn cmd_vel() -> QosProfile {
+    base(reliable(), Durability::Volatile, 1)
+}
 
 /// Reliable, volatile, keep-last 10: user commands (the ROS default profile).
 pub fn commands() -> QosProfile {

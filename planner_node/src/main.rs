@@ -5,9 +5,10 @@
 //! (ManeuverGoal) and `/formation/mission` (Mission), reliable volatile keep-last 10.
 //!
 //! Timing: with `use_sim_time:=true` the node publishes on `/clock` ticks: whenever the clock
-//! reaches the next publish instant (a multiple of 1/publish_rate), one sample stamped exactly
-//! with that tick's time; one more sample, stamped 0, at start-up (the world waits for it before
-//! its first tick). Otherwise it publishes on a wall-clock timer, stamped with the wall time.
+//! reaches the next publish instant t_k (a multiple of 1/publish_rate), one sample stamped
+//! t_{k+lookahead_ticks} (one tick ahead by default, so that a leader can compute its command for
+//! t_{k+1} during period k; receivers pick samples by stamp); one more sample, stamped 0, at
+//! start-up (the world waits for it before its first tick). Otherwise it publishes on a wall-clock timer, stamped with the wall time.
 //!
 //! Parameters (`-p name:=value` or a params file):
 //!
@@ -19,6 +20,7 @@
 //! | `start_time` | 0.0 | clock time (s) of the table's t = 0; sim time: absolute, wall time: after node start |
 //! | `initial_s`, `initial_tau` | [1,1,1], [0,0,0] | held when there is no scenario |
 //! | `publish_rate` | 100.0 | Hz |
+//! | `lookahead_ticks` | 1 | sim time: the sample published at tick t_k is for t_{k+lookahead_ticks} (0 = t_k) |
 //! | `max_speed`, `max_accel` | 0.0 | limits of eq:vel_constraint / eq:acc_constraint (0 = none) |
 //! | `default_duration` | 5.0 | s, for goals with duration 0 when no limit is set |
 //! | `theta` | from the file | θ (rad); needed only to override, `theta: auto` is resolved by the design |
@@ -54,6 +56,7 @@ struct Settings {
     default_duration: f64,
     theta: Option<f64>,
     frame_id: String,
+    lookahead_ticks: i64,
 }
 
 fn array3(params: &Params, name: &str, default: [f64; 3]) -> Result<[f64; 3]> {
@@ -97,6 +100,10 @@ fn settings(params: &Params) -> Result<Settings> {
         default_duration: params.get_f64_or("default_duration", 5.0)?,
         theta,
         frame_id: params.get_string_or("frame_id", "world".to_string())?,
+        lookahead_ticks: match params.get_i64_or("lookahead_ticks", 1)? {
+            n @ 0..=100 => n,
+            n => bail!("parameter lookahead_ticks = {n}: must be 0 ..= 100"),
+        },
     })
 }
 
@@ -361,7 +368,8 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                         }
                         last_tick = Some(ns);
                         if ns >= next_ns {
-                            io.publish_sample(stamp, &core.planner.sample(core.t(&stamp)));
+                            let ahead = Time::from_nanos(ns.saturating_add(st.lookahead_ticks * period_ns));
+                            io.publish_sample(ahead, &core.planner.sample(core.t(&ahead)));
                             next_ns = (ns.div_euclid(period_ns) + 1).saturating_mul(period_ns);
                         }
                         core.drain_status(&mut io, stamp);

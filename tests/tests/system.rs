@@ -10,8 +10,13 @@ fn tmp() -> tempfile::TempDir {
     tempfile::Builder::new().prefix("formation-system-").tempdir().expect("temp dir")
 }
 
+/// Relative difference |a − b| / |b|.
+fn rel_diff(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs()
+}
+
 /// Lockstep at 100 Hz for the full 45 s (natural spline, k_l = 3, k_f = 2, seed 7): the
-/// distributed run matches the centralized sampled reference.
+/// distributed run reproduces the centralized sampled reference to rounding (1e-9 relative).
 #[test]
 fn paper_example_lockstep_matches_reference() {
     let dir = tmp();
@@ -23,9 +28,13 @@ fn paper_example_lockstep_matches_reference() {
     let (w, g) = (num(&want, &["max_error_window"]).unwrap(), num(&got, &["max_error_window"]).unwrap());
     eprintln!("max_error_window over [40, 45]: distributed {g:.4e}, centralized {w:.4e}; summary {got}");
     assert!(w > 0.0 && g.is_finite());
-    assert!(g <= 1.5 * w, "distributed max_error_window {g:.4e} exceeds 1.5 x reference {w:.4e}");
-    let e10 = num(&got, &["error_at", "10"]).unwrap();
-    assert!(e10 < 1e-2, "error at t = 10 s is {e10:.3e}");
+    assert!(rel_diff(g, w) < 1e-9, "distributed max_error_window {g:.12e} differs from the reference {w:.12e} by {:.2e} relative", rel_diff(g, w));
+    // (earlier times differ: the random initial headings put some neighbours more than π apart,
+    // the world's sensor wraps the relative yaw and the reference does not; the difference has
+    // decayed long before 40 s — `any_start_order_and_a_late_node` starts without wrapping and
+    // compares every time)
+    let (a, b) = (num(&got, &["error_at", "end"]).unwrap(), num(&want, &["error_at", "end"]).unwrap());
+    assert!(rel_diff(a, b) < 1e-9, "error at the end: distributed {a:.12e}, reference {b:.12e}");
     assert_eq!(num(&got, &["step_timeouts"]).unwrap(), 0.0, "lockstep timeouts: {got}");
     for png in ["paths.png", "errors.png"] {
         assert!(out.join(png).exists(), "{png} was not written");
@@ -35,18 +44,19 @@ fn paper_example_lockstep_matches_reference() {
     assert!(logs >= 11, "expected >= 11 process logs, found {logs}");
 }
 
-/// Realtime mode at 100 Hz (wall-paced at real time): converges, and the summary reports
-/// missed deadlines and the sense → act latency.
+/// Realtime mode at 100 Hz (wall-paced at real time, predictive timing, the debug build the
+/// tests use): converges, and the summary reports missed deadlines and the sense → act latency.
 #[test]
 fn paper_example_realtime_converges_and_reports_latency() {
     let dir = tmp();
     let out = dir.path().join("realtime");
-    let got = run_example(&out, 12, &["--mode", "realtime", "--rate", "100", "--real-time-factor", "1", "--seed", "7"], Duration::from_secs(600)).unwrap();
+    let got = run_example(&out, 12, &["--mode", "realtime", "--debug", "--rate", "100", "--real-time-factor", "1", "--seed", "7"], Duration::from_secs(600)).unwrap();
     eprintln!("realtime summary: {got}");
     let end = num(&got, &["error_at", "end"]).unwrap();
     let e20 = num(&got, &["error_at", "20"]).unwrap();
     assert!(e20 < 0.1 && end < 0.1, "realtime run did not converge: error at 20 s {e20:.3e}, at the end {end:.3e}");
     num(&got, &["missed_deadlines"]).unwrap();
+    assert_eq!(got["timing"], "predictive", "realtime defaults to predictive timing: {got}");
     let p50 = num(&got, &["latency_ms", "p50"]).unwrap();
     let p99 = num(&got, &["latency_ms", "p99"]).unwrap();
     assert!(p50 > 0.0 && p99 >= p50, "latency p50 {p50} p99 {p99}");
@@ -69,16 +79,55 @@ fn gain_law_with_stationary_leaders_converges() {
     assert!(end < e5, "error did not decrease: {e5:.3e} at 5 s, {end:.3e} at the end");
 }
 
-/// Nodes started in reverse order (agents first, world last), and one agent 5 s late: the run
-/// still completes and converges.
+/// The paper's maneuver table, started 2 m and 0.2–0.5 rad off the targets g*(0) with no two
+/// neighbours' headings π apart (so the sensor's yaw wrap never acts and the centralized
+/// reference, which does not wrap, sees the same relative yaws).
+const NEAR_START_SCENARIO: &str = "scenario:
+  interpolation: natural_cubic
+  table:
+    - [0,  5,   -47, 2.5, 4,  1,  0]
+    - [5,  0,   -30, 2.5, 0,  0,  0]
+    - [10, 0,   -15, 2.5, 0,  0,  0]
+    - [15, 0,   -10, 2.5, 0,  -1, 0]
+    - [20, 0,   0,   4.5, 0,  -1, 0]
+    - [25, 0,   5,   4.5, 0,  0,  \"pi/4\"]
+    - [30, 0,   15,  4.5, 10, 0,  \"pi/4\"]
+    - [35, 4.5, 35,  4.5, 10, 1,  \"-pi/4\"]
+    - [45, 2,   50,  2,   -5, 1,  \"-pi/4\"]
+  duration: 45
+  initial:
+    explicit:
+      1: [-65, -3, 0.8]
+      2: [-39, 15, -1.1]
+      3: [-45, 5, 0.2]
+      4: [-44, 3, -0.2]
+      5: [-50, 2, 0.4]
+      6: [-59, -2, 0.2]
+      7: [-60, -8, 1.2]
+      8: [-34, 11, -0.8]
+      9: [-25, 10, -0.2]
+";
+
+/// Nodes started in reverse order (agents first, world last), and one agent 5 s late, with
+/// predictive timing (every command computed one tick ahead and applied at its stamp): the run
+/// completes and, noise-free, reproduces the centralized sampled reference to rounding.
 #[test]
 fn any_start_order_and_a_late_node() {
     let dir = tmp();
+    let scenario = dir.path().join("near_start.yaml");
+    std::fs::write(&scenario, NEAR_START_SCENARIO).unwrap();
+    let sc = scenario.to_str().unwrap();
+    let reference = dir.path().join("reference");
+    formation(&["simulate", paper_example().to_str().unwrap(), "--scenario", sc, "--rate", "100", "--duration", "12", "--no-plots", "--out", reference.to_str().unwrap()]).unwrap();
+    let want = read_json(&reference.join("summary.json")).unwrap();
     let out = dir.path().join("order");
-    let got = run_example(&out, 14, &["--mode", "lockstep", "--duration", "12", "--seed", "7", "--reverse-order", "--late", "5:5"], Duration::from_secs(600)).unwrap();
+    let got = run_example(&out, 14, &["--mode", "lockstep", "--timing", "predictive", "--scenario", sc, "--duration", "12", "--reverse-order", "--late", "5:5"], Duration::from_secs(600)).unwrap();
     eprintln!("late-start summary: {got}");
-    let e10 = num(&got, &["error_at", "10"]).unwrap();
-    assert!(e10 < 1e-2, "error at 10 s is {e10:.3e}");
+    assert_eq!(got["timing"], "predictive");
+    for key in ["5", "10", "end"] {
+        let (a, b) = (num(&got, &["error_at", key]).unwrap(), num(&want, &["error_at", key]).unwrap());
+        assert!(rel_diff(a, b) < 1e-9, "predictive, error at {key}: distributed {a:.12e}, reference {b:.12e}");
+    }
     assert_eq!(num(&got, &["step_timeouts"]).unwrap(), 0.0);
     let log = std::fs::read_to_string(out.join("logs/agent_5.log")).unwrap();
     assert!(log.contains("follower 5"), "agent 5 log: {log}");
@@ -100,7 +149,7 @@ fn followers_subscribe_only_to_their_neighbours() {
     let dir = tmp();
     let out = dir.path().join("graph");
     let domain = 15u16;
-    let mut run = spawn_example(&out, domain, &["--mode", "realtime", "--duration", "60", "--seed", "7"]).unwrap();
+    let mut run = spawn_example(&out, domain, &["--mode", "realtime", "--debug", "--duration", "60", "--seed", "7"]).unwrap();
     let probe = std::process::Command::new(&python)
         .arg(root().join("tests/python/graph_probe.py"))
         .args(["--seconds", "60", "--expect-nodes", "11"])
@@ -162,7 +211,7 @@ fn nodes_reject_garbage_and_keep_going() {
     let dir = tmp();
     let out = dir.path().join("garbage");
     let domain = 16u16;
-    let mut run = spawn_example(&out, domain, &["--mode", "realtime", "--duration", "20", "--seed", "7"]).unwrap();
+    let mut run = spawn_example(&out, domain, &["--mode", "realtime", "--debug", "--duration", "20", "--seed", "7"]).unwrap();
     std::thread::sleep(Duration::from_secs(6));
     let peer = std::process::Command::new(&python)
         .arg(root().join("tests/python/garbage_peer.py"))

@@ -7,7 +7,17 @@
 //!
 //! Parameters: formation_file (required), scenario_file, mode (lockstep|realtime), rate,
 //! duration, seed, real_time_factor, physics_substeps, step_timeout, startup_timeout,
-//! out_dir, window_start, window_end, state_rate.
+//! out_dir, window_start, window_end, state_rate, timing (reactive|predictive), noise_pos (m),
+//! noise_yaw (rad), noise_seed, loop_qos (reliable|best_effort: the cmd_vel_stamped readers).
+//!
+//! Timing: every `cmd_vel_stamped` is applied at its stamp — at once if the stamp has been
+//! reached, else held back until the world's time reaches it (the previous command is held
+//! meanwhile). `timing` sets what the world waits for and counts as a miss: `reactive`, the
+//! command answering t_k (stamped t_k) by t_{k+1}; `predictive`, the command stamped t_{k+1}
+//! by t_{k+1} (lockstep: before integrating from t_k). In realtime with `predictive`, tick 0 is
+//! run in lockstep (the world waits for the commands of t_0 and t_1 before pacing starts).
+//! Noise: zero-mean Gaussian, standard deviation noise_pos on x, y and noise_yaw on φ of every
+//! relative measurement (not the GPS), from a generator seeded with noise_seed.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -27,7 +37,9 @@ use formation_node::convert::{array_of, pose2d_of as pose, twist_of as twist, ve
 use formation_node::{qos, NodeShell};
 use futures::StreamExt;
 use nalgebra::Vector3;
-use formation_node::{Publisher, Subscription};
+use formation_node::{Publisher, Subscription, Timing};
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
 use tokio::sync::mpsc;
 use world_node::{LatencyStats, Maneuver, World};
 
@@ -52,6 +64,11 @@ struct Settings {
     seed: Option<u64>,
     /// the followers' law, for the summary (the agents take it from their own parameters)
     law: String,
+    timing: Timing,
+    loop_qos: qos::LoopQos,
+    noise_pos: f64,
+    noise_yaw: f64,
+    noise_seed: u64,
 }
 
 fn settings(shell: &NodeShell) -> Result<Settings> {
@@ -99,7 +116,22 @@ fn settings(shell: &NodeShell) -> Result<Settings> {
     if law != "tracking" && law != "gain" {
         bail!("parameter law: `{law}` is not tracking or gain");
     }
+    let timing: Timing = p.get_string_or("timing", "reactive".into())?.parse().map_err(anyhow::Error::msg)?;
+    let loop_qos: qos::LoopQos = p.get_string_or("loop_qos", "reliable".into())?.parse().map_err(anyhow::Error::msg)?;
+    let noise_pos = p.get_f64_or("noise_pos", 0.0)?;
+    let noise_yaw = p.get_f64_or("noise_yaw", 0.0)?;
+    for (name, v) in [("noise_pos", noise_pos), ("noise_yaw", noise_yaw)] {
+        if !(v.is_finite() && v >= 0.0) {
+            bail!("parameter {name}: {v} must be a finite standard deviation >= 0");
+        }
+    }
+    let noise_seed = p.get_i64_or("noise_seed", 1)?.max(0) as u64;
     Ok(Settings {
+        timing,
+        loop_qos,
+        noise_pos,
+        noise_yaw,
+        noise_seed,
         law,
         file,
         mode,
@@ -196,12 +228,37 @@ struct Record {
 
 struct Sim {
     world: World,
-    maneuver: Option<Maneuver>,
+    /// planner samples, ordered by stamp (the planner publishes one tick ahead)
+    maneuvers: std::collections::VecDeque<Maneuver>,
     h: f64,
+    timing: Timing,
+    /// time of the current tick t_k (world.t runs through the substeps)
+    tick_t: f64,
+    /// commands received before their stamp, per agent: (stamp, velocity), ordered by stamp
+    ahead: BTreeMap<AgentId, std::collections::VecDeque<(f64, Vector3<f64>)>>,
     record: Record,
     /// wall instant at which each step's sensor data went out
     sent_at: Vec<Instant>,
+    noise: Option<Noise>,
 }
+
+/// Gaussian measurement noise on the relative measurements.
+struct Noise {
+    rng: rand_chacha::ChaCha8Rng,
+    pos: Normal<f64>,
+    yaw: Normal<f64>,
+}
+
+impl Noise {
+    fn perturb(&mut self, v: &mut Vector3<f64>) {
+        v[0] += self.pos.sample(&mut self.rng);
+        v[1] += self.pos.sample(&mut self.rng);
+        v[2] = formation_core::geometry::wrap_angle(v[2] + self.yaw.sample(&mut self.rng));
+    }
+}
+
+/// Tolerance when matching stamps.
+const EPS: f64 = 1e-6;
 
 impl Sim {
     fn apply(&mut self, ev: Event) {
@@ -212,9 +269,10 @@ impl Sim {
                     log::warn!("rejected a non-finite command from agent {id}: {:?}", velocity.as_slice());
                     return;
                 }
-                if !stamp.is_finite() || stamp > self.world.t + 1e-6 {
+                let horizon = self.tick_t + self.timing.lookahead() as f64 * self.h;
+                if !stamp.is_finite() || stamp > horizon + EPS {
                     self.record.rejected += 1;
-                    log::warn!("rejected a command from agent {id} stamped {stamp} s, after the current tick {:.3} s", self.world.t);
+                    log::warn!("rejected a command from agent {id} stamped {stamp} s, after t = {horizon:.3} s (the current tick {:.3} s + the lookahead)", self.tick_t);
                     return;
                 }
                 // never go back to an older command
@@ -222,12 +280,28 @@ impl Sim {
                     self.record.late += 1;
                     return;
                 }
-                if let Err(e) = self.world.set_command(id, stamp, velocity) {
+                if self.world.index_of(id).is_none() {
                     self.record.rejected += 1;
-                    log::warn!("rejected command: {e}");
+                    log::warn!("rejected command: command from unknown agent {id}");
                     return;
                 }
-                let step = (stamp / self.h).round();
+                if stamp <= self.world.t + EPS {
+                    if let Err(e) = self.world.set_command(id, stamp, velocity) {
+                        self.record.rejected += 1;
+                        log::warn!("rejected command: {e}");
+                        return;
+                    }
+                } else {
+                    let q = self.ahead.entry(id).or_default();
+                    let at = q.iter().rposition(|(s, _)| *s <= stamp).map_or(0, |i| i + 1);
+                    if at > 0 && (q[at - 1].0 - stamp).abs() < 1e-9 {
+                        q[at - 1].1 = velocity;
+                    } else {
+                        q.insert(at, (stamp, velocity));
+                    }
+                }
+                // sense → act: from the sensor data the command was computed from
+                let step = (stamp / self.h).round() - self.timing.lookahead() as f64;
                 if step >= 0.0 {
                     if let Some(sent) = self.sent_at.get(step as usize) {
                         self.record.latency.push(received.duration_since(*sent).as_secs_f64() * 1e3);
@@ -236,8 +310,15 @@ impl Sim {
             }
             Event::Maneuver(m) => {
                 if m.is_finite() {
-                    if self.maneuver.map_or(true, |old| m.stamp >= old.stamp) {
-                        self.maneuver = Some(m);
+                    let q = &mut self.maneuvers;
+                    let at = q.iter().rposition(|o| o.stamp <= m.stamp).map_or(0, |i| i + 1);
+                    if at > 0 && (q[at - 1].stamp - m.stamp).abs() < 1e-9 {
+                        q[at - 1] = m;
+                    } else {
+                        q.insert(at, m);
+                    }
+                    while q.len() > 64 {
+                        q.pop_front();
                     }
                 } else {
                     self.record.rejected += 1;
@@ -249,6 +330,39 @@ impl Sim {
                 log::warn!("{msg}");
             }
         }
+    }
+
+    /// Apply the commands held back whose stamp the world's time has reached.
+    fn promote(&mut self) {
+        let now = self.world.t + EPS;
+        for (&id, q) in self.ahead.iter_mut() {
+            let mut due = None;
+            while let Some(&(s, v)) = q.front() {
+                if s > now {
+                    break;
+                }
+                q.pop_front();
+                due = Some((s, v));
+            }
+            if let Some((s, v)) = due {
+                let _ = self.world.set_command(id, s, v);
+            }
+        }
+    }
+
+    /// The newest stamp of a command of agent `id`, held or waiting.
+    fn newest_command(&self, id: AgentId) -> Option<f64> {
+        let held = self.world.command_stamp(id);
+        let ahead = self.ahead.get(&id).and_then(|q| q.back()).map(|(s, _)| *s);
+        match (held, ahead) {
+            (Some(a), Some(b)) => Some(a.max(b)),
+            (a, b) => a.or(b),
+        }
+    }
+
+    /// The planner's sample for time `t`: the newest not after it.
+    fn maneuver_at(&self, t: f64) -> Option<Maneuver> {
+        self.maneuvers.iter().rev().find(|m| m.stamp <= t + EPS).or(self.maneuvers.front()).copied()
     }
 
     fn publish_sensors(&mut self, io: &Io, step: u64) {
@@ -263,12 +377,16 @@ impl Sim {
             self.world.relatives().into_iter().map(|r| ((r.observer, r.target), r)).collect();
         for (key, p) in &io.relative {
             if let Some(r) = rel.get(key) {
+                let mut g_rel = r.pose;
+                if let Some(n) = self.noise.as_mut() {
+                    n.perturb(&mut g_rel);
+                }
                 let _ = p.publish(RelativeState {
                     header: header(t),
                     observer_id: r.observer,
                     target_id: r.target,
                     step,
-                    pose: pose(&r.pose),
+                    pose: pose(&g_rel),
                     twist: twist(&r.velocity),
                 });
             }
@@ -282,7 +400,7 @@ impl Sim {
     /// Record tick `step` (state at t_k against g*(t_k)) and maybe publish FormationState.
     fn record(&mut self, io: &Io, step: u64, publish_state: bool) {
         let t = self.world.t;
-        let (s, tau) = match self.maneuver {
+        let (s, tau) = match self.maneuver_at(t) {
             Some(m) => {
                 let m = m.at(t);
                 (m.s, m.tau)
@@ -324,12 +442,18 @@ impl Sim {
         }
     }
 
-    fn all_answered(&self, t: f64) -> bool {
-        self.world.ids().iter().all(|&id| self.world.command_stamp(id).is_some_and(|s| (s - t).abs() < 1e-6 || s > t))
+    /// Lockstep: may the world integrate from tick `t`? Reactive: every agent's command for t is
+    /// held. Predictive: also the command for t + h is in (unless `last`).
+    fn all_answered(&self, t: f64, last: bool) -> bool {
+        self.world.ids().iter().all(|&id| {
+            let now = self.world.command_stamp(id).is_some_and(|s| s + EPS >= t);
+            let next = last || self.timing == Timing::Reactive || self.newest_command(id).is_some_and(|s| s + EPS >= t + self.h);
+            now && next
+        })
     }
 
     fn maneuver_ready(&self, t: f64) -> bool {
-        self.maneuver.is_some_and(|m| m.stamp + 1e-6 >= t)
+        self.maneuvers.back().is_some_and(|m| m.stamp + EPS >= t)
     }
 }
 
@@ -388,7 +512,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     };
     let (tx, mut rx) = mpsc::unbounded_channel();
     for &id in &design.ids {
-        let sub = shell.subscription::<TwistStamped>(&format!("/agent_{id}/cmd_vel_stamped"), qos::control())?;
+        let sub = shell.subscription::<TwistStamped>(&format!("/agent_{id}/cmd_vel_stamped"), qos::control_reader(st.loop_qos))?;
         io.readers.push(forward_commands(id, sub, tx.clone()));
     }
     io.readers.push(forward_maneuver(shell.subscription::<ManeuverState>("/formation/maneuver", qos::latched())?, tx.clone()));
@@ -406,7 +530,22 @@ async fn run(mut shell: NodeShell) -> Result<()> {
         st.seed
     );
     let started = Instant::now();
-    let mut sim = Sim { world, maneuver: None, h, record: Record::default(), sent_at: Vec::new() };
+    let noise = (st.noise_pos > 0.0 || st.noise_yaw > 0.0).then(|| Noise {
+        rng: rand_chacha::ChaCha8Rng::seed_from_u64(st.noise_seed),
+        pos: Normal::new(0.0, st.noise_pos).expect("checked: finite, >= 0"),
+        yaw: Normal::new(0.0, st.noise_yaw).expect("checked: finite, >= 0"),
+    });
+    let mut sim = Sim {
+        world,
+        maneuvers: Default::default(),
+        h,
+        timing: st.timing,
+        tick_t: 0.0,
+        ahead: BTreeMap::new(),
+        record: Record::default(),
+        sent_at: Vec::new(),
+        noise,
+    };
 
     // Startup: every sensor topic has its subscriber, and the planner's latched maneuver is in.
     let startup_deadline = Instant::now() + st.startup_timeout;
@@ -414,7 +553,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
         r = wait_matched(&shell, &io, startup_deadline) => r?,
         _ = token.wait() => { log::info!("interrupted during startup"); return finish(shell, io, sim, &st, &design, started, true).await; }
     }
-    while sim.maneuver.is_none() {
+    while sim.maneuvers.is_empty() {
         let left = startup_deadline.saturating_duration_since(Instant::now());
         tokio::select! {
             ev = rx.recv() => match ev { Some(ev) => sim.apply(ev), None => bail!("all subscriptions closed") },
@@ -429,17 +568,20 @@ async fn run(mut shell: NodeShell) -> Result<()> {
         Mode::Lockstep => {
             'steps: for k in 0..=steps {
                 sim.world.t = k as f64 * h;
+                sim.tick_t = sim.world.t;
+                sim.promote();
                 let t = sim.world.t;
                 sim.publish_sensors(&io, k);
                 let timeout = if k == 0 { st.startup_timeout } else { st.step_timeout };
                 let deadline = tokio::time::Instant::now() + timeout;
-                while !(sim.all_answered(t) && sim.maneuver_ready(t)) {
+                let lookahead = if k < steps { sim.timing.lookahead() as f64 * h } else { 0.0 };
+                while !(sim.all_answered(t, k == steps) && sim.maneuver_ready(t)) {
                     tokio::select! {
                         ev = rx.recv() => match ev { Some(ev) => sim.apply(ev), None => break 'steps },
                         _ = tokio::time::sleep_until(deadline) => {
                             sim.record.step_timeouts += 1;
                             let missing: Vec<AgentId> = sim.world.ids().iter().copied()
-                                .filter(|&id| !sim.world.command_stamp(id).is_some_and(|s| s + 1e-6 >= t)).collect();
+                                .filter(|&id| !sim.newest_command(id).is_some_and(|s| s + EPS >= t + lookahead)).collect();
                             for &id in &missing { *sim.record.missed_by_agent.entry(id).or_default() += 1; }
                             sim.record.missed += missing.len() as u64;
                             log::warn!("step {k} (t = {t:.3} s): timeout after {:.1} s waiting for agents {missing:?}{}",
@@ -466,18 +608,39 @@ async fn run(mut shell: NodeShell) -> Result<()> {
             let total = steps * st.substeps as u64;
             let mut j: u64 = 0;
             sim.world.t = 0.0;
+            sim.tick_t = 0.0;
+            let mut started_tick0 = false;
+            if st.timing == Timing::Predictive && steps > 0 {
+                // tick 0 in lockstep: the commands of t_0 (reactive, from the first measurements)
+                // and of t_1 (the first prediction) are in before the clock starts running
+                sim.publish_sensors(&io, 0);
+                started_tick0 = true;
+                let deadline = tokio::time::Instant::now() + st.startup_timeout;
+                while !(sim.all_answered(0.0, false) && sim.maneuver_ready(0.0)) {
+                    tokio::select! {
+                        ev = rx.recv() => match ev { Some(ev) => sim.apply(ev), None => break },
+                        _ = tokio::time::sleep_until(deadline) => { log::warn!("realtime start: not every agent answered tick 0 within the startup timeout"); break; }
+                        _ = token.wait() => { interrupted = true; break; }
+                    }
+                }
+                interval.reset();
+            }
             'rt: loop {
+                if interrupted { break 'rt; }
                 tokio::select! {
                     _ = interval.tick() => {
                         if j % st.substeps as u64 == 0 {
                             let k = j / st.substeps as u64;
                             let t = k as f64 * h;
                             sim.world.t = t;
-                            // deadline: each agent's command for the previous tick must be in by now
+                            sim.tick_t = t;
+                            sim.promote();
+                            // deadline: reactive, each agent's command for the previous tick must
+                            // be in by now; predictive, the command for this tick
                             if k > 0 {
-                                let prev = t - h;
+                                let due = match st.timing { Timing::Reactive => t - h, Timing::Predictive => t };
                                 for &id in sim.world.ids().to_vec().iter() {
-                                    if !sim.world.command_stamp(id).is_some_and(|s| s + 1e-6 >= prev) {
+                                    if !sim.world.command_stamp(id).is_some_and(|s| s + EPS >= due) {
                                         sim.record.missed += 1;
                                         *sim.record.missed_by_agent.entry(id).or_default() += 1;
                                     }
@@ -488,7 +651,11 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                                 log::info!("t = {t:5.1} s  max error {:.3e}  missed {}", sim.record.max_err.last().copied().unwrap_or(f64::NAN), sim.record.missed);
                             }
                             if j >= total { break 'rt; }
-                            sim.publish_sensors(&io, k);
+                            if !(k == 0 && started_tick0) {
+                                sim.publish_sensors(&io, k);
+                            }
+                        } else {
+                            sim.promote();
                         }
                         sim.world.integrate(dt);
                         j += 1;
@@ -514,6 +681,10 @@ async fn finish(shell: NodeShell, mut io: Io, sim: Sim, st: &Settings, design: &
             let extra = serde_json::json!({
                 "source": "distributed",
                 "mode": match st.mode { Mode::Lockstep => "lockstep", Mode::Realtime => "realtime" },
+                "timing": st.timing.to_string(),
+                "loop_qos": st.loop_qos.to_string(),
+                "noise_pos": st.noise_pos,
+                "noise_yaw": st.noise_yaw,
                 "rate": st.rate,
                 "law": st.law,
                 "seed": st.seed,
@@ -543,6 +714,7 @@ async fn finish(shell: NodeShell, mut io: Io, sim: Sim, st: &Settings, design: &
         rec.step_timeouts,
         rec.latency.percentiles()
     );
+    formation_node::usage::log_usage("world", wall);
     formation_node::agent_io::stop_readers(std::mem::take(&mut io.readers)).await;
     drop(io);
     drop(sim);

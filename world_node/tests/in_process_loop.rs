@@ -6,7 +6,7 @@
 use std::collections::{BTreeMap, VecDeque};
 use std::path::Path;
 
-use agent_node::{FollowerStep, Input, Output, SweepKind};
+use agent_node::{FollowerStep, Input, Output, SweepKind, Timing};
 use formation_core::config::{AgentId, FormationFile, LawKind};
 use formation_core::initial::initial_states;
 use formation_core::maneuver::ManeuverTrajectory;
@@ -72,8 +72,8 @@ fn distributed_steps_equal_the_centralized_reference() {
         let mut commands: BTreeMap<AgentId, Vector3<f64>> = BTreeMap::new();
         for gps in world.gps() {
             let l = leaders.get_mut(&gps.agent).unwrap();
-            assert!(l.on_fix(Fix { step: k, stamp: t, pose: gps.pose }).unwrap().is_none(), "sync: waits for the sample");
-            let c = l.on_maneuver(sample).unwrap().expect("sample releases the command");
+            assert!(l.on_fix(Fix { step: k, stamp: t, pose: gps.pose }).unwrap().is_empty(), "sync: waits for the sample");
+            let c = l.on_maneuver(sample).unwrap().pop().expect("sample releases the command");
             commands.insert(gps.agent, c.velocity);
             queue.push_back((gps.agent, Output::Sweep { step: k, stamp: t, kind: SweepKind::Velocity, value: c.velocity }));
         }
@@ -132,4 +132,119 @@ fn sensors_wrap_relative_yaw_and_errors_ignore_full_turns() {
         assert!(file.formation.sensing[&r.observer].contains(&r.target));
     }
     assert!(count.values().all(|&c| c == 2) && count.len() == 7);
+}
+
+/// Predictive timing (one tick ahead), noise-free: each agent computes its command for t_{k+1}
+/// during period k from the measurements of t_k, its own and its neighbours' u(k), and the
+/// planner's sample for t_{k+1}; the world applies it at t_{k+1}. Under the zero-order hold the
+/// prediction is exact, so the loop reproduces the centralized sampled reference to rounding;
+/// and from step 1 on every command is ready one tick early (none is computed reactively).
+#[test]
+fn predictive_steps_equal_the_centralized_reference() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_example.yaml");
+    let file = FormationFile::load(&path).unwrap();
+    let design = Design::new(&file).unwrap();
+    let scenario = file.scenario.clone().unwrap();
+    let traj = ManeuverTrajectory::from_scenario(&scenario).unwrap();
+    let mut g0 = initial_states(&design, &scenario, &traj);
+    let s0 = traj.eval(0.0);
+    for (i, g) in g0.iter_mut().enumerate() {
+        let target = formation_core::geometry::target(&design.nominal[i], design.theta, &s0.s, &s0.tau);
+        g[2] = target[2] + 0.2 * ((i as f64) - 4.0) / 4.0;
+    }
+    let rate = 100.0;
+    let h = 1.0 / rate;
+    let duration = 12.0;
+    let reference = simulate(&design, LawKind::Tracking, &traj, &g0, SimMode::Sampled { rate }, duration).unwrap();
+
+    let sensing: BTreeMap<AgentId, [AgentId; 2]> = file.formation.sensing.iter().map(|(&k, v)| (k, [v[0], v[1]])).collect();
+    let mut world = World::new(&design, sensing, g0.clone());
+    let mut leaders: BTreeMap<AgentId, LeaderStep> = BTreeMap::new();
+    let mut followers: BTreeMap<AgentId, FollowerStep> = BTreeMap::new();
+    for &id in &design.ids {
+        match design.agent_params(id).unwrap() {
+            AgentParams::Leader(p) => {
+                leaders.insert(id, LeaderStep::with_timing(p, true, Timing::Predictive));
+            }
+            AgentParams::Follower(p) => {
+                followers.insert(id, FollowerStep::with_timing(p, Timing::Predictive));
+            }
+        }
+    }
+    let sample = |t: f64| {
+        let m = traj.eval(t);
+        Maneuver { stamp: t, s: m.s, tau: m.tau, s_dot: m.s_dot, tau_dot: m.tau_dot }
+    };
+    // (agent, step) -> (stamp, velocity)
+    let mut commands: BTreeMap<(AgentId, u64), (f64, Vector3<f64>)> = BTreeMap::new();
+    let route = |queue: &mut VecDeque<(AgentId, Output)>, followers: &mut BTreeMap<AgentId, FollowerStep>, commands: &mut BTreeMap<(AgentId, u64), (f64, Vector3<f64>)>| {
+        while let Some((sender, out)) = queue.pop_front() {
+            match out {
+                Output::Command { step, stamp, velocity } => {
+                    assert!(commands.insert((sender, step), (stamp, velocity)).is_none(), "agent {sender}: two commands for step {step}");
+                }
+                Output::Sweep { step, stamp, kind, value } => {
+                    for (&k2, f) in followers.iter_mut() {
+                        if f.neighbours().contains(&sender) {
+                            let outs = f.handle(Input::Sweep { step, stamp, sender, kind, value }).unwrap();
+                            queue.extend(outs.into_iter().map(|o| (k2, o)));
+                        }
+                    }
+                }
+            }
+        }
+    };
+    // the planner's start-up sample (t_0)
+    for l in leaders.values_mut() {
+        assert!(l.on_maneuver(sample(0.0)).unwrap().is_empty());
+    }
+    let steps = (duration * rate).round() as u64;
+    let mut worst: f64 = 0.0;
+    for k in 0..=steps {
+        let t = k as f64 * h;
+        world.t = t;
+        let i = reference.t.iter().position(|&rt| (rt - t).abs() < 1e-9).expect("reference sampled at each tick");
+        for (a, &id) in design.ids.iter().enumerate() {
+            let d = (world.state(id).unwrap() - reference.g[i][a]).norm();
+            worst = worst.max(d);
+        }
+        if k == steps {
+            break;
+        }
+        if k >= 1 {
+            // every command for t_k was computed during period k-1
+            for &id in &design.ids {
+                assert!(commands.contains_key(&(id, k)), "step {k}: agent {id} has no command computed ahead");
+            }
+        }
+        let mut queue: VecDeque<(AgentId, Output)> = VecDeque::new();
+        // at t_k: GPS and measurements of t_k, and the planner's sample for t_{k+1}
+        for gps in world.gps() {
+            let l = leaders.get_mut(&gps.agent).unwrap();
+            let mut cs = l.on_fix(Fix { step: k, stamp: t, pose: gps.pose }).unwrap();
+            cs.extend(l.on_maneuver(sample(formation_node::timing::next_stamp(t, h))).unwrap());
+            for c in cs {
+                queue.push_back((gps.agent, Output::Command { step: c.step, stamp: c.stamp, velocity: c.velocity }));
+                queue.push_back((gps.agent, Output::Sweep { step: c.step, stamp: c.stamp, kind: SweepKind::Velocity, value: c.velocity }));
+            }
+        }
+        for r in world.relatives() {
+            let outs = followers.get_mut(&r.observer).unwrap().handle(Input::Relative { step: k, stamp: t, target: r.target, g_rel: r.pose }).unwrap();
+            queue.extend(outs.into_iter().map(|o| (r.observer, o)));
+        }
+        route(&mut queue, &mut followers, &mut commands);
+        for &id in &design.ids {
+            let (stamp, _) = commands.get(&(id, k + 1)).unwrap_or_else(|| panic!("step {k}: agent {id} did not compute its command for t_{{k+1}}"));
+            assert!((stamp - (t + h)).abs() < 1e-9, "agent {id}: command for step {} stamped {stamp}", k + 1);
+        }
+        for &id in &design.ids {
+            let (stamp, v) = commands[&(id, k)];
+            world.set_command(id, stamp, v).unwrap();
+        }
+        world.integrate(h);
+    }
+    let predicted: u64 = followers.values().map(|f| f.counters.predicted).sum::<u64>() + leaders.values().map(|l| l.counters.predicted).sum::<u64>();
+    eprintln!("predictive: max |g_distributed - g_reference| over {steps} steps: {worst:.3e}; {predicted} steps predicted");
+    assert_eq!(predicted, steps * design.ids.len() as u64, "every agent predicts every step after the first");
+    assert!(worst < 1e-11, "predictive loop departs from the reference by {worst:.3e}");
 }

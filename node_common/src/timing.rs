@@ -1,0 +1,74 @@
+//! When an agent's command for a tick is computed (parameter `timing` of agent_node, leader_node
+//! and world_node).
+//!
+//! * `reactive` — the step-k sweep starts when the measurements of t_k arrive; the command is
+//!   applied when it is ready (after the whole chain of messages), i.e. late by the loop latency.
+//! * `predictive` — one tick ahead. Under the zero-order hold g_i(t_{k+1}) = g_i(t_k) + T·u_i(k)
+//!   exactly, so once the step-k sweep is done each agent predicts its step-(k+1) inputs
+//!   (relative measurements from its neighbours' u_j(k), a leader's pose from its own u(k) and the
+//!   planner's sample for t_{k+1}) and runs the step-(k+1) sweep during period k. Each new
+//!   measurement replaces the prediction (a one-step predictor, never open loop). The command for
+//!   t_{k+1} is published on `cmd_vel_stamped` stamped t_{k+1} at once and on `cmd_vel` when the
+//!   node's clock reaches t_{k+1}; the world applies it at its stamp.
+
+use std::fmt;
+use std::str::FromStr;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Timing {
+    #[default]
+    Reactive,
+    Predictive,
+}
+
+impl Timing {
+    /// How many ticks ahead of the measurement a command is computed (0 or 1).
+    pub fn lookahead(self) -> u64 {
+        match self {
+            Timing::Reactive => 0,
+            Timing::Predictive => 1,
+        }
+    }
+}
+
+impl fmt::Display for Timing {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Timing::Reactive => "reactive",
+            Timing::Predictive => "predictive",
+        })
+    }
+}
+
+impl FromStr for Timing {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "reactive" => Ok(Timing::Reactive),
+            "predictive" => Ok(Timing::Predictive),
+            other => Err(format!("parameter timing: `{other}` is not predictive or reactive")),
+        }
+    }
+}
+
+/// `t + h` rounded to whole nanoseconds (what a `builtin_interfaces/Time` can carry), so every
+/// agent derives the same stamp for the next tick.
+pub fn next_stamp(t: f64, h: f64) -> f64 {
+    ((t + h) * 1e9).round() * 1e-9
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_and_prints() {
+        for t in [Timing::Reactive, Timing::Predictive] {
+            assert_eq!(t.to_string().parse::<Timing>().unwrap(), t);
+        }
+        let e = "ahead".parse::<Timing>().unwrap_err();
+        assert!(e.contains("ahead") && e.contains("timing"), "{e}");
+        assert_eq!(Timing::Predictive.lookahead(), 1);
+        assert!((next_stamp(0.29, 0.01) - 0.3).abs() < 1e-12);
+    }
+}
