@@ -52,12 +52,15 @@ def main(argv=None):
         sys.exit("goal_loss: run me inside launch_scripts/netns.sh (see --help)")
 
     import rclpy
-    rclpy.init()
-    node = rclpy.create_node("goal_loss_watch")
-    watch = rs.StatusWatch(node)
     f = rs.Formation()
     out = a.out or tempfile.mkdtemp(prefix="goal_loss_")
     system = rs.System(out) if a.system == "example" else rs.PlannerOnly(out)
+    if not system.wait_started(n_logs=11 if a.system == "example" else 1):
+        system.stop()
+        sys.exit(f"goal_loss: the system did not start\n{system.tail()}")
+    rclpy.init()
+    node = rclpy.create_node("goal_loss_watch")
+    watch = rs.StatusWatch(node)
     results = []
     try:
         want = ["/planner_node"] + (["/world_node"] + [f.node_fqn(k) for k in f.ids] if a.system == "example" else [])

@@ -62,6 +62,25 @@ class System:
     def alive(self):
         return self.p.poll() is None
 
+    def wait_started(self, n_logs=11, timeout=60.0, settle=2.0):
+        """Wait until run_example.sh started every process (one non-empty log each) and ``settle``
+        s more. Create the rclpy participant only then: an rclpy node already running while the 11
+        nodes start up missed some nodes for good (all their endpoints shown as
+        _CREATED_BY_BARE_DDS_APP_: a ros_discovery_info update from those participants never
+        reached the rclpy graph), in about half of the runs under heavy load here."""
+        logs = os.path.join(self.out, "logs")
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and self.alive():
+            try:
+                ready = [f for f in os.listdir(logs) if os.path.getsize(os.path.join(logs, f)) > 0]
+            except OSError:
+                ready = []
+            if len(ready) >= n_logs:
+                time.sleep(settle)
+                return True
+            time.sleep(0.2)
+        return False
+
     def stop(self):
         if self.p.poll() is None:
             self.p.send_signal(signal.SIGTERM)

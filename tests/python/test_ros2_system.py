@@ -90,10 +90,13 @@ class RealSystem(unittest.TestCase):
         import rclpy
         cls.tmp = tempfile.mkdtemp(prefix="ros2_system_")
         cls.formation = rs.Formation()
+        cls.system = rs.System(cls.tmp)
+        if not cls.system.wait_started():
+            cls.system.stop()
+            raise AssertionError(f"run_example.sh did not start its processes:\n{cls.system.tail()}")
         rclpy.init()
         cls.node = rclpy.create_node("ros2_system_test")
         cls.status = rs.StatusWatch(cls.node)
-        cls.system = rs.System(cls.tmp)
         want = ["/world_node", "/planner_node"] + [cls.formation.node_fqn(k) for k in cls.formation.ids]
         missing = rs.wait_for_nodes(cls.node, want, 90)
         if missing:
