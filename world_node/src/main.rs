@@ -335,18 +335,15 @@ impl Sim {
 
 /// Wait until every sensor topic has its subscriber (the agent behind it is up).
 async fn wait_matched(shell: &NodeShell, io: &Io, deadline: Instant) -> Result<()> {
-    // the node learns of its own writers through the spinner; asking earlier only logs errors
-    tokio::time::sleep(Duration::from_millis(500)).await;
     loop {
-        let node = shell.node();
         let mut missing = Vec::new();
         for (&id, p) in &io.gps {
-            if p.get_subscription_count(node) == 0 {
+            if shell.subscription_count(p) == 0 {
                 missing.push(format!("leader {id} (gps)"));
             }
         }
         for ((k, i), p) in &io.relative {
-            if p.get_subscription_count(node) == 0 {
+            if shell.subscription_count(p) == 0 {
                 missing.push(format!("follower {k} (relative/agent_{i})"));
             }
         }
@@ -368,7 +365,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let initial = initial_states(&design, &scenario, &maneuver);
     let sensing: BTreeMap<AgentId, [AgentId; 2]> =
         st.file.formation.sensing.iter().map(|(&k, v)| (k, [v[0], v[1]])).collect();
-    let world = World::new(&design, sensing.clone(), initial);
+    let world = World::new(&design, sensing.clone(), initial).with_yaw(world_node::yaw_measurement(&shell.params().get_string_or("yaw_measurement", "wrapped".into())?).map_err(anyhow::Error::msg)?);
     let h = 1.0 / st.rate;
     let steps = (st.duration * st.rate).round() as u64;
 
