@@ -81,6 +81,37 @@ class ColconBuild(unittest.TestCase):
             self.assertEqual(list(cls.get_fields_and_field_types()), msg_fields(os.path.join(msg_dir, f)), f)
 
 
+@unittest.skipUnless(HAVE_ROS, "needs . tools/ros_env.sh (tools/setup_ros.sh)")
+class DictToRos(unittest.TestCase):
+    """monitor/ros_io.dict_to_ros (what rosidl_runtime_py's set_message_fields does; not in the wheels)."""
+
+    def test_nested_messages_and_numbers(self):
+        sys.path.insert(0, os.path.join(ROOT, "monitor"))
+        from ros_io import _ros_to_dict, dict_to_ros
+        from formation_msgs.msg import ManeuverGoal, Mission
+        g = dict_to_ros(ManeuverGoal, {"s": [1, 2, 1], "tau": [5, 0, 0.5], "duration": 4})
+        self.assertEqual(_ros_to_dict(g), {"s": [1.0, 2.0, 1.0], "tau": [5.0, 0.0, 0.5], "duration": 4.0})
+        m = dict_to_ros(Mission, {"interpolation": "pchip", "waypoints": [
+            {"t": 0, "s": [1, 1, 1], "tau": [0, 0, 0]}, {"t": 2.5, "s": [2, 1, 1], "tau": [1, 0, 0]}]})
+        self.assertEqual(m.interpolation, "pchip")
+        self.assertEqual([w.t for w in m.waypoints], [0.0, 2.5])
+        self.assertEqual(list(m.waypoints[1].s), [2.0, 1.0, 1.0])
+
+    def test_errors_name_the_field(self):
+        sys.path.insert(0, os.path.join(ROOT, "monitor"))
+        from ros_io import BackendError, dict_to_ros
+        from formation_msgs.msg import ManeuverGoal, Mission
+        for bad, where in (({"s": [1, 2]}, "ManeuverGoal.s: needs exactly 3 values"),
+                           ({"speed": 1}, "no field(s) ['speed']"),
+                           ({"duration": "soon"}, "ManeuverGoal.duration: 'soon' is not a double")):
+            with self.assertRaises(BackendError) as cm:
+                dict_to_ros(ManeuverGoal, bad)
+            self.assertIn(where, str(cm.exception))
+        with self.assertRaises(BackendError) as cm:
+            dict_to_ros(Mission, {"waypoints": [{"t": 0, "s": [1, 1, 1], "tau": [0, 0]}]})
+        self.assertIn("Mission.waypoints[0].tau: needs exactly 3 values", str(cm.exception))
+
+
 @needs_ros
 class RealSystem(unittest.TestCase):
     """One run of the paper example (11 processes, realtime) for every test of the class."""
