@@ -25,8 +25,8 @@ Mission file (YAML): a formation config file (its scenario.table and scenario.in
 or a list of waypoints: `waypoints: [{t: 0, s: [1, 1, 1], tau: [0, 0, 0]}, ...]`. Times are
 relative to the moment the planner accepts the mission; the first must be 0.
 
---wait-status: after publishing, wait for the planner's reply on /formation/planner_status
-(latched; the status that was there before is not taken for the reply) and print it;
+The answer is always waited for and printed (the status that was latched before is not taken
+for it); --wait-status is accepted for compatibility and changes nothing;
 --follow: keep printing status changes until DONE or REJECTED (--timeout is the longest wait
 between two changes: make it longer than the maneuver).
 
@@ -215,7 +215,8 @@ def main(argv=None):
                     help="seconds (default 0 = as fast as the planner's limits allow)")
     ap.add_argument("--mission", metavar="FILE", help="send the Mission of this YAML file instead of a goal")
     ap.add_argument("--interpolation", choices=INTERPOLATIONS, help="override the mission's interpolation")
-    ap.add_argument("--wait-status", action="store_true", help="wait for and print the planner's reply")
+    ap.add_argument("--wait-status", action="store_true",
+                    help="wait for and print the planner's reply (the default; kept for compatibility)")
     ap.add_argument("--follow", action="store_true", help="print status changes until DONE or REJECTED")
     ap.add_argument("--timeout", type=float, default=10.0, metavar="S",
                     help="how long to wait for a subscriber, and for each status reply (default 10)")
@@ -346,9 +347,8 @@ def main(argv=None):
             while shown < len(watch.replies):
                 m = watch.replies[shown]
                 shown += 1
-                if a.wait_status or a.follow or a.json:
-                    report("status", f"planner: {STATUS_NAMES.get(m['status'], m['status'])}: {m['reason']}",
-                           status=status_json(m), sends=sends)
+                report("status", f"planner: {STATUS_NAMES.get(m['status'], m['status'])}: {m['reason']}",
+                       status=status_json(m), sends=sends)
                 deadline = time.monotonic() + a.timeout
                 if m["status"] == REJECTED:
                     rc = 3
