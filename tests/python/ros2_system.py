@@ -54,8 +54,13 @@ class System:
         self.out = out_dir
         os.makedirs(out_dir, exist_ok=True)
         self.log = open(os.path.join(out_dir, "run_example.out"), "w")
+        script = os.path.join(ROOT, "launch_scripts", "run_example.sh")
+        # the debug binaries that tools/test.sh builds (run_example.sh versions that default to
+        # release binaries in realtime mode take --debug)
+        with open(script, encoding="utf-8") as f:
+            debug = ["--debug"] if "--debug)" in f.read() else []
         self.p = subprocess.Popen(
-            ["bash", os.path.join(ROOT, "launch_scripts", "run_example.sh"), "--host-network", "--mode", "realtime",
+            ["bash", script, "--host-network", "--mode", "realtime", *debug,
              "--no-build", "--quiet", "--duration", str(duration), "--out", out_dir, *extra],
             stdout=self.log, stderr=subprocess.STDOUT, cwd=ROOT)
 
