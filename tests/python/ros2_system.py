@@ -54,13 +54,37 @@ class System:
         self.out = out_dir
         os.makedirs(out_dir, exist_ok=True)
         self.log = open(os.path.join(out_dir, "run_example.out"), "w")
+        script = os.path.join(ROOT, "launch_scripts", "run_example.sh")
+        # the debug binaries that tools/test.sh builds (run_example.sh versions that default to
+        # release binaries in realtime mode take --debug)
+        with open(script, encoding="utf-8") as f:
+            debug = ["--debug"] if "--debug)" in f.read() else []
         self.p = subprocess.Popen(
-            ["bash", os.path.join(ROOT, "launch_scripts", "run_example.sh"), "--host-network", "--mode", "realtime",
+            ["bash", script, "--host-network", "--mode", "realtime", *debug,
              "--no-build", "--quiet", "--duration", str(duration), "--out", out_dir, *extra],
             stdout=self.log, stderr=subprocess.STDOUT, cwd=ROOT)
 
     def alive(self):
         return self.p.poll() is None
+
+    def wait_started(self, n_logs=11, timeout=60.0, settle=2.0):
+        """Wait until run_example.sh started every process (one non-empty log each) and ``settle``
+        s more. Create the rclpy participant only then: an rclpy node already running while the 11
+        nodes start up missed some nodes for good (all their endpoints shown as
+        _CREATED_BY_BARE_DDS_APP_: a ros_discovery_info update from those participants never
+        reached the rclpy graph), in about half of the runs under heavy load here."""
+        logs = os.path.join(self.out, "logs")
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and self.alive():
+            try:
+                ready = [f for f in os.listdir(logs) if os.path.getsize(os.path.join(logs, f)) > 0]
+            except OSError:
+                ready = []
+            if len(ready) >= n_logs:
+                time.sleep(settle)
+                return True
+            time.sleep(0.2)
+        return False
 
     def stop(self):
         if self.p.poll() is None:

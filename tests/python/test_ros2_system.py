@@ -5,13 +5,12 @@ formation_msgs built by colcon from msgs/, meeting the Rust nodes of
     launch_scripts/netns.sh bash -c '. tools/ros_env.sh && python -m unittest tests/python/test_ros2_system.py -v'
 
 What is expected comes from elsewhere than the nodes: the topic table of README.md (types, QoS),
-config/paper_example.yaml (leaders, who senses whom), the params files run_example.sh writes,
-msgs/msg/*.msg (field names and order).
+config/paper_example.yaml (leaders, who senses whom), the params files run_example.sh writes.
+The colcon build itself: test_ros2_build.py (outside the namespace).
 """
 import json
 import math
 import os
-import re
 import subprocess
 import sys
 import tempfile
@@ -42,45 +41,6 @@ needs_ros = unittest.skipUnless(HAVE_ROS and rs.in_netns(),
                                 "needs rclpy + formation_msgs (. tools/ros_env.sh) inside launch_scripts/netns.sh")
 
 
-def msg_fields(path):
-    """Field names of a .msg file, in order (constants and comments skipped)."""
-    names = []
-    with open(path, encoding="utf-8") as f:
-        lines = f.readlines()
-    for line in lines:
-        parts = line.split("#", 1)[0].split()
-        if len(parts) < 2 or "=" in " ".join(parts[1:]):
-            continue  # blank, comment or constant (NAME=value)
-        names.append(parts[1])
-    return names
-
-
-class ColconBuild(unittest.TestCase):
-    """`colcon build --packages-select formation_msgs` from msgs/ with the Jazzy wheels."""
-
-    @unittest.skipUnless(HAVE_ROS, "needs . tools/ros_env.sh (tools/setup_ros.sh)")
-    def test_colcon_build_from_msgs_succeeds_and_matches_the_msg_files(self):
-        ws = os.path.join(ROOT, ".ros")
-        env = dict(os.environ)
-        venv = os.path.join(ROOT, ".venv")
-        env["AMENT_PREFIX_PATH"] = env["CMAKE_PREFIX_PATH"] = venv  # the underlay only, as for a user's build
-        r = subprocess.run(
-            ["colcon", "--log-base", "log", "build", "--base-paths", os.path.join(ROOT, "msgs"), "--packages-select",
-             "formation_msgs", "--build-base", "build", "--install-base", "install",
-             "--cmake-args", "-DBUILD_TESTING=OFF", f"-DPython3_EXECUTABLE={venv}/bin/python"],
-            cwd=ws, env=env, capture_output=True, text=True, timeout=600)
-        self.assertEqual(r.returncode, 0, f"colcon build failed:\n{r.stdout[-3000:]}\n{r.stderr[-2000:]}")
-        self.assertIn("Finished <<< formation_msgs", r.stdout)
-        import importlib
-        mod = importlib.import_module("formation_msgs.msg")
-        msg_dir = os.path.join(ROOT, "msgs", "msg")
-        files = sorted(f for f in os.listdir(msg_dir) if f.endswith(".msg"))
-        self.assertGreaterEqual(len(files), 10)
-        for f in files:
-            cls = getattr(mod, f[:-4])
-            self.assertEqual(list(cls.get_fields_and_field_types()), msg_fields(os.path.join(msg_dir, f)), f)
-
-
 @needs_ros
 class RealSystem(unittest.TestCase):
     """One run of the paper example (11 processes, realtime) for every test of the class."""
@@ -90,10 +50,13 @@ class RealSystem(unittest.TestCase):
         import rclpy
         cls.tmp = tempfile.mkdtemp(prefix="ros2_system_")
         cls.formation = rs.Formation()
+        cls.system = rs.System(cls.tmp)
+        if not cls.system.wait_started():
+            cls.system.stop()
+            raise AssertionError(f"run_example.sh did not start its processes:\n{cls.system.tail()}")
         rclpy.init()
         cls.node = rclpy.create_node("ros2_system_test")
         cls.status = rs.StatusWatch(cls.node)
-        cls.system = rs.System(cls.tmp)
         want = ["/world_node", "/planner_node"] + [cls.formation.node_fqn(k) for k in cls.formation.ids]
         missing = rs.wait_for_nodes(cls.node, want, 90)
         if missing:
