@@ -4,6 +4,10 @@
 //! (deterministic pseudo-random), so all Assumptions hold with probability one; the generator
 //! checks that the design is admissible before timing.
 //!
+//! Second group `design_graph`: `formation design` (sensing graph, then the full check) on the
+//! generated random shapes of `formation generate N --seed 1` (also grid and ring, untimed by
+//! criterion), with the longest edge against its lower bound.
+//!
 //! `cargo bench -p formation_core --bench design` — prints criterion's estimates and, per n, one
 //! line with the time per agent, so non-linear growth is visible.
 
@@ -137,7 +141,53 @@ fn bench(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench);
+/// `formation design` (sensing graph + full check) on generated random shapes
+/// (`formation generate N --seed 1`), sizes from DESIGN_GRAPH_SIZES (default 100, 1000, 10000).
+fn bench_graph(c: &mut Criterion) {
+    use formation_core::sensing_design::design_graph;
+    use formation_core::shapes::{generate_shape, ShapeKind};
+    let sizes: Vec<usize> = std::env::var("DESIGN_GRAPH_SIZES")
+        .ok()
+        .map(|s| s.split(',').filter_map(|x| x.trim().parse().ok()).collect())
+        .unwrap_or_else(|| vec![100, 1_000, 10_000]);
+    let mut group = c.benchmark_group("design_graph");
+    let mut lines = Vec::new();
+    for &n in &sizes {
+        for kind in [ShapeKind::Random, ShapeKind::Grid, ShapeKind::Ring] {
+            let shape = generate_shape(n, 1, kind).expect("shape");
+            let t0 = Instant::now();
+            let d = design_graph(&shape).expect("designed");
+            let once = t0.elapsed().as_secs_f64();
+            let t1 = Instant::now();
+            let _ = formation_core::design::check(&d.file);
+            let check_once = t1.elapsed().as_secs_f64();
+            lines.push(format!(
+                "n = {n:>6} {kind:?}: one run {:>9.1} ms (of which the final check {:>7.1} ms); longest edge {:.4} / lower bound {:.4} = {:.3}; {} constructions",
+                once * 1e3,
+                check_once * 1e3,
+                d.stats.longest_edge,
+                d.stats.lower_bound_longest,
+                d.stats.longest_edge / d.stats.lower_bound_longest,
+                d.stats.constructions
+            ));
+            eprintln!("{}", lines.last().unwrap());
+            if kind == ShapeKind::Random {
+                group.sample_size(10);
+                if n >= 10_000 {
+                    group.measurement_time(std::time::Duration::from_secs((once * 12.0).ceil().max(3.0) as u64));
+                }
+                group.bench_with_input(BenchmarkId::from_parameter(n), &shape, |b, s| b.iter(|| design_graph(s).expect("designed").stats.deps));
+            }
+        }
+    }
+    group.finish();
+    eprintln!("\nformation design, single-run times (first, un-warmed):");
+    for l in &lines {
+        eprintln!("  {l}");
+    }
+}
+
+criterion_group!(benches, bench, bench_graph);
 
 fn main() {
     benches();

@@ -361,6 +361,8 @@ fn report_of(ok_items: Vec<Offending>) -> AssumptionReport {
     AssumptionReport { ok: ok_items.is_empty(), offending: ok_items }
 }
 
+/// Every check, in the order of the paper's Algorithm 1 (each one a named function below);
+/// the design when all pass.
 fn analyze(file: &FormationFile) -> (CheckReport, Option<Design>) {
     let f = &file.formation;
     let mut rep = CheckReport {
@@ -370,20 +372,10 @@ fn analyze(file: &FormationFile) -> (CheckReport, Option<Design>) {
         theta_auto: matches!(f.theta, ThetaSpec::Auto),
         ..Default::default()
     };
-    // Every follower senses exactly two (recorded first, even if validation fails elsewhere).
-    let bad_count: Vec<Offending> = f
-        .sensing
-        .iter()
-        .filter(|(_, s)| s.len() != 2)
-        .map(|(k, s)| Offending { agents: vec![*k], coord: None, value: Some(s.len() as f64), note: format!("senses {s:?}") })
-        .collect();
-    rep.assumptions.insert("two_neighbours".into(), report_of(bad_count));
-    if let Err(e) = file.validate() {
-        rep.failures.push(e.to_string());
-        rep.assumptions.insert("input_valid".into(), AssumptionReport { ok: false, offending: vec![] });
+    check_two_neighbours(f, &mut rep);
+    if !check_input_valid(file, &mut rep) {
         return (rep, None);
     }
-    rep.assumptions.insert("input_valid".into(), AssumptionReport { ok: true, offending: vec![] });
     let nominal: BTreeMap<AgentId, Vector3<f64>> =
         f.agents.iter().map(|a| (a.id, Vector3::new(a.x.0, a.y.0, a.phi.0))).collect();
     let scale_p = nominal.values().map(|g| g[0].abs().max(g[1].abs())).fold(1.0, f64::max);
@@ -398,7 +390,86 @@ fn analyze(file: &FormationFile) -> (CheckReport, Option<Design>) {
         .collect();
     let graph = SensingGraph { ids: ids.clone(), leaders, sensing: sensing.clone() };
 
-    // 2-rootedness (Definition def:2-rooted on the bidirectional closure, NOTES §5).
+    check_two_rooted(&graph, &mut rep);
+    let auto_deps = f.deps.is_none();
+    let mut deps = dep_decomposition(&graph, f.deps.as_deref(), &mut rep);
+    let theta = choose_theta_of(&ctx, f.theta, leaders, &sensing, deps.as_deref(), &mut rep);
+    rep.theta = theta;
+    check_leader_selection(&ctx, leaders, theta, &mut rep);
+    let rows: BTreeMap<AgentId, FollowerRow> =
+        sensing.iter().map(|(&k, &s)| (k, FollowerRow::new(k, s, &|a| ctx.g(a), theta))).collect();
+    check_ass_c(&ctx, &sensing, theta, &mut rep);
+    if let (Some(ds), true) = (deps.as_mut(), auto_deps) {
+        orient_for_rootstab(&ctx, ds, theta);
+    }
+    rep.deps = deps.iter().flatten().map(|d| DepReport { entries: d.entries, inner: d.inner.clone() }).collect();
+
+    let mut followers: BTreeMap<AgentId, FollowerData> = BTreeMap::new();
+    let mut m_ff_ok = false;
+    if let Some(ds) = &deps {
+        check_ass_2rootrank(&ctx, ds, theta, &mut rep);
+        check_ass_2rootstab(&ctx, ds, theta, &mut rep);
+        // The blocks M̂_ff^{h,q}, per DEP and coordinate (reused for D below).
+        let blocks: Vec<[Tridiag; 3]> = ds.iter().map(|d| [0, 1, 2].map(|q| dep_block(d, &rows, q))).collect();
+        let piv_ok;
+        (m_ff_ok, piv_ok) = check_m_ff_blocks(ds, &blocks, &mut rep);
+        let h_step = 1.0 / f.control_rate;
+        let (dvals, mut s_off) = stabilizing_d(&ctx, ds, &blocks, theta, f.gains.k_f, h_step, piv_ok, &mut rep);
+        check_sampled_stable(f.gains, h_step, &mut s_off, &mut rep);
+        followers = follower_data(ds, &rows, &dvals);
+        rep.d = followers.values().flat_map(|fd| fd.d.iter().copied().collect::<Vec<_>>()).collect();
+    }
+    check_rank_m(&ids, &rows, theta, m_ff_ok, &mut rep);
+
+    rep.admissible = rep.failures.is_empty() && rep.assumptions.values().all(|a| a.ok);
+    if !rep.admissible && rep.failures.is_empty() {
+        rep.failures.push("a design condition failed (see assumptions)".into());
+    }
+    let design = match (rep.admissible, deps) {
+        (true, Some(ds)) => Some(Design {
+            ids: ids.clone(),
+            leaders,
+            theta,
+            nominal: ids.iter().map(|&k| ctx.g(k)).collect(),
+            gains: f.gains,
+            law: f.law,
+            control_rate: f.control_rate,
+            deps: ds,
+            followers,
+            // Filled in by Design::new (saves cloning the report).
+            report: CheckReport::default(),
+        }),
+        _ => None,
+    };
+    (rep, design)
+}
+
+/// Every follower senses exactly two agents (DEP-induced graph; recorded first, even if
+/// validation fails elsewhere).
+fn check_two_neighbours(f: &crate::config::FormationSpec, rep: &mut CheckReport) {
+    let bad_count: Vec<Offending> = f
+        .sensing
+        .iter()
+        .filter(|(_, s)| s.len() != 2)
+        .map(|(k, s)| Offending { agents: vec![*k], coord: None, value: Some(s.len() as f64), note: format!("senses {s:?}") })
+        .collect();
+    rep.assumptions.insert("two_neighbours".into(), report_of(bad_count));
+}
+
+/// Structural validity of the file (ids, references, finiteness); false stops the analysis.
+fn check_input_valid(file: &FormationFile, rep: &mut CheckReport) -> bool {
+    if let Err(e) = file.validate() {
+        rep.failures.push(e.to_string());
+        rep.assumptions.insert("input_valid".into(), AssumptionReport { ok: false, offending: vec![] });
+        return false;
+    }
+    rep.assumptions.insert("input_valid".into(), AssumptionReport { ok: true, offending: vec![] });
+    true
+}
+
+/// Definition def:2-rooted on the bidirectional closure with the leaders as roots (NOTES §5).
+fn check_two_rooted(graph: &SensingGraph, rep: &mut CheckReport) {
+    let leaders = graph.leaders;
     let tr = graph.two_rooted();
     let mut off = Vec::new();
     if !tr.unreachable.is_empty() {
@@ -417,14 +488,16 @@ fn analyze(file: &FormationFile) -> (CheckReport, Option<Design>) {
         off.push(Offending { agents, coord: None, value: None, note: format!("cut agent {cut}; the others lose every path to the leaders") });
     }
     rep.assumptions.insert("2_rooted".into(), report_of(off));
+}
 
-    // DEP decomposition.
-    let auto_deps = f.deps.is_none();
-    let deps = match &f.deps {
+/// The DEP decomposition (Definitions def:dual_entry_path, def:multi_dual_entry_graph): the
+/// given `deps:` validated, or found from the graph.
+fn dep_decomposition(graph: &SensingGraph, given: Option<&[crate::config::DepSpec]>, rep: &mut CheckReport) -> Option<Vec<Dep>> {
+    let deps = match given {
         Some(given) => graph.validate_deps(given),
         None => graph.find_deps(),
     };
-    let mut deps = match deps {
+    match deps {
         Ok(d) => {
             rep.assumptions.insert("dep_decomposition".into(), AssumptionReport { ok: true, offending: vec![] });
             Some(d)
@@ -440,25 +513,33 @@ fn analyze(file: &FormationFile) -> (CheckReport, Option<Design>) {
             }
             None
         }
-    };
+    }
+}
 
-    // θ (Remark design_feasibility, extended per NOTES §6).
-    let theta = match f.theta {
+/// θ as given, or `auto`: Remark design_feasibility, extended per NOTES §6.
+fn choose_theta_of(
+    ctx: &Ctx,
+    spec: ThetaSpec,
+    leaders: [AgentId; 2],
+    sensing: &BTreeMap<AgentId, [AgentId; 2]>,
+    deps: Option<&[Dep]>,
+    rep: &mut CheckReport,
+) -> f64 {
+    match spec {
         ThetaSpec::Value(t) => t,
-        ThetaSpec::Auto => {
-            let pairs = all_pairs(leaders, &sensing, deps.as_deref());
-            match choose_theta(&ctx, &pairs) {
-                Ok(t) => t,
-                Err(msg) => {
-                    rep.failures.push(msg);
-                    0.0
-                }
+        ThetaSpec::Auto => match choose_theta(ctx, &all_pairs(leaders, sensing, deps)) {
+            Ok(t) => t,
+            Err(msg) => {
+                rep.failures.push(msg);
+                0.0
             }
-        }
-    };
-    rep.theta = theta;
+        },
+    }
+}
 
-    // Leaders (Lemma lemma_leader_selection).
+/// Lemma lemma_leader_selection: the leaders differ in every θ-frame coordinate
+/// (rank A(g̃_l, θ) = 6).
+fn check_leader_selection(ctx: &Ctx, leaders: [AgentId; 2], theta: f64, rep: &mut CheckReport) {
     let mut off = Vec::new();
     let dl = ctx.diff(leaders[0], leaders[1], theta);
     for q in 0..3 {
@@ -476,191 +557,215 @@ fn analyze(file: &FormationFile) -> (CheckReport, Option<Design>) {
         }
     }
     rep.assumptions.insert("leaders_nonsingular".into(), report_of(off));
+}
 
-    // Follower rows of M̂.
-    let rows: BTreeMap<AgentId, FollowerRow> =
-        sensing.iter().map(|(&k, &s)| (k, FollowerRow::new(k, s, &|a| ctx.g(a), theta))).collect();
-
-    // Assumption ass_c: per C-triple, p̃_ji ≠ 0 in every coordinate (W_kk invertible).
+/// Assumption ass_c: per C-triple (i, j, k), p̃_ji ≠ 0 in every coordinate (W_kk invertible).
+fn check_ass_c(ctx: &Ctx, sensing: &BTreeMap<AgentId, [AgentId; 2]>, theta: f64, rep: &mut CheckReport) {
     let mut off = Vec::new();
-    for (&k, s) in &sensing {
-        check_pair(&ctx, s[1], s[0], theta, || format!("C-triple ({}, {}, {k})", s[0], s[1]), &mut off);
+    for (&k, s) in sensing {
+        check_pair(ctx, s[1], s[0], theta, || format!("C-triple ({}, {}, {k})", s[0], s[1]), &mut off);
     }
-    push_failures(&mut rep, "ass_c", "Assumption ass_c (W_kk singular)", &off);
+    push_failures(rep, "ass_c", "Assumption ass_c (W_kk singular)", &off);
     rep.assumptions.insert("ass_c".into(), report_of(off));
+}
 
-    if let (Some(ds), true) = (deps.as_mut(), auto_deps) {
-        for d in ds.iter_mut() {
-            if !rootstab_offending(&ctx, d, theta).is_empty() && rootstab_offending(&ctx, &d.reversed(), theta).is_empty() {
-                *d = d.reversed();
+/// Found DEPs are walked from the end whose entry meets Assumption ass_2rootstab, if only one does.
+fn orient_for_rootstab(ctx: &Ctx, ds: &mut [Dep], theta: f64) {
+    for d in ds.iter_mut() {
+        if !rootstab_offending(ctx, d, theta).is_empty() && rootstab_offending(ctx, &d.reversed(), theta).is_empty() {
+            *d = d.reversed();
+        }
+    }
+}
+
+/// Assumption ass_2rootrank (eq nondegeneracy condition): each DEP's entry pair and inner
+/// edges differ in every θ-frame coordinate.
+fn check_ass_2rootrank(ctx: &Ctx, ds: &[Dep], theta: f64, rep: &mut CheckReport) {
+    let mut off = Vec::new();
+    for (h, d) in ds.iter().enumerate() {
+        check_pair(ctx, d.entries[0], d.entries[1], theta, || format!("DEP {} entry pair", h + 1), &mut off);
+        for w in d.inner.windows(2) {
+            check_pair(ctx, w[0], w[1], theta, || format!("DEP {} inner edge", h + 1), &mut off);
+        }
+    }
+    push_failures(rep, "ass_2rootrank", "Assumption ass_2rootrank (M̂_ff singular)", &off);
+    rep.assumptions.insert("ass_2rootrank".into(), report_of(off));
+}
+
+/// Assumption ass_2rootstab (eq stabilitycondition): entry i_h differs from a_l, l ≥ 2.
+fn check_ass_2rootstab(ctx: &Ctx, ds: &[Dep], theta: f64, rep: &mut CheckReport) {
+    let off: Vec<Offending> = ds
+        .iter()
+        .enumerate()
+        .flat_map(|(h, d)| {
+            rootstab_offending(ctx, d, theta).into_iter().map(move |mut o| {
+                o.note = format!("DEP {} entry i_h with inner agent a_l, l >= 2", h + 1);
+                o
+            })
+        })
+        .collect();
+    push_failures(rep, "ass_2rootstab", "Assumption ass_2rootstab (a leading minor of M̂_ff^h vanishes)", &off);
+    rep.assumptions.insert("ass_2rootstab".into(), report_of(off));
+}
+
+/// Lemma lem:PathG: every block M̂_ff^{h,q} non-singular and its leading minors (the sweep
+/// pivots) non-zero. Returns (M̂_ff non-singular, pivots non-zero).
+fn check_m_ff_blocks(ds: &[Dep], blocks: &[[Tridiag; 3]], rep: &mut CheckReport) -> (bool, bool) {
+    let mut off_ff = Vec::new();
+    let mut off_piv = Vec::new();
+    for (h, d) in ds.iter().enumerate() {
+        for (q, t) in blocks[h].iter().enumerate() {
+            if !t.is_nonsingular() {
+                off_ff.push(Offending {
+                    agents: d.inner.clone(),
+                    coord: Some(COORD[q].into()),
+                    value: None,
+                    note: format!("DEP {} block M̂_ff^(h,{}) singular", h + 1, COORD[q]),
+                });
+            }
+            for (r, p) in t.normalized_pivots().iter().enumerate() {
+                if !(p.is_finite() && p.abs() > REL_TOL) {
+                    off_piv.push(Offending {
+                        agents: vec![d.inner[r]],
+                        coord: Some(COORD[q].into()),
+                        value: Some(*p),
+                        note: format!("DEP {} sweep pivot at position {} (leading minor {} zero)", h + 1, r + 1, r + 1),
+                    });
+                    break;
+                }
             }
         }
     }
-    rep.deps = deps.iter().flatten().map(|d| DepReport { entries: d.entries, inner: d.inner.clone() }).collect();
+    let m_ff_ok = off_ff.is_empty();
+    push_failures(rep, "m_ff_nonsingular", "M̂_ff singular (Theorem the:rankL)", &off_ff);
+    rep.assumptions.insert("m_ff_nonsingular".into(), report_of(off_ff));
+    push_failures(rep, "sweep_pivots", "zero sweep pivot (leading principal minor, Lemma lem:PathG)", &off_piv);
+    let piv_ok = off_piv.is_empty();
+    rep.assumptions.insert("sweep_pivots".into(), report_of(off_piv));
+    (m_ff_ok, piv_ok)
+}
 
-    let mut followers: BTreeMap<AgentId, FollowerData> = BTreeMap::new();
-    let mut m_ff_ok = false;
-    if let Some(ds) = &deps {
-        // Assumption ass_2rootrank (eq nondegeneracy condition).
-        let mut off = Vec::new();
-        for (h, d) in ds.iter().enumerate() {
-            check_pair(&ctx, d.entries[0], d.entries[1], theta, || format!("DEP {} entry pair", h + 1), &mut off);
-            for w in d.inner.windows(2) {
-                check_pair(&ctx, w[0], w[1], theta, || format!("DEP {} inner edge", h + 1), &mut off);
-            }
-        }
-        push_failures(&mut rep, "ass_2rootrank", "Assumption ass_2rootrank (M̂_ff singular)", &off);
-        rep.assumptions.insert("ass_2rootrank".into(), report_of(off));
-        // Assumption ass_2rootstab (eq stabilitycondition).
-        let off: Vec<Offending> = ds
-            .iter()
-            .enumerate()
-            .flat_map(|(h, d)| {
-                rootstab_offending(&ctx, d, theta).into_iter().map(move |mut o| {
-                    o.note = format!("DEP {} entry i_h with inner agent a_l, l >= 2", h + 1);
-                    o
-                })
-            })
-            .collect();
-        push_failures(&mut rep, "ass_2rootstab", "Assumption ass_2rootstab (a leading minor of M̂_ff^h vanishes)", &off);
-        rep.assumptions.insert("ass_2rootstab".into(), report_of(off));
-
-        // M̂_ff non-singular and sweep pivots (Lemma lem:PathG), per DEP per coordinate.
-        let mut off_ff = Vec::new();
-        let mut off_piv = Vec::new();
-        // The blocks, per DEP and coordinate (reused for D below).
-        let blocks: Vec<[Tridiag; 3]> = ds.iter().map(|d| [0, 1, 2].map(|q| dep_block(d, &rows, q))).collect();
-        for (h, d) in ds.iter().enumerate() {
+/// Theorem the_dsm / Lemma lem:DiagonalStability: a stabilizing diagonal D per DEP and
+/// coordinate, scaled for the sampled gain law (spectra recorded). Returns D per follower and the
+/// sampled-stability offenders found on the way.
+#[allow(clippy::too_many_arguments)]
+fn stabilizing_d(
+    ctx: &Ctx,
+    ds: &[Dep],
+    blocks: &[[Tridiag; 3]],
+    theta: f64,
+    k_f: f64,
+    h_step: f64,
+    piv_ok: bool,
+    rep: &mut CheckReport,
+) -> (BTreeMap<AgentId, Vector3<f64>>, Vec<Offending>) {
+    let mut d_off = Vec::new();
+    let mut s_off = Vec::new();
+    let mut dvals: BTreeMap<AgentId, Vector3<f64>> = BTreeMap::new();
+    if piv_ok {
+        for (h, dep) in ds.iter().enumerate() {
             for (q, t) in blocks[h].iter().enumerate() {
-                if !t.is_nonsingular() {
-                    off_ff.push(Offending {
-                        agents: d.inner.clone(),
-                        coord: Some(COORD[q].into()),
-                        value: None,
-                        note: format!("DEP {} block M̂_ff^(h,{}) singular", h + 1, COORD[q]),
-                    });
-                }
-                for (r, p) in t.normalized_pivots().iter().enumerate() {
-                    if !(p.is_finite() && p.abs() > REL_TOL) {
-                        off_piv.push(Offending {
-                            agents: vec![d.inner[r]],
-                            coord: Some(COORD[q].into()),
-                            value: Some(*p),
-                            note: format!("DEP {} sweep pivot at position {} (leading minor {} zero)", h + 1, r + 1, r + 1),
-                        });
-                        break;
-                    }
-                }
-            }
-        }
-        m_ff_ok = off_ff.is_empty();
-        push_failures(&mut rep, "m_ff_nonsingular", "M̂_ff singular (Theorem the:rankL)", &off_ff);
-        rep.assumptions.insert("m_ff_nonsingular".into(), report_of(off_ff));
-        push_failures(&mut rep, "sweep_pivots", "zero sweep pivot (leading principal minor, Lemma lem:PathG)", &off_piv);
-        let piv_ok = off_piv.is_empty();
-        rep.assumptions.insert("sweep_pivots".into(), report_of(off_piv));
-
-        // D per DEP per coordinate, and sampled stability.
-        let h_step = 1.0 / f.control_rate;
-        let mut d_off = Vec::new();
-        let mut s_off = Vec::new();
-        let mut dvals: BTreeMap<AgentId, Vector3<f64>> = BTreeMap::new();
-        if piv_ok {
-            for (h, dep) in ds.iter().enumerate() {
-                for (q, t) in blocks[h].iter().enumerate() {
-                    match design_d(&ctx, dep, t, q, theta) {
-                        Some((dv, method, known)) => {
-                            let sp = scale_d(t, &dv, known, f.gains.k_f, h_step);
-                            match sp {
-                                Some((scale, eig0, eig, rho)) => {
-                                    for (r, a) in dep.inner.iter().enumerate() {
-                                        dvals.entry(*a).or_default()[q] = scale * dv[r];
-                                    }
-                                    if !(rho < 1.0) {
-                                        s_off.push(Offending {
-                                            agents: dep.inner.clone(),
-                                            coord: Some(COORD[q].into()),
-                                            value: Some(rho),
-                                            note: format!("DEP {} gain law: spectral radius of I − hDM̂_ff", h + 1),
-                                        });
-                                    }
-                                    rep.d_spectra.push(DepSpectrum {
-                                        dep: h,
-                                        coord: COORD[q].into(),
-                                        method,
-                                        eigenvalues_unscaled: eig0,
-                                        scale,
-                                        eigenvalues: eig,
-                                        sampled_spectral_radius: rho,
-                                    });
-                                }
-                                None => d_off.push(Offending {
+                match design_d(ctx, dep, t, q, theta) {
+                    Some((dv, method, known)) => match scale_d(t, &dv, known, k_f, h_step) {
+                        Some((scale, eig0, eig, rho)) => {
+                            for (r, a) in dep.inner.iter().enumerate() {
+                                dvals.entry(*a).or_default()[q] = scale * dv[r];
+                            }
+                            if !(rho < 1.0) {
+                                s_off.push(Offending {
                                     agents: dep.inner.clone(),
                                     coord: Some(COORD[q].into()),
-                                    value: None,
-                                    note: format!("DEP {} ({method}): an eigenvalue of D·M̂_ff has Re <= 0", h + 1),
-                                }),
+                                    value: Some(rho),
+                                    note: format!("DEP {} gain law: spectral radius of I − hDM̂_ff", h + 1),
+                                });
                             }
+                            rep.d_spectra.push(DepSpectrum {
+                                dep: h,
+                                coord: COORD[q].into(),
+                                method,
+                                eigenvalues_unscaled: eig0,
+                                scale,
+                                eigenvalues: eig,
+                                sampled_spectral_radius: rho,
+                            });
                         }
                         None => d_off.push(Offending {
                             agents: dep.inner.clone(),
                             coord: Some(COORD[q].into()),
                             value: None,
-                            note: format!("DEP {}: no stabilizing diagonal D found", h + 1),
+                            note: format!("DEP {} ({method}): an eigenvalue of D·M̂_ff has Re <= 0", h + 1),
                         }),
-                    }
-                }
-            }
-        } else {
-            d_off.push(Offending { agents: vec![], coord: None, value: None, note: "not attempted: a leading minor is zero".into() });
-        }
-        push_failures(&mut rep, "d_stable", "stabilizing D (problem computing D)", &d_off);
-        rep.assumptions.insert("d_stable".into(), report_of(d_off));
-        for (name, k) in [("k_f", f.gains.k_f), ("k_l", f.gains.k_l)] {
-            if !(h_step * k < 2.0) {
-                s_off.push(Offending {
-                    agents: vec![],
-                    coord: None,
-                    value: Some(h_step * k),
-                    note: format!("h·{name} = {:.4} >= 2: the sampled tracking law diverges; lower {name} or raise control_rate", h_step * k),
-                });
-            }
-        }
-        push_failures(&mut rep, "sampled_stable", "sampled law unstable", &s_off);
-        rep.assumptions.insert("sampled_stable".into(), report_of(s_off));
-
-        // Follower data and the D list.
-        for (h, dep) in ds.iter().enumerate() {
-            let gains = sweep_gains(dep, &rows);
-            for (r, a) in dep.inner.iter().enumerate() {
-                let (l, rr) = dep.partners(r);
-                let (alpha, pivot) = gains.get(r).copied().unwrap_or_default();
-                if let Some(row) = rows.get(a) {
-                    followers.insert(
-                        *a,
-                        FollowerData {
-                            row: row.clone(),
-                            d: dvals.get(a).copied().unwrap_or_default(),
-                            dep_index: h,
-                            dep_position: r + 1,
-                            left: l,
-                            right: rr,
-                            left_is_inner: r > 0,
-                            alpha,
-                            pivot,
-                        },
-                    );
+                    },
+                    None => d_off.push(Offending {
+                        agents: dep.inner.clone(),
+                        coord: Some(COORD[q].into()),
+                        value: None,
+                        note: format!("DEP {}: no stabilizing diagonal D found", h + 1),
+                    }),
                 }
             }
         }
-        rep.d = followers.values().flat_map(|fd| fd.d.iter().copied().collect::<Vec<_>>()).collect();
+    } else {
+        d_off.push(Offending { agents: vec![], coord: None, value: None, note: "not attempted: a leading minor is zero".into() });
     }
+    push_failures(rep, "d_stable", "stabilizing D (problem computing D)", &d_off);
+    rep.assumptions.insert("d_stable".into(), report_of(d_off));
+    (dvals, s_off)
+}
 
-    // rank M (Theorem the:rankL, Lemma LaplacianProperties).
+/// The sampled laws are stable at h = 1 / control_rate: ρ(I − hDM̂_ff) < 1 (gain law, from
+/// [`stabilizing_d`]) and h·k < 2 for the tracking gains.
+fn check_sampled_stable(gains: Gains, h_step: f64, s_off: &mut Vec<Offending>, rep: &mut CheckReport) {
+    for (name, k) in [("k_f", gains.k_f), ("k_l", gains.k_l)] {
+        if !(h_step * k < 2.0) {
+            s_off.push(Offending {
+                agents: vec![],
+                coord: None,
+                value: Some(h_step * k),
+                note: format!("h·{name} = {:.4} >= 2: the sampled tracking law diverges; lower {name} or raise control_rate", h_step * k),
+            });
+        }
+    }
+    push_failures(rep, "sampled_stable", "sampled law unstable", s_off);
+    rep.assumptions.insert("sampled_stable".into(), report_of(std::mem::take(s_off)));
+}
+
+/// Per follower: its row, D, DEP position and sweep gains (DESIGN.md).
+fn follower_data(ds: &[Dep], rows: &BTreeMap<AgentId, FollowerRow>, dvals: &BTreeMap<AgentId, Vector3<f64>>) -> BTreeMap<AgentId, FollowerData> {
+    let mut followers = BTreeMap::new();
+    for (h, dep) in ds.iter().enumerate() {
+        let gains = sweep_gains(dep, rows);
+        for (r, a) in dep.inner.iter().enumerate() {
+            let (l, rr) = dep.partners(r);
+            let (alpha, pivot) = gains.get(r).copied().unwrap_or_default();
+            if let Some(row) = rows.get(a) {
+                followers.insert(
+                    *a,
+                    FollowerData {
+                        row: row.clone(),
+                        d: dvals.get(a).copied().unwrap_or_default(),
+                        dep_index: h,
+                        dep_position: r + 1,
+                        left: l,
+                        right: rr,
+                        left_is_inner: r > 0,
+                        alpha,
+                        pivot,
+                    },
+                );
+            }
+        }
+    }
+    followers
+}
+
+/// Theorem the:rankL (Lemma LaplacianProperties): rank M = 3n − 6 (dense SVD below
+/// DENSE_LIMIT agents, else from the per-DEP determinants of Lemma lem:PathG).
+fn check_rank_m(ids: &[AgentId], rows: &BTreeMap<AgentId, FollowerRow>, theta: f64, m_ff_ok: bool, rep: &mut CheckReport) {
     let n = ids.len();
     let want = (3 * n).saturating_sub(6);
     if n <= DENSE_LIMIT {
-        let m = dense_m(&ids, &rows, theta);
+        let m = dense_m(ids, rows, theta);
         rep.laplacian = Some((0..m.nrows()).map(|r| m.row(r).iter().copied().collect()).collect());
         if n < DENSE_LIMIT {
             rep.rank_m = Some(numeric_rank(&m));
@@ -684,28 +789,6 @@ fn analyze(file: &FormationFile) -> (CheckReport, Option<Design>) {
         ));
     }
     rep.assumptions.insert("rank_m".into(), report_of(off));
-
-    rep.admissible = rep.failures.is_empty() && rep.assumptions.values().all(|a| a.ok);
-    if !rep.admissible && rep.failures.is_empty() {
-        rep.failures.push("a design condition failed (see assumptions)".into());
-    }
-    let design = match (rep.admissible, deps) {
-        (true, Some(ds)) => Some(Design {
-            ids: ids.clone(),
-            leaders,
-            theta,
-            nominal: ids.iter().map(|&k| ctx.g(k)).collect(),
-            gains: f.gains,
-            law: f.law,
-            control_rate: f.control_rate,
-            deps: ds,
-            followers,
-            // Filled in by Design::new (saves cloning the report).
-            report: CheckReport::default(),
-        }),
-        _ => None,
-    };
-    (rep, design)
 }
 
 fn push_failures(rep: &mut CheckReport, _name: &str, what: &str, off: &[Offending]) {
