@@ -267,3 +267,57 @@ fn simulate_options_and_no_fonts() {
     assert_eq!(o.status.code(), Some(2));
     assert!(!stderr(&o).contains("panicked"));
 }
+
+/// `generate` writes a formation that `check` accepts; `design` on its shape (graph removed)
+/// writes an equal graph; `simulate --yaw` is reported in the summary; refusals are one line.
+#[test]
+fn generate_design_and_yaw() {
+    let dir = tempfile::tempdir().unwrap();
+    let g = dir.path().join("g21.yaml");
+    let o = run(&["generate", "21", "--seed", "1", "--out", g.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("longest edge") && stderr(&o).contains("lower bound"), "{}", stderr(&o));
+    assert_eq!(run(&["check", g.to_str().unwrap()]).status.code(), Some(0));
+    let text = std::fs::read_to_string(&g).unwrap();
+    // the same shape without its graph
+    let mut shape = String::new();
+    let mut skip = false;
+    for l in text.lines() {
+        if l == "  sensing:" || l == "  deps:" {
+            skip = true;
+            continue;
+        }
+        if skip && l.starts_with("    ") {
+            continue;
+        }
+        skip = false;
+        shape += l;
+        shape += "\n";
+    }
+    let s = dir.path().join("shape.yaml");
+    std::fs::write(&s, &shape).unwrap();
+    let o = run(&["design", s.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let body = |t: &str| t.lines().filter(|l| !l.starts_with('#')).collect::<Vec<_>>().join("\n");
+    assert_eq!(body(&stdout(&o)), body(&text), "design of the generated shape reproduces the generated file");
+    // a complete file is not a shape
+    assert_clean_error(&run(&["design", example().to_str().unwrap()]), 2, "formation design");
+    // too few agents, a bad option
+    assert_clean_error(&run(&["generate", "2", "--out", dir.path().join("x.yaml").to_str().unwrap()]), 2, "at least 3");
+    let o = run(&["generate", "9", "--shape", "blob"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("unknown shape `blob`"), "{}", stderr(&o));
+    // max_range too short: not admissible, exit 1, agents named
+    let tight = dir.path().join("tight.yaml");
+    std::fs::write(&tight, shape.replacen("  control_rate:", "  max_range: 0.5\n  control_rate:", 1)).unwrap();
+    assert_clean_error(&run(&["design", tight.to_str().unwrap()]), 1, "agents [");
+    // the reference simulation names its yaw model
+    let out = dir.path().join("sim");
+    let o = run(&["simulate", g.to_str().unwrap(), "--yaw", "linear", "--duration", "2", "--no-plots", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(v["yaw"], "linear");
+    let o = run(&["simulate", g.to_str().unwrap(), "--yaw", "spiral", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("unknown yaw model `spiral`"), "{}", stderr(&o));
+}
