@@ -704,6 +704,31 @@ impl FormationFile {
             if let Some(d) = sc.duration {
                 let _ = writeln!(s, "  duration: {d}");
             }
+            if !sc.obstacles.is_empty() {
+                s += "  obstacles:\n";
+                for o in &sc.obstacles {
+                    let v: Vec<String> = o.vertices.iter().map(|p| format!("[{}, {}]", p[0], p[1])).collect();
+                    let name = serde_json::to_string(&o.name).unwrap_or_default();
+                    let _ = writeln!(s, "    - {{ name: {name}, vertices: [{}] }}", v.join(", "));
+                }
+            }
+            if let Some(c) = &sc.constraints {
+                let fields: Vec<String> = [
+                    ("safety_radius", c.safety_radius),
+                    ("sensing_range", c.sensing_range),
+                    ("obstacle_margin", c.obstacle_margin),
+                    ("max_speed", c.max_speed),
+                    ("max_accel", c.max_accel),
+                ]
+                .iter()
+                .filter_map(|(k, v)| v.map(|v| format!("{k}: {v}")))
+                .collect();
+                let _ = writeln!(s, "  constraints: {{ {} }}", fields.join(", "));
+            }
+            if let Some(g) = &sc.goal {
+                let l = |a: &[Real; 3]| a.iter().map(|x| x.0.to_string()).collect::<Vec<_>>().join(", ");
+                let _ = writeln!(s, "  goal: {{ s: [{}], tau: [{}], duration: {} }}", l(&g.s), l(&g.tau), g.duration);
+            }
             s += "  initial:\n";
             match &sc.initial {
                 InitialSpec::Random(r) => {

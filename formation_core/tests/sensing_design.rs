@@ -222,3 +222,32 @@ fn shape_files_with_a_graph_are_refused_with_a_hint() {
     let e = ShapeFile::from_yaml(&text, "paper_example.yaml").unwrap_err().to_string();
     assert!(e.contains("sensing") && e.contains("formation design builds it") || e.contains("`formation design` builds it"), "{e}");
 }
+
+/// The YAML writer keeps every scenario field (obstacles, constraints, goal).
+#[test]
+fn yaml_round_trip_keeps_planner_fields() {
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_example.yaml")).unwrap();
+    let text = text.replacen(
+        "  duration: 45\n",
+        "  duration: 45\n  obstacles:\n    - { name: \"rock: 1\", vertices: [[0, 0], [1, 0], [0.5, 1]] }\n  constraints: { safety_radius: 0.5, max_speed: 4 }\n  goal: { s: [1, 1, 1], tau: [3, \"pi/4\", 0], duration: 10 }\n",
+        1,
+    );
+    let f = FormationFile::from_yaml(&text, "with planner fields").unwrap();
+    let sc = f.scenario.as_ref().unwrap();
+    assert_eq!(sc.obstacles.len(), 1);
+    assert!(sc.constraints.is_some() && sc.goal.is_some());
+    let back = FormationFile::from_yaml(&f.to_yaml(&["x".into()]), "written").unwrap();
+    assert_eq!(back, f);
+    // and every complete formation file of config/
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config");
+    let mut count = 0;
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if let Ok(f) = FormationFile::load(&p) {
+            let back = FormationFile::from_yaml(&f.to_yaml(&[]), "written").unwrap();
+            assert_eq!(back, f, "{}", p.display());
+            count += 1;
+        }
+    }
+    assert!(count >= 2, "config/ formation files: {count}");
+}
