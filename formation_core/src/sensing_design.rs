@@ -59,6 +59,9 @@ use crate::laplacian::REL_TOL;
 pub const NEIGHBOURS: usize = 16;
 /// Up to this many agents the lower bound uses every pair (exact 2-connectivity threshold).
 pub const EXACT_LIMIT: usize = 1500;
+/// Pairs closer than this (relative to the largest coordinate) in a θ-frame coordinate are not
+/// used where an Assumption needs them to differ (the check's own tolerance is REL_TOL).
+pub const SEP_MARGIN: f64 = 1e-4;
 /// Longest chain (inner agents) of one ear.
 pub const MAX_EAR: usize = 12;
 
@@ -509,7 +512,8 @@ pub fn design_graph(shape: &ShapeFile) -> Result<GraphDesign> {
             ThetaSpec::Value(t) => Some(t),
             ThetaSpec::Auto => None,
         },
-        tol: [REL_TOL * scale_p, REL_TOL * scale_p, REL_TOL * scale_phi],
+        // a margin above the check's tolerance: nearly coincident coordinates make M̂ ill-conditioned
+        tol: [SEP_MARGIN * scale_p, SEP_MARGIN * scale_p, SEP_MARGIN * scale_phi],
         nbr: Vec::new(),
         g,
     };
