@@ -248,6 +248,7 @@ fn plot_info(file: &FormationFile) -> PlotInfo {
         leaders: f.leaders.clone(),
         edges: f.sensing.iter().flat_map(|(&k, s)| s.iter().map(move |&i| (i, k))).collect(),
         title: String::new(),
+        obstacles: file.scenario.iter().flat_map(|s| s.obstacles.iter().map(|o| o.vertices.clone())).collect(),
     }
 }
 

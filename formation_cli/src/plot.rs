@@ -59,6 +59,8 @@ pub struct PlotInfo {
     /// (sensed i, sensing k)
     pub edges: Vec<(AgentId, AgentId)>,
     pub title: String,
+    /// Static obstacles (convex polygons, the scenario's `obstacles:`), drawn filled.
+    pub obstacles: Vec<Vec<[f64; 2]>>,
 }
 
 fn agent_color(a: usize) -> RGBColor {
@@ -166,6 +168,17 @@ pub fn plot_paths(
             mesh.x_labels(0).y_labels(0);
         }
         mesh.draw().map_err(bad)?;
+    }
+    // obstacles (clamped to the data range plus 1 m, so a long wall does not shrink the plot)
+    for poly in &info.obstacles {
+        let pts: Vec<(f64, f64)> =
+            poly.iter().map(|v| (v[0].clamp(x0 - 1.0, x1 + 1.0), v[1].clamp(y0 - 1.0, y1 + 1.0))).collect();
+        chart.draw_series(std::iter::once(Polygon::new(pts.clone(), RGBColor(120, 120, 120).filled()))).map_err(bad)?;
+        let mut closed = pts;
+        if let Some(&f) = closed.first() {
+            closed.push(f);
+        }
+        chart.draw_series(std::iter::once(PathElement::new(closed, BLACK.stroke_width(1)))).map_err(bad)?;
     }
     // target paths (grey), then agent paths
     for a in 0..n {

@@ -482,6 +482,11 @@ impl Planner {
         let t0 = t_start.max(now);
         let start = self.kinematics(t0);
         self.check_start(&start)?;
+        // The goal shape itself must meet the geometric constraints (no detour can fix it).
+        self.checker().check_geometry(&Segment::Hold { s, tau }, t0, t0, 1, now).map_err(|mut v| {
+            v.message = format!("the goal itself: {}", v.message.replace(&format!(" at t = now + {:.3} s", t0 - now), ""));
+            PlannerError::from(v)
+        })?;
         let (segment, t_end, description) = if start.at_rest() && start.s == s && start.tau == tau {
             (Segment::Hold { s, tau }, t0, format!("already at s = {}, tau = {}", fmt3(&s), fmt3(&tau)))
         } else {

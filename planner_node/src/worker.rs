@@ -5,8 +5,9 @@
 //! thread ([`spawn_worker`]). A job plans from a junction `t_start = now + lookahead` on a
 //! snapshot of the planner; when its [`Outcome`] comes back and no sample at or after `t_start`
 //! has been published yet, the plan is swapped in (the old plan ran until the junction, so the
-//! samples stay C²). If the junction has already passed, the job is re-planned with a 4× longer
-//! lookahead (at most [`MAX_ATTEMPTS`] times), then rejected.
+//! samples stay C²). If the junction has already passed, the job is re-planned with a lookahead
+//! 4× longer and at least twice the clock time the attempt took (at most [`MAX_ATTEMPTS`]
+//! times), then rejected.
 //!
 //! Every goal and mission received gets exactly one answer: ACCEPTED (or a repeat's
 //! ACCEPTED/EXECUTING/DONE) or REJECTED with the reason. A goal equal to the one being executed,
@@ -105,7 +106,8 @@ struct InFlight {
     pending: Pending,
     lookahead: f64,
     attempts: u32,
-    t_start: f64,
+    /// Clock time the job was handed out.
+    dispatched: f64,
 }
 
 /// The request queue between the node's loop and the worker.
@@ -173,7 +175,7 @@ impl Dispatcher {
         self.next_id += 1;
         let t_start = now + lookahead;
         let job = Job { id, request: pending.request.clone(), planner: planner.clone(), now, t_start };
-        self.in_flight = Some(InFlight { id, pending, lookahead, attempts, t_start });
+        self.in_flight = Some(InFlight { id, pending, lookahead, attempts, dispatched: now });
         Action::Dispatch(job)
     }
 
@@ -188,13 +190,14 @@ impl Dispatcher {
         let answer = match outcome.result {
             Ok(prepared) if published_until < prepared.t_start => Some(planner.install(prepared, now)),
             Ok(_) if f.attempts < MAX_ATTEMPTS => {
+                // 4× further ahead, and at least twice the clock time this attempt took
+                let next = (f.lookahead * 4.0).max(2.0 * (now - f.dispatched));
                 log::warn!(
-                    "planning took {:.3} s of wall time, past the junction {:.3} s ahead; re-planning {:.3} s ahead",
+                    "planning took {:.3} s of wall time, past the junction {:.3} s ahead; re-planning {next:.3} s ahead",
                     outcome.elapsed.as_secs_f64(),
                     f.lookahead,
-                    f.lookahead * 4.0
                 );
-                out.push(self.dispatch(f.pending.clone(), planner, now, f.lookahead * 4.0, f.attempts + 1));
+                out.push(self.dispatch(f.pending.clone(), planner, now, next, f.attempts + 1));
                 None
             }
             Ok(_) => Some(self.reject(&f.pending.request, planner, &PlannerError::Config(format!(
@@ -205,7 +208,6 @@ impl Dispatcher {
             Err(e) => Some(self.reject(&f.pending.request, planner, &e, now)),
         };
         if let Some(st) = answer {
-            let _ = f.t_start;
             out.push(Action::Answer(st.clone()));
             for _ in 0..f.pending.repeats {
                 let mut r = st.clone();

@@ -161,7 +161,7 @@ fn dispatcher_answers_every_request_exactly_once() {
     let j = jobs.remove(0);
     handle(d.on_outcome(run_job(&j), &mut p, 1.2, 1.2), &mut answers, &mut jobs);
     assert_eq!((answers.len(), jobs.len()), (3, 1));
-    assert!((jobs[0].t_start - 1.6).abs() < 1e-9);
+    assert!((jobs[0].t_start - (1.2 + 0.4)).abs() < 1e-9); // 4 × 0.1 ahead (> 2 × 0.2 s taken)
 }
 
 fn paper() -> FormationFile {
