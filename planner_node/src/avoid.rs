@@ -47,6 +47,10 @@ impl Default for DetourSettings {
     }
 }
 
+/// COBYLA's iterates approach the constraints from either side: a point within this of every
+/// constraint (m, well inside the requested slack) counts as feasible; the full check decides.
+const FEASIBLE_TOL: f64 = 2e-3;
+
 /// One evaluation: the cost and every constraint value (≥ 0 feasible).
 struct Eval {
     x: Vec<f64>,
@@ -112,7 +116,7 @@ impl Problem<'_> {
                 for (_, g) in &nom.agents {
                     let p = nom.position(g, &kin.s, &kin.tau);
                     let d = c.obstacles.iter().map(|o| o.signed_distance(&p)).fold(f64::INFINITY, f64::min);
-                    put(d - c.obstacle_margin * slack - 0.01 * self.settings.slack, &mut cons);
+                    put(d - c.obstacle_margin * slack - 0.02, &mut cons);
                 }
             }
             if let Some(r) = c.safety_radius {
@@ -122,8 +126,11 @@ impl Problem<'_> {
                 put(longest_edge(nom, &kin).map_or(0.0, |b| rmax / slack - b.0), &mut cons);
             }
         }
-        let cost = cost / self.cost0;
-        if cons.iter().all(|c| *c >= 0.0) && self.best.borrow().as_ref().is_none_or(|b| cost < b.0) {
+        // smoothness (normalised by the straight transition's) plus the shape change: bumps on s
+        // only where they are needed, so the goal shape is back as soon as the gap is passed
+        let deform: f64 = x[..2 * self.k].iter().map(|c| c * c).sum();
+        let cost = cost / self.cost0 + deform;
+        if cons.iter().all(|c| *c >= -FEASIBLE_TOL) && self.best.borrow().as_ref().is_none_or(|b| cost < b.0) {
             *self.best.borrow_mut() = Some((cost, x.to_vec()));
         }
         Eval { x: x.to_vec(), cost, cons }
@@ -184,7 +191,6 @@ pub fn plan_detour(
     *problem.best.borrow_mut() = None;
     let problem = problem;
     let nx = 4 * k;
-    let bounds = vec![(-2.0, 2.0); nx];
     let cost = |x: &[f64], _: &mut ()| problem.cached(x, |e| e.cost);
     let cons_fns: Vec<_> = (0..problem.n_cons)
         .map(|i| {
@@ -195,12 +201,48 @@ pub fn plan_detour(
     let cons: Vec<&dyn Func<()>> = cons_fns.iter().map(|f| f as &dyn Func<()>).collect();
     // Starting guesses: the straight transition, then one compressed along the θ-frame y axis,
     // then along x (a gap across either axis), then both.
+    // Where the straight transition comes too close to an obstacle (u of the samples, widened
+    // by one bump): the starting guesses compress there only.
+    let straight = problem.detour(&vec![0.0; nx]);
+    let mut close = vec![false; k];
+    let w = 1.0 / (k as f64 + 1.0);
+    if !c.obstacles.is_empty() {
+        let n = settings.samples.max(1);
+        for i in 0..=n {
+            let u = i as f64 / n as f64;
+            let kin = straight.eval(t0 + duration * u);
+            let bad = nom.agents.iter().any(|(_, g)| {
+                let p = nom.position(g, &kin.s, &kin.tau);
+                c.obstacles.iter().any(|o| o.signed_distance(&p) < c.obstacle_margin + 0.3)
+            });
+            if bad {
+                for (j, flag) in close.iter_mut().enumerate() {
+                    if (u - (j as f64 + 1.0) * w).abs() < w {
+                        *flag = true;
+                    }
+                }
+            }
+        }
+    }
     let mut tried = vec![];
-    for (cx, cy) in [(0.0, -0.7), (-0.7, 0.0), (0.0, 0.0), (-0.5, -0.5)] {
+    // (s_x, s_y starting coefficient, whether s_x resp. s_y may change): one axis first
+    for (cx, cy, fx, fy) in [(0.0, -0.7, false, true), (-0.7, 0.0, true, false), (0.0, 0.0, true, true), (-0.5, -0.5, true, true)] {
+        let mut bounds = vec![(-2.0, 2.0); nx];
+        for j in 0..k {
+            if !fx {
+                bounds[j] = (0.0, 0.0);
+            }
+            if !fy {
+                bounds[k + j] = (0.0, 0.0);
+            }
+        }
         let mut x0 = vec![0.0; nx];
         for j in 0..k {
-            x0[j] = cx;
-            x0[k + j] = cy;
+            let on = if close.iter().any(|f| *f) { close[j] } else { true };
+            if on {
+                x0[j] = cx;
+                x0[k + j] = cy;
+            }
         }
         let stop = StopTols { ftol_rel: 1e-8, xtol_abs: vec![1e-7; nx], ..StopTols::default() };
         let before = problem.evals.get();

@@ -581,9 +581,10 @@ impl Planner {
             let mut t = (t_shape * ratio * 1.001).max(MIN_DURATION);
             for _ in 0..40 {
                 let cand = crate::segment::Detour { base: Quintic::new(start, s, tau, t0, t), coef: d.coef.clone() };
-                let ok = self.check_segment(&Segment::Detour(cand.clone()), t0, cand.base.end(), now, "").is_ok();
+                let r = self.check_segment(&Segment::Detour(cand.clone()), t0, cand.base.end(), now, "");
                 d = cand;
-                if ok {
+                // only the limits depend on the duration (from rest): stop on anything else
+                if !r.as_ref().err().and_then(|e| e.violation()).is_some_and(|v| matches!(v.kind, ConstraintKind::Speed | ConstraintKind::Accel)) {
                     break;
                 }
                 t *= 1.1;

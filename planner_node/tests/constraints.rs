@@ -44,9 +44,21 @@ fn sensing_range_edge_must_stretch_past_its_range() {
     let st = p.on_goal(&Goal { s: [2.0, 1.0, 1.0], tau: [0.0; 3], duration: 2.0 }, 0.0).unwrap_err();
     assert!(st.reason.contains("sensing range (eq:range_constraint): edge (1, 2)"), "{}", st.reason);
     assert!(st.reason.contains("more than sensing_range r_max = 3.0"), "{}", st.reason);
-    // the min-jerk s_x(t) = 1 + σ(u): 2 s_x = 3 at σ = 1/2, i.e. u = 1/2 → t = 1 s of 2
-    let t = st.reason.split("t = now + ").nth(1).unwrap().split(' ').next().unwrap().parse::<f64>().unwrap();
-    assert!((t - 1.0).abs() < 2e-3, "first violation at {t}, expected 1.0 s");
+    assert!(st.reason.contains("the goal itself") && st.reason.contains("is 4.0 long"), "{}", st.reason);
+    // along the plan: moving at ṡ_x = 0.5/s at s_x = 1.495 (edge 2.99), a goal to s_x = 1.49
+    // (edge 2.98) over 0.5 s overshoots (C² junction keeps the rate): the edge passes 3 between
+    let traj = formation_core::maneuver::ManeuverTrajectory::from_waypoints(
+        &[0.0, 1.0],
+        &[nalgebra::Vector3::new(1.0, 1.0, 1.0), nalgebra::Vector3::new(1.5, 1.0, 1.0)],
+        &[nalgebra::Vector3::zeros(); 2],
+        formation_core::config::Interpolation::NaturalCubic,
+    )
+    .unwrap();
+    let init = InitialPlan::Table { traj, start_time: 0.0, duration: 1.0, origin: "ramp".into() };
+    let mut p = Planner::new(two_agents(), PlannerConfig { constraints: c.clone(), ..Default::default() }, init).unwrap();
+    let st = p.on_goal(&Goal { s: [1.49, 1.0, 1.0], tau: [0.0; 3], duration: 0.5 }, 0.99).unwrap_err();
+    assert!(st.reason.contains("sensing range (eq:range_constraint): edge (1, 2)") && st.reason.contains("t = now + "), "{}", st.reason);
+    assert!(!st.reason.contains("the goal itself"), "{}", st.reason);
     let mut p = planner(two_agents(), c);
     assert!(p.on_goal(&Goal { s: [1.5 * (1.0 - 1e-6), 1.0, 1.0], tau: [0.0; 3], duration: 2.0 }, 0.0).is_ok());
 }
