@@ -482,6 +482,11 @@ impl Planner {
         let t0 = t_start.max(now);
         let start = self.kinematics(t0);
         self.check_start(&start)?;
+        // The goal shape itself must meet the geometric constraints (no detour can fix it).
+        self.checker().check_geometry(&Segment::Hold { s, tau }, t0, t0, 1, now).map_err(|mut v| {
+            v.message = format!("the goal itself: {}", v.message.replace(&format!(" at t = now + {:.3} s", t0 - now), ""));
+            PlannerError::from(v)
+        })?;
         let (segment, t_end, description) = if start.at_rest() && start.s == s && start.tau == tau {
             (Segment::Hold { s, tau }, t0, format!("already at s = {}, tau = {}", fmt3(&s), fmt3(&tau)))
         } else {
@@ -576,9 +581,10 @@ impl Planner {
             let mut t = (t_shape * ratio * 1.001).max(MIN_DURATION);
             for _ in 0..40 {
                 let cand = crate::segment::Detour { base: Quintic::new(start, s, tau, t0, t), coef: d.coef.clone() };
-                let ok = self.check_segment(&Segment::Detour(cand.clone()), t0, cand.base.end(), now, "").is_ok();
+                let r = self.check_segment(&Segment::Detour(cand.clone()), t0, cand.base.end(), now, "");
                 d = cand;
-                if ok {
+                // only the limits depend on the duration (from rest): stop on anything else
+                if !r.as_ref().err().and_then(|e| e.violation()).is_some_and(|v| matches!(v.kind, ConstraintKind::Speed | ConstraintKind::Accel)) {
                     break;
                 }
                 t *= 1.1;
