@@ -14,7 +14,8 @@
 # --timing: predictive (default in realtime) computes each command one tick ahead; reactive
 #   (default in lockstep, today's behaviour in realtime) answers each tick's measurements.
 # --loop-qos: reliability of the in-loop readers (measurements, sweep, cmd_vel_stamped); default
-#   reliable.
+#   reliable; best_effort saves the ACKNACK traffic (about 20 % of an agent's CPU, measured) but
+#   loses samples under overload (see docs/BENCHMARKS.md).
 # Build profile: realtime uses the release build unless --debug; lockstep the debug build unless
 #   --release.
 # Leaves in the output folder: logs/*.log, params/*.yaml, trajectory.csv, summary.json, *.png.

@@ -20,6 +20,8 @@ use crate::{qos, NodeShell};
 /// The publishers of agent `id`.
 pub struct AgentOutputs {
     id: u32,
+    /// who is matched with `cmd` (a publication nobody reads still wakes the DDS thread)
+    matches: std::sync::Arc<crate::spinner::MatchTracker>,
     sweep: Publisher<SweepMessage>,
     cmd: Publisher<Twist>,
     cmd_stamped: Publisher<TwistStamped>,
@@ -29,6 +31,7 @@ impl AgentOutputs {
     pub fn new(shell: &mut NodeShell, id: u32) -> Result<Self> {
         Ok(AgentOutputs {
             id,
+            matches: std::sync::Arc::clone(shell.matches()),
             sweep: shell.publisher("sweep", qos::control())?,
             cmd: shell.publisher("cmd_vel", qos::cmd_vel())?,
             cmd_stamped: shell.publisher("cmd_vel_stamped", qos::control())?,
@@ -58,8 +61,12 @@ impl AgentOutputs {
         }
     }
 
-    /// Publish on `cmd_vel` only (the robot base's command, now).
+    /// Publish on `cmd_vel` only (the robot base's command, now) — if a base (any subscriber) is
+    /// matched: volatile, so nobody could read it later anyway.
     pub fn twist(&self, velocity: &Vector3<f64>) {
+        if self.matches.subscription_count(self.cmd.guid()) == 0 {
+            return;
+        }
         if let Err(e) = self.cmd.publish(twist_of(velocity)) {
             log::warn!("publish cmd_vel: {e:?}");
         }

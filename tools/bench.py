@@ -1,0 +1,367 @@
+#!/usr/bin/env python3
+"""The benchmark behind tools/bench.sh (runs inside the private network namespace).
+
+Every run is `launch_scripts/run_example.sh --no-build --release` with its summary.json; while it
+runs, a sampler reads /proc for every process started from the binary folder (CPU seconds, RSS).
+CPU % of a process = its CPU seconds / its lifetime (100 % = one core).
+"""
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import threading
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+HZ = os.sysconf("SC_CLK_TCK")
+
+
+def uptime():
+    with open("/proc/uptime") as f:
+        return float(f.read().split()[0])
+
+
+class Sampler(threading.Thread):
+    """Last /proc sample of every process whose executable lies in `bindir`."""
+
+    def __init__(self, bindir):
+        super().__init__(daemon=True)
+        self.bindir = os.path.realpath(bindir)
+        self.procs = {}
+        self.stop_ev = threading.Event()
+
+    def name_of(self, pid):
+        with open(f"/proc/{pid}/cmdline", "rb") as f:
+            argv = f.read().split(b"\0")
+        argv = [a.decode(errors="replace") for a in argv if a]
+        exe = os.path.basename(argv[0])
+        ns = next((a.split(":=", 1)[1] for a in argv if a.startswith("__ns:=")), "")
+        if exe in ("agent_node", "leader_node") and ns:
+            return ("leader" if exe == "leader_node" else "agent") + ns.replace("/agent", "")
+        return exe.replace("_node", "")
+
+    def sample(self):
+        now = uptime()
+        for pid in os.listdir("/proc"):
+            if not pid.isdigit():
+                continue
+            try:
+                exe = os.path.realpath(f"/proc/{pid}/exe")
+                if not exe.startswith(self.bindir + "/"):
+                    continue
+                with open(f"/proc/{pid}/stat") as f:
+                    st = f.read()
+                rest = st[st.rfind(")") + 2:].split()
+                cpu = (int(rest[11]) + int(rest[12])) / HZ
+                start = int(rest[19]) / HZ
+                rss = hwm = 0
+                with open(f"/proc/{pid}/status") as f:
+                    for line in f:
+                        if line.startswith("VmRSS:"):
+                            rss = int(line.split()[1])
+                        elif line.startswith("VmHWM:"):
+                            hwm = int(line.split()[1])
+                name = self.procs.get(pid, {}).get("name") or self.name_of(pid)
+                self.procs[pid] = {"name": name, "cpu_s": cpu, "life_s": max(now - start, 1e-3), "rss_kb": rss, "hwm_kb": hwm}
+            except (OSError, ValueError, IndexError):
+                continue
+
+    def run(self):
+        while not self.stop_ev.is_set():
+            self.sample()
+            self.stop_ev.wait(0.5)
+
+    def result(self):
+        out = {}
+        for p in self.procs.values():
+            out[p["name"]] = {"cpu_pct": 100.0 * p["cpu_s"] / p["life_s"], "rss_mb": p["rss_kb"] / 1024.0, "hwm_mb": p["hwm_kb"] / 1024.0}
+        return out
+
+
+def run_example(args, bindir, out, formation, mode, rate, timing, duration=None, extra=(), target_dir=None):
+    cmd = ["bash", os.path.join(ROOT, "launch_scripts/run_example.sh"), "--no-build", "--release", "--quiet",
+           "--formation", formation, "--mode", mode, "--rate", str(rate), "--out", out, "--seed", "7"]
+    if timing:
+        cmd += ["--timing", timing]
+    if duration:
+        cmd += ["--duration", str(duration)]
+    cmd += list(extra)
+    env = dict(os.environ)
+    env["CARGO_TARGET_DIR"] = target_dir or os.path.dirname(bindir)
+    env["ROS_DOMAIN_ID"] = str(args.domain)
+    sampler = Sampler(bindir)
+    sampler.start()
+    t0 = time.time()
+    r = subprocess.run(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    sampler.stop_ev.set()
+    sampler.join()
+    if r.returncode != 0:
+        print(f"bench: run failed: {' '.join(cmd)}\n{r.stdout[-3000:]}", file=sys.stderr)
+        return None
+    with open(os.path.join(out, "summary.json")) as f:
+        s = json.load(f)
+    s["_procs"] = sampler.result()
+    s["_wall"] = time.time() - t0
+    return s
+
+
+def reference(bindir, formation, rate, out):
+    sj = os.path.join(out, "summary.json")
+    if not os.path.exists(sj):
+        subprocess.run([os.path.join(bindir, "formation"), "simulate", formation, "--rate", str(rate), "--seed", "7", "--no-plots", "--out", out],
+                       check=True, stdout=subprocess.DEVNULL)
+    with open(sj) as f:
+        return json.load(f)["max_error_window"]
+
+
+def agents_of(formation):
+    with open(formation) as f:
+        return sum(1 for line in f if line.strip().startswith("- { id:"))
+
+
+def row(label, s, n, ref, rate):
+    if s is None:
+        return {"run": label, "failed": True}
+    procs = s["_procs"]
+    agent = [v for k, v in procs.items() if k.startswith("agent_") or k.startswith("leader_")]
+    steps = max(s.get("steps_recorded", 1), 1)
+    lat = s.get("latency_ms") or {}
+    err = s.get("max_error_window")
+    return {
+        "run": label,
+        "agents": n,
+        "rate": rate,
+        "timing": s.get("timing", "reactive (baseline)"),
+        "err": err,
+        "ref": ref,
+        "ratio": (err / ref) if (err is not None and ref) else None,
+        "missed": s.get("missed_deadlines", 0),
+        "missed_pct": 100.0 * s.get("missed_deadlines", 0) / (steps * n),
+        "p50": lat.get("p50"),
+        "p99": lat.get("p99"),
+        "cpu_agent": statistics.mean(a["cpu_pct"] for a in agent) if agent else None,
+        "cpu_world": procs.get("world", {}).get("cpu_pct"),
+        "cpu_total": sum(v["cpu_pct"] for v in procs.values()),
+        "rss_agent": max((a["hwm_mb"] for a in agent), default=None),
+        "rss_world": procs.get("world", {}).get("hwm_mb"),
+        "ticks_per_s": steps / s["wall_time_s"] if s.get("wall_time_s") else None,
+        "noise": (s.get("noise_pos", 0), s.get("noise_yaw", 0)),
+    }
+
+
+def fmt(v, f="{:.3g}"):
+    return "–" if v is None else f.format(v)
+
+
+def pingpong(bindir, args, best_effort):
+    exe = os.path.join(os.path.dirname(bindir), "release", "examples", "pingpong")
+    if not os.path.exists(exe):
+        return None
+    env = dict(os.environ, ROS_DOMAIN_ID=str(args.domain + 1))
+    pong = subprocess.Popen([exe, "pong"] + (["best_effort"] if best_effort else []), env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        r = subprocess.run([exe, "ping", "100", "2000"] + (["best_effort"] if best_effort else []), env=env, capture_output=True, text=True, timeout=120)
+        line = [l for l in r.stdout.splitlines() if l.startswith("{")]
+        return json.loads(line[-1]) if line else None
+    except subprocess.TimeoutExpired:
+        return None
+    finally:
+        pong.terminate()
+        pong.wait()
+
+
+def ddsperf():
+    """Cyclone DDS ddsperf round trip at 100 Hz (Debian cyclonedds-tools), µs: (median, p99)."""
+    exe = "/usr/bin/ddsperf"
+    if not os.path.exists(exe):
+        return None
+    pong = subprocess.Popen([exe, "-D", "14", "pong"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        r = subprocess.run([exe, "-D", "12", "ping", "100Hz"], capture_output=True, text=True, timeout=60)
+    except subprocess.TimeoutExpired:
+        return None
+    finally:
+        pong.terminate()
+        pong.wait()
+    # lines like: "... ping 10s  rtt mean 101us min 60us 50% 95us 90% ... 99% 180us max ..."
+    meds, p99s = [], []
+    for line in r.stdout.splitlines():
+        if "50%" in line and "99%" in line:
+            toks = line.replace("us", "").split()
+            try:
+                meds.append(float(toks[toks.index("50%") + 1]))
+                p99s.append(float(toks[toks.index("99%") + 1]))
+            except (ValueError, IndexError):
+                pass
+    if not meds:
+        return {"raw": r.stdout[-500:]}
+    return {"rtt_p50_us": statistics.median(meds), "rtt_p99_us": max(p99s), "one_way_p50_us": statistics.median(meds) / 2}
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--bin", required=True)
+    ap.add_argument("--out", default=os.path.join(ROOT, "out/bench"))
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--no-doc", action="store_true")
+    ap.add_argument("--baseline-bin")
+    ap.add_argument("--baseline-rev")
+    ap.add_argument("--domain", type=int, default=40)
+    ap.add_argument("--only", help="comma-separated substrings: run only the rows whose label contains one")
+    args = ap.parse_args()
+    out = os.path.abspath(args.out)
+    os.makedirs(os.path.join(out, "formations"), exist_ok=True)
+    load0 = os.getloadavg()
+    paper = os.path.join(ROOT, "config/paper_example.yaml")
+    forms = {"paper": paper}
+    if not args.quick:
+        for n in (21, 51):
+            f = os.path.join(out, "formations", f"chain{n}.yaml")
+            gen = subprocess.run([os.path.join(args.bin, "formation"), "generate", str(n), "--seed", "1", "--out", f], capture_output=True)
+            if gen.returncode != 0:  # until `formation generate` exists
+                subprocess.run([sys.executable, os.path.join(ROOT, "tools/gen_chain.py"), str(n), "--seed", "1", "--out", f], check=True)
+            forms[f"chain{n}"] = f
+    rows = []
+    results = {}
+
+    def go(label, form, mode, rate, timing, duration=None, extra=(), bindir=None, target_dir=None):
+        if args.only and not any(o in label for o in args.only.split(",")):
+            return None
+        bindir = bindir or args.bin
+        d = os.path.join(out, label)
+        print(f"== {label}", flush=True)
+        s = run_example(args, bindir, d, forms[form], mode, rate, timing, duration, extra, target_dir)
+        ref = reference(args.bin, forms[form], rate, os.path.join(out, "ref", f"{form}-{rate}"))
+        r = row(label, s, agents_of(forms[form]), ref, rate)
+        rows.append(r)
+        results[label] = r
+        return r
+
+    noise = ("--noise-pos", "0.01", "--noise-yaw", str(0.5 * 3.141592653589793 / 180))
+    rel = ("--loop-qos", "reliable")
+    be = ("--loop-qos", "best_effort")
+    go("paper rt 100 Hz predictive", "paper", "realtime", 100, "predictive")
+    go("paper rt 100 Hz predictive, reliable readers", "paper", "realtime", 100, "predictive", extra=rel)
+    go("paper rt 100 Hz predictive, best-effort readers", "paper", "realtime", 100, "predictive", extra=be)
+    go("paper rt 100 Hz reactive, reliable (as before)", "paper", "realtime", 100, "reactive", extra=rel)
+    go("paper rt 200 Hz predictive", "paper", "realtime", 200, "predictive")
+    go("paper rt 100 Hz predictive, noise", "paper", "realtime", 100, "predictive", extra=noise)
+    go("paper rt 100 Hz reactive, noise", "paper", "realtime", 100, "reactive", extra=noise)
+    go("paper lockstep predictive", "paper", "lockstep", 100, "predictive")
+    go("paper lockstep reactive", "paper", "lockstep", 100, "reactive")
+    if args.baseline_bin:
+        go(f"paper rt 100 Hz, before ({args.baseline_rev})", "paper", "realtime", 100, "reactive",
+           bindir=args.baseline_bin, target_dir=os.path.dirname(args.baseline_bin))
+    if not args.quick:
+        go("21 agents rt 100 Hz predictive", "chain21", "realtime", 100, "predictive")
+        go("21 agents rt 100 Hz reactive, reliable (as before)", "chain21", "realtime", 100, "reactive", extra=rel)
+        if args.baseline_bin:
+            go(f"21 agents rt 100 Hz, before ({args.baseline_rev})", "chain21", "realtime", 100, "reactive",
+               bindir=args.baseline_bin, target_dir=os.path.dirname(args.baseline_bin))
+        go("51 agents rt 100 Hz predictive", "chain51", "realtime", 100, "predictive")
+        go("21 agents lockstep predictive", "chain21", "lockstep", 100, "predictive", duration=20)
+        go("51 agents lockstep predictive", "chain51", "lockstep", 100, "predictive", duration=20)
+    # the highest rate with < 1 % missed ticks (predictive, 10 s runs)
+    sweep = {}
+    if not args.quick and not args.only:
+        plan = {"paper": [100, 200, 400, 800], "chain21": [50, 100, 200, 400], "chain51": [25, 50, 100, 200]}
+        for form, rates in plan.items():
+            best = None
+            for rate in rates:
+                label = f"sweep {form} {rate} Hz"
+                print(f"== {label}", flush=True)
+                s = run_example(args, args.bin, os.path.join(out, label.replace(" ", "_")), forms[form], "realtime", rate, "predictive", 10)
+                r = row(label, s, agents_of(forms[form]), None, rate)
+                sweep.setdefault(form, []).append((rate, r.get("missed_pct")))
+                if r.get("failed") or r["missed_pct"] >= 1.0:
+                    break
+                best = rate
+            sweep[form + "_max"] = best
+    pp = {"reliable": pingpong(args.bin, args, False), "best_effort": pingpong(args.bin, args, True)}
+    dp = ddsperf()
+    # per-hop: the loop's sense->act chain has about `hops` sequential messages
+    
+    load1 = os.getloadavg()
+
+    head = "| run | agents | Hz | timing | max err 40–45 s | centralized ref | ratio | missed ticks | sense→act p50 / p99 ms | CPU/agent % | CPU world % | CPU all % | peak RSS/agent MB | lockstep ticks/s |"
+    lines = [head, "|" + "---|" * 14]
+    for r in rows:
+        if r.get("failed"):
+            lines.append(f"| {r['run']} | failed |" + " |" * 12)
+            continue
+        lines.append(
+            f"| {r['run']} | {r['agents']} | {r['rate']} | {r['timing']} | {fmt(r['err'])} | {fmt(r['ref'])} | {fmt(r['ratio'], '{:.3f}')} | "
+            f"{r['missed']} ({r['missed_pct']:.2f} %) | {fmt(r['p50'], '{:.2f}')} / {fmt(r['p99'], '{:.2f}')} | {fmt(r['cpu_agent'], '{:.1f}')} | "
+            f"{fmt(r['cpu_world'], '{:.1f}')} | {fmt(r['cpu_total'], '{:.0f}')} | {fmt(r['rss_agent'], '{:.1f}')} | "
+            f"{fmt(r['ticks_per_s'], '{:.0f}') if 'lockstep' in r['run'] else '–'} |")
+    table = "\n".join(lines)
+    extra = []
+    for form in ("paper", "chain21", "chain51"):
+        if form in sweep:
+            pts = ", ".join(f"{rate} Hz: {fmt(m, '{:.2f}')} %" for rate, m in sweep[form])
+            extra.append(f"- {form}: highest rate with < 1 % missed ticks (10 s, predictive): **{sweep.get(form + '_max')} Hz** ({pts})")
+    for k, v in pp.items():
+        if v:
+            extra.append(f"- raw ros2-client ping-pong ({k}, 100 Hz, SweepMessage): one way p50 {v['one_way_us']['p50']:.0f} µs, p99 {v['one_way_us']['p99']:.0f} µs, {v['lost']} lost of {v['samples'] + v['lost']}")
+    if dp and "one_way_p50_us" in dp:
+        extra.append(f"- Cyclone DDS ddsperf (ping 100Hz / pong): round trip p50 {dp['rtt_p50_us']:.0f} µs (one way ≈ {dp['one_way_p50_us']:.0f} µs), p99 ≤ {dp['rtt_p99_us']:.0f} µs")
+    elif dp:
+        extra.append(f"- ddsperf output not parsed: {dp.get('raw', '')!r}")
+    env = f"{os.cpu_count()} CPUs; load average {load0[0]:.1f} at the start, {load1[0]:.1f} at the end"
+    print()
+    print(table)
+    print()
+    print("\n".join(extra))
+    print(f"\n({env})")
+    with open(os.path.join(out, "bench.json"), "w") as f:
+        json.dump({"rows": rows, "sweep": sweep, "pingpong": pp, "ddsperf": dp, "load": [load0, load1]}, f, indent=1, default=str)
+    if not args.no_doc:
+        doc = os.path.join(ROOT, "docs/BENCHMARKS.md")
+        with open(doc, "w") as f:
+            f.write(DOC_HEAD)
+            f.write(f"Machine: {env}.\n\n")
+            f.write(table + "\n\n" + "\n".join(extra) + "\n\n" + DOC_TAIL)
+        print(f"wrote {doc}")
+
+
+DOC_HEAD = """# Benchmarks
+
+Written by `bash tools/bench.sh` (release build; every run `launch_scripts/run_example.sh
+--mode realtime|lockstep --release`, seed 7, inside a private network namespace). Columns: max
+error over 40–45 s against the centralized sampled reference at the same rate (`formation simulate
+--rate R`, exact M_ff solve, zero-order hold); missed ticks = agent-ticks whose command was not in
+by its deadline (of ticks × agents); sense→act = the world's sensor publication to the arrival of
+the command computed from it; CPU % of one core over the process's life, mean over the agent
+(leader and follower) processes; peak RSS = VmHWM. Generated formations: chained DEPs
+(`formation generate N --seed 1`, or `tools/gen_chain.py` until it exists) with the paper's
+maneuver. Noise: Gaussian, 1 cm on x, y and 0.5° on the yaw of every relative measurement
+(world_node `noise_pos`, `noise_yaw`).
+
+"""
+
+DOC_TAIL = """Per hop: the sense→act chain of the paper example is about ten sequential messages (world →
+leader 2 → 3 → 4 → 5 (β) → 4 → 3 (velocity) → 8 → 9 (β) → 8 → world), so the p50 above divided by
+ten is the loop's per-hop latency, to set beside the ping-pong and ddsperf floors.
+
+Where the rest goes (`perf record -e cpu-clock -g -p PID`, agent 4 of the paper example, realtime
+100 Hz, 8 s; see the issue-7 report): 58 % of an agent's samples are in RustDDS's participant
+thread (its event loop), about half of all samples in the kernel — `finish_task_switch`,
+`schedule_hrtimeout_range_clock` (epoll waits), eventfd wake-ups between RustDDS's thread and the
+node's tokio thread, `sendto`; the control law (`FollowerStep::handle`) is under 1 %. The cost is
+per DDS event (each received sample, each publication — a command to RustDDS's event loop through
+its waker — and each ACKNACK/heartbeat of a reliable pair), not per byte or per computation.
+Measures taken: best-effort in-loop readers in realtime (`--loop-qos`, no ACKNACKs; a lost
+sample costs one reactive step, not a stall), `cmd_vel` published only while a base is matched,
+predictive timing (the chain's latency no longer delays the command: it only has to fit in a
+period). The way past the wall is fewer events per tick, not faster code: one process hosting
+several agents (agents exchanging sweep messages in-process, DDS only at the edges), or a DDS
+whose writer sends from the caller's thread without a cross-thread wake-up (Cyclone DDS through
+`cyclors`/`ros2-client` alternatives), which is what the ddsperf floor shows.
+
+Timings depend on the machine's load: compare rows of one run of the benchmark only.
+"""
+
+if __name__ == "__main__":
+    main()
