@@ -156,7 +156,7 @@ def fmt(v, f="{:.3g}"):
 
 
 def pingpong(bindir, args, best_effort):
-    exe = os.path.join(os.path.dirname(bindir), "release", "examples", "pingpong")
+    exe = os.path.join(bindir, "pingpong")
     if not os.path.exists(exe):
         return None
     env = dict(os.environ, ROS_DOMAIN_ID=str(args.domain + 1))
@@ -243,7 +243,6 @@ def main():
     rel = ("--loop-qos", "reliable")
     be = ("--loop-qos", "best_effort")
     go("paper rt 100 Hz predictive", "paper", "realtime", 100, "predictive")
-    go("paper rt 100 Hz predictive, reliable readers", "paper", "realtime", 100, "predictive", extra=rel)
     go("paper rt 100 Hz predictive, best-effort readers", "paper", "realtime", 100, "predictive", extra=be)
     go("paper rt 100 Hz reactive, reliable (as before)", "paper", "realtime", 100, "reactive", extra=rel)
     go("paper rt 200 Hz predictive", "paper", "realtime", 200, "predictive")

@@ -25,7 +25,7 @@ TARGET="${CARGO_TARGET_DIR:-$ROOT/target}"
 if [ "$BUILD" = 1 ]; then
   echo "== build (release)"
   cargo build -q --release -p world_node -p planner_node -p leader_node -p agent_node -p formation_cli
-  cargo build -q --release -p formation_node --example pingpong
+  cargo build -q --release -p formation_node --bin pingpong
 fi
 BASEBIN=""
 if [ -n "$BASELINE" ]; then
