@@ -53,7 +53,6 @@ use crate::design::{check, CheckReport};
 use crate::error::{FormationError, Result};
 use crate::geometry::w_diag;
 use crate::graph::{articulation_points, unreachable_without};
-use crate::laplacian::REL_TOL;
 
 /// Nearest neighbours per agent that are candidate sensing partners.
 pub const NEIGHBOURS: usize = 16;
