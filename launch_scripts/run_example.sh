@@ -9,7 +9,8 @@
 # usage: launch_scripts/run_example.sh [--mode lockstep|realtime] [--rate HZ] [--law tracking|gain]
 #          [--out DIR] [--scenario FILE] [--formation FILE] [--duration S] [--real-time-factor X]
 #          [--seed N] [--host-network] [--release] [--no-build] [--reverse-order] [--late ID:SECONDS]
-#          [--quiet]
+#          [--quiet] [--hosts [--netem "delay 5ms"]]
+# --hosts: every process on its own "host" (network namespace) behind one bridge (launch_scripts/hosts.sh).
 # Leaves in the output folder: logs/*.log, params/*.yaml, trajectory.csv, summary.json, *.png.
 set -euo pipefail
 
@@ -18,7 +19,7 @@ ROOT=$(dirname "$HERE")
 
 MODE=lockstep RATE=100 LAW="" OUT="$ROOT/out/example" SCENARIO="" FORMATION="$ROOT/config/paper_example.yaml"
 DURATION="" RTF=1 SEED="" HOSTNET=0 PROFILE=debug BUILD=1 REVERSE=0 LATE="" QUIET=0
-STEP_TIMEOUT=5 STARTUP_TIMEOUT=90
+STEP_TIMEOUT=5 STARTUP_TIMEOUT=90 HOSTS=0 NETEM=""
 
 die() { echo "run_example: $*" >&2; exit 2; }
 need() { [ $# -ge 2 ] || die "$1 needs a value"; }
@@ -41,18 +42,25 @@ while [ $# -gt 0 ]; do
     --no-build) BUILD=0; shift ;;
     --reverse-order) REVERSE=1; shift ;;
     --quiet) QUIET=1; shift ;;
-    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
+    --hosts) HOSTS=1; shift ;;
+    --netem) need "$@"; NETEM=$2; shift 2 ;;
+    -h|--help) sed -n '2,15p' "$0"; exit 0 ;;
     *) die "unknown option '$1' (see --help)" ;;
   esac
 done
 case "$MODE" in lockstep|realtime) ;; *) die "--mode must be lockstep or realtime, not '$MODE'" ;; esac
 case "$LAW" in ""|tracking|gain) ;; *) die "--law must be tracking or gain, not '$LAW'" ;; esac
+[ -z "$NETEM" ] || [ "$HOSTS" = 1 ] || die "--netem needs --hosts"
 [ -f "$FORMATION" ] || die "formation file '$FORMATION' not found"
 [ -z "$SCENARIO" ] || [ -f "$SCENARIO" ] || die "scenario file '$SCENARIO' not found"
 FORMATION=$(cd "$(dirname "$FORMATION")" && pwd)/$(basename "$FORMATION")
 [ -z "$SCENARIO" ] || SCENARIO=$(cd "$(dirname "$SCENARIO")" && pwd)/$(basename "$SCENARIO")
 
-# Into the private network namespace (unless asked for the host network).
+# Into the private network namespace (unless asked for the host network), or onto many hosts.
+if [ "$HOSTS" = 1 ] && [ "${FORMATION_HOSTS:-}" != 1 ]; then
+  exec "$HERE/hosts.sh" lan ${NETEM:+--netem "$NETEM"} "$0" "${ORIG_ARGS[@]}"
+fi
+HOST=(); [ "$HOSTS" = 1 ] && HOST=("$HERE/hosts.sh" host)
 if [ "$HOSTNET" = 0 ] && [ "${FORMATION_NETNS:-}" != 1 ]; then
   exec "$HERE/netns.sh" "$0" "${ORIG_ARGS[@]}"
 fi
@@ -108,7 +116,7 @@ trap 'echo "run_example: interrupted, stopping all processes" >&2; exit 130' INT
 
 start() { # name cmd...
   local name=$1; shift
-  "$@" > "$OUT/logs/$name.log" 2>&1 &
+  "${HOST[@]}" ${HOST:+"$name"} "$@" > "$OUT/logs/$name.log" 2>&1 &
   PIDS+=($!) NAMES+=("$name")
   say "  started $name (pid $!)"
 }
