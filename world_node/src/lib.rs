@@ -5,6 +5,7 @@
 //! each follower's relative measurements of exactly the agents it senses (relative yaw wrapped
 //! to (−π, π]), each leader's absolute pose, and the tracking errors against g*(t).
 
+pub mod imperfect;
 pub mod markers;
 
 use std::collections::BTreeMap;
