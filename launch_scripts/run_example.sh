@@ -9,7 +9,7 @@
 # usage: launch_scripts/run_example.sh [--mode lockstep|realtime] [--rate HZ] [--law tracking|gain]
 #          [--out DIR] [--scenario FILE] [--formation FILE] [--duration S] [--real-time-factor X]
 #          [--seed N] [--host-network] [--release] [--no-build] [--reverse-order] [--late ID:SECONDS]
-#          [--quiet] [--hosts [--netem "delay 5ms"]]
+#          [--quiet] [--hosts [--netem "delay 5ms"]] [--world-param NAME:=VALUE]...
 # --hosts: every process on its own "host" (network namespace) behind one bridge (launch_scripts/hosts.sh).
 # Leaves in the output folder: logs/*.log, params/*.yaml, trajectory.csv, summary.json, *.png.
 set -euo pipefail
@@ -19,7 +19,7 @@ ROOT=$(dirname "$HERE")
 
 MODE=lockstep RATE=100 LAW="" OUT="$ROOT/out/example" SCENARIO="" FORMATION="$ROOT/config/paper_example.yaml"
 DURATION="" RTF=1 SEED="" HOSTNET=0 PROFILE=debug BUILD=1 REVERSE=0 LATE="" QUIET=0
-STEP_TIMEOUT=5 STARTUP_TIMEOUT=90 HOSTS=0 NETEM=""
+STEP_TIMEOUT=5 STARTUP_TIMEOUT=90 HOSTS=0 NETEM="" WORLD_EXTRA=()
 
 die() { echo "run_example: $*" >&2; exit 2; }
 need() { [ $# -ge 2 ] || die "$1 needs a value"; }
@@ -44,6 +44,7 @@ while [ $# -gt 0 ]; do
     --quiet) QUIET=1; shift ;;
     --hosts) HOSTS=1; shift ;;
     --netem) need "$@"; NETEM=$2; shift 2 ;;
+    --world-param) need "$@"; WORLD_EXTRA+=(-p "$2"); shift 2 ;;
     -h|--help) sed -n '2,15p' "$0"; exit 0 ;;
     *) die "unknown option '$1' (see --help)" ;;
   esac
@@ -129,6 +130,7 @@ WORLD=(-p "formation_file:=$FORMATION" "${SCEN[@]}" -p "mode:=$MODE" -p "rate:=$
 [ -n "$DURATION" ] && WORLD+=(-p "duration:=$DURATION")
 [ -n "$SEED" ] && WORLD+=(-p "seed:=$SEED")
 [ -n "$LAW" ] && WORLD+=(-p "law:=$LAW")
+WORLD+=("${WORLD_EXTRA[@]}")
 SYNC=false; [ "$MODE" = lockstep ] && SYNC=true
 
 start_agent() { # id

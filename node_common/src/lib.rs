@@ -9,6 +9,8 @@
 //! * [`shutdown`]: SIGINT/SIGTERM handling and orderly teardown;
 //! * [`logging`]: stderr + `/rosout`, `ros_info!` …;
 //! * [`netns`]: the private-network wrapper for tests;
+//! * [`reader`]: subscriptions → one bounded inbox per node, with drop and reject counts;
+//! * [`watchdog`]: the controllers' safe stop on stale inputs;
 //! * [`NodeShell`]: all of the above in one start-up call.
 //!
 //! ```no_run
@@ -37,8 +39,11 @@ pub mod names;
 pub mod netns;
 pub mod params;
 pub mod qos;
+pub mod reader;
 pub mod shell;
 pub mod shutdown;
+pub mod watchdog;
+pub mod wire;
 
 pub use args::{LogLevel, RemapRule, RosArgs};
 pub use clock::Clock;

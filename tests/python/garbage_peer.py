@@ -5,7 +5,14 @@ For --seconds S (default 4), at 20 Hz:
   - /agent_3/sweep         SweepMessage with NaN values, a wrong sender id, an unknown kind;
   - /agent_4/relative/agent_3  RelativeState about the wrong agent, and with NaN pose;
   - /agent_5/cmd_vel_stamped   TwistStamped with NaN, and one stamped far in the future;
-  - /formation/maneuver_goal   ManeuverGoal with NaN s, and with a negative duration.
+  - /formation/maneuver_goal   ManeuverGoal with NaN s, and with a negative duration;
+and (every other subscribed topic, the harsher cases):
+  - /agent_3/sweep         step = u64::MAX, +inf values, a stamp in the future (2e9 s), the wrong
+                           design fingerprint (when SweepMessage has the field);
+  - /agent_4/relative/agent_3  step = u64::MAX, the wrong observer, +inf;
+  - /agent_1/gps           NaN pose, the wrong agent id, step = u64::MAX, a future stamp;
+  - /agent_5/cmd_vel_stamped   +inf;
+  - /formation/maneuver    NaN s, and a sample stamped far in the future (must not freeze g*).
 Prints one JSON line with the counts. Domain: $ROS_DOMAIN_ID. Run inside launch_scripts/netns.sh.
 """
 import argparse
@@ -22,10 +29,15 @@ from cyclonedds.domain import DomainParticipant  # noqa: E402
 from cyclonedds.pub import DataWriter  # noqa: E402
 from cyclonedds.topic import Topic  # noqa: E402
 
-from formation_idl import Header, ManeuverGoal, Pose2D, RelativeState, SweepMessage, Time, Twist, TwistStamped, Vector3  # noqa: E402
+import dataclasses  # noqa: E402
+
+from formation_idl import AgentPose, Header, ManeuverGoal, ManeuverState, Pose2D, RelativeState, SweepMessage, Time, Twist, TwistStamped, Vector3  # noqa: E402
 from interop_peer import qos  # noqa: E402
 
 NAN = math.nan
+INF = math.inf
+U64_MAX = 2**64 - 1
+HAS_FINGERPRINT = "fingerprint" in {f.name for f in dataclasses.fields(SweepMessage)}
 
 
 def main():
@@ -40,8 +52,11 @@ def main():
         "rel": DataWriter(dp, Topic(dp, "rt/agent_4/relative/agent_3", RelativeState, qos=ctl), qos=ctl),
         "cmd": DataWriter(dp, Topic(dp, "rt/agent_5/cmd_vel_stamped", TwistStamped, qos=ctl), qos=ctl),
         "goal": DataWriter(dp, Topic(dp, "rt/formation/maneuver_goal", ManeuverGoal, qos=dflt), qos=dflt),
+        "gps": DataWriter(dp, Topic(dp, "rt/agent_1/gps", AgentPose, qos=ctl), qos=ctl),
+        "maneuver": DataWriter(dp, Topic(dp, "rt/formation/maneuver", ManeuverState, qos=qos(transient_local=True, depth=1)), qos=qos(transient_local=True, depth=1)),
     }
     sent = {k: 0 for k in w}
+    sent["fingerprint_field"] = HAS_FINGERPRINT
     end = time.monotonic() + a.seconds
     k = 0
     while time.monotonic() < end:
@@ -60,6 +75,29 @@ def main():
         w["goal"].write(ManeuverGoal(s=[NAN, 1.0, 1.0], tau=[0.0, 0.0, 0.0], duration=1.0))
         w["goal"].write(ManeuverGoal(s=[1.0, 1.0, 1.0], tau=[0.0, 0.0, 0.0], duration=-1.0))
         sent["goal"] += 2
+        # the harsher cases
+        fut = Header(stamp=Time(sec=2_000_000_000, nanosec=0), frame_id="world")
+        w["sweep"].write(SweepMessage(header=h, sender_id=3, step=U64_MAX, kind=1, value=[1.0, 2.0, 3.0]))
+        w["sweep"].write(SweepMessage(header=h, sender_id=3, step=k, kind=1, value=[INF, 0.0, 0.0]))
+        w["sweep"].write(SweepMessage(header=fut, sender_id=3, step=k, kind=1, value=[0.0, 0.0, 0.0]))
+        sent["sweep"] += 3
+        if HAS_FINGERPRINT:
+            w["sweep"].write(SweepMessage(header=h, sender_id=3, step=k, kind=1, value=[0.0, 0.0, 0.0], fingerprint=0xDEADBEEF))
+            sent["sweep"] += 1
+        w["rel"].write(RelativeState(header=h, observer_id=4, target_id=3, step=U64_MAX, pose=Pose2D(x=1.0, y=1.0, theta=0.0), twist=Twist()))
+        w["rel"].write(RelativeState(header=h, observer_id=6, target_id=3, step=k, pose=Pose2D(x=1.0, y=1.0, theta=0.0), twist=Twist()))
+        w["rel"].write(RelativeState(header=h, observer_id=4, target_id=3, step=k, pose=Pose2D(x=INF, y=1.0, theta=0.0), twist=Twist()))
+        sent["rel"] += 3
+        w["gps"].write(AgentPose(header=h, agent_id=1, step=k, pose=Pose2D(x=NAN, y=0.0, theta=0.0)))
+        w["gps"].write(AgentPose(header=h, agent_id=7, step=k, pose=Pose2D(x=0.0, y=0.0, theta=0.0)))
+        w["gps"].write(AgentPose(header=h, agent_id=1, step=U64_MAX, pose=Pose2D(x=0.0, y=0.0, theta=0.0)))
+        w["gps"].write(AgentPose(header=fut, agent_id=1, step=k, pose=Pose2D(x=0.0, y=0.0, theta=0.0)))
+        sent["gps"] = sent.get("gps", 0) + 4
+        w["cmd"].write(TwistStamped(header=h, twist=Twist(linear=Vector3(x=INF, y=0.0, z=0.0), angular=Vector3())))
+        sent["cmd"] += 1
+        w["maneuver"].write(ManeuverState(header=h, s=[NAN, 1.0, 1.0]))
+        w["maneuver"].write(ManeuverState(header=fut, s=[9.0, 9.0, 9.0], tau=[100.0, 0.0, 0.0]))
+        sent["maneuver"] = sent.get("maneuver", 0) + 2
         time.sleep(0.05)
     print(json.dumps({"sent": sent}), flush=True)
     return 0

@@ -5,6 +5,8 @@
 //! tests fail with that instruction otherwise. DDS traffic stays in a private network namespace:
 //! `run_example.sh` enters one unless the tests already run inside `launch_scripts/netns.sh`.
 
+pub mod faults;
+
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};

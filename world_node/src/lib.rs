@@ -6,6 +6,7 @@
 //! to (−π, π]), each leader's absolute pose, and the tracking errors against g*(t).
 
 pub mod imperfect;
+pub mod liveness;
 pub mod markers;
 
 use std::collections::BTreeMap;

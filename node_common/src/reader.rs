@@ -1,0 +1,139 @@
+//! The one way a node reads its subscriptions: each subscription drained by its own task into
+//! ONE bounded channel per node ([`Inbox`]), through a mapping that turns a wire message into the
+//! node's event — or rejects it with a reason (counted, logged rate-limited, never fatal).
+//!
+//! Bounded everywhere: when the node's loop falls behind and the channel is full, the newest
+//! message is dropped and counted ([`InboxStats::dropped`]) instead of memory growing without
+//! limit. [`Inbox::stop`] ends the reader tasks before the node shuts down (so RustDDS does not
+//! log spurious "Cannot remove Reader" errors).
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+
+use futures::StreamExt;
+use ros2_client::{Message, Subscription};
+use tokio::sync::mpsc;
+use tokio::task::JoinHandle;
+
+/// Default capacity of a node's inbox: many control periods of every input at 100 Hz.
+pub const DEFAULT_CAPACITY: usize = 4096;
+
+/// What a mapping says about one wire message.
+pub enum Verdict<E> {
+    /// Forward this event.
+    Forward(E),
+    /// Not for this node, silently skipped (not an error).
+    Skip,
+    /// Malformed or not allowed: rejected, with the reason (topic is prefixed when logged).
+    Reject(String),
+}
+
+/// Counters shared by a node's reader tasks.
+#[derive(Debug, Default)]
+pub struct InboxStats {
+    dropped: AtomicU64,
+    rejected: AtomicU64,
+    read_errors: AtomicU64,
+}
+
+impl InboxStats {
+    /// Messages dropped because the inbox was full.
+    pub fn dropped(&self) -> u64 {
+        self.dropped.load(Ordering::Relaxed)
+    }
+    /// Messages the mappings rejected.
+    pub fn rejected(&self) -> u64 {
+        self.rejected.load(Ordering::Relaxed)
+    }
+    /// DDS read (deserialization) errors.
+    pub fn read_errors(&self) -> u64 {
+        self.read_errors.load(Ordering::Relaxed)
+    }
+}
+
+/// Log the first 10 of a kind, then every 100th.
+fn worth_logging(n: u64) -> bool {
+    n <= 10 || n % 100 == 0
+}
+
+/// A node's bounded inbox and the reader tasks that fill it.
+pub struct Inbox<E> {
+    rx: mpsc::Receiver<E>,
+    tx: Option<mpsc::Sender<E>>,
+    readers: Vec<JoinHandle<()>>,
+    stats: Arc<InboxStats>,
+}
+
+impl<E: Send + 'static> Inbox<E> {
+    pub fn new(capacity: usize) -> Self {
+        let (tx, rx) = mpsc::channel(capacity.max(1));
+        Inbox { rx, tx: Some(tx), readers: Vec::new(), stats: Arc::new(InboxStats::default()) }
+    }
+
+    /// Drain `sub` (on `topic`, for log lines) into the inbox through `map`.
+    pub fn forward<M>(&mut self, sub: Subscription<M>, topic: &str, mut map: impl FnMut(M) -> Verdict<E> + Send + 'static)
+    where
+        M: Message + Send + Sync + 'static,
+    {
+        let tx = self.tx.clone().expect("Inbox::forward after close");
+        let stats = self.stats.clone();
+        let topic = topic.to_string();
+        self.readers.push(tokio::spawn(async move {
+            let mut s = std::pin::pin!(sub.async_stream());
+            while let Some(r) = s.next().await {
+                match r {
+                    Ok((m, _info)) => match map(m) {
+                        Verdict::Forward(ev) => match tx.try_send(ev) {
+                            Ok(()) => {}
+                            Err(mpsc::error::TrySendError::Full(_)) => {
+                                let n = stats.dropped.fetch_add(1, Ordering::Relaxed) + 1;
+                                if worth_logging(n) {
+                                    log::warn!("{topic}: inbox full, message dropped ({n} so far)");
+                                }
+                            }
+                            Err(mpsc::error::TrySendError::Closed(_)) => break,
+                        },
+                        Verdict::Skip => {}
+                        Verdict::Reject(why) => {
+                            let n = stats.rejected.fetch_add(1, Ordering::Relaxed) + 1;
+                            if worth_logging(n) {
+                                log::warn!("{topic}: rejected ({n} so far): {why}");
+                            }
+                        }
+                    },
+                    Err(e) => {
+                        let n = stats.read_errors.fetch_add(1, Ordering::Relaxed) + 1;
+                        if worth_logging(n) {
+                            log::warn!("{topic}: read error ({n} so far): {e:?}");
+                        }
+                    }
+                }
+            }
+        }));
+    }
+
+    /// No more subscriptions: the inbox ends (`recv` → None) when every reader task has ended.
+    pub fn close(&mut self) {
+        self.tx = None;
+    }
+
+    /// The next event (None when closed and every reader ended).
+    pub async fn recv(&mut self) -> Option<E> {
+        self.rx.recv().await
+    }
+
+    /// A non-blocking receive.
+    pub fn try_recv(&mut self) -> Option<E> {
+        self.rx.try_recv().ok()
+    }
+
+    pub fn stats(&self) -> Arc<InboxStats> {
+        self.stats.clone()
+    }
+
+    /// Stop the reader tasks and wait for them (their subscriptions are dropped).
+    pub async fn stop(mut self) {
+        self.tx = None;
+        crate::agent_io::stop_readers(std::mem::take(&mut self.readers)).await;
+    }
+}

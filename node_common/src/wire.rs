@@ -1,0 +1,144 @@
+//! Checks of fields that come from the wire (any process on the network may publish anything on
+//! any topic): each returns what is wrong, naming the field and the value, for the node to count
+//! and log (never to panic on).
+
+/// How far into the future (s, on the receiver's clock) a stamp may be: more than the clock
+/// skew and queueing a real system has, far less than what would freeze a "newest sample" rule.
+pub const MAX_AHEAD_S: f64 = 1.0;
+
+/// All values finite.
+pub fn finite(field: &str, v: &[f64]) -> Result<(), String> {
+    match v.iter().find(|x| !x.is_finite()) {
+        Some(x) => Err(format!("{field} has a non-finite value ({x}) in {v:?}")),
+        None => Ok(()),
+    }
+}
+
+/// A stamp (s): finite, not negative, and not more than [`MAX_AHEAD_S`] after `now` (when the
+/// receiver knows its time).
+pub fn stamp(field: &str, t: f64, now: Option<f64>) -> Result<f64, String> {
+    if !t.is_finite() || t < 0.0 {
+        return Err(format!("{field} {t} is not a valid time"));
+    }
+    if let Some(now) = now {
+        if t > now + MAX_AHEAD_S {
+            return Err(format!("{field} {t:.3} s is in the future (now {now:.3} s, at most {MAX_AHEAD_S} s ahead allowed)"));
+        }
+    }
+    Ok(t)
+}
+
+/// An id field must name the owner of the topic the message came on (the sender is the topic's
+/// owner, not whatever the body says).
+pub fn owner(topic: &str, field: &str, got: u32, want: u32) -> Result<(), String> {
+    if got != want {
+        return Err(format!("{field} = {got} on {topic}, whose owner is {want}"));
+    }
+    Ok(())
+}
+
+/// Restart of the process that numbers the steps (the world): a receiver sees steps far from the
+/// newest it has seen (behind: the world started again; ahead: it missed a long stretch),
+/// consistently. Within `window` steps is normal reordering; [`EVIDENCE`] valid messages in a row
+/// that are far from the current session and near each other mean a new session: the receiver
+/// resets its step window. A lone stray message (e.g. step = u64::MAX) is just rejected.
+#[derive(Debug, Clone, Default)]
+pub struct SessionWatch {
+    newest: Option<u64>,
+    candidate: Option<u64>,
+    evidence: u32,
+    /// New sessions seen.
+    pub restarts: u64,
+}
+
+/// Consecutive far-off, mutually consistent messages that mean a restart.
+pub const EVIDENCE: u32 = 4;
+
+impl SessionWatch {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The newest step of the current session.
+    pub fn newest(&self) -> Option<u64> {
+        self.newest
+    }
+
+    /// A valid message of step `step`. Returns true when it starts a new session.
+    pub fn observe(&mut self, step: u64, window: u64) -> bool {
+        let Some(n) = self.newest else {
+            self.newest = Some(step);
+            return false;
+        };
+        if step.abs_diff(n) <= window {
+            self.newest = Some(n.max(step));
+            self.candidate = None;
+            self.evidence = 0;
+            return false;
+        }
+        match self.candidate {
+            Some(c) if step.abs_diff(c) <= window => {
+                self.evidence += 1;
+                self.candidate = Some(c.max(step));
+            }
+            _ => {
+                self.candidate = Some(step);
+                self.evidence = 1;
+            }
+        }
+        if self.evidence >= EVIDENCE {
+            self.newest = self.candidate.take();
+            self.evidence = 0;
+            self.restarts += 1;
+            return true;
+        }
+        false
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn checks_name_the_field_and_value() {
+        assert!(finite("value", &[1.0, 2.0]).is_ok());
+        let e = finite("sweep value", &[1.0, f64::INFINITY]).unwrap_err();
+        assert!(e.contains("sweep value") && e.contains("inf"), "{e}");
+        assert!(stamp("stamp", f64::NAN, None).is_err());
+        assert!(stamp("stamp", -1.0, None).is_err());
+        assert_eq!(stamp("stamp", 10.5, Some(10.0)), Ok(10.5));
+        let e = stamp("header.stamp", 2e9, Some(10.0)).unwrap_err();
+        assert!(e.contains("future") && e.contains("header.stamp"), "{e}");
+        let e = owner("/agent_3/sweep", "sender_id", 9, 3).unwrap_err();
+        assert!(e.contains("9") && e.contains("/agent_3/sweep") && e.contains("owner is 3"), "{e}");
+    }
+
+    #[test]
+    fn a_restart_needs_consistent_evidence() {
+        let mut w = SessionWatch::new();
+        for k in 0..1000 {
+            assert!(!w.observe(k, 64));
+        }
+        // reordering inside the window, a lone old message, u64::MAX: no new session
+        assert!(!w.observe(950, 64));
+        assert!(!w.observe(3, 64));
+        assert!(!w.observe(999, 64));
+        assert!(!w.observe(u64::MAX, 64));
+        // garbage interleaved with the real steps never adds up to a restart
+        for k in 1000..1100 {
+            assert!(!w.observe(u64::MAX, 64));
+            assert!(!w.observe(0, 64));
+            assert!(!w.observe(k, 64));
+        }
+        assert_eq!(w.newest(), Some(1099));
+        // the world restarted: steps 0, 1, 2, 3 ...
+        let mut w = SessionWatch::new();
+        for k in 0..1000 {
+            w.observe(k, 64);
+        }
+        let fired: Vec<bool> = (0..6).map(|k| w.observe(k, 64)).collect();
+        assert_eq!(fired, vec![false, false, false, true, false, false]);
+        assert_eq!(w.restarts, 1);
+    }
+}

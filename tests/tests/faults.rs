@@ -1,0 +1,223 @@
+//! Faults in a running formation (issue 9), measured from outside the nodes: the world's
+//! trajectory.csv says when a robot stopped (zero command) or kept a frozen command, and when
+//! every error was back under 1e-2. Realtime runs at 100 Hz (timings carry the machine-load
+//! caveat); run one at a time (`--test-threads=1`), inside launch_scripts/netns.sh.
+
+use std::time::{Duration, Instant};
+
+use formation_tests::faults::*;
+use formation_tests::*;
+
+fn tmp() -> tempfile::TempDir {
+    tempfile::Builder::new().prefix("formation-faults-").tempdir().expect("temp dir")
+}
+
+/// The world's progress line for sim time `t` (world_node logs one every 5 s).
+fn progress(t: u32) -> String {
+    format!("t = {:5.1} s", t as f64)
+}
+
+/// Nodes left without their run_example.sh: stopped (SIGTERM, then SIGKILL) when dropped.
+struct Orphans(Vec<Proc>);
+
+impl Drop for Orphans {
+    fn drop(&mut self) {
+        // only the processes we recorded, still running the same command (never a reused pid)
+        self.0.retain(|p| proc_info(p.pid).is_ok_and(|now| now.args == p.args));
+        for p in &self.0 {
+            let _ = std::process::Command::new("kill").arg("-TERM").arg(p.pid.to_string()).status();
+        }
+        std::thread::sleep(Duration::from_secs(2));
+        for p in &self.0 {
+            let _ = std::process::Command::new("kill").arg("-KILL").arg(p.pid.to_string()).stderr(std::process::Stdio::null()).status();
+        }
+    }
+}
+
+struct Outcome {
+    dir: tempfile::TempDir,
+    traj: Trajectory,
+    summary: serde_json::Value,
+    console: String,
+}
+
+/// A realtime run of `duration` s; `name` (a run_example.sh log name: agent_5, leader_1, planner,
+/// world) is killed with SIGKILL when the world reaches t = `kill_at` and started again, with the
+/// same command line, at t = `restart_at`.
+fn kill_and_restart(domain: u16, name: &str, kill_at: u32, restart_at: u32, duration: u32) -> Outcome {
+    let dir = tmp();
+    let out = dir.path().join("run");
+    let d = duration.to_string();
+    let mut run = spawn_example(&out, domain, &["--mode", "realtime", "--rate", "100", "--seed", "7", "--duration", &d]).unwrap();
+    let world_log = out.join("logs/world.log");
+    wait_for_line(&world_log, &progress(kill_at), Duration::from_secs(120)).unwrap();
+    let victim = wait_node(run.pid(), name, Duration::from_secs(5)).unwrap();
+    let all = nodes_of_run(run.pid());
+    if name == "world" {
+        // run_example.sh ends the run (and every node) when the world exits: take it out of the
+        // way first (SIGKILL: its clean-up trap does not run), the nodes keep running
+        let script = proc_info(run.pid()).unwrap();
+        kill9(&script).unwrap();
+    }
+    let _others = Orphans(if name == "world" { all.into_iter().filter(|(n, _)| n != name).map(|(_, p)| p).collect() } else { Vec::new() });
+    kill9(&victim).unwrap();
+    eprintln!("{name} (pid {}) killed at world t = {kill_at} s", victim.pid);
+    let restart_log = out.join(format!("logs/{name}.restarted.log"));
+    let mut restarted = if name == "world" {
+        // the world is the clock: wait the same 5 s of wall time
+        std::thread::sleep(Duration::from_secs((restart_at - kill_at) as u64));
+        respawn(&victim, &restart_log).unwrap()
+    } else {
+        wait_for_line(&world_log, &progress(restart_at), Duration::from_secs(60)).unwrap();
+        respawn(&victim, &restart_log).unwrap()
+    };
+    eprintln!("{name} restarted (pid {})", restarted.pid());
+    let limit = Instant::now() + Duration::from_secs(duration as u64 + 120);
+    if name == "world" {
+        // the restarted world runs the whole scenario again and ends the run
+        let st = restarted.wait_until(limit, "restarted world").unwrap();
+        assert!(st.success(), "restarted world failed: {}", std::fs::read_to_string(&restart_log).unwrap_or_default());
+        run.stop();
+    } else {
+        let st = run.wait_until(limit, "run_example.sh").unwrap();
+        assert!(st.success(), "the run failed: {}", std::fs::read_to_string(out.with_extension("console.log")).unwrap_or_default());
+    }
+    let console = std::fs::read_to_string(out.with_extension("console.log")).unwrap_or_default();
+    let traj = Trajectory::read(&out.join("trajectory.csv")).unwrap();
+    let summary = read_json(&out.join("summary.json")).unwrap();
+    Outcome { dir, traj, summary, console }
+}
+
+fn log_of(o: &Outcome, name: &str) -> String {
+    std::fs::read_to_string(o.dir.path().join(format!("run/logs/{name}.log"))).unwrap_or_default()
+}
+
+/// Nobody but the victim died, nobody panicked.
+fn nothing_else_crashed(o: &Outcome, victim: &str) {
+    for line in o.console.lines().filter(|l| l.contains("exited early")) {
+        assert!(line.contains(victim), "another process died: {line}\n{}", o.console);
+    }
+    let logs = std::fs::read_dir(o.dir.path().join("run/logs")).unwrap();
+    for e in logs.flatten() {
+        let text = std::fs::read_to_string(e.path()).unwrap_or_default();
+        assert!(!text.contains("panicked"), "{} panicked:\n{text}", e.path().display());
+    }
+}
+
+/// Watchdog timeout of the agents (agent_node / leader_node parameter `watchdog_timeout`,
+/// default 5 control periods at 100 Hz).
+const WATCHDOG_S: f64 = 0.05;
+
+/// What the fault did, from the trajectory: when `victim`'s command froze, when each of
+/// `stopped` went to zero, when the victim moved again, when the error settled under 1e-2.
+fn measure_stop_and_recovery(o: &Outcome, victim: u32, stopped: &[u32], kill_at: f64, restart_at: f64) -> (f64, f64) {
+    let tr = &o.traj;
+    let frozen = tr.frozen_from(victim, kill_at - 1.0, 1.0).unwrap().unwrap_or_else(|| panic!("agent {victim}'s command never froze after {kill_at} s"));
+    let mut worst_stop: f64 = 0.0;
+    for &k in stopped {
+        let stop = tr.stopped_from(k, frozen - 0.5, 1.0, 0.0).unwrap().unwrap_or_else(|| panic!("agent {k} never went to a zero command after agent {victim} died at {frozen:.2} s"));
+        let dt = stop - frozen;
+        eprintln!("  agent {k}: zero command {:.0} ms after agent {victim}'s last command", dt * 1e3);
+        worst_stop = worst_stop.max(dt);
+    }
+    // it moves again (re-joined) after the restart, and the error settles
+    let a = tr.index(victim).unwrap();
+    let back = (0..tr.t.len() - 2)
+        .find(|&r| {
+            tr.t[r] > restart_at - 1.0 && {
+                let (v, w) = (tr.velocity(r, a), tr.velocity(r + 1, a));
+                v.iter().zip(&w).any(|(x, y)| (x - y).abs() > 1e-9 * (1.0 + x.abs()))
+            }
+        })
+        .map(|r| tr.t[r])
+        .unwrap_or_else(|| panic!("agent {victim} never commanded again after its restart"));
+    let settled = tr.settled_below(1e-2, back).unwrap_or_else(|| {
+        panic!("error never back under 1e-2 after the restart at {back:.2} s; at the end {:.3e}", tr.max_error(tr.t.len() - 1))
+    });
+    eprintln!(
+        "  agent {victim}: frozen at {frozen:.2} s, moving again at {back:.2} s; max error before the fault {:.3e}, during {:.3e}; every error < 1e-2 again {:.2} s after it re-joined",
+        tr.max_error_between(kill_at - 5.0, frozen),
+        tr.max_error_between(frozen, back),
+        settled - back
+    );
+    (worst_stop, settled - back)
+}
+
+/// kill -9 follower 5 at t = 15 s: every follower that depends on it (all of them, through the
+/// sweep) goes to a zero command within the watchdog timeout (+ one tick and the transport);
+/// the leaders keep moving; restarted at t = 20 s it re-joins and the errors settle under 1e-2.
+#[test]
+fn follower_killed_and_restarted() {
+    let o = kill_and_restart(31, "agent_5", 15, 20, 40);
+    let s = sensing_of(&paper_example()).unwrap();
+    let down = downstream(&s, 5);
+    eprintln!("follower 5 killed; downstream {down:?}");
+    let (stop, recover) = measure_stop_and_recovery(&o, 5, &down, 15.0, 20.0);
+    for l in [1, 2] {
+        assert!(o.traj.stopped_from(l, 15.0, 1.0, 0.0).unwrap().is_none_or(|t| t > 20.0), "leader {l} stopped");
+    }
+    assert!(stop <= WATCHDOG_S + 0.1, "zero command {:.0} ms after the fault (watchdog {:.0} ms)", stop * 1e3, WATCHDOG_S * 1e3);
+    assert!(recover < 15.0, "recovery took {recover:.1} s");
+    nothing_else_crashed(&o, "agent_5");
+    assert!(log_of(&o, "agent_4").contains("safe stop"), "agent 4 did not say it stopped");
+    assert!(log_of(&o, "agent_4").contains("resumed"), "agent 4 did not say it resumed");
+    eprintln!("summary: {}", o.summary);
+}
+
+/// kill -9 leader 1 at 15 s: the followers that depend on it stop within the watchdog timeout,
+/// leader 2 keeps going; restarted at 20 s the formation settles again.
+#[test]
+fn leader_killed_and_restarted() {
+    let o = kill_and_restart(32, "leader_1", 15, 20, 40);
+    let s = sensing_of(&paper_example()).unwrap();
+    let down = downstream(&s, 1);
+    eprintln!("leader 1 killed; downstream {down:?}");
+    let (stop, recover) = measure_stop_and_recovery(&o, 1, &down, 15.0, 20.0);
+    assert!(o.traj.stopped_from(2, 15.0, 1.0, 0.0).unwrap().is_none_or(|t| t > 20.0), "leader 2 stopped");
+    assert!(stop <= WATCHDOG_S + 0.1, "zero command {:.0} ms after the fault", stop * 1e3);
+    assert!(recover < 15.0, "recovery took {recover:.1} s");
+    nothing_else_crashed(&o, "leader_1");
+}
+
+/// kill -9 the planner at 15 s: the leaders hold the last maneuver state (nothing stops); the
+/// planner restarted at 20 s re-joins without a jump of the leaders' targets.
+#[test]
+fn planner_killed_and_restarted() {
+    let o = kill_and_restart(33, "planner", 15, 20, 35);
+    let tr = &o.traj;
+    for k in tr.ids.clone() {
+        assert!(tr.stopped_from(k, 14.0, 1.0, 0.0).unwrap().is_none(), "agent {k} stopped while the planner was away");
+    }
+    // the leaders' commands stay bounded (no jump): speed from the trajectory, before vs after
+    let speed = |r: usize, a: usize| {
+        let v = tr.velocity(r, a);
+        (v[0] * v[0] + v[1] * v[1]).sqrt()
+    };
+    let max_speed = |a: f64, b: f64, k: u32| {
+        let i = tr.index(k).unwrap();
+        (0..tr.t.len() - 1).filter(|&r| tr.t[r] >= a && tr.t[r] <= b).map(|r| speed(r, i)).fold(0.0, f64::max)
+    };
+    for l in [1, 2] {
+        let before = max_speed(5.0, 15.0, l);
+        let around = max_speed(19.0, 25.0, l);
+        eprintln!("  leader {l}: max speed 5-15 s {before:.3} m/s, 19-25 s (planner back) {around:.3} m/s");
+        assert!(around <= 3.0 * before + 0.5, "leader {l} jumped when the planner came back: {around:.3} m/s vs {before:.3}");
+    }
+    let leader = log_of(&o, "leader_1");
+    assert!(leader.contains("holding"), "leader 1 did not say it holds the maneuver state:\n{leader}");
+    let end = tr.max_error(tr.t.len() - 1);
+    eprintln!("  max error at the end {end:.3e}; summary {}", o.summary);
+    assert!(end < 0.1, "did not settle after the planner came back: {end:.3e}");
+    nothing_else_crashed(&o, "planner");
+}
+
+/// kill -9 the world at 15 s and start it again: the agents see the steps start again at 0, reset
+/// their step windows (a new session) and the new run converges as a fresh one.
+#[test]
+fn world_killed_and_restarted() {
+    let o = kill_and_restart(34, "world", 10, 12, 20);
+    let e10 = num(&o.summary, &["error_at", "10"]).unwrap();
+    eprintln!("restarted world: error at 10 s {e10:.3e}; summary {}", o.summary);
+    assert!(e10 < 1e-2, "the agents did not follow the restarted world: {e10:.3e}");
+    assert!(log_of(&o, "agent_4").contains("new session"), "agent 4 did not notice the world restart");
+}
