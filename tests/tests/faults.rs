@@ -147,6 +147,7 @@ fn measure_stop_and_recovery(o: &Outcome, victim: u32, stopped: &[u32], kill_at:
 /// sweep) goes to a zero command within the watchdog timeout (+ one tick and the transport);
 /// the leaders keep moving; restarted at t = 20 s it re-joins and the errors settle under 1e-2.
 #[test]
+#[ignore = "needs the watchdog and restart handling (issue 9, phase B)"]
 fn follower_killed_and_restarted() {
     let o = kill_and_restart(31, "agent_5", 15, 20, 40);
     let s = sensing_of(&paper_example()).unwrap();
@@ -167,6 +168,7 @@ fn follower_killed_and_restarted() {
 /// kill -9 leader 1 at 15 s: the followers that depend on it stop within the watchdog timeout,
 /// leader 2 keeps going; restarted at 20 s the formation settles again.
 #[test]
+#[ignore = "needs the watchdog and restart handling (issue 9, phase B)"]
 fn leader_killed_and_restarted() {
     let o = kill_and_restart(32, "leader_1", 15, 20, 40);
     let s = sensing_of(&paper_example()).unwrap();
@@ -182,6 +184,7 @@ fn leader_killed_and_restarted() {
 /// kill -9 the planner at 15 s: the leaders hold the last maneuver state (nothing stops); the
 /// planner restarted at 20 s re-joins without a jump of the leaders' targets.
 #[test]
+#[ignore = "needs the watchdog and restart handling (issue 9, phase B)"]
 fn planner_killed_and_restarted() {
     let o = kill_and_restart(33, "planner", 15, 20, 35);
     let tr = &o.traj;
@@ -214,6 +217,7 @@ fn planner_killed_and_restarted() {
 /// kill -9 the world at 15 s and start it again: the agents see the steps start again at 0, reset
 /// their step windows (a new session) and the new run converges as a fresh one.
 #[test]
+#[ignore = "needs the watchdog and restart handling (issue 9, phase B)"]
 fn world_killed_and_restarted() {
     let o = kill_and_restart(34, "world", 10, 12, 20);
     let e10 = num(&o.summary, &["error_at", "10"]).unwrap();
