@@ -329,6 +329,50 @@ impl LeaderParams {
     }
 }
 
+/// Name of the parameter that carries the design fingerprint.
+pub const FINGERPRINT_KEY: &str = "design_fingerprint";
+
+/// The design fingerprint: FNV-1a (64 bit) over every agent's parameters (their ROS YAML, exact
+/// floats, in id order), top bit cleared so that it is a non-negative ROS int64. Agent r's sweep
+/// gains depend on agent r−1's (and the leaders' law on θ and g̃): two agents with different
+/// fingerprints run different designs and must not exchange sweep messages. Never 0.
+pub fn design_fingerprint<'a>(all: impl IntoIterator<Item = &'a AgentParams>) -> u64 {
+    let mut ps: Vec<&AgentParams> = all.into_iter().collect();
+    ps.sort_by_key(|p| p.agent_id());
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for p in ps {
+        for b in p.to_ros_params_yaml().bytes() {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    (h & (u64::MAX >> 1)).max(1)
+}
+
+/// The fingerprint of a whole design (every agent's parameters).
+pub fn fingerprint_of(design: &crate::Design) -> Result<u64> {
+    let all: Result<Vec<AgentParams>> = design.ids.iter().map(|&id| design.agent_params(id)).collect();
+    Ok(design_fingerprint(&all?))
+}
+
+impl AgentParams {
+    /// [`AgentParams::to_ros_params_yaml`] plus `design_fingerprint: N` (see [`fingerprint_of`]).
+    pub fn to_ros_params_yaml_signed(&self, fingerprint: u64) -> String {
+        let mut s = self.to_ros_params_yaml();
+        let _ = writeln!(s, "    {FINGERPRINT_KEY}: {fingerprint}");
+        s
+    }
+}
+
+/// The fingerprint an agent's parameters carry (0: none, from a file written without it).
+pub fn fingerprint_param(get: &dyn Fn(&str) -> Option<ParamValue>) -> Result<u64> {
+    match get(FINGERPRINT_KEY) {
+        None => Ok(0),
+        Some(ParamValue::Int(v)) if v >= 0 => Ok(v as u64),
+        Some(other) => Err(bad(FINGERPRINT_KEY, format!("{other:?} (expected a non-negative integer)"))),
+    }
+}
+
 /// Parse the YAML written by [`AgentParams::to_ros_params_yaml`] into a flat map (for tests and
 /// tools): integers → Int, numbers with `.`/`e` → Double, `true`/`false` → Bool, lists of those.
 pub fn parse_ros_params_yaml(text: &str) -> Result<std::collections::BTreeMap<String, ParamValue>> {
