@@ -65,6 +65,48 @@ impl StampedManeuver {
     pub fn is_finite(&self) -> bool {
         self.stamp.is_finite() && [self.s, self.tau, self.s_dot, self.tau_dot].iter().all(|v| v.iter().all(|x| x.is_finite()))
     }
+
+    /// The sample carried to `t` when the planner may be silent: first-order extrapolation for at
+    /// most `horizon` s past the stamp, then held (s, τ constant, rates zero) — the formation holds
+    /// the last maneuver state instead of drifting on an old rate.
+    pub fn at_held(&self, t: f64, horizon: f64) -> StampedManeuver {
+        if t - self.stamp <= horizon {
+            return self.at(t);
+        }
+        let end = self.at(self.stamp + horizon.max(0.0));
+        StampedManeuver { stamp: t, s_dot: Vector3::zeros(), tau_dot: Vector3::zeros(), ..end }
+    }
+}
+
+/// Re-joining a planner after holding: from the held state `from` (constant) to the planner's
+/// samples along a minimum-jerk blend over `duration` s starting at `t0`, so that g* and ġ*
+/// stay continuous when a restarted planner's trajectory is elsewhere.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rejoin {
+    pub from: StampedManeuver,
+    pub t0: f64,
+    pub duration: f64,
+}
+
+impl Rejoin {
+    /// The blended sample at `to.stamp` (`to`: the planner's sample carried to that time).
+    pub fn blend(&self, to: &StampedManeuver) -> StampedManeuver {
+        let u = ((to.stamp - self.t0) / self.duration).clamp(0.0, 1.0);
+        let sigma = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
+        let dsigma = if u >= 1.0 { 0.0 } else { 30.0 * u * u * (1.0 - u) * (1.0 - u) / self.duration };
+        let (ds, dtau) = (to.s - self.from.s, to.tau - self.from.tau);
+        StampedManeuver {
+            stamp: to.stamp,
+            s: self.from.s + ds * sigma,
+            tau: self.from.tau + dtau * sigma,
+            s_dot: ds * dsigma + to.s_dot * sigma,
+            tau_dot: dtau * dsigma + to.tau_dot * sigma,
+        }
+    }
+
+    pub fn done(&self, t: f64) -> bool {
+        t >= self.t0 + self.duration
+    }
 }
 
 /// One interpolated column: a piecewise cubic `y = a + b·dt + c·dt² + d·dt³` on `[x_i, x_{i+1}]`.
