@@ -181,6 +181,63 @@ impl Imperfect {
     }
 }
 
+/// What the world's sensors deliver in one tick, imperfections applied: noise on every pose; a
+/// lost message is left out (realtime) or replaced by the receiver's last delivered sample
+/// (lockstep, `hold`). Messages are drawn in a fixed order (relatives by (observer, target), then
+/// GPS by agent), so one seed gives one sequence of draws.
+pub struct Sensors {
+    pub model: Imperfect,
+    hold: bool,
+    last_rel: HoldLast<(AgentId, AgentId), crate::RelativeOut>,
+    last_gps: HoldLast<AgentId, crate::GpsOut>,
+}
+
+impl Sensors {
+    /// `hold`: lockstep (sample-and-hold on loss); otherwise lost messages are not published.
+    pub fn new(p: Imperfections, hold: bool) -> Self {
+        Sensors { model: Imperfect::new(p), hold, last_rel: HoldLast::new(), last_gps: HoldLast::new() }
+    }
+
+    pub fn relatives(&mut self, mut truth: Vec<crate::RelativeOut>) -> Vec<crate::RelativeOut> {
+        truth.sort_by_key(|r| (r.observer, r.target));
+        let mut out = Vec::with_capacity(truth.len());
+        for r in truth {
+            let measured = crate::RelativeOut { pose: self.model.measure(&r.pose), ..r };
+            let lost = self.model.lost();
+            if !self.hold {
+                if !lost {
+                    out.push(measured);
+                }
+                continue;
+            }
+            if let Some(m) = self.last_rel.pass((r.observer, r.target), measured, lost) {
+                out.push(m);
+            }
+        }
+        out
+    }
+
+    pub fn gps(&mut self, mut truth: Vec<crate::GpsOut>) -> Vec<crate::GpsOut> {
+        truth.sort_by_key(|g| g.agent);
+        let mut out = Vec::with_capacity(truth.len());
+        for g in truth {
+            let mut measured = crate::GpsOut { pose: self.model.measure(&g.pose), ..g };
+            measured.pose[2] = wrap_angle(measured.pose[2]);
+            let lost = self.model.lost();
+            if !self.hold {
+                if !lost {
+                    out.push(measured);
+                }
+                continue;
+            }
+            if let Some(m) = self.last_gps.pass(g.agent, measured, lost) {
+                out.push(m);
+            }
+        }
+        out
+    }
+}
+
 /// The last value each receiver got, for sample-and-hold on loss (lockstep).
 #[derive(Debug, Default, Clone)]
 pub struct HoldLast<K: Ord, V: Clone> {
@@ -363,6 +420,27 @@ mod tests {
         let s = p.saturate(&Vector3::new(3.0, 4.0, -2.0));
         assert!((s - Vector3::new(0.6, 0.8, -0.5)).norm() < 1e-15, "{s}");
         assert_eq!(p.saturate(&Vector3::new(0.3, 0.4, 0.1)), Vector3::new(0.3, 0.4, 0.1));
+    }
+
+    #[test]
+    fn sensors_drop_or_hold() {
+        let rel = |k: u32, x: f64| crate::RelativeOut { observer: k, target: 1, pose: Vector3::new(x, 0.0, 0.0), velocity: Vector3::zeros() };
+        let p = Imperfections { loss: 1.0, ..Default::default() };
+        // realtime: everything lost is not published
+        let mut s = Sensors::new(p, false);
+        assert!(s.relatives(vec![rel(3, 1.0), rel(4, 2.0)]).is_empty());
+        assert_eq!(s.model.counters.lost, 2);
+        // lockstep: the last delivered sample is given again
+        let mut s = Sensors::new(Imperfections { loss: 0.0, ..Default::default() }, true);
+        assert_eq!(s.relatives(vec![rel(3, 1.0)]).len(), 1);
+        s.model.p.loss = 1.0;
+        let held = s.relatives(vec![rel(3, 5.0), rel(4, 2.0)]);
+        assert_eq!(held.len(), 1, "agent 4 never got a sample: nothing to hold");
+        assert_eq!(held[0].pose[0], 1.0, "the held sample, not the new truth");
+        // no imperfections: exactly the truth
+        let mut s = Sensors::new(Imperfections::default(), true);
+        let g = vec![crate::GpsOut { agent: 1, pose: Vector3::new(1.0, 2.0, 0.5) }];
+        assert_eq!(s.gps(g.clone()), g);
     }
 
     /// A dead time L: over one tick h the agent moves L with the old command and h − L with the
