@@ -16,8 +16,11 @@ use formation_core::design::{check, Design};
 use formation_core::geometry::{target, target_rate};
 use formation_core::initial::initial_states;
 use formation_core::maneuver::ManeuverTrajectory;
-use formation_core::sim::{SimMode, Simulator, DEFAULT_STEP};
+use formation_core::sim::{SimMode, Simulator, YawModel, DEFAULT_STEP};
 use formation_core::summary::{read_trajectory_csv, summarize, write_trajectory_csv};
+use formation_core::config::ShapeFile;
+use formation_core::sensing_design::design_graph;
+use formation_core::shapes::{generate_shape, ShapeKind};
 use formation_core::FormationError;
 use serde_json::json;
 
@@ -71,6 +74,10 @@ enum Cmd {
         /// Seconds (default: scenario.duration, else the last table time).
         #[arg(long)]
         duration: Option<f64>,
+        /// Relative-yaw measurements: `wrapped` to (−π, π] as the world node measures them, or the
+        /// paper's `linear` law on unwrapped states.
+        #[arg(long, default_value = "wrapped")]
+        yaw: YawModel,
         /// Seed of the random initial states (replaces explicit initial states by random ones).
         #[arg(long)]
         seed: Option<u64>,
@@ -93,6 +100,24 @@ enum Cmd {
         all: bool,
         #[arg(long)]
         out_dir: Option<PathBuf>,
+    },
+    /// Build the sensing graph for a SHAPE file (a formation file without `sensing:`, optional
+    /// `max_range`) and write the complete formation file (stdout without --out).
+    Design {
+        shape: PathBuf,
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Generate a formation of N agents (nominal shape, designed sensing graph, the paper's
+    /// scenario with random initial states of --seed) and write it (stdout without --out).
+    Generate {
+        n: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, default_value = "random")]
+        shape: ShapeKind,
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Plot DIR/trajectory.csv (from `simulate` or the world node) into DIR/paths.png and
     /// DIR/errors.png.
@@ -157,16 +182,26 @@ fn run(cli: Cli) -> Result<u8, Fail> {
     match cli.cmd {
         Cmd::Check { file, json } => cmd_check(&file, json),
         Cmd::Targets { file, at, scenario } => cmd_targets(&file, scenario.as_deref(), &at),
-        Cmd::Simulate { file, scenario, rate, continuous, step, law, duration, seed, window, out, no_plots } => {
+        Cmd::Simulate { file, scenario, rate, continuous, step, law, duration, yaw, seed, window, out, no_plots } => {
             let mode = if continuous {
                 SimMode::Continuous { step: step.unwrap_or(DEFAULT_STEP) }
             } else {
                 SimMode::Sampled { rate: rate.unwrap_or(f64::NAN) }
             };
-            cmd_simulate(&file, scenario.as_deref(), mode, law, duration, seed, window, &out, !no_plots)
+            cmd_simulate(&file, scenario.as_deref(), mode, law, duration, yaw, seed, window, &out, !no_plots)
         }
         Cmd::Params { file, agent, all, out_dir } => cmd_params(&file, agent, all, out_dir.as_deref()),
         Cmd::Plot { dir, formation } => cmd_plot(&dir, formation.as_deref()),
+        Cmd::Design { shape, out } => {
+            let file = ShapeFile::load(&shape)?;
+            let header = vec![format!("formation design {}", shape.display())];
+            cmd_design(&file, header, out.as_deref())
+        }
+        Cmd::Generate { n, seed, shape, out } => {
+            let file = generate_shape(n, seed, shape)?;
+            let header = vec![format!("formation generate {n} --seed {seed} --shape {}", format!("{shape:?}").to_lowercase())];
+            cmd_design(&file, header, out.as_deref())
+        }
     }
 }
 
@@ -258,6 +293,7 @@ fn cmd_simulate(
     mode: SimMode,
     law: Option<LawKind>,
     duration: Option<f64>,
+    yaw: YawModel,
     seed: Option<u64>,
     window: (f64, f64),
     out: &Path,
@@ -297,7 +333,7 @@ fn cmd_simulate(
         return Err(fail(format!("--duration {duration}: must be a finite positive number of seconds")));
     }
     let g0 = initial_states(&design, &sc, &man);
-    let sim = Simulator::new(&design, law)?;
+    let sim = Simulator::new(&design, law)?.with_yaw(yaw);
     let tr = sim.run(&man, &g0, mode, duration)?;
     std::fs::create_dir_all(out).map_err(|e| fail(format!("{}: {e}", out.display())))?;
     write_trajectory_csv(&out.join("trajectory.csv"), &tr.ids, &tr.t, &tr.g, &tr.g_star)?;
@@ -314,6 +350,7 @@ fn cmd_simulate(
         .with("rate", rate)
         .with("step", step)
         .with("law", law.to_string())
+        .with("yaw", yaw.to_string())
         .with("seed", seed)
         .with("duration", duration)
         .with("interpolation", sc.interpolation.to_string())
@@ -362,6 +399,41 @@ fn cmd_params(path: &Path, agent: Option<u32>, all: bool, out_dir: Option<&Path>
             return Err(fail(format!("agent {k}: is not an agent of this formation (agents: {:?})", design.ids)));
         }
         emit(&design.agent_params(k)?.to_ros_params_yaml_signed(fp));
+    }
+    Ok(0)
+}
+
+/// Design the sensing graph, write the formation file, re-check what was written.
+fn cmd_design(shape: &ShapeFile, mut header: Vec<String>, out: Option<&Path>) -> Result<u8, Fail> {
+    let d = design_graph(shape)?;
+    let st = &d.stats;
+    header.push(format!(
+        "{} agents, {} DEPs (longest {} inner); longest sensing edge {:.4} m (lower bound {:.4}, {}); total {:.4} m (lower bound {:.4})",
+        st.n, st.deps, st.longest_dep, st.longest_edge, st.lower_bound_longest, st.lower_bound_method, st.total_length, st.lower_bound_total
+    ));
+    header.push(format!("theta = {} rad ({})", st.theta, match shape.formation.theta {
+        formation_core::config::ThetaSpec::Auto => "chosen by theta: auto",
+        _ => "given",
+    }));
+    if let Some(r) = shape.formation.max_range {
+        header.push(format!("max_range = {r} m (every sensing edge is within it)"));
+    }
+    let text = d.file.to_yaml(&header);
+    // What is written must pass `formation check` as written.
+    let back = FormationFile::from_yaml(&text, "designed formation")?;
+    let report = check(&back);
+    if !report.admissible {
+        return Err(Fail { code: 1, message: format!("internal: the written formation is not admissible: {}", report.failures.join("; ")) });
+    }
+    match out {
+        Some(p) => {
+            std::fs::write(p, &text).map_err(|e| fail(format!("{}: {e}", p.display())))?;
+            eprintln!("{}; wrote {}", st.to_human(), p.display());
+        }
+        None => {
+            eprintln!("{}", st.to_human());
+            emit(&text);
+        }
     }
     Ok(0)
 }
