@@ -45,6 +45,8 @@ pub mod reader;
 pub mod shell;
 pub mod shutdown;
 pub mod spinner;
+pub mod timing;
+pub mod usage;
 pub mod watchdog;
 pub mod wire;
 
@@ -57,6 +59,7 @@ pub use names::NameResolver;
 pub use params::{ParamValue, Params};
 pub use shell::NodeShell;
 pub use shutdown::ShutdownToken;
+pub use timing::Timing;
 
 /// Re-exports so that node crates need not name ros2-client for the common types.
 pub use ros2_client::{Publisher, QosProfile, ROSTime, Subscription};

@@ -37,7 +37,7 @@ from interop_peer import qos  # noqa: E402
 NAN = math.nan
 INF = math.inf
 U64_MAX = 2**64 - 1
-HAS_FINGERPRINT = "fingerprint" in {f.name for f in dataclasses.fields(SweepMessage)}
+HAS_FINGERPRINT = "design_fingerprint" in {f.name for f in dataclasses.fields(SweepMessage)}
 
 
 def main():
@@ -82,7 +82,7 @@ def main():
         w["sweep"].write(SweepMessage(header=fut, sender_id=3, step=k, kind=1, value=[0.0, 0.0, 0.0]))
         sent["sweep"] += 3
         if HAS_FINGERPRINT:
-            w["sweep"].write(SweepMessage(header=h, sender_id=3, step=k, kind=1, value=[0.0, 0.0, 0.0], fingerprint=0xDEADBEEF))
+            w["sweep"].write(SweepMessage(header=h, sender_id=3, step=k, kind=1, value=[0.0, 0.0, 0.0], design_fingerprint=0xDEADBEEF))
             sent["sweep"] += 1
         w["rel"].write(RelativeState(header=h, observer_id=4, target_id=3, step=U64_MAX, pose=Pose2D(x=1.0, y=1.0, theta=0.0), twist=Twist()))
         w["rel"].write(RelativeState(header=h, observer_id=6, target_id=3, step=k, pose=Pose2D(x=1.0, y=1.0, theta=0.0), twist=Twist()))
