@@ -47,8 +47,8 @@ for row in "${ROWS[@]}"; do
   dir="$OUT/run_$i"
   start=$(date +%s.%N)
   if ! bash "$ROOT/launch_scripts/run_example.sh" --no-build --quiet --mode "$MODE" --rate 100 --seed "$SEED" --out "$dir" \
-      --world-param "noise_position:=$np" --world-param "noise_yaw:=$(deg "$ny")" \
-      --world-param "loss:=$loss" --world-param "latency:=$lat" --world-param "imperfect_seed:=$SEED" > "$dir.console.log" 2>&1; then
+      --world-param "noise_pos:=$np" --world-param "noise_yaw:=$(deg "$ny")" \
+      --world-param "loss:=$loss" --world-param "latency:=$lat" --world-param "noise_seed:=$SEED" > "$dir.console.log" 2>&1; then
     echo "faults_table: run $i ($row) failed, see $dir.console.log" >&2
     echo "$np,$ny,$loss,$lat,nan,nan,,," >> "$OUT/table.csv"
     continue

@@ -21,6 +21,8 @@
 //! [`FollowerStep::handle`] is a pure state machine: inputs in, outputs out. The ROS shell in
 //! `main.rs` only moves messages.
 
+pub mod wire;
+
 use std::collections::BTreeMap;
 
 use formation_core::config::{AgentId, LawKind};
@@ -61,6 +63,8 @@ pub enum Rejected {
     NotANeighbour { sender: AgentId },
     NotFinite { sender: AgentId },
     Stale { step: u64, newest: u64 },
+    /// Further ahead of the last completed step than the window (e.g. step = u64::MAX).
+    Future { step: u64, newest: u64 },
 }
 
 impl std::fmt::Display for Rejected {
@@ -69,6 +73,7 @@ impl std::fmt::Display for Rejected {
             Rejected::NotANeighbour { sender } => write!(f, "message about agent {sender}, which this agent does not sense"),
             Rejected::NotFinite { sender } => write!(f, "non-finite value in a message about agent {sender}"),
             Rejected::Stale { step, newest } => write!(f, "message for step {step}, older than the window ending at step {newest}"),
+            Rejected::Future { step, newest } => write!(f, "message for step {step}, more than {FUTURE_LIMIT} steps after the world's newest step {newest}"),
         }
     }
 }
@@ -99,6 +104,11 @@ struct StepState {
 /// may be.
 pub const STEP_WINDOW: u64 = 64;
 
+/// How far after the world's newest step (as seen in the relative measurements) an input may be:
+/// generous (a follower that rejoins sees its neighbours' current steps before the world's
+/// backlog), but no u64::MAX.
+pub const FUTURE_LIMIT: u64 = 1_000_000;
+
 /// Counters a node reports.
 #[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
 pub struct Counters {
@@ -108,6 +118,8 @@ pub struct Counters {
     pub superseded: u64,
     /// Steps started from a prediction (predictive timing).
     pub predicted: u64,
+    /// New world sessions (the world restarted: its steps started again), each resetting the window.
+    pub sessions: u64,
 }
 
 /// The follower's per-step state machine.
@@ -118,6 +130,8 @@ pub struct FollowerStep {
     h: f64,
     steps: BTreeMap<u64, StepState>,
     last_command_step: Option<u64>,
+    /// The world's steps as seen in the relative measurements (restart detection).
+    session: formation_node::wire::SessionWatch,
     pub counters: Counters,
 }
 
@@ -130,7 +144,7 @@ impl FollowerStep {
     /// With the given timing; T = 1 / `p.control_rate`.
     pub fn with_timing(p: FollowerParams, timing: Timing) -> Self {
         let h = 1.0 / p.control_rate;
-        FollowerStep { p, timing, h, steps: BTreeMap::new(), last_command_step: None, counters: Counters::default() }
+        FollowerStep { p, timing, h, steps: BTreeMap::new(), last_command_step: None, session: Default::default(), counters: Counters::default() }
     }
 
     pub fn timing(&self) -> Timing {
@@ -160,11 +174,27 @@ impl FollowerStep {
             self.counters.rejected += 1;
             return Err(why);
         }
-        // Older than the window behind the last completed step: nothing can use it.
+        // The world numbers the steps: measurements far from the current steps, consistently,
+        // mean it restarted (a new session): start the step window again.
+        if matches!(input, Input::Relative { .. }) && self.session.observe(step, STEP_WINDOW) {
+            self.steps.clear();
+            self.last_command_step = None;
+            self.counters.sessions += 1;
+        }
+        // Outside the window around the last completed step: nothing can use it (saturating: a
+        // step from the wire may be anything, u64::MAX included).
         if let Some(done) = self.last_command_step {
-            if step + STEP_WINDOW < done {
+            if step.saturating_add(STEP_WINDOW) < done {
                 self.counters.rejected += 1;
                 return Err(Rejected::Stale { step, newest: done });
+            }
+        }
+        // Far ahead of the world's newest step (the relative measurements' steps: a follower
+        // that waited for a dead neighbour is far behind them, that is no reason to reject them).
+        if let Some(newest) = self.session.newest() {
+            if step > newest.saturating_add(FUTURE_LIMIT) {
+                self.counters.rejected += 1;
+                return Err(Rejected::Future { step, newest });
             }
         }
         let res = self.apply(input, step, stamp);

@@ -12,12 +12,11 @@ use anyhow::{Context as _, Result};
 use agent_node::{FollowerStep, Input, Output, SweepKind};
 use formation_core::params::FollowerParams;
 use formation_msgs::msg::{RelativeState, SweepMessage};
-use formation_node::agent_io::{stop_readers, wait_until_secs, AgentOutputs, TwistSchedule};
-use formation_node::convert::vector_of_pose2d;
+use formation_node::agent_io::{wait_until_secs, AgentOutputs, TwistSchedule};
+use formation_node::reader::{self, Inbox, Verdict};
+use formation_node::watchdog::{Transition, Watchdog};
 use formation_node::{core_lookup, qos, NodeShell, Timing};
-use futures::StreamExt;
 use nalgebra::Vector3;
-use tokio::sync::mpsc;
 
 async fn run(mut shell: NodeShell) -> Result<()> {
     let p = FollowerParams::from_lookup(&core_lookup(shell.params())).context("agent parameters (see `formation params FILE --agent K`)")?;
@@ -35,94 +34,81 @@ async fn run(mut shell: NodeShell) -> Result<()> {
         if p.sweep_left_is_inner { "beta" } else { "velocity" },
         p.sweep_right
     );
+    let p_rate = p.control_rate;
     let mut step = FollowerStep::with_timing(p, timing);
 
-    let publishers = AgentOutputs::new(&mut shell, id)?;
+    let fingerprint = formation_core::params::fingerprint_param(&core_lookup(shell.params())).context("agent parameters")?;
+    if fingerprint == 0 {
+        log::warn!("follower {id}: no design_fingerprint in the parameters: sweep messages of another design cannot be told apart");
+    }
+    let watchdog_timeout = shell.params().get_f64_or("watchdog_timeout", 5.0 / p_rate)?;
+    if !(watchdog_timeout.is_finite() && watchdog_timeout > 0.0) {
+        anyhow::bail!("parameter watchdog_timeout: {watchdog_timeout} must be a positive number of seconds");
+    }
+    let publishers = AgentOutputs::new(&mut shell, id)?.with_fingerprint(fingerprint);
 
-    let mut readers: Vec<tokio::task::JoinHandle<()>> = Vec::new();
-    let (tx, mut rx) = mpsc::unbounded_channel::<Input>();
+    // Every input through the one bounded inbox; every field checked first (agent_node::wire).
+    let mut inbox: Inbox<Input> = Inbox::new(reader::DEFAULT_CAPACITY);
+    let clock = shell.clock().clone();
     for &i in &neighbours {
         let rel = shell.subscription::<RelativeState>(&format!("relative/agent_{i}"), qos::control_reader(loop_qos))?;
-        let tx1 = tx.clone();
-        readers.push(tokio::spawn(async move {
-            let mut s = std::pin::pin!(rel.async_stream());
-            while let Some(r) = s.next().await {
-                match r {
-                    Ok((m, _)) => {
-                        if m.target_id != i {
-                            log::warn!("relative/agent_{i}: message about agent {} ignored", m.target_id);
-                            continue;
-                        }
-                        let input = Input::Relative {
-                            step: m.step,
-                            stamp: m.header.stamp.to_secs_f64(),
-                            target: m.target_id,
-                            g_rel: vector_of_pose2d(&m.pose),
-                        };
-                        if tx1.send(input).is_err() {
-                            break;
-                        }
-                    }
-                    Err(e) => log::warn!("relative/agent_{i}: read error {e:?}"),
-                }
+        let c = clock.clone();
+        inbox.forward(rel, &format!("/agent_{id}/relative/agent_{i}"), move |m: RelativeState| {
+            match agent_node::wire::relative_input(&m, id, i, known_now(&c)) {
+                Ok(input) => Verdict::Forward(input),
+                Err(why) => Verdict::Reject(why),
             }
-        }));
+        });
         let sw = shell.subscription::<SweepMessage>(&format!("/agent_{i}/sweep"), qos::control_reader(loop_qos))?;
-        let tx2 = tx.clone();
-        readers.push(tokio::spawn(async move {
-            let mut s = std::pin::pin!(sw.async_stream());
-            while let Some(r) = s.next().await {
-                match r {
-                    Ok((m, _)) => {
-                        let kind = match m.kind {
-                            SweepMessage::KIND_BETA => SweepKind::Beta,
-                            SweepMessage::KIND_VELOCITY => SweepKind::Velocity,
-                            other => {
-                                log::warn!("/agent_{i}/sweep: unknown kind {other} ignored");
-                                continue;
-                            }
-                        };
-                        let input = Input::Sweep {
-                            step: m.step,
-                            stamp: m.header.stamp.to_secs_f64(),
-                            sender: m.sender_id,
-                            kind,
-                            value: Vector3::from(m.value),
-                        };
-                        if tx2.send(input).is_err() {
-                            break;
-                        }
-                    }
-                    Err(e) => log::warn!("/agent_{i}/sweep: read error {e:?}"),
-                }
+        let c = clock.clone();
+        inbox.forward(sw, &format!("/agent_{i}/sweep"), move |m: SweepMessage| {
+            match agent_node::wire::sweep_input(&m, i, fingerprint, known_now(&c)) {
+                Ok(input) => Verdict::Forward(input),
+                Err(why) => Verdict::Reject(why),
             }
-        }));
+        });
     }
-    drop(tx);
+    inbox.close();
+    let stats = inbox.stats();
     let token = shell.shutdown_token();
     let started = std::time::Instant::now();
     let mut rejected_logged: u64 = 0;
     let mut report = tokio::time::interval(std::time::Duration::from_secs(10));
-    let clock = shell.clock().clone();
     let mut schedule = TwistSchedule::default();
+    // Watchdog (wall clock): no command from fresh inputs for `watchdog_timeout` s → zero command.
+    let mut watchdog = Watchdog::new(watchdog_timeout);
+    let mut check = tokio::time::interval(std::time::Duration::from_secs_f64((watchdog_timeout / 4.0).max(0.001)));
+    let mut last_stamp: Option<f64> = None;
+    let wall = |t: std::time::Instant| t.duration_since(started).as_secs_f64();
     loop {
         tokio::select! {
-            input = rx.recv() => {
+            input = inbox.recv() => {
                 let Some(input) = input else { break };
-                match step.handle(input) {
+                let sessions = step.counters.sessions;
+                let res = step.handle(input);
+                if step.counters.sessions != sessions {
+                    log::warn!("follower {id}: the world's steps started again (new session {}): step window reset", step.counters.sessions);
+                    schedule = TwistSchedule::default();
+                }
+                match res {
                     Ok(outputs) => for out in outputs {
                         match out {
                             Output::Sweep { step: k, stamp, kind, value } => {
                                 let kind = match kind { SweepKind::Beta => SweepMessage::KIND_BETA, SweepKind::Velocity => SweepMessage::KIND_VELOCITY };
                                 publishers.sweep(k, stamp, kind, &value);
                             }
-                            Output::Command { stamp, velocity, .. } => match timing {
+                            Output::Command { stamp, velocity, .. } => {
+                                last_stamp = Some(stamp);
+                                if let Some(Transition::Resumed { down }) = watchdog.fresh(wall(std::time::Instant::now())) {
+                                    log::warn!("follower {id}: resumed after {down:.3} s of safe stop (fresh inputs again)");
+                                }
+                                match timing {
                                 Timing::Reactive => publishers.command(stamp, &velocity),
                                 Timing::Predictive => {
                                     publishers.stamped(stamp, &velocity);
                                     schedule.push(stamp, velocity);
                                 }
-                            },
+                            }},
                         }
                     },
                     Err(why) => {
@@ -139,19 +125,48 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                     publishers.twist(&v);
                 }
             }
+            _ = check.tick() => {
+                if let Some(Transition::Tripped { age }) = watchdog.check(wall(std::time::Instant::now())) {
+                    // safe stop: zero on cmd_vel (the robot base) and on cmd_vel_stamped (the
+                    // world), replacing the newest command; scheduled commands dropped
+                    schedule = TwistSchedule::default();
+                    let zero = Vector3::zeros();
+                    if let Some(s) = last_stamp {
+                        publishers.stamped(s, &zero);
+                    }
+                    publishers.twist(&zero);
+                    log::warn!("follower {id}: safe stop: no command from fresh inputs for {age:.3} s (watchdog_timeout {watchdog_timeout} s); zero command (stop {})", watchdog.trips);
+                }
+            }
             _ = report.tick() => {
-                log::debug!("follower {id}: {:?}", step.counters);
+                log::debug!("follower {id}: {:?}; inbox dropped {}, rejected {}", step.counters, stats.dropped(), stats.rejected());
             }
             _ = token.wait() => break,
         }
     }
-    log::info!("follower {id}: stopping; {:?}", step.counters);
+    log::info!(
+        "follower {id}: stopping; {:?}; watchdog stops {} ({:.3} s); inbox dropped {}, rejected {}, read errors {}",
+        step.counters,
+        watchdog.trips,
+        watchdog.stopped_s,
+        stats.dropped(),
+        stats.rejected(),
+        stats.read_errors()
+    );
     publishers.stop();
     formation_node::usage::log_usage(&format!("follower {id}"), started.elapsed().as_secs_f64());
-    stop_readers(readers).await;
+    inbox.stop().await;
     drop(publishers);
     shell.shutdown().await?;
     Ok(())
+}
+
+/// The node's time, once its clock has started (sim time: the first /clock); before that a
+/// stamp cannot be judged "in the future" (a node restarted during a run sees the recent history
+/// before its first /clock).
+fn known_now(c: &formation_node::Clock) -> Option<f64> {
+    let t = c.now_secs();
+    (t > 0.0).then_some(t)
 }
 
 fn main() -> Result<()> {

@@ -50,7 +50,16 @@ pub struct Counters {
     pub rejected: u64,
     /// Commands computed from a predicted pose (predictive timing).
     pub predicted: u64,
+    /// Times the planner fell silent for longer than the hold horizon (the state was held).
+    pub holds: u64,
 }
+
+/// Default hold horizon (s): a planner sample is extrapolated at most this long, then held.
+pub const DEFAULT_HOLD_S: f64 = 0.5;
+/// Default time (s) to blend back onto a returning planner.
+pub const DEFAULT_REJOIN_S: f64 = 2.0;
+
+pub mod wire;
 
 /// Tolerance when matching a sample stamp to a tick stamp.
 const STAMP_EPS: f64 = 1e-6;
@@ -75,6 +84,12 @@ pub struct LeaderStep {
     pending: std::collections::VecDeque<Target>,
     /// Recent own commands (step, velocity), newest last.
     own: std::collections::VecDeque<(u64, Vector3<f64>)>,
+    /// Extrapolate a planner sample at most this long (s), then hold it.
+    hold: f64,
+    /// Blend back onto a returning planner over this long (s).
+    rejoin_s: f64,
+    holding: Option<Maneuver>,
+    rejoin: Option<formation_core::maneuver::Rejoin>,
     pub counters: Counters,
 }
 
@@ -87,7 +102,31 @@ impl LeaderStep {
     /// With the given timing; T = 1 / `p.control_rate`.
     pub fn with_timing(p: LeaderParams, sync: bool, timing: Timing) -> Self {
         let h = 1.0 / p.control_rate;
-        LeaderStep { p, sync, timing, h, maneuvers: Default::default(), pending: Default::default(), own: Default::default(), counters: Counters::default() }
+        LeaderStep {
+            p,
+            sync,
+            timing,
+            h,
+            maneuvers: Default::default(),
+            pending: Default::default(),
+            own: Default::default(),
+            hold: DEFAULT_HOLD_S,
+            rejoin_s: DEFAULT_REJOIN_S,
+            holding: None,
+            rejoin: None,
+            counters: Counters::default(),
+        }
+    }
+
+    /// Hold a planner sample after `hold` s without a newer one; blend back over `rejoin` s.
+    pub fn set_hold(&mut self, hold: f64, rejoin: f64) {
+        self.hold = hold.max(0.0);
+        self.rejoin_s = rejoin.max(1e-3);
+    }
+
+    /// Holding the last maneuver state (the planner is silent)?
+    pub fn is_holding(&self) -> bool {
+        self.holding.is_some()
     }
 
     pub fn params(&self) -> &LeaderParams {
@@ -199,6 +238,10 @@ impl LeaderStep {
     }
 
     fn compute(&mut self, fix: Fix) -> Option<Command> {
+        // samples stamped far after the fix belong to an old session (the world restarted)
+        while self.maneuvers.back().is_some_and(|m| m.stamp > fix.stamp + formation_node::wire::MAX_AHEAD_S) {
+            self.maneuvers.pop_back();
+        }
         // newest sample not after the fix (or the oldest one if all are after it)
         let m = self
             .maneuvers
@@ -207,7 +250,25 @@ impl LeaderStep {
             .find(|m| m.stamp <= fix.stamp + STAMP_EPS)
             .or(self.maneuvers.front())
             .copied()?;
-        let m_t = m.at(fix.stamp);
+        // hold the last maneuver state when the planner is silent (no drift on an old rate);
+        // blend back onto it when it returns (no jump of g*)
+        let raw = m.at_held(fix.stamp, self.hold);
+        let mut m_t = raw;
+        if fix.stamp - m.stamp > self.hold {
+            if self.holding.is_none() {
+                self.holding = Some(raw);
+                self.counters.holds += 1;
+            }
+        } else if let Some(h) = self.holding.take() {
+            self.rejoin = Some(formation_core::maneuver::Rejoin { from: h, t0: fix.stamp, duration: self.rejoin_s });
+        }
+        if let Some(r) = self.rejoin {
+            if r.done(fix.stamp) || fix.stamp < r.t0 {
+                self.rejoin = None;
+            } else {
+                m_t = r.blend(&raw);
+            }
+        }
         let nominal = Vector3::from(self.p.nominal);
         let g_star = geometry::target(&nominal, self.p.theta, &m_t.s, &m_t.tau);
         let g_star_dot = geometry::target_rate(&nominal, self.p.theta, &m_t.s_dot, &m_t.tau_dot);

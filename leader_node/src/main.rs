@@ -13,13 +13,12 @@ use std::time::Duration;
 use anyhow::{Context as _, Result};
 use formation_core::params::LeaderParams;
 use formation_msgs::msg::{AgentPose, ManeuverState, SweepMessage};
-use formation_node::agent_io::{stop_readers, wait_until_secs, AgentOutputs, TwistSchedule};
-use formation_node::convert::vector_of_pose2d;
+use formation_node::agent_io::{wait_until_secs, AgentOutputs, TwistSchedule};
+use formation_node::reader::{self, Inbox, Verdict};
+use formation_node::watchdog::{Transition, Watchdog};
 use formation_node::{core_lookup, qos, NodeShell, Timing};
-use futures::StreamExt;
 use leader_node::{Command, Fix, LeaderStep, Maneuver};
 use nalgebra::Vector3;
-use tokio::sync::mpsc;
 
 enum Event {
     Fix(Fix),
@@ -34,57 +33,43 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let loop_qos: qos::LoopQos = shell.params().get_string_or("loop_qos", "reliable".into())?.parse().map_err(anyhow::Error::msg)?;
     let id = p.agent_id;
     log::info!("leader {id}: nominal {:?}, k_l {}, sync_maneuver {sync}, timing {timing}, loop_qos {loop_qos}, rate {} Hz", p.nominal, p.k_l, p.control_rate);
+    let watchdog_timeout = shell.params().get_f64_or("watchdog_timeout", 5.0 / p.control_rate)?;
+    if !(watchdog_timeout.is_finite() && watchdog_timeout > 0.0) {
+        anyhow::bail!("parameter watchdog_timeout: {watchdog_timeout} must be a positive number of seconds");
+    }
+    let hold = shell.params().get_f64_or("maneuver_hold", leader_node::DEFAULT_HOLD_S)?;
+    let rejoin = shell.params().get_f64_or("maneuver_rejoin", leader_node::DEFAULT_REJOIN_S)?;
+    let fingerprint = formation_core::params::fingerprint_param(&core_lookup(shell.params())).context("leader parameters")?;
     let mut step = LeaderStep::with_timing(p, sync, timing);
+    step.set_hold(hold, rejoin);
 
-    let outputs = AgentOutputs::new(&mut shell, id)?;
+    let outputs = AgentOutputs::new(&mut shell, id)?.with_fingerprint(fingerprint);
 
-    let mut readers: Vec<tokio::task::JoinHandle<()>> = Vec::new();
-    let (tx, mut rx) = mpsc::unbounded_channel::<Event>();
-    let gps = shell.subscription::<AgentPose>("gps", qos::control_reader(loop_qos))?;
-    let tx1 = tx.clone();
-    readers.push(tokio::spawn(async move {
-        let mut s = std::pin::pin!(gps.async_stream());
-        while let Some(r) = s.next().await {
-            match r {
-                Ok((m, _)) => {
-                    let fix = Fix { step: m.step, stamp: m.header.stamp.to_secs_f64(), pose: vector_of_pose2d(&m.pose) };
-                    if tx1.send(Event::Fix(fix)).is_err() {
-                        break;
-                    }
-                }
-                Err(e) => log::warn!("gps: read error {e:?}"),
-            }
-        }
-    }));
-    let man = shell.subscription::<ManeuverState>("/formation/maneuver", qos::latched())?;
-    let tx2 = tx.clone();
-    readers.push(tokio::spawn(async move {
-        let mut s = std::pin::pin!(man.async_stream());
-        while let Some(r) = s.next().await {
-            match r {
-                Ok((m, _)) => {
-                    let v = Vector3::from;
-                    let ev = Event::Maneuver(Maneuver {
-                        stamp: m.header.stamp.to_secs_f64(),
-                        s: v(m.s),
-                        tau: v(m.tau),
-                        s_dot: v(m.s_dot),
-                        tau_dot: v(m.tau_dot),
-                    });
-                    if tx2.send(ev).is_err() {
-                        break;
-                    }
-                }
-                Err(e) => log::warn!("/formation/maneuver: read error {e:?}"),
-            }
-        }
-    }));
-    drop(tx);
-
+    // Every input through the one bounded inbox; every field checked first (leader_node::wire).
+    let mut inbox: Inbox<Event> = Inbox::new(reader::DEFAULT_CAPACITY);
     let clock = shell.clock().clone();
+    let c = clock.clone();
+    inbox.forward(shell.subscription::<AgentPose>("gps", qos::control_reader(loop_qos))?, &format!("/agent_{id}/gps"), move |m: AgentPose| {
+        match leader_node::wire::fix_input(&m, id, known_now(&c)) {
+            Ok(f) => Verdict::Forward(Event::Fix(f)),
+            Err(why) => Verdict::Reject(why),
+        }
+    });
+    let c = clock.clone();
+    inbox.forward(shell.subscription::<ManeuverState>("/formation/maneuver", qos::latched())?, "/formation/maneuver", move |m: ManeuverState| {
+        match leader_node::wire::maneuver_input(&m, known_now(&c)) {
+            Ok(x) => Verdict::Forward(Event::Maneuver(x)),
+            Err(why) => Verdict::Reject(why),
+        }
+    });
+    inbox.close();
+    let stats = inbox.stats();
+
     let mut schedule = TwistSchedule::default();
-    let publish = |cs: Vec<Command>, schedule: &mut TwistSchedule| {
+    let mut last_stamp: Option<f64> = None;
+    let publish = |cs: Vec<Command>, schedule: &mut TwistSchedule, last_stamp: &mut Option<f64>| {
         for c in cs {
+            *last_stamp = Some(c.stamp);
             outputs.sweep(c.step, c.stamp, SweepMessage::KIND_VELOCITY, &c.velocity);
             match timing {
                 Timing::Reactive => outputs.command(c.stamp, &c.velocity),
@@ -99,17 +84,32 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let token = shell.shutdown_token();
     let started = std::time::Instant::now();
     let mut waiting_since: Option<tokio::time::Instant> = None;
+    // Watchdog (wall clock): no command from a fresh GPS fix for `watchdog_timeout` s → zero
+    // command. A silent planner is not a fault: the last maneuver state is held.
+    let mut watchdog = Watchdog::new(watchdog_timeout);
+    let mut check = tokio::time::interval(Duration::from_secs_f64((watchdog_timeout / 4.0).max(0.001)));
+    let wall = |t: std::time::Instant| t.duration_since(started).as_secs_f64();
+    let mut flushes: u64 = 0;
+    let mut was_holding = false;
     loop {
         let flush_at = waiting_since.map(|t| t + timeout);
         tokio::select! {
-            ev = rx.recv() => {
+            ev = inbox.recv() => {
                 let Some(ev) = ev else { break };
+                let is_fix = matches!(ev, Event::Fix(_));
                 let r = match ev {
                     Event::Fix(f) => step.on_fix(f),
                     Event::Maneuver(m) => step.on_maneuver(m),
                 };
                 match r {
-                    Ok(cs) => publish(cs, &mut schedule),
+                    Ok(cs) => {
+                        if is_fix || !cs.is_empty() {
+                            if let Some(Transition::Resumed { down }) = watchdog.fresh(wall(std::time::Instant::now())) {
+                                log::warn!("leader {id}: resumed after {down:.3} s of safe stop (fresh GPS again)");
+                            }
+                        }
+                        publish(cs, &mut schedule, &mut last_stamp)
+                    }
                     Err(e) => log::warn!("leader {id}: ignored input: {e}"),
                 }
                 waiting_since = if step.has_pending() { waiting_since.or(Some(tokio::time::Instant::now())) } else { None };
@@ -117,26 +117,66 @@ async fn run(mut shell: NodeShell) -> Result<()> {
             _ = async { match flush_at { Some(t) => tokio::time::sleep_until(t).await, None => std::future::pending().await } } => {
                 let cs = step.flush();
                 if let Some(c) = cs.last() {
-                    log::warn!("leader {id}: no maneuver sample for t = {:.3} s after {:.3} s; extrapolated {:.3} s", c.stamp, timeout.as_secs_f64(), c.extrapolated);
+                    flushes += 1;
+                    if flushes <= 10 || flushes % 1000 == 0 {
+                        log::warn!("leader {id}: no maneuver sample for t = {:.3} s after {:.3} s; extrapolated {:.3} s ({flushes} so far)", c.stamp, timeout.as_secs_f64(), c.extrapolated);
+                    }
                 }
-                publish(cs, &mut schedule);
+                publish(cs, &mut schedule, &mut last_stamp);
                 waiting_since = None;
+                if step.is_holding() != was_holding {
+                    was_holding = step.is_holding();
+                    if was_holding {
+                        log::warn!("leader {id}: the planner is silent: holding the last maneuver state");
+                    }
+                }
             }
             _ = wait_until_secs(&clock, schedule.next_due()) => {
                 if let Some(v) = schedule.pop_due(clock.now_secs()) {
                     outputs.twist(&v);
                 }
             }
+            _ = check.tick() => {
+                if step.is_holding() != was_holding {
+                    was_holding = step.is_holding();
+                    log::warn!("leader {id}: {}", if was_holding { "the planner is silent: holding the last maneuver state" } else { "the planner is back: blending onto its samples" });
+                }
+                if let Some(Transition::Tripped { age }) = watchdog.check(wall(std::time::Instant::now())) {
+                    schedule = TwistSchedule::default();
+                    let zero = Vector3::zeros();
+                    if let Some(s) = last_stamp {
+                        outputs.stamped(s, &zero);
+                    }
+                    outputs.twist(&zero);
+                    log::warn!("leader {id}: safe stop: no command from a fresh GPS fix for {age:.3} s (watchdog_timeout {watchdog_timeout} s); zero command (stop {})", watchdog.trips);
+                }
+            }
             _ = token.wait() => break,
         }
     }
-    log::info!("leader {id}: stopping; {:?}", step.counters);
+    log::info!(
+        "leader {id}: stopping; {:?}; watchdog stops {} ({:.3} s); inbox dropped {}, rejected {}, read errors {}",
+        step.counters,
+        watchdog.trips,
+        watchdog.stopped_s,
+        stats.dropped(),
+        stats.rejected(),
+        stats.read_errors()
+    );
     outputs.stop();
     formation_node::usage::log_usage(&format!("leader {id}"), started.elapsed().as_secs_f64());
-    stop_readers(readers).await;
+    inbox.stop().await;
     drop(outputs);
     shell.shutdown().await?;
     Ok(())
+}
+
+/// The node's time, once its clock has started (sim time: the first /clock); before that a
+/// stamp cannot be judged "in the future" (a node restarted during a run sees the recent history
+/// before its first /clock).
+fn known_now(c: &formation_node::Clock) -> Option<f64> {
+    let t = c.now_secs();
+    (t > 0.0).then_some(t)
 }
 
 fn main() -> Result<()> {

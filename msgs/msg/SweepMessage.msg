@@ -10,3 +10,4 @@ uint32 sender_id
 uint64 step
 uint8 kind
 float64[3] value
+uint64 design_fingerprint       # formation_core::params::fingerprint_of the sender's design (0: unknown); receivers reject a mismatch

@@ -351,6 +351,7 @@ fn cases() -> Vec<Case> {
                 step: 77,
                 kind: SweepMessage::KIND_VELOCITY,
                 value: [0.1, -0.2, 0.3],
+                design_fingerprint: 3906520364306645588,
             },
         ),
     ]

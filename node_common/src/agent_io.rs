@@ -23,6 +23,8 @@ pub struct AgentOutputs {
     sweep: Publisher<SweepMessage>,
     cmd: Publisher<Twist>,
     cmd_stamped: Publisher<TwistStamped>,
+    /// The design fingerprint carried by every sweep message (0: unknown).
+    fingerprint: u64,
 }
 
 impl AgentOutputs {
@@ -32,12 +34,19 @@ impl AgentOutputs {
             sweep: shell.publisher("sweep", qos::control())?,
             cmd: shell.publisher("cmd_vel", qos::cmd_vel())?,
             cmd_stamped: shell.publisher("cmd_vel_stamped", qos::control())?,
+            fingerprint: 0,
         })
+    }
+
+    /// Carry this design fingerprint (formation_core::params::fingerprint_of) in every sweep message.
+    pub fn with_fingerprint(mut self, fingerprint: u64) -> Self {
+        self.fingerprint = fingerprint;
+        self
     }
 
     /// Publish a sweep message (`kind`: [`SweepMessage::KIND_BETA`] or `KIND_VELOCITY`).
     pub fn sweep(&self, step: u64, stamp: f64, kind: u8, value: &Vector3<f64>) {
-        let msg = SweepMessage { header: world_header(stamp), sender_id: self.id, step, kind, value: array_of(value) };
+        let msg = SweepMessage { header: world_header(stamp), sender_id: self.id, step, kind, value: array_of(value), design_fingerprint: self.fingerprint };
         if let Err(e) = self.sweep.publish(msg) {
             log::warn!("publish sweep: {e:?}");
         }

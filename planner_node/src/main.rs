@@ -237,9 +237,8 @@ impl Io {
     }
 
     fn publish_sample(&mut self, stamp: Time, m: &ManeuverSample) {
-        let a = |v: &nalgebra::Vector3<f64>| [v[0], v[1], v[2]];
         self.published_ns = self.published_ns.max(stamp.to_nanos());
-        let msg = ManeuverState { header: self.header(stamp), s: a(&m.s), tau: a(&m.tau), s_dot: a(&m.s_dot), tau_dot: a(&m.tau_dot) };
+        let msg = formation_node::convert::msg_of_maneuver(self.header(stamp), m);
         if let Err(e) = self.maneuver.publish(msg) {
             self.note_error("/formation/maneuver", e);
         }

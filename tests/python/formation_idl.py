@@ -303,6 +303,7 @@ class SweepMessage(IdlStruct, typename="formation_msgs::msg::dds_::SweepMessage_
     step: types.uint64 = 0
     kind: types.uint8 = 0
     value: types.array[types.float64, 3] = field(default_factory=_f3)
+    design_fingerprint: types.uint64 = 0
 
 
 # ---------------------------------------------------------------- registry and helpers

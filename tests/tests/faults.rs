@@ -8,8 +8,25 @@ use std::time::{Duration, Instant};
 use formation_tests::faults::*;
 use formation_tests::*;
 
-fn tmp() -> tempfile::TempDir {
-    tempfile::Builder::new().prefix("formation-faults-").tempdir().expect("temp dir")
+/// The run's folder: removed afterwards unless FORMATION_KEEP_FAULTS=1.
+struct Dir(Option<tempfile::TempDir>, std::path::PathBuf);
+
+impl Dir {
+    fn path(&self) -> &std::path::Path {
+        &self.1
+    }
+}
+
+fn tmp() -> Dir {
+    let d = tempfile::Builder::new().prefix("formation-faults-").tempdir().expect("temp dir");
+    if std::env::var("FORMATION_KEEP_FAULTS").as_deref() == Ok("1") {
+        let p = d.keep();
+        eprintln!("output kept in {}", p.display());
+        Dir(None, p)
+    } else {
+        let p = d.path().to_path_buf();
+        Dir(Some(d), p)
+    }
 }
 
 /// The world's progress line for sim time `t` (world_node logs one every 5 s).
@@ -35,7 +52,7 @@ impl Drop for Orphans {
 }
 
 struct Outcome {
-    dir: tempfile::TempDir,
+    dir: Dir,
     traj: Trajectory,
     summary: serde_json::Value,
     console: String,
@@ -48,7 +65,7 @@ fn kill_and_restart(domain: u16, name: &str, kill_at: u32, restart_at: u32, dura
     let dir = tmp();
     let out = dir.path().join("run");
     let d = duration.to_string();
-    let mut run = spawn_example(&out, domain, &["--mode", "realtime", "--rate", "100", "--seed", "7", "--duration", &d]).unwrap();
+    let mut run = spawn_example(&out, domain, &["--mode", "realtime", "--debug", "--rate", "100", "--seed", "7", "--duration", &d]).unwrap();
     let world_log = out.join("logs/world.log");
     wait_for_line(&world_log, &progress(kill_at), Duration::from_secs(120)).unwrap();
     let victim = wait_node(run.pid(), name, Duration::from_secs(5)).unwrap();
@@ -115,7 +132,11 @@ fn measure_stop_and_recovery(o: &Outcome, victim: u32, stopped: &[u32], kill_at:
     let frozen = tr.frozen_from(victim, kill_at - 1.0, 1.0).unwrap().unwrap_or_else(|| panic!("agent {victim}'s command never froze after {kill_at} s"));
     let mut worst_stop: f64 = 0.0;
     for &k in stopped {
-        let stop = tr.stopped_from(k, frozen - 0.5, 1.0, 0.0).unwrap().unwrap_or_else(|| panic!("agent {k} never went to a zero command after agent {victim} died at {frozen:.2} s"));
+        let stop = tr.stopped_from(k, frozen - 0.5, 1.0, 1e-9).unwrap().unwrap_or_else(|| {
+            let log = log_of(o, &format!("agent_{k}"));
+            let tail: Vec<&str> = log.lines().filter(|l| l.contains("WARN")).take(20).collect();
+            panic!("agent {k} never went to a zero command after agent {victim} died at {frozen:.2} s; its log:\n{}", tail.join("\n"))
+        });
         let dt = stop - frozen;
         eprintln!("  agent {k}: zero command {:.0} ms after agent {victim}'s last command", dt * 1e3);
         worst_stop = worst_stop.max(dt);
@@ -147,7 +168,7 @@ fn measure_stop_and_recovery(o: &Outcome, victim: u32, stopped: &[u32], kill_at:
 /// sweep) goes to a zero command within the watchdog timeout (+ one tick and the transport);
 /// the leaders keep moving; restarted at t = 20 s it re-joins and the errors settle under 1e-2.
 #[test]
-#[ignore = "needs the watchdog and restart handling (issue 9, phase B)"]
+#[ignore = "not yet verified green (issue 9)"]
 fn follower_killed_and_restarted() {
     let o = kill_and_restart(31, "agent_5", 15, 20, 40);
     let s = sensing_of(&paper_example()).unwrap();
@@ -155,7 +176,7 @@ fn follower_killed_and_restarted() {
     eprintln!("follower 5 killed; downstream {down:?}");
     let (stop, recover) = measure_stop_and_recovery(&o, 5, &down, 15.0, 20.0);
     for l in [1, 2] {
-        assert!(o.traj.stopped_from(l, 15.0, 1.0, 0.0).unwrap().is_none_or(|t| t > 20.0), "leader {l} stopped");
+        assert!(o.traj.stopped_from(l, 15.0, 1.0, 1e-9).unwrap().is_none_or(|t| t > 20.0), "leader {l} stopped");
     }
     assert!(stop <= WATCHDOG_S + 0.1, "zero command {:.0} ms after the fault (watchdog {:.0} ms)", stop * 1e3, WATCHDOG_S * 1e3);
     assert!(recover < 15.0, "recovery took {recover:.1} s");
@@ -168,14 +189,14 @@ fn follower_killed_and_restarted() {
 /// kill -9 leader 1 at 15 s: the followers that depend on it stop within the watchdog timeout,
 /// leader 2 keeps going; restarted at 20 s the formation settles again.
 #[test]
-#[ignore = "needs the watchdog and restart handling (issue 9, phase B)"]
+#[ignore = "not yet verified green (issue 9)"]
 fn leader_killed_and_restarted() {
     let o = kill_and_restart(32, "leader_1", 15, 20, 40);
     let s = sensing_of(&paper_example()).unwrap();
     let down = downstream(&s, 1);
     eprintln!("leader 1 killed; downstream {down:?}");
     let (stop, recover) = measure_stop_and_recovery(&o, 1, &down, 15.0, 20.0);
-    assert!(o.traj.stopped_from(2, 15.0, 1.0, 0.0).unwrap().is_none_or(|t| t > 20.0), "leader 2 stopped");
+    assert!(o.traj.stopped_from(2, 15.0, 1.0, 1e-9).unwrap().is_none_or(|t| t > 20.0), "leader 2 stopped");
     assert!(stop <= WATCHDOG_S + 0.1, "zero command {:.0} ms after the fault", stop * 1e3);
     assert!(recover < 15.0, "recovery took {recover:.1} s");
     nothing_else_crashed(&o, "leader_1");
@@ -184,12 +205,12 @@ fn leader_killed_and_restarted() {
 /// kill -9 the planner at 15 s: the leaders hold the last maneuver state (nothing stops); the
 /// planner restarted at 20 s re-joins without a jump of the leaders' targets.
 #[test]
-#[ignore = "needs the watchdog and restart handling (issue 9, phase B)"]
+#[ignore = "not yet verified green (issue 9)"]
 fn planner_killed_and_restarted() {
     let o = kill_and_restart(33, "planner", 15, 20, 35);
     let tr = &o.traj;
     for k in tr.ids.clone() {
-        assert!(tr.stopped_from(k, 14.0, 1.0, 0.0).unwrap().is_none(), "agent {k} stopped while the planner was away");
+        assert!(tr.stopped_from(k, 14.0, 1.0, 1e-9).unwrap().is_none(), "agent {k} stopped while the planner was away");
     }
     // the leaders' commands stay bounded (no jump): speed from the trajectory, before vs after
     let speed = |r: usize, a: usize| {
@@ -217,7 +238,7 @@ fn planner_killed_and_restarted() {
 /// kill -9 the world at 15 s and start it again: the agents see the steps start again at 0, reset
 /// their step windows (a new session) and the new run converges as a fresh one.
 #[test]
-#[ignore = "needs the watchdog and restart handling (issue 9, phase B)"]
+#[ignore = "not yet verified green (issue 9)"]
 fn world_killed_and_restarted() {
     let o = kill_and_restart(34, "world", 10, 12, 20);
     let e10 = num(&o.summary, &["error_at", "10"]).unwrap();

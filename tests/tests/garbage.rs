@@ -8,14 +8,14 @@ use std::time::{Duration, Instant};
 use formation_tests::*;
 
 #[test]
-#[ignore = "needs the phase-B validation (issue 9)"]
+#[ignore = "not yet verified green (issue 9)"]
 fn garbage_on_every_topic_is_rejected_and_counted() {
     assert_eq!(std::env::var("FORMATION_NETNS").as_deref(), Ok("1"), "run inside launch_scripts/netns.sh");
     let python = root().join(".venv/bin/python");
     assert!(python.exists(), "no Python venv: run `bash tools/setup_python.sh`");
     let dir = tempfile::Builder::new().prefix("formation-garbage-").tempdir().unwrap();
     let out = dir.path().join("run");
-    let mut run = spawn_example(&out, 42, &["--mode", "realtime", "--duration", "20", "--seed", "7"]).unwrap();
+    let mut run = spawn_example(&out, 42, &["--mode", "realtime", "--debug", "--duration", "20", "--seed", "7"]).unwrap();
     formation_tests::faults::wait_for_line(&out.join("logs/world.log"), "t =   5.0 s", Duration::from_secs(120)).unwrap();
     let peer = std::process::Command::new(&python)
         .arg(root().join("tests/python/garbage_peer.py"))

@@ -87,7 +87,7 @@ fn paper_example_on_11_hosts_realtime() {
     let out = dir.path().join("hosts-rt");
     let netem = std::process::Command::new("bash").arg(root().join("launch_scripts/hosts.sh")).arg("check").output().unwrap();
     let netem_ok = String::from_utf8_lossy(&netem.stdout).contains("netem: ok");
-    let mut args = vec!["--hosts", "--mode", "realtime", "--rate", "100", "--seed", "7", "--duration", "20"];
+    let mut args = vec!["--hosts", "--mode", "realtime", "--debug", "--rate", "100", "--seed", "7", "--duration", "20"];
     if netem_ok {
         args.extend(["--netem", "delay 5ms"]);
     } else {

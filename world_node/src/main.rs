@@ -35,12 +35,9 @@ use formation_msgs::msg::{AgentPose, AgentState, FormationState, ManeuverState, 
 use formation_msgs::rosgraph_msgs::Clock;
 use formation_node::convert::{array_of, pose2d_of as pose, twist_of as twist, vector_of_twist, world_header as header};
 use formation_node::{qos, NodeShell};
-use futures::StreamExt;
 use nalgebra::Vector3;
-use formation_node::{Publisher, Subscription, Timing};
-use rand::SeedableRng;
-use rand_distr::{Distribution, Normal};
-use tokio::sync::mpsc;
+use formation_node::{Publisher, Timing};
+use formation_node::reader::{Inbox, Verdict};
 use world_node::{LatencyStats, Maneuver, World};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -68,7 +65,10 @@ struct Settings {
     loop_qos: qos::LoopQos,
     noise_pos: f64,
     noise_yaw: f64,
-    noise_seed: u64,
+    /// the imperfect world (world_node::imperfect): noise, loss, latency, saturation
+    imperfect: world_node::imperfect::Imperfections,
+    /// lockstep: total wait for one agent before it is declared dead (world_node::liveness)
+    dead_after: f64,
 }
 
 fn settings(shell: &NodeShell) -> Result<Settings> {
@@ -126,12 +126,27 @@ fn settings(shell: &NodeShell) -> Result<Settings> {
         }
     }
     let noise_seed = p.get_i64_or("noise_seed", 1)?.max(0) as u64;
+    let imperfect = world_node::imperfect::Imperfections {
+        noise_position: noise_pos,
+        noise_yaw,
+        loss: p.get_f64_or("loss", 0.0)?,
+        latency: p.get_f64_or("latency", 0.0)?,
+        max_speed: p.get_f64_or("max_speed", f64::INFINITY)?,
+        max_turn_rate: p.get_f64_or("max_turn_rate", f64::INFINITY)?,
+        seed: noise_seed,
+    };
+    imperfect.validate()?;
+    let dead_after = p.get_f64_or("dead_agent_timeout", 10.0)?;
+    if !(dead_after.is_finite() && dead_after > 0.0) {
+        bail!("parameter dead_agent_timeout: {dead_after} must be a positive number of seconds");
+    }
     Ok(Settings {
+        imperfect,
+        dead_after,
         timing,
         loop_qos,
         noise_pos,
         noise_yaw,
-        noise_seed,
         law,
         file,
         mode,
@@ -152,58 +167,36 @@ fn settings(shell: &NodeShell) -> Result<Settings> {
 enum Event {
     Command { id: AgentId, stamp: f64, velocity: Vector3<f64>, received: Instant },
     Maneuver(Maneuver),
-    Rejected(String),
 }
 
-fn forward_commands(id: AgentId, sub: Subscription<TwistStamped>, tx: mpsc::UnboundedSender<Event>) -> tokio::task::JoinHandle<()> {
-    tokio::spawn(async move {
-        let mut stream = std::pin::pin!(sub.async_stream());
-        while let Some(r) = stream.next().await {
-            let ev = match r {
-                Ok((m, _)) => Event::Command {
-                    id,
-                    stamp: m.header.stamp.to_secs_f64(),
-                    velocity: vector_of_twist(&m.twist),
-                    received: Instant::now(),
-                },
-                Err(e) => Event::Rejected(format!("agent {id}: cmd_vel_stamped read error: {e:?}")),
-            };
-            if tx.send(ev).is_err() {
-                break;
-            }
-        }
-    })
+/// A `cmd_vel_stamped` of agent `id`, checked (finite twist, valid stamp).
+fn command_event(id: AgentId, m: &TwistStamped) -> Verdict<Event> {
+    let velocity = vector_of_twist(&m.twist);
+    if let Err(why) = formation_node::wire::finite(&format!("/agent_{id}/cmd_vel_stamped twist"), velocity.as_slice()) {
+        return Verdict::Reject(why);
+    }
+    match formation_node::wire::stamp(&format!("/agent_{id}/cmd_vel_stamped header.stamp"), m.header.stamp.to_secs_f64(), None) {
+        Ok(stamp) => Verdict::Forward(Event::Command { id, stamp, velocity, received: Instant::now() }),
+        Err(why) => Verdict::Reject(why),
+    }
 }
 
-fn forward_maneuver(sub: Subscription<ManeuverState>, tx: mpsc::UnboundedSender<Event>) -> tokio::task::JoinHandle<()> {
-    tokio::spawn(async move {
-        let mut stream = std::pin::pin!(sub.async_stream());
-        while let Some(r) = stream.next().await {
-            let ev = match r {
-                Ok((m, _)) => {
-                    let v = |a: [f64; 3]| Vector3::from(a);
-                    Event::Maneuver(Maneuver {
-                        stamp: m.header.stamp.to_secs_f64(),
-                        s: v(m.s),
-                        tau: v(m.tau),
-                        s_dot: v(m.s_dot),
-                        tau_dot: v(m.tau_dot),
-                    })
-                }
-                Err(e) => Event::Rejected(format!("/formation/maneuver read error: {e:?}")),
-            };
-            if tx.send(ev).is_err() {
-                break;
-            }
-        }
-    })
+/// A `/formation/maneuver` sample, checked (finite, valid stamp; "not in the future" is checked
+/// against the world's time when it is applied).
+fn maneuver_event(m: &ManeuverState) -> Verdict<Event> {
+    let s = formation_node::convert::maneuver_of_msg(m);
+    if !s.is_finite() {
+        return Verdict::Reject(format!("/formation/maneuver: non-finite value in {s:?}"));
+    }
+    match formation_node::wire::stamp("/formation/maneuver header.stamp", s.stamp, None) {
+        Ok(_) => Verdict::Forward(Event::Maneuver(s)),
+        Err(why) => Verdict::Reject(why),
+    }
 }
 
 struct Io {
     markers: Publisher<formation_msgs::visualization_msgs::MarkerArray>,
     edges: Vec<(AgentId, AgentId)>,
-    /// the tasks that own the subscriptions (stopped before the node shuts down)
-    readers: Vec<tokio::task::JoinHandle<()>>,
     clock: Publisher<Clock>,
     state: Publisher<FormationState>,
     gps: BTreeMap<AgentId, Publisher<AgentPose>>,
@@ -239,22 +232,14 @@ struct Sim {
     record: Record,
     /// wall instant at which each step's sensor data went out
     sent_at: Vec<Instant>,
-    noise: Option<Noise>,
-}
-
-/// Gaussian measurement noise on the relative measurements.
-struct Noise {
-    rng: rand_chacha::ChaCha8Rng,
-    pos: Normal<f64>,
-    yaw: Normal<f64>,
-}
-
-impl Noise {
-    fn perturb(&mut self, v: &mut Vector3<f64>) {
-        v[0] += self.pos.sample(&mut self.rng);
-        v[1] += self.pos.sample(&mut self.rng);
-        v[2] = formation_core::geometry::wrap_angle(v[2] + self.yaw.sample(&mut self.rng));
-    }
+    sensors: world_node::imperfect::Sensors,
+    /// added sense → act latency (s)
+    latency: f64,
+    liveness: world_node::liveness::Liveness,
+    /// the newest stamp each agent sent (latency: commands are held back longer than their stamp)
+    sent: BTreeMap<AgentId, f64>,
+    /// the world has started ticking (before: a planner sample of any stamp is accepted)
+    running: bool,
 }
 
 /// Tolerance when matching stamps.
@@ -264,6 +249,7 @@ impl Sim {
     fn apply(&mut self, ev: Event) {
         match ev {
             Event::Command { id, stamp, velocity, received } => {
+                let velocity = self.sensors.model.saturate(&velocity);
                 if !velocity.iter().all(|x| x.is_finite()) {
                     self.record.rejected += 1;
                     log::warn!("rejected a non-finite command from agent {id}: {:?}", velocity.as_slice());
@@ -275,6 +261,15 @@ impl Sim {
                     log::warn!("rejected a command from agent {id} stamped {stamp} s, after t = {horizon:.3} s (the current tick {:.3} s + the lookahead)", self.tick_t);
                     return;
                 }
+                let sent = self.sent.entry(id).or_insert(f64::NEG_INFINITY);
+                *sent = sent.max(stamp);
+                if self.liveness.is_dead(id) && stamp + EPS >= self.tick_t {
+                    if let Some(world_node::liveness::Change::Alive { id }) = self.liveness.answered(id) {
+                        log::warn!("agent {id} answers again (t = {:.3} s): waited for again", self.tick_t);
+                    }
+                }
+                // the added latency: the command acts `latency` s after its stamp
+                let stamp = stamp + self.latency;
                 // never go back to an older command
                 if self.world.command_stamp(id).is_some_and(|s| s > stamp + 1e-9) {
                     self.record.late += 1;
@@ -309,6 +304,15 @@ impl Sim {
                 }
             }
             Event::Maneuver(m) => {
+                let horizon = self.tick_t + self.timing.lookahead() as f64 * self.h + formation_node::wire::MAX_AHEAD_S;
+                if self.running && m.stamp > horizon {
+                    self.record.rejected += 1;
+                    let n = self.record.rejected;
+                    if n <= 10 || n % 100 == 0 {
+                        log::warn!("rejected a maneuver sample stamped {:.3} s: in the future (world time {:.3} s)", m.stamp, self.tick_t);
+                    }
+                    return;
+                }
                 if m.is_finite() {
                     let q = &mut self.maneuvers;
                     let at = q.iter().rposition(|o| o.stamp <= m.stamp).map_or(0, |i| i + 1);
@@ -324,10 +328,6 @@ impl Sim {
                     self.record.rejected += 1;
                     log::warn!("rejected a non-finite maneuver sample");
                 }
-            }
-            Event::Rejected(msg) => {
-                self.record.rejected += 1;
-                log::warn!("{msg}");
             }
         }
     }
@@ -350,6 +350,37 @@ impl Sim {
         }
     }
 
+    /// Integrate over `dt`, applying held-back commands at their stamps inside the interval
+    /// (exact dead time with `latency`, which need not be a multiple of the tick).
+    fn integrate_promoting(&mut self, dt: f64) {
+        let end = self.world.t + dt;
+        loop {
+            self.promote();
+            let next = self.ahead.values().filter_map(|q| q.front().map(|(s, _)| *s)).filter(|&s| s > self.world.t + EPS && s < end - EPS).fold(f64::INFINITY, f64::min);
+            if next.is_finite() {
+                let piece = next - self.world.t;
+                self.world.integrate(piece);
+                self.world.t = next;
+            } else {
+                let piece = end - self.world.t;
+                if piece > 0.0 {
+                    self.world.integrate(piece);
+                }
+                self.world.t = end;
+                break;
+            }
+        }
+    }
+
+    /// Planner samples stamped far after the world's time belong to an old session (a world
+    /// restarted while the planner kept its clock): dropped once the world runs.
+    fn drop_future_maneuvers(&mut self) {
+        let horizon = self.tick_t + self.timing.lookahead() as f64 * self.h + formation_node::wire::MAX_AHEAD_S;
+        while self.maneuvers.len() > 1 && self.maneuvers.back().is_some_and(|m| m.stamp > horizon) {
+            self.maneuvers.pop_back();
+        }
+    }
+
     /// The newest stamp of a command of agent `id`, held or waiting.
     fn newest_command(&self, id: AgentId) -> Option<f64> {
         let held = self.world.command_stamp(id);
@@ -368,19 +399,17 @@ impl Sim {
     fn publish_sensors(&mut self, io: &Io, step: u64) {
         let t = self.world.t;
         let _ = io.clock.publish(Clock { clock: Time::from_secs_f64(t) });
-        for g in self.world.gps() {
+        let gps = self.sensors.gps(self.world.gps());
+        for g in gps {
             if let Some(p) = io.gps.get(&g.agent) {
                 let _ = p.publish(AgentPose { header: header(t), agent_id: g.agent, step, pose: pose(&g.pose) });
             }
         }
         let rel: BTreeMap<(AgentId, AgentId), _> =
-            self.world.relatives().into_iter().map(|r| ((r.observer, r.target), r)).collect();
+            self.sensors.relatives(self.world.relatives()).into_iter().map(|r| ((r.observer, r.target), r)).collect();
         for (key, p) in &io.relative {
             if let Some(r) = rel.get(key) {
-                let mut g_rel = r.pose;
-                if let Some(n) = self.noise.as_mut() {
-                    n.perturb(&mut g_rel);
-                }
+                let g_rel = r.pose;
                 let _ = p.publish(RelativeState {
                     header: header(t),
                     observer_id: r.observer,
@@ -445,7 +474,11 @@ impl Sim {
     /// Lockstep: may the world integrate from tick `t`? Reactive: every agent's command for t is
     /// held. Predictive: also the command for t + h is in (unless `last`).
     fn all_answered(&self, t: f64, last: bool) -> bool {
-        self.world.ids().iter().all(|&id| {
+        self.world.ids().iter().filter(|&&id| !self.liveness.is_dead(id)).all(|&id| {
+            if self.latency > 0.0 {
+                let want = if last || self.timing == Timing::Reactive { t } else { t + self.h };
+                return self.sent.get(&id).is_some_and(|&s| s + EPS >= want);
+            }
             let now = self.world.command_stamp(id).is_some_and(|s| s + EPS >= t);
             let next = last || self.timing == Timing::Reactive || self.newest_command(id).is_some_and(|s| s + EPS >= t + self.h);
             now && next
@@ -493,8 +526,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let h = 1.0 / st.rate;
     let steps = (st.duration * st.rate).round() as u64;
 
-    let mut io = Io {
-        readers: Vec::new(),
+    let io = Io {
         markers: shell.publisher::<formation_msgs::visualization_msgs::MarkerArray>("/formation/markers", qos::commands())?,
         edges: sensing.iter().flat_map(|(&k, s)| s.iter().map(move |&i| (i, k))).collect(),
         clock: shell.publisher::<Clock>("/clock", qos::clock())?,
@@ -510,13 +542,14 @@ async fn run(mut shell: NodeShell) -> Result<()> {
             .map(|(k, i)| Ok(((k, i), shell.publisher::<RelativeState>(&format!("/agent_{k}/relative/agent_{i}"), qos::control())?)))
             .collect::<Result<_>>()?,
     };
-    let (tx, mut rx) = mpsc::unbounded_channel();
+    // every input through one bounded inbox (drops and rejections counted)
+    let mut rx: Inbox<Event> = Inbox::new(formation_node::reader::DEFAULT_CAPACITY);
     for &id in &design.ids {
         let sub = shell.subscription::<TwistStamped>(&format!("/agent_{id}/cmd_vel_stamped"), qos::control_reader(st.loop_qos))?;
-        io.readers.push(forward_commands(id, sub, tx.clone()));
+        rx.forward(sub, &format!("/agent_{id}/cmd_vel_stamped"), move |m: TwistStamped| command_event(id, &m));
     }
-    io.readers.push(forward_maneuver(shell.subscription::<ManeuverState>("/formation/maneuver", qos::latched())?, tx.clone()));
-    drop(tx);
+    rx.forward(shell.subscription::<ManeuverState>("/formation/maneuver", qos::latched())?, "/formation/maneuver", |m: ManeuverState| maneuver_event(&m));
+    rx.close();
     let token = shell.shutdown_token();
 
     log::info!(
@@ -530,11 +563,6 @@ async fn run(mut shell: NodeShell) -> Result<()> {
         st.seed
     );
     let started = Instant::now();
-    let noise = (st.noise_pos > 0.0 || st.noise_yaw > 0.0).then(|| Noise {
-        rng: rand_chacha::ChaCha8Rng::seed_from_u64(st.noise_seed),
-        pos: Normal::new(0.0, st.noise_pos).expect("checked: finite, >= 0"),
-        yaw: Normal::new(0.0, st.noise_yaw).expect("checked: finite, >= 0"),
-    });
     let mut sim = Sim {
         world,
         maneuvers: Default::default(),
@@ -544,24 +572,32 @@ async fn run(mut shell: NodeShell) -> Result<()> {
         ahead: BTreeMap::new(),
         record: Record::default(),
         sent_at: Vec::new(),
-        noise,
+        sensors: world_node::imperfect::Sensors::new(st.imperfect, st.mode == Mode::Lockstep),
+        latency: st.imperfect.latency,
+        liveness: world_node::liveness::Liveness::new(st.dead_after),
+        sent: BTreeMap::new(),
+        running: false,
     };
+    if !st.imperfect.is_perfect() {
+        log::info!("world: imperfect: {}", st.imperfect.to_json());
+    }
 
     // Startup: every sensor topic has its subscriber, and the planner's latched maneuver is in.
     let startup_deadline = Instant::now() + st.startup_timeout;
     tokio::select! {
         r = wait_matched(&shell, &io, startup_deadline) => r?,
-        _ = token.wait() => { log::info!("interrupted during startup"); return finish(shell, io, sim, &st, &design, started, true).await; }
+        _ = token.wait() => { log::info!("interrupted during startup"); return finish(shell, rx, io, sim, &st, &design, started, true).await; }
     }
     while sim.maneuvers.is_empty() {
         let left = startup_deadline.saturating_duration_since(Instant::now());
         tokio::select! {
             ev = rx.recv() => match ev { Some(ev) => sim.apply(ev), None => bail!("all subscriptions closed") },
             _ = tokio::time::sleep(left) => bail!("startup timeout: no /formation/maneuver from the planner"),
-            _ = token.wait() => return finish(shell, io, sim, &st, &design, started, true).await,
+            _ = token.wait() => return finish(shell, rx, io, sim, &st, &design, started, true).await,
         }
     }
     log::info!("world: all sensors matched after {:.2} s; starting", started.elapsed().as_secs_f64());
+    sim.running = true;
 
     let mut interrupted = false;
     match st.mode {
@@ -570,6 +606,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                 sim.world.t = k as f64 * h;
                 sim.tick_t = sim.world.t;
                 sim.promote();
+                sim.drop_future_maneuvers();
                 let t = sim.world.t;
                 sim.publish_sensors(&io, k);
                 let timeout = if k == 0 { st.startup_timeout } else { st.step_timeout };
@@ -584,6 +621,11 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                                 .filter(|&id| !sim.newest_command(id).is_some_and(|s| s + EPS >= t + lookahead)).collect();
                             for &id in &missing { *sim.record.missed_by_agent.entry(id).or_default() += 1; }
                             sim.record.missed += missing.len() as u64;
+                            for &id in &missing {
+                                if let Some(world_node::liveness::Change::Dead { id, waited }) = sim.liveness.waited_for(id, timeout.as_secs_f64(), t) {
+                                    log::warn!("agent {id} declared dead at t = {t:.3} s after {waited:.1} s of waiting in total (dead_agent_timeout {} s): no longer waited for, its last command held", st.dead_after);
+                                }
+                            }
                             log::warn!("step {k} (t = {t:.3} s): timeout after {:.1} s waiting for agents {missing:?}{}",
                                 timeout.as_secs_f64(), if sim.maneuver_ready(t) { "" } else { " and the planner" });
                             break;
@@ -596,7 +638,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                     log::info!("t = {t:5.1} s  max error {:.3e}", sim.record.max_err.last().copied().unwrap_or(f64::NAN));
                 }
                 if k < steps {
-                    sim.world.integrate(h);
+                    if sim.latency > 0.0 { sim.integrate_promoting(h) } else { sim.world.integrate(h) }
                 }
             }
         }
@@ -635,6 +677,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                             sim.world.t = t;
                             sim.tick_t = t;
                             sim.promote();
+                            sim.drop_future_maneuvers();
                             // deadline: reactive, each agent's command for the previous tick must
                             // be in by now; predictive, the command for this tick
                             if k > 0 {
@@ -666,10 +709,11 @@ async fn run(mut shell: NodeShell) -> Result<()> {
             }
         }
     }
-    finish(shell, io, sim, &st, &design, started, interrupted).await
+    finish(shell, rx, io, sim, &st, &design, started, interrupted).await
 }
 
-async fn finish(shell: NodeShell, mut io: Io, sim: Sim, st: &Settings, design: &Design, started: Instant, interrupted: bool) -> Result<()> {
+async fn finish(shell: NodeShell, rx: Inbox<Event>, io: Io, sim: Sim, st: &Settings, design: &Design, started: Instant, interrupted: bool) -> Result<()> {
+    let inbox = rx.stats();
     let wall = started.elapsed().as_secs_f64();
     let rec = &sim.record;
     if let Some(dir) = &st.out_dir {
@@ -697,7 +741,14 @@ async fn finish(shell: NodeShell, mut io: Io, sim: Sim, st: &Settings, design: &
                 "missed_by_agent": rec.missed_by_agent,
                 "late_commands": rec.late,
                 "step_timeouts": rec.step_timeouts,
-                "rejected_messages": rec.rejected,
+                "rejected_messages": rec.rejected + inbox.rejected(),
+                "inbox": {"dropped": inbox.dropped(), "rejected": inbox.rejected(), "read_errors": inbox.read_errors()},
+                "imperfections": {
+                    "noise_pos": st.imperfect.noise_position, "noise_yaw": st.imperfect.noise_yaw, "loss": st.imperfect.loss,
+                    "latency": st.imperfect.latency, "max_speed": st.imperfect.to_json()["max_speed"], "max_turn_rate": st.imperfect.to_json()["max_turn_rate"],
+                    "seed": st.imperfect.seed, "counters": sim.sensors.model.counters,
+                },
+                "dead_agents": sim.liveness.declared,
                 "latency_ms": lat.map(|(p50, p99, max)| serde_json::json!({"p50": p50, "p99": p99, "max": max, "samples": rec.latency.len()})),
             });
             if let serde_json::Value::Object(map) = extra {
@@ -715,7 +766,7 @@ async fn finish(shell: NodeShell, mut io: Io, sim: Sim, st: &Settings, design: &
         rec.latency.percentiles()
     );
     formation_node::usage::log_usage("world", wall);
-    formation_node::agent_io::stop_readers(std::mem::take(&mut io.readers)).await;
+    rx.stop().await;
     drop(io);
     drop(sim);
     shell.shutdown().await?;
