@@ -9,7 +9,7 @@ use formation_tests::faults::*;
 use formation_tests::*;
 
 /// The run's folder: removed afterwards unless FORMATION_KEEP_FAULTS=1.
-struct Dir(Option<tempfile::TempDir>, std::path::PathBuf);
+struct Dir(#[allow(dead_code)] Option<tempfile::TempDir>, std::path::PathBuf);
 
 impl Dir {
     fn path(&self) -> &std::path::Path {
@@ -168,7 +168,7 @@ fn measure_stop_and_recovery(o: &Outcome, victim: u32, stopped: &[u32], kill_at:
 /// sweep) goes to a zero command within the watchdog timeout (+ one tick and the transport);
 /// the leaders keep moving; restarted at t = 20 s it re-joins and the errors settle under 1e-2.
 #[test]
-#[ignore = "not yet verified green (issue 9)"]
+#[ignore = "fails: the zero-command part passes (50-70 ms), the restarted follower stalls after re-joining (issue 9 report)"]
 fn follower_killed_and_restarted() {
     let o = kill_and_restart(31, "agent_5", 15, 20, 40);
     let s = sensing_of(&paper_example()).unwrap();
@@ -189,7 +189,7 @@ fn follower_killed_and_restarted() {
 /// kill -9 leader 1 at 15 s: the followers that depend on it stop within the watchdog timeout,
 /// leader 2 keeps going; restarted at 20 s the formation settles again.
 #[test]
-#[ignore = "not yet verified green (issue 9)"]
+#[ignore = "not run green yet (issue 9 report)"]
 fn leader_killed_and_restarted() {
     let o = kill_and_restart(32, "leader_1", 15, 20, 40);
     let s = sensing_of(&paper_example()).unwrap();
@@ -205,7 +205,7 @@ fn leader_killed_and_restarted() {
 /// kill -9 the planner at 15 s: the leaders hold the last maneuver state (nothing stops); the
 /// planner restarted at 20 s re-joins without a jump of the leaders' targets.
 #[test]
-#[ignore = "not yet verified green (issue 9)"]
+#[ignore = "fails: leaders speed up 2-4x when the restarted planner returns (issue 9 report)"]
 fn planner_killed_and_restarted() {
     let o = kill_and_restart(33, "planner", 15, 20, 35);
     let tr = &o.traj;
@@ -238,7 +238,7 @@ fn planner_killed_and_restarted() {
 /// kill -9 the world at 15 s and start it again: the agents see the steps start again at 0, reset
 /// their step windows (a new session) and the new run converges as a fresh one.
 #[test]
-#[ignore = "not yet verified green (issue 9)"]
+#[ignore = "not run green yet (issue 9 report)"]
 fn world_killed_and_restarted() {
     let o = kill_and_restart(34, "world", 10, 12, 20);
     let e10 = num(&o.summary, &["error_at", "10"]).unwrap();

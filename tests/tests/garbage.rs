@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 use formation_tests::*;
 
 #[test]
-#[ignore = "not yet verified green (issue 9)"]
+#[ignore = "not run yet: needs the Python venv (tools/setup_python.sh) (issue 9 report)"]
 fn garbage_on_every_topic_is_rejected_and_counted() {
     assert_eq!(std::env::var("FORMATION_NETNS").as_deref(), Ok("1"), "run inside launch_scripts/netns.sh");
     let python = root().join(".venv/bin/python");
