@@ -19,7 +19,9 @@ use crate::{Input, SweepKind};
 pub fn relative_input(m: &RelativeState, me: AgentId, target: AgentId, now: Option<f64>) -> Result<Input, String> {
     let topic = format!("/agent_{me}/relative/agent_{target}");
     wire::owner(&topic, "observer_id", m.observer_id, me)?;
-    wire::owner(&topic, "target_id", m.target_id, target)?;
+    if m.target_id != target {
+        return Err(format!("target_id = {} on {topic}, whose owner is {target}: a message about agent {}, which this agent does not sense on this topic", m.target_id, m.target_id));
+    }
     let g_rel = vector_of_pose2d(&m.pose);
     wire::finite(&format!("{topic} pose"), g_rel.as_slice())?;
     let stamp = wire::stamp(&format!("{topic} header.stamp"), m.header.stamp.to_secs_f64(), now)?;

@@ -8,7 +8,6 @@ use std::time::Duration;
 use formation_tests::*;
 
 #[test]
-#[ignore = "not yet verified green (issue 9)"]
 fn noise_loss_and_latency_do_not_diverge() {
     let dir = tempfile::Builder::new().prefix("formation-imperfect-").tempdir().unwrap();
     let out = dir.path().join("run");

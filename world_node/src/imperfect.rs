@@ -249,9 +249,10 @@ impl<K: Ord, V: Clone> HoldLast<K, V> {
         HoldLast { last: Default::default() }
     }
 
-    /// `fresh` when delivered (remembered), else the last delivered value (None before any).
+    /// `fresh` when delivered (remembered), else the last delivered value; a receiver that never
+    /// got one gets `fresh` (in lockstep every step must complete: there is nothing to hold).
     pub fn pass(&mut self, key: K, fresh: V, lost: bool) -> Option<V> {
-        if lost {
+        if lost && self.last.contains_key(&key) {
             self.last.get(&key).cloned()
         } else {
             self.last.insert(key, fresh.clone());
@@ -408,10 +409,11 @@ mod tests {
         assert!((lost - 0.1 * n as f64).abs() < 4.0 * sd, "lost {lost} of {n}");
         assert_eq!(m.counters.lost + m.counters.delivered, n);
         let mut h: HoldLast<(u32, u32), f64> = HoldLast::new();
-        assert_eq!(h.pass((3, 2), 1.0, true), None, "nothing to hold yet");
+        assert_eq!(h.pass((3, 2), 1.0, true), Some(1.0), "nothing to hold yet: the fresh value");
         assert_eq!(h.pass((3, 2), 2.0, false), Some(2.0));
         assert_eq!(h.pass((3, 2), 3.0, true), Some(2.0), "lost: the last delivered value");
-        assert_eq!(h.pass((3, 4), 5.0, true), None, "per receiver");
+        assert_eq!(h.pass((3, 2), 4.0, true), Some(2.0), "still the last delivered");
+        assert_eq!(h.pass((3, 4), 5.0, true), Some(5.0), "per receiver");
     }
 
     #[test]
@@ -435,8 +437,9 @@ mod tests {
         assert_eq!(s.relatives(vec![rel(3, 1.0)]).len(), 1);
         s.model.p.loss = 1.0;
         let held = s.relatives(vec![rel(3, 5.0), rel(4, 2.0)]);
-        assert_eq!(held.len(), 1, "agent 4 never got a sample: nothing to hold");
+        assert_eq!(held.len(), 2, "agent 4 never got a sample: it gets this one");
         assert_eq!(held[0].pose[0], 1.0, "the held sample, not the new truth");
+        assert_eq!(held[1].pose[0], 2.0);
         // no imperfections: exactly the truth
         let mut s = Sensors::new(Imperfections::default(), true);
         let g = vec![crate::GpsOut { agent: 1, pose: Vector3::new(1.0, 2.0, 0.5) }];
