@@ -10,7 +10,8 @@
 #          [--timing predictive|reactive] [--out DIR] [--scenario FILE] [--formation FILE]
 #          [--duration S] [--real-time-factor X] [--seed N] [--host-network] [--release|--debug]
 #          [--no-build] [--reverse-order] [--late ID:SECONDS] [--noise-pos M] [--noise-yaw RAD]
-#          [--loop-qos reliable|best_effort] [--quiet]
+#          [--loop-qos reliable|best_effort] [--quiet] [--hosts [--netem "delay 5ms"]] [--world-param NAME:=VALUE]...
+# --hosts: every process on its own "host" (network namespace) behind one bridge (launch_scripts/hosts.sh).
 # --timing: predictive (default in realtime) computes each command one tick ahead; reactive
 #   (default in lockstep, today's behaviour in realtime) answers each tick's measurements.
 # --loop-qos: reliability of the in-loop readers (measurements, sweep, cmd_vel_stamped); default
@@ -27,7 +28,7 @@ ROOT=$(dirname "$HERE")
 MODE=lockstep RATE=100 LAW="" OUT="$ROOT/out/example" SCENARIO="" FORMATION="$ROOT/config/paper_example.yaml"
 DURATION="" RTF=1 SEED="" HOSTNET=0 PROFILE="" BUILD=1 REVERSE=0 LATE="" QUIET=0 TIMING=""
 NOISE_POS=0 NOISE_YAW=0 LOOP_QOS=""
-STEP_TIMEOUT=5 STARTUP_TIMEOUT=90
+STEP_TIMEOUT=5 STARTUP_TIMEOUT=90 HOSTS=0 NETEM="" WORLD_EXTRA=()
 
 die() { echo "run_example: $*" >&2; exit 2; }
 need() { [ $# -ge 2 ] || die "$1 needs a value"; }
@@ -55,12 +56,16 @@ while [ $# -gt 0 ]; do
     --no-build) BUILD=0; shift ;;
     --reverse-order) REVERSE=1; shift ;;
     --quiet) QUIET=1; shift ;;
-    -h|--help) sed -n '2,21p' "$0"; exit 0 ;;
+    --hosts) HOSTS=1; shift ;;
+    --netem) need "$@"; NETEM=$2; shift 2 ;;
+    --world-param) need "$@"; WORLD_EXTRA+=(-p "$2"); shift 2 ;;
+    -h|--help) sed -n '2,23p' "$0"; exit 0 ;;
     *) die "unknown option '$1' (see --help)" ;;
   esac
 done
 case "$MODE" in lockstep|realtime) ;; *) die "--mode must be lockstep or realtime, not '$MODE'" ;; esac
 case "$LAW" in ""|tracking|gain) ;; *) die "--law must be tracking or gain, not '$LAW'" ;; esac
+[ -z "$NETEM" ] || [ "$HOSTS" = 1 ] || die "--netem needs --hosts"
 [ -n "$TIMING" ] || { [ "$MODE" = realtime ] && TIMING=predictive || TIMING=reactive; }
 case "$TIMING" in predictive|reactive) ;; *) die "--timing must be predictive or reactive, not '$TIMING'" ;; esac
 [ -n "$LOOP_QOS" ] || LOOP_QOS=reliable
@@ -87,7 +92,12 @@ if [ "$BUILD" = 1 ]; then
   (cd "$ROOT" && cargo build -q "${offline[@]}" "${flags[@]}" -p world_node -p planner_node -p leader_node -p agent_node -p formation_cli)
 fi
 
-# Then into the private network namespace (unless asked for the host network), without building again.
+# Then into the private network namespace (unless asked for the host network), or onto many
+# hosts (launch_scripts/hosts.sh), without building again.
+if [ "$HOSTS" = 1 ] && [ "${FORMATION_HOSTS:-}" != 1 ]; then
+  exec "$HERE/hosts.sh" lan ${NETEM:+--netem "$NETEM"} "$0" "${ORIG_ARGS[@]}" --no-build
+fi
+HOST=(); [ "$HOSTS" = 1 ] && HOST=("$HERE/hosts.sh" host)
 if [ "$HOSTNET" = 0 ] && [ "${FORMATION_NETNS:-}" != 1 ]; then
   exec "$HERE/netns.sh" "$0" "${ORIG_ARGS[@]}" --no-build
 fi
@@ -135,7 +145,7 @@ trap 'echo "run_example: interrupted, stopping all processes" >&2; exit 130' INT
 
 start() { # name cmd...
   local name=$1; shift
-  "$@" > "$OUT/logs/$name.log" 2>&1 &
+  "${HOST[@]}" ${HOST:+"$name"} "$@" > "$OUT/logs/$name.log" 2>&1 &
   PIDS+=($!) NAMES+=("$name")
   say "  started $name (pid $!)"
 }
@@ -149,6 +159,7 @@ WORLD=(-p "formation_file:=$FORMATION" "${SCEN[@]}" -p "mode:=$MODE" -p "rate:=$
 [ -n "$DURATION" ] && WORLD+=(-p "duration:=$DURATION")
 [ -n "$SEED" ] && WORLD+=(-p "seed:=$SEED")
 [ -n "$LAW" ] && WORLD+=(-p "law:=$LAW")
+WORLD+=("${WORLD_EXTRA[@]}")
 SYNC=false; [ "$MODE" = lockstep ] && SYNC=true
 # predictive: the leader waits for the planner's sample of t_{k+1} (published at t_k), at most
 # half a period in realtime

@@ -11,6 +11,8 @@
 //!   ros2-client's `Spinner`, which would also read `/clock` as `builtin_interfaces/Time`;
 //! * [`logging`]: stderr + `/rosout`, `ros_info!` …;
 //! * [`netns`]: the private-network wrapper for tests;
+//! * [`reader`]: subscriptions → one bounded inbox per node, with drop and reject counts;
+//! * [`watchdog`]: the controllers' safe stop on stale inputs;
 //! * [`NodeShell`]: all of the above in one start-up call.
 //!
 //! ```no_run
@@ -39,11 +41,14 @@ pub mod names;
 pub mod netns;
 pub mod params;
 pub mod qos;
+pub mod reader;
 pub mod shell;
 pub mod shutdown;
 pub mod spinner;
 pub mod timing;
 pub mod usage;
+pub mod watchdog;
+pub mod wire;
 
 pub use args::{LogLevel, RemapRule, RosArgs};
 pub use clock::Clock;

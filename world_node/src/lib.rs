@@ -7,6 +7,8 @@
 //! paper's linear law — see [`relative_pose`]), each leader's absolute pose, and the tracking
 //! errors against g*(t).
 
+pub mod imperfect;
+pub mod liveness;
 pub mod markers;
 
 use std::collections::BTreeMap;
