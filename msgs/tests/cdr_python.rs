@@ -323,6 +323,19 @@ fn cases() -> Vec<Case> {
         defaults::<Mission>(),
         case(
             "sample",
+            ObstacleArray {
+                header: header(12, 500_000_000, "world"),
+                obstacles: vec![
+                    Obstacle { name: "wall_north".into(), x: vec![10.0, 12.0, 12.0, 10.0], y: vec![1.5, 1.5, 8.0, 8.0] },
+                    Obstacle { name: "".into(), x: vec![-1.0, 0.5, 0.0], y: vec![0.0, 0.0, -2.25] },
+                ],
+                margin: 0.25,
+            },
+        ),
+        defaults::<ObstacleArray>(),
+        case("sample", Obstacle { name: "post".into(), x: vec![0.0, 1.0, 1.0], y: vec![0.0, 0.0, 1.0] }),
+        case(
+            "sample",
             PlannerStatus {
                 header: header(9, 8, "planner"),
                 status: PlannerStatus::STATUS_REJECTED,
