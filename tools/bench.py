@@ -209,7 +209,7 @@ def main():
     ap.add_argument("--baseline-bin")
     ap.add_argument("--baseline-rev")
     ap.add_argument("--domain", type=int, default=40)
-    ap.add_argument("--only", help="comma-separated substrings: run only the rows whose label contains one")
+    ap.add_argument("--only", help="'|'-separated row labels: run only those rows (no rate sweep)")
     args = ap.parse_args()
     out = os.path.abspath(args.out)
     os.makedirs(os.path.join(out, "formations"), exist_ok=True)
@@ -227,7 +227,7 @@ def main():
     results = {}
 
     def go(label, form, mode, rate, timing, duration=None, extra=(), bindir=None, target_dir=None):
-        if args.only and not any(o in label for o in args.only.split(",")):
+        if args.only and label not in args.only.split("|"):
             return None
         bindir = bindir or args.bin
         d = os.path.join(out, label)
