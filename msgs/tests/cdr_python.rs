@@ -323,6 +323,22 @@ fn cases() -> Vec<Case> {
         defaults::<Mission>(),
         case(
             "sample",
+            Obstacle { name: "wall_north".into(), x: vec![-0.5, 0.5, 0.5, -0.5], y: vec![2.0, 2.0, 12.0, 12.0] },
+        ),
+        case(
+            "sample",
+            ObstacleArray {
+                header: header(4, 5, "world"),
+                obstacles: vec![
+                    Obstacle { name: "a".into(), x: vec![0.0, 1.0, 0.0], y: vec![0.0, 0.0, 1.0] },
+                    Obstacle { name: String::new(), x: vec![], y: vec![] },
+                ],
+                margin: 0.3,
+            },
+        ),
+        defaults::<ObstacleArray>(),
+        case(
+            "sample",
             PlannerStatus {
                 header: header(9, 8, "planner"),
                 status: PlannerStatus::STATUS_REJECTED,

@@ -268,6 +268,20 @@ class Mission(IdlStruct, typename="formation_msgs::msg::dds_::Mission_"):
 
 
 @dataclass
+class Obstacle(IdlStruct, typename="formation_msgs::msg::dds_::Obstacle_"):
+    name: str = ""
+    x: types.sequence[types.float64] = _seq()
+    y: types.sequence[types.float64] = _seq()
+
+
+@dataclass
+class ObstacleArray(IdlStruct, typename="formation_msgs::msg::dds_::ObstacleArray_"):
+    header: Header = _n(Header)
+    obstacles: types.sequence[Obstacle] = _seq()
+    margin: types.float64 = 0.0
+
+
+@dataclass
 class PlannerStatus(IdlStruct, typename="formation_msgs::msg::dds_::PlannerStatus_"):
     STATUS_IDLE = 0
     STATUS_ACCEPTED = 1
