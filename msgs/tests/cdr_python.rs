@@ -323,17 +323,20 @@ fn cases() -> Vec<Case> {
         defaults::<Mission>(),
         case(
             "sample",
+            Obstacle { name: "wall_north".into(), x: vec![-0.5, 0.5, 0.5, -0.5], y: vec![2.0, 2.0, 12.0, 12.0] },
+        ),
+        case(
+            "sample",
             ObstacleArray {
-                header: header(12, 500_000_000, "world"),
+                header: header(4, 5, "world"),
                 obstacles: vec![
-                    Obstacle { name: "wall_north".into(), x: vec![10.0, 12.0, 12.0, 10.0], y: vec![1.5, 1.5, 8.0, 8.0] },
-                    Obstacle { name: "".into(), x: vec![-1.0, 0.5, 0.0], y: vec![0.0, 0.0, -2.25] },
+                    Obstacle { name: "a".into(), x: vec![0.0, 1.0, 0.0], y: vec![0.0, 0.0, 1.0] },
+                    Obstacle { name: String::new(), x: vec![], y: vec![] },
                 ],
-                margin: 0.25,
+                margin: 0.3,
             },
         ),
         defaults::<ObstacleArray>(),
-        case("sample", Obstacle { name: "post".into(), x: vec![0.0, 1.0, 1.0], y: vec![0.0, 0.0, 1.0] }),
         case(
             "sample",
             PlannerStatus {
@@ -364,7 +367,6 @@ fn cases() -> Vec<Case> {
                 step: 77,
                 kind: SweepMessage::KIND_VELOCITY,
                 value: [0.1, -0.2, 0.3],
-                design_fingerprint: 3906520364306645588,
             },
         ),
     ]
