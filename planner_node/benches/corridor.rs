@@ -2,7 +2,8 @@
 //! computed while it plans on the worker thread (the node's arrangement: a tokio interval loop
 //! sampling the plan, planning on `planner_node::worker`). Prints numbers; asserts nothing.
 //!
-//!   cargo bench -p planner_node --bench corridor
+//!   cargo bench -p planner_node --bench corridor              (release)
+//!   cargo bench -p planner_node --bench corridor --profile dev (as the nodes are built)
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -35,6 +36,7 @@ fn run(secs: f64, plan: bool) -> (Vec<f64>, Vec<f64>) {
         let mut intervals = vec![];
         let mut busy = false;
         let mut sink = 0.0;
+        let mut plan_times = vec![];
         while start.elapsed().as_secs_f64() < secs {
             tokio::select! {
                 _ = timer.tick() => {
@@ -54,6 +56,7 @@ fn run(secs: f64, plan: bool) -> (Vec<f64>, Vec<f64>) {
                 }
                 Some(o) = rx.recv() => {
                     busy = false;
+                    plan_times.push(o.elapsed.as_secs_f64());
                     let _ = d.on_outcome(o, &mut planner, t0, t0);
                 }
             }
@@ -61,7 +64,8 @@ fn run(secs: f64, plan: bool) -> (Vec<f64>, Vec<f64>) {
         std::hint::black_box(sink);
         drop(jobs);
         worker.join().unwrap();
-        (intervals, d.planning_times.iter().map(|t| t.as_secs_f64()).collect())
+        let _ = &d;
+        (intervals, plan_times)
     })
 }
 
