@@ -367,6 +367,7 @@ fn cases() -> Vec<Case> {
                 step: 77,
                 kind: SweepMessage::KIND_VELOCITY,
                 value: [0.1, -0.2, 0.3],
+                design_fingerprint: 0x8f3a_11c2_dead_beef,
             },
         ),
     ]

@@ -14,7 +14,7 @@ use formation_node::{qos, NodeShell};
 use futures::StreamExt;
 
 fn msg(step: u64) -> SweepMessage {
-    SweepMessage { header: formation_node::convert::world_header(0.0), sender_id: 0, step, kind: SweepMessage::KIND_VELOCITY, value: [1.0, 2.0, 3.0] }
+    SweepMessage { header: formation_node::convert::world_header(0.0), sender_id: 0, step, kind: SweepMessage::KIND_VELOCITY, value: [1.0, 2.0, 3.0], design_fingerprint: 0 }
 }
 
 fn profile(best_effort: bool) -> formation_node::QosProfile {
