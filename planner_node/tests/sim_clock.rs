@@ -23,7 +23,7 @@ cd "{root}"
 "{bin}" --ros-args -p formation_file:=config/paper_example.yaml -p use_scenario:=false \
   -p use_sim_time:=true -p publish_rate:=100.0 2>"$LOG" &
 PL=$!
-"{python}" planner_node/tests/smoke_peer.py 400
+"{python}" planner_node/tests/smoke_peer.py 400 1
 RC=$?
 kill -INT $PL
 wait $PL

@@ -5,7 +5,7 @@ Run inside a private network namespace, with a planner started as
   planner_node --ros-args -p formation_file:=config/paper_example.yaml -p use_scenario:=false \
       -p use_sim_time:=true -p publish_rate:=100.0 [-p max_speed:=...]
 It waits for the planner's latched initial sample, publishes /clock ticks k/100 s (k = 0..N),
-waiting after each tick for the sample stamped with that tick; at t = 1 s it sends a bad goal
+waiting after each tick k for the sample stamped t_(k+lookahead) (argv[2], default 1: the planner publishes one tick ahead); at t = 1 s it sends a bad goal
 (NaN), a bad mission (non-increasing times) and a good goal; it prints one JSON line per event
 and a final summary; exit 0 if every tick got exactly one sample stamped with its time and the
 goal was reached.
@@ -43,6 +43,7 @@ def qos(transient_local=False, depth=10):
 
 def main():
     n_ticks = int(sys.argv[1]) if len(sys.argv) > 1 else 400
+    lookahead = int(sys.argv[2]) if len(sys.argv) > 2 else 1  # the planner's lookahead_ticks
     dp = DomainParticipant(int(os.environ.get("ROS_DOMAIN_ID", "0") or "0"))
     latched = qos(True, 1)
     # Reader depth larger than the writer's keep-last 1 so no sample is overwritten before take.
@@ -80,9 +81,12 @@ def main():
     lat = []
     for k in range(n_ticks + 1):
         ns = k * 10_000_000
-        t = Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+        t_clock = Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+        # the planner publishes, at tick t_k, the sample for t_(k + lookahead)
+        ens = (k + lookahead) * 10_000_000
+        t = Time(sec=ens // 1_000_000_000, nanosec=ens % 1_000_000_000)
         t0 = time.monotonic()
-        clock_w.write(Clock(clock=t))
+        clock_w.write(Clock(clock=t_clock))
         if k == 100:
             goal_w.write(ManeuverGoal(s=[1.0, 1.0, float("nan")], tau=[0.0, 0.0, 0.0], duration=1.0))
             mis_w.write(Mission(interpolation="pchip", waypoints=[
@@ -116,7 +120,7 @@ def main():
         read_status()
     time.sleep(0.3)
     read_status()
-    last = samples.get(n_ticks)
+    last = samples.get(n_ticks)  # the sample for t = (n_ticks + lookahead) / 100
     ok_goal = last is not None and list(last.s) == [2.0, 1.5, 1.0] and list(last.tau) == [5.0, -1.0, 0.2] \
         and all(v == 0.0 for v in list(last.s_dot) + list(last.tau_dot))
     # continuity at the goal instant: the sample at t = 1.00 (before/at the goal) and 1.01
