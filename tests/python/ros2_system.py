@@ -200,10 +200,11 @@ def readme_topics(readme=os.path.join(ROOT, "README.md")):
 
 
 def qos_of(text):
-    """(reliable, transient_local) of a README QoS cell: control / latched / default / rosout, or
+    """(reliable, transient_local) of a README QoS cell: control / latched / default / rosout / cmd_vel, or
     'reliable, volatile, 10'."""
     t = text.lower()
-    named = {"control": (True, True), "latched": (True, True), "default": (True, False), "rosout": (True, True)}
+    named = {"control": (True, True), "latched": (True, True), "default": (True, False), "rosout": (True, True),
+             "cmd_vel": (True, False)}
     if t in named:
         return named[t]
     parts = [p.strip() for p in t.split(",")]
