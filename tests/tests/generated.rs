@@ -53,24 +53,10 @@ fn generated_matches_reference(n: usize, domain: u16, duration: &str) {
     let cols: Vec<&str> = hw.split(',').collect();
     let mut worst = (0.0f64, 0usize, 0usize);
     let mut wrapped_rows = 0usize;
-    // Headings are angles: with wrapped relative-yaw measurements the dynamics are invariant under
-    // a 2π shift of any agent's yaw, so the yaw columns are compared modulo 2π (and the samples
-    // where the recorded branch differs by a full turn are counted and printed).
-    let mut full_turns = 0usize;
     for (r, (a, b)) in want.iter().zip(&have).enumerate() {
         assert_eq!(a.len(), b.len(), "row {r}");
         for (c, (x, y)) in a.iter().zip(b).enumerate() {
-            let is_yaw = c > 0 && matches!((c - 1) % 6, 2 | 5);
-            let raw = x - y;
-            let d = if is_yaw {
-                let w = raw - std::f64::consts::TAU * (raw / std::f64::consts::TAU).round();
-                if (raw - w).abs() > 1.0 {
-                    full_turns += 1;
-                }
-                w.abs()
-            } else {
-                raw.abs()
-            };
+            let d = (x - y).abs();
             if d > worst.0 {
                 worst = (d, r, c);
             }
@@ -82,7 +68,7 @@ fn generated_matches_reference(n: usize, domain: u16, duration: &str) {
         }
     }
     eprintln!(
-        "{n} agents ({} processes), {} samples: max |reference - distributed| = {:.3e} (row {}, column {}); rows with a yaw error > 1.5 rad: {wrapped_rows}; yaw samples on another branch (2πm): {full_turns}; summary {got}",
+        "{n} agents ({} processes), {} samples: max |reference - distributed| = {:.3e} (row {}, column {}); rows with a yaw error > 1.5 rad: {wrapped_rows}; summary {got}",
         n + 2,
         want.len(),
         worst.0,
