@@ -3,7 +3,10 @@
 
 Every run is `launch_scripts/run_example.sh --no-build --release` with its summary.json; while it
 runs, a sampler reads /proc for every process started from the binary folder (CPU seconds, RSS).
-CPU % of a process = its CPU seconds / its lifetime (100 % = one core).
+CPU % of a process = its CPU seconds over the run's steady window / the window's length (100 % =
+one core); the window is the world's simulated run minus its first 5 s and last 1 s (realtime:
+the `duration` seconds of wall before the world exits), so startup, discovery and shutdown are
+not counted (they were, over the process's life, before).
 """
 import argparse
 import json
@@ -64,7 +67,11 @@ class Sampler(threading.Thread):
                         elif line.startswith("VmHWM:"):
                             hwm = int(line.split()[1])
                 name = self.procs.get(pid, {}).get("name") or self.name_of(pid)
-                self.procs[pid] = {"name": name, "cpu_s": cpu, "life_s": max(now - start, 1e-3), "rss_kb": rss, "hwm_kb": hwm}
+                prev = self.procs.get(pid, {})
+                series = prev.get("series", [])
+                series.append((now, cpu))
+                self.procs[pid] = {"name": name, "cpu_s": cpu, "life_s": max(now - start, 1e-3), "rss_kb": rss, "hwm_kb": hwm,
+                                   "series": series, "last_seen": now}
             except (OSError, ValueError, IndexError):
                 continue
 
@@ -73,10 +80,19 @@ class Sampler(threading.Thread):
             self.sample()
             self.stop_ev.wait(0.5)
 
-    def result(self):
+    def result(self, active_s=None):
+        """CPU % per process over the steady window: the `active_s` seconds before the world's
+        last sample, minus the first 5 s and the last 1 s (whole life when unknown)."""
+        world_end = max((p["last_seen"] for p in self.procs.values() if p["name"] == "world"), default=None)
         out = {}
         for p in self.procs.values():
-            out[p["name"]] = {"cpu_pct": 100.0 * p["cpu_s"] / p["life_s"], "rss_mb": p["rss_kb"] / 1024.0, "hwm_mb": p["hwm_kb"] / 1024.0}
+            pct = 100.0 * p["cpu_s"] / p["life_s"]
+            if active_s and world_end and active_s > 8:
+                a, b = world_end - active_s + 5.0, world_end - 1.0
+                inside = [(t, c) for t, c in p["series"] if a <= t <= b]
+                if len(inside) >= 2 and inside[-1][0] - inside[0][0] > 1.0:
+                    pct = 100.0 * (inside[-1][1] - inside[0][1]) / (inside[-1][0] - inside[0][0])
+            out[p["name"]] = {"cpu_pct": pct, "rss_mb": p["rss_kb"] / 1024.0, "hwm_mb": p["hwm_kb"] / 1024.0}
         return out
 
 
@@ -102,7 +118,8 @@ def run_example(args, bindir, out, formation, mode, rate, timing, duration=None,
         return None
     with open(os.path.join(out, "summary.json")) as f:
         s = json.load(f)
-    s["_procs"] = sampler.result()
+    # realtime: the world's loop runs `duration` s of wall (rtf 1) before it exits
+    s["_procs"] = sampler.result(float(s.get("duration", 45.0)) if mode == "realtime" else None)
     s["_wall"] = time.time() - t0
     return s
 
@@ -209,6 +226,7 @@ def main():
     ap.add_argument("--baseline-bin")
     ap.add_argument("--baseline-rev")
     ap.add_argument("--domain", type=int, default=40)
+    ap.add_argument("--no-floors", action="store_true", help="skip the ping-pong and ddsperf floors")
     ap.add_argument("--only", help="'|'-separated row labels: run only those rows (no rate sweep)")
     args = ap.parse_args()
     out = os.path.abspath(args.out)
@@ -278,8 +296,8 @@ def main():
                     break
                 best = rate
             sweep[form + "_max"] = best
-    pp = {"reliable": pingpong(args.bin, args, False), "best_effort": pingpong(args.bin, args, True)}
-    dp = ddsperf()
+    pp = {} if args.no_floors else {"reliable": pingpong(args.bin, args, False), "best_effort": pingpong(args.bin, args, True)}
+    dp = None if args.no_floors else ddsperf()
     # per-hop: the loop's sense->act chain has about `hops` sequential messages
     
     load1 = os.getloadavg()
@@ -332,7 +350,8 @@ Written by `bash tools/bench.sh` (release build; every run `launch_scripts/run_e
 error over 40–45 s against the centralized sampled reference at the same rate (`formation simulate
 --rate R`, exact M_ff solve, zero-order hold); missed ticks = agent-ticks whose command was not in
 by its deadline (of ticks × agents); sense→act = the world's sensor publication to the arrival of
-the command computed from it; CPU % of one core over the process's life, mean over the agent
+the command computed from it; CPU % of one core over the steady part of the run (5 s after the start to 1 s before the end;
+lockstep: the process's life), mean over the agent
 (leader and follower) processes; peak RSS = VmHWM. Generated formations: chained DEPs
 (`formation generate N --seed 1`, or `tools/gen_chain.py` until it exists) with the paper's
 maneuver. Noise: Gaussian, 1 cm on x, y and 0.5° on the yaw of every relative measurement

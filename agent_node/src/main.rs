@@ -12,7 +12,7 @@ use anyhow::{Context as _, Result};
 use agent_node::{FollowerStep, Input, Output, SweepKind};
 use formation_core::params::FollowerParams;
 use formation_msgs::msg::{RelativeState, SweepMessage};
-use formation_node::agent_io::{wait_until_secs, AgentOutputs, TwistSchedule};
+use formation_node::agent_io::{sleep_until_wall, wait_until_secs, AgentOutputs, TwistSchedule};
 use formation_node::reader::{self, Inbox, Verdict};
 use formation_node::watchdog::{Transition, Watchdog};
 use formation_node::{core_lookup, qos, NodeShell, Timing};
@@ -77,7 +77,6 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let mut schedule = TwistSchedule::default();
     // Watchdog (wall clock): no command from fresh inputs for `watchdog_timeout` s → zero command.
     let mut watchdog = Watchdog::new(watchdog_timeout);
-    let mut check = tokio::time::interval(std::time::Duration::from_secs_f64((watchdog_timeout / 4.0).max(0.001)));
     let mut last_stamp: Option<f64> = None;
     let wall = |t: std::time::Instant| t.duration_since(started).as_secs_f64();
     loop {
@@ -125,7 +124,8 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                     publishers.twist(&v);
                 }
             }
-            _ = check.tick() => {
+            // a timer at the watchdog's deadline, not a poll (a wake-up per tick is what costs)
+            _ = sleep_until_wall(started, watchdog.deadline()) => {
                 if let Some(Transition::Tripped { age }) = watchdog.check(wall(std::time::Instant::now())) {
                     // safe stop: zero on cmd_vel (the robot base) and on cmd_vel_stamped (the
                     // world), replacing the newest command; scheduled commands dropped

@@ -13,7 +13,7 @@ use std::time::Duration;
 use anyhow::{Context as _, Result};
 use formation_core::params::LeaderParams;
 use formation_msgs::msg::{AgentPose, ManeuverState, SweepMessage};
-use formation_node::agent_io::{wait_until_secs, AgentOutputs, TwistSchedule};
+use formation_node::agent_io::{sleep_until_wall, wait_until_secs, AgentOutputs, TwistSchedule};
 use formation_node::reader::{self, Inbox, Verdict};
 use formation_node::watchdog::{Transition, Watchdog};
 use formation_node::{core_lookup, qos, NodeShell, Timing};
@@ -87,7 +87,8 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     // Watchdog (wall clock): no command from a fresh GPS fix for `watchdog_timeout` s → zero
     // command. A silent planner is not a fault: the last maneuver state is held.
     let mut watchdog = Watchdog::new(watchdog_timeout);
-    let mut check = tokio::time::interval(Duration::from_secs_f64((watchdog_timeout / 4.0).max(0.001)));
+    // the planner-silence log line is polled slowly; the watchdog sleeps until its deadline
+    let mut holding_poll = tokio::time::interval(Duration::from_millis(250));
     let wall = |t: std::time::Instant| t.duration_since(started).as_secs_f64();
     let mut flushes: u64 = 0;
     let mut was_holding = false;
@@ -136,11 +137,13 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                     outputs.twist(&v);
                 }
             }
-            _ = check.tick() => {
+            _ = holding_poll.tick() => {
                 if step.is_holding() != was_holding {
                     was_holding = step.is_holding();
                     log::warn!("leader {id}: {}", if was_holding { "the planner is silent: holding the last maneuver state" } else { "the planner is back: blending onto its samples" });
                 }
+            }
+            _ = sleep_until_wall(started, watchdog.deadline()) => {
                 if let Some(Transition::Tripped { age }) = watchdog.check(wall(std::time::Instant::now())) {
                     schedule = TwistSchedule::default();
                     let zero = Vector3::zeros();

@@ -145,6 +145,18 @@ pub async fn wait_until_secs(clock: &crate::Clock, t: Option<f64>) {
     }
 }
 
+/// Sleep until `t` seconds after `origin` on the wall clock, plus 1 ms (a watchdog deadline: the
+/// check trips only once the age *exceeds* the timeout); forever if `t` is None.
+pub async fn sleep_until_wall(origin: std::time::Instant, t: Option<f64>) {
+    match t {
+        Some(t) if t.is_finite() => {
+            let at = origin + std::time::Duration::from_secs_f64(t.max(0.0) + 0.001);
+            tokio::time::sleep_until(tokio::time::Instant::from_std(at)).await
+        }
+        _ => std::future::pending().await,
+    }
+}
+
 /// Stop the tasks that own subscriptions and wait for them, so the subscriptions are dropped
 /// before the node shuts down (otherwise RustDDS logs spurious "Cannot remove Reader" errors).
 pub async fn stop_readers(readers: Vec<JoinHandle<()>>) {

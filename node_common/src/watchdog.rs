@@ -2,7 +2,7 @@
 //! controller commands zero, says so once, counts it, and resumes by itself on fresh data.
 //!
 //! A controller calls [`Watchdog::fresh`] whenever it computed a command from fresh inputs and
-//! [`Watchdog::check`] periodically (a few times per timeout); times are seconds on any monotonic
+//! [`Watchdog::check`] when time passes (at [`Watchdog::deadline`], or periodically); times are seconds on any monotonic
 //! clock (the nodes use the wall clock: a dead neighbour stops sim time in lockstep too).
 
 /// What changed.
@@ -49,6 +49,15 @@ impl Watchdog {
         Some(Transition::Resumed { down })
     }
 
+    /// When [`Watchdog::check`] would trip next (None: not armed, or already tripped): a
+    /// controller sleeps until just after it instead of polling.
+    pub fn deadline(&self) -> Option<f64> {
+        match self.tripped_at {
+            Some(_) => None,
+            None => self.last_fresh.map(|t| t + self.timeout),
+        }
+    }
+
     /// Time has passed: trip if the newest fresh input is older than the timeout.
     pub fn check(&mut self, now: f64) -> Option<Transition> {
         let last = self.last_fresh?;
@@ -70,11 +79,14 @@ mod tests {
     fn trips_after_the_timeout_and_resumes_on_fresh_data() {
         let mut w = Watchdog::new(0.25);
         assert_eq!(w.check(100.0), None, "not armed before the first input");
+        assert_eq!(w.deadline(), None);
         assert_eq!(w.fresh(1.0), None);
+        assert_eq!(w.deadline(), Some(1.25));
         assert_eq!(w.check(1.125), None);
         assert_eq!(w.check(1.25), None, "exactly the timeout is still fresh");
         assert_eq!(w.check(1.5), Some(Transition::Tripped { age: 0.5 }));
         assert!(w.is_tripped());
+        assert_eq!(w.deadline(), None, "tripped: nothing to wait for");
         assert_eq!(w.check(2.0), None, "said once");
         assert_eq!(w.fresh(3.5), Some(Transition::Resumed { down: 2.0 }));
         assert!(!w.is_tripped());

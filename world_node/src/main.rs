@@ -7,6 +7,7 @@
 //!
 //! Parameters: formation_file (required), scenario_file, mode (lockstep|realtime), rate,
 //! duration, seed, real_time_factor, physics_substeps, step_timeout, startup_timeout,
+//! startup_settle (realtime: seconds of discovery before tick 0, default 2),
 //! out_dir, window_start, window_end, state_rate, timing (reactive|predictive), noise_pos (m),
 //! noise_yaw (rad), noise_seed, loop_qos (reliable|best_effort: the cmd_vel_stamped readers).
 //!
@@ -55,6 +56,8 @@ struct Settings {
     substeps: u32,
     step_timeout: Duration,
     startup_timeout: Duration,
+    /// realtime: how long the world lets discovery settle after every sensor matched, before tick 0
+    startup_settle: Duration,
     out_dir: Option<PathBuf>,
     window: (f64, f64),
     state_every: u64,
@@ -108,6 +111,11 @@ fn settings(shell: &NodeShell) -> Result<Settings> {
     let substeps = p.get_i64_or("physics_substeps", 4)?.max(1) as u32;
     let step_timeout = Duration::from_secs_f64(p.get_f64_or("step_timeout", 2.0)?.max(0.001));
     let startup_timeout = Duration::from_secs_f64(p.get_f64_or("startup_timeout", 60.0)?.max(0.001));
+    let settle = p.get_f64_or("startup_settle", 2.0)?;
+    if !(settle.is_finite() && settle >= 0.0) {
+        bail!("parameter startup_settle: {settle} must be a number of seconds >= 0");
+    }
+    let startup_settle = Duration::from_secs_f64(settle);
     let out_dir = p.get_string_or("out_dir", String::new())?;
     let window = (p.get_f64_or("window_start", 40.0)?, p.get_f64_or("window_end", 45.0)?);
     let state_rate = p.get_f64_or("state_rate", 10.0)?;
@@ -156,6 +164,7 @@ fn settings(shell: &NodeShell) -> Result<Settings> {
         substeps,
         step_timeout,
         startup_timeout,
+        startup_settle,
         out_dir: (!out_dir.is_empty()).then(|| PathBuf::from(out_dir)),
         window,
         state_every,
@@ -212,6 +221,8 @@ struct Record {
     max_err: Vec<f64>,
     missed: u64,
     missed_by_agent: BTreeMap<AgentId, u64>,
+    /// agent-ticks missed in each second of simulated time (where in the run the misses are)
+    missed_per_second: Vec<u64>,
     late: u64,
     step_timeouts: u64,
     maneuver_missing: u64,
@@ -652,6 +663,21 @@ async fn run(mut shell: NodeShell) -> Result<()> {
             sim.world.t = 0.0;
             sim.tick_t = 0.0;
             let mut started_tick0 = false;
+            // Discovery goes on after our own sensors matched: the agents' sweep pairs, parameter
+            // services, rosout, ros_discovery_info (hundreds of SEDP samples between a dozen
+            // participants). Measured (issue 7): most realtime misses fell in the first 5 s. Let it
+            // settle, handling events, before the clock starts.
+            if !st.startup_settle.is_zero() {
+                let until = tokio::time::Instant::now() + st.startup_settle;
+                log::info!("world: realtime: letting discovery settle for {:.1} s (startup_settle)", st.startup_settle.as_secs_f64());
+                loop {
+                    tokio::select! {
+                        ev = rx.recv() => match ev { Some(ev) => sim.apply(ev), None => break },
+                        _ = tokio::time::sleep_until(until) => break,
+                        _ = token.wait() => { interrupted = true; break; }
+                    }
+                }
+            }
             if st.timing == Timing::Predictive && steps > 0 {
                 // tick 0 in lockstep: the commands of t_0 (reactive, from the first measurements)
                 // and of t_1 (the first prediction) are in before the clock starts running
@@ -686,6 +712,11 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                                     if !sim.world.command_stamp(id).is_some_and(|s| s + EPS >= due) {
                                         sim.record.missed += 1;
                                         *sim.record.missed_by_agent.entry(id).or_default() += 1;
+                                        let sec = t as usize;
+                                        if sim.record.missed_per_second.len() <= sec {
+                                            sim.record.missed_per_second.resize(sec + 1, 0);
+                                        }
+                                        sim.record.missed_per_second[sec] += 1;
                                     }
                                 }
                             }
@@ -739,6 +770,7 @@ async fn finish(shell: NodeShell, rx: Inbox<Event>, io: Io, sim: Sim, st: &Setti
                 "wall_time_s": wall,
                 "missed_deadlines": rec.missed,
                 "missed_by_agent": rec.missed_by_agent,
+                "missed_per_second": rec.missed_per_second,
                 "late_commands": rec.late,
                 "step_timeouts": rec.step_timeouts,
                 "rejected_messages": rec.rejected + inbox.rejected(),
@@ -774,7 +806,7 @@ async fn finish(shell: NodeShell, rx: Inbox<Event>, io: Io, sim: Sim, st: &Setti
 }
 
 fn main() -> Result<()> {
-    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
+let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
     rt.block_on(async {
         let shell = NodeShell::start("world_node", "/", std::env::args())?;
         run(shell).await
