@@ -65,6 +65,9 @@ pub enum Rejected {
     Stale { step: u64, newest: u64 },
     /// Further ahead of the last completed step than the window (e.g. step = u64::MAX).
     Future { step: u64, newest: u64 },
+    /// Stamped more than [`STEP_WINDOW`] periods before the world's present (its `/clock`): old
+    /// history replayed by DDS to a follower that (re)joined.
+    Old { stamp: f64, now: f64 },
 }
 
 impl std::fmt::Display for Rejected {
@@ -74,6 +77,7 @@ impl std::fmt::Display for Rejected {
             Rejected::NotFinite { sender } => write!(f, "non-finite value in a message about agent {sender}"),
             Rejected::Stale { step, newest } => write!(f, "message for step {step}, older than the window ending at step {newest}"),
             Rejected::Future { step, newest } => write!(f, "message for step {step}, more than {FUTURE_LIMIT} steps after the world's newest step {newest}"),
+            Rejected::Old { stamp, now } => write!(f, "message stamped {stamp:.3} s, more than {STEP_WINDOW} periods before the world's clock {now:.3} s (old history)"),
         }
     }
 }
@@ -118,9 +122,16 @@ pub struct Counters {
     pub superseded: u64,
     /// Steps started from a prediction (predictive timing).
     pub predicted: u64,
-    /// New world sessions (the world restarted: its steps started again), each resetting the window.
+    /// New world sessions (the world restarted: its clock jumped back, or its steps started
+    /// again), each resetting the window.
     pub sessions: u64,
+    /// Inputs held until the world's clock was known ([`FollowerStep::follow_clock`]) and
+    /// dropped because too many were waiting.
+    pub held_dropped: u64,
 }
+
+/// At most this many inputs wait for the first `/clock` (the newest are kept).
+pub const HELD_MAX: usize = 4 * STEP_WINDOW as usize;
 
 /// The follower's per-step state machine.
 pub struct FollowerStep {
@@ -132,7 +143,21 @@ pub struct FollowerStep {
     last_command_step: Option<u64>,
     /// The world's steps as seen in the relative measurements (restart detection).
     session: formation_node::wire::SessionWatch,
+    /// Follow the world's clock (sim time): inputs wait for its first value, inputs stamped
+    /// before its present minus the window are old history, a backward jump is a world restart.
+    clock: ClockState,
     pub counters: Counters,
+}
+
+#[derive(Debug, Default)]
+enum ClockState {
+    /// No clock (wall time): restarts are seen from the step numbers only.
+    #[default]
+    Off,
+    /// Sim time, no `/clock` yet: inputs held.
+    Waiting(std::collections::VecDeque<Input>),
+    /// The world's time.
+    At(f64),
 }
 
 impl FollowerStep {
@@ -144,7 +169,46 @@ impl FollowerStep {
     /// With the given timing; T = 1 / `p.control_rate`.
     pub fn with_timing(p: FollowerParams, timing: Timing) -> Self {
         let h = 1.0 / p.control_rate;
-        FollowerStep { p, timing, h, steps: BTreeMap::new(), last_command_step: None, session: Default::default(), counters: Counters::default() }
+        FollowerStep { p, timing, h, steps: BTreeMap::new(), last_command_step: None, session: Default::default(), clock: ClockState::Off, counters: Counters::default() }
+    }
+
+    /// Follow the world's clock (sim time, `/clock`): until [`Self::clock`] is first called the
+    /// inputs are held (a follower that (re)joins a running team is first replayed the history
+    /// of its topics, older than the present: a reliable transient-local writer keeps every
+    /// sample a dead reader never acknowledged, and replays them all); then inputs stamped more
+    /// than [`STEP_WINDOW`] periods before the clock are rejected as [`Rejected::Old`], and the
+    /// clock jumping back (the world restarted: ROS's convention for a backward time jump) starts
+    /// a new session.
+    pub fn follow_clock(&mut self) {
+        if matches!(self.clock, ClockState::Off) {
+            self.clock = ClockState::Waiting(Default::default());
+        }
+    }
+
+    /// The world's time now (call on every `/clock`, with [`Self::follow_clock`]); returns the
+    /// outputs of the inputs held until the first one (rejections counted).
+    pub fn clock(&mut self, now: f64) -> Vec<Output> {
+        match std::mem::take(&mut self.clock) {
+            ClockState::Off => Vec::new(),
+            ClockState::Waiting(held) => {
+                self.clock = ClockState::At(now);
+                held.into_iter().filter_map(|i| self.handle(i).ok()).flatten().collect()
+            }
+            ClockState::At(prev) => {
+                self.clock = ClockState::At(now);
+                if now + 0.5 * self.h < prev {
+                    self.new_session();
+                }
+                Vec::new()
+            }
+        }
+    }
+
+    fn new_session(&mut self) {
+        self.steps.clear();
+        self.last_command_step = None;
+        self.session = Default::default();
+        self.counters.sessions += 1;
     }
 
     pub fn timing(&self) -> Timing {
@@ -174,12 +238,29 @@ impl FollowerStep {
             self.counters.rejected += 1;
             return Err(why);
         }
+        match &mut self.clock {
+            ClockState::Off => {}
+            ClockState::Waiting(held) => {
+                held.push_back(input);
+                if held.len() > HELD_MAX {
+                    held.pop_front();
+                    self.counters.held_dropped += 1;
+                }
+                return Ok(Vec::new());
+            }
+            ClockState::At(now) => {
+                let now = *now;
+                if stamp < now - STEP_WINDOW as f64 * self.h {
+                    self.counters.rejected += 1;
+                    return Err(Rejected::Old { stamp, now });
+                }
+            }
+        }
         // The world numbers the steps: measurements far from the current steps, consistently,
         // mean it restarted (a new session): start the step window again.
         if matches!(input, Input::Relative { .. }) && self.session.observe(step, STEP_WINDOW) {
-            self.steps.clear();
-            self.last_command_step = None;
-            self.counters.sessions += 1;
+            self.new_session();
+            self.session.observe(step, STEP_WINDOW);
         }
         // Outside the window around the last completed step: nothing can use it (saturating: a
         // step from the wire may be anything, u64::MAX included).
@@ -203,9 +284,17 @@ impl FollowerStep {
         }
         let out = res?;
         // Keep at most STEP_WINDOW steps in progress; drop the one farthest from the last completed
-        // step (a stray message with an absurd step number cannot push real steps out).
+        // step (a stray message with an absurd step number cannot push real steps out) — or from
+        // the world's newest step when that is further ahead than the window: a follower that
+        // waited for a dead neighbour must drop its never-to-complete old steps, not the new
+        // ones (anchored at its last completed step it kept the old ones for ever and never
+        // completed a step again once the neighbour was back).
         while self.steps.len() > STEP_WINDOW as usize {
-            let anchor = self.last_command_step.unwrap_or(step);
+            let anchor = match (self.last_command_step, self.session.newest()) {
+                (Some(done), Some(newest)) if newest > done.saturating_add(STEP_WINDOW) => newest,
+                (Some(done), _) => done,
+                (None, _) => step,
+            };
             let far = *self.steps.keys().max_by_key(|&&k| k.abs_diff(anchor)).expect("non-empty");
             self.steps.remove(&far);
         }

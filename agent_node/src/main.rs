@@ -50,6 +50,12 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     // Every input through the one bounded inbox; every field checked first (agent_node::wire).
     let mut inbox: Inbox<Input> = Inbox::new(reader::DEFAULT_CAPACITY);
     let clock = shell.clock().clone();
+    // sim time: follow the world's /clock (old history replayed to a restarted follower is
+    // rejected, a backward jump of the clock is a world restart; agent_node::FollowerStep::follow_clock)
+    let mut sim = clock.sim_watch();
+    if sim.is_some() {
+        step.follow_clock();
+    }
     for &i in &neighbours {
         let rel = shell.subscription::<RelativeState>(&format!("relative/agent_{i}"), qos::control_reader(loop_qos))?;
         let c = clock.clone();
@@ -81,49 +87,18 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let mut last_stamp: Option<f64> = None;
     let wall = |t: std::time::Instant| t.duration_since(started).as_secs_f64();
     loop {
-        tokio::select! {
+        let sessions = step.counters.sessions;
+        let res = tokio::select! {
             input = inbox.recv() => {
                 let Some(input) = input else { break };
-                let sessions = step.counters.sessions;
-                let res = step.handle(input);
-                if step.counters.sessions != sessions {
-                    log::warn!("follower {id}: the world's steps started again (new session {}): step window reset", step.counters.sessions);
-                    schedule = TwistSchedule::default();
-                }
-                match res {
-                    Ok(outputs) => for out in outputs {
-                        match out {
-                            Output::Sweep { step: k, stamp, kind, value } => {
-                                let kind = match kind { SweepKind::Beta => SweepMessage::KIND_BETA, SweepKind::Velocity => SweepMessage::KIND_VELOCITY };
-                                publishers.sweep(k, stamp, kind, &value);
-                            }
-                            Output::Command { stamp, velocity, .. } => {
-                                last_stamp = Some(stamp);
-                                if let Some(Transition::Resumed { down }) = watchdog.fresh(wall(std::time::Instant::now())) {
-                                    log::warn!("follower {id}: resumed after {down:.3} s of safe stop (fresh inputs again)");
-                                }
-                                match timing {
-                                Timing::Reactive => publishers.command(stamp, &velocity),
-                                Timing::Predictive => {
-                                    publishers.stamped(stamp, &velocity);
-                                    schedule.push(stamp, velocity);
-                                }
-                            }},
-                        }
-                    },
-                    Err(why) => {
-                        // say why, without flooding the log: the first few, then every 100th
-                        rejected_logged += 1;
-                        if rejected_logged <= 10 || rejected_logged % 100 == 0 {
-                            log::warn!("follower {id}: ignored input ({rejected_logged} so far): {why}");
-                        }
-                    }
-                }
+                step.handle(input)
             }
+            _ = changed(&mut sim) => Ok(step.clock(clock.now_secs())),
             _ = wait_until_secs(&clock, schedule.next_due()) => {
                 if let Some(v) = schedule.pop_due(clock.now_secs()) {
                     publishers.twist(&v);
                 }
+                continue;
             }
             _ = check.tick() => {
                 if let Some(Transition::Tripped { age }) = watchdog.check(wall(std::time::Instant::now())) {
@@ -137,11 +112,46 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                     publishers.twist(&zero);
                     log::warn!("follower {id}: safe stop: no command from fresh inputs for {age:.3} s (watchdog_timeout {watchdog_timeout} s); zero command (stop {})", watchdog.trips);
                 }
+                continue;
             }
             _ = report.tick() => {
                 log::debug!("follower {id}: {:?}; inbox dropped {}, rejected {}", step.counters, stats.dropped(), stats.rejected());
+                continue;
             }
             _ = token.wait() => break,
+        };
+        if step.counters.sessions != sessions {
+            log::warn!("follower {id}: the world restarted (its clock went back or its steps started again): new session {}, step window reset", step.counters.sessions);
+            schedule = TwistSchedule::default();
+        }
+        match res {
+            Ok(outputs) => for out in outputs {
+                match out {
+                    Output::Sweep { step: k, stamp, kind, value } => {
+                        let kind = match kind { SweepKind::Beta => SweepMessage::KIND_BETA, SweepKind::Velocity => SweepMessage::KIND_VELOCITY };
+                        publishers.sweep(k, stamp, kind, &value);
+                    }
+                    Output::Command { stamp, velocity, .. } => {
+                        last_stamp = Some(stamp);
+                        if let Some(Transition::Resumed { down }) = watchdog.fresh(wall(std::time::Instant::now())) {
+                            log::warn!("follower {id}: resumed after {down:.3} s of safe stop (fresh inputs again)");
+                        }
+                        match timing {
+                        Timing::Reactive => publishers.command(stamp, &velocity),
+                        Timing::Predictive => {
+                            publishers.stamped(stamp, &velocity);
+                            schedule.push(stamp, velocity);
+                        }
+                    }},
+                }
+            },
+            Err(why) => {
+                // say why, without flooding the log: the first few, then every 100th
+                rejected_logged += 1;
+                if rejected_logged <= 10 || rejected_logged % 100 == 0 {
+                    log::warn!("follower {id}: ignored input ({rejected_logged} so far): {why}");
+                }
+            }
         }
     }
     log::info!(
@@ -159,6 +169,18 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     drop(publishers);
     shell.shutdown().await?;
     Ok(())
+}
+
+/// The next change of the sim-time channel (never, for wall time or once the source is gone).
+async fn changed<T>(rx: &mut Option<tokio::sync::watch::Receiver<T>>) {
+    match rx {
+        Some(r) => {
+            if r.changed().await.is_err() {
+                *rx = None;
+            }
+        }
+        None => std::future::pending().await,
+    }
 }
 
 /// The node's time, once its clock has started (sim time: the first /clock); before that a

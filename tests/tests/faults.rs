@@ -167,8 +167,11 @@ fn measure_stop_and_recovery(o: &Outcome, victim: u32, stopped: &[u32], kill_at:
 /// kill -9 follower 5 at t = 15 s: every follower that depends on it (all of them, through the
 /// sweep) goes to a zero command within the watchdog timeout (+ one tick and the transport);
 /// the leaders keep moving; restarted at t = 20 s it re-joins and the errors settle under 1e-2.
+///
+/// The restarted follower is replayed seconds of its topics' history (a RustDDS reliable writer
+/// keeps every sample its dead reader never acknowledged): it must reject it as old (the world's
+/// clock) and never take it for a world restart.
 #[test]
-#[ignore = "fails: the zero-command part passes (50-70 ms), the restarted follower stalls after re-joining (issue 9 report)"]
 fn follower_killed_and_restarted() {
     let o = kill_and_restart(31, "agent_5", 15, 20, 40);
     let s = sensing_of(&paper_example()).unwrap();
@@ -183,6 +186,8 @@ fn follower_killed_and_restarted() {
     nothing_else_crashed(&o, "agent_5");
     assert!(log_of(&o, "agent_4").contains("safe stop"), "agent 4 did not say it stopped");
     assert!(log_of(&o, "agent_4").contains("resumed"), "agent 4 did not say it resumed");
+    let restarted = log_of(&o, "agent_5.restarted");
+    assert!(!restarted.contains("new session"), "the restarted follower took the replayed history for a world restart:\n{restarted}");
     eprintln!("summary: {}", o.summary);
 }
 
