@@ -260,7 +260,14 @@ impl LeaderStep {
                 self.counters.holds += 1;
             }
         } else if let Some(h) = self.holding.take() {
-            self.rejoin = Some(formation_core::maneuver::Rejoin { from: h, t0: fix.stamp, duration: self.rejoin_s });
+            // The plan moved on while the planner was silent (a restarted planner resumes its
+            // timeline at the clock's time): catch up over twice the outage, at least rejoin_s,
+            // instead of a jump. For a plan moving at speed v the blended target then moves at
+            // most ≈ 2.6 v (max over u of (½ + u)·30u²(1−u)² + σ(u), σ the minimum-jerk
+            // profile), whatever the outage. Both leaders see the same outage (the same
+            // samples), so they blend in step.
+            let duration = self.rejoin_s.max(2.0 * (fix.stamp - h.stamp + self.hold));
+            self.rejoin = Some(formation_core::maneuver::Rejoin { from: h, t0: fix.stamp, duration });
         }
         if let Some(r) = self.rejoin {
             if r.done(fix.stamp) || fix.stamp < r.t0 {

@@ -97,3 +97,62 @@ fn rejects_non_finite_input_and_keeps_going() {
     assert!(l.on_fix(Fix { step: 1, stamp: 0.01, pose: Vector3::zeros() }).unwrap().len() == 1);
     assert_eq!(l.counters.rejected, 2);
 }
+
+/// The planner silent from 15 s to 20 s (killed, restarted: it resumes its timeline at the clock's
+/// time) on a plan moving at 2 m/s: the leader holds its target, then catches up with the plan
+/// without a jump: its speed (the simulated leader integrating its own commands) stays within
+/// 2.6 times the plan's (the catch-up blend over twice the outage, leader_node::LeaderStep), g* is
+/// continuous, and it is back on the plan once the blend is over.
+#[test]
+fn holds_then_catches_up_without_a_jump() {
+    let h = 0.01;
+    let plan = |t: f64| Maneuver {
+        stamp: t,
+        s: Vector3::new(1.5, 1.0, 1.0),
+        tau: Vector3::new(2.0 * t, 0.0, 0.0),
+        s_dot: Vector3::zeros(),
+        tau_dot: Vector3::new(2.0, 0.0, 0.0),
+    };
+    let mut step = LeaderStep::new(params(), false);
+    let mut g = None;
+    let (mut max_speed_after, mut max_jump, mut last_target): (f64, f64, Option<Vector3<f64>>) = (0.0, 0.0, None);
+    let mut end_target = Vector3::zeros();
+    for k in 0..4000u64 {
+        let t = k as f64 * h;
+        if !(15.0..20.0).contains(&t) {
+            step.on_maneuver(plan(t)).unwrap();
+        }
+        let pose = g.unwrap_or_else(|| Vector3::zeros());
+        let cmds = step.on_fix(Fix { step: k, stamp: t, pose }).unwrap();
+        let c = cmds.iter().find(|c| c.step == k).copied().expect("a command every tick");
+        if g.is_none() {
+            g = Some(c.target); // start on the target
+            continue;
+        }
+        if (16.0..19.9).contains(&t) {
+            assert!(step.is_holding(), "holding at {t}");
+        }
+        if let Some(l) = last_target {
+            max_jump = max_jump.max((c.target - l).norm());
+        }
+        last_target = Some(c.target);
+        if t >= 15.0 {
+            max_speed_after = max_speed_after.max(c.velocity.xy().norm());
+        }
+        g = Some(pose + c.velocity * h);
+        end_target = c.target;
+    }
+    // the plan's g* moves 2 cm per tick: a continuous target moves at most a few times that
+    assert!(max_jump < 0.1, "g* jumped by {max_jump} m in one tick");
+    assert!(max_speed_after <= 2.6 * 2.0 + 0.1, "leader speed {max_speed_after} m/s after the planner came back (plan 2 m/s)");
+    // back on the plan: the target at t = 39.99 is the plan's (the blend lasted 2 × 5 s, from 20 s)
+    let want = plan(39.99);
+    let (g_star, _) = {
+        let (c, s) = (0.3f64.cos(), 0.3f64.sin());
+        let (x, y, phi) = (-4.0, -2.0, 0.4);
+        let (xt, yt) = (c * x + s * y, -s * x + c * y);
+        let (px, py) = (c * 1.5 * xt - s * 1.0 * yt, s * 1.5 * xt + c * 1.0 * yt);
+        (Vector3::new(px + want.tau[0], py, phi), ())
+    };
+    assert!((end_target - g_star).norm() < 1e-9, "not back on the plan: {end_target:?} vs {g_star:?}");
+}

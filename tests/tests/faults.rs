@@ -208,9 +208,9 @@ fn leader_killed_and_restarted() {
 }
 
 /// kill -9 the planner at 15 s: the leaders hold the last maneuver state (nothing stops); the
-/// planner restarted at 20 s re-joins without a jump of the leaders' targets.
+/// planner restarted at 20 s resumes its timeline at the clock's time; the leaders catch up with
+/// it over twice the outage (leader_node::LeaderStep), without a jump of their speed.
 #[test]
-#[ignore = "fails: leaders speed up 2-4x when the restarted planner returns (issue 9 report)"]
 fn planner_killed_and_restarted() {
     let o = kill_and_restart(33, "planner", 15, 20, 35);
     let tr = &o.traj;
