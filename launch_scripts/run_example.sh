@@ -10,7 +10,7 @@
 #          [--timing predictive|reactive] [--out DIR] [--scenario FILE] [--formation FILE]
 #          [--duration S] [--real-time-factor X] [--seed N] [--host-network] [--release|--debug]
 #          [--no-build] [--reverse-order] [--late ID:SECONDS] [--noise-pos M] [--noise-yaw RAD]
-#          [--loop-qos reliable|best_effort] [--quiet] [--hosts [--netem "delay 5ms"]] [--world-param NAME:=VALUE]...
+#          [--loop-qos reliable|best_effort] [--quiet] [--hosts [--netem "delay 5ms"]] [--world-param NAME:=VALUE]... [--planner-param NAME:=VALUE]...
 # --hosts: every process on its own "host" (network namespace) behind one bridge (launch_scripts/hosts.sh).
 # --timing: predictive (default in realtime) computes each command one tick ahead; reactive
 #   (default in lockstep, today's behaviour in realtime) answers each tick's measurements.
@@ -28,7 +28,7 @@ ROOT=$(dirname "$HERE")
 MODE=lockstep RATE=100 LAW="" OUT="$ROOT/out/example" SCENARIO="" FORMATION="$ROOT/config/paper_example.yaml"
 DURATION="" RTF=1 SEED="" HOSTNET=0 PROFILE="" BUILD=1 REVERSE=0 LATE="" QUIET=0 TIMING=""
 NOISE_POS=0 NOISE_YAW=0 LOOP_QOS=""
-STEP_TIMEOUT=5 STARTUP_TIMEOUT=90 HOSTS=0 NETEM="" WORLD_EXTRA=()
+STEP_TIMEOUT=5 STARTUP_TIMEOUT=90 HOSTS=0 NETEM="" WORLD_EXTRA=() PLANNER_EXTRA=()
 
 die() { echo "run_example: $*" >&2; exit 2; }
 need() { [ $# -ge 2 ] || die "$1 needs a value"; }
@@ -59,6 +59,7 @@ while [ $# -gt 0 ]; do
     --hosts) HOSTS=1; shift ;;
     --netem) need "$@"; NETEM=$2; shift 2 ;;
     --world-param) need "$@"; WORLD_EXTRA+=(-p "$2"); shift 2 ;;
+    --planner-param) need "$@"; PLANNER_EXTRA+=(-p "$2"); shift 2 ;;
     -h|--help) sed -n '2,23p' "$0"; exit 0 ;;
     *) die "unknown option '$1' (see --help)" ;;
   esac
@@ -191,13 +192,13 @@ ORDER=("${LEADERS[@]}" "${FOLLOWERS[@]}")
 
 say "formation: $FORMATION (${#LEADERS[@]} leaders, ${#FOLLOWERS[@]} followers); mode $MODE at $RATE Hz, timing $TIMING, $PROFILE build; output $OUT"
 [ "$REVERSE" = 1 ] || start world "$BIN/world_node" --ros-args -r __node:=world_node "${WORLD[@]}"
-[ "$REVERSE" = 1 ] || start planner "$BIN/planner_node" --ros-args -r __node:=planner_node -p "formation_file:=$FORMATION" "${SCEN[@]}" "${SIM[@]}" -p "publish_rate:=$RATE"
+[ "$REVERSE" = 1 ] || start planner "$BIN/planner_node" --ros-args -r __node:=planner_node -p "formation_file:=$FORMATION" "${SCEN[@]}" "${SIM[@]}" -p "publish_rate:=$RATE" "${PLANNER_EXTRA[@]}"
 for id in "${ORDER[@]}"; do
   [ -n "$LATE" ] && [ "$id" = "$LATE_ID" ] && continue
   start_agent "$id"
 done
 if [ "$REVERSE" = 1 ]; then
-  start planner "$BIN/planner_node" --ros-args -r __node:=planner_node -p "formation_file:=$FORMATION" "${SCEN[@]}" "${SIM[@]}" -p "publish_rate:=$RATE"
+  start planner "$BIN/planner_node" --ros-args -r __node:=planner_node -p "formation_file:=$FORMATION" "${SCEN[@]}" "${SIM[@]}" -p "publish_rate:=$RATE" "${PLANNER_EXTRA[@]}"
   start world "$BIN/world_node" --ros-args -r __node:=world_node "${WORLD[@]}"
 fi
 if [ -n "$LATE" ]; then

@@ -33,7 +33,7 @@ nodes() {
     local exe; exe=$(tr '\0' ' ' < "/proc/$p/cmdline" 2>/dev/null) || continue
     case "$exe" in
       */world_node*|*/planner_node*|*/leader_node*|*/agent_node*)
-        local name; name=$(echo "$exe" | grep -o '__ns:=/agent_[0-9]*' | sed 's/__ns:=\///'); name=${name:-$(basename "${exe%% *}")}
+        local name; name=$(echo "$exe" | grep -o '__ns:=/agent_[0-9]*' | sed 's/__ns:=\///' || true); name=${name:-$(basename "${exe%% *}")}
         echo "$p $name" ;;
     esac
   done
@@ -42,7 +42,8 @@ rss() { awk '/VmRSS/ {print $2}' "/proc/$1/status" 2>/dev/null || echo 0; }
 sleep 20
 declare -A START NAME
 while read -r p n; do START[$p]=$(rss "$p"); NAME[$p]=$n; done < <(nodes)
-echo "soak: ${#START[@]} processes; RSS sampled at the start (20 s); waiting $DURATION s ..."
+[ "${#NAME[@]}" -gt 0 ] 2>/dev/null || { echo "soak: no node processes found under the run (pid $RUN)" >&2; kill "$RUN"; exit 1; }
+echo "soak: ${#NAME[@]} processes; RSS sampled at the start (20 s); waiting $DURATION s ..."
 sleep $((DURATION - 30 > 0 ? DURATION - 30 : 1))
 printf '| process | RSS start (kB) | RSS end (kB) | change |\n|---|---|---|---|\n' > "$OUT/rss.md"
 for p in "${!START[@]}"; do

@@ -223,34 +223,122 @@ impl World {
 }
 
 /// Latency statistics (milliseconds) of sense → act.
-#[derive(Debug, Default, Clone)]
+#[derive(Debug, Clone)]
 pub struct LatencyStats {
-    samples: Vec<f64>,
+    /// microseconds, 3 significant digits: fixed memory however long the run (issue 9 soak)
+    hist: hdrhistogram::Histogram<u64>,
+}
+
+impl Default for LatencyStats {
+    fn default() -> Self {
+        LatencyStats { hist: hdrhistogram::Histogram::new(3).expect("3 significant digits is a valid histogram precision") }
+    }
 }
 
 impl LatencyStats {
     pub fn push(&mut self, ms: f64) {
-        if ms.is_finite() {
-            self.samples.push(ms);
+        if ms.is_finite() && ms >= 0.0 {
+            // auto-resizing histogram: never fails for a finite non-negative value
+            let _ = self.hist.record((ms * 1e3).round() as u64);
         }
     }
 
     pub fn len(&self) -> usize {
-        self.samples.len()
+        self.hist.len() as usize
     }
 
     pub fn is_empty(&self) -> bool {
-        self.samples.is_empty()
+        self.hist.is_empty()
     }
 
-    /// (p50, p99, max) or None without samples.
+    /// (p50, p99, max) in ms (to 3 significant digits) or None without samples.
     pub fn percentiles(&self) -> Option<(f64, f64, f64)> {
-        if self.samples.is_empty() {
+        if self.hist.is_empty() {
             return None;
         }
-        let mut v = self.samples.clone();
+        let ms = |us: u64| us as f64 * 1e-3;
+        Some((ms(self.hist.value_at_quantile(0.5)), ms(self.hist.value_at_quantile(0.99)), ms(self.hist.max())))
+    }
+}
+
+/// The trajectory, streamed to `trajectory.csv` row by row as the run goes (the world keeps no
+/// per-tick poses in memory: its RSS stays flat over a long run).
+pub struct TrajectoryCsv {
+    path: std::path::PathBuf,
+    w: std::io::BufWriter<std::fs::File>,
+    /// the first write error (later rows are dropped, the error is reported at the end)
+    failed: Option<String>,
+}
+
+impl TrajectoryCsv {
+    /// Create `path` and write the header for these agents.
+    pub fn create(path: &std::path::Path, ids: &[AgentId]) -> std::io::Result<Self> {
+        use std::io::Write as _;
+        let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
+        writeln!(w, "{}", formation_core::summary::trajectory_csv_header(ids))?;
+        Ok(TrajectoryCsv { path: path.to_path_buf(), w, failed: None })
+    }
+
+    /// Append the row of time `t`.
+    pub fn row(&mut self, t: f64, g: &[Vector3<f64>], g_star: &[Vector3<f64>]) {
+        use std::io::Write as _;
+        if self.failed.is_none() {
+            if let Err(e) = writeln!(self.w, "{}", formation_core::summary::trajectory_csv_row(t, g, g_star)) {
+                self.failed = Some(format!("{}: {e}", self.path.display()));
+            }
+        }
+    }
+
+    /// Flush; the first write error, if any, naming the file.
+    pub fn finish(mut self) -> Result<(), String> {
+        use std::io::Write as _;
+        if let Some(e) = self.failed.take() {
+            return Err(e);
+        }
+        self.w.flush().map_err(|e| format!("{}: {e}", self.path.display()))
+    }
+}
+
+#[cfg(test)]
+mod record_tests {
+    use super::*;
+
+    /// The histogram's percentiles agree with a sort of the samples to its 3 significant digits.
+    #[test]
+    fn latency_percentiles_match_a_sort() {
+        let mut stats = LatencyStats::default();
+        let mut v: Vec<f64> = (0..5000).map(|i| 0.5 + ((i * 7919) % 5000) as f64 * 0.01).collect();
+        for &x in &v {
+            stats.push(x);
+        }
+        stats.push(f64::NAN); // ignored
         v.sort_by(|a, b| a.total_cmp(b));
         let q = |p: f64| v[((v.len() - 1) as f64 * p).round() as usize];
-        Some((q(0.5), q(0.99), *v.last().unwrap()))
+        let (p50, p99, max) = stats.percentiles().unwrap();
+        assert_eq!(stats.len(), 5000);
+        for (got, want) in [(p50, q(0.5)), (p99, q(0.99)), (max, *v.last().unwrap())] {
+            assert!((got - want).abs() <= 2e-3 * want + 1e-3, "{got} vs {want}");
+        }
+    }
+
+    /// Rows streamed to the CSV read back as written.
+    #[test]
+    fn streamed_trajectory_reads_back() {
+        let dir = std::env::temp_dir().join(format!("world-csv-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("trajectory.csv");
+        let mut csv = TrajectoryCsv::create(&path, &[3, 7]).unwrap();
+        let g = [Vector3::new(1.0, 2.0, 0.5), Vector3::new(-1.0, 0.25, -3.0)];
+        let gs = [Vector3::new(1.5, 2.5, 0.0), Vector3::new(0.0, 0.0, 1.0)];
+        csv.row(0.0, &g, &gs);
+        csv.row(0.01, &gs, &g);
+        csv.finish().unwrap();
+        let (ids, t, gg, gg_star) = formation_core::summary::read_trajectory_csv(&path).unwrap();
+        assert_eq!(ids, vec![3, 7]);
+        assert_eq!(t, vec![0.0, 0.01]);
+        assert_eq!(gg[0], g.to_vec());
+        assert_eq!(gg_star[0], gs.to_vec());
+        assert_eq!(gg[1], gs.to_vec());
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

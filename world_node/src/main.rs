@@ -212,13 +212,17 @@ struct Io {
     relative: Vec<((AgentId, AgentId), Publisher<RelativeState>)>,
 }
 
+/// How many recent steps' sensor times the world keeps (for sense → act latency).
+const SENT_RING: usize = 1024;
+
 /// Bookkeeping of a run, reported in summary.json.
 #[derive(Default)]
 struct Record {
+    /// tick times and the max error at each (16 B a tick, for summary.json); the poses go
+    /// straight to `trajectory.csv`
     t: Vec<f64>,
-    g: Vec<Vec<Vector3<f64>>>,
-    g_star: Vec<Vec<Vector3<f64>>>,
     max_err: Vec<f64>,
+    csv: Option<world_node::TrajectoryCsv>,
     missed: u64,
     missed_by_agent: BTreeMap<AgentId, u64>,
     /// agent-ticks missed in each second of simulated time (where in the run the misses are)
@@ -242,7 +246,8 @@ struct Sim {
     ahead: BTreeMap<AgentId, std::collections::VecDeque<(f64, Vector3<f64>)>>,
     record: Record,
     /// wall instant at which each step's sensor data went out
-    sent_at: Vec<Instant>,
+    /// when the sensors of step k went out: a ring of the recent steps (k mod SENT_RING)
+    sent_at: Vec<Option<(u64, Instant)>>,
     sensors: world_node::imperfect::Sensors,
     /// added sense → act latency (s)
     latency: f64,
@@ -309,8 +314,10 @@ impl Sim {
                 // sense → act: from the sensor data the command was computed from
                 let step = (stamp / self.h).round() - self.timing.lookahead() as f64;
                 if step >= 0.0 {
-                    if let Some(sent) = self.sent_at.get(step as usize) {
-                        self.record.latency.push(received.duration_since(*sent).as_secs_f64() * 1e3);
+                    if let Some(Some((k, sent))) = self.sent_at.get(step as usize % SENT_RING) {
+                        if *k == step as u64 {
+                            self.record.latency.push(received.duration_since(*sent).as_secs_f64() * 1e3);
+                        }
                     }
                 }
             }
@@ -431,10 +438,10 @@ impl Sim {
                 });
             }
         }
-        if self.sent_at.len() as u64 <= step {
-            self.sent_at.resize(step as usize + 1, Instant::now());
+        if self.sent_at.len() < SENT_RING {
+            self.sent_at.resize(SENT_RING, None);
         }
-        self.sent_at[step as usize] = Instant::now();
+        self.sent_at[step as usize % SENT_RING] = Some((step, Instant::now()));
     }
 
     /// Record tick `step` (state at t_k against g*(t_k)) and maybe publish FormationState.
@@ -454,8 +461,9 @@ impl Sim {
         let targets: Vec<Vector3<f64>> = rows.iter().map(|r| r.target).collect();
         let max_err = rows.iter().map(|r| r.error).fold(0.0, f64::max);
         self.record.t.push(t);
-        self.record.g.push(self.world.recorded_states(&targets));
-        self.record.g_star.push(targets);
+        if let Some(csv) = self.record.csv.as_mut() {
+            csv.row(t, &self.world.recorded_states(&targets), &targets);
+        }
         self.record.max_err.push(max_err);
         if publish_state {
             let agents = rows
@@ -581,7 +589,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
         timing: st.timing,
         tick_t: 0.0,
         ahead: BTreeMap::new(),
-        record: Record::default(),
+        record: Record { csv: trajectory_csv(&st, &design)?, ..Record::default() },
         sent_at: Vec::new(),
         sensors: world_node::imperfect::Sensors::new(st.imperfect, st.mode == Mode::Lockstep),
         latency: st.imperfect.latency,
@@ -597,14 +605,14 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let startup_deadline = Instant::now() + st.startup_timeout;
     tokio::select! {
         r = wait_matched(&shell, &io, startup_deadline) => r?,
-        _ = token.wait() => { log::info!("interrupted during startup"); return finish(shell, rx, io, sim, &st, &design, started, true).await; }
+        _ = token.wait() => { log::info!("interrupted during startup"); return finish(shell, rx, io, sim, &st, started, true).await; }
     }
     while sim.maneuvers.is_empty() {
         let left = startup_deadline.saturating_duration_since(Instant::now());
         tokio::select! {
             ev = rx.recv() => match ev { Some(ev) => sim.apply(ev), None => bail!("all subscriptions closed") },
             _ = tokio::time::sleep(left) => bail!("startup timeout: no /formation/maneuver from the planner"),
-            _ = token.wait() => return finish(shell, rx, io, sim, &st, &design, started, true).await,
+            _ = token.wait() => return finish(shell, rx, io, sim, &st, started, true).await,
         }
     }
     log::info!("world: all sensors matched after {:.2} s; starting", started.elapsed().as_secs_f64());
@@ -740,17 +748,30 @@ async fn run(mut shell: NodeShell) -> Result<()> {
             }
         }
     }
-    finish(shell, rx, io, sim, &st, &design, started, interrupted).await
+    finish(shell, rx, io, sim, &st, started, interrupted).await
 }
 
-async fn finish(shell: NodeShell, rx: Inbox<Event>, io: Io, sim: Sim, st: &Settings, design: &Design, started: Instant, interrupted: bool) -> Result<()> {
+/// `out_dir/trajectory.csv`, created (with its folder) before the run starts, when out_dir is set.
+fn trajectory_csv(st: &Settings, design: &Design) -> Result<Option<world_node::TrajectoryCsv>> {
+    let Some(dir) = &st.out_dir else { return Ok(None) };
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let path = dir.join("trajectory.csv");
+    let csv = world_node::TrajectoryCsv::create(&path, &design.ids).with_context(|| format!("creating {}", path.display()))?;
+    Ok(Some(csv))
+}
+
+async fn finish(shell: NodeShell, rx: Inbox<Event>, io: Io, mut sim: Sim, st: &Settings, started: Instant, interrupted: bool) -> Result<()> {
+    if let Some(csv) = sim.record.csv.take() {
+        if let Err(e) = csv.finish() {
+            log::error!("world: trajectory.csv incomplete: {e}");
+        }
+    }
     let inbox = rx.stats();
     let wall = started.elapsed().as_secs_f64();
     let rec = &sim.record;
     if let Some(dir) = &st.out_dir {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         if !rec.t.is_empty() {
-            summary::write_trajectory_csv(&dir.join("trajectory.csv"), &design.ids, &rec.t, &rec.g, &rec.g_star)?;
             let mut s = summary::summarize(&rec.t, &rec.max_err, st.window);
             let lat = rec.latency.percentiles();
             let extra = serde_json::json!({
