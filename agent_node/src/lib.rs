@@ -133,6 +133,12 @@ pub struct Counters {
 /// At most this many inputs wait for the first `/clock` (the newest are kept).
 pub const HELD_MAX: usize = 4 * STEP_WINDOW as usize;
 
+fn stamp_of(i: &Input) -> f64 {
+    match i {
+        Input::Relative { stamp, .. } | Input::Sweep { stamp, .. } => *stamp,
+    }
+}
+
 /// The follower's per-step state machine.
 pub struct FollowerStep {
     p: FollowerParams,
@@ -156,9 +162,13 @@ enum ClockState {
     Off,
     /// Sim time, no `/clock` yet: inputs held.
     Waiting(std::collections::VecDeque<Input>),
-    /// The world's time.
-    At(f64),
+    /// The world's time; the newest inputs rejected as old (a restarted world's first
+    /// messages may come before its first `/clock`: they are taken again on the jump back).
+    At(f64, std::collections::VecDeque<Input>),
 }
+
+/// How many inputs rejected as old are kept to be taken again if the clock jumps back.
+pub const OLD_KEPT: usize = 4 * STEP_WINDOW as usize;
 
 impl FollowerStep {
     /// Reactive timing (each step waits for its measurements).
@@ -191,13 +201,16 @@ impl FollowerStep {
         match std::mem::take(&mut self.clock) {
             ClockState::Off => Vec::new(),
             ClockState::Waiting(held) => {
-                self.clock = ClockState::At(now);
+                self.clock = ClockState::At(now, Default::default());
                 held.into_iter().filter_map(|i| self.handle(i).ok()).flatten().collect()
             }
-            ClockState::At(prev) => {
-                self.clock = ClockState::At(now);
+            ClockState::At(prev, old) => {
+                self.clock = ClockState::At(now, Default::default());
                 if now + 0.5 * self.h < prev {
                     self.new_session();
+                    // the new world's first messages, rejected as old before its clock was seen
+                    let horizon = formation_node::wire::MAX_AHEAD_S;
+                    return old.into_iter().filter(|i| stamp_of(i) <= now + horizon).filter_map(|i| self.handle(i).ok()).flatten().collect();
                 }
                 Vec::new()
             }
@@ -248,9 +261,13 @@ impl FollowerStep {
                 }
                 return Ok(Vec::new());
             }
-            ClockState::At(now) => {
+            ClockState::At(now, old) => {
                 let now = *now;
                 if stamp < now - STEP_WINDOW as f64 * self.h {
+                    old.push_back(input);
+                    if old.len() > OLD_KEPT {
+                        old.pop_front();
+                    }
                     self.counters.rejected += 1;
                     return Err(Rejected::Old { stamp, now });
                 }

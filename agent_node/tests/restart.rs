@@ -190,15 +190,28 @@ fn the_step_numbers_alone_are_fooled_by_the_backlog() {
 }
 
 /// The world restarts (its clock and steps start again at 0): every follower starts a new
-/// session once, from the clock, and completes the new steps.
+/// session once, from the clock, and completes the new steps. Its first tick's measurements may
+/// come before its first /clock (rejected as old, then taken again on the jump back): the world
+/// waits for tick 0's commands before its next tick, so they must not be lost.
 #[test]
 fn world_restart_is_a_new_session() {
-    for timing in [Timing::Reactive, Timing::Predictive] {
+    for (timing, clock_first) in [(Timing::Reactive, true), (Timing::Predictive, true), (Timing::Reactive, false), (Timing::Predictive, false)] {
         let mut t = Team::new(timing, 20, true);
         for k in 0..1000 {
             t.tick(k);
         }
         t.commanded.clear();
+        if !clock_first {
+            t.sim_time = false; // tick 0's measurements without the clock
+            t.tick(0);
+            t.sim_time = true;
+            let mut queue = VecDeque::new();
+            for (&id, n) in t.nodes.iter_mut() {
+                queue.extend(n.clock(0.0).into_iter().map(|o| (id, o)));
+            }
+            t.drain(&mut queue);
+            assert!(t.all_commanded(0).is_empty(), "{timing}: tick 0 of the new world not commanded by {:?}", t.all_commanded(0));
+        }
         for k in 0..100 {
             t.tick(k);
         }

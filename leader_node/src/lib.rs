@@ -52,6 +52,9 @@ pub struct Counters {
     pub predicted: u64,
     /// Times the planner fell silent for longer than the hold horizon (the state was held).
     pub holds: u64,
+    /// New world sessions: a fix stamped before the newest one (the world restarted, its clock
+    /// and steps start again), each forgetting the old session's commands and waiting fixes.
+    pub sessions: u64,
 }
 
 /// Default hold horizon (s): a planner sample is extrapolated at most this long, then held.
@@ -90,6 +93,8 @@ pub struct LeaderStep {
     rejoin_s: f64,
     holding: Option<Maneuver>,
     rejoin: Option<formation_core::maneuver::Rejoin>,
+    /// Stamp of the newest fix (one world publishes them in order: an older one is a new world).
+    newest_fix: Option<f64>,
     pub counters: Counters,
 }
 
@@ -114,6 +119,7 @@ impl LeaderStep {
             rejoin_s: DEFAULT_REJOIN_S,
             holding: None,
             rejoin: None,
+            newest_fix: None,
             counters: Counters::default(),
         }
     }
@@ -163,6 +169,21 @@ impl LeaderStep {
             self.counters.rejected += 1;
             return Err(format!("GPS fix for step {} with a non-finite value", fix.step));
         }
+        // The world restarted (its GPS fixes go back in time): the old session's own commands
+        // would stop the prediction (it never predicts a step it has already computed), its
+        // waiting fixes and hold state mean nothing any more.
+        if self.newest_fix.is_some_and(|n| fix.stamp + 0.5 * self.h < n) {
+            self.own.clear();
+            self.pending.clear();
+            self.holding = None;
+            self.rejoin = None;
+            // the old session's planner samples, stamped far after the new fixes: with `sync`
+            // they would count as "the tick's sample is in", and then be dropped as stale by
+            // compute, losing the new world's first fix (which the world waits for)
+            self.maneuvers.retain(|m| m.stamp <= fix.stamp + formation_node::wire::MAX_AHEAD_S);
+            self.counters.sessions += 1;
+        }
+        self.newest_fix = Some(fix.stamp);
         let own = self.own.iter().rev().find(|(s, _)| *s == fix.step).map(|(_, v)| *v);
         match (self.timing, own) {
             (Timing::Predictive, Some(u)) => {
@@ -181,6 +202,9 @@ impl LeaderStep {
     /// Give up waiting for the ticks' maneuver samples (shell timeout): compute from the newest.
     pub fn flush(&mut self) -> Vec<Command> {
         let mut out = Vec::new();
+        if self.maneuvers.is_empty() {
+            return out; // nothing to compute from: the fixes wait for the first sample
+        }
         while let Some(t) = self.pending.pop_front() {
             self.counters.unsynced += 1;
             out.extend(self.process(t));
@@ -206,6 +230,11 @@ impl LeaderStep {
     fn drain(&mut self) -> Vec<Command> {
         let mut out = Vec::new();
         while let Some(t) = self.pending.front().copied() {
+            // no sample at all (start, or a new world session): the fix waits for the first one
+            // (computed without one it would be lost, and the world waits for tick 0's answer)
+            if self.maneuvers.is_empty() {
+                break;
+            }
             if self.sync && !self.maneuvers.iter().any(|m| m.stamp + STAMP_EPS >= t.fix.stamp) {
                 break;
             }

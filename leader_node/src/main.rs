@@ -97,10 +97,15 @@ async fn run(mut shell: NodeShell) -> Result<()> {
             ev = inbox.recv() => {
                 let Some(ev) = ev else { break };
                 let is_fix = matches!(ev, Event::Fix(_));
+                let sessions = step.counters.sessions;
                 let r = match ev {
                     Event::Fix(f) => step.on_fix(f),
                     Event::Maneuver(m) => step.on_maneuver(m),
                 };
+                if step.counters.sessions != sessions {
+                    log::warn!("leader {id}: the world restarted (a GPS fix older than the newest): new session {}, old commands dropped", step.counters.sessions);
+                    schedule = TwistSchedule::default();
+                }
                 match r {
                     Ok(cs) => {
                         if is_fix || !cs.is_empty() {

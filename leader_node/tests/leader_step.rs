@@ -156,3 +156,31 @@ fn holds_then_catches_up_without_a_jump() {
     };
     assert!((end_target - g_star).norm() < 1e-9, "not back on the plan: {end_target:?} vs {g_star:?}");
 }
+
+/// The world restarts (its fixes start again at step 0, t = 0): the predictive leader answers
+/// the new world's tick 0 with the commands of t_0 and t_1 (the world waits for both before its
+/// clock runs), as on a fresh start — the old session's commands must not stop the prediction.
+#[test]
+fn world_restart_starts_a_new_session() {
+    // sync (what run_example.sh sets with predictive timing): the fix waits for the planner's
+    // sample of its tick; the planner publishes t_(k+1) at tick k
+    let mut step = LeaderStep::with_timing(params(), true, leader_node::Timing::Predictive);
+    let fix = |k: u64| Fix { step: k, stamp: k as f64 * 0.01, pose: Vector3::new(1.0, 2.0, 0.3) };
+    step.on_maneuver(maneuver(0.0)).unwrap();
+    let mut first: Vec<u64> = step.on_fix(fix(0)).unwrap().iter().map(|c| c.step).collect();
+    first.extend(step.on_maneuver(maneuver(0.01)).unwrap().iter().map(|c| c.step));
+    assert_eq!(first, vec![0, 1], "a fresh start answers t_0 and t_1");
+    for k in 1..1000u64 {
+        step.on_maneuver(maneuver((k + 1) as f64 * 0.01)).unwrap();
+        step.on_fix(fix(k)).unwrap();
+    }
+    // the world restarts: its first fix comes before the planner (which follows /clock back)
+    // publishes the sample of t_1; the old session's samples (stamped ~10 s) are still held
+    let mut again: Vec<u64> = step.on_fix(fix(0)).unwrap().iter().map(|c| c.step).collect();
+    // the shell's maneuver_timeout passes before the planner's sample comes: nothing to compute
+    // from yet, the fix keeps waiting
+    again.extend(step.flush().iter().map(|c| c.step));
+    again.extend(step.on_maneuver(maneuver(0.01)).unwrap().iter().map(|c| c.step));
+    assert_eq!(again, vec![0, 1], "the restarted world's tick 0 is answered as a fresh start");
+    assert_eq!(step.counters.sessions, 1);
+}
