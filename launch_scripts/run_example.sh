@@ -170,9 +170,6 @@ if [ "$TIMING" = predictive ]; then
 fi
 # every agent runs at the world's rate (T = 1 / rate for the prediction)
 AGENT=(-p "timing:=$TIMING" -p "control_rate:=$RATE" -p "loop_qos:=$LOOP_QOS")
-# lockstep: simulated time stands still while the world waits for a slow tick, so the controllers'
-# wall-clock watchdog must not zero a command there (the world bounds the wait, dead_agent_timeout)
-[ "$MODE" = lockstep ] && AGENT+=(-p "watchdog_timeout:=3600.0")
 
 start_agent() { # id
   local id=$1

@@ -81,11 +81,14 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let mut rejected_logged: u64 = 0;
     let mut report = tokio::time::interval(std::time::Duration::from_secs(10));
     let mut schedule = TwistSchedule::default();
-    // Watchdog (wall clock): no command from fresh inputs for `watchdog_timeout` s → zero command.
+    // Watchdog: no command from fresh inputs for `watchdog_timeout` s → zero command.
     let mut watchdog = Watchdog::new(watchdog_timeout);
     let mut check = tokio::time::interval(std::time::Duration::from_secs_f64((watchdog_timeout / 4.0).max(0.001)));
     let mut last_stamp: Option<f64> = None;
-    let wall = |t: std::time::Instant| t.duration_since(started).as_secs_f64();
+    // the watchdog runs on the node's clock: sim time with use_sim_time (in lockstep simulated time
+    // stands still while the world waits for a slow tick: no false safe stop), else the wall clock
+    let watch_clock = clock.clone();
+    let watch_now = move || if watch_clock.is_sim() { watch_clock.now_secs() } else { started.elapsed().as_secs_f64() };
     loop {
         let sessions = step.counters.sessions;
         let res = tokio::select! {
@@ -101,7 +104,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                 continue;
             }
             _ = check.tick() => {
-                if let Some(Transition::Tripped { age }) = watchdog.check(wall(std::time::Instant::now())) {
+                if let Some(Transition::Tripped { age }) = watchdog.check(watch_now()) {
                     // safe stop: zero on cmd_vel (the robot base) and on cmd_vel_stamped (the
                     // world), replacing the newest command; scheduled commands dropped
                     schedule = TwistSchedule::default();
@@ -133,7 +136,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                     }
                     Output::Command { stamp, velocity, .. } => {
                         last_stamp = Some(stamp);
-                        if let Some(Transition::Resumed { down }) = watchdog.fresh(wall(std::time::Instant::now())) {
+                        if let Some(Transition::Resumed { down }) = watchdog.fresh(watch_now()) {
                             log::warn!("follower {id}: resumed after {down:.3} s of safe stop (fresh inputs again)");
                         }
                         match timing {

@@ -84,11 +84,14 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let token = shell.shutdown_token();
     let started = std::time::Instant::now();
     let mut waiting_since: Option<tokio::time::Instant> = None;
-    // Watchdog (wall clock): no command from a fresh GPS fix for `watchdog_timeout` s → zero
+    // Watchdog (the node's clock): no command from a fresh GPS fix for `watchdog_timeout` s → zero
     // command. A silent planner is not a fault: the last maneuver state is held.
     let mut watchdog = Watchdog::new(watchdog_timeout);
     let mut check = tokio::time::interval(Duration::from_secs_f64((watchdog_timeout / 4.0).max(0.001)));
-    let wall = |t: std::time::Instant| t.duration_since(started).as_secs_f64();
+    // the watchdog runs on the node's clock: sim time with use_sim_time (in lockstep simulated time
+    // stands still while the world waits for a slow tick: no false safe stop), else the wall clock
+    let watch_clock = shell.clock().clone();
+    let watch_now = move || if watch_clock.is_sim() { watch_clock.now_secs() } else { started.elapsed().as_secs_f64() };
     let mut flushes: u64 = 0;
     let mut was_holding = false;
     loop {
@@ -109,7 +112,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                 match r {
                     Ok(cs) => {
                         if is_fix || !cs.is_empty() {
-                            if let Some(Transition::Resumed { down }) = watchdog.fresh(wall(std::time::Instant::now())) {
+                            if let Some(Transition::Resumed { down }) = watchdog.fresh(watch_now()) {
                                 log::warn!("leader {id}: resumed after {down:.3} s of safe stop (fresh GPS again)");
                             }
                         }
@@ -146,7 +149,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                     was_holding = step.is_holding();
                     log::warn!("leader {id}: {}", if was_holding { "the planner is silent: holding the last maneuver state" } else { "the planner is back: blending onto its samples" });
                 }
-                if let Some(Transition::Tripped { age }) = watchdog.check(wall(std::time::Instant::now())) {
+                if let Some(Transition::Tripped { age }) = watchdog.check(watch_now()) {
                     schedule = TwistSchedule::default();
                     let zero = Vector3::zeros();
                     if let Some(s) = last_stamp {

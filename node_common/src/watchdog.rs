@@ -3,7 +3,9 @@
 //!
 //! A controller calls [`Watchdog::fresh`] whenever it computed a command from fresh inputs and
 //! [`Watchdog::check`] periodically (a few times per timeout); times are seconds on any monotonic
-//! clock (the nodes use the wall clock: a dead neighbour stops sim time in lockstep too).
+//! clock (the nodes use their ROS clock: sim time with `use_sim_time`, so that a slow lockstep
+//! tick, during which simulated time stands still, is not taken for dead inputs; the wall clock
+//! otherwise).
 
 /// What changed.
 #[derive(Debug, Clone, Copy, PartialEq)]
