@@ -12,7 +12,7 @@ use anyhow::{Context as _, Result};
 use agent_node::{FollowerStep, Input, Output, SweepKind};
 use formation_core::params::FollowerParams;
 use formation_msgs::msg::{RelativeState, SweepMessage};
-use formation_node::agent_io::{sleep_until_wall, wait_until_secs, AgentOutputs, TwistSchedule};
+use formation_node::agent_io::{wait_until_secs, watchdog_sleep, AgentOutputs, TwistSchedule};
 use formation_node::reader::{self, Inbox, Verdict};
 use formation_node::watchdog::{Transition, Watchdog};
 use formation_node::{core_lookup, qos, NodeShell, Timing};
@@ -81,10 +81,13 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let mut rejected_logged: u64 = 0;
     let mut report = tokio::time::interval(std::time::Duration::from_secs(10));
     let mut schedule = TwistSchedule::default();
-    // Watchdog (wall clock): no command from fresh inputs for `watchdog_timeout` s → zero command.
+    // Watchdog: no command from fresh inputs for `watchdog_timeout` s → zero command.
     let mut watchdog = Watchdog::new(watchdog_timeout);
     let mut last_stamp: Option<f64> = None;
-    let wall = |t: std::time::Instant| t.duration_since(started).as_secs_f64();
+    // the watchdog runs on the node's clock: sim time with use_sim_time (in lockstep simulated time
+    // stands still while the world waits for a slow tick: no false safe stop), else the wall clock
+    let watch_clock = clock.clone();
+    let watch_now = move || if watch_clock.is_sim() { watch_clock.now_secs() } else { started.elapsed().as_secs_f64() };
     loop {
         let sessions = step.counters.sessions;
         let res = tokio::select! {
@@ -99,9 +102,10 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                 }
                 continue;
             }
-            // a timer at the watchdog's deadline, not a poll (a wake-up per tick is what costs)
-            _ = sleep_until_wall(started, watchdog.deadline()) => {
-                if let Some(Transition::Tripped { age }) = watchdog.check(wall(std::time::Instant::now())) {
+            // a timer at the watchdog's deadline (on the same clock), not a poll: a wake-up per
+            // tick is what costs (issue 7)
+            _ = watchdog_sleep(&clock, started, watchdog.deadline()) => {
+                if let Some(Transition::Tripped { age }) = watchdog.check(watch_now()) {
                     // safe stop: zero on cmd_vel (the robot base) and on cmd_vel_stamped (the
                     // world), replacing the newest command; scheduled commands dropped
                     schedule = TwistSchedule::default();
@@ -133,7 +137,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                     }
                     Output::Command { stamp, velocity, .. } => {
                         last_stamp = Some(stamp);
-                        if let Some(Transition::Resumed { down }) = watchdog.fresh(wall(std::time::Instant::now())) {
+                        if let Some(Transition::Resumed { down }) = watchdog.fresh(watch_now()) {
                             log::warn!("follower {id}: resumed after {down:.3} s of safe stop (fresh inputs again)");
                         }
                         match timing {

@@ -13,7 +13,7 @@ use std::time::Duration;
 use anyhow::{Context as _, Result};
 use formation_core::params::LeaderParams;
 use formation_msgs::msg::{AgentPose, ManeuverState, SweepMessage};
-use formation_node::agent_io::{sleep_until_wall, wait_until_secs, AgentOutputs, TwistSchedule};
+use formation_node::agent_io::{wait_until_secs, watchdog_sleep, AgentOutputs, TwistSchedule};
 use formation_node::reader::{self, Inbox, Verdict};
 use formation_node::watchdog::{Transition, Watchdog};
 use formation_node::{core_lookup, qos, NodeShell, Timing};
@@ -84,12 +84,15 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let token = shell.shutdown_token();
     let started = std::time::Instant::now();
     let mut waiting_since: Option<tokio::time::Instant> = None;
-    // Watchdog (wall clock): no command from a fresh GPS fix for `watchdog_timeout` s → zero
+    // Watchdog (the node's clock): no command from a fresh GPS fix for `watchdog_timeout` s → zero
     // command. A silent planner is not a fault: the last maneuver state is held.
     let mut watchdog = Watchdog::new(watchdog_timeout);
     // the planner-silence log line is polled slowly; the watchdog sleeps until its deadline
     let mut holding_poll = tokio::time::interval(Duration::from_millis(250));
-    let wall = |t: std::time::Instant| t.duration_since(started).as_secs_f64();
+    // the watchdog runs on the node's clock: sim time with use_sim_time (in lockstep simulated time
+    // stands still while the world waits for a slow tick: no false safe stop), else the wall clock
+    let watch_clock = shell.clock().clone();
+    let watch_now = move || if watch_clock.is_sim() { watch_clock.now_secs() } else { started.elapsed().as_secs_f64() };
     let mut flushes: u64 = 0;
     let mut was_holding = false;
     loop {
@@ -98,14 +101,19 @@ async fn run(mut shell: NodeShell) -> Result<()> {
             ev = inbox.recv() => {
                 let Some(ev) = ev else { break };
                 let is_fix = matches!(ev, Event::Fix(_));
+                let sessions = step.counters.sessions;
                 let r = match ev {
                     Event::Fix(f) => step.on_fix(f),
                     Event::Maneuver(m) => step.on_maneuver(m),
                 };
+                if step.counters.sessions != sessions {
+                    log::warn!("leader {id}: the world restarted (a GPS fix older than the newest): new session {}, old commands dropped", step.counters.sessions);
+                    schedule = TwistSchedule::default();
+                }
                 match r {
                     Ok(cs) => {
                         if is_fix || !cs.is_empty() {
-                            if let Some(Transition::Resumed { down }) = watchdog.fresh(wall(std::time::Instant::now())) {
+                            if let Some(Transition::Resumed { down }) = watchdog.fresh(watch_now()) {
                                 log::warn!("leader {id}: resumed after {down:.3} s of safe stop (fresh GPS again)");
                             }
                         }
@@ -143,8 +151,8 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                     log::warn!("leader {id}: {}", if was_holding { "the planner is silent: holding the last maneuver state" } else { "the planner is back: blending onto its samples" });
                 }
             }
-            _ = sleep_until_wall(started, watchdog.deadline()) => {
-                if let Some(Transition::Tripped { age }) = watchdog.check(wall(std::time::Instant::now())) {
+            _ = watchdog_sleep(&clock, started, watchdog.deadline()) => {
+                if let Some(Transition::Tripped { age }) = watchdog.check(watch_now()) {
                     schedule = TwistSchedule::default();
                     let zero = Vector3::zeros();
                     if let Some(s) = last_stamp {

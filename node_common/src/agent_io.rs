@@ -157,6 +157,17 @@ pub async fn sleep_until_wall(origin: std::time::Instant, t: Option<f64>) {
     }
 }
 
+/// Sleep until a watchdog deadline `t` (None: forever) on the node's clock: sim time when the
+/// clock is sim time, else wall seconds since `origin`; 1 ms after it (the check trips only once
+/// the age *exceeds* the timeout).
+pub async fn watchdog_sleep(clock: &crate::Clock, origin: std::time::Instant, t: Option<f64>) {
+    if clock.is_sim() {
+        wait_until_secs(clock, t.map(|t| t + 0.001)).await
+    } else {
+        sleep_until_wall(origin, t).await
+    }
+}
+
 /// Stop the tasks that own subscriptions and wait for them, so the subscriptions are dropped
 /// before the node shuts down (otherwise RustDDS logs spurious "Cannot remove Reader" errors).
 pub async fn stop_readers(readers: Vec<JoinHandle<()>>) {
