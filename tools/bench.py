@@ -226,6 +226,7 @@ def main():
     ap.add_argument("--baseline-bin")
     ap.add_argument("--baseline-rev")
     ap.add_argument("--domain", type=int, default=40)
+    ap.add_argument("--sweep", action="store_true", help="run the rate sweep even with --only")
     ap.add_argument("--no-floors", action="store_true", help="skip the ping-pong and ddsperf floors")
     ap.add_argument("--only", help="'|'-separated row labels: run only those rows (no rate sweep)")
     args = ap.parse_args()
@@ -282,7 +283,7 @@ def main():
         go("51 agents lockstep predictive", "chain51", "lockstep", 100, "predictive", duration=20)
     # the highest rate with < 1 % missed ticks (predictive, 10 s runs)
     sweep = {}
-    if not args.quick and not args.only:
+    if not args.quick and (args.sweep or not args.only):
         plan = {"paper": [100, 200, 400, 800], "chain21": [50, 100, 200, 400], "chain51": [25, 50, 100, 200]}
         for form, rates in plan.items():
             best = None
@@ -363,20 +364,36 @@ DOC_TAIL = """Per hop: the sense→act chain of the paper example is about ten s
 leader 2 → 3 → 4 → 5 (β) → 4 → 3 (velocity) → 8 → 9 (β) → 8 → world), so the p50 above divided by
 ten is the loop's per-hop latency, to set beside the ping-pong and ddsperf floors.
 
-Where the rest goes (`perf record -e cpu-clock -g -p PID`, agent 4 of the paper example, realtime
-100 Hz, 8 s; see the issue-7 report): 58 % of an agent's samples are in RustDDS's participant
-thread (its event loop), about half of all samples in the kernel — `finish_task_switch`,
-`schedule_hrtimeout_range_clock` (epoll waits), eventfd wake-ups between RustDDS's thread and the
-node's tokio thread, `sendto`; the control law (`FollowerStep::handle`) is under 1 %. The cost is
-per DDS event (each received sample, each publication — a command to RustDDS's event loop through
-its waker — and each ACKNACK/heartbeat of a reliable pair), not per byte or per computation.
-Measures taken: best-effort in-loop readers in realtime (`--loop-qos`, no ACKNACKs; a lost
-sample costs one reactive step, not a stall), `cmd_vel` published only while a base is matched,
-predictive timing (the chain's latency no longer delays the command: it only has to fit in a
-period). The way past the wall is fewer events per tick, not faster code: one process hosting
-several agents (agents exchanging sweep messages in-process, DDS only at the edges), or a DDS
-whose writer sends from the caller's thread without a cross-thread wake-up (Cyclone DDS through
-`cyclors`/`ros2-client` alternatives), which is what the ddsperf floor shows.
+Where the CPU goes (measured by hand on this machine, paper example, realtime 100 Hz):
+- `perf record -F 2000 -g -p PID` on agent 4 for 10 s: 62 % of the samples are in the kernel,
+  39 % in `finish_task_switch` alone (context switches: epoll waits in RustDDS's participant
+  thread, eventfd wake-ups between it and the node's tokio thread, wake-up preemption on
+  `sendto`); no user-space symbol above 1.3 % (malloc); the control law is under 1 %.
+- Context switches (`voluntary_ctxt_switches` of `/proc/PID/task/*/status` over 5 s): agent 4's
+  tokio thread 586/s, its RustDDS participant thread 891/s (+403 involuntary): about 19 a tick.
+  The world's four threads: about 59 a tick.
+- The raw ros2-client floor: the `pingpong` pong process spends 0.20 s of CPU on 1,000 echoes
+  (one receive + one publish each): ≈ 100 µs of CPU a message on this VM. A follower handles
+  about ten messages a tick (in: `/clock`, two relative measurements, four sweep messages; out:
+  two sweep messages and `cmd_vel_stamped`) for ≈ 450 µs of CPU a tick — already below ten times
+  the floor. The cost is the number of DDS events, not our code.
+- Whole-run CPU (user + sys of the run's process tree, 15 s realtime runs, three runs each, A/B
+  pairwise, medians): best-effort in-loop readers (no ACKNACKs) 0.94× the reliable loop — the
+  ACKNACK traffic is not the wall; the watchdog sleeping until its deadline instead of polling at
+  four times per timeout (80 Hz at 100 Hz control): 0.92× (kept).
+- Startup: before `startup_settle` most missed ticks of a realtime run fell in its first 5 s
+  (272, 159, 88, 26, 3 agent-ticks in seconds 0–4 of one run; `missed_per_second` in
+  summary.json) while the participants were still discovering each other's parameter services,
+  rosout and sweep endpoints. The world now waits 2 s (`startup_settle`) after its sensors matched
+  before tick 0; the next run had no miss in its first 5 s.
+
+The way past the wall is fewer DDS events per tick, each of which costs a few context switches
+in RustDDS: one message with both of a follower's relative measurements (−1 in per follower and
+−1 publication per follower in the world), sweep kinds on separate topics so that a follower
+receives only the three messages it uses (−1), and `/clock` at a lower rate with the measurement
+as the tick (−1): about −30 % by this count, each an interface change not made yet. Beyond that,
+a DDS whose writer sends from the caller's thread (the Cyclone `ddsperf` floor above), or several
+agents per process (DDS only at the edges), which gives up "every agent its own process".
 
 Timings depend on the machine's load: compare rows of one run of the benchmark only.
 """
