@@ -144,9 +144,14 @@ cleanup() {
 trap cleanup EXIT
 trap 'echo "run_example: interrupted, stopping all processes" >&2; exit 130' INT TERM
 
+NSTARTED=0
 start() { # name cmd...
   local name=$1; shift
-  "${HOST[@]}" ${HOST:+"$name"} "$@" > "$OUT/logs/$name.log" 2>&1 &
+  local pin=()
+  # FORMATION_PIN=1 (experiment): each process on one CPU, round robin
+  if [ "${FORMATION_PIN:-0}" = 1 ]; then pin=(taskset -c $((NSTARTED % $(nproc)))); fi
+  NSTARTED=$((NSTARTED + 1))
+  "${HOST[@]}" ${HOST:+"$name"} "${pin[@]}" "$@" > "$OUT/logs/$name.log" 2>&1 &
   PIDS+=($!) NAMES+=("$name")
   say "  started $name (pid $!)"
 }

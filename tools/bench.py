@@ -96,7 +96,7 @@ class Sampler(threading.Thread):
         return out
 
 
-def run_example(args, bindir, out, formation, mode, rate, timing, duration=None, extra=(), target_dir=None):
+def run_example(args, bindir, out, formation, mode, rate, timing, duration=None, extra=(), target_dir=None, env_extra=None):
     cmd = ["bash", os.path.join(ROOT, "launch_scripts/run_example.sh"), "--no-build", "--release", "--quiet",
            "--formation", formation, "--mode", mode, "--rate", str(rate), "--out", out, "--seed", "7"]
     if timing:
@@ -107,6 +107,7 @@ def run_example(args, bindir, out, formation, mode, rate, timing, duration=None,
     env = dict(os.environ)
     env["CARGO_TARGET_DIR"] = target_dir or os.path.dirname(bindir)
     env["ROS_DOMAIN_ID"] = str(args.domain)
+    env.update(env_extra or {})
     sampler = Sampler(bindir)
     sampler.start()
     t0 = time.time()
@@ -245,13 +246,13 @@ def main():
     rows = []
     results = {}
 
-    def go(label, form, mode, rate, timing, duration=None, extra=(), bindir=None, target_dir=None):
+    def go(label, form, mode, rate, timing, duration=None, extra=(), bindir=None, target_dir=None, env_extra=None):
         if args.only and label not in args.only.split("|"):
             return None
         bindir = bindir or args.bin
         d = os.path.join(out, label)
         print(f"== {label}", flush=True)
-        s = run_example(args, bindir, d, forms[form], mode, rate, timing, duration, extra, target_dir)
+        s = run_example(args, bindir, d, forms[form], mode, rate, timing, duration, extra, target_dir, env_extra)
         ref = reference(args.bin, forms[form], rate, os.path.join(out, "ref", f"{form}-{rate}"))
         r = row(label, s, agents_of(forms[form]), ref, rate)
         rows.append(r)
@@ -264,6 +265,7 @@ def main():
     go("paper rt 100 Hz predictive", "paper", "realtime", 100, "predictive")
     go("paper rt 100 Hz predictive, best-effort readers", "paper", "realtime", 100, "predictive", extra=be)
     go("paper rt 100 Hz reactive, reliable (as before)", "paper", "realtime", 100, "reactive", extra=rel)
+    go("paper rt 100 Hz predictive, pinned (FORMATION_PIN=1)", "paper", "realtime", 100, "predictive", env_extra={"FORMATION_PIN": "1"})
     go("paper rt 200 Hz predictive", "paper", "realtime", 200, "predictive")
     go("paper rt 100 Hz predictive, noise", "paper", "realtime", 100, "predictive", extra=noise)
     go("paper rt 100 Hz reactive, noise", "paper", "realtime", 100, "reactive", extra=noise)
