@@ -16,7 +16,6 @@ use formation_node::agent_io::{wait_until_secs, watchdog_sleep, AgentOutputs, Tw
 use formation_node::reader::{self, Inbox, Verdict};
 use formation_node::watchdog::{Transition, Watchdog};
 use formation_node::{core_lookup, qos, NodeShell, Timing};
-use nalgebra::Vector3;
 
 async fn run(mut shell: NodeShell) -> Result<()> {
     let p = FollowerParams::from_lookup(&core_lookup(shell.params())).context("agent parameters (see `formation params FILE --agent K`)")?;
@@ -106,14 +105,9 @@ async fn run(mut shell: NodeShell) -> Result<()> {
             // tick is what costs (issue 7)
             _ = watchdog_sleep(&clock, started, watchdog.deadline()) => {
                 if let Some(Transition::Tripped { age }) = watchdog.check(watch_now()) {
-                    // safe stop: zero on cmd_vel (the robot base) and on cmd_vel_stamped (the
-                    // world), replacing the newest command; scheduled commands dropped
+                    // safe stop, the scheduled commands dropped
                     schedule = TwistSchedule::default();
-                    let zero = Vector3::zeros();
-                    if let Some(s) = last_stamp {
-                        publishers.stamped(s, &zero);
-                    }
-                    publishers.twist(&zero);
+                    publishers.safe_stop(last_stamp);
                     log::warn!("follower {id}: safe stop: no command from fresh inputs for {age:.3} s (watchdog_timeout {watchdog_timeout} s); zero command (stop {})", watchdog.trips);
                 }
                 continue;

@@ -18,7 +18,6 @@ use formation_node::reader::{self, Inbox, Verdict};
 use formation_node::watchdog::{Transition, Watchdog};
 use formation_node::{core_lookup, qos, NodeShell, Timing};
 use leader_node::{Command, Fix, LeaderStep, Maneuver};
-use nalgebra::Vector3;
 
 enum Event {
     Fix(Fix),
@@ -154,11 +153,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
             _ = watchdog_sleep(&clock, started, watchdog.deadline()) => {
                 if let Some(Transition::Tripped { age }) = watchdog.check(watch_now()) {
                     schedule = TwistSchedule::default();
-                    let zero = Vector3::zeros();
-                    if let Some(s) = last_stamp {
-                        outputs.stamped(s, &zero);
-                    }
-                    outputs.twist(&zero);
+                    outputs.safe_stop(last_stamp);
                     log::warn!("leader {id}: safe stop: no command from a fresh GPS fix for {age:.3} s (watchdog_timeout {watchdog_timeout} s); zero command (stop {})", watchdog.trips);
                 }
             }

@@ -81,6 +81,17 @@ impl AgentOutputs {
         }
     }
 
+    /// Safe stop (the watchdog tripped): zero on `cmd_vel` (the robot base) and on
+    /// `cmd_vel_stamped`, stamped like the newest command `last_stamp` so that the world replaces
+    /// it (nothing there before the first command).
+    pub fn safe_stop(&self, last_stamp: Option<f64>) {
+        let zero = Vector3::zeros();
+        if let Some(s) = last_stamp {
+            self.stamped(s, &zero);
+        }
+        self.twist(&zero);
+    }
+
     /// On shutdown: a zero Twist on `cmd_vel` (the base stops instead of holding the last
     /// command).
     pub fn stop(&self) {
