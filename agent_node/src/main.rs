@@ -152,20 +152,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
             }
         }
     }
-    log::info!(
-        "follower {id}: stopping; {:?}; watchdog stops {} ({:.3} s); inbox dropped {}, rejected {}, read errors {}",
-        step.counters,
-        watchdog.trips,
-        watchdog.stopped_s,
-        stats.dropped(),
-        stats.rejected(),
-        stats.read_errors()
-    );
-    publishers.stop();
-    formation_node::usage::log_usage(&format!("follower {id}"), started.elapsed().as_secs_f64());
-    inbox.stop().await;
-    drop(publishers);
-    shell.shutdown().await?;
+    formation_node::agent_io::finish_agent(&format!("follower {id}"), &step.counters, &watchdog, publishers, inbox, shell, started).await?;
     Ok(())
 }
 

@@ -62,7 +62,6 @@ async fn run(mut shell: NodeShell) -> Result<()> {
         }
     });
     inbox.close();
-    let stats = inbox.stats();
 
     let mut schedule = TwistSchedule::default();
     let mut last_stamp: Option<f64> = None;
@@ -160,20 +159,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
             _ = token.wait() => break,
         }
     }
-    log::info!(
-        "leader {id}: stopping; {:?}; watchdog stops {} ({:.3} s); inbox dropped {}, rejected {}, read errors {}",
-        step.counters,
-        watchdog.trips,
-        watchdog.stopped_s,
-        stats.dropped(),
-        stats.rejected(),
-        stats.read_errors()
-    );
-    outputs.stop();
-    formation_node::usage::log_usage(&format!("leader {id}"), started.elapsed().as_secs_f64());
-    inbox.stop().await;
-    drop(outputs);
-    shell.shutdown().await?;
+    formation_node::agent_io::finish_agent(&format!("leader {id}"), &step.counters, &watchdog, outputs, inbox, shell, started).await?;
     Ok(())
 }
 

@@ -99,6 +99,34 @@ impl AgentOutputs {
     }
 }
 
+/// The end of an agent process (leader or follower), in this order: the closing counters line
+/// (`<who>: stopping; …`), a zero `cmd_vel`, the CPU/RSS usage line, the inbox's reader tasks
+/// stopped, the publishers dropped, the node shut down.
+pub async fn finish_agent<E: Send + 'static>(
+    who: &str,
+    counters: &dyn std::fmt::Debug,
+    watchdog: &crate::watchdog::Watchdog,
+    outputs: AgentOutputs,
+    inbox: crate::reader::Inbox<E>,
+    shell: NodeShell,
+    started: std::time::Instant,
+) -> Result<()> {
+    let stats = inbox.stats();
+    log::info!(
+        "{who}: stopping; {counters:?}; watchdog stops {} ({:.3} s); inbox dropped {}, rejected {}, read errors {}",
+        watchdog.trips,
+        watchdog.stopped_s,
+        stats.dropped(),
+        stats.rejected(),
+        stats.read_errors()
+    );
+    outputs.stop();
+    crate::usage::log_usage(who, started.elapsed().as_secs_f64());
+    inbox.stop().await;
+    drop(outputs);
+    shell.shutdown().await
+}
+
 /// Commands waiting for their tick (predictive timing): `cmd_vel` carries the command for
 /// t_{k+1} only once the node's clock reaches t_{k+1}.
 #[derive(Debug, Default, Clone)]
