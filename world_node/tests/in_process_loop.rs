@@ -17,15 +17,27 @@ use leader_node::{Fix, LeaderStep, Maneuver};
 use nalgebra::Vector3;
 use world_node::World;
 
-#[test]
-fn distributed_steps_equal_the_centralized_reference() {
+/// The paper's example, set up for an in-process loop: random positions with yaw near the targets
+/// (so no relative yaw needs wrapping: the reference does not wrap), the centralized sampled
+/// reference over 12 s at 100 Hz, the world, and every agent's step with `timing`.
+struct PaperLoop {
+    design: Design,
+    traj: ManeuverTrajectory,
+    reference: formation_core::sim::Trajectory,
+    world: World,
+    leaders: BTreeMap<AgentId, LeaderStep>,
+    followers: BTreeMap<AgentId, FollowerStep>,
+    rate: f64,
+    h: f64,
+    duration: f64,
+}
+
+fn paper_loop(timing: Timing) -> PaperLoop {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_example.yaml");
     let file = FormationFile::load(&path).unwrap();
     let design = Design::new(&file).unwrap();
     let scenario = file.scenario.clone().unwrap();
     let traj = ManeuverTrajectory::from_scenario(&scenario).unwrap();
-    // random positions, yaw near the targets (so no relative yaw needs wrapping: the reference
-    // does not wrap)
     let mut g0 = initial_states(&design, &scenario, &traj);
     let s0 = traj.eval(0.0);
     for (i, g) in g0.iter_mut().enumerate() {
@@ -33,24 +45,28 @@ fn distributed_steps_equal_the_centralized_reference() {
         g[2] = target[2] + 0.2 * ((i as f64) - 4.0) / 4.0;
     }
     let rate = 100.0;
-    let h = 1.0 / rate;
     let duration = 12.0;
     let reference = simulate(&design, LawKind::Tracking, &traj, &g0, SimMode::Sampled { rate }, duration).unwrap();
-
     let sensing: BTreeMap<AgentId, [AgentId; 2]> = file.formation.sensing.iter().map(|(&k, v)| (k, [v[0], v[1]])).collect();
-    let mut world = World::new(&design, sensing, g0.clone());
-    let mut leaders: BTreeMap<AgentId, LeaderStep> = BTreeMap::new();
-    let mut followers: BTreeMap<AgentId, FollowerStep> = BTreeMap::new();
+    let world = World::new(&design, sensing, g0);
+    let mut leaders = BTreeMap::new();
+    let mut followers = BTreeMap::new();
     for &id in &design.ids {
         match design.agent_params(id).unwrap() {
             AgentParams::Leader(p) => {
-                leaders.insert(id, LeaderStep::new(p, true));
+                leaders.insert(id, LeaderStep::with_timing(p, true, timing));
             }
             AgentParams::Follower(p) => {
-                followers.insert(id, FollowerStep::new(p));
+                followers.insert(id, FollowerStep::with_timing(p, timing));
             }
         }
     }
+    PaperLoop { design, traj, reference, world, leaders, followers, rate, h: 1.0 / rate, duration }
+}
+
+#[test]
+fn distributed_steps_equal_the_centralized_reference() {
+    let PaperLoop { design, traj, reference, mut world, mut leaders, mut followers, rate, h, duration } = paper_loop(Timing::Reactive);
     let steps = (duration * rate).round() as u64;
     let mut worst: f64 = 0.0;
     for k in 0..=steps {
@@ -141,36 +157,7 @@ fn sensors_wrap_relative_yaw_and_errors_ignore_full_turns() {
 /// and from step 1 on every command is ready one tick early (none is computed reactively).
 #[test]
 fn predictive_steps_equal_the_centralized_reference() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_example.yaml");
-    let file = FormationFile::load(&path).unwrap();
-    let design = Design::new(&file).unwrap();
-    let scenario = file.scenario.clone().unwrap();
-    let traj = ManeuverTrajectory::from_scenario(&scenario).unwrap();
-    let mut g0 = initial_states(&design, &scenario, &traj);
-    let s0 = traj.eval(0.0);
-    for (i, g) in g0.iter_mut().enumerate() {
-        let target = formation_core::geometry::target(&design.nominal[i], design.theta, &s0.s, &s0.tau);
-        g[2] = target[2] + 0.2 * ((i as f64) - 4.0) / 4.0;
-    }
-    let rate = 100.0;
-    let h = 1.0 / rate;
-    let duration = 12.0;
-    let reference = simulate(&design, LawKind::Tracking, &traj, &g0, SimMode::Sampled { rate }, duration).unwrap();
-
-    let sensing: BTreeMap<AgentId, [AgentId; 2]> = file.formation.sensing.iter().map(|(&k, v)| (k, [v[0], v[1]])).collect();
-    let mut world = World::new(&design, sensing, g0.clone());
-    let mut leaders: BTreeMap<AgentId, LeaderStep> = BTreeMap::new();
-    let mut followers: BTreeMap<AgentId, FollowerStep> = BTreeMap::new();
-    for &id in &design.ids {
-        match design.agent_params(id).unwrap() {
-            AgentParams::Leader(p) => {
-                leaders.insert(id, LeaderStep::with_timing(p, true, Timing::Predictive));
-            }
-            AgentParams::Follower(p) => {
-                followers.insert(id, FollowerStep::with_timing(p, Timing::Predictive));
-            }
-        }
-    }
+    let PaperLoop { design, traj, reference, mut world, mut leaders, mut followers, rate, h, duration } = paper_loop(Timing::Predictive);
     let sample = |t: f64| {
         let m = traj.eval(t);
         Maneuver { stamp: t, s: m.s, tau: m.tau, s_dot: m.s_dot, tau_dot: m.tau_dot }
