@@ -162,6 +162,9 @@ enum ClockState {
     Off,
     /// Sim time, no `/clock` yet: inputs held.
     Waiting(std::collections::VecDeque<Input>),
+    /// Sim time, but no `/clock` came in time ([`FollowerStep::release_held`]): inputs pass
+    /// unchecked until it does.
+    Free,
     /// The world's time; the newest inputs rejected as old (a restarted world's first
     /// messages may come before its first `/clock`: they are taken again on the jump back).
     At(f64, std::collections::VecDeque<Input>),
@@ -200,6 +203,10 @@ impl FollowerStep {
     pub fn clock(&mut self, now: f64) -> Vec<Output> {
         match std::mem::take(&mut self.clock) {
             ClockState::Off => Vec::new(),
+            ClockState::Free => {
+                self.clock = ClockState::At(now, Default::default());
+                Vec::new()
+            }
             ClockState::Waiting(held) => {
                 self.clock = ClockState::At(now, Default::default());
                 held.into_iter().filter_map(|i| self.handle(i).ok()).flatten().collect()
@@ -212,6 +219,28 @@ impl FollowerStep {
                     let horizon = formation_node::wire::MAX_AHEAD_S;
                     return old.into_iter().filter(|i| stamp_of(i) <= now + horizon).filter_map(|i| self.handle(i).ok()).flatten().collect();
                 }
+                Vec::new()
+            }
+        }
+    }
+
+    /// Inputs are waiting for the first `/clock` ([`Self::follow_clock`]).
+    pub fn is_holding(&self) -> bool {
+        matches!(&self.clock, ClockState::Waiting(h) if !h.is_empty())
+    }
+
+    /// No `/clock` came in time (the shell's wall-clock bound): take the held inputs as they are
+    /// and follow the clock from its first value on. A lockstep world publishes its t = 0 clock
+    /// once, maybe before this node's subscription matched, and then waits for tick 0's answers:
+    /// holding for ever would stall it.
+    pub fn release_held(&mut self) -> Vec<Output> {
+        match std::mem::take(&mut self.clock) {
+            ClockState::Waiting(held) => {
+                self.clock = ClockState::Free;
+                held.into_iter().filter_map(|i| self.handle(i).ok()).flatten().collect()
+            }
+            other => {
+                self.clock = other;
                 Vec::new()
             }
         }
@@ -252,7 +281,7 @@ impl FollowerStep {
             return Err(why);
         }
         match &mut self.clock {
-            ClockState::Off => {}
+            ClockState::Off | ClockState::Free => {}
             ClockState::Waiting(held) => {
                 held.push_back(input);
                 if held.len() > HELD_MAX {

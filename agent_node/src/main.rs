@@ -89,14 +89,28 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     // stands still while the world waits for a slow tick: no false safe stop), else the wall clock
     let watch_clock = clock.clone();
     let watch_now = move || if watch_clock.is_sim() { watch_clock.now_secs() } else { started.elapsed().as_secs_f64() };
+    // inputs held for the first /clock are released after HOLD_FOR_CLOCK of wall time
+    let mut hold_until: Option<tokio::time::Instant> = None;
     loop {
         let sessions = step.counters.sessions;
         let res = tokio::select! {
             input = inbox.recv() => {
                 let Some(input) = input else { break };
-                step.handle(input)
+                let r = step.handle(input);
+                if step.is_holding() {
+                    hold_until = hold_until.or(Some(tokio::time::Instant::now() + HOLD_FOR_CLOCK));
+                }
+                r
             }
-            _ = changed(&mut sim) => Ok(step.clock(clock.now_secs())),
+            _ = changed(&mut sim) => {
+                hold_until = None;
+                Ok(step.clock(clock.now_secs()))
+            }
+            _ = async { match hold_until { Some(t) => tokio::time::sleep_until(t).await, None => std::future::pending().await } } => {
+                hold_until = None;
+                log::warn!("follower {id}: no /clock {:.1} s after the first input: taking the held inputs unchecked", HOLD_FOR_CLOCK.as_secs_f64());
+                Ok(step.release_held())
+            }
             _ = wait_until_secs(&clock, schedule.next_due()) => {
                 if let Some(v) = schedule.pop_due(clock.now_secs()) {
                     publishers.twist(&v);
@@ -173,6 +187,9 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     shell.shutdown().await?;
     Ok(())
 }
+
+/// How long inputs wait for the first `/clock` (agent_node::FollowerStep::release_held).
+const HOLD_FOR_CLOCK: std::time::Duration = std::time::Duration::from_secs(1);
 
 /// The next change of the sim-time channel (never, for wall time or once the source is gone).
 async fn changed<T>(rx: &mut Option<tokio::sync::watch::Receiver<T>>) {

@@ -223,3 +223,30 @@ fn world_restart_is_a_new_session() {
         }
     }
 }
+
+/// Lockstep start: the world publishes its t = 0 clock once, before this follower's /clock
+/// subscription matched, and waits for tick 0's answers. The held inputs, released by the
+/// shell's wall-clock bound, complete tick 0; the clock is followed from its next value on.
+#[test]
+fn held_inputs_released_without_a_clock() {
+    let mut t = Team::new(Timing::Reactive, 20, true);
+    t.sim_time = false; // tick 0 without any /clock
+    t.tick(0);
+    assert!(t.all_commanded(0).len() == t.design.followers().len(), "nothing before the clock or the release");
+    assert!(t.nodes.values().all(|n| n.is_holding()));
+    let mut queue = VecDeque::new();
+    for (&id, n) in t.nodes.iter_mut() {
+        queue.extend(n.release_held().into_iter().map(|o| (id, o)));
+    }
+    t.drain(&mut queue);
+    assert!(t.all_commanded(0).is_empty(), "tick 0 not commanded by {:?}", t.all_commanded(0));
+    t.sim_time = true;
+    for k in 1..100 {
+        t.tick(k);
+        assert!(t.all_commanded(k).is_empty(), "step {k} not commanded by {:?}", t.all_commanded(k));
+    }
+    // following the clock again: old history is rejected
+    let n = t.nodes.get_mut(&4).unwrap();
+    let i = n.neighbours()[0];
+    assert!(matches!(n.handle(Input::Relative { step: 1, stamp: 0.01, target: i, g_rel: Vector3::zeros() }), Err(agent_node::Rejected::Old { .. })));
+}
