@@ -675,17 +675,38 @@ async fn run(mut shell: NodeShell) -> Result<()> {
             // services, rosout, ros_discovery_info (hundreds of SEDP samples between a dozen
             // participants). Measured (issue 7): most realtime misses fell in the first 5 s. Let it
             // settle, handling events, before the clock starts.
-            if !st.startup_settle.is_zero() {
-                let until = tokio::time::Instant::now() + st.startup_settle;
-                log::info!("world: realtime: letting discovery settle for {:.1} s (startup_settle)", st.startup_settle.as_secs_f64());
+            // Then every agent's /clock subscription must be matched too (a follower holds its
+            // inputs until its first /clock: a /clock matched late stalls it, and in reactive
+            // timing the transient that follows can leave the wrapped-yaw loop in another
+            // equilibrium). Waited for up to the startup timeout, then only a warning: nodes
+            // without use_sim_time have no /clock reader.
+            {
+                let settled = tokio::time::Instant::now() + st.startup_settle;
+                let give_up = tokio::time::Instant::now() + st.startup_timeout;
+                let agents = sim.world.ids().len();
+                if !st.startup_settle.is_zero() {
+                    log::info!("world: realtime: letting discovery settle for {:.1} s (startup_settle), and waiting for {agents} /clock readers", st.startup_settle.as_secs_f64());
+                }
+                let mut poll = tokio::time::interval(Duration::from_millis(50));
                 loop {
+                    let now = tokio::time::Instant::now();
+                    let clocks = shell.subscription_count(&io.clock);
+                    if now >= settled && clocks >= agents {
+                        break;
+                    }
+                    if now >= give_up {
+                        log::warn!("world: realtime: only {clocks} /clock readers matched for {agents} agents after the startup timeout; starting anyway");
+                        break;
+                    }
                     tokio::select! {
                         ev = rx.recv() => match ev { Some(ev) => sim.apply(ev), None => break },
-                        _ = tokio::time::sleep_until(until) => break,
+                        _ = poll.tick() => {}
                         _ = token.wait() => { interrupted = true; break; }
                     }
                 }
             }
+            // the pacing starts now: not a burst of the ticks "missed" while settling
+            interval.reset();
             if st.timing == Timing::Predictive && steps > 0 {
                 // tick 0 in lockstep: the commands of t_0 (reactive, from the first measurements)
                 // and of t_1 (the first prediction) are in before the clock starts running
