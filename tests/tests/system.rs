@@ -62,6 +62,28 @@ fn paper_example_realtime_converges_and_reports_latency() {
     assert!(p50 > 0.0 && p99 >= p50, "latency p50 {p50} p99 {p99}");
 }
 
+/// Reactive timing in realtime starts on time: the world's pacing begins after its startup
+/// settle (a regression: the 2 s of ticks "missed" while settling were fired at once, every agent
+/// started 2 s behind, 891 and 900 agent-ticks missed in the first two seconds, and once the
+/// transient left agents 8 and 9 at ±2π/3 of yaw for good). Each second of the run may miss a
+/// few ticks on a loaded machine, never most of them; and the run converges.
+#[test]
+fn reactive_realtime_starts_on_time() {
+    let dir = tmp();
+    let out = dir.path().join("reactive");
+    let got = run_example(&out, 10, &["--mode", "realtime", "--debug", "--timing", "reactive", "--seed", "7", "--duration", "12"], Duration::from_secs(600)).unwrap();
+    eprintln!("reactive realtime summary: {got}");
+    assert_eq!(got["timing"], "reactive", "{got}");
+    let per_second: Vec<f64> = got["missed_per_second"].as_array().map(|v| v.iter().filter_map(|x| x.as_f64()).collect()).unwrap_or_default();
+    let ticks_per_second = 9.0 * 100.0;
+    if let Some(first) = per_second.first() {
+        assert!(*first < 0.5 * ticks_per_second, "most of the first second's agent-ticks missed ({first} of {ticks_per_second}): the run started behind: {per_second:?}");
+    }
+    let end = num(&got, &["error_at", "end"]).unwrap();
+    let e5 = num(&got, &["error_at", "5"]).unwrap();
+    assert!(end < 0.1 && e5 < 0.5, "reactive realtime run did not converge: error at 5 s {e5:.3e}, at the end {end:.3e}");
+}
+
 /// The gain law (uk) with stationary leaders converges from a random start.
 #[test]
 fn gain_law_with_stationary_leaders_converges() {
