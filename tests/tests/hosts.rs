@@ -79,10 +79,12 @@ fn paper_example_on_11_hosts_equals_the_reference() {
     assert!((g - w).abs() <= 1e-9 * w.max(1e-12) + 1e-12, "max_error_window {g} vs reference {w}");
 }
 
-/// 11 hosts in realtime (wall-paced, 100 Hz, 20 s): converges; the error and the sense → act
-/// latency across the bridge are reported (with `tc netem` delay when the kernel has it).
+/// 11 hosts in realtime (wall-paced, 100 Hz, 20 s, predictive timing): converges; the error and
+/// the sense → act latency across the bridge are reported (with `tc netem` delay when the kernel
+/// has it; a kernel without CONFIG_NET_SCH_NETEM runs the bridge without added delay).
+/// Measured (debug build, 2 cores, nothing else running): error 8.7e-3 at 10 s, 1.5e-3 at 20 s,
+/// 28 % missed ticks, sense → act p50 7.6 ms.
 #[test]
-#[ignore = "diverged under heavy machine load (load 26, reactive debug build, before the predictive protocol); not re-measured (issue 9 report)"]
 fn paper_example_on_11_hosts_realtime() {
     let dir = tmp();
     let out = dir.path().join("hosts-rt");
@@ -103,5 +105,6 @@ fn paper_example_on_11_hosts_realtime() {
         got["missed_deadlines"],
         got["latency_ms"]
     );
-    assert!(end < 0.1 && e10 < 0.1, "did not converge across hosts: {got}");
+    assert!(e10 < 0.1, "far from the formation at 10 s across hosts: {got}");
+    assert!(end < 5e-2, "did not converge across hosts: {got}");
 }
