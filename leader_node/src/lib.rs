@@ -95,8 +95,15 @@ pub struct LeaderStep {
     rejoin: Option<formation_core::maneuver::Rejoin>,
     /// Stamp of the newest fix (one world publishes them in order: an older one is a new world).
     newest_fix: Option<f64>,
+    /// The world's steps: a fix far from the newest step is taken only as a consistent new
+    /// session (a lone stray step, e.g. u64::MAX, is rejected).
+    session: formation_node::wire::SessionWatch,
     pub counters: Counters,
 }
+
+/// How far (steps) from the newest fix's step a fix is normal; further, it must be one of
+/// [`formation_node::wire::EVIDENCE`] consistent fixes of a new world session.
+pub const STEP_WINDOW: u64 = 64;
 
 impl LeaderStep {
     /// Reactive timing.
@@ -120,6 +127,7 @@ impl LeaderStep {
             holding: None,
             rejoin: None,
             newest_fix: None,
+            session: Default::default(),
             counters: Counters::default(),
         }
     }
@@ -169,10 +177,26 @@ impl LeaderStep {
             self.counters.rejected += 1;
             return Err(format!("GPS fix for step {} with a non-finite value", fix.step));
         }
-        // The world restarted (its GPS fixes go back in time): the old session's own commands
-        // would stop the prediction (it never predicts a step it has already computed), its
-        // waiting fixes and hold state mean nothing any more.
-        if self.newest_fix.is_some_and(|n| fix.stamp + 0.5 * self.h < n) {
+        // The world restarted: its GPS fixes go back in time (the shell rejects fixes older than
+        // the window before its clock, so a stray old stamp is not taken for this), or its steps
+        // jump, consistently ([`formation_node::wire::SessionWatch`]). A lone far step
+        // (u64::MAX) is rejected.
+        let back = self.newest_fix.is_some_and(|n| fix.stamp + 0.5 * self.h < n);
+        let far = self.session.newest().filter(|n| fix.step.abs_diff(*n) > STEP_WINDOW);
+        let jumped = !back && self.session.observe(fix.step, STEP_WINDOW);
+        if let (Some(newest), false, false) = (far, back, jumped) {
+            self.counters.rejected += 1;
+            return Err(format!(
+                "GPS fix for step {} is more than {STEP_WINDOW} steps from the newest step {newest} (a new world session takes {} consistent fixes)",
+                fix.step,
+                formation_node::wire::EVIDENCE
+            ));
+        }
+        // A new session: the old one's own commands would stop the prediction (it never predicts
+        // a step it has already computed), its waiting fixes and hold state mean nothing any more.
+        if back || jumped {
+            self.session = Default::default();
+            self.session.observe(fix.step, STEP_WINDOW);
             self.own.clear();
             self.pending.clear();
             self.holding = None;
@@ -218,7 +242,7 @@ impl LeaderStep {
 
     /// The pose at t_{k+1} = g(t_k) + T·u(k), unless that tick is already computed or waiting.
     fn prediction(&self, fix: &Fix, u: Vector3<f64>) -> Option<Target> {
-        let step = fix.step + 1;
+        let step = fix.step.checked_add(1)?;
         if self.own.iter().any(|(s, _)| *s >= step) || self.pending.iter().any(|t| t.fix.step >= step) {
             return None;
         }

@@ -48,8 +48,10 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let mut inbox: Inbox<Event> = Inbox::new(reader::DEFAULT_CAPACITY);
     let clock = shell.clock().clone();
     let c = clock.clone();
+    // sim time: a fix stamped more than the step window before the world's clock is old
+    let max_age = clock.is_sim().then_some(leader_node::STEP_WINDOW as f64 / step.params().control_rate);
     inbox.forward(shell.subscription::<AgentPose>("gps", qos::control_reader(loop_qos))?, &format!("/agent_{id}/gps"), move |m: AgentPose| {
-        match leader_node::wire::fix_input(&m, id, known_now(&c)) {
+        match leader_node::wire::fix_input(&m, id, known_now(&c), max_age) {
             Ok(f) => Verdict::Forward(Event::Fix(f)),
             Err(why) => Verdict::Reject(why),
         }

@@ -184,3 +184,34 @@ fn world_restart_starts_a_new_session() {
     assert_eq!(again, vec![0, 1], "the restarted world's tick 0 is answered as a fresh start");
     assert_eq!(step.counters.sessions, 1);
 }
+
+/// Steps from the wire: a lone far step (u64::MAX, a stray small one) is rejected and changes
+/// nothing — no overflow, no new session; a consistent jump ahead (the link was down for longer
+/// than the window) is followed after the evidence.
+#[test]
+fn far_steps_are_rejected_unless_consistent() {
+    let mut step = LeaderStep::with_timing(params(), false, leader_node::Timing::Predictive);
+    let fix = |k: u64| Fix { step: k, stamp: k as f64 * 0.01, pose: Vector3::new(1.0, 2.0, 0.3) };
+    step.on_maneuver(maneuver(0.0)).unwrap();
+    for k in 0..500u64 {
+        step.on_fix(fix(k)).unwrap();
+    }
+    let stray = |k: u64| Fix { step: k, stamp: 4.995, pose: Vector3::new(9.0, 9.0, 0.0) };
+    for k in [u64::MAX, u64::MAX, 3, 100_000] {
+        let e = step.on_fix(stray(k)).unwrap_err();
+        assert!(e.contains("steps from the newest step 499"), "{e}");
+    }
+    assert_eq!(step.counters.sessions, 0);
+    assert_eq!(step.counters.rejected, 4);
+    // the next real fix is answered as before (predictive: the command for step 501)
+    let got: Vec<u64> = step.on_fix(fix(500)).unwrap().iter().map(|c| c.step).collect();
+    assert_eq!(got, vec![501]);
+    // a jump 1000 steps ahead, consistent: EVIDENCE fixes, then a new session
+    let mut answered = Vec::new();
+    for k in 1500..1500 + formation_node::wire::EVIDENCE as u64 + 1 {
+        answered.push(step.on_fix(fix(k)).is_ok());
+    }
+    let n = formation_node::wire::EVIDENCE as usize;
+    assert_eq!(answered, [vec![false; n - 1], vec![true; 2]].concat());
+    assert_eq!(step.counters.sessions, 1);
+}

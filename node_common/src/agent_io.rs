@@ -113,12 +113,13 @@ pub async fn finish_agent<E: Send + 'static>(
 ) -> Result<()> {
     let stats = inbox.stats();
     log::info!(
-        "{who}: stopping; {counters:?}; watchdog stops {} ({:.3} s); inbox dropped {}, rejected {}, read errors {}",
+        "{who}: stopping; {counters:?}; watchdog stops {} ({:.3} s); inbox dropped {}, rejected {}, read errors {}, /clock rejected {}",
         watchdog.trips,
         watchdog.stopped_s,
         stats.dropped(),
         stats.rejected(),
-        stats.read_errors()
+        stats.read_errors(),
+        shell.clock().rejected()
     );
     outputs.stop();
     crate::usage::log_usage(who, started.elapsed().as_secs_f64());

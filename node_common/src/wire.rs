@@ -28,6 +28,15 @@ pub fn stamp(field: &str, t: f64, now: Option<f64>) -> Result<f64, String> {
     Ok(t)
 }
 
+/// A stamp not older than `max_age` s before `now` (when the receiver follows a clock it trusts:
+/// old history, or a stray message stamped long ago).
+pub fn recent(field: &str, t: f64, now: Option<f64>, max_age: f64) -> Result<f64, String> {
+    match now {
+        Some(now) if t < now - max_age => Err(format!("{field} {t:.3} s is old (now {now:.3} s, at most {max_age:.3} s before allowed)")),
+        _ => Ok(t),
+    }
+}
+
 /// An id field must name the owner of the topic the message came on (the sender is the topic's
 /// owner, not whatever the body says).
 pub fn owner(topic: &str, field: &str, got: u32, want: u32) -> Result<(), String> {
@@ -110,6 +119,9 @@ mod tests {
         assert_eq!(stamp("stamp", 10.5, Some(10.0)), Ok(10.5));
         let e = stamp("header.stamp", 2e9, Some(10.0)).unwrap_err();
         assert!(e.contains("future") && e.contains("header.stamp"), "{e}");
+        assert_eq!(recent("stamp", 9.5, Some(10.0), 0.64), Ok(9.5));
+        assert!(recent("stamp", 0.0, Some(10.0), 0.64).unwrap_err().contains("old"));
+        assert_eq!(recent("stamp", 0.0, None, 0.64), Ok(0.0));
         let e = owner("/agent_3/sweep", "sender_id", 9, 3).unwrap_err();
         assert!(e.contains("9") && e.contains("/agent_3/sweep") && e.contains("owner is 3"), "{e}");
     }

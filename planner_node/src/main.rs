@@ -415,6 +415,8 @@ async fn run(mut shell: NodeShell) -> Result<()> {
             formation_node::clock::to_msg(shell.now())
         }
     };
+    let mut clock_filter = formation_node::clock::ClockFilter::new();
+    let mut clock_rejected: u64 = 0;
     loop {
         tokio::select! {
             _ = token.wait() => { log::info!("shutdown requested"); break; }
@@ -427,6 +429,17 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                 let Some(ev) = ev else { log::warn!("all subscriptions closed"); break };
                 match ev {
                     Event::Tick(stamp) => {
+                        // a stray /clock time (another publisher, garbage) is not a tick
+                        match clock_filter.observe(&stamp) {
+                            formation_node::clock::ClockVerdict::Accept(_) => {}
+                            formation_node::clock::ClockVerdict::Reject(why) => {
+                                clock_rejected += 1;
+                                if clock_rejected <= 10 || clock_rejected % 100 == 0 {
+                                    log::warn!("{why} (rejected /clock messages: {clock_rejected})");
+                                }
+                                continue;
+                            }
+                        }
                         let ns = stamp.to_nanos();
                         if let Some(last) = last_tick {
                             if ns < last {

@@ -12,7 +12,9 @@ and (every other subscribed topic, the harsher cases):
   - /agent_4/relative/agent_3  step = u64::MAX, the wrong observer, +inf;
   - /agent_1/gps           NaN pose, the wrong agent id, step = u64::MAX, a future stamp;
   - /agent_5/cmd_vel_stamped   +inf;
-  - /formation/maneuver    NaN s, and a sample stamped far in the future (must not freeze g*).
+  - /formation/maneuver    NaN s, and a sample stamped far in the future (must not freeze g*);
+  - /clock                 a time far ahead (2e9 s), a jump back to 0, nanosec >= 1e9 (a second,
+                           stray clock source: every use_sim_time node must keep the world's time).
 Prints one JSON line with the counts. Domain: $ROS_DOMAIN_ID. Run inside launch_scripts/netns.sh.
 """
 import argparse
@@ -31,7 +33,7 @@ from cyclonedds.topic import Topic  # noqa: E402
 
 import dataclasses  # noqa: E402
 
-from formation_idl import AgentPose, Header, ManeuverGoal, ManeuverState, Pose2D, RelativeState, SweepMessage, Time, Twist, TwistStamped, Vector3  # noqa: E402
+from formation_idl import AgentPose, Clock, Header, ManeuverGoal, ManeuverState, Pose2D, RelativeState, SweepMessage, Time, Twist, TwistStamped, Vector3  # noqa: E402
 from interop_peer import qos  # noqa: E402
 
 NAN = math.nan
@@ -53,6 +55,7 @@ def main():
         "cmd": DataWriter(dp, Topic(dp, "rt/agent_5/cmd_vel_stamped", TwistStamped, qos=ctl), qos=ctl),
         "goal": DataWriter(dp, Topic(dp, "rt/formation/maneuver_goal", ManeuverGoal, qos=dflt), qos=dflt),
         "gps": DataWriter(dp, Topic(dp, "rt/agent_1/gps", AgentPose, qos=ctl), qos=ctl),
+        "clock": DataWriter(dp, Topic(dp, "rt/clock", Clock, qos=dflt), qos=dflt),
         "maneuver": DataWriter(dp, Topic(dp, "rt/formation/maneuver", ManeuverState, qos=qos(transient_local=True, depth=1)), qos=qos(transient_local=True, depth=1)),
     }
     sent = {k: 0 for k in w}
@@ -98,6 +101,10 @@ def main():
         w["maneuver"].write(ManeuverState(header=h, s=[NAN, 1.0, 1.0]))
         w["maneuver"].write(ManeuverState(header=fut, s=[9.0, 9.0, 9.0], tau=[100.0, 0.0, 0.0]))
         sent["maneuver"] = sent.get("maneuver", 0) + 2
+        w["clock"].write(Clock(clock=Time(sec=2_000_000_000, nanosec=0)))
+        w["clock"].write(Clock(clock=Time(sec=0, nanosec=0)))
+        w["clock"].write(Clock(clock=Time(sec=1, nanosec=2_000_000_000)))
+        sent["clock"] += 3
         time.sleep(0.05)
     print(json.dumps({"sent": sent}), flush=True)
     return 0

@@ -1,6 +1,7 @@
 //! Garbage on every subscribed topic (tests/python/garbage_peer.py, from a foreign Cyclone DDS
 //! participant): u64::MAX steps, a wrong sender on the right topic, NaN and inf, future stamps,
-//! the wrong design fingerprint — every node rejects and counts it, none exits, the run converges.
+//! the wrong design fingerprint, stray `/clock` times — every node rejects and counts it, none
+//! exits, the run converges.
 //! Inside launch_scripts/netns.sh, with the Python venv (tools/setup_python.sh).
 
 use std::time::{Duration, Instant};
@@ -49,6 +50,9 @@ fn garbage_on_every_topic_is_rejected_and_counted() {
         ("agent_4", &a4, "non-finite"),
         ("agent_4", &a4, "observer_id = 6"),
         ("leader_1", &l1, "/agent_1/gps"),
+        ("agent_4", &a4, "/clock jumps"),
+        ("leader_1", &l1, "/clock jumps"),
+        ("agent_4", &a4, "nanosec"),
         ("world", &log("world"), "rejected"),
     ] {
         assert!(text.contains(why), "{who} did not reject garbage with '{why}':\n{}", text.lines().filter(|l| l.contains("WARN")).take(40).collect::<Vec<_>>().join("\n"));

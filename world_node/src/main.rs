@@ -621,6 +621,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let mut interrupted = false;
     match st.mode {
         Mode::Lockstep => {
+            clock_preamble(&io).await;
             'steps: for k in 0..=steps {
                 sim.world.t = k as f64 * h;
                 sim.tick_t = sim.world.t;
@@ -705,6 +706,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                     }
                 }
             }
+            clock_preamble(&io).await;
             // the pacing starts now: not a burst of the ticks "missed" while settling
             interval.reset();
             if st.timing == Timing::Predictive && steps > 0 {
@@ -845,6 +847,20 @@ async fn finish(shell: NodeShell, rx: Inbox<Event>, io: Io, mut sim: Sim, st: &S
     drop(sim);
     shell.shutdown().await?;
     Ok(())
+}
+
+/// How many times the world publishes its t = 0 on `/clock` before its first tick.
+const CLOCK_PREAMBLE: usize = 5;
+
+/// `/clock` = 0, [`CLOCK_PREAMBLE`] times 5 ms apart, before tick 0's sensors: every node's
+/// `/clock` filter (formation_node::clock::ClockFilter) takes a jump only from consistent
+/// evidence, so a restarted world's agents follow its clock back before its first measurements
+/// arrive (else they would reject them as old history).
+async fn clock_preamble(io: &Io) {
+    for _ in 0..CLOCK_PREAMBLE {
+        let _ = io.clock.publish(Clock { clock: Time::from_secs_f64(0.0) });
+        tokio::time::sleep(Duration::from_millis(5)).await;
+    }
 }
 
 fn main() -> Result<()> {
