@@ -97,6 +97,73 @@ pub fn summarize(t: &[f64], max_err: &[f64], window: (f64, f64)) -> Summary {
     Summary { max_error_window, window: [window.0, window.1], error_at, extra: BTreeMap::new() }
 }
 
+/// [`summarize`] one sample at a time, in constant memory (a long-running node cannot keep every
+/// sample): the same [`Summary`] from the same samples, pushed in ascending `t`.
+#[derive(Debug, Clone)]
+pub struct SummaryBuilder {
+    window: (f64, f64),
+    max_error_window: f64,
+    /// per report time: (distance to the nearest sample so far, its error)
+    nearest: [Option<(f64, f64)>; REPORT_TIMES.len()],
+    /// the last two sample times, and the last error
+    last: Option<(f64, f64)>,
+    before_last: Option<f64>,
+    samples: usize,
+}
+
+impl Default for SummaryBuilder {
+    /// No window (max_error_window NaN): set one with [`SummaryBuilder::new`].
+    fn default() -> Self {
+        SummaryBuilder::new((f64::NAN, f64::NAN))
+    }
+}
+
+impl SummaryBuilder {
+    pub fn new(window: (f64, f64)) -> Self {
+        SummaryBuilder { window, max_error_window: f64::NAN, nearest: [None; REPORT_TIMES.len()], last: None, before_last: None, samples: 0 }
+    }
+
+    /// The sample (t, max_k ‖g_k − g*_k‖); t not before the previous one.
+    pub fn push(&mut self, t: f64, max_err: f64) {
+        if t >= self.window.0 && t <= self.window.1 {
+            self.max_error_window = self.max_error_window.max(if max_err.is_nan() { f64::INFINITY } else { max_err });
+        }
+        for (slot, &rt) in self.nearest.iter_mut().zip(&REPORT_TIMES) {
+            let d = (t - rt).abs();
+            // strictly nearer only: on a tie the earlier sample stays (as nearest_index)
+            if slot.is_none_or(|(best, _)| d < best) {
+                *slot = Some((d, max_err));
+            }
+        }
+        self.before_last = self.last.map(|(t, _)| t);
+        self.last = Some((t, max_err));
+        self.samples += 1;
+    }
+
+    /// The last error pushed.
+    pub fn last_error(&self) -> Option<f64> {
+        self.last.map(|(_, e)| e)
+    }
+
+    pub fn samples(&self) -> usize {
+        self.samples
+    }
+
+    pub fn finish(&self) -> Summary {
+        let mut error_at = BTreeMap::new();
+        if let Some((last, e_last)) = self.last {
+            let half_step = self.before_last.map_or(0.0, |b| 0.5 * (last - b));
+            for (slot, &rt) in self.nearest.iter().zip(&REPORT_TIMES) {
+                if let (true, Some((_, e))) = (rt <= last + half_step + 1e-9, slot) {
+                    error_at.insert(time_key(rt), *e);
+                }
+            }
+            error_at.insert("end".to_string(), e_last);
+        }
+        Summary { max_error_window: self.max_error_window, window: [self.window.0, self.window.1], error_at, extra: BTreeMap::new() }
+    }
+}
+
 /// max_k ‖g_k − g*_k‖ for one instant.
 pub fn max_error(g: &[Vector3<f64>], g_star: &[Vector3<f64>]) -> f64 {
     g.iter().zip(g_star).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max)
@@ -311,5 +378,29 @@ mod tests {
         let e = read_trajectory_csv(&path).unwrap_err().to_string();
         assert!(e.contains("line 2"), "{e}");
         std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn the_streamed_summary_equals_the_batch_one() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+        for case in 0..200 {
+            let n = rng.gen_range(0..3000usize);
+            let dt = [0.01, 0.005, 0.1, 1.0, 2.5][case % 5];
+            let t0 = [0.0, 3.0, 19.99, 44.0][case % 4];
+            let t: Vec<f64> = (0..n).map(|i| t0 + i as f64 * dt).collect();
+            let e: Vec<f64> = (0..n).map(|_| if rng.gen_bool(0.001) { f64::NAN } else { rng.gen_range(0.0..1.0) }).collect();
+            let mut b = SummaryBuilder::new((40.0, 45.0));
+            for (&ti, &ei) in t.iter().zip(&e) {
+                b.push(ti, ei);
+            }
+            let (got, want) = (b.finish(), summarize(&t, &e, (40.0, 45.0)));
+            let same = |a: f64, b: f64| a == b || (a.is_nan() && b.is_nan());
+            assert!(same(got.max_error_window, want.max_error_window), "case {case}: {got:?} vs {want:?}");
+            assert_eq!(got.error_at.keys().collect::<Vec<_>>(), want.error_at.keys().collect::<Vec<_>>(), "case {case}");
+            for (k, v) in &want.error_at {
+                assert!(same(got.error_at[k], *v), "case {case} {k}: {got:?} vs {want:?}");
+            }
+        }
     }
 }

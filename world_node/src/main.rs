@@ -29,7 +29,6 @@ use formation_core::config::{AgentId, FormationFile, InitialSpec};
 use formation_core::design::Design;
 use formation_core::initial::initial_states;
 use formation_core::maneuver::ManeuverTrajectory;
-use formation_core::summary;
 use formation_msgs::builtin_interfaces::Time;
 use formation_msgs::geometry_msgs::TwistStamped;
 use formation_msgs::msg::{AgentPose, AgentState, FormationState, ManeuverState, RelativeState};
@@ -218,10 +217,9 @@ const SENT_RING: usize = 1024;
 /// Bookkeeping of a run, reported in summary.json.
 #[derive(Default)]
 struct Record {
-    /// tick times and the max error at each (16 B a tick, for summary.json); the poses go
-    /// straight to `trajectory.csv`
-    t: Vec<f64>,
-    max_err: Vec<f64>,
+    /// the summary.json figures, sample by sample in constant memory; the poses go straight to
+    /// `trajectory.csv`
+    summary: formation_core::summary::SummaryBuilder,
     csv: Option<world_node::TrajectoryCsv>,
     missed: u64,
     missed_by_agent: BTreeMap<AgentId, u64>,
@@ -460,11 +458,10 @@ impl Sim {
         let rows = self.world.rows(&s, &tau);
         let targets: Vec<Vector3<f64>> = rows.iter().map(|r| r.target).collect();
         let max_err = rows.iter().map(|r| r.error).fold(0.0, f64::max);
-        self.record.t.push(t);
+        self.record.summary.push(t, max_err);
         if let Some(csv) = self.record.csv.as_mut() {
             csv.row(t, &self.world.recorded_states(&targets), &targets);
         }
-        self.record.max_err.push(max_err);
         if publish_state {
             let agents = rows
                 .iter()
@@ -589,7 +586,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
         timing: st.timing,
         tick_t: 0.0,
         ahead: BTreeMap::new(),
-        record: Record { csv: trajectory_csv(&st, &design)?, ..Record::default() },
+        record: Record { csv: trajectory_csv(&st, &design)?, summary: formation_core::summary::SummaryBuilder::new(st.window), ..Record::default() },
         sent_at: Vec::new(),
         sensors: world_node::imperfect::Sensors::new(st.imperfect, st.mode == Mode::Lockstep),
         latency: st.imperfect.latency,
@@ -655,7 +652,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                 }
                 sim.record(&io, k, k % st.state_every == 0);
                 if k % (st.rate as u64 * 5).max(1) == 0 {
-                    log::info!("t = {t:5.1} s  max error {:.3e}", sim.record.max_err.last().copied().unwrap_or(f64::NAN));
+                    log::info!("t = {t:5.1} s  max error {:.3e}", sim.record.summary.last_error().unwrap_or(f64::NAN));
                 }
                 if k < steps {
                     if sim.latency > 0.0 { sim.integrate_promoting(h) } else { sim.world.integrate(h) }
@@ -753,7 +750,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                             }
                             sim.record(&io, k, k % st.state_every == 0);
                             if k % (st.rate as u64 * 5).max(1) == 0 {
-                                log::info!("t = {t:5.1} s  max error {:.3e}  missed {}", sim.record.max_err.last().copied().unwrap_or(f64::NAN), sim.record.missed);
+                                log::info!("t = {t:5.1} s  max error {:.3e}  missed {}", sim.record.summary.last_error().unwrap_or(f64::NAN), sim.record.missed);
                             }
                             if j >= total { break 'rt; }
                             if !(k == 0 && started_tick0) {
@@ -794,8 +791,8 @@ async fn finish(shell: NodeShell, rx: Inbox<Event>, io: Io, mut sim: Sim, st: &S
     let rec = &sim.record;
     if let Some(dir) = &st.out_dir {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        if !rec.t.is_empty() {
-            let mut s = summary::summarize(&rec.t, &rec.max_err, st.window);
+        if rec.summary.samples() > 0 {
+            let mut s = rec.summary.finish();
             let lat = rec.latency.percentiles();
             let extra = serde_json::json!({
                 "source": "distributed",
@@ -809,7 +806,7 @@ async fn finish(shell: NodeShell, rx: Inbox<Event>, io: Io, mut sim: Sim, st: &S
                 "seed": st.seed,
                 "duration": st.duration,
                 "real_time_factor": st.rtf,
-                "steps_recorded": rec.t.len(),
+                "steps_recorded": rec.summary.samples(),
                 "interrupted": interrupted,
                 "wall_time_s": wall,
                 "missed_deadlines": rec.missed,
@@ -836,7 +833,7 @@ async fn finish(shell: NodeShell, rx: Inbox<Event>, io: Io, mut sim: Sim, st: &S
     }
     log::info!(
         "world done in {wall:.1} s wall: {} steps, missed {}, timeouts {}, latency {:?}",
-        rec.t.len(),
+        rec.summary.samples(),
         rec.missed,
         rec.step_timeouts,
         rec.latency.percentiles()
