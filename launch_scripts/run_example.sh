@@ -7,12 +7,13 @@
 # real ROS 2 graph (set ROS_DOMAIN_ID as usual).
 #
 # usage: launch_scripts/run_example.sh [--mode lockstep|realtime] [--rate HZ] [--law tracking|gain]
-#          [--timing predictive|reactive] [--out DIR] [--scenario FILE] [--formation FILE]
+#          [--timing predictive|pipelined|reactive] [--out DIR] [--scenario FILE] [--formation FILE]
 #          [--duration S] [--real-time-factor X] [--seed N] [--host-network] [--release|--debug]
 #          [--no-build] [--reverse-order] [--late ID:SECONDS] [--noise-pos M] [--noise-yaw RAD]
 #          [--loop-qos reliable|best_effort] [--quiet] [--hosts [--netem "delay 5ms"]] [--world-param NAME:=VALUE]... [--planner-param NAME:=VALUE]...
 # --hosts: every process on its own "host" (network namespace) behind one bridge (launch_scripts/hosts.sh).
-# --timing: predictive (default in realtime) computes each command one tick ahead; reactive
+# --timing: pipelined (default in realtime) computes each command two ticks ahead (each sweep has
+#   two periods; the planner publishes two ticks ahead); predictive one tick ahead; reactive
 #   (default in lockstep, today's behaviour in realtime) answers each tick's measurements.
 # --loop-qos: reliability of the in-loop readers (measurements, sweep, cmd_vel_stamped); default
 #   reliable; best_effort saves the ACKNACK traffic (about 20 % of an agent's CPU, measured) but
@@ -67,8 +68,8 @@ done
 case "$MODE" in lockstep|realtime) ;; *) die "--mode must be lockstep or realtime, not '$MODE'" ;; esac
 case "$LAW" in ""|tracking|gain) ;; *) die "--law must be tracking or gain, not '$LAW'" ;; esac
 [ -z "$NETEM" ] || [ "$HOSTS" = 1 ] || die "--netem needs --hosts"
-[ -n "$TIMING" ] || { [ "$MODE" = realtime ] && TIMING=predictive || TIMING=reactive; }
-case "$TIMING" in predictive|reactive) ;; *) die "--timing must be predictive or reactive, not '$TIMING'" ;; esac
+[ -n "$TIMING" ] || { [ "$MODE" = realtime ] && TIMING=pipelined || TIMING=reactive; }
+case "$TIMING" in predictive|pipelined|reactive) ;; *) die "--timing must be predictive, pipelined or reactive, not '$TIMING'" ;; esac
 [ -n "$LOOP_QOS" ] || LOOP_QOS=reliable
 case "$LOOP_QOS" in reliable|best_effort) ;; *) die "--loop-qos must be reliable or best_effort, not '$LOOP_QOS'" ;; esac
 [ -n "$PROFILE" ] || { [ "$MODE" = realtime ] && PROFILE=release || PROFILE=debug; }
@@ -170,8 +171,10 @@ SYNC=false; [ "$MODE" = lockstep ] && SYNC=true
 # predictive: the leader waits for the planner's sample of t_{k+1} (published at t_k), at most
 # half a period in realtime
 MTIMEOUT=1.0
-if [ "$TIMING" = predictive ]; then
+LOOKAHEAD=1
+if [ "$TIMING" != reactive ]; then
   SYNC=true
+  [ "$TIMING" = pipelined ] && LOOKAHEAD=2
   [ "$MODE" = realtime ] && MTIMEOUT=$(awk -v r="$RATE" 'BEGIN { printf "%.6f", 0.5 / r }')
 fi
 # every agent runs at the world's rate (T = 1 / rate for the prediction)
@@ -194,13 +197,13 @@ ORDER=("${LEADERS[@]}" "${FOLLOWERS[@]}")
 
 say "formation: $FORMATION (${#LEADERS[@]} leaders, ${#FOLLOWERS[@]} followers); mode $MODE at $RATE Hz, timing $TIMING, $PROFILE build; output $OUT"
 [ "$REVERSE" = 1 ] || start world "$BIN/world_node" --ros-args -r __node:=world_node "${WORLD[@]}"
-[ "$REVERSE" = 1 ] || start planner "$BIN/planner_node" --ros-args -r __node:=planner_node -p "formation_file:=$FORMATION" "${SCEN[@]}" "${SIM[@]}" -p "publish_rate:=$RATE" "${PLANNER_EXTRA[@]}"
+[ "$REVERSE" = 1 ] || start planner "$BIN/planner_node" --ros-args -r __node:=planner_node -p "formation_file:=$FORMATION" "${SCEN[@]}" "${SIM[@]}" -p "publish_rate:=$RATE" -p "lookahead_ticks:=$LOOKAHEAD" "${PLANNER_EXTRA[@]}"
 for id in "${ORDER[@]}"; do
   [ -n "$LATE" ] && [ "$id" = "$LATE_ID" ] && continue
   start_agent "$id"
 done
 if [ "$REVERSE" = 1 ]; then
-  start planner "$BIN/planner_node" --ros-args -r __node:=planner_node -p "formation_file:=$FORMATION" "${SCEN[@]}" "${SIM[@]}" -p "publish_rate:=$RATE" "${PLANNER_EXTRA[@]}"
+  start planner "$BIN/planner_node" --ros-args -r __node:=planner_node -p "formation_file:=$FORMATION" "${SCEN[@]}" "${SIM[@]}" -p "publish_rate:=$RATE" -p "lookahead_ticks:=$LOOKAHEAD" "${PLANNER_EXTRA[@]}"
   start world "$BIN/world_node" --ros-args -r __node:=world_node "${WORLD[@]}"
 fi
 if [ -n "$LATE" ]; then

@@ -262,28 +262,34 @@ def main():
     noise = ("--noise-pos", "0.01", "--noise-yaw", str(0.5 * 3.141592653589793 / 180))
     rel = ("--loop-qos", "reliable")
     be = ("--loop-qos", "best_effort")
+    # pipelined: the realtime default of run_example.sh (two ticks ahead); predictive: one tick ahead
+    go("paper rt 100 Hz pipelined (default)", "paper", "realtime", 100, "pipelined")
     go("paper rt 100 Hz predictive", "paper", "realtime", 100, "predictive")
-    go("paper rt 100 Hz predictive, best-effort readers", "paper", "realtime", 100, "predictive", extra=be)
+    go("paper rt 100 Hz pipelined, best-effort readers", "paper", "realtime", 100, "pipelined", extra=be)
     go("paper rt 100 Hz reactive, reliable (as before)", "paper", "realtime", 100, "reactive", extra=rel)
-    go("paper rt 100 Hz predictive, pinned (FORMATION_PIN=1)", "paper", "realtime", 100, "predictive", env_extra={"FORMATION_PIN": "1"})
+    go("paper rt 100 Hz pipelined, pinned (FORMATION_PIN=1)", "paper", "realtime", 100, "pipelined", env_extra={"FORMATION_PIN": "1"})
+    go("paper rt 200 Hz pipelined", "paper", "realtime", 200, "pipelined")
     go("paper rt 200 Hz predictive", "paper", "realtime", 200, "predictive")
+    go("paper rt 100 Hz pipelined, noise", "paper", "realtime", 100, "pipelined", extra=noise)
     go("paper rt 100 Hz predictive, noise", "paper", "realtime", 100, "predictive", extra=noise)
     go("paper rt 100 Hz reactive, noise", "paper", "realtime", 100, "reactive", extra=noise)
+    go("paper lockstep pipelined", "paper", "lockstep", 100, "pipelined")
     go("paper lockstep predictive", "paper", "lockstep", 100, "predictive")
     go("paper lockstep reactive", "paper", "lockstep", 100, "reactive")
     if args.baseline_bin:
         go(f"paper rt 100 Hz, before ({args.baseline_rev})", "paper", "realtime", 100, "reactive",
            bindir=args.baseline_bin, target_dir=os.path.dirname(args.baseline_bin))
     if not args.quick:
+        go("21 agents rt 100 Hz pipelined", "chain21", "realtime", 100, "pipelined")
         go("21 agents rt 100 Hz predictive", "chain21", "realtime", 100, "predictive")
         go("21 agents rt 100 Hz reactive, reliable (as before)", "chain21", "realtime", 100, "reactive", extra=rel)
         if args.baseline_bin:
             go(f"21 agents rt 100 Hz, before ({args.baseline_rev})", "chain21", "realtime", 100, "reactive",
                bindir=args.baseline_bin, target_dir=os.path.dirname(args.baseline_bin))
-        go("51 agents rt 100 Hz predictive", "chain51", "realtime", 100, "predictive")
-        go("21 agents lockstep predictive", "chain21", "lockstep", 100, "predictive", duration=20)
-        go("51 agents lockstep predictive", "chain51", "lockstep", 100, "predictive", duration=20)
-    # the highest rate with < 1 % missed ticks (predictive, 10 s runs)
+        go("51 agents rt 100 Hz pipelined", "chain51", "realtime", 100, "pipelined")
+        go("21 agents lockstep pipelined", "chain21", "lockstep", 100, "pipelined", duration=20)
+        go("51 agents lockstep pipelined", "chain51", "lockstep", 100, "pipelined", duration=20)
+    # the highest rate with < 1 % missed ticks (pipelined, the realtime default; 10 s runs)
     sweep = {}
     if not args.quick and (args.sweep or not args.only):
         plan = {"paper": [100, 200, 400, 800], "chain21": [50, 100, 200, 400], "chain51": [25, 50, 100, 200]}
@@ -292,7 +298,7 @@ def main():
             for rate in rates:
                 label = f"sweep {form} {rate} Hz"
                 print(f"== {label}", flush=True)
-                s = run_example(args, args.bin, os.path.join(out, label.replace(" ", "_")), forms[form], "realtime", rate, "predictive", 10)
+                s = run_example(args, args.bin, os.path.join(out, label.replace(" ", "_")), forms[form], "realtime", rate, "pipelined", 10)
                 r = row(label, s, agents_of(forms[form]), None, rate)
                 sweep.setdefault(form, []).append((rate, r.get("missed_pct")))
                 if r.get("failed") or r["missed_pct"] >= 1.0:
@@ -321,7 +327,7 @@ def main():
     for form in ("paper", "chain21", "chain51"):
         if form in sweep:
             pts = ", ".join(f"{rate} Hz: {fmt(m, '{:.2f}')} %" for rate, m in sweep[form])
-            extra.append(f"- {form}: highest rate with < 1 % missed ticks (10 s, predictive): **{sweep.get(form + '_max')} Hz** ({pts})")
+            extra.append(f"- {form}: highest rate with < 1 % missed ticks (10 s, pipelined): **{sweep.get(form + '_max')} Hz** ({pts})")
     for k, v in pp.items():
         if v:
             extra.append(f"- raw ros2-client ping-pong ({k}, 100 Hz, SweepMessage): one way p50 {v['one_way_us']['p50']:.0f} µs, p99 {v['one_way_us']['p99']:.0f} µs, {v['lost']} lost of {v['samples'] + v['lost']}")

@@ -18,6 +18,9 @@
 //! the prediction to step k+1, whose command (stamped t_{k+1}) is then ready before t_{k+1}.
 //! Predictions are made only from measurements, so the predictor is one step, not open loop; a
 //! step whose prediction is missing (step 0, a lost message) runs reactively from its measurement.
+//! With [`Timing::Pipelined`] the same runs two ticks ahead: rel_j(k+2) = rel_j(k) +
+//! T·(u_j(k) − u_i(k)) + T·(u_j(k+1) − u_i(k+1)) from the measurement of t_k (the step-(k+1)
+//! velocities are known by then), so each sweep has two periods to finish.
 //! [`FollowerStep::handle`] is a pure state machine: inputs in, outputs out. The ROS shell in
 //! `main.rs` only moves messages.
 
@@ -137,6 +140,13 @@ fn stamp_of(i: &Input) -> f64 {
     match i {
         Input::Relative { stamp, .. } | Input::Sweep { stamp, .. } => *stamp,
     }
+}
+
+/// rel(k+1) = rel(k) + T·(u_j(k) − u_i(k)) under the zero-order hold, yaw wrapped.
+fn advance(rel: Vector3<f64>, v_j: Vector3<f64>, u_i: Vector3<f64>, h: f64) -> Vector3<f64> {
+    let mut r = rel + (v_j - u_i) * h;
+    r[2] = wrap_angle(r[2]);
+    r
 }
 
 /// The follower's per-step state machine.
@@ -385,11 +395,11 @@ impl FollowerStep {
                     return Err(Rejected::NotFinite { sender });
                 }
                 let slot = self.slot(sender).expect("checked above");
-                if kind == SweepKind::Velocity && self.timing == Timing::Predictive {
+                if kind == SweepKind::Velocity && self.timing.is_ahead() {
                     self.steps.entry(step).or_default().v_nb[slot] = Some(value);
                 }
                 if self.p.law == LawKind::Gain {
-                    return Ok(self.predict(step));
+                    return Ok(self.predict_from(step));
                 }
                 let st = self.steps.entry(step).or_default();
                 st.stamp = stamp;
@@ -405,33 +415,61 @@ impl FollowerStep {
             }
         }
         let mut out = self.progress(step);
-        out.extend(self.predict(step));
+        out.extend(self.predict_from(step));
         Ok(out)
     }
 
-    /// Predictive timing: once step `k` is done and its measurements and both neighbours'
-    /// velocities are known, predict the relative measurements of step k+1 and advance it.
+    /// Ahead timing: the predictions that an input for `step` may have made possible — of
+    /// step + 1 and, pipelined, of step + 2 (a measurement of t_k arrives when step k + 1 is
+    /// already done: it feeds the prediction of step k + 2).
+    fn predict_from(&mut self, step: u64) -> Vec<Output> {
+        let mut out = Vec::new();
+        for k in step..=step.saturating_add(self.timing.lookahead().saturating_sub(1)) {
+            out.extend(self.predict(k));
+        }
+        out
+    }
+
+    /// rel(k) of both neighbours: as measured, or predicted from the measurement of a step at
+    /// most `back` steps earlier and the velocities of the steps between (exact under the
+    /// zero-order hold; yaw wrapped to (−π, π] as the world's sensor does).
+    fn estimate(&self, k: u64, back: u64) -> Option<[Vector3<f64>; 2]> {
+        let st = self.steps.get(&k)?;
+        if let (Some(m0), Some(m1)) = (st.measured[0], st.measured[1]) {
+            return Some([m0, m1]);
+        }
+        if back == 0 {
+            return None;
+        }
+        let prev = self.steps.get(&k.checked_sub(1)?)?;
+        let (Some(v0), Some(v1), Some(u)) = (prev.v_nb[0], prev.v_nb[1], prev.velocity) else { return None };
+        let e = self.estimate(k - 1, back - 1)?;
+        Some([advance(e[0], v0, u, self.h), advance(e[1], v1, u, self.h)])
+    }
+
+    /// Ahead timing: once step `k` is done, both neighbours' velocities are known and rel(k)
+    /// is known ([`Self::estimate`]: measured, or pipelined from the measurement of step k − 1),
+    /// predict the relative measurements of step k+1 and advance it.
     fn predict(&mut self, k: u64) -> Vec<Output> {
-        if self.timing != Timing::Predictive {
+        let lookahead = self.timing.lookahead();
+        if lookahead == 0 {
             return vec![];
         }
         let h = self.h;
-        let Some(st) = self.steps.get_mut(&k) else { return vec![] };
+        let Some(st) = self.steps.get(&k) else { return vec![] };
         if st.predicted_next {
             return vec![];
         }
-        let (Some(m0), Some(m1), Some(v0), Some(v1), Some(u)) = (st.measured[0], st.measured[1], st.v_nb[0], st.v_nb[1], st.velocity) else {
+        let (Some(v0), Some(v1), Some(u)) = (st.v_nb[0], st.v_nb[1], st.velocity) else {
             return vec![];
         };
+        let Some([e0, e1]) = self.estimate(k, lookahead - 1) else { return vec![] };
+        let Some(st) = self.steps.get_mut(&k) else { return vec![] };
         st.predicted_next = true;
         let stamp = next_stamp(st.stamp, h);
-        let ahead = |m: Vector3<f64>, v: Vector3<f64>| {
-            let mut r = m + (v - u) * h;
-            r[2] = wrap_angle(r[2]);
-            r
-        };
-        let pred = [ahead(m0, v0), ahead(m1, v1)];
-        let next = self.steps.entry(k + 1).or_default();
+        let pred = [advance(e0, v0, u, h), advance(e1, v1, u, h)];
+        let Some(k1) = k.checked_add(1) else { return vec![] };
+        let next = self.steps.entry(k1).or_default();
         if next.done || (next.rel[0].is_some() && next.rel[1].is_some()) {
             return vec![]; // measured already (a late prediction): nothing to add
         }
@@ -442,9 +480,9 @@ impl FollowerStep {
             }
         }
         self.counters.predicted += 1;
-        let mut out = self.progress(k + 1);
+        let mut out = self.progress(k1);
         // step k+1 may complete at once (gain law, or its sweep inputs already here)
-        out.extend(self.predict(k + 1));
+        out.extend(self.predict(k1));
         out
     }
 

@@ -150,7 +150,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                         }
                         match timing {
                         Timing::Reactive => publishers.command(stamp, &velocity),
-                        Timing::Predictive => {
+                        Timing::Predictive | Timing::Pipelined => {
                             publishers.stamped(stamp, &velocity);
                             schedule.push(stamp, velocity);
                         }

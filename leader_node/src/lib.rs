@@ -12,7 +12,8 @@
 //! fix of t_k is in: g(t_{k+1}) = g(t_k) + T·u(k) exactly under the zero-order hold, and the
 //! planner publishes its sample for t_{k+1} at t_k. Each measured fix replaces the prediction
 //! (one step ahead only). A fix with no command yet for its own tick (step 0, or after a gap)
-//! is answered reactively first.
+//! is answered reactively first. [`Timing::Pipelined`]: the same two ticks ahead, from the fix
+//! of t_k and the commands u(k), u(k+1) already computed.
 
 use formation_core::geometry;
 use formation_core::laws;
@@ -73,8 +74,8 @@ const MAX_PENDING: usize = 64;
 #[derive(Debug, Clone, Copy)]
 struct Target {
     fix: Fix,
-    /// predicted from the previous tick (no further prediction is made from it)
-    predicted: bool,
+    /// 0: a measured fix; n: predicted n ticks ahead of one (at most the timing's lookahead)
+    ahead: u64,
 }
 
 pub struct LeaderStep {
@@ -208,14 +209,20 @@ impl LeaderStep {
             self.counters.sessions += 1;
         }
         self.newest_fix = Some(fix.stamp);
-        let own = self.own.iter().rev().find(|(s, _)| *s == fix.step).map(|(_, v)| *v);
-        match (self.timing, own) {
-            (Timing::Predictive, Some(u)) => {
-                if let Some(t) = self.prediction(&fix, u) {
-                    self.pending.push_back(t);
-                }
-            }
-            _ => self.pending.push_back(Target { fix, predicted: false }),
+        // ahead timing: g(t_(k+n)) = g(t_k) + T·(u(k) + … + u(k+n−1)) from the commands already
+        // computed, n up to the lookahead; a fix with no command yet for its own tick is
+        // answered reactively first
+        let own_of = |s: u64| self.own.iter().rev().find(|(o, _)| *o == s).map(|(_, v)| *v);
+        let mut target = Target { fix, ahead: 0 };
+        while target.ahead < self.timing.lookahead() {
+            let Some(u) = own_of(target.fix.step) else { break };
+            let Some(next) = self.advance(&target, u) else { break };
+            target = next;
+        }
+        if target.ahead == 0 {
+            self.pending.push_back(target);
+        } else if !self.computed_or_waiting(target.fix.step) {
+            self.pending.push_back(target);
         }
         while self.pending.len() > MAX_PENDING {
             self.pending.pop_front();
@@ -240,14 +247,21 @@ impl LeaderStep {
         !self.pending.is_empty()
     }
 
-    /// The pose at t_{k+1} = g(t_k) + T·u(k), unless that tick is already computed or waiting.
-    fn prediction(&self, fix: &Fix, u: Vector3<f64>) -> Option<Target> {
-        let step = fix.step.checked_add(1)?;
-        if self.own.iter().any(|(s, _)| *s >= step) || self.pending.iter().any(|t| t.fix.step >= step) {
-            return None;
-        }
-        let pose = fix.pose + u * self.h;
-        Some(Target { fix: Fix { step, stamp: next_stamp(fix.stamp, self.h), pose }, predicted: true })
+    /// The pose at t_{k+1} = g(t_k) + T·u(k) (exact under the zero-order hold).
+    fn advance(&self, t: &Target, u: Vector3<f64>) -> Option<Target> {
+        let step = t.fix.step.checked_add(1)?;
+        Some(Target { fix: Fix { step, stamp: next_stamp(t.fix.stamp, self.h), pose: t.fix.pose + u * self.h }, ahead: t.ahead + 1 })
+    }
+
+    /// That tick (or a later one) is already computed or waiting.
+    fn computed_or_waiting(&self, step: u64) -> bool {
+        self.own.iter().any(|(s, _)| *s >= step) || self.pending.iter().any(|t| t.fix.step >= step)
+    }
+
+    /// The prediction of the next tick, unless it is already computed or waiting.
+    fn prediction(&self, t: &Target, u: Vector3<f64>) -> Option<Target> {
+        let next = self.advance(t, u)?;
+        (!self.computed_or_waiting(next.fix.step)).then_some(next)
     }
 
     /// Compute every waiting fix whose sample is in (all of them without sync), in order.
@@ -270,7 +284,7 @@ impl LeaderStep {
 
     fn process(&mut self, t: Target) -> Vec<Command> {
         let Some(c) = self.compute(t.fix) else { return vec![] };
-        if t.predicted {
+        if t.ahead > 0 {
             self.counters.predicted += 1;
         }
         self.own.push_back((c.step, c.velocity));
@@ -278,8 +292,8 @@ impl LeaderStep {
             self.own.pop_front();
         }
         let mut out = vec![c];
-        if self.timing == Timing::Predictive && !t.predicted {
-            if let Some(next) = self.prediction(&t.fix, c.velocity) {
+        if t.ahead < self.timing.lookahead() {
+            if let Some(next) = self.prediction(&t, c.velocity) {
                 if !self.sync || self.maneuvers.iter().any(|m| m.stamp + STAMP_EPS >= next.fix.stamp) {
                     out.extend(self.process(next));
                 } else {

@@ -73,7 +73,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
             outputs.sweep(c.step, c.stamp, SweepMessage::KIND_VELOCITY, &c.velocity);
             match timing {
                 Timing::Reactive => outputs.command(c.stamp, &c.velocity),
-                Timing::Predictive => {
+                Timing::Predictive | Timing::Pipelined => {
                     outputs.stamped(c.stamp, &c.velocity);
                     schedule.push(c.stamp, c.velocity);
                 }

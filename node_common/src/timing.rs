@@ -10,6 +10,11 @@
 //!   measurement replaces the prediction (a one-step predictor, never open loop). The command for
 //!   t_{k+1} is published on `cmd_vel_stamped` stamped t_{k+1} at once and on `cmd_vel` when the
 //!   node's clock reaches t_{k+1}; the world applies it at its stamp.
+//! * `pipelined` — two ticks ahead: the measurement of t_k and everyone's u(k), u(k+1) (already
+//!   computed) give the step-(k+2) inputs, g(t_{k+2}) = g(t_k) + T·(u(k) + u(k+1)), so the
+//!   step-(k+2) sweep has two periods to finish instead of one (the planner must publish two
+//!   ticks ahead: `lookahead_ticks:=2`). A two-step predictor: with noise or model error its
+//!   correction comes one tick later than `predictive`'s.
 
 use std::fmt;
 use std::str::FromStr;
@@ -19,15 +24,22 @@ pub enum Timing {
     #[default]
     Reactive,
     Predictive,
+    Pipelined,
 }
 
 impl Timing {
-    /// How many ticks ahead of the measurement a command is computed (0 or 1).
+    /// How many ticks ahead of the measurement a command is computed (0, 1 or 2).
     pub fn lookahead(self) -> u64 {
         match self {
             Timing::Reactive => 0,
             Timing::Predictive => 1,
+            Timing::Pipelined => 2,
         }
+    }
+
+    /// Commands computed ahead of their tick (published on `cmd_vel` when the clock reaches it).
+    pub fn is_ahead(self) -> bool {
+        self.lookahead() > 0
     }
 }
 
@@ -36,6 +48,7 @@ impl fmt::Display for Timing {
         f.write_str(match self {
             Timing::Reactive => "reactive",
             Timing::Predictive => "predictive",
+            Timing::Pipelined => "pipelined",
         })
     }
 }
@@ -46,7 +59,8 @@ impl FromStr for Timing {
         match s {
             "reactive" => Ok(Timing::Reactive),
             "predictive" => Ok(Timing::Predictive),
-            other => Err(format!("parameter timing: `{other}` is not predictive or reactive")),
+            "pipelined" => Ok(Timing::Pipelined),
+            other => Err(format!("parameter timing: `{other}` is not predictive, pipelined or reactive")),
         }
     }
 }
@@ -63,12 +77,13 @@ mod tests {
 
     #[test]
     fn parses_and_prints() {
-        for t in [Timing::Reactive, Timing::Predictive] {
+        for t in [Timing::Reactive, Timing::Predictive, Timing::Pipelined] {
             assert_eq!(t.to_string().parse::<Timing>().unwrap(), t);
         }
         let e = "ahead".parse::<Timing>().unwrap_err();
         assert!(e.contains("ahead") && e.contains("timing"), "{e}");
         assert_eq!(Timing::Predictive.lookahead(), 1);
+        assert_eq!(Timing::Pipelined.lookahead(), 2);
         assert!((next_stamp(0.29, 0.01) - 0.3).abs() < 1e-12);
     }
 }

@@ -31,7 +31,7 @@
 //! | `max_speed`, `max_accel` | 0.0 | limits of eq:vel_constraint / eq:acc_constraint (0 = the scenario's `constraints:`, else none) |
 //! | `safety_radius`, `sensing_range`, `obstacle_margin` | 0.0 | r, r_max, r_a of eq:collision_constraint / eq:range_constraint / eq:obstacle_constraint (0 = the scenario's, else none) |
 //! | `plan_lookahead` | 0.1 | s from a request to the junction where its plan starts |
-//! | `lookahead_ticks` | 1 | sim time: the sample published at tick t_k is for t_{k+lookahead_ticks} (0 = t_k) |
+//! | `lookahead_ticks` | 1 | sim time: at tick t_k the samples up to t_{k+lookahead_ticks} not yet published (t_{k+1} ..= t_{k+lookahead_ticks} at the first tick, then one a tick; 0 = t_k) |
 //! | `default_duration` | 5.0 | s, for goals with duration 0 when no limit is set |
 //! | `theta` | from the file | θ (rad); needed only to override, `theta: auto` is resolved by the design |
 //! | `frame_id` | "world" | header frame id |
@@ -405,6 +405,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let token = shell.shutdown_token();
     let mut last_tick: Option<i64> = None;
     let mut next_ns: i64 = i64::MIN; // publish at the first tick
+    let mut ahead_until: Option<i64> = None; // stamp (ns) of the furthest sample published
     let mut timer = tokio::time::interval(Duration::from_nanos(period_ns as u64));
     timer.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     // Clock "now" for requests: the last tick seen (sim) or the wall clock.
@@ -445,12 +446,23 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                             if ns < last {
                                 log::warn!("/clock went back from {:.6} s to {:.6} s; restarting the publish schedule", last as f64 * 1e-9, ns as f64 * 1e-9);
                                 next_ns = i64::MIN;
+                                ahead_until = None;
                             }
                         }
                         last_tick = Some(ns);
                         if ns >= next_ns {
-                            let ahead = Time::from_nanos(ns.saturating_add(st.lookahead_ticks * period_ns));
-                            io.publish_sample(ahead, &core.planner.sample(core.t(&ahead)));
+                            // the samples for t_(k+1) ..= t_(k+lookahead_ticks) not yet published
+                            // (all of them at the first tick, then one a tick): with a lookahead of
+                            // two or more every tick up to the horizon still has its own sample
+                            let horizon = ns.saturating_add(st.lookahead_ticks * period_ns);
+                            let first = match ahead_until { Some(a) if a > ns => a.saturating_add(period_ns), _ => ns.saturating_add(period_ns.min(st.lookahead_ticks * period_ns).max(0)) };
+                            let mut at = first;
+                            while at <= horizon {
+                                let ahead = Time::from_nanos(at);
+                                io.publish_sample(ahead, &core.planner.sample(core.t(&ahead)));
+                                at = at.saturating_add(period_ns);
+                            }
+                            ahead_until = Some(horizon);
                             next_ns = (ns.div_euclid(period_ns) + 1).saturating_mul(period_ns);
                         }
                         core.drain_status(&mut io, stamp);

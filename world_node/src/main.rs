@@ -492,11 +492,12 @@ impl Sim {
     fn all_answered(&self, t: f64, last: bool) -> bool {
         self.world.ids().iter().filter(|&&id| !self.liveness.is_dead(id)).all(|&id| {
             if self.latency > 0.0 {
-                let want = if last || self.timing == Timing::Reactive { t } else { t + self.h };
+                let want = if last { t } else { t + self.timing.lookahead() as f64 * self.h };
                 return self.sent.get(&id).is_some_and(|&s| s + EPS >= want);
             }
             let now = self.world.command_stamp(id).is_some_and(|s| s + EPS >= t);
-            let next = last || self.timing == Timing::Reactive || self.newest_command(id).is_some_and(|s| s + EPS >= t + self.h);
+            let ahead = self.timing.lookahead() as f64 * self.h;
+            let next = last || ahead == 0.0 || self.newest_command(id).is_some_and(|s| s + EPS >= t + ahead);
             now && next
         })
     }
@@ -706,7 +707,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
             clock_preamble(&io).await;
             // the pacing starts now: not a burst of the ticks "missed" while settling
             interval.reset();
-            if st.timing == Timing::Predictive && steps > 0 {
+            if st.timing.is_ahead() && steps > 0 {
                 // tick 0 in lockstep: the commands of t_0 (reactive, from the first measurements)
                 // and of t_1 (the first prediction) are in before the clock starts running
                 sim.publish_sensors(&io, 0);
@@ -735,7 +736,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                             // deadline: reactive, each agent's command for the previous tick must
                             // be in by now; predictive, the command for this tick
                             if k > 0 {
-                                let due = match st.timing { Timing::Reactive => t - h, Timing::Predictive => t };
+                                let due = if st.timing.is_ahead() { t } else { t - h };
                                 for &id in sim.world.ids().to_vec().iter() {
                                     if !sim.world.command_stamp(id).is_some_and(|s| s + EPS >= due) {
                                         sim.record.missed += 1;

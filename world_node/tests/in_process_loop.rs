@@ -157,7 +157,20 @@ fn sensors_wrap_relative_yaw_and_errors_ignore_full_turns() {
 /// and from step 1 on every command is ready one tick early (none is computed reactively).
 #[test]
 fn predictive_steps_equal_the_centralized_reference() {
-    let PaperLoop { design, traj, reference, mut world, mut leaders, mut followers, rate, h, duration } = paper_loop(Timing::Predictive);
+    ahead_steps_equal_the_centralized_reference(Timing::Predictive);
+}
+
+/// Pipelined timing (two ticks ahead): the command for t_{k+2} is computed during period k from
+/// the measurements of t_k and everyone's u(k), u(k+1); the planner publishes two ticks ahead.
+/// Noise-free the two-step prediction is exact as well: the same trajectory to rounding.
+#[test]
+fn pipelined_steps_equal_the_centralized_reference() {
+    ahead_steps_equal_the_centralized_reference(Timing::Pipelined);
+}
+
+fn ahead_steps_equal_the_centralized_reference(timing: Timing) {
+    let lookahead = timing.lookahead();
+    let PaperLoop { design, traj, reference, mut world, mut leaders, mut followers, rate, h, duration } = paper_loop(timing);
     let sample = |t: f64| {
         let m = traj.eval(t);
         Maneuver { stamp: t, s: m.s, tau: m.tau, s_dot: m.s_dot, tau_dot: m.tau_dot }
@@ -205,11 +218,15 @@ fn predictive_steps_equal_the_centralized_reference() {
             }
         }
         let mut queue: VecDeque<(AgentId, Output)> = VecDeque::new();
-        // at t_k: GPS and measurements of t_k, and the planner's sample for t_{k+1}
+        // at t_k: GPS and measurements of t_k, and the planner's samples up to t_{k+lookahead}
+        // (all of them at the first tick, then the newest)
         for gps in world.gps() {
             let l = leaders.get_mut(&gps.agent).unwrap();
             let mut cs = l.on_fix(Fix { step: k, stamp: t, pose: gps.pose }).unwrap();
-            cs.extend(l.on_maneuver(sample(formation_node::timing::next_stamp(t, h))).unwrap());
+            let first = if k == 0 { 1 } else { lookahead };
+            for n in first..=lookahead {
+                cs.extend(l.on_maneuver(sample((k + n) as f64 * h)).unwrap());
+            }
             for c in cs {
                 queue.push_back((gps.agent, Output::Command { step: c.step, stamp: c.stamp, velocity: c.velocity }));
                 queue.push_back((gps.agent, Output::Sweep { step: c.step, stamp: c.stamp, kind: SweepKind::Velocity, value: c.velocity }));
@@ -221,8 +238,8 @@ fn predictive_steps_equal_the_centralized_reference() {
         }
         route(&mut queue, &mut followers, &mut commands);
         for &id in &design.ids {
-            let (stamp, _) = commands.get(&(id, k + 1)).unwrap_or_else(|| panic!("step {k}: agent {id} did not compute its command for t_{{k+1}}"));
-            assert!((stamp - (t + h)).abs() < 1e-9, "agent {id}: command for step {} stamped {stamp}", k + 1);
+            let (stamp, _) = commands.get(&(id, k + lookahead)).unwrap_or_else(|| panic!("step {k}: agent {id} did not compute its command for t_{{k+{lookahead}}}"));
+            assert!((stamp - (t + lookahead as f64 * h)).abs() < 1e-9, "agent {id}: command for step {} stamped {stamp}", k + lookahead);
         }
         for &id in &design.ids {
             let (stamp, v) = commands[&(id, k)];
@@ -231,7 +248,7 @@ fn predictive_steps_equal_the_centralized_reference() {
         world.integrate(h);
     }
     let predicted: u64 = followers.values().map(|f| f.counters.predicted).sum::<u64>() + leaders.values().map(|l| l.counters.predicted).sum::<u64>();
-    eprintln!("predictive: max |g_distributed - g_reference| over {steps} steps: {worst:.3e}; {predicted} steps predicted");
-    assert_eq!(predicted, steps * design.ids.len() as u64, "every agent predicts every step after the first");
-    assert!(worst < 1e-11, "predictive loop departs from the reference by {worst:.3e}");
+    eprintln!("{timing}: max |g_distributed - g_reference| over {steps} steps: {worst:.3e}; {predicted} steps predicted");
+    assert_eq!(predicted, (steps + lookahead - 1) * design.ids.len() as u64, "every agent predicts every step after the first");
+    assert!(worst < 1e-11, "{timing} loop departs from the reference by {worst:.3e}");
 }
