@@ -44,7 +44,7 @@ fn paper_example_lockstep_matches_reference() {
     assert!(logs >= 11, "expected >= 11 process logs, found {logs}");
 }
 
-/// Realtime mode at 100 Hz (wall-paced at real time, predictive timing, the debug build the
+/// Realtime mode at 100 Hz (wall-paced at real time, pipelined timing (the default), the debug build the
 /// tests use): converges, and the summary reports missed deadlines and the sense → act latency.
 #[test]
 fn paper_example_realtime_converges_and_reports_latency() {
@@ -56,7 +56,7 @@ fn paper_example_realtime_converges_and_reports_latency() {
     let e20 = num(&got, &["error_at", "20"]).unwrap();
     assert!(e20 < 0.1 && end < 0.1, "realtime run did not converge: error at 20 s {e20:.3e}, at the end {end:.3e}");
     num(&got, &["missed_deadlines"]).unwrap();
-    assert_eq!(got["timing"], "predictive", "realtime defaults to predictive timing: {got}");
+    assert_eq!(got["timing"], "pipelined", "realtime defaults to pipelined timing: {got}");
     let p50 = num(&got, &["latency_ms", "p50"]).unwrap();
     let p99 = num(&got, &["latency_ms", "p99"]).unwrap();
     assert!(p50 > 0.0 && p99 >= p50, "latency p50 {p50} p99 {p99}");
@@ -233,7 +233,8 @@ fn nodes_reject_garbage_and_keep_going() {
     let dir = tmp();
     let out = dir.path().join("garbage");
     let domain = 16u16;
-    let mut run = spawn_example(&out, domain, &["--mode", "realtime", "--debug", "--duration", "20", "--seed", "7"]).unwrap();
+    // predictive timing here (realtime's default is pipelined): both ahead timings run realtime
+    let mut run = spawn_example(&out, domain, &["--mode", "realtime", "--debug", "--timing", "predictive", "--duration", "20", "--seed", "7"]).unwrap();
     std::thread::sleep(Duration::from_secs(6));
     let peer = std::process::Command::new(&python)
         .arg(root().join("tests/python/garbage_peer.py"))
