@@ -395,6 +395,16 @@ Where the CPU goes (measured by hand on this machine, paper example, realtime 10
   rosout and sweep endpoints. The world now waits 2 s (`startup_settle`) after its sensors matched
   before tick 0; the next run had no miss in its first 5 s.
 
+Missed ticks, predictive against pipelined: with `predictive` each step's sweep (about ten
+sequential messages, p99 5–8 ms) must finish within the one period between the measurement of
+t_k and t_{k+1}; the misses came in bursts for all agents at once (a scheduling hiccup of a shared
+process). `pipelined` starts the step-(k+2) sweep from the measurement of t_k, so a sweep has two
+periods. Same runs of this table: paper 100 Hz 0.28 % → 0.00 %, 200 Hz 3.37 % → 0.27 %,
+21 agents 4.59 % → 0.18 %; the noise-free error is the reference's, and with noise it is the
+same as predictive's (a two-step predictor: the correction of a measurement acts a tick later).
+A planner publishing two ticks ahead alone does not help (A/B, 200 Hz, three runs each:
+935/886/1105 against 1018/782/1052 missed): the planner was not on the critical path.
+
 The way past the wall is fewer DDS events per tick, each of which costs a few context switches
 in RustDDS: one message with both of a follower's relative measurements (−1 in per follower and
 −1 publication per follower in the world), sweep kinds on separate topics so that a follower
