@@ -62,6 +62,29 @@ fn paper_example_realtime_converges_and_reports_latency() {
     assert!(p50 > 0.0 && p99 >= p50, "latency p50 {p50} p99 {p99}");
 }
 
+/// Lockstep with pipelined timing (every command two ticks ahead, the planner publishing two
+/// ticks ahead, t_1 and t_2 at its first tick): the same max error over 40–45 s as the centralized
+/// reference to 1e-9 relative, no step timeout, and no leader ever extrapolated a maneuver sample
+/// (each tick had its own).
+#[test]
+fn paper_example_lockstep_pipelined_matches_reference() {
+    let dir = tmp();
+    let reference = dir.path().join("reference");
+    formation(&["simulate", paper_example().to_str().unwrap(), "--rate", "100", "--seed", "7", "--out", reference.to_str().unwrap()]).unwrap();
+    let want = read_json(&reference.join("summary.json")).unwrap();
+    let out = dir.path().join("pipelined");
+    let got = run_example(&out, 17, &["--mode", "lockstep", "--timing", "pipelined", "--rate", "100", "--seed", "7"], Duration::from_secs(900)).unwrap();
+    assert_eq!(got["timing"], "pipelined", "{got}");
+    let (w, g) = (num(&want, &["max_error_window"]).unwrap(), num(&got, &["max_error_window"]).unwrap());
+    eprintln!("pipelined lockstep: max_error_window distributed {g:.12e}, centralized {w:.12e}");
+    assert!(rel_diff(g, w) < 1e-9, "pipelined max_error_window {g:.12e} differs from the reference {w:.12e} by {:.2e} relative", rel_diff(g, w));
+    assert_eq!(num(&got, &["step_timeouts"]).unwrap(), 0.0, "lockstep timeouts: {got}");
+    for l in [1, 2] {
+        let log = std::fs::read_to_string(out.join(format!("logs/leader_{l}.log"))).unwrap();
+        assert!(!log.contains("no maneuver sample"), "leader {l} extrapolated a maneuver sample:\n{log}");
+    }
+}
+
 /// Reactive timing in realtime starts on time: the world's pacing begins after its startup
 /// settle (a regression: the 2 s of ticks "missed" while settling were fired at once, every agent
 /// started 2 s behind, 891 and 900 agent-ticks missed in the first two seconds, and once the
