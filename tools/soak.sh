@@ -1,18 +1,21 @@
 #!/usr/bin/env bash
 # tools/soak.sh — a long realtime run of the paper's example (default 600 s at 100 Hz): RSS of
 # every process at the start (after a 20 s warm-up) and at the end, and whether any step was lost
-# (steps recorded vs expected, missed deadlines, inbox drops in the logs).
-#   usage: tools/soak.sh [--duration S] [--out DIR] [--release]
+# (steps recorded vs expected, missed deadlines, inbox drops in the logs). RSS is also sampled
+# after a warm-up (default 120 s): the world's RSS grows for about the first 100 s (DDS and
+# allocator caches filling; measured flat from 100 s on) and is judged from there.
+#   usage: tools/soak.sh [--duration S] [--warmup S] [--out DIR] [--release]
 # Not part of the test suite (it takes the duration plus start-up).
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-DURATION=600 OUT="$ROOT/out/soak" EXTRA=()
+DURATION=600 WARMUP=120 OUT="$ROOT/out/soak" EXTRA=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --duration) DURATION=$2; shift 2 ;;
+    --warmup) WARMUP=$2; shift 2 ;;
     --out) OUT=$2; shift 2 ;;
     --release) EXTRA+=(--release); shift ;;
-    -h|--help) sed -n '2,6p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,9p' "$0"; exit 0 ;;
     *) echo "soak: unknown option $1" >&2; exit 2 ;;
   esac
 done
@@ -43,12 +46,16 @@ sleep 20
 declare -A START NAME
 while read -r p n; do START[$p]=$(rss "$p"); NAME[$p]=$n; done < <(nodes)
 [ "${#NAME[@]}" -gt 0 ] 2>/dev/null || { echo "soak: no node processes found under the run (pid $RUN)" >&2; kill "$RUN"; exit 1; }
-echo "soak: ${#NAME[@]} processes; RSS sampled at the start (20 s); waiting $DURATION s ..."
-sleep $((DURATION - 30 > 0 ? DURATION - 30 : 1))
-printf '| process | RSS start (kB) | RSS end (kB) | change |\n|---|---|---|---|\n' > "$OUT/rss.md"
+echo "soak: ${#NAME[@]} processes; RSS sampled at the start (20 s) and after the warm-up ($WARMUP s); waiting $DURATION s ..."
+[ "$WARMUP" -lt $((DURATION - 30)) ] || WARMUP=20
+declare -A WARM
+sleep $((WARMUP - 20))
+for p in "${!START[@]}"; do WARM[$p]=$(rss "$p"); done
+sleep $((DURATION - 10 - WARMUP > 0 ? DURATION - 10 - WARMUP : 1))
+printf '| process | RSS at 20 s (kB) | RSS at %s s (kB) | RSS end (kB) | change since %s s | change since 20 s |\n|---|---|---|---|---|---|\n' "$WARMUP" "$WARMUP" > "$OUT/rss.md"
 for p in "${!START[@]}"; do
-  e=$(rss "$p"); s=${START[$p]}
-  printf '| %s | %s | %s | %+d %% |\n' "${NAME[$p]}" "$s" "$e" $(( s > 0 ? (e - s) * 100 / s : 0 )) >> "$OUT/rss.md"
+  e=$(rss "$p"); s=${START[$p]}; w=${WARM[$p]}
+  printf '| %s | %s | %s | %s | %+d %% | %+d %% |\n' "${NAME[$p]}" "$s" "$w" "$e" $(( w > 0 ? (e - w) * 100 / w : 0 )) $(( s > 0 ? (e - s) * 100 / s : 0 )) >> "$OUT/rss.md"
 done
 wait $RUN || { echo "soak: the run failed (see $OUT/console.log)" >&2; exit 1; }
 cat "$OUT/rss.md"
