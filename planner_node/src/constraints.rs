@@ -349,32 +349,40 @@ impl Checker<'_> {
             return Ok(());
         }
         let (sp, ac) = self.peaks(seg, a, b, n);
-        let tol = 1.0 + 1e-9;
         if let Some(vmax) = lim.max_speed {
-            if !(sp.0 <= vmax * tol) {
-                let k = seg.eval(sp.1);
-                let (_, id) = self.nominal.peak_rate(&k.s_dot, &k.tau_dot);
-                return Err(self.violation(ConstraintKind::Speed, format!("agent {id}"), sp.1 - now, sp.0, vmax, format!(
-                    "max_speed: peak target speed {} (agent {id} at t = now + {:.3} s) exceeds max_speed = {}{extra}",
-                    fmt_num(sp.0),
-                    sp.1 - now,
-                    fmt_num(vmax)
-                )));
-            }
+            self.limit(seg, now, extra, ConstraintKind::Speed, "max_speed", "speed", sp, vmax, |k| self.nominal.peak_rate(&k.s_dot, &k.tau_dot).1)?;
         }
         if let Some(amax) = lim.max_accel {
-            if !(ac.0 <= amax * tol) {
-                let k = seg.eval(ac.1);
-                let (_, id) = self.nominal.peak_rate(&k.s_ddot, &k.tau_ddot);
-                return Err(self.violation(ConstraintKind::Accel, format!("agent {id}"), ac.1 - now, ac.0, amax, format!(
-                    "max_accel: peak target acceleration {} (agent {id} at t = now + {:.3} s) exceeds max_accel = {}{extra}",
-                    fmt_num(ac.0),
-                    ac.1 - now,
-                    fmt_num(amax)
-                )));
-            }
+            self.limit(seg, now, extra, ConstraintKind::Accel, "max_accel", "acceleration", ac, amax, |k| self.nominal.peak_rate(&k.s_ddot, &k.tau_ddot).1)?;
         }
         Ok(())
+    }
+
+    /// One limit: the peak (value, time) against `bound`; the violation names the agent that
+    /// peaks (`agent_at` on the segment's kinematics at the peak time).
+    #[allow(clippy::too_many_arguments)]
+    fn limit(
+        &self,
+        seg: &Segment,
+        now: f64,
+        extra: &str,
+        kind: ConstraintKind,
+        param: &str,
+        what: &str,
+        (peak, at): (f64, f64),
+        bound: f64,
+        agent_at: impl Fn(&Kinematics) -> u32,
+    ) -> Result<(), Violation> {
+        if peak <= bound * (1.0 + 1e-9) {
+            return Ok(());
+        }
+        let id = agent_at(&seg.eval(at));
+        Err(self.violation(kind, format!("agent {id}"), at - now, peak, bound, format!(
+            "{param}: peak target {what} {} (agent {id} at t = now + {:.3} s) exceeds {param} = {}{extra}",
+            fmt_num(peak),
+            at - now,
+            fmt_num(bound)
+        )))
     }
 
     /// Every constraint over [a, b]: geometry (n_geo samples) then limits (n_lim samples).
