@@ -219,9 +219,7 @@ impl LeaderStep {
             let Some(next) = self.advance(&target, u) else { break };
             target = next;
         }
-        if target.ahead == 0 {
-            self.pending.push_back(target);
-        } else if !self.computed_or_waiting(target.fix.step) {
+        if target.ahead == 0 || !self.computed_or_waiting(target.fix.step) {
             self.pending.push_back(target);
         }
         while self.pending.len() > MAX_PENDING {

@@ -455,7 +455,11 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                             // (all of them at the first tick, then one a tick): with a lookahead of
                             // two or more every tick up to the horizon still has its own sample
                             let horizon = ns.saturating_add(st.lookahead_ticks * period_ns);
-                            let first = match ahead_until { Some(a) if a > ns => a.saturating_add(period_ns), _ => ns.saturating_add(period_ns.min(st.lookahead_ticks * period_ns).max(0)) };
+                            let first = match ahead_until {
+                                Some(a) if a > ns => a.saturating_add(period_ns),
+                                _ if st.lookahead_ticks == 0 => ns,
+                                _ => ns.saturating_add(period_ns),
+                            };
                             let mut at = first;
                             while at <= horizon {
                                 let ahead = Time::from_nanos(at);

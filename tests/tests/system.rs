@@ -15,16 +15,25 @@ fn rel_diff(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs()
 }
 
+/// The centralized reference (`formation simulate`, 100 Hz, seed 7) and a lockstep run of the
+/// paper example with the same rate and seed plus `extra`: (reference summary, run summary, run dir).
+fn lockstep_beside_reference(dir: &tempfile::TempDir, name: &str, domain: u16, extra: &[&str]) -> (serde_json::Value, serde_json::Value, std::path::PathBuf) {
+    let reference = dir.path().join("reference");
+    formation(&["simulate", paper_example().to_str().unwrap(), "--rate", "100", "--seed", "7", "--out", reference.to_str().unwrap()]).unwrap();
+    let want = read_json(&reference.join("summary.json")).unwrap();
+    let out = dir.path().join(name);
+    let mut args = vec!["--mode", "lockstep", "--rate", "100", "--seed", "7"];
+    args.extend_from_slice(extra);
+    let got = run_example(&out, domain, &args, Duration::from_secs(900)).unwrap();
+    (want, got, out)
+}
+
 /// Lockstep at 100 Hz for the full 45 s (natural spline, k_l = 3, k_f = 2, seed 7): the
 /// distributed run reproduces the centralized sampled reference to rounding (1e-9 relative).
 #[test]
 fn paper_example_lockstep_matches_reference() {
     let dir = tmp();
-    let reference = dir.path().join("reference");
-    formation(&["simulate", paper_example().to_str().unwrap(), "--rate", "100", "--seed", "7", "--out", reference.to_str().unwrap()]).unwrap();
-    let want = read_json(&reference.join("summary.json")).unwrap();
-    let out = dir.path().join("lockstep");
-    let got = run_example(&out, 11, &["--mode", "lockstep", "--rate", "100", "--seed", "7"], Duration::from_secs(900)).unwrap();
+    let (want, got, out) = lockstep_beside_reference(&dir, "lockstep", 11, &[]);
     let (w, g) = (num(&want, &["max_error_window"]).unwrap(), num(&got, &["max_error_window"]).unwrap());
     eprintln!("max_error_window over [40, 45]: distributed {g:.4e}, centralized {w:.4e}; summary {got}");
     assert!(w > 0.0 && g.is_finite());
@@ -69,11 +78,7 @@ fn paper_example_realtime_converges_and_reports_latency() {
 #[test]
 fn paper_example_lockstep_pipelined_matches_reference() {
     let dir = tmp();
-    let reference = dir.path().join("reference");
-    formation(&["simulate", paper_example().to_str().unwrap(), "--rate", "100", "--seed", "7", "--out", reference.to_str().unwrap()]).unwrap();
-    let want = read_json(&reference.join("summary.json")).unwrap();
-    let out = dir.path().join("pipelined");
-    let got = run_example(&out, 17, &["--mode", "lockstep", "--timing", "pipelined", "--rate", "100", "--seed", "7"], Duration::from_secs(900)).unwrap();
+    let (want, got, out) = lockstep_beside_reference(&dir, "pipelined", 17, &["--timing", "pipelined"]);
     assert_eq!(got["timing"], "pipelined", "{got}");
     let (w, g) = (num(&want, &["max_error_window"]).unwrap(), num(&got, &["max_error_window"]).unwrap());
     eprintln!("pipelined lockstep: max_error_window distributed {g:.12e}, centralized {w:.12e}");
