@@ -19,6 +19,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ObstacleArray.msg"
   "msg/PlannerStatus.msg"
   "msg/RelativeState.msg"
+  "msg/RelativeStates.msg"
   "msg/SweepMessage.msg"
   DEPENDENCIES std_msgs geometry_msgs builtin_interfaces
 )

@@ -1,7 +1,7 @@
 //! `agent_node`: one follower as a ROS 2 process.
 //!
-//! Subscribes only to topics about its two neighbours: `relative/agent_<i>` (its own
-//! measurements, in its namespace) and `/agent_<i>/sweep` (their sweep messages). Publishes its
+//! Subscribes only to topics about its two neighbours: `relative` (its own measurements of both,
+//! one formation_msgs/RelativeStates a tick, in its namespace) and `/agent_<i>/sweep` (their sweep messages). Publishes its
 //! `sweep`, `cmd_vel` (geometry_msgs/Twist) and `cmd_vel_stamped` (TwistStamped, stamped with the
 //! time the command applies from). Parameters: the output of `formation params FILE --agent K`,
 //! plus `timing` (`reactive`, the default, or `predictive`: see `formation_node::timing`; with
@@ -11,7 +11,7 @@
 use anyhow::{Context as _, Result};
 use agent_node::{FollowerStep, Input, Output, SweepKind};
 use formation_core::params::FollowerParams;
-use formation_msgs::msg::{RelativeState, SweepMessage};
+use formation_msgs::msg::{RelativeStates, SweepMessage};
 use formation_node::agent_io::{wait_until_secs, watchdog_sleep, AgentOutputs, TwistSchedule};
 use formation_node::reader::{self, Inbox, Verdict};
 use formation_node::watchdog::{Transition, Watchdog};
@@ -55,15 +55,21 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     if sim.is_some() {
         step.follow_clock();
     }
+    // both neighbours' relative measurements of a tick in one message (one DDS event, issue 7)
+    let rel = shell.subscription::<RelativeStates>("relative", qos::control_reader(loop_qos))?;
+    let c = clock.clone();
+    inbox.forward(rel, &format!("/agent_{id}/relative"), move |m: RelativeStates| {
+        Verdict::Many(
+            agent_node::wire::relatives_input(&m, id, neighbours, known_now(&c))
+                .into_iter()
+                .map(|r| match r {
+                    Ok(input) => Verdict::Forward(input),
+                    Err(why) => Verdict::Reject(why),
+                })
+                .collect(),
+        )
+    });
     for &i in &neighbours {
-        let rel = shell.subscription::<RelativeState>(&format!("relative/agent_{i}"), qos::control_reader(loop_qos))?;
-        let c = clock.clone();
-        inbox.forward(rel, &format!("/agent_{id}/relative/agent_{i}"), move |m: RelativeState| {
-            match agent_node::wire::relative_input(&m, id, i, known_now(&c)) {
-                Ok(input) => Verdict::Forward(input),
-                Err(why) => Verdict::Reject(why),
-            }
-        });
         let sw = shell.subscription::<SweepMessage>(&format!("/agent_{i}/sweep"), qos::control_reader(loop_qos))?;
         let c = clock.clone();
         inbox.forward(sw, &format!("/agent_{i}/sweep"), move |m: SweepMessage| {

@@ -1,30 +1,48 @@
 //! From the wire to [`Input`]: every field a follower receives is checked before the state machine
 //! sees it (formation_node::wire), each rejection naming topic, field and value:
-//! * `relative/agent_<i>`: observer_id = this agent, target_id = i (the topic's owner pair),
-//!   finite pose, valid stamp (not in the future of this node's clock);
+//! * `relative` (formation_msgs/RelativeStates, both neighbours' measurements of a tick in one
+//!   message): observer_id = this agent (the topic's owner) in the message and in each element, at
+//!   most two elements, each about one of the two sensed neighbours, with a finite pose and a valid
+//!   stamp (not in the future of this node's clock); each element is taken or rejected on its own;
 //! * `/agent_<i>/sweep`: sender_id = i (the topic's owner, never the body's word), a known kind,
 //!   finite value, valid stamp, the design fingerprint of this agent's parameters.
 //!
 //! Steps are checked against the step window by [`crate::FollowerStep`] (saturating arithmetic).
 
 use formation_core::config::AgentId;
-use formation_msgs::msg::{RelativeState, SweepMessage};
+use formation_msgs::msg::{RelativeState, RelativeStates, SweepMessage};
 use formation_node::convert::vector_of_pose2d;
 use formation_node::wire;
 use nalgebra::Vector3;
 
 use crate::{Input, SweepKind};
 
-/// A relative measurement received on `relative/agent_<target>` by agent `me`.
-pub fn relative_input(m: &RelativeState, me: AgentId, target: AgentId, now: Option<f64>) -> Result<Input, String> {
-    let topic = format!("/agent_{me}/relative/agent_{target}");
-    wire::owner(&topic, "observer_id", m.observer_id, me)?;
-    if m.target_id != target {
-        return Err(format!("target_id = {} on {topic}, whose owner is {target}: a message about agent {}, which this agent does not sense on this topic", m.target_id, m.target_id));
+/// The relative measurements of one tick received on `/agent_<me>/relative` by agent `me`, which
+/// senses `neighbours`: one result per element (a bad element does not cost the good one), or one
+/// rejection for the whole message when its own observer_id or size is wrong.
+pub fn relatives_input(m: &RelativeStates, me: AgentId, neighbours: [AgentId; 2], now: Option<f64>) -> Vec<Result<Input, String>> {
+    let topic = format!("/agent_{me}/relative");
+    if let Err(why) = wire::owner(&topic, "observer_id", m.observer_id, me) {
+        return vec![Err(why)];
+    }
+    if m.states.len() > neighbours.len() {
+        return vec![Err(format!("{topic}: {} states in one message; agent {me} senses {} neighbours ({neighbours:?})", m.states.len(), neighbours.len()))];
+    }
+    m.states.iter().enumerate().map(|(n, s)| relative_input(s, &format!("{topic} states[{n}]"), me, neighbours, now)).collect()
+}
+
+/// One element (`field`, for the reasons) of a `relative` message.
+fn relative_input(m: &RelativeState, field: &str, me: AgentId, neighbours: [AgentId; 2], now: Option<f64>) -> Result<Input, String> {
+    if m.observer_id != me {
+        return Err(format!("{field}.observer_id = {}, but the topic's owner is {me}", m.observer_id));
+    }
+    let target = m.target_id;
+    if !neighbours.contains(&target) {
+        return Err(format!("{field}.target_id = {target}: a message about agent {target}, which agent {me} does not sense (it senses {neighbours:?})"));
     }
     let g_rel = vector_of_pose2d(&m.pose);
-    wire::finite(&format!("{topic} pose"), g_rel.as_slice())?;
-    let stamp = wire::stamp(&format!("{topic} header.stamp"), m.header.stamp.to_secs_f64(), now)?;
+    wire::finite(&format!("{field}.pose"), g_rel.as_slice())?;
+    let stamp = wire::stamp(&format!("{field}.header.stamp"), m.header.stamp.to_secs_f64(), now)?;
     Ok(Input::Relative { step: m.step, stamp, target, g_rel })
 }
 
@@ -64,14 +82,33 @@ mod tests {
         SweepMessage { header: world_header(t), sender_id: sender, step: 5, kind, value: [v, 0.0, 0.0], design_fingerprint: fp }
     }
 
+    fn bundle(observer: u32, states: Vec<RelativeState>) -> RelativeStates {
+        RelativeStates { header: world_header(0.05), observer_id: observer, states }
+    }
+
+    /// The one element's verdict of a one-element message.
+    fn one(s: RelativeState, now: Option<f64>) -> Result<Input, String> {
+        let mut v = relatives_input(&bundle(4, vec![s]), 4, [3, 5], now);
+        assert_eq!(v.len(), 1);
+        v.remove(0)
+    }
+
     #[test]
     fn relative_checks() {
-        assert!(matches!(relative_input(&rel(4, 3, 1.0, 0.05), 4, 3, Some(0.05)), Ok(Input::Relative { step: 5, target: 3, .. })));
-        let e = relative_input(&rel(6, 3, 1.0, 0.05), 4, 3, None).unwrap_err();
-        assert!(e.contains("observer_id = 6") && e.contains("/agent_4/relative/agent_3"), "{e}");
-        assert!(relative_input(&rel(4, 9, 1.0, 0.05), 4, 3, None).unwrap_err().contains("target_id = 9"));
-        assert!(relative_input(&rel(4, 3, f64::INFINITY, 0.05), 4, 3, None).unwrap_err().contains("non-finite"));
-        assert!(relative_input(&rel(4, 3, 1.0, 2e9), 4, 3, Some(10.0)).unwrap_err().contains("in the future"));
+        let both = relatives_input(&bundle(4, vec![rel(4, 3, 1.0, 0.05), rel(4, 5, 2.0, 0.05)]), 4, [3, 5], Some(0.05));
+        assert!(matches!(both[..], [Ok(Input::Relative { step: 5, target: 3, .. }), Ok(Input::Relative { step: 5, target: 5, .. })]), "{both:?}");
+        // the message's own observer, and its size
+        let e = relatives_input(&bundle(6, vec![rel(4, 3, 1.0, 0.05)]), 4, [3, 5], None);
+        assert!(matches!(&e[..], [Err(e)] if e.contains("observer_id = 6") && e.contains("/agent_4/relative")), "{e:?}");
+        let e = relatives_input(&bundle(4, vec![rel(4, 3, 1.0, 0.05); 3]), 4, [3, 5], None);
+        assert!(matches!(&e[..], [Err(e)] if e.contains("3 states")), "{e:?}");
+        // each element on its own: a bad one does not cost the good one
+        let v = relatives_input(&bundle(4, vec![rel(4, 9, 1.0, 0.05), rel(4, 5, 2.0, 0.05)]), 4, [3, 5], None);
+        assert!(matches!(&v[..], [Err(e), Ok(Input::Relative { target: 5, .. })] if e.contains("states[0].target_id = 9")), "{v:?}");
+        assert!(one(rel(6, 3, 1.0, 0.05), None).unwrap_err().contains("states[0].observer_id = 6"));
+        assert!(one(rel(4, 3, f64::INFINITY, 0.05), None).unwrap_err().contains("non-finite"));
+        assert!(one(rel(4, 3, 1.0, 2e9), Some(10.0)).unwrap_err().contains("in the future"));
+        assert!(relatives_input(&bundle(4, vec![]), 4, [3, 5], None).is_empty());
     }
 
     #[test]

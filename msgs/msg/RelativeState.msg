@@ -1,6 +1,7 @@
 # What observer agent senses of one neighbour (target): the target's pose and velocity relative
 # to the observer, g_target - g_observer, in the world-aligned frame (the paper's common frame).
-# Published by the simulated world on /agent_<observer>/relative/agent_<target>.
+# One element of a RelativeStates message, which the simulated world publishes on
+# /agent_<observer>/relative.
 std_msgs/Header header          # stamp: time of the measurement
 uint32 observer_id
 uint32 target_id

@@ -361,6 +361,18 @@ fn cases() -> Vec<Case> {
         ),
         case(
             "sample",
+            RelativeStates {
+                header: header(3, 141_592_653, "world"),
+                observer_id: 5,
+                states: vec![
+                    RelativeState { header: header(3, 141_592_653, "world"), observer_id: 5, target_id: 2, step: 314, pose: Pose2D::new(-0.5, 0.75, -3.0), twist: twist.clone() },
+                    RelativeState { header: header(3, 141_592_653, "world"), observer_id: 5, target_id: 4, step: 314, pose: Pose2D::new(1.5, -0.25, 3.0), twist: Twist::default() },
+                ],
+            },
+        ),
+        defaults::<RelativeStates>(),
+        case(
+            "sample",
             SweepMessage {
                 header: header(3, 141_592_653, "agent_4"),
                 sender_id: 4,

@@ -26,6 +26,9 @@ pub enum Verdict<E> {
     Skip,
     /// Malformed or not allowed: rejected, with the reason (topic is prefixed when logged).
     Reject(String),
+    /// A message that bundles several (e.g. a follower's relative measurements of both
+    /// neighbours): each part forwarded, skipped or rejected on its own.
+    Many(Vec<Verdict<E>>),
 }
 
 /// Counters shared by a node's reader tasks.
@@ -56,6 +59,33 @@ fn worth_logging(n: u64) -> bool {
     n <= 10 || n % 100 == 0
 }
 
+/// Act on one verdict: forward (dropped and counted when the inbox is full), skip, or count and
+/// log the rejection. False once the inbox is closed.
+fn deliver<E>(verdict: Verdict<E>, tx: &mpsc::Sender<E>, stats: &InboxStats, topic: &str) -> bool {
+    match verdict {
+        Verdict::Forward(ev) => match tx.try_send(ev) {
+            Ok(()) => true,
+            Err(mpsc::error::TrySendError::Full(_)) => {
+                let n = stats.dropped.fetch_add(1, Ordering::Relaxed) + 1;
+                if worth_logging(n) {
+                    log::warn!("{topic}: inbox full, message dropped ({n} so far)");
+                }
+                true
+            }
+            Err(mpsc::error::TrySendError::Closed(_)) => false,
+        },
+        Verdict::Skip => true,
+        Verdict::Reject(why) => {
+            let n = stats.rejected.fetch_add(1, Ordering::Relaxed) + 1;
+            if worth_logging(n) {
+                log::warn!("{topic}: rejected ({n} so far): {why}");
+            }
+            true
+        }
+        Verdict::Many(parts) => parts.into_iter().all(|v| deliver(v, tx, stats, topic)),
+    }
+}
+
 /// A node's bounded inbox and the reader tasks that fill it.
 pub struct Inbox<E> {
     rx: mpsc::Receiver<E>,
@@ -82,25 +112,11 @@ impl<E: Send + 'static> Inbox<E> {
             let mut s = std::pin::pin!(sub.async_stream());
             while let Some(r) = s.next().await {
                 match r {
-                    Ok((m, _info)) => match map(m) {
-                        Verdict::Forward(ev) => match tx.try_send(ev) {
-                            Ok(()) => {}
-                            Err(mpsc::error::TrySendError::Full(_)) => {
-                                let n = stats.dropped.fetch_add(1, Ordering::Relaxed) + 1;
-                                if worth_logging(n) {
-                                    log::warn!("{topic}: inbox full, message dropped ({n} so far)");
-                                }
-                            }
-                            Err(mpsc::error::TrySendError::Closed(_)) => break,
-                        },
-                        Verdict::Skip => {}
-                        Verdict::Reject(why) => {
-                            let n = stats.rejected.fetch_add(1, Ordering::Relaxed) + 1;
-                            if worth_logging(n) {
-                                log::warn!("{topic}: rejected ({n} so far): {why}");
-                            }
+                    Ok((m, _info)) => {
+                        if !deliver(map(m), &tx, &stats, &topic) {
+                            break;
                         }
-                    },
+                    }
                     Err(e) => {
                         let n = stats.read_errors.fetch_add(1, Ordering::Relaxed) + 1;
                         if worth_logging(n) {

@@ -308,6 +308,13 @@ class RelativeState(IdlStruct, typename="formation_msgs::msg::dds_::RelativeStat
 
 
 @dataclass
+class RelativeStates(IdlStruct, typename="formation_msgs::msg::dds_::RelativeStates_"):
+    header: Header = _n(Header)
+    observer_id: types.uint32 = 0
+    states: types.sequence[RelativeState] = _seq()
+
+
+@dataclass
 class SweepMessage(IdlStruct, typename="formation_msgs::msg::dds_::SweepMessage_"):
     KIND_BETA = 0
     KIND_VELOCITY = 1

@@ -3,13 +3,14 @@
 
 For --seconds S (default 4), at 20 Hz:
   - /agent_3/sweep         SweepMessage with NaN values, a wrong sender id, an unknown kind;
-  - /agent_4/relative/agent_3  RelativeState about the wrong agent, and with NaN pose;
+  - /agent_4/relative      RelativeStates with an element about the wrong agent, and one with NaN pose;
   - /agent_5/cmd_vel_stamped   TwistStamped with NaN, and one stamped far in the future;
   - /formation/maneuver_goal   ManeuverGoal with NaN s, and with a negative duration;
 and (every other subscribed topic, the harsher cases):
   - /agent_3/sweep         step = u64::MAX, +inf values, a stamp in the future (2e9 s), the wrong
                            design fingerprint (when SweepMessage has the field);
-  - /agent_4/relative/agent_3  step = u64::MAX, the wrong observer, +inf;
+  - /agent_4/relative      step = u64::MAX, the wrong observer (of the message, of an element),
+                           +inf, three elements in one message;
   - /agent_1/gps           NaN pose, the wrong agent id, step = u64::MAX, a future stamp;
   - /agent_5/cmd_vel_stamped   +inf;
   - /formation/maneuver    NaN s, and a sample stamped far in the future (must not freeze g*);
@@ -33,13 +34,18 @@ from cyclonedds.topic import Topic  # noqa: E402
 
 import dataclasses  # noqa: E402
 
-from formation_idl import AgentPose, Clock, Header, ManeuverGoal, ManeuverState, Pose2D, RelativeState, SweepMessage, Time, Twist, TwistStamped, Vector3  # noqa: E402
+from formation_idl import AgentPose, Clock, Header, ManeuverGoal, ManeuverState, Pose2D, RelativeState, RelativeStates, SweepMessage, Time, Twist, TwistStamped, Vector3  # noqa: E402
 from interop_peer import qos  # noqa: E402
 
 NAN = math.nan
 INF = math.inf
 U64_MAX = 2**64 - 1
 HAS_FINGERPRINT = "design_fingerprint" in {f.name for f in dataclasses.fields(SweepMessage)}
+
+
+def bundle(h, *states):
+    """A /agent_4/relative message (RelativeStates of observer 4) holding `states`."""
+    return RelativeStates(header=h, observer_id=4, states=list(states))
 
 
 def main():
@@ -51,7 +57,7 @@ def main():
     dflt = qos()
     w = {
         "sweep": DataWriter(dp, Topic(dp, "rt/agent_3/sweep", SweepMessage, qos=ctl), qos=ctl),
-        "rel": DataWriter(dp, Topic(dp, "rt/agent_4/relative/agent_3", RelativeState, qos=ctl), qos=ctl),
+        "rel": DataWriter(dp, Topic(dp, "rt/agent_4/relative", RelativeStates, qos=ctl), qos=ctl),
         "cmd": DataWriter(dp, Topic(dp, "rt/agent_5/cmd_vel_stamped", TwistStamped, qos=ctl), qos=ctl),
         "goal": DataWriter(dp, Topic(dp, "rt/formation/maneuver_goal", ManeuverGoal, qos=dflt), qos=dflt),
         "gps": DataWriter(dp, Topic(dp, "rt/agent_1/gps", AgentPose, qos=ctl), qos=ctl),
@@ -69,8 +75,8 @@ def main():
         w["sweep"].write(SweepMessage(header=h, sender_id=9, step=k, kind=1, value=[1.0, 2.0, 3.0]))
         w["sweep"].write(SweepMessage(header=h, sender_id=3, step=k, kind=7, value=[1.0, 2.0, 3.0]))
         sent["sweep"] += 3
-        w["rel"].write(RelativeState(header=h, observer_id=4, target_id=9, step=k, pose=Pose2D(x=1.0, y=1.0, theta=0.0), twist=Twist()))
-        w["rel"].write(RelativeState(header=h, observer_id=4, target_id=3, step=k, pose=Pose2D(x=NAN, y=1.0, theta=0.0), twist=Twist()))
+        w["rel"].write(bundle(h, RelativeState(header=h, observer_id=4, target_id=9, step=k, pose=Pose2D(x=1.0, y=1.0, theta=0.0), twist=Twist())))
+        w["rel"].write(bundle(h, RelativeState(header=h, observer_id=4, target_id=3, step=k, pose=Pose2D(x=NAN, y=1.0, theta=0.0), twist=Twist())))
         sent["rel"] += 2
         w["cmd"].write(TwistStamped(header=h, twist=Twist(linear=Vector3(x=NAN, y=0.0, z=0.0), angular=Vector3())))
         w["cmd"].write(TwistStamped(header=Header(stamp=Time(sec=2_000_000_000, nanosec=0), frame_id="world"), twist=Twist(linear=Vector3(x=9.0, y=9.0, z=0.0), angular=Vector3())))
@@ -87,10 +93,12 @@ def main():
         if HAS_FINGERPRINT:
             w["sweep"].write(SweepMessage(header=h, sender_id=3, step=k, kind=1, value=[0.0, 0.0, 0.0], design_fingerprint=0xDEADBEEF))
             sent["sweep"] += 1
-        w["rel"].write(RelativeState(header=h, observer_id=4, target_id=3, step=U64_MAX, pose=Pose2D(x=1.0, y=1.0, theta=0.0), twist=Twist()))
-        w["rel"].write(RelativeState(header=h, observer_id=6, target_id=3, step=k, pose=Pose2D(x=1.0, y=1.0, theta=0.0), twist=Twist()))
-        w["rel"].write(RelativeState(header=h, observer_id=4, target_id=3, step=k, pose=Pose2D(x=INF, y=1.0, theta=0.0), twist=Twist()))
-        sent["rel"] += 3
+        w["rel"].write(bundle(h, RelativeState(header=h, observer_id=4, target_id=3, step=U64_MAX, pose=Pose2D(x=1.0, y=1.0, theta=0.0), twist=Twist())))
+        w["rel"].write(bundle(h, RelativeState(header=h, observer_id=6, target_id=3, step=k, pose=Pose2D(x=1.0, y=1.0, theta=0.0), twist=Twist())))
+        w["rel"].write(bundle(h, RelativeState(header=h, observer_id=4, target_id=3, step=k, pose=Pose2D(x=INF, y=1.0, theta=0.0), twist=Twist())))
+        w["rel"].write(RelativeStates(header=h, observer_id=6, states=[RelativeState(header=h, observer_id=4, target_id=3, step=k, pose=Pose2D(x=1.0, y=1.0, theta=0.0), twist=Twist())]))
+        w["rel"].write(RelativeStates(header=h, observer_id=4, states=[RelativeState(header=h, observer_id=4, target_id=3, step=k, pose=Pose2D(x=1.0, y=1.0, theta=0.0), twist=Twist())] * 3))
+        sent["rel"] += 5
         w["gps"].write(AgentPose(header=h, agent_id=1, step=k, pose=Pose2D(x=NAN, y=0.0, theta=0.0)))
         w["gps"].write(AgentPose(header=h, agent_id=7, step=k, pose=Pose2D(x=0.0, y=0.0, theta=0.0)))
         w["gps"].write(AgentPose(header=h, agent_id=1, step=U64_MAX, pose=Pose2D(x=0.0, y=0.0, theta=0.0)))

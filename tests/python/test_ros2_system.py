@@ -162,9 +162,9 @@ class RealSystem(unittest.TestCase):
         for k in f.followers:
             with self.subTest(agent=k):
                 subs = dict(self.node.get_subscriber_names_and_types_by_node("agent_node", f"/agent_{k}"))
-                expected = {"/clock"}
+                expected = {"/clock", f"/agent_{k}/relative"}
                 for i in f.sensing[k]:
-                    expected |= {f"/agent_{k}/relative/agent_{i}", f"/agent_{i}/sweep"}
+                    expected |= {f"/agent_{i}/sweep"}
                 self.assertEqual(set(subs), expected)
                 for t in subs:
                     if t != "/clock":

@@ -49,6 +49,7 @@ fn garbage_on_every_topic_is_rejected_and_counted() {
         ("agent_4", &a4, "does not sense"),
         ("agent_4", &a4, "non-finite"),
         ("agent_4", &a4, "observer_id = 6"),
+        ("agent_4", &a4, "3 states in one message"),
         ("leader_1", &l1, "/agent_1/gps"),
         ("agent_4", &a4, "/clock jumps"),
         ("leader_1", &l1, "/clock jumps"),

@@ -239,7 +239,7 @@ fn followers_subscribe_only_to_their_neighbours() {
         let fqn = format!("/agent_{k}/agent_node");
         let node = nodes.get(&fqn).unwrap_or_else(|| panic!("{fqn} not in the graph: {:?}", nodes.keys().collect::<Vec<_>>()));
         let subs: Vec<String> = node["subscriptions"].as_array().unwrap().iter().map(|v| v.as_str().unwrap().to_string()).collect();
-        let mut expected: Vec<String> = ij.iter().flat_map(|i| [format!("/agent_{k}/relative/agent_{i}"), format!("/agent_{i}/sweep")]).collect();
+        let mut expected: Vec<String> = ij.iter().map(|i| format!("/agent_{i}/sweep")).chain([format!("/agent_{k}/relative")]).collect();
         expected.sort();
         // what is about agents at all (its own parameter services and /clock are not)
         let mut about_agents: Vec<String> = subs.iter().filter(|s| s.starts_with("/agent_") && !s.starts_with(&format!("{fqn}/"))).cloned().collect();

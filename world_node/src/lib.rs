@@ -21,7 +21,7 @@ use nalgebra::Vector3;
 /// One planner sample (ManeuverState) as the world sees it.
 pub use formation_core::maneuver::StampedManeuver as Maneuver;
 
-/// A relative measurement to publish on `/agent_<observer>/relative/agent_<target>`.
+/// A relative measurement to publish on `/agent_<observer>/relative` (with the other neighbour's).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RelativeOut {
     pub observer: AgentId,

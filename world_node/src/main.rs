@@ -31,7 +31,7 @@ use formation_core::initial::initial_states;
 use formation_core::maneuver::ManeuverTrajectory;
 use formation_msgs::builtin_interfaces::Time;
 use formation_msgs::geometry_msgs::TwistStamped;
-use formation_msgs::msg::{AgentPose, AgentState, FormationState, ManeuverState, RelativeState};
+use formation_msgs::msg::{AgentPose, AgentState, FormationState, ManeuverState, RelativeState, RelativeStates};
 use formation_msgs::rosgraph_msgs::Clock;
 use formation_node::convert::{array_of, pose2d_of as pose, twist_of as twist, vector_of_twist, world_header as header};
 use formation_node::{qos, NodeShell};
@@ -208,7 +208,8 @@ struct Io {
     clock: Publisher<Clock>,
     state: Publisher<FormationState>,
     gps: BTreeMap<AgentId, Publisher<AgentPose>>,
-    relative: Vec<((AgentId, AgentId), Publisher<RelativeState>)>,
+    /// per follower: its `relative` topic (both neighbours' measurements of a tick in one message)
+    relative: BTreeMap<AgentId, Publisher<RelativeStates>>,
 }
 
 /// How many recent steps' sensor times the world keeps (for sense → act latency).
@@ -421,19 +422,21 @@ impl Sim {
                 let _ = p.publish(AgentPose { header: header(t), agent_id: g.agent, step, pose: pose(&g.pose) });
             }
         }
-        let rel: BTreeMap<(AgentId, AgentId), _> =
-            self.sensors.relatives(self.world.relatives()).into_iter().map(|r| ((r.observer, r.target), r)).collect();
-        for (key, p) in &io.relative {
-            if let Some(r) = rel.get(key) {
-                let g_rel = r.pose;
-                let _ = p.publish(RelativeState {
-                    header: header(t),
-                    observer_id: r.observer,
-                    target_id: r.target,
-                    step,
-                    pose: pose(&g_rel),
-                    twist: twist(&r.velocity),
-                });
+        let mut rel: BTreeMap<AgentId, Vec<RelativeState>> = BTreeMap::new();
+        for r in self.sensors.relatives(self.world.relatives()) {
+            rel.entry(r.observer).or_default().push(RelativeState {
+                header: header(t),
+                observer_id: r.observer,
+                target_id: r.target,
+                step,
+                pose: pose(&r.pose),
+                twist: twist(&r.velocity),
+            });
+        }
+        for (k, p) in &io.relative {
+            // both lost: nothing to send this tick
+            if let Some(states) = rel.remove(k) {
+                let _ = p.publish(RelativeStates { header: header(t), observer_id: *k, states });
             }
         }
         if self.sent_at.len() < SENT_RING {
@@ -516,9 +519,9 @@ async fn wait_matched(shell: &NodeShell, io: &Io, deadline: Instant) -> Result<(
                 missing.push(format!("leader {id} (gps)"));
             }
         }
-        for ((k, i), p) in &io.relative {
+        for (k, p) in &io.relative {
             if shell.subscription_count(p) == 0 {
-                missing.push(format!("follower {k} (relative/agent_{i})"));
+                missing.push(format!("follower {k} (relative)"));
             }
         }
         if missing.is_empty() {
@@ -553,11 +556,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
             .iter()
             .map(|&l| Ok((l, shell.publisher::<AgentPose>(&format!("/agent_{l}/gps"), qos::control())?)))
             .collect::<Result<_>>()?,
-        relative: sensing
-            .iter()
-            .flat_map(|(&k, s)| s.iter().map(move |&i| (k, i)))
-            .map(|(k, i)| Ok(((k, i), shell.publisher::<RelativeState>(&format!("/agent_{k}/relative/agent_{i}"), qos::control())?)))
-            .collect::<Result<_>>()?,
+        relative: sensing.keys().map(|&k| Ok((k, shell.publisher::<RelativeStates>(&format!("/agent_{k}/relative"), qos::control())?))).collect::<Result<_>>()?,
     };
     // every input through one bounded inbox (drops and rejections counted)
     let mut rx: Inbox<Event> = Inbox::new(formation_node::reader::DEFAULT_CAPACITY);
