@@ -195,6 +195,26 @@ impl FollowerStep {
         FollowerStep { p, timing, h, steps: BTreeMap::new(), last_command_step: None, session: Default::default(), clock: ClockState::Off, counters: Counters::default() }
     }
 
+    /// The sweep messages this follower uses, (sender, kind): what its shell subscribes to (each
+    /// kind has its own topic, so nothing it would drop is delivered: a DDS event each, issue 7).
+    /// Tracking law: the left partner's β when it is an inner agent, else its velocity, and the
+    /// right partner's velocity; ahead timing also predicts from both neighbours' velocities.
+    /// Gain law: nothing, or with ahead timing both neighbours' velocities.
+    pub fn sweep_inputs(&self) -> Vec<(AgentId, SweepKind)> {
+        let p = &self.p;
+        let mut v = Vec::new();
+        if p.law == LawKind::Tracking {
+            v.push((p.sweep_left, if p.sweep_left_is_inner { SweepKind::Beta } else { SweepKind::Velocity }));
+            v.push((p.sweep_right, SweepKind::Velocity));
+        }
+        if self.timing.is_ahead() {
+            v.extend(p.neighbors.iter().map(|&n| (n, SweepKind::Velocity)));
+        }
+        v.sort_by_key(|&(n, k)| (n, k == SweepKind::Velocity));
+        v.dedup();
+        v
+    }
+
     /// Follow the world's clock (sim time, `/clock`): until [`Self::clock`] is first called the
     /// inputs are held (a follower that (re)joins a running team is first replayed the history
     /// of its topics, older than the present: a reliable transient-local writer keeps every

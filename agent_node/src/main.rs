@@ -1,15 +1,16 @@
 //! `agent_node`: one follower as a ROS 2 process.
 //!
 //! Subscribes only to topics about its two neighbours: `relative` (its own measurements of both,
-//! one formation_msgs/RelativeStates a tick, in its namespace) and `/agent_<i>/sweep` (their sweep messages). Publishes its
-//! `sweep`, `cmd_vel` (geometry_msgs/Twist) and `cmd_vel_stamped` (TwistStamped, stamped with the
-//! time the command applies from). Parameters: the output of `formation params FILE --agent K`,
+//! one formation_msgs/RelativeStates a tick, in its namespace) and the sweep topics of theirs it
+//! uses (`/agent_<i>/sweep/velocity`, `/agent_<i>/sweep/beta`: `FollowerStep::sweep_inputs`).
+//! Publishes its `sweep/beta` and `sweep/velocity`, `cmd_vel` (geometry_msgs/Twist) and
+//! `cmd_vel_stamped` (TwistStamped, stamped with the time the command applies from). Parameters: the output of `formation params FILE --agent K`,
 //! plus `timing` (`reactive`, the default, or `predictive`: see `formation_node::timing`; with
 //! `predictive`, `cmd_vel` is published when the node's clock reaches the command's tick). On
 //! shutdown it publishes a zero `cmd_vel`.
 
 use anyhow::{Context as _, Result};
-use agent_node::{FollowerStep, Input, Output, SweepKind};
+use agent_node::{FollowerStep, Input, Output};
 use formation_core::params::FollowerParams;
 use formation_msgs::msg::{RelativeStates, SweepMessage};
 use formation_node::agent_io::{wait_until_secs, watchdog_sleep, AgentOutputs, TwistSchedule};
@@ -34,6 +35,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
         p.sweep_right
     );
     let p_rate = p.control_rate;
+    let p_law = p.law;
     let mut step = FollowerStep::with_timing(p, timing);
 
     let fingerprint = formation_core::params::fingerprint_param(&core_lookup(shell.params())).context("agent parameters")?;
@@ -44,7 +46,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     if !(watchdog_timeout.is_finite() && watchdog_timeout > 0.0) {
         anyhow::bail!("parameter watchdog_timeout: {watchdog_timeout} must be a positive number of seconds");
     }
-    let publishers = AgentOutputs::new(&mut shell, id)?.with_fingerprint(fingerprint);
+    let publishers = AgentOutputs::new(&mut shell, id, p_law == formation_core::config::LawKind::Tracking)?.with_fingerprint(fingerprint);
 
     // Every input through the one bounded inbox; every field checked first (agent_node::wire).
     let mut inbox: Inbox<Input> = Inbox::new(reader::DEFAULT_CAPACITY);
@@ -69,11 +71,13 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                 .collect(),
         )
     });
-    for &i in &neighbours {
-        let sw = shell.subscription::<SweepMessage>(&format!("/agent_{i}/sweep"), qos::control_reader(loop_qos))?;
+    // only the sweep messages this follower uses, each kind on its own topic
+    for (i, kind) in step.sweep_inputs() {
+        let topic = agent_node::wire::sweep_topic(i, kind);
+        let sw = shell.subscription::<SweepMessage>(&topic, qos::control_reader(loop_qos))?;
         let c = clock.clone();
-        inbox.forward(sw, &format!("/agent_{i}/sweep"), move |m: SweepMessage| {
-            match agent_node::wire::sweep_input(&m, i, fingerprint, known_now(&c)) {
+        inbox.forward(sw, &topic, move |m: SweepMessage| {
+            match agent_node::wire::sweep_input(&m, i, kind, fingerprint, known_now(&c)) {
                 Ok(input) => Verdict::Forward(input),
                 Err(why) => Verdict::Reject(why),
             }
@@ -146,8 +150,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
             Ok(outputs) => for out in outputs {
                 match out {
                     Output::Sweep { step: k, stamp, kind, value } => {
-                        let kind = match kind { SweepKind::Beta => SweepMessage::KIND_BETA, SweepKind::Velocity => SweepMessage::KIND_VELOCITY };
-                        publishers.sweep(k, stamp, kind, &value);
+                        publishers.sweep(k, stamp, agent_node::wire::kind_code(kind), &value);
                     }
                     Output::Command { stamp, velocity, .. } => {
                         last_stamp = Some(stamp);

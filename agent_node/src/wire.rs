@@ -4,8 +4,9 @@
 //!   message): observer_id = this agent (the topic's owner) in the message and in each element, at
 //!   most two elements, each about one of the two sensed neighbours, with a finite pose and a valid
 //!   stamp (not in the future of this node's clock); each element is taken or rejected on its own;
-//! * `/agent_<i>/sweep`: sender_id = i (the topic's owner, never the body's word), a known kind,
-//!   finite value, valid stamp, the design fingerprint of this agent's parameters.
+//! * `/agent_<i>/sweep/beta`, `/agent_<i>/sweep/velocity`: sender_id = i (the topic's owner,
+//!   never the body's word), the topic's kind, finite value, valid stamp, the design fingerprint
+//!   of this agent's parameters.
 //!
 //! Steps are checked against the step window by [`crate::FollowerStep`] (saturating arithmetic).
 
@@ -46,16 +47,27 @@ fn relative_input(m: &RelativeState, field: &str, me: AgentId, neighbours: [Agen
     Ok(Input::Relative { step: m.step, stamp, target, g_rel })
 }
 
-/// A sweep message received on `/agent_<owner>/sweep` by an agent whose parameters carry design
-/// fingerprint `fingerprint` (0: not known, not checked).
-pub fn sweep_input(m: &SweepMessage, owner: AgentId, fingerprint: u64, now: Option<f64>) -> Result<Input, String> {
-    let topic = format!("/agent_{owner}/sweep");
+/// The wire value of `kind`.
+pub fn kind_code(kind: SweepKind) -> u8 {
+    match kind {
+        SweepKind::Beta => SweepMessage::KIND_BETA,
+        SweepKind::Velocity => SweepMessage::KIND_VELOCITY,
+    }
+}
+
+/// The topic of `owner`'s sweep messages of `kind`.
+pub fn sweep_topic(owner: AgentId, kind: SweepKind) -> String {
+    formation_node::agent_io::sweep_topic(owner, kind_code(kind))
+}
+
+/// A sweep message received on `owner`'s topic of `kind` ([`sweep_topic`]) by an agent whose
+/// parameters carry design fingerprint `fingerprint` (0: not known, not checked).
+pub fn sweep_input(m: &SweepMessage, owner: AgentId, kind: SweepKind, fingerprint: u64, now: Option<f64>) -> Result<Input, String> {
+    let topic = sweep_topic(owner, kind);
     wire::owner(&topic, "sender_id", m.sender_id, owner)?;
-    let kind = match m.kind {
-        SweepMessage::KIND_BETA => SweepKind::Beta,
-        SweepMessage::KIND_VELOCITY => SweepKind::Velocity,
-        other => return Err(format!("{topic}: unknown kind {other}")),
-    };
+    if m.kind != kind_code(kind) {
+        return Err(format!("{topic}: kind {} on the topic of kind {} ({kind:?})", m.kind, kind_code(kind)));
+    }
     if fingerprint != 0 && m.design_fingerprint != fingerprint {
         return Err(format!(
             "{topic}: design fingerprint {} differs from this agent's {fingerprint}: agent {owner} runs the parameters of another design (regenerate every agent's parameters with `formation params FILE --all`)",
@@ -114,15 +126,19 @@ mod tests {
     #[test]
     fn sweep_checks() {
         let fp = 12345;
-        assert!(matches!(sweep_input(&sweep(3, 1, 1.0, 0.0, fp), 3, fp, Some(0.0)), Ok(Input::Sweep { sender: 3, kind: SweepKind::Velocity, .. })));
+        let v = SweepKind::Velocity;
+        assert!(matches!(sweep_input(&sweep(3, 1, 1.0, 0.0, fp), 3, v, fp, Some(0.0)), Ok(Input::Sweep { sender: 3, kind: SweepKind::Velocity, .. })));
+        assert!(matches!(sweep_input(&sweep(3, 0, 1.0, 0.0, fp), 3, SweepKind::Beta, fp, Some(0.0)), Ok(Input::Sweep { sender: 3, kind: SweepKind::Beta, .. })));
         // the sender is the topic's owner, whatever the body says
-        assert!(sweep_input(&sweep(9, 1, 1.0, 0.0, fp), 3, fp, None).unwrap_err().contains("sender_id = 9 on /agent_3/sweep"));
-        assert!(sweep_input(&sweep(3, 7, 1.0, 0.0, fp), 3, fp, None).unwrap_err().contains("unknown kind 7"));
-        assert!(sweep_input(&sweep(3, 1, f64::NAN, 0.0, fp), 3, fp, None).unwrap_err().contains("non-finite"));
-        assert!(sweep_input(&sweep(3, 1, 1.0, 2e9, fp), 3, fp, Some(3.0)).unwrap_err().contains("in the future"));
-        let e = sweep_input(&sweep(3, 1, 1.0, 0.0, 0xDEAD), 3, fp, None).unwrap_err();
+        assert!(sweep_input(&sweep(9, 1, 1.0, 0.0, fp), 3, v, fp, None).unwrap_err().contains("sender_id = 9 on /agent_3/sweep/velocity"));
+        // the kind is the topic's
+        assert!(sweep_input(&sweep(3, 7, 1.0, 0.0, fp), 3, v, fp, None).unwrap_err().contains("kind 7 on the topic of kind 1"));
+        assert!(sweep_input(&sweep(3, 0, 1.0, 0.0, fp), 3, v, fp, None).unwrap_err().contains("/agent_3/sweep/velocity: kind 0"));
+        assert!(sweep_input(&sweep(3, 1, f64::NAN, 0.0, fp), 3, v, fp, None).unwrap_err().contains("non-finite"));
+        assert!(sweep_input(&sweep(3, 1, 1.0, 2e9, fp), 3, v, fp, Some(3.0)).unwrap_err().contains("in the future"));
+        let e = sweep_input(&sweep(3, 1, 1.0, 0.0, 0xDEAD), 3, v, fp, None).unwrap_err();
         assert!(e.contains("fingerprint") && e.contains("57005") && e.contains("12345"), "{e}");
         // an agent without a fingerprint in its parameters does not check
-        assert!(sweep_input(&sweep(3, 1, 1.0, 0.0, 0xDEAD), 3, 0, None).is_ok());
+        assert!(sweep_input(&sweep(3, 1, 1.0, 0.0, 0xDEAD), 3, v, 0, None).is_ok());
     }
 }

@@ -72,8 +72,10 @@ fn distributed(file: &FormationFile, design: &Design, g: &[Vector3<f64>], v_lead
                 assert!(commands.insert(sender, velocity).is_none(), "agent {sender} commanded twice");
             }
             Output::Sweep { step, stamp, kind, value } => {
-                // delivered only to the followers that sense `sender`
-                let receivers: Vec<AgentId> = nodes.iter().filter(|(_, n)| n.neighbours().contains(&sender)).map(|(&k, _)| k).collect();
+                // delivered only to the followers that subscribe to it (`sweep_inputs`: a
+                // neighbour of `sender` that uses this kind), as over DDS
+                let receivers: Vec<AgentId> = nodes.iter().filter(|(_, n)| n.sweep_inputs().contains(&(sender, kind))).map(|(&k, _)| k).collect();
+                assert!(nodes.iter().filter(|(_, n)| n.sweep_inputs().iter().any(|&(s, _)| s == sender)).all(|(_, n)| n.neighbours().contains(&sender)), "a follower subscribes to the sweep of {sender}, which it does not sense");
                 for k in receivers {
                     let outs = nodes.get_mut(&k).unwrap().handle(Input::Sweep { step, stamp, sender, kind, value }).unwrap();
                     for o in outs {

@@ -1,7 +1,7 @@
 //! `leader_node`: one leader as a ROS 2 process.
 //!
 //! Subscribes to its GPS (`gps`, in its namespace) and to `/formation/maneuver`; publishes
-//! `cmd_vel`, `cmd_vel_stamped` and its `sweep` velocity (what the followers that sense it need).
+//! `cmd_vel`, `cmd_vel_stamped` and its `sweep/velocity` (what the followers that sense it need).
 //! Parameters: the output of `formation params FILE --agent K`, plus `sync_maneuver` (lockstep:
 //! wait for the planner's sample of each tick), `maneuver_timeout` (s) and `timing` (`reactive`,
 //! the default, or `predictive`: the command for t_{k+1} from the fix of t_k and the planner's
@@ -42,7 +42,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let mut step = LeaderStep::with_timing(p, sync, timing);
     step.set_hold(hold, rejoin);
 
-    let outputs = AgentOutputs::new(&mut shell, id)?.with_fingerprint(fingerprint);
+    let outputs = AgentOutputs::new(&mut shell, id, false)?.with_fingerprint(fingerprint);
 
     // Every input through the one bounded inbox; every field checked first (leader_node::wire).
     let mut inbox: Inbox<Event> = Inbox::new(reader::DEFAULT_CAPACITY);

@@ -1,5 +1,6 @@
-//! What every agent process (leader or follower) publishes, in its namespace: `sweep`
-//! (formation_msgs/SweepMessage) and `cmd_vel_stamped` (geometry_msgs/TwistStamped, stamped with
+//! What every agent process (leader or follower) publishes, in its namespace: `sweep/velocity`
+//! and, a follower, `sweep/beta` (formation_msgs/SweepMessage; one topic per kind, so that a
+//! neighbour receives only the kind it uses: [`sweep_topic`]) and `cmd_vel_stamped` (geometry_msgs/TwistStamped, stamped with
 //! the time the command applies from) with the [`qos::control`] profile, and `cmd_vel`
 //! (geometry_msgs/Twist) with [`qos::cmd_vel`] (volatile: a robot base must never be replayed a
 //! stale command); the `cmd_vel` schedule of predictive timing ([`TwistSchedule`]); the zero
@@ -22,19 +23,38 @@ pub struct AgentOutputs {
     id: u32,
     /// who is matched with `cmd` (a publication nobody reads still wakes the DDS thread)
     matches: std::sync::Arc<crate::spinner::MatchTracker>,
-    sweep: Publisher<SweepMessage>,
+    /// `sweep/beta` (followers with the tracking law) and `sweep/velocity`
+    sweep_beta: Option<Publisher<SweepMessage>>,
+    sweep_velocity: Publisher<SweepMessage>,
     cmd: Publisher<Twist>,
     cmd_stamped: Publisher<TwistStamped>,
     /// The design fingerprint carried by every sweep message (0: unknown).
     fingerprint: u64,
 }
 
+/// The topic of agent `owner`'s sweep messages of `kind` ([`SweepMessage::KIND_BETA`]:
+/// `/agent_<owner>/sweep/beta`, else `/agent_<owner>/sweep/velocity`).
+pub fn sweep_topic(owner: u32, kind: u8) -> String {
+    format!("/agent_{owner}/{}", sweep_suffix(kind))
+}
+
+fn sweep_suffix(kind: u8) -> &'static str {
+    if kind == SweepMessage::KIND_BETA {
+        "sweep/beta"
+    } else {
+        "sweep/velocity"
+    }
+}
+
 impl AgentOutputs {
-    pub fn new(shell: &mut NodeShell, id: u32) -> Result<Self> {
+    /// The publishers of agent `id`; `beta`: it also publishes β (a follower with the tracking
+    /// law; a leader publishes only its velocity).
+    pub fn new(shell: &mut NodeShell, id: u32, beta: bool) -> Result<Self> {
         Ok(AgentOutputs {
             id,
             matches: std::sync::Arc::clone(shell.matches()),
-            sweep: shell.publisher("sweep", qos::control())?,
+            sweep_beta: if beta { Some(shell.publisher(sweep_suffix(SweepMessage::KIND_BETA), qos::control())?) } else { None },
+            sweep_velocity: shell.publisher(sweep_suffix(SweepMessage::KIND_VELOCITY), qos::control())?,
             cmd: shell.publisher("cmd_vel", qos::cmd_vel())?,
             cmd_stamped: shell.publisher("cmd_vel_stamped", qos::control())?,
             fingerprint: 0,
@@ -50,8 +70,13 @@ impl AgentOutputs {
     /// Publish a sweep message (`kind`: [`SweepMessage::KIND_BETA`] or `KIND_VELOCITY`).
     pub fn sweep(&self, step: u64, stamp: f64, kind: u8, value: &Vector3<f64>) {
         let msg = SweepMessage { header: world_header(stamp), sender_id: self.id, step, kind, value: array_of(value), design_fingerprint: self.fingerprint };
-        if let Err(e) = self.sweep.publish(msg) {
-            log::warn!("publish sweep: {e:?}");
+        let publisher = if kind == SweepMessage::KIND_BETA { self.sweep_beta.as_ref() } else { Some(&self.sweep_velocity) };
+        let Some(publisher) = publisher else {
+            log::warn!("agent {}: a β sweep message for step {step}, but this agent publishes no sweep/beta", self.id);
+            return;
+        };
+        if let Err(e) = publisher.publish(msg) {
+            log::warn!("publish {}: {e:?}", sweep_suffix(kind));
         }
     }
 

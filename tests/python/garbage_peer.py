@@ -2,12 +2,12 @@
 """Inject malformed traffic into a running formation, as a buggy or hostile peer would.
 
 For --seconds S (default 4), at 20 Hz:
-  - /agent_3/sweep         SweepMessage with NaN values, a wrong sender id, an unknown kind;
+  - /agent_3/sweep/velocity SweepMessage with NaN values, a wrong sender id, an unknown kind, β's kind;
   - /agent_4/relative      RelativeStates with an element about the wrong agent, and one with NaN pose;
   - /agent_5/cmd_vel_stamped   TwistStamped with NaN, and one stamped far in the future;
   - /formation/maneuver_goal   ManeuverGoal with NaN s, and with a negative duration;
 and (every other subscribed topic, the harsher cases):
-  - /agent_3/sweep         step = u64::MAX, +inf values, a stamp in the future (2e9 s), the wrong
+  - /agent_3/sweep/velocity step = u64::MAX, +inf values, a stamp in the future (2e9 s), the wrong
                            design fingerprint (when SweepMessage has the field);
   - /agent_4/relative      step = u64::MAX, the wrong observer (of the message, of an element),
                            +inf, three elements in one message;
@@ -56,7 +56,7 @@ def main():
     ctl = qos(transient_local=True, depth=20)
     dflt = qos()
     w = {
-        "sweep": DataWriter(dp, Topic(dp, "rt/agent_3/sweep", SweepMessage, qos=ctl), qos=ctl),
+        "sweep": DataWriter(dp, Topic(dp, "rt/agent_3/sweep/velocity", SweepMessage, qos=ctl), qos=ctl),
         "rel": DataWriter(dp, Topic(dp, "rt/agent_4/relative", RelativeStates, qos=ctl), qos=ctl),
         "cmd": DataWriter(dp, Topic(dp, "rt/agent_5/cmd_vel_stamped", TwistStamped, qos=ctl), qos=ctl),
         "goal": DataWriter(dp, Topic(dp, "rt/formation/maneuver_goal", ManeuverGoal, qos=dflt), qos=dflt),
@@ -72,9 +72,10 @@ def main():
         k += 1
         h = Header(stamp=Time(sec=0, nanosec=0), frame_id="world")
         w["sweep"].write(SweepMessage(header=h, sender_id=3, step=k, kind=0, value=[NAN, 0.0, 1.0]))
+        w["sweep"].write(SweepMessage(header=h, sender_id=3, step=k, kind=1, value=[NAN, 0.0, 1.0]))
         w["sweep"].write(SweepMessage(header=h, sender_id=9, step=k, kind=1, value=[1.0, 2.0, 3.0]))
         w["sweep"].write(SweepMessage(header=h, sender_id=3, step=k, kind=7, value=[1.0, 2.0, 3.0]))
-        sent["sweep"] += 3
+        sent["sweep"] += 4
         w["rel"].write(bundle(h, RelativeState(header=h, observer_id=4, target_id=9, step=k, pose=Pose2D(x=1.0, y=1.0, theta=0.0), twist=Twist())))
         w["rel"].write(bundle(h, RelativeState(header=h, observer_id=4, target_id=3, step=k, pose=Pose2D(x=NAN, y=1.0, theta=0.0), twist=Twist())))
         sent["rel"] += 2

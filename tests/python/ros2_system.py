@@ -213,7 +213,7 @@ def qos_of(text):
 
 def expand(pattern, f: Formation):
     """Concrete topic names of a README pattern (`/agent_<k>/relative`) for this formation."""
-    if "/relative" in pattern:
+    if "/relative" in pattern or "/sweep/beta" in pattern:
         return [pattern.replace("<k>", str(k)) for k in f.followers]
     if "<i>" in pattern:
         return [pattern.replace("<k>", str(k)).replace("<i>", str(i)) for k in f.followers for i in f.sensing[k]]

@@ -162,10 +162,14 @@ class RealSystem(unittest.TestCase):
         for k in f.followers:
             with self.subTest(agent=k):
                 subs = dict(self.node.get_subscriber_names_and_types_by_node("agent_node", f"/agent_{k}"))
-                expected = {"/clock", f"/agent_{k}/relative"}
+                # its measurements and only sweep topics of its two neighbours, at least one of each
+                allowed = {"/clock", f"/agent_{k}/relative"}
                 for i in f.sensing[k]:
-                    expected |= {f"/agent_{i}/sweep"}
-                self.assertEqual(set(subs), expected)
+                    allowed |= {f"/agent_{i}/sweep/beta", f"/agent_{i}/sweep/velocity"}
+                self.assertLessEqual(set(subs), allowed)
+                self.assertIn(f"/agent_{k}/relative", subs)
+                for i in f.sensing[k]:
+                    self.assertTrue(any(t.startswith(f"/agent_{i}/sweep/") for t in subs), f"no sweep topic of agent {i}: {subs}")
                 for t in subs:
                     if t != "/clock":
                         self.assertEqual(len(subs[t]), 1)

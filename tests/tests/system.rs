@@ -239,12 +239,16 @@ fn followers_subscribe_only_to_their_neighbours() {
         let fqn = format!("/agent_{k}/agent_node");
         let node = nodes.get(&fqn).unwrap_or_else(|| panic!("{fqn} not in the graph: {:?}", nodes.keys().collect::<Vec<_>>()));
         let subs: Vec<String> = node["subscriptions"].as_array().unwrap().iter().map(|v| v.as_str().unwrap().to_string()).collect();
-        let mut expected: Vec<String> = ij.iter().map(|i| format!("/agent_{i}/sweep")).chain([format!("/agent_{k}/relative")]).collect();
-        expected.sort();
+        // its measurements, and only sweep topics of its two neighbours, at least one of each
+        // (which kinds: agent_node::FollowerStep::sweep_inputs)
+        let allowed: Vec<String> = ij.iter().flat_map(|i| [format!("/agent_{i}/sweep/beta"), format!("/agent_{i}/sweep/velocity")]).chain([format!("/agent_{k}/relative")]).collect();
         // what is about agents at all (its own parameter services and /clock are not)
-        let mut about_agents: Vec<String> = subs.iter().filter(|s| s.starts_with("/agent_") && !s.starts_with(&format!("{fqn}/"))).cloned().collect();
-        about_agents.sort();
-        assert_eq!(about_agents, expected, "{fqn} subscribes to {subs:?}");
+        let about_agents: Vec<String> = subs.iter().filter(|s| s.starts_with("/agent_") && !s.starts_with(&format!("{fqn}/"))).cloned().collect();
+        assert!(about_agents.iter().all(|s| allowed.contains(s)), "{fqn} subscribes to {subs:?}, allowed {allowed:?}");
+        assert!(about_agents.contains(&format!("/agent_{k}/relative")), "{fqn} subscribes to {subs:?}");
+        for i in ij {
+            assert!(about_agents.iter().any(|s| s.starts_with(&format!("/agent_{i}/sweep/"))), "{fqn} subscribes to no sweep topic of agent {i}: {subs:?}");
+        }
         let others: Vec<&String> = subs.iter().filter(|s| !s.starts_with("/agent_") && s.as_str() != "/clock" && s.as_str() != "/parameter_events").collect();
         assert!(others.is_empty(), "{fqn} also subscribes to {others:?}");
     }

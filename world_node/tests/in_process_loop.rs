@@ -104,7 +104,8 @@ fn distributed_steps_equal_the_centralized_reference() {
                 }
                 Output::Sweep { step, stamp, kind, value } => {
                     for (&k2, f) in followers.iter_mut() {
-                        if f.neighbours().contains(&sender) {
+                        // only to the followers subscribed to it (sender's topic of this kind)
+                        if f.sweep_inputs().contains(&(sender, kind)) {
                             let outs = f.handle(Input::Sweep { step, stamp, sender, kind, value }).unwrap();
                             queue.extend(outs.into_iter().map(|o| (k2, o)));
                         }
@@ -185,7 +186,8 @@ fn ahead_steps_equal_the_centralized_reference(timing: Timing) {
                 }
                 Output::Sweep { step, stamp, kind, value } => {
                     for (&k2, f) in followers.iter_mut() {
-                        if f.neighbours().contains(&sender) {
+                        // only to the followers subscribed to it (sender's topic of this kind)
+                        if f.sweep_inputs().contains(&(sender, kind)) {
                             let outs = f.handle(Input::Sweep { step, stamp, sender, kind, value }).unwrap();
                             queue.extend(outs.into_iter().map(|o| (k2, o)));
                         }
