@@ -21,6 +21,12 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 HZ = os.sysconf("SC_CLK_TCK")
 
 
+def cpu_stat():
+    """The aggregate `cpu` line of /proc/stat (user nice system idle iowait irq softirq steal ...)."""
+    with open("/proc/stat") as f:
+        return [int(x) for x in f.readline().split()[1:]]
+
+
 def uptime():
     with open("/proc/uptime") as f:
         return float(f.read().split()[0])
@@ -121,8 +127,29 @@ def run_example(args, bindir, out, formation, mode, rate, timing, duration=None,
         s = json.load(f)
     # realtime: the world's loop runs `duration` s of wall (rtf 1) before it exits
     s["_procs"] = sampler.result(float(s.get("duration", 45.0)) if mode == "realtime" else None)
+    s["_msgs"] = follower_messages(out)
     s["_wall"] = time.time() - t0
     return s
+
+
+def follower_messages(out):
+    """Mean DDS samples a follower received and published over its run, from the closing lines
+    (`messages received R, published P`; /clock not counted): None for builds without them."""
+    got = []
+    logs = os.path.join(out, "logs")
+    for name in sorted(os.listdir(logs)) if os.path.isdir(logs) else []:
+        if not name.startswith("agent_"):
+            continue
+        with open(os.path.join(logs, name), errors="replace") as f:
+            for line in f:
+                if "stopping;" in line and "messages received " in line:
+                    part = line.split("messages received ", 1)[1]
+                    r, rest = part.split(",", 1)
+                    p = rest.split("published ", 1)[1].split(" ", 1)[0]
+                    got.append((int(r), int(p)))
+    if not got:
+        return None
+    return (statistics.mean(r for r, _ in got), statistics.mean(p for _, p in got))
 
 
 def reference(bindir, formation, rate, out):
@@ -163,6 +190,8 @@ def row(label, s, n, ref, rate):
         "cpu_world": procs.get("world", {}).get("cpu_pct"),
         "cpu_total": sum(v["cpu_pct"] for v in procs.values()),
         "rss_agent": max((a["hwm_mb"] for a in agent), default=None),
+        "msgs_in": s["_msgs"][0] / steps if s.get("_msgs") else None,
+        "msgs_out": s["_msgs"][1] / steps if s.get("_msgs") else None,
         "rss_world": procs.get("world", {}).get("hwm_mb"),
         "ticks_per_s": steps / s["wall_time_s"] if s.get("wall_time_s") else None,
         "noise": (s.get("noise_pos", 0), s.get("noise_yaw", 0)),
@@ -234,6 +263,7 @@ def main():
     out = os.path.abspath(args.out)
     os.makedirs(os.path.join(out, "formations"), exist_ok=True)
     load0 = os.getloadavg()
+    stat0 = cpu_stat()
     paper = os.path.join(ROOT, "config/paper_example.yaml")
     forms = {"paper": paper}
     if not args.quick:
@@ -310,17 +340,21 @@ def main():
     # per-hop: the loop's sense->act chain has about `hops` sequential messages
     
     load1 = os.getloadavg()
+    stat1 = cpu_stat()
+    d = [b - a for a, b in zip(stat0, stat1)]
+    steal = 100.0 * d[7] / max(sum(d[:8]), 1) if len(d) > 7 else 0.0
 
-    head = "| run | agents | Hz | timing | max err 40–45 s | centralized ref | ratio | missed ticks | sense→act p50 / p99 ms | CPU/agent % | CPU world % | CPU all % | peak RSS/agent MB | lockstep ticks/s |"
-    lines = [head, "|" + "---|" * 14]
+    head = "| run | agents | Hz | timing | max err 40–45 s | centralized ref | ratio | missed ticks | sense→act p50 / p99 ms | CPU/agent % | CPU world % | CPU all % | peak RSS/agent MB | msgs in / out per follower tick | lockstep ticks/s |"
+    lines = [head, "|" + "---|" * 15]
     for r in rows:
         if r.get("failed"):
-            lines.append(f"| {r['run']} | failed |" + " |" * 12)
+            lines.append(f"| {r['run']} | failed |" + " |" * 13)
             continue
         lines.append(
             f"| {r['run']} | {r['agents']} | {r['rate']} | {r['timing']} | {fmt(r['err'])} | {fmt(r['ref'])} | {fmt(r['ratio'], '{:.3f}')} | "
             f"{r['missed']} ({r['missed_pct']:.2f} %) | {fmt(r['p50'], '{:.2f}')} / {fmt(r['p99'], '{:.2f}')} | {fmt(r['cpu_agent'], '{:.1f}')} | "
             f"{fmt(r['cpu_world'], '{:.1f}')} | {fmt(r['cpu_total'], '{:.0f}')} | {fmt(r['rss_agent'], '{:.1f}')} | "
+            f"{fmt(r.get('msgs_in'), '{:.2f}')} / {fmt(r.get('msgs_out'), '{:.2f}')} | "
             f"{fmt(r['ticks_per_s'], '{:.0f}') if 'lockstep' in r['run'] else '–'} |")
     table = "\n".join(lines)
     extra = []
@@ -335,7 +369,8 @@ def main():
         extra.append(f"- Cyclone DDS ddsperf (ping 100Hz / pong): round trip p50 {dp['rtt_p50_us']:.0f} µs (one way ≈ {dp['one_way_p50_us']:.0f} µs), p99 ≤ {dp['rtt_p99_us']:.0f} µs")
     elif dp:
         extra.append(f"- ddsperf output not parsed: {dp.get('raw', '')!r}")
-    env = f"{os.cpu_count()} CPUs; load average {load0[0]:.1f} at the start, {load1[0]:.1f} at the end"
+    env = (f"{os.cpu_count()} CPUs; load average {load0[0]:.1f} at the start, {load1[0]:.1f} at the end; "
+           f"CPU steal (time the hypervisor gave to other guests, /proc/stat) {steal:.1f} % of the run")
     print()
     print(table)
     print()
@@ -381,13 +416,26 @@ Where the CPU goes (measured by hand on this machine, paper example, realtime 10
   tokio thread 586/s, its RustDDS participant thread 891/s (+403 involuntary): about 19 a tick.
   The world's four threads: about 59 a tick.
 - The raw ros2-client floor: the `pingpong` pong process spends 0.20 s of CPU on 1,000 echoes
-  (one receive + one publish each): ≈ 100 µs of CPU a message on this VM. A follower handles
-  about ten messages a tick (in: `/clock`, two relative measurements, four sweep messages; out:
-  two sweep messages and `cmd_vel_stamped`) for ≈ 450 µs of CPU a tick — already below ten times
-  the floor. The cost is the number of DDS events, not our code.
-- Whole-run CPU (user + sys of the run's process tree, 15 s realtime runs, three runs each, A/B
-  pairwise, medians): best-effort in-loop readers (no ACKNACKs) 0.94× the reliable loop — the
-  ACKNACK traffic is not the wall; the watchdog sleeping until its deadline instead of polling at
+  (one receive + one publish each): ≈ 100 µs of CPU a message on this VM. Before issue 7's
+  interface changes a follower handled ten DDS samples a tick (in: `/clock`, two relative
+  measurements, four sweep messages; out: two sweep messages and `cmd_vel_stamped`). Now: one
+  `RelativeStates` message with both measurements (`/agent_k/relative`), and one sweep topic per
+  kind (`sweep/velocity`, `sweep/beta`), to which a follower subscribes only where it uses the
+  kind (`FollowerStep::sweep_inputs`): three or four samples in besides `/clock`, three out — the
+  "msgs in / out per follower tick" column counts them from each follower's closing line.
+- What one sample fewer saved (A/B, realtime 50 Hz, 20 s, three runs each alternating, medians of
+  `tools/bench.py`'s CPU sampling): the bundled measurements, follower 5.5 → 5.2 % CPU, world
+  16.0 → 14.9 %. About 5 % per sample removed: the cost is not proportional to the samples.
+- RustDDS 0.15.1 piggybacks a HEARTBEAT with the final flag clear on every reliable DATA
+  (`src/rtps/writer.rs`, `FragmentationIter`) and its reader answers each such HEARTBEAT with an
+  ACKNACK at once (`src/rtps/reader.rs`, `handle_heartbeat_msg`): one ACKNACK datagram back per
+  sample per reliable reader. Built once with the final flag set on the piggybacked heartbeats (a
+  reader then answers only a gap or the periodic heartbeat) — an experiment, not shipped: agent
+  4's RustDDS thread had 2245 voluntary context switches in 5 s against 2282, and four A/B pairs
+  at 50 Hz gave follower CPU 5.7 against 5.3 % (within the noise). Best-effort in-loop readers
+  (no ACKNACK at all, `--loop-qos best_effort`): 5.4 against 5.2 % in three pairs. The ACKNACK
+  traffic is not the wall.
+- Whole-run CPU (earlier stop): the watchdog sleeping until its deadline instead of polling at
   four times per timeout (80 Hz at 100 Hz control): 0.92× (kept).
 - Startup: before `startup_settle` most missed ticks of a realtime run fell in its first 5 s
   (272, 159, 88, 26, 3 agent-ticks in seconds 0–4 of one run; `missed_per_second` in
@@ -405,15 +453,15 @@ same as predictive's (a two-step predictor: the correction of a measurement acts
 A planner publishing two ticks ahead alone does not help (A/B, 200 Hz, three runs each:
 935/886/1105 against 1018/782/1052 missed): the planner was not on the critical path.
 
-The way past the wall is fewer DDS events per tick, each of which costs a few context switches
-in RustDDS: one message with both of a follower's relative measurements (−1 in per follower and
-−1 publication per follower in the world), sweep kinds on separate topics so that a follower
-receives only the three messages it uses (−1), and `/clock` at a lower rate with the measurement
-as the tick (−1): about −30 % by this count, each an interface change not made yet. Beyond that,
-a DDS whose writer sends from the caller's thread (the Cyclone `ddsperf` floor above), or several
-agents per process (DDS only at the edges), which gives up "every agent its own process".
+Beyond the samples removed, the way past the wall: `/clock` at a lower rate with the
+measurement as the tick (−1 sample a tick, an interface change not made: a use_sim_time node's
+time would be coarse between clock messages); a DDS whose writer sends from the caller's thread
+(the Cyclone `ddsperf` floor above); or several agents per process (DDS only at the edges), which
+gives up "every agent its own process".
 
-Timings depend on the machine's load: compare rows of one run of the benchmark only.
+Timings depend on the machine's load: compare rows of one run of the benchmark only. On a VM the
+hypervisor's steal time (in the "Machine" line) takes CPU from the run: realtime rows miss ticks
+that an idle host would not.
 """
 
 if __name__ == "__main__":

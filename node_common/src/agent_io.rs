@@ -30,6 +30,8 @@ pub struct AgentOutputs {
     cmd_stamped: Publisher<TwistStamped>,
     /// The design fingerprint carried by every sweep message (0: unknown).
     fingerprint: u64,
+    /// Samples published (each one DDS event).
+    published: std::sync::atomic::AtomicU64,
 }
 
 /// The topic of agent `owner`'s sweep messages of `kind` ([`SweepMessage::KIND_BETA`]:
@@ -58,7 +60,17 @@ impl AgentOutputs {
             cmd: shell.publisher("cmd_vel", qos::cmd_vel())?,
             cmd_stamped: shell.publisher("cmd_vel_stamped", qos::control())?,
             fingerprint: 0,
+            published: Default::default(),
         })
+    }
+
+    /// Samples published so far.
+    pub fn published(&self) -> u64 {
+        self.published.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
+    fn count(&self) {
+        self.published.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     }
 
     /// Carry this design fingerprint (formation_core::params::fingerprint_of) in every sweep message.
@@ -75,6 +87,7 @@ impl AgentOutputs {
             log::warn!("agent {}: a β sweep message for step {step}, but this agent publishes no sweep/beta", self.id);
             return;
         };
+        self.count();
         if let Err(e) = publisher.publish(msg) {
             log::warn!("publish {}: {e:?}", sweep_suffix(kind));
         }
@@ -90,6 +103,7 @@ impl AgentOutputs {
     /// Publish on `cmd_vel_stamped` only: the command that applies from `stamp`.
     pub fn stamped(&self, stamp: f64, velocity: &Vector3<f64>) {
         let stamped = TwistStamped { header: world_header(stamp), twist: twist_of(velocity) };
+        self.count();
         if let Err(e) = self.cmd_stamped.publish(stamped) {
             log::warn!("publish cmd_vel_stamped: {e:?}");
         }
@@ -101,6 +115,7 @@ impl AgentOutputs {
         if self.matches.subscription_count(self.cmd.guid()) == 0 {
             return;
         }
+        self.count();
         if let Err(e) = self.cmd.publish(twist_of(velocity)) {
             log::warn!("publish cmd_vel: {e:?}");
         }
@@ -138,9 +153,11 @@ pub async fn finish_agent<E: Send + 'static>(
 ) -> Result<()> {
     let stats = inbox.stats();
     log::info!(
-        "{who}: stopping; {counters:?}; watchdog stops {} ({:.3} s); inbox dropped {}, rejected {}, read errors {}, /clock rejected {}",
+        "{who}: stopping; {counters:?}; watchdog stops {} ({:.3} s); messages received {}, published {} (the inbox's samples, not /clock), inbox dropped {}, rejected {}, read errors {}, /clock rejected {}",
         watchdog.trips,
         watchdog.stopped_s,
+        stats.received(),
+        outputs.published(),
         stats.dropped(),
         stats.rejected(),
         stats.read_errors(),

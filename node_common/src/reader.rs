@@ -34,12 +34,17 @@ pub enum Verdict<E> {
 /// Counters shared by a node's reader tasks.
 #[derive(Debug, Default)]
 pub struct InboxStats {
+    received: AtomicU64,
     dropped: AtomicU64,
     rejected: AtomicU64,
     read_errors: AtomicU64,
 }
 
 impl InboxStats {
+    /// Samples read from the subscriptions (each one DDS event), whatever became of them.
+    pub fn received(&self) -> u64 {
+        self.received.load(Ordering::Relaxed)
+    }
     /// Messages dropped because the inbox was full.
     pub fn dropped(&self) -> u64 {
         self.dropped.load(Ordering::Relaxed)
@@ -113,6 +118,7 @@ impl<E: Send + 'static> Inbox<E> {
             while let Some(r) = s.next().await {
                 match r {
                     Ok((m, _info)) => {
+                        stats.received.fetch_add(1, Ordering::Relaxed);
                         if !deliver(map(m), &tx, &stats, &topic) {
                             break;
                         }
