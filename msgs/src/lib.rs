@@ -239,7 +239,8 @@ mod tests {
             "formation_msgs::msg::dds_::ManeuverGoal_"
         );
         assert_eq!(std_msgs::Header::ros_type_name(), "std_msgs/msg/Header");
-        assert_eq!(ALL_MESSAGE_TYPES.len(), 12 + 17);
+        // msg/*.msg and std_defs/*/*.msg
+        assert_eq!(ALL_MESSAGE_TYPES.len(), 13 + 17);
     }
 
     #[test]
