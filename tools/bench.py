@@ -255,6 +255,7 @@ def main():
     ap.add_argument("--no-doc", action="store_true")
     ap.add_argument("--baseline-bin")
     ap.add_argument("--baseline-rev")
+    ap.add_argument("--baseline-timing", default="reactive", help="timing of the baseline rows (reactive: what every revision has)")
     ap.add_argument("--domain", type=int, default=40)
     ap.add_argument("--sweep", action="store_true", help="run the rate sweep even with --only")
     ap.add_argument("--no-floors", action="store_true", help="skip the ping-pong and ddsperf floors")
@@ -307,14 +308,14 @@ def main():
     go("paper lockstep predictive", "paper", "lockstep", 100, "predictive")
     go("paper lockstep reactive", "paper", "lockstep", 100, "reactive")
     if args.baseline_bin:
-        go(f"paper rt 100 Hz, before ({args.baseline_rev})", "paper", "realtime", 100, "reactive",
+        go(f"paper rt 100 Hz, before ({args.baseline_rev})", "paper", "realtime", 100, args.baseline_timing,
            bindir=args.baseline_bin, target_dir=os.path.dirname(args.baseline_bin))
     if not args.quick:
         go("21 agents rt 100 Hz pipelined", "chain21", "realtime", 100, "pipelined")
         go("21 agents rt 100 Hz predictive", "chain21", "realtime", 100, "predictive")
         go("21 agents rt 100 Hz reactive, reliable (as before)", "chain21", "realtime", 100, "reactive", extra=rel)
         if args.baseline_bin:
-            go(f"21 agents rt 100 Hz, before ({args.baseline_rev})", "chain21", "realtime", 100, "reactive",
+            go(f"21 agents rt 100 Hz, before ({args.baseline_rev})", "chain21", "realtime", 100, args.baseline_timing,
                bindir=args.baseline_bin, target_dir=os.path.dirname(args.baseline_bin))
         go("51 agents rt 100 Hz pipelined", "chain51", "realtime", 100, "pipelined")
         go("21 agents lockstep pipelined", "chain21", "lockstep", 100, "pipelined", duration=20)

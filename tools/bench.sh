@@ -7,6 +7,7 @@
 #     --quick        paper example only, no rate sweep (about 5 min)
 #     --baseline REV also run REV's binaries (built in a temporary worktree) for the "before" CPU
 #                    and error columns, e.g. --baseline c0aace6 (the commit before issue 7)
+#     --baseline-timing T  timing of the baseline rows (default reactive, which every revision has)
 #     --out DIR      run folders (default out/bench)
 #     --no-doc       do not (re)write docs/BENCHMARKS.md
 # Timings mean something only on an otherwise idle machine: the table records the load average.
