@@ -65,8 +65,9 @@ fn worth_logging(n: u64) -> bool {
 }
 
 /// Act on one verdict: forward (dropped and counted when the inbox is full), skip, or count and
-/// log the rejection. False once the inbox is closed.
-fn deliver<E>(verdict: Verdict<E>, tx: &mpsc::Sender<E>, stats: &InboxStats, topic: &str) -> bool {
+/// log the rejection — the first ones *of this topic* (`topic_rejects`: a flood on one topic must
+/// not hide the first rejections of another). False once the inbox is closed.
+fn deliver<E>(verdict: Verdict<E>, tx: &mpsc::Sender<E>, stats: &InboxStats, topic: &str, topic_rejects: &mut u64) -> bool {
     match verdict {
         Verdict::Forward(ev) => match tx.try_send(ev) {
             Ok(()) => true,
@@ -82,12 +83,13 @@ fn deliver<E>(verdict: Verdict<E>, tx: &mpsc::Sender<E>, stats: &InboxStats, top
         Verdict::Skip => true,
         Verdict::Reject(why) => {
             let n = stats.rejected.fetch_add(1, Ordering::Relaxed) + 1;
-            if worth_logging(n) {
-                log::warn!("{topic}: rejected ({n} so far): {why}");
+            *topic_rejects += 1;
+            if worth_logging(*topic_rejects) {
+                log::warn!("{topic}: rejected ({} on this topic, {n} in all so far): {why}", *topic_rejects);
             }
             true
         }
-        Verdict::Many(parts) => parts.into_iter().all(|v| deliver(v, tx, stats, topic)),
+        Verdict::Many(parts) => parts.into_iter().all(|v| deliver(v, tx, stats, topic, topic_rejects)),
     }
 }
 
@@ -114,12 +116,13 @@ impl<E: Send + 'static> Inbox<E> {
         let stats = self.stats.clone();
         let topic = topic.to_string();
         self.readers.push(tokio::spawn(async move {
+            let mut topic_rejects = 0;
             let mut s = std::pin::pin!(sub.async_stream());
             while let Some(r) = s.next().await {
                 match r {
                     Ok((m, _info)) => {
                         stats.received.fetch_add(1, Ordering::Relaxed);
-                        if !deliver(map(m), &tx, &stats, &topic) {
+                        if !deliver(map(m), &tx, &stats, &topic, &mut topic_rejects) {
                             break;
                         }
                     }
