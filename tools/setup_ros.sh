@@ -5,12 +5,13 @@
 #   2. rewrites the build-container include paths that the wheels' exported CMake files keep
 #      (/opt/python/cp311-cp311/...) to this interpreter's and numpy's;
 #   3. `colcon build --packages-select formation_msgs` from the repository's msgs/ into .ros/
-#      (build/, install/, log/), with cmake and a C/C++ compiler from the system.
+#      (build/, install/, log/), with cmake from PyPI (the `cmake` wheel, in .venv) and a C/C++
+#      compiler and make from the system.
 # Warm runs cost seconds: pip is skipped when every pin is installed, and colcon/cmake rebuild only
 # what changed (a no-op build is a few seconds).
 #   tools/setup_ros.sh            # set up / rebuild what changed
 #   . tools/ros_env.sh            # then: the environment for rclpy + formation_msgs
-# Needs: python3.11 (the wheels are cp311), cmake >= 3.14, gcc/g++, make. Needs the registries
+# Needs: python3.11 (the wheels are cp311), gcc/g++, make (cmake comes from PyPI). Needs the registries
 # (pip): run it outside any network namespace.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -21,8 +22,8 @@ say() { echo "setup_ros: $*"; }
 die() { echo "setup_ros: $*" >&2; exit 1; }
 
 [ "${FORMATION_NETNS:-}" = 1 ] && die "run me outside the private network namespace (pip needs the registry)"
-for tool in cmake make gcc g++; do
-  command -v "$tool" >/dev/null 2>&1 || die "'$tool' not found (Debian/Ubuntu: apt-get install cmake g++ make)"
+for tool in make gcc g++; do
+  command -v "$tool" >/dev/null 2>&1 || die "'$tool' not found (Debian/Ubuntu: apt-get install g++ make)"
 done
 [ -x "$venv/bin/python" ] || FORMATION_NO_ROS=1 bash "$root/tools/setup_python.sh"
 pyver=$("$venv/bin/python" -c 'import sys; print("%d.%d" % sys.version_info[:2])')
@@ -35,6 +36,9 @@ else
   say "installing $req"
   "$venv/bin/python" -m pip install --disable-pip-version-check -q -r "$req"
 fi
+
+# cmake is the venv's own (PyPI wheel), never a system one that happens to be on PATH
+[ -x "$venv/bin/cmake" ] || die "cmake missing from $venv/bin after the pip install (tests/python/requirements-ros.txt pins it)"
 
 # 2. the wheels' exported CMake files name the build container's Python/numpy include dirs
 "$venv/bin/python" - "$venv" <<'PY'
