@@ -116,14 +116,18 @@ def main(argv=None):
         system.stop()
         node.destroy_node()
         rclpy.shutdown()
+    # every goal the tool meant to send counts: a sender that failed or timed out and whose goal
+    # was not answered is lost, not left out of both counts
     sent = [r for r in results if r["sent"]]
-    answered = [r for r in sent if r["answered"]]
-    lost = [r["i"] for r in sent if not r["answered"]]
+    answered = [r for r in results if r["answered"]]
+    lost = [r["i"] for r in results if not r["answered"]]
+    sender_failed = [r["i"] for r in results if not r["sent"]]
     per_goal = [r["sender_s"] + r["wait_s"] for r in answered]
     summary = {
         "system": a.system, "sender": a.sender, "send_goal_args": a.send_goal_args or None, "keep_alive": a.keep_alive if a.sender != "send_goal" else None,
-        "count": a.count, "sent": len(sent), "answered": len(answered), "lost": len(lost), "lost_indices": lost,
-        "loss_rate": round(len(lost) / len(sent), 4) if sent else None,
+        "count": a.count, "attempted": len(results), "sent": len(sent), "sender_failed": len(sender_failed),
+        "sender_failed_indices": sender_failed, "answered": len(answered), "lost": len(lost), "lost_indices": lost,
+        "loss_rate": round(len(lost) / len(results), 4) if results else None,
         "rejected": sum(1 for r in answered if r["status"] == 4),
         "resends": sum(r.get("resends", 0) for r in results) if a.sender == "send_goal" else None,
         "goals_resent": sum(1 for r in results if r.get("resends")) if a.sender == "send_goal" else None,

@@ -10,6 +10,7 @@ cd "$ROOT"
 bash tools/setup_python.sh
 export PATH="$ROOT/.venv/bin:$PATH"
 export FORMATION_REQUIRE_INTEROP=1   # the Cyclone DDS interop tests must run, not skip
+export FORMATION_REQUIRE_ROS=1       # and the rclpy (real ROS 2) ones
 echo "== build"
 cargo build --workspace --all-targets
 echo "== unit and component tests"

@@ -41,6 +41,10 @@ try:
 except ImportError:
     HAVE_CYCLONE = False
 
+if os.environ.get("FORMATION_REQUIRE_INTEROP") == "1" and not (IN_NETNS and HAVE_CYCLONE):
+    # tools/test.sh (so CI) requires these tests to run: a skip there is a failure
+    raise SystemExit("test_monitor: FORMATION_REQUIRE_INTEROP=1 but "
+                     + ("cyclonedds does not import" if not HAVE_CYCLONE else "not inside a private network namespace"))
 needs_dds = unittest.skipUnless(
     IN_NETNS and HAVE_CYCLONE,
     "needs cyclonedds and a private network namespace: run under launch_scripts/netns.sh")

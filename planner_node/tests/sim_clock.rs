@@ -2,10 +2,17 @@
 //! (Python) peer in a private network namespace (launch_scripts/netns.sh). The peer drives
 //! /clock tick by tick and requires exactly one /formation/maneuver sample stamped with every
 //! tick time, two rejections (NaN goal, non-increasing mission) and a goal executed to DONE.
-//! Skipped (passes with a note) when the namespace or the Python venv is unavailable.
+//! Without the namespace or the Python venv it is skipped with a note, except under
+//! `FORMATION_REQUIRE_INTEROP=1` (tools/test.sh, so CI), where that is a failure.
 
 use std::path::Path;
 use std::process::Command;
+
+/// A test that cannot run says so; where it must run (tools/test.sh sets FORMATION_REQUIRE_INTEROP=1) it fails.
+fn skip(msg: &str) {
+    assert!(std::env::var("FORMATION_REQUIRE_INTEROP").as_deref() != Ok("1"), "FORMATION_REQUIRE_INTEROP=1 but {msg}");
+    eprintln!("skipped: {msg}");
+}
 
 #[test]
 fn sim_time_sample_per_tick_and_goal_handling() {
@@ -13,7 +20,7 @@ fn sim_time_sample_per_tick_and_goal_handling() {
     let netns = root.join("launch_scripts/netns.sh");
     let python = root.join(".venv/bin/python");
     if !netns.exists() || !python.exists() {
-        eprintln!("skipped: needs {} and {}", netns.display(), python.display());
+        skip(&format!("needs {} and {}", netns.display(), python.display()));
         return;
     }
     let bin = env!("CARGO_BIN_EXE_planner_node");
@@ -38,7 +45,7 @@ echo "planner exit $PRC"
     let stdout = String::from_utf8_lossy(&out.stdout);
     let stderr = String::from_utf8_lossy(&out.stderr);
     if out.status.code() == Some(126) {
-        eprintln!("skipped: no private network namespace available: {stderr}");
+        skip(&format!("no private network namespace available: {stderr}"));
         return;
     }
     let planner_log = std::fs::read_to_string(&log).unwrap_or_default();
