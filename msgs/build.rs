@@ -170,8 +170,7 @@ fn is_snake(s: &str) -> bool {
 
 fn is_upper(s: &str) -> bool {
     let mut ch = s.chars();
-    matches!(ch.next(), Some('A'..='Z'))
-        && ch.all(|c| c.is_ascii_uppercase() || c.is_ascii_digit() || c == '_')
+    matches!(ch.next(), Some('A'..='Z')) && ch.all(|c| c.is_ascii_uppercase() || c.is_ascii_digit() || c == '_')
 }
 
 fn is_camel(s: &str) -> bool {
@@ -189,17 +188,12 @@ fn parse_type(ctx: &Ctx, pkg: &str, s: &str) -> (Base, Arr) {
             let arr = if inner.is_empty() {
                 Arr::Seq
             } else if let Some(n) = inner.strip_prefix("<=") {
-                n.parse::<usize>()
-                    .unwrap_or_else(|_| ctx.fail(format!("bad array bound in `{s}`")));
+                n.parse::<usize>().unwrap_or_else(|_| ctx.fail(format!("bad array bound in `{s}`")));
                 Arr::Seq
             } else {
-                let n = inner
-                    .parse::<usize>()
-                    .unwrap_or_else(|_| ctx.fail(format!("bad array size in `{s}`")));
+                let n = inner.parse::<usize>().unwrap_or_else(|_| ctx.fail(format!("bad array size in `{s}`")));
                 if n == 0 || n > 32 {
-                    ctx.fail(format!(
-                        "fixed array size {n} unsupported (1..=32) in `{s}`"
-                    ));
+                    ctx.fail(format!("fixed array size {n} unsupported (1..=32) in `{s}`"));
                 }
                 Arr::Fixed(n)
             };
@@ -212,8 +206,7 @@ fn parse_type(ctx: &Ctx, pkg: &str, s: &str) -> (Base, Arr) {
     } else if elem == "string" {
         Base::Str
     } else if let Some(n) = elem.strip_prefix("string<=") {
-        n.parse::<usize>()
-            .unwrap_or_else(|_| ctx.fail(format!("bad string bound in `{s}`")));
+        n.parse::<usize>().unwrap_or_else(|_| ctx.fail(format!("bad string bound in `{s}`")));
         Base::Str
     } else if elem == "wstring" || elem.starts_with("wstring<=") {
         ctx.fail("wstring is not supported")
@@ -228,32 +221,19 @@ fn parse_type(ctx: &Ctx, pkg: &str, s: &str) -> (Base, Arr) {
         if !is_snake(p) || !is_camel(n) {
             ctx.fail(format!("unknown or malformed type `{elem}`"));
         }
-        Base::Nested {
-            pkg: p.to_string(),
-            name: n.to_string(),
-        }
+        Base::Nested { pkg: p.to_string(), name: n.to_string() }
     };
     (base, arr)
 }
 
 fn parse_msg(pkg: &str, name: &str, path: &Path) -> MsgDef {
-    let text =
-        fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: cannot read: {e}", path.display()));
-    let mut def = MsgDef {
-        pkg: pkg.to_string(),
-        name: name.to_string(),
-        doc: vec![],
-        fields: vec![],
-        consts: vec![],
-    };
+    let text = fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: cannot read: {e}", path.display()));
+    let mut def = MsgDef { pkg: pkg.to_string(), name: name.to_string(), doc: vec![], fields: vec![], consts: vec![] };
     let mut pending_doc: Vec<String> = vec![];
     let mut seen_item = false;
     let mut names = BTreeSet::new();
     for (i, raw) in text.lines().enumerate() {
-        let ctx = Ctx {
-            file: path,
-            line: i + 1,
-        };
+        let ctx = Ctx { file: path, line: i + 1 };
         let (code, comment) = split_comment(raw);
         let code = code.trim();
         if code.is_empty() {
@@ -279,9 +259,7 @@ fn parse_msg(pkg: &str, name: &str, path: &Path) -> MsgDef {
             .split_once(char::is_whitespace)
             .unwrap_or_else(|| ctx.fail(format!("expected `TYPE NAME`, got `{code}`")));
         let rest = rest.trim();
-        let name_end = rest
-            .find(|c: char| c.is_whitespace() || c == '=')
-            .unwrap_or(rest.len());
+        let name_end = rest.find(|c: char| c.is_whitespace() || c == '=').unwrap_or(rest.len());
         let item_name = &rest[..name_end];
         let after = rest[name_end..].trim_start();
         let (base, arr) = parse_type(&ctx, pkg, ty);
@@ -301,20 +279,13 @@ fn parse_msg(pkg: &str, name: &str, path: &Path) -> MsgDef {
             }
             // Validate now, so that errors point at the .msg line.
             literal(&ctx, &base, &value, true);
-            def.consts.push(Const {
-                base,
-                name: item_name.to_string(),
-                value,
-                doc,
-            });
+            def.consts.push(Const { base, name: item_name.to_string(), value, doc });
         } else {
             if !is_snake(item_name) {
                 ctx.fail(format!("field name `{item_name}` must be lower_snake_case"));
             }
             if matches!(item_name, "self" | "super" | "crate") {
-                ctx.fail(format!(
-                    "field name `{item_name}` cannot be a Rust identifier"
-                ));
+                ctx.fail(format!("field name `{item_name}` cannot be a Rust identifier"));
             }
             let default = if after.is_empty() {
                 None
@@ -332,13 +303,7 @@ fn parse_msg(pkg: &str, name: &str, path: &Path) -> MsgDef {
                 default_expr(&ctx, &fake);
                 Some(after.to_string())
             };
-            def.fields.push(Field {
-                base,
-                arr,
-                name: item_name.to_string(),
-                default,
-                doc,
-            });
+            def.fields.push(Field { base, arr, name: item_name.to_string(), default, doc });
         }
     }
     if !seen_item && def.doc.is_empty() {
@@ -360,9 +325,7 @@ fn unquote(ctx: &Ctx, v: &str) -> String {
     let v = v.trim();
     for q in ['"', '\''] {
         if let Some(inner) = v.strip_prefix(q) {
-            let inner = inner
-                .strip_suffix(q)
-                .unwrap_or_else(|| ctx.fail(format!("unterminated string `{v}`")));
+            let inner = inner.strip_suffix(q).unwrap_or_else(|| ctx.fail(format!("unterminated string `{v}`")));
             let mut out = String::new();
             let mut chars = inner.chars();
             while let Some(c) = chars.next() {
@@ -400,18 +363,14 @@ fn literal(ctx: &Ctx, base: &Base, v: &str, for_const: bool) -> String {
             _ => ctx.fail(format!("bad bool `{v}`")),
         },
         Base::Prim(p @ (Prim::F32 | Prim::F64)) => {
-            let x: f64 = v
-                .parse()
-                .unwrap_or_else(|_| ctx.fail(format!("bad float `{v}`")));
+            let x: f64 = v.parse().unwrap_or_else(|_| ctx.fail(format!("bad float `{v}`")));
             if !x.is_finite() {
                 ctx.fail(format!("non-finite float `{v}`"));
             }
             format!("{x:?}_{}", p.rust())
         }
         Base::Prim(p) => {
-            let x: i128 = v
-                .parse()
-                .unwrap_or_else(|_| ctx.fail(format!("bad integer `{v}`")));
+            let x: i128 = v.parse().unwrap_or_else(|_| ctx.fail(format!("bad integer `{v}`")));
             let (lo, hi) = p.int_range().unwrap();
             if x < lo || x > hi {
                 ctx.fail(format!("{v} out of range for {}", p.rust()));
@@ -444,10 +403,9 @@ fn default_expr(ctx: &Ctx, f: &Field) -> String {
                 .map(|s| literal(ctx, &f.base, s, false))
                 .collect();
             match f.arr {
-                Arr::Fixed(n) if items.len() != n => ctx.fail(format!(
-                    "default has {} elements, array has {n}",
-                    items.len()
-                )),
+                Arr::Fixed(n) if items.len() != n => {
+                    ctx.fail(format!("default has {} elements, array has {n}", items.len()))
+                }
                 Arr::Fixed(_) => format!("[{}]", items.join(", ")),
                 _ => format!("vec![{}]", items.join(", ")),
             }
@@ -477,11 +435,10 @@ fn rust_type(f: &Field) -> String {
 }
 
 const KEYWORDS: &[&str] = &[
-    "as", "break", "const", "continue", "else", "enum", "extern", "false", "fn", "for", "if",
-    "impl", "in", "let", "loop", "match", "mod", "move", "mut", "pub", "ref", "return", "static",
-    "struct", "trait", "true", "type", "unsafe", "use", "where", "while", "async", "await", "dyn",
-    "abstract", "become", "box", "do", "final", "macro", "override", "priv", "typeof", "unsized",
-    "virtual", "yield", "try", "gen",
+    "as", "break", "const", "continue", "else", "enum", "extern", "false", "fn", "for", "if", "impl", "in", "let",
+    "loop", "match", "mod", "move", "mut", "pub", "ref", "return", "static", "struct", "trait", "true", "type",
+    "unsafe", "use", "where", "while", "async", "await", "dyn", "abstract", "become", "box", "do", "final", "macro",
+    "override", "priv", "typeof", "unsized", "virtual", "yield", "try", "gen",
 ];
 
 fn ident(name: &str) -> String {
@@ -568,30 +525,18 @@ fn emit(def: &MsgDef, traits: &Traits, out: &mut String) {
     if has_defaults {
         // The context only matters for errors, which parse_msg already reported.
         let dummy = PathBuf::from(format!("{}/{}.msg", def.pkg, def.name));
-        let ctx = Ctx {
-            file: &dummy,
-            line: 0,
-        };
+        let ctx = Ctx { file: &dummy, line: 0 };
         writeln!(out, "impl ::core::default::Default for {} {{", def.name).unwrap();
         writeln!(out, "    fn default() -> Self {{\n        Self {{").unwrap();
         for f in &def.fields {
-            writeln!(
-                out,
-                "            {}: {},",
-                ident(&f.name),
-                default_expr(&ctx, f)
-            )
-            .unwrap();
+            writeln!(out, "            {}: {},", ident(&f.name), default_expr(&ctx, f)).unwrap();
         }
         writeln!(out, "        }}\n    }}\n}}\n").unwrap();
     }
 
     if !def.consts.is_empty() {
         let dummy = PathBuf::from(format!("{}/{}.msg", def.pkg, def.name));
-        let ctx = Ctx {
-            file: &dummy,
-            line: 0,
-        };
+        let ctx = Ctx { file: &dummy, line: 0 };
         writeln!(out, "impl {} {{", def.name).unwrap();
         for c in &def.consts {
             write_doc(out, "    ", &c.doc);
@@ -600,13 +545,7 @@ fn emit(def: &MsgDef, traits: &Traits, out: &mut String) {
                 Base::Prim(p) => p.rust().to_string(),
                 Base::Nested { .. } => unreachable!(),
             };
-            writeln!(
-                out,
-                "    pub const {}: {ty} = {};",
-                c.name,
-                literal(&ctx, &c.base, &c.value, true)
-            )
-            .unwrap();
+            writeln!(out, "    pub const {}: {ty} = {};", c.name, literal(&ctx, &c.base, &c.value, true)).unwrap();
         }
         writeln!(out, "}}\n").unwrap();
     }
@@ -618,12 +557,7 @@ fn emit(def: &MsgDef, traits: &Traits, out: &mut String) {
         p = def.pkg
     )
     .unwrap();
-    writeln!(
-        out,
-        "#[cfg(feature = \"ros2\")]\nimpl ::ros2_client::Message for {} {{}}\n",
-        def.name
-    )
-    .unwrap();
+    writeln!(out, "#[cfg(feature = \"ros2\")]\nimpl ::ros2_client::Message for {} {{}}\n", def.name).unwrap();
 }
 
 fn msg_files(dir: &Path) -> Vec<(String, PathBuf)> {
@@ -650,20 +584,14 @@ fn main() {
             if !is_camel(&name) {
                 panic!("{}: message name must be CamelCase", path.display());
             }
-            packages
-                .entry(pkg.to_string())
-                .or_default()
-                .push(parse_msg(pkg, &name, &path));
+            packages.entry(pkg.to_string()).or_default().push(parse_msg(pkg, &name, &path));
         }
     };
     add_dir(OWN_PACKAGE, &root.join("msg"));
     let std_dir = root.join("std_defs");
     println!("cargo:rerun-if-changed={}", std_dir.display());
-    let mut std_pkgs: Vec<PathBuf> = fs::read_dir(&std_dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.is_dir())
-        .collect();
+    let mut std_pkgs: Vec<PathBuf> =
+        fs::read_dir(&std_dir).unwrap().map(|e| e.unwrap().path()).filter(|p| p.is_dir()).collect();
     std_pkgs.sort();
     for p in std_pkgs {
         let pkg = p.file_name().unwrap().to_str().unwrap().to_string();
@@ -677,20 +605,13 @@ fn main() {
         println!("cargo:rerun-if-changed={}", test_dir.display());
         for (name, path) in msg_files(&test_dir) {
             println!("cargo:rerun-if-changed={}", path.display());
-            test_packages
-                .entry("parser_test".into())
-                .or_default()
-                .push(parse_msg("parser_test", &name, &path));
+            test_packages.entry("parser_test".into()).or_default().push(parse_msg("parser_test", &name, &path));
         }
     }
 
     // Every nested type must exist.
-    let known: BTreeSet<(String, String)> = packages
-        .values()
-        .chain(test_packages.values())
-        .flatten()
-        .map(|d| (d.pkg.clone(), d.name.clone()))
-        .collect();
+    let known: BTreeSet<(String, String)> =
+        packages.values().chain(test_packages.values()).flatten().map(|d| (d.pkg.clone(), d.name.clone())).collect();
     for d in packages.values().chain(test_packages.values()).flatten() {
         for f in &d.fields {
             if let Base::Nested { pkg, name } = &f.base {
@@ -704,13 +625,11 @@ fn main() {
         }
     }
 
-    let all_defs: Vec<&MsgDef> = packages
-        .values()
-        .chain(test_packages.values())
-        .flatten()
-        .collect();
+    let all_defs: Vec<&MsgDef> = packages.values().chain(test_packages.values()).flatten().collect();
     let traits = compute_traits(&all_defs);
-    let mut all = String::from("/// Every generated message type as (package, name).\npub const ALL_MESSAGE_TYPES: &[(&str, &str)] = &[\n");
+    let mut all = String::from(
+        "/// Every generated message type as (package, name).\npub const ALL_MESSAGE_TYPES: &[(&str, &str)] = &[\n",
+    );
     for (pkg, defs) in &packages {
         let mut out = format!("// Generated by msgs/build.rs from the .msg files of package `{pkg}`. Do not edit.\n\n");
         for d in defs {
@@ -720,8 +639,7 @@ fn main() {
         fs::write(out_dir.join(format!("{pkg}.rs")), out).unwrap();
     }
     all.push_str("];\n");
-    let mut test_out =
-        String::from("// Generated by msgs/build.rs (parser self-test). Do not edit.\n\n");
+    let mut test_out = String::from("// Generated by msgs/build.rs (parser self-test). Do not edit.\n\n");
     for d in test_packages.values().flatten() {
         emit(d, &traits, &mut test_out);
     }

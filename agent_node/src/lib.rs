@@ -63,14 +63,27 @@ pub enum Output {
 /// Why an input was ignored (counted, never fatal).
 #[derive(Debug, Clone, PartialEq)]
 pub enum Rejected {
-    NotANeighbour { sender: AgentId },
-    NotFinite { sender: AgentId },
-    Stale { step: u64, newest: u64 },
+    NotANeighbour {
+        sender: AgentId,
+    },
+    NotFinite {
+        sender: AgentId,
+    },
+    Stale {
+        step: u64,
+        newest: u64,
+    },
     /// Further ahead of the last completed step than the window (e.g. step = u64::MAX).
-    Future { step: u64, newest: u64 },
+    Future {
+        step: u64,
+        newest: u64,
+    },
     /// Stamped more than [`STEP_WINDOW`] periods before the world's present (its `/clock`): old
     /// history replayed by DDS to a follower that (re)joined.
-    Old { stamp: f64, now: f64 },
+    Old {
+        stamp: f64,
+        now: f64,
+    },
 }
 
 impl std::fmt::Display for Rejected {
@@ -192,7 +205,16 @@ impl FollowerStep {
     /// With the given timing; T = 1 / `p.control_rate`.
     pub fn with_timing(p: FollowerParams, timing: Timing) -> Self {
         let h = 1.0 / p.control_rate;
-        FollowerStep { p, timing, h, steps: BTreeMap::new(), last_command_step: None, session: Default::default(), clock: ClockState::Off, counters: Counters::default() }
+        FollowerStep {
+            p,
+            timing,
+            h,
+            steps: BTreeMap::new(),
+            last_command_step: None,
+            session: Default::default(),
+            clock: ClockState::Off,
+            counters: Counters::default(),
+        }
     }
 
     /// The sweep messages this follower uses, (sender, kind): what its shell subscribes to (each
@@ -247,7 +269,12 @@ impl FollowerStep {
                     self.new_session();
                     // the new world's first messages, rejected as old before its clock was seen
                     let horizon = formation_node::wire::MAX_AHEAD_S;
-                    return old.into_iter().filter(|i| stamp_of(i) <= now + horizon).filter_map(|i| self.handle(i).ok()).flatten().collect();
+                    return old
+                        .into_iter()
+                        .filter(|i| stamp_of(i) <= now + horizon)
+                        .filter_map(|i| self.handle(i).ok())
+                        .flatten()
+                        .collect();
                 }
                 Vec::new()
             }

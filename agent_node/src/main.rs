@@ -9,8 +9,8 @@
 //! `predictive`, `cmd_vel` is published when the node's clock reaches the command's tick). On
 //! shutdown it publishes a zero `cmd_vel`.
 
-use anyhow::{Context as _, Result};
 use agent_node::{FollowerStep, Input, Output};
+use anyhow::{Context as _, Result};
 use formation_core::params::FollowerParams;
 use formation_msgs::msg::{RelativeStates, SweepMessage};
 use formation_node::agent_io::{wait_until_secs, watchdog_sleep, AgentOutputs, TwistSchedule};
@@ -19,9 +19,12 @@ use formation_node::watchdog::{Transition, Watchdog};
 use formation_node::{core_lookup, qos, NodeShell, Timing};
 
 async fn run(mut shell: NodeShell) -> Result<()> {
-    let p = FollowerParams::from_lookup(&core_lookup(shell.params())).context("agent parameters (see `formation params FILE --agent K`)")?;
-    let timing: Timing = shell.params().get_string_or("timing", "reactive".into())?.parse().map_err(anyhow::Error::msg)?;
-    let loop_qos: qos::LoopQos = shell.params().get_string_or("loop_qos", "reliable".into())?.parse().map_err(anyhow::Error::msg)?;
+    let p = FollowerParams::from_lookup(&core_lookup(shell.params()))
+        .context("agent parameters (see `formation params FILE --agent K`)")?;
+    let timing: Timing =
+        shell.params().get_string_or("timing", "reactive".into())?.parse().map_err(anyhow::Error::msg)?;
+    let loop_qos: qos::LoopQos =
+        shell.params().get_string_or("loop_qos", "reliable".into())?.parse().map_err(anyhow::Error::msg)?;
     let id = p.agent_id;
     let neighbours = p.neighbors;
     log::info!(
@@ -38,7 +41,8 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let p_law = p.law;
     let mut step = FollowerStep::with_timing(p, timing);
 
-    let fingerprint = formation_core::params::fingerprint_param(&core_lookup(shell.params())).context("agent parameters")?;
+    let fingerprint =
+        formation_core::params::fingerprint_param(&core_lookup(shell.params())).context("agent parameters")?;
     if fingerprint == 0 {
         log::warn!("follower {id}: no design_fingerprint in the parameters: sweep messages of another design cannot be told apart");
     }
@@ -46,7 +50,8 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     if !(watchdog_timeout.is_finite() && watchdog_timeout > 0.0) {
         anyhow::bail!("parameter watchdog_timeout: {watchdog_timeout} must be a positive number of seconds");
     }
-    let publishers = AgentOutputs::new(&mut shell, id, p_law == formation_core::config::LawKind::Tracking)?.with_fingerprint(fingerprint);
+    let publishers = AgentOutputs::new(&mut shell, id, p_law == formation_core::config::LawKind::Tracking)?
+        .with_fingerprint(fingerprint);
 
     // Every input through the one bounded inbox; every field checked first (agent_node::wire).
     let mut inbox: Inbox<Input> = Inbox::new(reader::DEFAULT_CAPACITY);
@@ -147,25 +152,30 @@ async fn run(mut shell: NodeShell) -> Result<()> {
             schedule = TwistSchedule::default();
         }
         match res {
-            Ok(outputs) => for out in outputs {
-                match out {
-                    Output::Sweep { step: k, stamp, kind, value } => {
-                        publishers.sweep(k, stamp, agent_node::wire::kind_code(kind), &value);
+            Ok(outputs) => {
+                for out in outputs {
+                    match out {
+                        Output::Sweep { step: k, stamp, kind, value } => {
+                            publishers.sweep(k, stamp, agent_node::wire::kind_code(kind), &value);
+                        }
+                        Output::Command { stamp, velocity, .. } => {
+                            last_stamp = Some(stamp);
+                            if let Some(Transition::Resumed { down }) = watchdog.fresh(watch_now()) {
+                                log::warn!(
+                                    "follower {id}: resumed after {down:.3} s of safe stop (fresh inputs again)"
+                                );
+                            }
+                            match timing {
+                                Timing::Reactive => publishers.command(stamp, &velocity),
+                                Timing::Predictive | Timing::Pipelined => {
+                                    publishers.stamped(stamp, &velocity);
+                                    schedule.push(stamp, velocity);
+                                }
+                            }
+                        }
                     }
-                    Output::Command { stamp, velocity, .. } => {
-                        last_stamp = Some(stamp);
-                        if let Some(Transition::Resumed { down }) = watchdog.fresh(watch_now()) {
-                            log::warn!("follower {id}: resumed after {down:.3} s of safe stop (fresh inputs again)");
-                        }
-                        match timing {
-                        Timing::Reactive => publishers.command(stamp, &velocity),
-                        Timing::Predictive | Timing::Pipelined => {
-                            publishers.stamped(stamp, &velocity);
-                            schedule.push(stamp, velocity);
-                        }
-                    }},
                 }
-            },
+            }
             Err(why) => {
                 // say why, without flooding the log: the first few, then every 100th
                 rejected_logged += 1;
@@ -175,7 +185,16 @@ async fn run(mut shell: NodeShell) -> Result<()> {
             }
         }
     }
-    formation_node::agent_io::finish_agent(&format!("follower {id}"), &step.counters, &watchdog, publishers, inbox, shell, started).await?;
+    formation_node::agent_io::finish_agent(
+        &format!("follower {id}"),
+        &step.counters,
+        &watchdog,
+        publishers,
+        inbox,
+        shell,
+        started,
+    )
+    .await?;
     Ok(())
 }
 

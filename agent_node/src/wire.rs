@@ -21,19 +21,38 @@ use crate::{Input, SweepKind};
 /// The relative measurements of one tick received on `/agent_<me>/relative` by agent `me`, which
 /// senses `neighbours`: one result per element (a bad element does not cost the good one), or one
 /// rejection for the whole message when its own observer_id or size is wrong.
-pub fn relatives_input(m: &RelativeStates, me: AgentId, neighbours: [AgentId; 2], now: Option<f64>) -> Vec<Result<Input, String>> {
+pub fn relatives_input(
+    m: &RelativeStates,
+    me: AgentId,
+    neighbours: [AgentId; 2],
+    now: Option<f64>,
+) -> Vec<Result<Input, String>> {
     let topic = format!("/agent_{me}/relative");
     if let Err(why) = wire::owner(&topic, "observer_id", m.observer_id, me) {
         return vec![Err(why)];
     }
     if m.states.len() > neighbours.len() {
-        return vec![Err(format!("{topic}: {} states in one message; agent {me} senses {} neighbours ({neighbours:?})", m.states.len(), neighbours.len()))];
+        return vec![Err(format!(
+            "{topic}: {} states in one message; agent {me} senses {} neighbours ({neighbours:?})",
+            m.states.len(),
+            neighbours.len()
+        ))];
     }
-    m.states.iter().enumerate().map(|(n, s)| relative_input(s, &format!("{topic} states[{n}]"), me, neighbours, now)).collect()
+    m.states
+        .iter()
+        .enumerate()
+        .map(|(n, s)| relative_input(s, &format!("{topic} states[{n}]"), me, neighbours, now))
+        .collect()
 }
 
 /// One element (`field`, for the reasons) of a `relative` message.
-fn relative_input(m: &RelativeState, field: &str, me: AgentId, neighbours: [AgentId; 2], now: Option<f64>) -> Result<Input, String> {
+fn relative_input(
+    m: &RelativeState,
+    field: &str,
+    me: AgentId,
+    neighbours: [AgentId; 2],
+    now: Option<f64>,
+) -> Result<Input, String> {
     if m.observer_id != me {
         return Err(format!("{field}.observer_id = {}, but the topic's owner is {me}", m.observer_id));
     }
@@ -62,7 +81,13 @@ pub fn sweep_topic(owner: AgentId, kind: SweepKind) -> String {
 
 /// A sweep message received on `owner`'s topic of `kind` ([`sweep_topic`]) by an agent whose
 /// parameters carry design fingerprint `fingerprint` (0: not known, not checked).
-pub fn sweep_input(m: &SweepMessage, owner: AgentId, kind: SweepKind, fingerprint: u64, now: Option<f64>) -> Result<Input, String> {
+pub fn sweep_input(
+    m: &SweepMessage,
+    owner: AgentId,
+    kind: SweepKind,
+    fingerprint: u64,
+    now: Option<f64>,
+) -> Result<Input, String> {
     let topic = sweep_topic(owner, kind);
     wire::owner(&topic, "sender_id", m.sender_id, owner)?;
     if m.kind != kind_code(kind) {
@@ -87,11 +112,25 @@ mod tests {
     use formation_node::convert::world_header;
 
     fn rel(observer: u32, target: u32, x: f64, t: f64) -> RelativeState {
-        RelativeState { header: world_header(t), observer_id: observer, target_id: target, step: 5, pose: Pose2D { x, y: 0.0, theta: 0.0 }, ..Default::default() }
+        RelativeState {
+            header: world_header(t),
+            observer_id: observer,
+            target_id: target,
+            step: 5,
+            pose: Pose2D { x, y: 0.0, theta: 0.0 },
+            ..Default::default()
+        }
     }
 
     fn sweep(sender: u32, kind: u8, v: f64, t: f64, fp: u64) -> SweepMessage {
-        SweepMessage { header: world_header(t), sender_id: sender, step: 5, kind, value: [v, 0.0, 0.0], design_fingerprint: fp }
+        SweepMessage {
+            header: world_header(t),
+            sender_id: sender,
+            step: 5,
+            kind,
+            value: [v, 0.0, 0.0],
+            design_fingerprint: fp,
+        }
     }
 
     fn bundle(observer: u32, states: Vec<RelativeState>) -> RelativeStates {
@@ -108,15 +147,27 @@ mod tests {
     #[test]
     fn relative_checks() {
         let both = relatives_input(&bundle(4, vec![rel(4, 3, 1.0, 0.05), rel(4, 5, 2.0, 0.05)]), 4, [3, 5], Some(0.05));
-        assert!(matches!(both[..], [Ok(Input::Relative { step: 5, target: 3, .. }), Ok(Input::Relative { step: 5, target: 5, .. })]), "{both:?}");
+        assert!(
+            matches!(
+                both[..],
+                [Ok(Input::Relative { step: 5, target: 3, .. }), Ok(Input::Relative { step: 5, target: 5, .. })]
+            ),
+            "{both:?}"
+        );
         // the message's own observer, and its size
         let e = relatives_input(&bundle(6, vec![rel(4, 3, 1.0, 0.05)]), 4, [3, 5], None);
-        assert!(matches!(&e[..], [Err(e)] if e.contains("observer_id = 6") && e.contains("/agent_4/relative")), "{e:?}");
+        assert!(
+            matches!(&e[..], [Err(e)] if e.contains("observer_id = 6") && e.contains("/agent_4/relative")),
+            "{e:?}"
+        );
         let e = relatives_input(&bundle(4, vec![rel(4, 3, 1.0, 0.05); 3]), 4, [3, 5], None);
         assert!(matches!(&e[..], [Err(e)] if e.contains("3 states")), "{e:?}");
         // each element on its own: a bad one does not cost the good one
         let v = relatives_input(&bundle(4, vec![rel(4, 9, 1.0, 0.05), rel(4, 5, 2.0, 0.05)]), 4, [3, 5], None);
-        assert!(matches!(&v[..], [Err(e), Ok(Input::Relative { target: 5, .. })] if e.contains("states[0].target_id = 9")), "{v:?}");
+        assert!(
+            matches!(&v[..], [Err(e), Ok(Input::Relative { target: 5, .. })] if e.contains("states[0].target_id = 9")),
+            "{v:?}"
+        );
         assert!(one(rel(6, 3, 1.0, 0.05), None).unwrap_err().contains("states[0].observer_id = 6"));
         assert!(one(rel(4, 3, f64::INFINITY, 0.05), None).unwrap_err().contains("non-finite"));
         assert!(one(rel(4, 3, 1.0, 2e9), Some(10.0)).unwrap_err().contains("in the future"));
@@ -127,13 +178,25 @@ mod tests {
     fn sweep_checks() {
         let fp = 12345;
         let v = SweepKind::Velocity;
-        assert!(matches!(sweep_input(&sweep(3, 1, 1.0, 0.0, fp), 3, v, fp, Some(0.0)), Ok(Input::Sweep { sender: 3, kind: SweepKind::Velocity, .. })));
-        assert!(matches!(sweep_input(&sweep(3, 0, 1.0, 0.0, fp), 3, SweepKind::Beta, fp, Some(0.0)), Ok(Input::Sweep { sender: 3, kind: SweepKind::Beta, .. })));
+        assert!(matches!(
+            sweep_input(&sweep(3, 1, 1.0, 0.0, fp), 3, v, fp, Some(0.0)),
+            Ok(Input::Sweep { sender: 3, kind: SweepKind::Velocity, .. })
+        ));
+        assert!(matches!(
+            sweep_input(&sweep(3, 0, 1.0, 0.0, fp), 3, SweepKind::Beta, fp, Some(0.0)),
+            Ok(Input::Sweep { sender: 3, kind: SweepKind::Beta, .. })
+        ));
         // the sender is the topic's owner, whatever the body says
-        assert!(sweep_input(&sweep(9, 1, 1.0, 0.0, fp), 3, v, fp, None).unwrap_err().contains("sender_id = 9 on /agent_3/sweep/velocity"));
+        assert!(sweep_input(&sweep(9, 1, 1.0, 0.0, fp), 3, v, fp, None)
+            .unwrap_err()
+            .contains("sender_id = 9 on /agent_3/sweep/velocity"));
         // the kind is the topic's
-        assert!(sweep_input(&sweep(3, 7, 1.0, 0.0, fp), 3, v, fp, None).unwrap_err().contains("kind 7 on the topic of kind 1"));
-        assert!(sweep_input(&sweep(3, 0, 1.0, 0.0, fp), 3, v, fp, None).unwrap_err().contains("/agent_3/sweep/velocity: kind 0"));
+        assert!(sweep_input(&sweep(3, 7, 1.0, 0.0, fp), 3, v, fp, None)
+            .unwrap_err()
+            .contains("kind 7 on the topic of kind 1"));
+        assert!(sweep_input(&sweep(3, 0, 1.0, 0.0, fp), 3, v, fp, None)
+            .unwrap_err()
+            .contains("/agent_3/sweep/velocity: kind 0"));
         assert!(sweep_input(&sweep(3, 1, f64::NAN, 0.0, fp), 3, v, fp, None).unwrap_err().contains("non-finite"));
         assert!(sweep_input(&sweep(3, 1, 1.0, 2e9, fp), 3, v, fp, Some(3.0)).unwrap_err().contains("in the future"));
         let e = sweep_input(&sweep(3, 1, 1.0, 0.0, 0xDEAD), 3, v, fp, None).unwrap_err();

@@ -11,7 +11,8 @@ use formation_core::Design;
 use nalgebra::Vector3;
 
 fn follower(id: u32) -> FollowerStep {
-    let file = FormationFile::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_example.yaml")).unwrap();
+    let file =
+        FormationFile::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_example.yaml")).unwrap();
     let d = Design::new(&file).unwrap();
     match d.agent_params(id).unwrap() {
         AgentParams::Follower(mut p) => {
@@ -27,7 +28,12 @@ fn tick(f: &mut FollowerStep, step: u64) -> Result<bool, Rejected> {
     let [i, j] = f.neighbours();
     let mut commanded = false;
     for n in [i, j] {
-        let out = f.handle(Input::Relative { step, stamp: step as f64 * 0.01, target: n, g_rel: Vector3::new(1.0, 0.5, 0.1) })?;
+        let out = f.handle(Input::Relative {
+            step,
+            stamp: step as f64 * 0.01,
+            target: n,
+            g_rel: Vector3::new(1.0, 0.5, 0.1),
+        })?;
         commanded |= out.iter().any(|o| matches!(o, Output::Command { .. }));
     }
     Ok(commanded)
@@ -44,10 +50,21 @@ fn u64_max_steps_and_world_restarts() {
     let e = f.handle(Input::Relative { step: u64::MAX, stamp: 1.0, target: i, g_rel: Vector3::zeros() }).unwrap_err();
     assert!(matches!(e, Rejected::Future { step: u64::MAX, newest: 1009 }), "{e:?}");
     assert!(e.to_string().contains("18446744073709551615"), "{e}");
-    let e = f.handle(Input::Sweep { step: u64::MAX, stamp: 1.0, sender: i, kind: agent_node::SweepKind::Velocity, value: Vector3::zeros() }).unwrap_err();
+    let e = f
+        .handle(Input::Sweep {
+            step: u64::MAX,
+            stamp: 1.0,
+            sender: i,
+            kind: agent_node::SweepKind::Velocity,
+            value: Vector3::zeros(),
+        })
+        .unwrap_err();
     assert!(matches!(e, Rejected::Future { .. }));
     // a lone old message: stale
-    assert!(matches!(f.handle(Input::Relative { step: 3, stamp: 0.03, target: i, g_rel: Vector3::zeros() }), Err(Rejected::Stale { .. })));
+    assert!(matches!(
+        f.handle(Input::Relative { step: 3, stamp: 0.03, target: i, g_rel: Vector3::zeros() }),
+        Err(Rejected::Stale { .. })
+    ));
     assert!(tick(&mut f, 1010).unwrap(), "still running");
     assert_eq!(f.counters.sessions, 0);
     // the world restarted: steps 0, 1, 2, ... — a new session after a few, then steps complete

@@ -47,9 +47,20 @@ fn keep<T>(q: &mut VecDeque<T>, x: T, history: usize) {
 
 impl Team {
     fn new(timing: Timing, history: usize, sim_time: bool) -> Self {
-        let file = FormationFile::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_example.yaml")).unwrap();
+        let file =
+            FormationFile::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_example.yaml")).unwrap();
         let design = Design::new(&file).unwrap();
-        let mut t = Team { file, design, timing, history, sim_time, nodes: BTreeMap::new(), sweeps: BTreeMap::new(), rels: BTreeMap::new(), commanded: BTreeMap::new() };
+        let mut t = Team {
+            file,
+            design,
+            timing,
+            history,
+            sim_time,
+            nodes: BTreeMap::new(),
+            sweeps: BTreeMap::new(),
+            rels: BTreeMap::new(),
+            commanded: BTreeMap::new(),
+        };
         for id in t.design.followers() {
             t.start(id);
         }
@@ -89,9 +100,15 @@ impl Team {
                 }
                 Output::Sweep { step, stamp, kind, value } => {
                     keep(self.sweeps.entry(sender).or_default(), (step, stamp, kind, value), self.history);
-                    let receivers: Vec<AgentId> = self.nodes.iter().filter(|(_, n)| n.neighbours().contains(&sender)).map(|(&k, _)| k).collect();
+                    let receivers: Vec<AgentId> =
+                        self.nodes.iter().filter(|(_, n)| n.neighbours().contains(&sender)).map(|(&k, _)| k).collect();
                     for k in receivers {
-                        let outs = self.nodes.get_mut(&k).unwrap().handle(Input::Sweep { step, stamp, sender, kind, value }).unwrap_or_default();
+                        let outs = self
+                            .nodes
+                            .get_mut(&k)
+                            .unwrap()
+                            .handle(Input::Sweep { step, stamp, sender, kind, value })
+                            .unwrap_or_default();
                         queue.extend(outs.into_iter().map(|o| (k, o)));
                     }
                 }
@@ -114,7 +131,15 @@ impl Team {
             }
         }
         for &l in &self.design.leaders {
-            queue.push_back((l, Output::Sweep { step: k, stamp, kind: SweepKind::Velocity, value: Vector3::new(1.0, 0.5, 0.01 * l as f64) }));
+            queue.push_back((
+                l,
+                Output::Sweep {
+                    step: k,
+                    stamp,
+                    kind: SweepKind::Velocity,
+                    value: Vector3::new(1.0, 0.5, 0.01 * l as f64),
+                },
+            ));
         }
         for (&obs, sensed) in &self.file.formation.sensing.clone() {
             for &i in sensed {
@@ -130,7 +155,11 @@ impl Team {
     }
 
     fn all_commanded(&self, k: u64) -> Vec<AgentId> {
-        self.design.followers().into_iter().filter(|id| !self.commanded.get(id).is_some_and(|s| s.contains(&k))).collect()
+        self.design
+            .followers()
+            .into_iter()
+            .filter(|id| !self.commanded.get(id).is_some_and(|s| s.contains(&k)))
+            .collect()
     }
 }
 
@@ -151,7 +180,11 @@ fn kill_and_restart(timing: Timing, history: usize, sim_time: bool) {
         t.tick(k);
     }
     for k in 2001..2100 {
-        assert!(t.all_commanded(k).is_empty(), "{timing}: after the restart, step {k} not commanded by {:?}", t.all_commanded(k));
+        assert!(
+            t.all_commanded(k).is_empty(),
+            "{timing}: after the restart, step {k} not commanded by {:?}",
+            t.all_commanded(k)
+        );
     }
     assert_eq!(t.nodes[&5].counters.sessions, 0, "{timing}: history replay taken for a world restart");
 }
@@ -195,7 +228,9 @@ fn the_step_numbers_alone_are_fooled_by_the_backlog() {
 /// waits for tick 0's commands before its next tick, so they must not be lost.
 #[test]
 fn world_restart_is_a_new_session() {
-    for (timing, clock_first) in [(Timing::Reactive, true), (Timing::Predictive, true), (Timing::Reactive, false), (Timing::Predictive, false)] {
+    for (timing, clock_first) in
+        [(Timing::Reactive, true), (Timing::Predictive, true), (Timing::Reactive, false), (Timing::Predictive, false)]
+    {
         let mut t = Team::new(timing, 20, true);
         for k in 0..1000 {
             t.tick(k);
@@ -210,13 +245,21 @@ fn world_restart_is_a_new_session() {
                 queue.extend(n.clock(0.0).into_iter().map(|o| (id, o)));
             }
             t.drain(&mut queue);
-            assert!(t.all_commanded(0).is_empty(), "{timing}: tick 0 of the new world not commanded by {:?}", t.all_commanded(0));
+            assert!(
+                t.all_commanded(0).is_empty(),
+                "{timing}: tick 0 of the new world not commanded by {:?}",
+                t.all_commanded(0)
+            );
         }
         for k in 0..100 {
             t.tick(k);
         }
         for k in 1..100 {
-            assert!(t.all_commanded(k).is_empty(), "{timing}: after the world restart, step {k} not commanded by {:?}", t.all_commanded(k));
+            assert!(
+                t.all_commanded(k).is_empty(),
+                "{timing}: after the world restart, step {k} not commanded by {:?}",
+                t.all_commanded(k)
+            );
         }
         for (id, n) in &t.nodes {
             assert_eq!(n.counters.sessions, 1, "{timing}: follower {id}");
@@ -248,5 +291,8 @@ fn held_inputs_released_without_a_clock() {
     // following the clock again: old history is rejected
     let n = t.nodes.get_mut(&4).unwrap();
     let i = n.neighbours()[0];
-    assert!(matches!(n.handle(Input::Relative { step: 1, stamp: 0.01, target: i, g_rel: Vector3::zeros() }), Err(agent_node::Rejected::Old { .. })));
+    assert!(matches!(
+        n.handle(Input::Relative { step: 1, stamp: 0.01, target: i, g_rel: Vector3::zeros() }),
+        Err(agent_node::Rejected::Old { .. })
+    ));
 }

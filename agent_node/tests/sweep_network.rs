@@ -20,7 +20,11 @@ fn example() -> (FormationFile, Design) {
 }
 
 /// Centralized reference: dense global solve of the follower velocities.
-fn central(design: &Design, g: &[Vector3<f64>], v_leaders: &BTreeMap<AgentId, Vector3<f64>>) -> BTreeMap<AgentId, Vector3<f64>> {
+fn central(
+    design: &Design,
+    g: &[Vector3<f64>],
+    v_leaders: &BTreeMap<AgentId, Vector3<f64>>,
+) -> BTreeMap<AgentId, Vector3<f64>> {
     let m = design.laplacian_dense();
     let ids = &design.ids;
     let fol: Vec<usize> = (0..ids.len()).filter(|&i| !design.is_leader(ids[i])).collect();
@@ -32,14 +36,23 @@ fn central(design: &Design, g: &[Vector3<f64>], v_leaders: &BTreeMap<AgentId, Ve
     let m_fl = sub(&rf, &rl);
     let m_f_all = sub(&rf, &(0..3 * ids.len()).collect::<Vec<_>>());
     let g_all = DVector::from_iterator(3 * ids.len(), g.iter().flat_map(|v| v.iter().copied()));
-    let v_l = DVector::from_iterator(rl.len(), lea.iter().flat_map(|&i| v_leaders[&ids[i]].iter().copied().collect::<Vec<_>>()));
+    let v_l = DVector::from_iterator(
+        rl.len(),
+        lea.iter().flat_map(|&i| v_leaders[&ids[i]].iter().copied().collect::<Vec<_>>()),
+    );
     let rhs = -(m_fl * v_l + design.gains.k_f * (m_f_all * g_all));
     let v_f = m_ff.lu().solve(&rhs).expect("M_ff non-singular");
     fol.iter().enumerate().map(|(a, &i)| (ids[i], Vector3::new(v_f[3 * a], v_f[3 * a + 1], v_f[3 * a + 2]))).collect()
 }
 
 /// Run one control step of the distributed protocol; returns each follower's command.
-fn distributed(file: &FormationFile, design: &Design, g: &[Vector3<f64>], v_leaders: &BTreeMap<AgentId, Vector3<f64>>, law: LawKind) -> BTreeMap<AgentId, Vector3<f64>> {
+fn distributed(
+    file: &FormationFile,
+    design: &Design,
+    g: &[Vector3<f64>],
+    v_leaders: &BTreeMap<AgentId, Vector3<f64>>,
+    law: LawKind,
+) -> BTreeMap<AgentId, Vector3<f64>> {
     let mut nodes: BTreeMap<AgentId, FollowerStep> = BTreeMap::new();
     for id in design.followers() {
         let AgentParams::Follower(mut p) = design.agent_params(id).unwrap() else { panic!("{id} is a follower") };
@@ -74,10 +87,18 @@ fn distributed(file: &FormationFile, design: &Design, g: &[Vector3<f64>], v_lead
             Output::Sweep { step, stamp, kind, value } => {
                 // delivered only to the followers that subscribe to it (`sweep_inputs`: a
                 // neighbour of `sender` that uses this kind), as over DDS
-                let receivers: Vec<AgentId> = nodes.iter().filter(|(_, n)| n.sweep_inputs().contains(&(sender, kind))).map(|(&k, _)| k).collect();
-                assert!(nodes.iter().filter(|(_, n)| n.sweep_inputs().iter().any(|&(s, _)| s == sender)).all(|(_, n)| n.neighbours().contains(&sender)), "a follower subscribes to the sweep of {sender}, which it does not sense");
+                let receivers: Vec<AgentId> =
+                    nodes.iter().filter(|(_, n)| n.sweep_inputs().contains(&(sender, kind))).map(|(&k, _)| k).collect();
+                assert!(
+                    nodes
+                        .iter()
+                        .filter(|(_, n)| n.sweep_inputs().iter().any(|&(s, _)| s == sender))
+                        .all(|(_, n)| n.neighbours().contains(&sender)),
+                    "a follower subscribes to the sweep of {sender}, which it does not sense"
+                );
                 for k in receivers {
-                    let outs = nodes.get_mut(&k).unwrap().handle(Input::Sweep { step, stamp, sender, kind, value }).unwrap();
+                    let outs =
+                        nodes.get_mut(&k).unwrap().handle(Input::Sweep { step, stamp, sender, kind, value }).unwrap();
                     for o in outs {
                         queue.push_back((k, o));
                     }
@@ -96,14 +117,22 @@ fn sweep_protocol_equals_central_solve() {
         let g: Vec<Vector3<f64>> = (0..design.ids.len())
             .map(|_| Vector3::new(rng.gen_range(-10.0..10.0), rng.gen_range(-10.0..10.0), rng.gen_range(-1.0..1.0)))
             .collect();
-        let v_leaders: BTreeMap<AgentId, Vector3<f64>> =
-            design.leaders.iter().map(|&l| (l, Vector3::new(rng.gen_range(-3.0..3.0), rng.gen_range(-3.0..3.0), rng.gen_range(-1.0..1.0)))).collect();
+        let v_leaders: BTreeMap<AgentId, Vector3<f64>> = design
+            .leaders
+            .iter()
+            .map(|&l| (l, Vector3::new(rng.gen_range(-3.0..3.0), rng.gen_range(-3.0..3.0), rng.gen_range(-1.0..1.0))))
+            .collect();
         let want = central(&design, &g, &v_leaders);
         let got = distributed(&file, &design, &g, &v_leaders, LawKind::Tracking);
         assert_eq!(got.len(), want.len(), "trial {trial}: every follower commands once");
         for (id, w) in &want {
             let d = (got[id] - w).norm();
-            assert!(d < 1e-9 * (1.0 + w.norm()), "trial {trial}, agent {id}: distributed {:?} vs central {:?}", got[id], w);
+            assert!(
+                d < 1e-9 * (1.0 + w.norm()),
+                "trial {trial}, agent {id}: distributed {:?} vs central {:?}",
+                got[id],
+                w
+            );
         }
     }
 }
@@ -111,7 +140,8 @@ fn sweep_protocol_equals_central_solve() {
 #[test]
 fn gain_law_needs_only_measurements() {
     let (file, design) = example();
-    let g: Vec<Vector3<f64>> = (0..design.ids.len()).map(|i| Vector3::new(i as f64, (i * i) as f64 * 0.3, 0.1 * i as f64)).collect();
+    let g: Vec<Vector3<f64>> =
+        (0..design.ids.len()).map(|i| Vector3::new(i as f64, (i * i) as f64 * 0.3, 0.1 * i as f64)).collect();
     let got = distributed(&file, &design, &g, &BTreeMap::new(), LawKind::Gain);
     assert_eq!(got.len(), design.followers().len());
     for (id, v) in got {
@@ -128,7 +158,15 @@ fn ignores_strangers_and_garbage() {
     let AgentParams::Follower(p) = design.agent_params(4).unwrap() else { unreachable!() };
     let mut n = FollowerStep::new(p);
     assert!(n.handle(Input::Relative { step: 0, stamp: 0.0, target: 9, g_rel: Vector3::zeros() }).is_err());
-    assert!(n.handle(Input::Sweep { step: 0, stamp: 0.0, sender: 3, kind: SweepKind::Beta, value: Vector3::new(f64::NAN, 0.0, 0.0) }).is_err());
+    assert!(n
+        .handle(Input::Sweep {
+            step: 0,
+            stamp: 0.0,
+            sender: 3,
+            kind: SweepKind::Beta,
+            value: Vector3::new(f64::NAN, 0.0, 0.0)
+        })
+        .is_err());
     assert_eq!(n.counters.rejected, 2);
 }
 
@@ -140,13 +178,20 @@ fn stray_step_numbers_do_not_block_real_steps() {
     let mut n = FollowerStep::new(p.clone());
     // a flood of finite messages for absurd step numbers
     for k in 0..200u64 {
-        let _ = n.handle(Input::Relative { step: 1_000_000_000 + k, stamp: 0.0, target: p.neighbors[0], g_rel: Vector3::zeros() });
+        let _ = n.handle(Input::Relative {
+            step: 1_000_000_000 + k,
+            stamp: 0.0,
+            target: p.neighbors[0],
+            g_rel: Vector3::zeros(),
+        });
     }
     // a real step still completes
     let outs: Vec<Output> = p
         .neighbors
         .iter()
-        .flat_map(|&i| n.handle(Input::Relative { step: 5, stamp: 0.05, target: i, g_rel: Vector3::new(1.0, 2.0, 0.1) }).unwrap())
+        .flat_map(|&i| {
+            n.handle(Input::Relative { step: 5, stamp: 0.05, target: i, g_rel: Vector3::new(1.0, 2.0, 0.1) }).unwrap()
+        })
         .collect();
     assert!(outs.iter().any(|o| matches!(o, Output::Command { step: 5, .. })), "step 5 completes: {outs:?}");
 }

@@ -11,23 +11,27 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
+use formation_core::config::ShapeFile;
 use formation_core::config::{FormationFile, InitialSpec, LawKind, RandomInitial};
 use formation_core::design::{check, Design};
 use formation_core::geometry::{target, target_rate};
 use formation_core::initial::initial_states;
 use formation_core::maneuver::ManeuverTrajectory;
-use formation_core::sim::{SimMode, Simulator, YawModel, DEFAULT_STEP};
-use formation_core::summary::{read_trajectory_csv, summarize, write_trajectory_csv};
-use formation_core::config::ShapeFile;
 use formation_core::sensing_design::design_graph;
 use formation_core::shapes::{generate_shape, ShapeKind};
+use formation_core::sim::{SimMode, Simulator, YawModel, DEFAULT_STEP};
+use formation_core::summary::{read_trajectory_csv, summarize, write_trajectory_csv};
 use formation_core::FormationError;
 use serde_json::json;
 
 use plot::{plot_all, PlotInfo};
 
 #[derive(Parser, Debug)]
-#[command(name = "formation", version, about = "Distributed non-uniform scaling formation control (He & Jing): design, simulation, plots")]
+#[command(
+    name = "formation",
+    version,
+    about = "Distributed non-uniform scaling formation control (He & Jing): design, simulation, plots"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -199,7 +203,8 @@ fn run(cli: Cli) -> Result<u8, Fail> {
         }
         Cmd::Generate { n, seed, shape, out } => {
             let file = generate_shape(n, seed, shape)?;
-            let header = vec![format!("formation generate {n} --seed {seed} --shape {}", format!("{shape:?}").to_lowercase())];
+            let header =
+                vec![format!("formation generate {n} --seed {seed} --shape {}", format!("{shape:?}").to_lowercase())];
             cmd_design(&file, header, out.as_deref())
         }
     }
@@ -230,7 +235,8 @@ fn cmd_targets(path: &Path, scenario: Option<&Path>, at: &[f64]) -> Result<u8, F
     // Targets are geometry only: θ from the design report (resolves `auto`), nominal from the file.
     let report = check(&file);
     let theta = report.theta;
-    let mut agents: Vec<_> = file.formation.agents.iter().map(|a| (a.id, nalgebra::Vector3::new(a.x.0, a.y.0, a.phi.0))).collect();
+    let mut agents: Vec<_> =
+        file.formation.agents.iter().map(|a| (a.id, nalgebra::Vector3::new(a.x.0, a.y.0, a.phi.0))).collect();
     agents.sort_by_key(|a| a.0);
     #[derive(serde::Serialize)]
     struct AgentTarget {
@@ -391,7 +397,8 @@ fn cmd_params(path: &Path, agent: Option<u32>, all: bool, out_dir: Option<&Path>
         for &k in &design.ids {
             let p = design.agent_params(k)?;
             let target = dir.join(format!("agent_{k}.yaml"));
-            std::fs::write(&target, p.to_ros_params_yaml_signed(fp)).map_err(|e| fail(format!("{}: {e}", target.display())))?;
+            std::fs::write(&target, p.to_ros_params_yaml_signed(fp))
+                .map_err(|e| fail(format!("{}: {e}", target.display())))?;
         }
         println!("wrote {} parameter files to {}", design.ids.len(), dir.display());
     } else {
@@ -412,10 +419,14 @@ fn cmd_design(shape: &ShapeFile, mut header: Vec<String>, out: Option<&Path>) ->
         "{} agents, {} DEPs (longest {} inner); longest sensing edge {:.4} m (lower bound {:.4}, {}); total {:.4} m (lower bound {:.4})",
         st.n, st.deps, st.longest_dep, st.longest_edge, st.lower_bound_longest, st.lower_bound_method, st.total_length, st.lower_bound_total
     ));
-    header.push(format!("theta = {} rad ({})", st.theta, match shape.formation.theta {
-        formation_core::config::ThetaSpec::Auto => "chosen by theta: auto",
-        _ => "given",
-    }));
+    header.push(format!(
+        "theta = {} rad ({})",
+        st.theta,
+        match shape.formation.theta {
+            formation_core::config::ThetaSpec::Auto => "chosen by theta: auto",
+            _ => "given",
+        }
+    ));
     if let Some(r) = shape.formation.max_range {
         header.push(format!("max_range = {r} m (every sensing edge is within it)"));
     }
@@ -424,7 +435,10 @@ fn cmd_design(shape: &ShapeFile, mut header: Vec<String>, out: Option<&Path>) ->
     let back = FormationFile::from_yaml(&text, "designed formation")?;
     let report = check(&back);
     if !report.admissible {
-        return Err(Fail { code: 1, message: format!("internal: the written formation is not admissible: {}", report.failures.join("; ")) });
+        return Err(Fail {
+            code: 1,
+            message: format!("internal: the written formation is not admissible: {}", report.failures.join("; ")),
+        });
     }
     match out {
         Some(p) => {

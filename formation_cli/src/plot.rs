@@ -155,7 +155,8 @@ pub fn plot_paths(
     let mut builder = ChartBuilder::on(&root);
     builder.margin(margin).x_label_area_size(label_x).y_label_area_size(label_y);
     if text {
-        let title = if info.title.is_empty() { "Formation maneuver trajectories".to_string() } else { info.title.clone() };
+        let title =
+            if info.title.is_empty() { "Formation maneuver trajectories".to_string() } else { info.title.clone() };
         builder.caption(title, ("sans-serif", 26));
     }
     let mut chart = builder.build_cartesian_2d(xr, yr).map_err(bad)?;
@@ -183,7 +184,10 @@ pub fn plot_paths(
     // target paths (grey), then agent paths
     for a in 0..n {
         chart
-            .draw_series(LineSeries::new(g_star.iter().map(|r| (r[a].x, r[a].y)), RGBColor(200, 200, 200).stroke_width(1)))
+            .draw_series(LineSeries::new(
+                g_star.iter().map(|r| (r[a].x, r[a].y)),
+                RGBColor(200, 200, 200).stroke_width(1),
+            ))
             .map_err(bad)?;
     }
     for (a, &id) in ids.iter().enumerate() {
@@ -199,7 +203,13 @@ pub fn plot_paths(
     }
     // snapshots
     let span = t.last().copied().unwrap_or(0.0) - t.first().copied().unwrap_or(0.0);
-    let every = if span > 30.0 { 5.0 } else if span > 10.0 { 2.5 } else { (span / 4.0).max(1e-9) };
+    let every = if span > 30.0 {
+        5.0
+    } else if span > 10.0 {
+        2.5
+    } else {
+        (span / 4.0).max(1e-9)
+    };
     let index_of = |id: AgentId| ids.iter().position(|&k| k == id);
     let arrow = 0.025 * dx.max(dy);
     for &i in &snapshot_indices(t, every) {
@@ -280,7 +290,13 @@ pub fn plot_errors(
     let err: Vec<Vec<f64>> = g
         .iter()
         .zip(g_star)
-        .map(|(r, s)| r.iter().zip(s).map(|(a, b)| (a - b).norm()).map(|e| if e.is_finite() { e.max(floor) } else { f64::NAN }).collect())
+        .map(|(r, s)| {
+            r.iter()
+                .zip(s)
+                .map(|(a, b)| (a - b).norm())
+                .map(|e| if e.is_finite() { e.max(floor) } else { f64::NAN })
+                .collect()
+        })
         .collect();
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for v in err.iter().flatten().filter(|v| v.is_finite()) {
@@ -297,7 +313,11 @@ pub fn plot_errors(
     let mut builder = ChartBuilder::on(&root);
     builder.margin(30).x_label_area_size(if text { 50 } else { 0 }).y_label_area_size(if text { 80 } else { 0 });
     if text {
-        let title = if info.title.is_empty() { "Tracking errors".to_string() } else { format!("Tracking errors — {}", info.title) };
+        let title = if info.title.is_empty() {
+            "Tracking errors".to_string()
+        } else {
+            format!("Tracking errors — {}", info.title)
+        };
         builder.caption(title, ("sans-serif", 24));
     }
     let mut chart = builder.build_cartesian_2d(t0..t1, (lo..hi).log_scale()).map_err(bad)?;
@@ -320,7 +340,8 @@ pub fn plot_errors(
             .map_err(bad)?;
         if text {
             let role = if info.leaders.contains(&id) { " (leader)" } else { "" };
-            s.label(format!("agent {id}{role}")).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+            s.label(format!("agent {id}{role}"))
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
         }
     }
     if text {

@@ -154,7 +154,9 @@ fn targets_shape_and_values() {
     assert_eq!(agents[0]["id"], 1);
     // g*_1(0) = S g̃_1 + τ = (5·(−4) − 47, 2.5·(−2) + 4, π/8)
     let g: Vec<f64> = agents[0]["g"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
-    assert!((g[0] + 67.0).abs() < 1e-12 && (g[1] + 1.0).abs() < 1e-12 && (g[2] - std::f64::consts::PI / 8.0).abs() < 1e-12);
+    assert!(
+        (g[0] + 67.0).abs() < 1e-12 && (g[1] + 1.0).abs() < 1e-12 && (g[2] - std::f64::consts::PI / 8.0).abs() < 1e-12
+    );
     assert_eq!(agents[0]["g_dot"].as_array().unwrap().len(), 3);
     // natural spline: s_x(27.5) < 0 (NOTES)
     assert!(list[1]["s"][0].as_f64().unwrap() < 0.0);
@@ -166,7 +168,17 @@ fn params_yaml_contents() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let y = stdout(&o);
     assert!(y.starts_with("/**:\n  ros__parameters:\n"), "{y}");
-    for needle in ["agent_id: 3", "role: follower", "law: tracking", "neighbors: [2, 4]", "k_f: 2", "sweep_left: 2", "sweep_right: 4", "w_jk: [", "d: ["] {
+    for needle in [
+        "agent_id: 3",
+        "role: follower",
+        "law: tracking",
+        "neighbors: [2, 4]",
+        "k_f: 2",
+        "sweep_left: 2",
+        "sweep_right: 4",
+        "w_jk: [",
+        "d: [",
+    ] {
         assert!(y.contains(needle), "`{needle}` missing:\n{y}");
     }
     let v: serde_yaml::Value = serde_yaml::from_str(&y).unwrap();
@@ -195,7 +207,8 @@ fn simulate_writes_csv_summary_and_plots() {
     let out = dir.path().join("run");
     let o = run(&["simulate", example().to_str().unwrap(), "--out", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     let w = s["max_error_window"].as_f64().unwrap();
     assert!(w > 0.0 && w < 2e-3, "100 Hz window error {w}");
     assert_eq!(s["window"], serde_json::json!([40.0, 45.0]));
@@ -230,12 +243,26 @@ fn simulate_options_and_no_fonts() {
     let out = dir.path().join("gain");
     let o = bin()
         .env("FORMATION_NO_FONTS", "1")
-        .args(["simulate", example().to_str().unwrap(), "--rate", "20", "--law", "gain", "--duration", "6", "--seed", "3", "--window", "4:6"])
+        .args([
+            "simulate",
+            example().to_str().unwrap(),
+            "--rate",
+            "20",
+            "--law",
+            "gain",
+            "--duration",
+            "6",
+            "--seed",
+            "3",
+            "--window",
+            "4:6",
+        ])
         .args(["--out", out.to_str().unwrap()])
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["rate"], 20.0);
     assert_eq!(s["law"], "gain");
     assert_eq!(s["seed"], 3);
@@ -246,9 +273,19 @@ fn simulate_options_and_no_fonts() {
     assert_eq!(csv.lines().count(), 1 + 121);
     // continuous: recorded every 0.01 s
     let out = dir.path().join("cont");
-    let o = run(&["simulate", example().to_str().unwrap(), "--continuous", "--duration", "1", "--no-plots", "--out", out.to_str().unwrap()]);
+    let o = run(&[
+        "simulate",
+        example().to_str().unwrap(),
+        "--continuous",
+        "--duration",
+        "1",
+        "--no-plots",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["mode"], "continuous");
     assert!(s["max_error_window"].is_null(), "empty window is null");
     assert_eq!(std::fs::read_to_string(out.join("trajectory.csv")).unwrap().lines().count(), 1 + 101);
@@ -256,12 +293,21 @@ fn simulate_options_and_no_fonts() {
     let a = dir.path().join("a");
     let b = dir.path().join("b");
     for d in [&a, &b] {
-        let o = run(&["simulate", example().to_str().unwrap(), "--duration", "0.05", "--no-plots", "--out", d.to_str().unwrap()]);
+        let o = run(&[
+            "simulate",
+            example().to_str().unwrap(),
+            "--duration",
+            "0.05",
+            "--no-plots",
+            "--out",
+            d.to_str().unwrap(),
+        ]);
         assert_eq!(o.status.code(), Some(0));
     }
     assert_eq!(std::fs::read(a.join("trajectory.csv")).unwrap(), std::fs::read(b.join("trajectory.csv")).unwrap());
     // --rate with --continuous is refused
-    let o = run(&["simulate", example().to_str().unwrap(), "--continuous", "--rate", "5", "--out", a.to_str().unwrap()]);
+    let o =
+        run(&["simulate", example().to_str().unwrap(), "--continuous", "--rate", "5", "--out", a.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     let o = run(&["simulate", example().to_str().unwrap(), "--rate", "-1", "--out", a.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
@@ -313,9 +359,20 @@ fn generate_design_and_yaw() {
     assert_clean_error(&run(&["design", tight.to_str().unwrap()]), 1, "agents [");
     // the reference simulation names its yaw model
     let out = dir.path().join("sim");
-    let o = run(&["simulate", g.to_str().unwrap(), "--yaw", "linear", "--duration", "2", "--no-plots", "--out", out.to_str().unwrap()]);
+    let o = run(&[
+        "simulate",
+        g.to_str().unwrap(),
+        "--yaw",
+        "linear",
+        "--duration",
+        "2",
+        "--no-plots",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(v["yaw"], "linear");
     let o = run(&["simulate", g.to_str().unwrap(), "--yaw", "spiral", "--out", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));

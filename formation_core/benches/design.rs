@@ -40,7 +40,13 @@ pub fn chain(n: usize, seed: u64) -> FormationFile {
     let mut h = 0usize;
     while (next as usize) <= n {
         let left = n + 1 - next as usize;
-        let l = if left <= 3 { left } else if h % 2 == 0 { 2 } else { 3 };
+        let l = if left <= 3 {
+            left
+        } else if h % 2 == 0 {
+            2
+        } else {
+            3
+        };
         let inner: Vec<AgentId> = (next..next + l as AgentId).collect();
         for (r, &a) in inner.iter().enumerate() {
             let left_n = if r == 0 { entries.0 } else { inner[r - 1] };
@@ -128,7 +134,13 @@ fn bench(c: &mut Criterion) {
             bytes
         ));
         eprintln!("{}", lines.last().unwrap());
-        group.sample_size(if n >= 100_000 { 10 } else if n >= 10_000 { 10 } else { 20 });
+        group.sample_size(if n >= 100_000 {
+            10
+        } else if n >= 10_000 {
+            10
+        } else {
+            20
+        });
         if n >= 10_000 {
             group.measurement_time(std::time::Duration::from_secs((once * 12.0).ceil().max(3.0) as u64));
         }
@@ -176,7 +188,9 @@ fn bench_graph(c: &mut Criterion) {
                 if n >= 10_000 {
                     group.measurement_time(std::time::Duration::from_secs((once * 12.0).ceil().max(3.0) as u64));
                 }
-                group.bench_with_input(BenchmarkId::from_parameter(n), &shape, |b, s| b.iter(|| design_graph(s).expect("designed").stats.deps));
+                group.bench_with_input(BenchmarkId::from_parameter(n), &shape, |b, s| {
+                    b.iter(|| design_graph(s).expect("designed").stats.deps)
+                });
             }
         }
     }

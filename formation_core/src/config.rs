@@ -116,9 +116,9 @@ impl<'de> Deserialize<'de> for ThetaSpec {
         match Raw::deserialize(d)? {
             Raw::Num(v) => Ok(ThetaSpec::Value(v)),
             Raw::Text(t) if t.trim() == "auto" => Ok(ThetaSpec::Auto),
-            Raw::Text(t) => parse_real(&t).map(ThetaSpec::Value).map_err(|e| {
-                serde::de::Error::custom(format!("theta: {e} (or write `auto`)"))
-            }),
+            Raw::Text(t) => parse_real(&t)
+                .map(ThetaSpec::Value)
+                .map_err(|e| serde::de::Error::custom(format!("theta: {e} (or write `auto`)"))),
         }
     }
 }
@@ -257,7 +257,12 @@ impl ShapeFile {
     }
 
     /// The formation file with the given sensing graph and DEPs (validated).
-    pub fn with_graph(&self, sensing: BTreeMap<AgentId, Vec<AgentId>>, deps: Option<Vec<DepSpec>>, theta: ThetaSpec) -> FormationFile {
+    pub fn with_graph(
+        &self,
+        sensing: BTreeMap<AgentId, Vec<AgentId>>,
+        deps: Option<Vec<DepSpec>>,
+        theta: ThetaSpec,
+    ) -> FormationFile {
         let f = &self.formation;
         FormationFile {
             formation: FormationSpec {
@@ -279,7 +284,10 @@ impl ShapeFile {
     pub fn validate(&self) -> Result<()> {
         if let Some(r) = self.formation.max_range {
             if !(r.is_finite() && r > 0.0) {
-                return Err(FormationError::Invalid { item: "formation.max_range".into(), message: format!("{r} must be a finite positive distance (m)") });
+                return Err(FormationError::Invalid {
+                    item: "formation.max_range".into(),
+                    message: format!("{r} must be a finite positive distance (m)"),
+                });
             }
         }
         // Validate as a formation whose followers sense the two leaders (a placeholder graph
@@ -528,7 +536,10 @@ impl FormationFile {
         if leaders.len() != 2 {
             return bad(
                 "formation.leaders".into(),
-                format!("{} leaders given; the method uses exactly two (Lemma leader_selection, DEP-induced graph)", leaders.len()),
+                format!(
+                    "{} leaders given; the method uses exactly two (Lemma leader_selection, DEP-induced graph)",
+                    leaders.len()
+                ),
             );
         }
         for (&k, sensed) in &f.sensing {
@@ -536,7 +547,10 @@ impl FormationFile {
                 return bad(format!("sensing of agent {k}"), "agent is not listed".into());
             }
             if leaders.contains(&k) {
-                return bad(format!("sensing of agent {k}"), "leaders sense no one in this method (they use their absolute pose)".into());
+                return bad(
+                    format!("sensing of agent {k}"),
+                    "leaders sense no one in this method (they use their absolute pose)".into(),
+                );
             }
             if sensed.len() != 2 {
                 return bad(
@@ -558,7 +572,10 @@ impl FormationFile {
         }
         for &k in &ids {
             if !leaders.contains(&k) && !f.sensing.contains_key(&k) {
-                return bad(format!("follower {k}"), "has no sensing entry; every follower must sense exactly two agents".into());
+                return bad(
+                    format!("follower {k}"),
+                    "has no sensing entry; every follower must sense exactly two agents".into(),
+                );
             }
         }
         if let ThetaSpec::Value(t) = f.theta {
@@ -572,7 +589,10 @@ impl FormationFile {
             }
         }
         if !(f.control_rate.is_finite() && f.control_rate > 0.0) {
-            return bad("formation.control_rate".into(), format!("{} must be a finite positive rate in Hz", f.control_rate));
+            return bad(
+                "formation.control_rate".into(),
+                format!("{} must be a finite positive rate in Hz", f.control_rate),
+            );
         }
         if let Some(deps) = &f.deps {
             for (h, d) in deps.iter().enumerate() {
@@ -634,7 +654,10 @@ impl FormationFile {
                 if !is_convex_polygon(&o.vertices) {
                     return bad(
                         format!("scenario.obstacles[{k}] {:?}", o.name),
-                        format!("vertices {:?} are not a convex polygon (>= 3 finite vertices in order, non-zero area)", o.vertices),
+                        format!(
+                            "vertices {:?} are not a convex polygon (>= 3 finite vertices in order, non-zero area)",
+                            o.vertices
+                        ),
                     );
                 }
             }
@@ -648,13 +671,18 @@ impl FormationFile {
                 ] {
                     if let Some(v) = v {
                         if !(v.is_finite() && v > 0.0) {
-                            return bad(format!("scenario.constraints.{name}"), format!("{v} must be a finite positive number"));
+                            return bad(
+                                format!("scenario.constraints.{name}"),
+                                format!("{v} must be a finite positive number"),
+                            );
                         }
                     }
                 }
             }
             if let Some(g) = &s.goal {
-                if g.s.iter().chain(g.tau.iter()).any(|x| !x.0.is_finite()) || !(g.duration.is_finite() && g.duration >= 0.0) {
+                if g.s.iter().chain(g.tau.iter()).any(|x| !x.0.is_finite())
+                    || !(g.duration.is_finite() && g.duration >= 0.0)
+                {
                     return bad("scenario.goal".into(), format!("{g:?}: s, tau must be finite and duration >= 0"));
                 }
             }

@@ -248,10 +248,10 @@ impl Design {
                 k_l: self.gains.k_l,
             }));
         }
-        let f = self
-            .followers
-            .get(&id)
-            .ok_or_else(|| FormationError::Invalid { item: format!("agent {id}"), message: "is not an agent of this formation".into() })?;
+        let f = self.followers.get(&id).ok_or_else(|| FormationError::Invalid {
+            item: format!("agent {id}"),
+            message: "is not an agent of this formation".into(),
+        })?;
         let a = |v: &Vector3<f64>| [v[0], v[1], v[2]];
         Ok(AgentParams::Follower(FollowerParams {
             agent_id: id,
@@ -383,11 +383,8 @@ fn analyze(file: &FormationFile) -> (CheckReport, Option<Design>) {
     let ctx = Ctx { nominal, tol_p: REL_TOL * scale_p, tol_phi: REL_TOL * scale_phi };
     let ids = file.agent_ids();
     let leaders = [f.leaders[0], f.leaders[1]];
-    let sensing: BTreeMap<AgentId, [AgentId; 2]> = f
-        .sensing
-        .iter()
-        .map(|(&k, s)| (k, [s[0].min(s[1]), s[0].max(s[1])]))
-        .collect();
+    let sensing: BTreeMap<AgentId, [AgentId; 2]> =
+        f.sensing.iter().map(|(&k, s)| (k, [s[0].min(s[1]), s[0].max(s[1])])).collect();
     let graph = SensingGraph { ids: ids.clone(), leaders, sensing: sensing.clone() };
 
     check_two_rooted(&graph, &mut rep);
@@ -451,7 +448,12 @@ fn check_two_neighbours(f: &crate::config::FormationSpec, rep: &mut CheckReport)
         .sensing
         .iter()
         .filter(|(_, s)| s.len() != 2)
-        .map(|(k, s)| Offending { agents: vec![*k], coord: None, value: Some(s.len() as f64), note: format!("senses {s:?}") })
+        .map(|(k, s)| Offending {
+            agents: vec![*k],
+            coord: None,
+            value: Some(s.len() as f64),
+            note: format!("senses {s:?}"),
+        })
         .collect();
     rep.assumptions.insert("two_neighbours".into(), report_of(bad_count));
 }
@@ -477,7 +479,12 @@ fn check_two_rooted(graph: &SensingGraph, rep: &mut CheckReport) {
             "agents {:?} have no path to the leaders {leaders:?} (bidirectional closure not 2-rooted, Definition def:2-rooted)",
             tr.unreachable
         ));
-        off.push(Offending { agents: tr.unreachable.clone(), coord: None, value: None, note: "unreachable from the leaders".into() });
+        off.push(Offending {
+            agents: tr.unreachable.clone(),
+            coord: None,
+            value: None,
+            note: "unreachable from the leaders".into(),
+        });
     }
     for (cut, lost) in &tr.cuts {
         rep.failures.push(format!(
@@ -485,14 +492,23 @@ fn check_two_rooted(graph: &SensingGraph, rep: &mut CheckReport) {
         ));
         let mut agents = vec![*cut];
         agents.extend(lost);
-        off.push(Offending { agents, coord: None, value: None, note: format!("cut agent {cut}; the others lose every path to the leaders") });
+        off.push(Offending {
+            agents,
+            coord: None,
+            value: None,
+            note: format!("cut agent {cut}; the others lose every path to the leaders"),
+        });
     }
     rep.assumptions.insert("2_rooted".into(), report_of(off));
 }
 
 /// The DEP decomposition (Definitions def:dual_entry_path, def:multi_dual_entry_graph): the
 /// given `deps:` validated, or found from the graph.
-fn dep_decomposition(graph: &SensingGraph, given: Option<&[crate::config::DepSpec]>, rep: &mut CheckReport) -> Option<Vec<Dep>> {
+fn dep_decomposition(
+    graph: &SensingGraph,
+    given: Option<&[crate::config::DepSpec]>,
+    rep: &mut CheckReport,
+) -> Option<Vec<Dep>> {
     let deps = match given {
         Some(given) => graph.validate_deps(given),
         None => graph.find_deps(),
@@ -503,10 +519,8 @@ fn dep_decomposition(graph: &SensingGraph, given: Option<&[crate::config::DepSpe
             Some(d)
         }
         Err(errs) => {
-            let off = errs
-                .iter()
-                .map(|e| Offending { agents: vec![], coord: None, value: None, note: e.clone() })
-                .collect();
+            let off =
+                errs.iter().map(|e| Offending { agents: vec![], coord: None, value: None, note: e.clone() }).collect();
             rep.assumptions.insert("dep_decomposition".into(), AssumptionReport { ok: false, offending: off });
             for e in errs {
                 rep.failures.push(format!("DEP decomposition: {e}"));
@@ -706,7 +720,12 @@ fn stabilizing_d(
             }
         }
     } else {
-        d_off.push(Offending { agents: vec![], coord: None, value: None, note: "not attempted: a leading minor is zero".into() });
+        d_off.push(Offending {
+            agents: vec![],
+            coord: None,
+            value: None,
+            note: "not attempted: a leading minor is zero".into(),
+        });
     }
     push_failures(rep, "d_stable", "stabilizing D (problem computing D)", &d_off);
     rep.assumptions.insert("d_stable".into(), report_of(d_off));
@@ -722,7 +741,10 @@ fn check_sampled_stable(gains: Gains, h_step: f64, s_off: &mut Vec<Offending>, r
                 agents: vec![],
                 coord: None,
                 value: Some(h_step * k),
-                note: format!("h·{name} = {:.4} >= 2: the sampled tracking law diverges; lower {name} or raise control_rate", h_step * k),
+                note: format!(
+                    "h·{name} = {:.4} >= 2: the sampled tracking law diverges; lower {name} or raise control_rate",
+                    h_step * k
+                ),
             });
         }
     }
@@ -731,7 +753,11 @@ fn check_sampled_stable(gains: Gains, h_step: f64, s_off: &mut Vec<Offending>, r
 }
 
 /// Per follower: its row, D, DEP position and sweep gains (DESIGN.md).
-fn follower_data(ds: &[Dep], rows: &BTreeMap<AgentId, FollowerRow>, dvals: &BTreeMap<AgentId, Vector3<f64>>) -> BTreeMap<AgentId, FollowerData> {
+fn follower_data(
+    ds: &[Dep],
+    rows: &BTreeMap<AgentId, FollowerRow>,
+    dvals: &BTreeMap<AgentId, Vector3<f64>>,
+) -> BTreeMap<AgentId, FollowerData> {
     let mut followers = BTreeMap::new();
     for (h, dep) in ds.iter().enumerate() {
         let gains = sweep_gains(dep, rows);
@@ -761,7 +787,13 @@ fn follower_data(ds: &[Dep], rows: &BTreeMap<AgentId, FollowerRow>, dvals: &BTre
 
 /// Theorem the:rankL (Lemma LaplacianProperties): rank M = 3n − 6 (dense SVD below
 /// DENSE_LIMIT agents, else from the per-DEP determinants of Lemma lem:PathG).
-fn check_rank_m(ids: &[AgentId], rows: &BTreeMap<AgentId, FollowerRow>, theta: f64, m_ff_ok: bool, rep: &mut CheckReport) {
+fn check_rank_m(
+    ids: &[AgentId],
+    rows: &BTreeMap<AgentId, FollowerRow>,
+    theta: f64,
+    m_ff_ok: bool,
+    rep: &mut CheckReport,
+) {
     let n = ids.len();
     let want = (3 * n).saturating_sub(6);
     if n <= DENSE_LIMIT {
@@ -780,7 +812,12 @@ fn check_rank_m(ids: &[AgentId], rows: &BTreeMap<AgentId, FollowerRow>, theta: f
     let off = if rank_ok {
         vec![]
     } else {
-        vec![Offending { agents: vec![], coord: None, value: rep.rank_m.map(|r| r as f64), note: format!("rank M != 3n-6 = {want}") }]
+        vec![Offending {
+            agents: vec![],
+            coord: None,
+            value: rep.rank_m.map(|r| r as f64),
+            note: format!("rank M != 3n-6 = {want}"),
+        }]
     };
     if !rank_ok {
         rep.failures.push(format!(
@@ -827,7 +864,11 @@ fn rootstab_offending(ctx: &Ctx, d: &Dep, theta: f64) -> Vec<Offending> {
 }
 
 /// Every pair the three assumptions and Lemma leader_selection use (NOTES §6).
-fn all_pairs(leaders: [AgentId; 2], sensing: &BTreeMap<AgentId, [AgentId; 2]>, deps: Option<&[Dep]>) -> BTreeSet<(AgentId, AgentId)> {
+fn all_pairs(
+    leaders: [AgentId; 2],
+    sensing: &BTreeMap<AgentId, [AgentId; 2]>,
+    deps: Option<&[Dep]>,
+) -> BTreeSet<(AgentId, AgentId)> {
     let mut p = BTreeSet::new();
     let mut add = |a: AgentId, b: AgentId| {
         p.insert((a.min(b), a.max(b)));
@@ -990,11 +1031,14 @@ fn eig_lead(diag: &[f64], sub: &[f64], sup: &[f64], d: &[f64]) -> Eigs {
             out[0] = [m[0][0], 0.0];
             true
         }
-        2 => Matrix2::new(m[0][0], m[0][1], m[1][0], m[1][1]).try_schur(1e-14, 100_000).map(|s| {
-            for (o, c) in out.iter_mut().zip(s.complex_eigenvalues().iter()) {
-                *o = [c.re, c.im];
-            }
-        }).is_some(),
+        2 => Matrix2::new(m[0][0], m[0][1], m[1][0], m[1][1])
+            .try_schur(1e-14, 100_000)
+            .map(|s| {
+                for (o, c) in out.iter_mut().zip(s.complex_eigenvalues().iter()) {
+                    *o = [c.re, c.im];
+                }
+            })
+            .is_some(),
         _ => Matrix3::new(m[0][0], m[0][1], m[0][2], m[1][0], m[1][1], m[1][2], m[2][0], m[2][1], m[2][2])
             .try_schur(1e-14, 100_000)
             .map(|s| {
@@ -1179,7 +1223,13 @@ fn surely_not_better(t: &Tridiag, d: &[f64], bar: f64) -> bool {
 /// Scale c for D: slowest continuous rate = k_f if the sampled law x⁺ = (I − h c D T) x is then
 /// stable, else the c ∈ (0, k_f / min Re λ] minimising its spectral radius (golden section; the
 /// radius is convex in c). Returns (c, unscaled eig, scaled eig, radius), None if Re λ ≤ 0.
-fn scale_d(t: &Tridiag, d: &[f64], known: Option<Eigs>, k_f: f64, h: f64) -> Option<(f64, Vec<[f64; 2]>, Vec<[f64; 2]>, f64)> {
+fn scale_d(
+    t: &Tridiag,
+    d: &[f64],
+    known: Option<Eigs>,
+    k_f: f64,
+    h: f64,
+) -> Option<(f64, Vec<[f64; 2]>, Vec<[f64; 2]>, f64)> {
     let e0 = known.unwrap_or_else(|| eig_of(t, d)).as_slice().to_vec();
     let m = min_re(&e0);
     if !(m > 0.0) {
@@ -1258,19 +1308,37 @@ mod tests {
             let (t, d) = match kind {
                 // Generic.
                 0 | 1 => (
-                    Tridiag { diag: vec![x(5.0), x(5.0), x(5.0)], sub: vec![0.0, x(5.0), x(5.0)], sup: vec![x(5.0), x(5.0), 0.0] },
+                    Tridiag {
+                        diag: vec![x(5.0), x(5.0), x(5.0)],
+                        sub: vec![0.0, x(5.0), x(5.0)],
+                        sup: vec![x(5.0), x(5.0), 0.0],
+                    },
                     vec![x(3.0), x(3.0), x(3.0)],
                 ),
                 // Nearly a triple eigenvalue (Jordan-like: equal diagonal, tiny sub-diagonal).
                 2 => {
                     let a = x(2.0) + 3.0;
                     let e = 10f64.powf(x(8.0) - 8.0);
-                    (Tridiag { diag: vec![a, a + e * x(1.0), a], sub: vec![0.0, e, e * x(1.0)], sup: vec![x(2.0), x(2.0), 0.0] }, vec![1.0, 1.0, 1.0])
+                    (
+                        Tridiag {
+                            diag: vec![a, a + e * x(1.0), a],
+                            sub: vec![0.0, e, e * x(1.0)],
+                            sup: vec![x(2.0), x(2.0), 0.0],
+                        },
+                        vec![1.0, 1.0, 1.0],
+                    )
                 }
                 // Strongly non-normal.
                 _ => {
                     let big = 10f64.powf(x(3.0) + 1.0);
-                    (Tridiag { diag: vec![x(2.0), x(2.0), x(2.0)], sub: vec![0.0, x(1.0) / big, x(1.0)], sup: vec![big * x(1.0), x(1.0), 0.0] }, vec![x(2.0), x(2.0), x(2.0)])
+                    (
+                        Tridiag {
+                            diag: vec![x(2.0), x(2.0), x(2.0)],
+                            sub: vec![0.0, x(1.0) / big, x(1.0)],
+                            sup: vec![big * x(1.0), x(1.0), 0.0],
+                        },
+                        vec![x(2.0), x(2.0), x(2.0)],
+                    )
                 }
             };
             let j = conditioning(&t, &d);
@@ -1281,7 +1349,11 @@ mod tests {
                 }
                 if surely_not_better(&t, &d, bar) {
                     hits += 1;
-                    assert!(!(j > bar), "kind {kind}: {t:?} {d:?}: J = {j}, bar = {bar}, eig {:?}", eig_of(&t, &d).as_slice());
+                    assert!(
+                        !(j > bar),
+                        "kind {kind}: {t:?} {d:?}: J = {j}, bar = {bar}, eig {:?}",
+                        eig_of(&t, &d).as_slice()
+                    );
                 }
             }
         }
@@ -1293,7 +1365,10 @@ mod tests {
         let t = Tridiag { diag: vec![1.0, f64::INFINITY], sub: vec![0.0, 1.0], sup: vec![1.0, 0.0] };
         assert!(eig_of(&t, &[1.0, 1.0]).as_slice().iter().all(|e| e[0].is_nan()));
         assert!(eig_of(&t, &[f64::NAN]).as_slice()[0][0].is_nan());
-        assert!(eig_of(&t, &[1e300, 1.0]).as_slice().iter().all(|e| e[0].is_nan()) == reference(&t, &[1e300, 1.0]).iter().all(|e| e[0].is_nan()));
+        assert!(
+            eig_of(&t, &[1e300, 1.0]).as_slice().iter().all(|e| e[0].is_nan())
+                == reference(&t, &[1e300, 1.0]).iter().all(|e| e[0].is_nan())
+        );
         let _ = conditioning(&t, &[1.0]);
     }
 }

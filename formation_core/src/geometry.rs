@@ -80,7 +80,11 @@ pub fn maneuver_from_leaders(
     if nominals_l.len() != g_l.len() || nominals_l.len() < 2 {
         return Err(FormationError::Invalid {
             item: "maneuver_from_leaders".into(),
-            message: format!("{} nominal leader poses for {} leader states (need >= 2, equal)", nominals_l.len(), g_l.len()),
+            message: format!(
+                "{} nominal leader poses for {} leader states (need >= 2, equal)",
+                nominals_l.len(),
+                g_l.len()
+            ),
         });
     }
     let a = a_matrix(nominals_l, theta);
@@ -91,10 +95,13 @@ pub fn maneuver_from_leaders(
     if !(smin > 1e-10 * smax.max(1.0)) {
         return Err(FormationError::Numeric {
             item: "leaders".into(),
-            message: format!("singular leader configuration: rank A(g̃_l, θ) < 6 (σ_min = {smin:.3e}), Lemma leader_selection"),
+            message: format!(
+                "singular leader configuration: rank A(g̃_l, θ) < 6 (σ_min = {smin:.3e}), Lemma leader_selection"
+            ),
         });
     }
-    let z = svd.solve(&b, 0.0).map_err(|m| FormationError::Numeric { item: "leaders".into(), message: m.to_string() })?;
+    let z =
+        svd.solve(&b, 0.0).map_err(|m| FormationError::Numeric { item: "leaders".into(), message: m.to_string() })?;
     Ok((Vector3::new(z[0], z[1], z[2]), Vector3::new(z[3], z[4], z[5])))
 }
 

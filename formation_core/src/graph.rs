@@ -159,7 +159,11 @@ impl SensingGraph {
         self.order_deps(deps, &comp_of)
     }
 
-    fn path_of_component(&self, comp: &[AgentId], mutual: &dyn Fn(AgentId) -> Vec<AgentId>) -> std::result::Result<Dep, String> {
+    fn path_of_component(
+        &self,
+        comp: &[AgentId],
+        mutual: &dyn Fn(AgentId) -> Vec<AgentId>,
+    ) -> std::result::Result<Dep, String> {
         let set: BTreeSet<AgentId> = comp.iter().copied().collect();
         let outside = |k: AgentId| -> Vec<AgentId> {
             let m = mutual(k);
@@ -213,7 +217,11 @@ impl SensingGraph {
         Ok(Dep { entries: [i, j], inner })
     }
 
-    fn order_deps(&self, deps: Vec<Dep>, comp_of: &HashMap<AgentId, usize>) -> std::result::Result<Vec<Dep>, Vec<String>> {
+    fn order_deps(
+        &self,
+        deps: Vec<Dep>,
+        comp_of: &HashMap<AgentId, usize>,
+    ) -> std::result::Result<Vec<Dep>, Vec<String>> {
         let m = deps.len();
         let mut indeg = vec![0usize; m];
         let mut users: Vec<Vec<usize>> = vec![Vec::new(); m];
@@ -263,7 +271,9 @@ impl SensingGraph {
             }
             for e in [i, j] {
                 if !assigned.contains(&e) {
-                    errors.push(format!("deps[{h}]: entry agent {e} is neither a leader nor an inner agent of an earlier DEP"));
+                    errors.push(format!(
+                        "deps[{h}]: entry agent {e} is neither a leader nor an inner agent of an earlier DEP"
+                    ));
                 }
             }
             let mut seen = BTreeSet::new();
@@ -278,7 +288,8 @@ impl SensingGraph {
                 let a = dep.inner[r];
                 let (l, rr) = dep.partners(r);
                 let want: BTreeSet<AgentId> = [l, rr].into_iter().collect();
-                let have: BTreeSet<AgentId> = self.sensing.get(&a).map(|s| s.iter().copied().collect()).unwrap_or_default();
+                let have: BTreeSet<AgentId> =
+                    self.sensing.get(&a).map(|s| s.iter().copied().collect()).unwrap_or_default();
                 if want != have && !self.is_leader(a) {
                     errors.push(format!("deps[{h}]: inner agent {a} must sense {want:?} but senses {have:?}"));
                 }

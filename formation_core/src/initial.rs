@@ -22,8 +22,7 @@ use crate::maneuver::ManeuverTrajectory;
 /// Initial states by index in `design.ids`.
 pub fn initial_states(design: &Design, scenario: &ScenarioSpec, maneuver: &ManeuverTrajectory) -> Vec<Vector3<f64>> {
     let m0 = maneuver.eval(0.0);
-    let targets0: Vec<Vector3<f64>> =
-        design.nominal.iter().map(|g| target(g, design.theta, &m0.s, &m0.tau)).collect();
+    let targets0: Vec<Vector3<f64>> = design.nominal.iter().map(|g| target(g, design.theta, &m0.s, &m0.tau)).collect();
     initial_states_for(&design.ids, &targets0, &scenario.initial)
 }
 

@@ -150,7 +150,8 @@ pub fn sweep_gains(dep: &Dep, rows: &BTreeMap<AgentId, FollowerRow>) -> Vec<(Vec
         let (l, rr) = dep.partners(r);
         let Some(row) = rows.get(a) else { continue };
         let s = row.w_jk + row.w_ki;
-        let c = |x: AgentId| if x == row.neighbors[0] { row.w_jk.component_div(&s) } else { row.w_ki.component_div(&s) };
+        let c =
+            |x: AgentId| if x == row.neighbors[0] { row.w_jk.component_div(&s) } else { row.w_ki.component_div(&s) };
         let (cl, cr) = (c(l), c(rr));
         let pivot = Vector3::repeat(1.0) - cl.component_mul(&alpha_prev);
         let alpha = cr.component_div(&pivot);

@@ -18,9 +18,9 @@ pub mod params;
 
 pub use design::{check, CheckReport, Design};
 pub use params::{AgentParams, FollowerParams, LeaderParams, ParamValue};
-pub mod maneuver;
-pub mod summary;
 pub mod initial;
-pub mod sim;
+pub mod maneuver;
 pub mod sensing_design;
 pub mod shapes;
+pub mod sim;
+pub mod summary;

@@ -63,7 +63,8 @@ impl StampedManeuver {
     }
 
     pub fn is_finite(&self) -> bool {
-        self.stamp.is_finite() && [self.s, self.tau, self.s_dot, self.tau_dot].iter().all(|v| v.iter().all(|x| x.is_finite()))
+        self.stamp.is_finite()
+            && [self.s, self.tau, self.s_dot, self.tau_dot].iter().all(|v| v.iter().all(|x| x.is_finite()))
     }
 
     /// The sample carried to `t` when the planner may be silent: first-order extrapolation for at
@@ -298,10 +299,8 @@ impl ManeuverTrajectory {
     /// From a scenario's table (`t, s_x, τ_x, s_y, τ_y, s_φ, τ_φ` per row).
     pub fn from_scenario(scenario: &ScenarioSpec) -> Result<Self> {
         let times: Vec<f64> = scenario.table.iter().map(|r| r[0].0).collect();
-        let s: Vec<Vector3<f64>> =
-            scenario.table.iter().map(|r| Vector3::new(r[1].0, r[3].0, r[5].0)).collect();
-        let tau: Vec<Vector3<f64>> =
-            scenario.table.iter().map(|r| Vector3::new(r[2].0, r[4].0, r[6].0)).collect();
+        let s: Vec<Vector3<f64>> = scenario.table.iter().map(|r| Vector3::new(r[1].0, r[3].0, r[5].0)).collect();
+        let tau: Vec<Vector3<f64>> = scenario.table.iter().map(|r| Vector3::new(r[2].0, r[4].0, r[6].0)).collect();
         Self::from_waypoints(&times, &s, &tau, scenario.interpolation).map_err(|e| match e {
             FormationError::Invalid { item, message } => {
                 FormationError::Invalid { item: format!("scenario.table: {item}"), message }
@@ -478,8 +477,8 @@ mod tests {
     use super::*;
 
     fn example() -> ScenarioSpec {
-        let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../config/paper_example.yaml"))
-            .unwrap();
+        let text =
+            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../config/paper_example.yaml")).unwrap();
         // Only the table matters here: read the scenario section without its `initial` entry.
         let mut v: serde_yaml::Value = serde_yaml::from_str(&text).unwrap();
         let sc = v.get_mut("scenario").unwrap().as_mapping_mut().unwrap();

@@ -267,7 +267,10 @@ impl FollowerParams {
     pub fn validate(&self) -> Result<()> {
         let [i, j] = self.neighbors;
         if i == j || i == self.agent_id || j == self.agent_id {
-            return Err(bad("neighbors", format!("[{i}, {j}] must be two distinct agents other than {}", self.agent_id)));
+            return Err(bad(
+                "neighbors",
+                format!("[{i}, {j}] must be two distinct agents other than {}", self.agent_id),
+            ));
         }
         if i > j {
             return Err(bad("neighbors", format!("[{i}, {j}] must be in C-order (i < j)")));
@@ -279,7 +282,10 @@ impl FollowerParams {
         }
         for q in 0..3 {
             if self.w_jk[q] + self.w_ki[q] == 0.0 {
-                return Err(bad("w_jk", format!("w_jk + w_ki = 0 in coordinate {q}: W_kk singular (Assumption ass_c)")));
+                return Err(bad(
+                    "w_jk",
+                    format!("w_jk + w_ki = 0 in coordinate {q}: W_kk singular (Assumption ass_c)"),
+                ));
             }
             if self.sweep_pivot[q] == 0.0 {
                 return Err(bad("sweep_pivot", format!("zero pivot in coordinate {q}")));
@@ -378,11 +384,10 @@ pub fn fingerprint_param(get: &dyn Fn(&str) -> Option<ParamValue>) -> Result<u64
 pub fn parse_ros_params_yaml(text: &str) -> Result<std::collections::BTreeMap<String, ParamValue>> {
     let root: serde_yaml::Value = serde_yaml::from_str(text)
         .map_err(|e| FormationError::Parse { path: "ros params".into(), message: e.to_string() })?;
-    let params = root
-        .get("/**")
-        .and_then(|v| v.get("ros__parameters"))
-        .and_then(|v| v.as_mapping())
-        .ok_or_else(|| FormationError::Parse { path: "ros params".into(), message: "no `/**: ros__parameters:` mapping".into() })?;
+    let params =
+        root.get("/**").and_then(|v| v.get("ros__parameters")).and_then(|v| v.as_mapping()).ok_or_else(|| {
+            FormationError::Parse { path: "ros params".into(), message: "no `/**: ros__parameters:` mapping".into() }
+        })?;
     let mut out = std::collections::BTreeMap::new();
     for (k, v) in params {
         let key = k.as_str().unwrap_or_default().to_string();
@@ -399,7 +404,9 @@ pub fn parse_ros_params_yaml(text: &str) -> Result<std::collections::BTreeMap<St
             serde_yaml::Value::Sequence(seq) => {
                 let items: Vec<Option<ParamValue>> = seq.iter().map(conv).collect();
                 if items.iter().all(|x| matches!(x, Some(ParamValue::Int(_)))) {
-                    ParamValue::IntArray(items.into_iter().map(|x| if let Some(ParamValue::Int(i)) = x { i } else { 0 }).collect())
+                    ParamValue::IntArray(
+                        items.into_iter().map(|x| if let Some(ParamValue::Int(i)) = x { i } else { 0 }).collect(),
+                    )
                 } else {
                     let mut ds = Vec::new();
                     for x in items {

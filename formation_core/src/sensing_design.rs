@@ -249,7 +249,12 @@ impl Problem {
                 }
                 if placed[q] && q != root[u] {
                     closing.push((dist[u] + d, u, q));
-                } else if !placed[q] && u < q && dist[q].is_finite() && root[q] != root[u] && hops[u] + hops[q] <= MAX_EAR {
+                } else if !placed[q]
+                    && u < q
+                    && dist[q].is_finite()
+                    && root[q] != root[u]
+                    && hops[u] + hops[q] <= MAX_EAR
+                {
                     closing.push((dist[u] + d + dist[q], u, q));
                 }
             }
@@ -379,8 +384,11 @@ impl Problem {
             parts.push(format!("agents {unreachable:?} have no chain of candidate edges <= {cap} to the leaders"));
         }
         for v in arts.into_iter().take(10) {
-            let lost: Vec<AgentId> =
-                unreachable_without(adj, n, v).into_iter().filter(|&u| u < n && disc[u] != usize::MAX).map(|u| self.ids[u]).collect();
+            let lost: Vec<AgentId> = unreachable_without(adj, n, v)
+                .into_iter()
+                .filter(|&u| u < n && disc[u] != usize::MAX)
+                .map(|u| self.ids[u])
+                .collect();
             parts.push(format!("agents {lost:?} reach the leaders only through agent {}", self.ids[v]));
         }
         if parts.is_empty() {
@@ -415,7 +423,8 @@ impl Problem {
 
 /// k nearest neighbours (excluding itself) of every point, ascending distance, symmetrised.
 fn neighbours(g: &[Vector3<f64>], k: usize) -> Vec<Vec<(usize, f64)>> {
-    let pts: Vec<GeomWithData<[f64; 2], usize>> = g.iter().enumerate().map(|(i, p)| GeomWithData::new([p[0], p[1]], i)).collect();
+    let pts: Vec<GeomWithData<[f64; 2], usize>> =
+        g.iter().enumerate().map(|(i, p)| GeomWithData::new([p[0], p[1]], i)).collect();
     let tree = RTree::bulk_load(pts);
     let n = g.len();
     let mut nbr: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
@@ -528,9 +537,18 @@ pub fn design_graph(shape: &ShapeFile) -> Result<GraphDesign> {
     let second_nn = followers.iter().map(|&a| second(a)).fold(0.0, f64::max);
     // Candidate edges within the cap: all pairs (exact) or the neighbour lists.
     let mut edges: Vec<(f64, usize, usize)> = if exact {
-        (0..n).flat_map(|a| (a + 1..n).map(move |b| (a, b))).map(|(a, b)| (p.dist(a, b), a, b)).filter(|e| e.0 <= cap).collect()
+        (0..n)
+            .flat_map(|a| (a + 1..n).map(move |b| (a, b)))
+            .map(|(a, b)| (p.dist(a, b), a, b))
+            .filter(|e| e.0 <= cap)
+            .collect()
     } else {
-        p.nbr.iter().enumerate().flat_map(|(a, l)| l.iter().filter(move |x| x.0 > a).map(move |&(b, d)| (d, a, b))).filter(|e| e.0 <= cap).collect()
+        p.nbr
+            .iter()
+            .enumerate()
+            .flat_map(|(a, l)| l.iter().filter(move |x| x.0 > a).map(move |&(b, d)| (d, a, b)))
+            .filter(|e| e.0 <= cap)
+            .collect()
     };
     edges.sort_by(|x, y| x.0.total_cmp(&y.0));
     let Some(r2c) = p.two_connected_threshold(&edges) else {
@@ -608,7 +626,15 @@ pub fn design_graph(shape: &ShapeFile) -> Result<GraphDesign> {
         if report.admissible {
             let mut file = file;
             file.formation.theta = ThetaSpec::Value(report.theta);
-            let stats = stats_of(&p, &ears, report.theta, lower_bound_longest, lower_bound_method, lower_bound_total, constructions);
+            let stats = stats_of(
+                &p,
+                &ears,
+                report.theta,
+                lower_bound_longest,
+                lower_bound_method,
+                lower_bound_total,
+                constructions,
+            );
             return Ok(GraphDesign { file, report, stats });
         }
         tries += 1;
@@ -635,16 +661,28 @@ fn to_file(shape: &ShapeFile, p: &Problem, ears: &[Ear]) -> FormationFile {
             let right = if r + 1 == l { e.entries[1] } else { e.inner[r + 1] };
             sensing.insert(p.ids[a], vec![p.ids[left], p.ids[right]]);
         }
-        deps.push(DepSpec { entries: [p.ids[e.entries[0]], p.ids[e.entries[1]]], inner: e.inner.iter().map(|&a| p.ids[a]).collect() });
+        deps.push(DepSpec {
+            entries: [p.ids[e.entries[0]], p.ids[e.entries[1]]],
+            inner: e.inner.iter().map(|&a| p.ids[a]).collect(),
+        });
     }
     shape.with_graph(sensing, Some(deps), shape.formation.theta)
 }
 
-fn stats_of(p: &Problem, ears: &[Ear], theta: f64, lb: f64, lb_method: String, lb_total: f64, constructions: usize) -> DesignStats {
+fn stats_of(
+    p: &Problem,
+    ears: &[Ear],
+    theta: f64,
+    lb: f64,
+    lb_method: String,
+    lb_total: f64,
+    constructions: usize,
+) -> DesignStats {
     let mut longest: f64 = 0.0;
     let mut total = 0.0;
     for e in ears {
-        let seq: Vec<usize> = std::iter::once(e.entries[0]).chain(e.inner.iter().copied()).chain(std::iter::once(e.entries[1])).collect();
+        let seq: Vec<usize> =
+            std::iter::once(e.entries[0]).chain(e.inner.iter().copied()).chain(std::iter::once(e.entries[1])).collect();
         for r in 1..seq.len() - 1 {
             for nb in [seq[r - 1], seq[r + 1]] {
                 let d = p.dist(seq[r], nb);

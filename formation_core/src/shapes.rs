@@ -87,7 +87,8 @@ pub fn generate_shape(n: usize, seed: u64, kind: ShapeKind) -> Result<ShapeFile>
         });
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_f0a7_1011_0000);
-    let mut pos: Vec<[f64; 2]> = positions(kind, n, &mut rng).into_iter().map(|p| [round(p[0], 4), round(p[1], 4)]).collect();
+    let mut pos: Vec<[f64; 2]> =
+        positions(kind, n, &mut rng).into_iter().map(|p| [round(p[0], 4), round(p[1], 4)]).collect();
     // Leaders: the agent nearest the centroid and its nearest neighbour, moved to ids 1 and 2.
     let c = pos.iter().fold([0.0, 0.0], |a, p| [a[0] + p[0] / n as f64, a[1] + p[1] / n as f64]);
     let d2 = |p: &[f64; 2], q: &[f64; 2]| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2);

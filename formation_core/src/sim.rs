@@ -161,11 +161,15 @@ impl<'a> Simulator<'a> {
         if nf > 0 {
             // Singular (or numerically singular) M_ff: refuse rather than integrate garbage.
             let u = lu_ff.u();
-            let (mx, mn) = u.diagonal().iter().fold((0.0f64, f64::INFINITY), |(a, b), &d| (a.max(d.abs()), b.min(d.abs())));
+            let (mx, mn) =
+                u.diagonal().iter().fold((0.0f64, f64::INFINITY), |(a, b), &d| (a.max(d.abs()), b.min(d.abs())));
             if !(mn > 1e-12 * mx.max(1e-300)) {
                 return Err(FormationError::Numeric {
                     item: "M_ff".into(),
-                    message: format!("singular (pivot ratio {:e}); the follower states are not determined by the leaders", mn / mx),
+                    message: format!(
+                        "singular (pivot ratio {:e}); the follower states are not determined by the leaders",
+                        mn / mx
+                    ),
                 });
             }
         }
@@ -202,7 +206,8 @@ impl<'a> Simulator<'a> {
             rows.push((idx(row.neighbors[0])?, idx(row.neighbors[1])?, row.w_jk, row.w_ki));
         }
         let c_f = if nf > 0 && law == LawKind::Tracking {
-            let c = lu_ff.solve(&DMatrix::<f64>::identity(3 * nf, 3 * nf)).expect("checked non-singular") * -design.gains.k_f;
+            let c = lu_ff.solve(&DMatrix::<f64>::identity(3 * nf, 3 * nf)).expect("checked non-singular")
+                * -design.gains.k_f;
             (0..c.nrows()).flat_map(|r| (0..c.ncols()).map(move |col| (r, col))).map(|(r, col)| c[(r, col)]).collect()
         } else {
             vec![]
@@ -224,9 +229,11 @@ impl<'a> Simulator<'a> {
     fn recorded(&self, g: &[Vector3<f64>], targets: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
         match self.yaw {
             YawModel::Linear => g.to_vec(),
-            YawModel::Wrapped => {
-                g.iter().zip(targets).map(|(x, gs)| Vector3::new(x[0], x[1], gs[2] + wrap_angle(x[2] - gs[2]))).collect()
-            }
+            YawModel::Wrapped => g
+                .iter()
+                .zip(targets)
+                .map(|(x, gs)| Vector3::new(x[0], x[1], gs[2] + wrap_angle(x[2] - gs[2])))
+                .collect(),
         }
     }
 
@@ -307,7 +314,9 @@ impl<'a> Simulator<'a> {
                 for (a, i, j, p) in &self.gain {
                     u[*a] = match self.yaw {
                         YawModel::Linear => gain_law(p, &(g[*i] - g[*a]), &(g[*j] - g[*a])),
-                        YawModel::Wrapped => gain_law(p, &wrapped_relative(&g[*i], &g[*a]), &wrapped_relative(&g[*j], &g[*a])),
+                        YawModel::Wrapped => {
+                            gain_law(p, &wrapped_relative(&g[*i], &g[*a]), &wrapped_relative(&g[*j], &g[*a]))
+                        }
                     };
                 }
             }
@@ -316,7 +325,13 @@ impl<'a> Simulator<'a> {
     }
 
     /// Simulate from `g0` (by index in ids) over [0, duration].
-    pub fn run(&self, maneuver: &dyn Maneuver, g0: &[Vector3<f64>], mode: SimMode, duration: f64) -> Result<Trajectory> {
+    pub fn run(
+        &self,
+        maneuver: &dyn Maneuver,
+        g0: &[Vector3<f64>],
+        mode: SimMode,
+        duration: f64,
+    ) -> Result<Trajectory> {
         let bad = |message: String| Err(FormationError::Invalid { item: "simulation".into(), message });
         if g0.len() != self.design.ids.len() {
             return bad(format!("{} initial states for {} agents", g0.len(), self.design.ids.len()));

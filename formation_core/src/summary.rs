@@ -120,7 +120,14 @@ impl Default for SummaryBuilder {
 
 impl SummaryBuilder {
     pub fn new(window: (f64, f64)) -> Self {
-        SummaryBuilder { window, max_error_window: f64::NAN, nearest: [None; REPORT_TIMES.len()], last: None, before_last: None, samples: 0 }
+        SummaryBuilder {
+            window,
+            max_error_window: f64::NAN,
+            nearest: [None; REPORT_TIMES.len()],
+            last: None,
+            before_last: None,
+            samples: 0,
+        }
     }
 
     /// The sample (t, max_k ‖g_k − g*_k‖); t not before the previous one.
@@ -160,7 +167,12 @@ impl SummaryBuilder {
             }
             error_at.insert("end".to_string(), e_last);
         }
-        Summary { max_error_window: self.max_error_window, window: [self.window.0, self.window.1], error_at, extra: BTreeMap::new() }
+        Summary {
+            max_error_window: self.max_error_window,
+            window: [self.window.0, self.window.1],
+            error_at,
+            extra: BTreeMap::new(),
+        }
     }
 }
 
@@ -389,7 +401,8 @@ mod tests {
             let dt = [0.01, 0.005, 0.1, 1.0, 2.5][case % 5];
             let t0 = [0.0, 3.0, 19.99, 44.0][case % 4];
             let t: Vec<f64> = (0..n).map(|i| t0 + i as f64 * dt).collect();
-            let e: Vec<f64> = (0..n).map(|_| if rng.gen_bool(0.001) { f64::NAN } else { rng.gen_range(0.0..1.0) }).collect();
+            let e: Vec<f64> =
+                (0..n).map(|_| if rng.gen_bool(0.001) { f64::NAN } else { rng.gen_range(0.0..1.0) }).collect();
             let mut b = SummaryBuilder::new((40.0, 45.0));
             for (&ti, &ei) in t.iter().zip(&e) {
                 b.push(ti, ei);
@@ -397,7 +410,11 @@ mod tests {
             let (got, want) = (b.finish(), summarize(&t, &e, (40.0, 45.0)));
             let same = |a: f64, b: f64| a == b || (a.is_nan() && b.is_nan());
             assert!(same(got.max_error_window, want.max_error_window), "case {case}: {got:?} vs {want:?}");
-            assert_eq!(got.error_at.keys().collect::<Vec<_>>(), want.error_at.keys().collect::<Vec<_>>(), "case {case}");
+            assert_eq!(
+                got.error_at.keys().collect::<Vec<_>>(),
+                want.error_at.keys().collect::<Vec<_>>(),
+                "case {case}"
+            );
             for (k, v) in &want.error_at {
                 assert!(same(got.error_at[k], *v), "case {case} {k}: {got:?} vs {want:?}");
             }

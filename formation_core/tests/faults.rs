@@ -4,7 +4,9 @@
 use std::path::Path;
 
 use formation_core::config::FormationFile;
-use formation_core::params::{design_fingerprint, fingerprint_of, fingerprint_param, parse_ros_params_yaml, AgentParams};
+use formation_core::params::{
+    design_fingerprint, fingerprint_of, fingerprint_param, parse_ros_params_yaml, AgentParams,
+};
 use formation_core::Design;
 
 fn paper() -> FormationFile {
@@ -72,11 +74,20 @@ fn hold_and_rejoin() {
     assert_eq!(h.stamp, 20.0);
     // re-join a planner whose trajectory is tau = (10 + t, 0, 0) from t0 = 20 over 2 s
     let r = Rejoin { from: h, t0: 20.0, duration: 2.0 };
-    let planner = |t: f64| StampedManeuver { stamp: t, s: h.s, tau: Vector3::new(10.0 + t, 0.0, 0.0), s_dot: Vector3::zeros(), tau_dot: Vector3::new(1.0, 0.0, 0.0) };
+    let planner = |t: f64| StampedManeuver {
+        stamp: t,
+        s: h.s,
+        tau: Vector3::new(10.0 + t, 0.0, 0.0),
+        s_dot: Vector3::zeros(),
+        tau_dot: Vector3::new(1.0, 0.0, 0.0),
+    };
     let b0 = r.blend(&planner(20.0));
     assert!((b0.tau - h.tau).norm() < 1e-12 && b0.tau_dot.norm() < 1e-12, "starts at the held state, at rest");
     let b1 = r.blend(&planner(22.0));
-    assert!((b1.tau - planner(22.0).tau).norm() < 1e-12 && (b1.tau_dot - planner(22.0).tau_dot).norm() < 1e-12, "ends on the planner");
+    assert!(
+        (b1.tau - planner(22.0).tau).norm() < 1e-12 && (b1.tau_dot - planner(22.0).tau_dot).norm() < 1e-12,
+        "ends on the planner"
+    );
     assert!(r.done(22.0) && !r.done(21.9));
     // the rate is the derivative of the value
     for t in [20.3, 21.0, 21.7] {

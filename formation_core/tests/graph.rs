@@ -5,10 +5,13 @@ use std::collections::BTreeMap;
 use formation_core::graph::{Dep, SensingGraph};
 
 fn graph(n: u32, sensing: &[(u32, [u32; 2])]) -> SensingGraph {
-    let s: BTreeMap<u32, [u32; 2]> = sensing.iter().map(|&(k, mut v)| {
-        v.sort_unstable();
-        (k, v)
-    }).collect();
+    let s: BTreeMap<u32, [u32; 2]> = sensing
+        .iter()
+        .map(|&(k, mut v)| {
+            v.sort_unstable();
+            (k, v)
+        })
+        .collect();
     SensingGraph { ids: (1..=n).collect(), leaders: [1, 2], sensing: s }
 }
 
@@ -17,11 +20,14 @@ fn paper_graph_decomposes_like_notes() {
     let g = graph(9, &[(3, [2, 4]), (4, [3, 5]), (5, [4, 1]), (6, [5, 7]), (7, [6, 1]), (8, [3, 9]), (9, [8, 2])]);
     assert!(g.two_rooted().ok);
     let d = g.find_deps().unwrap();
-    assert_eq!(d, vec![
-        Dep { entries: [2, 1], inner: vec![3, 4, 5] },
-        Dep { entries: [5, 1], inner: vec![6, 7] },
-        Dep { entries: [3, 2], inner: vec![8, 9] },
-    ]);
+    assert_eq!(
+        d,
+        vec![
+            Dep { entries: [2, 1], inner: vec![3, 4, 5] },
+            Dep { entries: [5, 1], inner: vec![6, 7] },
+            Dep { entries: [3, 2], inner: vec![8, 9] },
+        ]
+    );
 }
 
 #[test]

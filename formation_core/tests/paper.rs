@@ -60,8 +60,17 @@ fn paper_example_is_admissible_with_rank_21() {
     let deps: Vec<(Vec<u32>, [u32; 2])> = r.deps.iter().map(|d| (d.inner.clone(), d.entries)).collect();
     assert_eq!(deps, vec![(vec![3, 4, 5], [2, 1]), (vec![6, 7], [5, 1]), (vec![8, 9], [3, 2])]);
     for name in [
-        "2_rooted", "dep_decomposition", "two_neighbours", "leaders_nonsingular", "ass_2rootrank", "ass_2rootstab",
-        "ass_c", "rank_m", "m_ff_nonsingular", "d_stable", "sampled_stable",
+        "2_rooted",
+        "dep_decomposition",
+        "two_neighbours",
+        "leaders_nonsingular",
+        "ass_2rootrank",
+        "ass_2rootstab",
+        "ass_c",
+        "rank_m",
+        "m_ff_nonsingular",
+        "d_stable",
+        "sampled_stable",
     ] {
         assert!(r.assumptions[name].ok, "{name}");
     }
@@ -119,10 +128,16 @@ fn closed_form_l2_needs_the_sign_fix() {
         let w = |u: u32, v: u32| g(u)[q] - g(v)[q];
         let d1 = w(i, l).signum() * (w(k, l) * w(i, j) * w(k, j)).abs() + w(i, l);
         let d2 = w(k, l) * w(i, j) * w(i, l);
-        let blk = DMatrix::from_row_slice(2, 2, &[
-            mh[(3 * ik + q, 3 * ik + q)], mh[(3 * ik + q, 3 * il + q)],
-            mh[(3 * il + q, 3 * ik + q)], mh[(3 * il + q, 3 * il + q)],
-        ]);
+        let blk = DMatrix::from_row_slice(
+            2,
+            2,
+            &[
+                mh[(3 * ik + q, 3 * ik + q)],
+                mh[(3 * ik + q, 3 * il + q)],
+                mh[(3 * il + q, 3 * ik + q)],
+                mh[(3 * il + q, 3 * il + q)],
+            ],
+        );
         let printed = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![d1, d2])) * &blk;
         let ep = eig(&printed);
         if ep.iter().any(|x| x.0 < 0.0) {
@@ -195,7 +210,11 @@ fn all_on_x_axis_is_singular() {
     let r = check(&file);
     assert!(!r.admissible);
     assert!(!r.assumptions["leaders_nonsingular"].ok);
-    assert!(r.failures.iter().any(|f| f.contains("singular leader configuration") && f.contains("y_theta")), "{:?}", r.failures);
+    assert!(
+        r.failures.iter().any(|f| f.contains("singular leader configuration") && f.contains("y_theta")),
+        "{:?}",
+        r.failures
+    );
     match Design::new(&file) {
         Err(FormationError::NotAdmissible { reasons }) => assert!(reasons.iter().any(|f| f.contains("singular"))),
         other => panic!("{other:?}"),
@@ -265,7 +284,10 @@ fn bad_input_is_named() {
     let e = bad(&base.replace("{ id: 2, x: 2,  y: 4,", "{ id: 2, x: 2,  y: -2,"));
     assert!(e.contains("singular leader configuration") && e.contains("leaders 1 and 2"), "{e}");
     // Given DEP list that does not match the sensing.
-    let e = bad(&base.replace("  # deps:\n  #   - { entries: [2, 1], inner: [3, 4, 5] }", "  deps:\n    - { entries: [1, 2], inner: [3, 4, 5] }"));
+    let e = bad(&base.replace(
+        "  # deps:\n  #   - { entries: [2, 1], inner: [3, 4, 5] }",
+        "  deps:\n    - { entries: [1, 2], inner: [3, 4, 5] }",
+    ));
     assert!(e.contains("deps[0]") && e.contains("inner agent 3"), "{e}");
 }
 
@@ -326,9 +348,15 @@ fn params_round_trip_and_locality() {
     let e = FollowerParams::from_lookup(&without("sweep_pivot")).unwrap_err().to_string();
     assert!(e.contains("sweep_pivot") && e.contains("missing"), "{e}");
     let map2 = parse_ros_params_yaml(&d.agent_params(1).unwrap().to_ros_params_yaml()).unwrap();
-    let e = LeaderParams::from_lookup(&|k: &str| if k == "k_l" { Some(formation_core::ParamValue::Double(f64::NAN)) } else { map2.get(k).cloned() })
-        .unwrap_err()
-        .to_string();
+    let e = LeaderParams::from_lookup(&|k: &str| {
+        if k == "k_l" {
+            Some(formation_core::ParamValue::Double(f64::NAN))
+        } else {
+            map2.get(k).cloned()
+        }
+    })
+    .unwrap_err()
+    .to_string();
     assert!(e.contains("k_l"), "{e}");
     assert!(d.agent_params(42).is_err());
 }
@@ -341,7 +369,12 @@ fn large_formation_is_linear() {
     let n = 900u32;
     for k in 1..=n {
         let t = k as f64;
-        agents += &format!("    - {{ id: {k}, x: {}, y: {}, phi: {} }}\n", t.sin() * 10.0 + 0.01 * t, (1.3 * t).cos() * 10.0 - 0.02 * t, (0.7 * t).sin() + 0.001 * t);
+        agents += &format!(
+            "    - {{ id: {k}, x: {}, y: {}, phi: {} }}\n",
+            t.sin() * 10.0 + 0.01 * t,
+            (1.3 * t).cos() * 10.0 - 0.02 * t,
+            (0.7 * t).sin() + 0.001 * t
+        );
     }
     // DEPs of ℓ = 3: inner (k, k+1, k+2); a_1 senses k−2 and k+1; a_3 senses k+1 and k−1.
     let mut k = 3;
@@ -375,7 +408,14 @@ fn print_paper_design() {
         println!("agent {k}: d = {:?}", &r.d[3 * n..3 * n + 3]);
     }
     for s in &r.d_spectra {
-        println!("DEP {} {} {}: unscaled {:?} scale {:.4}", s.dep + 1, s.coord, s.method, s.eigenvalues_unscaled, s.scale);
+        println!(
+            "DEP {} {} {}: unscaled {:?} scale {:.4}",
+            s.dep + 1,
+            s.coord,
+            s.method,
+            s.eigenvalues_unscaled,
+            s.scale
+        );
     }
     if let formation_core::AgentParams::Follower(p) = d.agent_params(4).unwrap() {
         println!("{}", formation_core::AgentParams::Follower(p).to_ros_params_yaml());

@@ -203,7 +203,10 @@ fn refuses_leaders_at_the_same_point() {
 #[test]
 fn refuses_unreachable_agents_under_max_range() {
     // agent 5 is 10 m from everyone else
-    let mut s = shape_of(&[(0.0, 0.0, 0.1), (1.0, 0.5, 0.5), (0.4, 1.2, -0.2), (1.3, 1.5, 0.3), (11.0, 12.0, -0.4)], ThetaSpec::Auto);
+    let mut s = shape_of(
+        &[(0.0, 0.0, 0.1), (1.0, 0.5, 0.5), (0.4, 1.2, -0.2), (1.3, 1.5, 0.3), (11.0, 12.0, -0.4)],
+        ThetaSpec::Auto,
+    );
     s.formation.max_range = Some(3.0);
     let e = refusal(&s);
     assert!(e.contains("agents [5]") && e.contains("3"), "{e}");
@@ -235,15 +238,20 @@ fn refuses_collinear_shapes_that_make_m_ff_singular() {
 
 #[test]
 fn shape_files_with_a_graph_are_refused_with_a_hint() {
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_example.yaml")).unwrap();
+    let text =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_example.yaml")).unwrap();
     let e = ShapeFile::from_yaml(&text, "paper_example.yaml").unwrap_err().to_string();
-    assert!(e.contains("sensing") && e.contains("formation design builds it") || e.contains("`formation design` builds it"), "{e}");
+    assert!(
+        e.contains("sensing") && e.contains("formation design builds it") || e.contains("`formation design` builds it"),
+        "{e}"
+    );
 }
 
 /// The YAML writer keeps every scenario field (obstacles, constraints, goal).
 #[test]
 fn yaml_round_trip_keeps_planner_fields() {
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_example.yaml")).unwrap();
+    let text =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_example.yaml")).unwrap();
     let text = text.replacen(
         "  duration: 45\n",
         "  duration: 45\n  obstacles:\n    - { name: \"rock: 1\", vertices: [[0, 0], [1, 0], [0.5, 1]] }\n  constraints: { safety_radius: 0.5, max_speed: 4 }\n  goal: { s: [1, 1, 1], tau: [3, \"pi/4\", 0], duration: 10 }\n",

@@ -36,8 +36,15 @@ fn continuous_tracking_converges_by_20s() {
     assert!(e[0] > 1.0, "random start should be far from the targets: {}", e[0]);
     let e20 = err_at(&tr, 20.0);
     let worst_after: f64 = tr.t.iter().zip(&e).filter(|(t, _)| **t >= 20.0).map(|(_, e)| *e).fold(0.0, f64::max);
-    eprintln!("continuous: e(0)={:.3e} e(5)={:.3e} e(10)={:.3e} e(20)={:.3e} max[20,30]={:.3e} end={:.3e}",
-        e[0], err_at(&tr, 5.0), err_at(&tr, 10.0), e20, worst_after, e.last().unwrap());
+    eprintln!(
+        "continuous: e(0)={:.3e} e(5)={:.3e} e(10)={:.3e} e(20)={:.3e} max[20,30]={:.3e} end={:.3e}",
+        e[0],
+        err_at(&tr, 5.0),
+        err_at(&tr, 10.0),
+        e20,
+        worst_after,
+        e.last().unwrap()
+    );
     assert!(e20 < 1e-6, "continuous error at 20 s = {e20:e}");
     assert!(worst_after < 1e-6, "continuous error after 20 s = {worst_after:e}");
     assert!((tr.t.last().unwrap() - 30.0).abs() < 1e-9);
@@ -50,7 +57,10 @@ fn sampled_100hz_window_error() {
     for (rate, bound) in [(100.0, 2e-3), (50.0, 4e-3), (20.0, 1e-2)] {
         let tr = run(&file, LawKind::Tracking, SimMode::Sampled { rate }, 45.0);
         let s = summarize(&tr.t, &tr.max_errors(), (40.0, 45.0));
-        eprintln!("sampled {rate} Hz: max_error_window[40,45] = {:.4e}, error_at = {:?}", s.max_error_window, s.error_at);
+        eprintln!(
+            "sampled {rate} Hz: max_error_window[40,45] = {:.4e}, error_at = {:?}",
+            s.max_error_window, s.error_at
+        );
         assert!(s.max_error_window < bound, "{rate} Hz: {:e} >= {bound:e}", s.max_error_window);
         assert!(s.max_error_window > 0.0);
         assert_eq!(tr.t.len(), (45.0 * rate) as usize + 1);
@@ -91,7 +101,13 @@ fn gain_law_with_stationary_leaders_converges() {
     let tr = run(&file, LawKind::Gain, SimMode::Sampled { rate }, 60.0);
     let e = tr.max_errors();
     let end = *e.last().unwrap();
-    eprintln!("gain law {rate} Hz: e(0)={:.3e} e(10)={:.3e} e(30)={:.3e} end(60)={:.3e}", e[0], err_at(&tr, 10.0), err_at(&tr, 30.0), end);
+    eprintln!(
+        "gain law {rate} Hz: e(0)={:.3e} e(10)={:.3e} e(30)={:.3e} end(60)={:.3e}",
+        e[0],
+        err_at(&tr, 10.0),
+        err_at(&tr, 30.0),
+        end
+    );
     assert!(e[0] > 1.0);
     assert!(end < 1e-3 * e[0], "gain law did not converge: {end:e}");
     assert!(err_at(&tr, 2.0) > err_at(&tr, 10.0), "error should decrease");
@@ -144,6 +160,9 @@ fn gain_law_lags_moving_leaders() {
     let s = summarize(&tr.t, &tr.max_errors(), (40.0, 45.0));
     let tk = run(&file, LawKind::Tracking, SimMode::Sampled { rate: 100.0 }, 45.0);
     let sk = summarize(&tk.t, &tk.max_errors(), (40.0, 45.0));
-    eprintln!("gain law on the moving example, 100 Hz: max_error_window = {:.3e} (tracking {:.3e})", s.max_error_window, sk.max_error_window);
+    eprintln!(
+        "gain law on the moving example, 100 Hz: max_error_window = {:.3e} (tracking {:.3e})",
+        s.max_error_window, sk.max_error_window
+    );
     assert!(s.max_error_window > 10.0 * sk.max_error_window);
 }

@@ -35,7 +35,13 @@ fn wrapped_equals_linear_when_no_yaw_wraps() {
     for (i, g) in g0.iter_mut().enumerate() {
         g[2] = target(&design.nominal[i], design.theta, &m0.s, &m0.tau)[2] + 0.2 * (i as f64 - 4.0) / 4.0;
     }
-    let run = |yaw| Simulator::new(&design, design.law).unwrap().with_yaw(yaw).run(&man, &g0, SimMode::Sampled { rate: 100.0 }, 45.0).unwrap();
+    let run = |yaw| {
+        Simulator::new(&design, design.law)
+            .unwrap()
+            .with_yaw(yaw)
+            .run(&man, &g0, SimMode::Sampled { rate: 100.0 }, 45.0)
+            .unwrap()
+    };
     let (w, l) = (run(YawModel::Wrapped), run(YawModel::Linear));
     let d = max_diff(&w.g, &l.g);
     assert!(d < 1e-9, "wrapped vs linear without wraps: {d:e}");
@@ -50,19 +56,25 @@ fn wrapped_model_is_invariant_under_2pi_shifts() {
     let sc = file.scenario.clone().unwrap();
     let man = ManeuverTrajectory::from_scenario(&sc).unwrap();
     let g0 = initial_states(&design, &sc, &man);
-    let shifted: Vec<Vector3<f64>> =
-        g0.iter().enumerate().map(|(i, g)| Vector3::new(g[0], g[1], g[2] + if i % 2 == 0 { 2.0 * PI } else { -2.0 * PI })).collect();
+    let shifted: Vec<Vector3<f64>> = g0
+        .iter()
+        .enumerate()
+        .map(|(i, g)| Vector3::new(g[0], g[1], g[2] + if i % 2 == 0 { 2.0 * PI } else { -2.0 * PI }))
+        .collect();
     for (yaw, same) in [(YawModel::Wrapped, true), (YawModel::Linear, false)] {
         let sim = Simulator::new(&design, design.law).unwrap().with_yaw(yaw);
         let a = sim.run(&man, &g0, SimMode::Sampled { rate: 100.0 }, 20.0).unwrap();
         let b = sim.run(&man, &shifted, SimMode::Sampled { rate: 100.0 }, 20.0).unwrap();
         // compare headings modulo 2π (the linear record keeps the unwrapped yaw)
-        let d = a
-            .g
-            .iter()
-            .zip(&b.g)
-            .flat_map(|(x, y)| x.iter().zip(y).map(|(u, v)| (u[0] - v[0]).abs().max((u[1] - v[1]).abs()).max(wrap_angle(u[2] - v[2]).abs())))
-            .fold(0.0, f64::max);
+        let d =
+            a.g.iter()
+                .zip(&b.g)
+                .flat_map(|(x, y)| {
+                    x.iter()
+                        .zip(y)
+                        .map(|(u, v)| (u[0] - v[0]).abs().max((u[1] - v[1]).abs()).max(wrap_angle(u[2] - v[2]).abs()))
+                })
+                .fold(0.0, f64::max);
         if same {
             assert!(d < 1e-9, "{yaw}: shifted run differs by {d:e}");
         } else {
@@ -73,7 +85,13 @@ fn wrapped_model_is_invariant_under_2pi_shifts() {
 
 /// Sampled steps by hand (g ← g + h u, the simulator's sampled mode) returning the final raw
 /// states, so the winding m_k = round((φ_k − φ*_k) / 2π) can be read.
-fn final_states(sim: &Simulator, man: &dyn Maneuver, g0: &[Vector3<f64>], rate: f64, duration: f64) -> Vec<Vector3<f64>> {
+fn final_states(
+    sim: &Simulator,
+    man: &dyn Maneuver,
+    g0: &[Vector3<f64>],
+    rate: f64,
+    duration: f64,
+) -> Vec<Vector3<f64>> {
     let h = 1.0 / rate;
     let mut g = g0.to_vec();
     for k in 0..(duration * rate).round() as usize {
@@ -101,12 +119,14 @@ fn wrapped_converges_modulo_2pi_per_agent() {
             let g0 = initial_states(&design, &sc, &man);
             let t_end = 45.0;
             let m = man.eval(t_end);
-            let targets: Vec<Vector3<f64>> = design.nominal.iter().map(|g| target(g, design.theta, &m.s, &m.tau)).collect();
+            let targets: Vec<Vector3<f64>> =
+                design.nominal.iter().map(|g| target(g, design.theta, &m.s, &m.tau)).collect();
             let mut row = format!("n = {n:>2}, seed {seed}:");
             for yaw in [YawModel::Wrapped, YawModel::Linear] {
                 let sim = Simulator::new(&design, design.law).unwrap().with_yaw(yaw);
                 let g = final_states(&sim, &man, &g0, 100.0, t_end);
-                let windings: Vec<i64> = g.iter().zip(&targets).map(|(x, s)| ((x[2] - s[2]) / (2.0 * PI)).round() as i64).collect();
+                let windings: Vec<i64> =
+                    g.iter().zip(&targets).map(|(x, s)| ((x[2] - s[2]) / (2.0 * PI)).round() as i64).collect();
                 let err_mod: f64 = g
                     .iter()
                     .zip(&targets)
@@ -115,7 +135,9 @@ fn wrapped_converges_modulo_2pi_per_agent() {
                 let err_raw: f64 = g.iter().zip(&targets).map(|(x, s)| (x - s).norm()).fold(0.0, f64::max);
                 let turned = windings.iter().filter(|&&w| w != 0).count();
                 let max_m = windings.iter().map(|w| w.abs()).max().unwrap_or(0);
-                row += &format!(" {yaw}: {turned:>2} agents at φ* + 2πm, m ≠ 0 (max |m| {max_m:>2}), error mod 2π {err_mod:.2e};");
+                row += &format!(
+                    " {yaw}: {turned:>2} agents at φ* + 2πm, m ≠ 0 (max |m| {max_m:>2}), error mod 2π {err_mod:.2e};"
+                );
                 assert!(err_mod < 2e-2, "{row}");
                 if yaw == YawModel::Linear {
                     assert_eq!(turned, 0, "{row}");

@@ -248,7 +248,10 @@ impl LeaderStep {
     /// The pose at t_{k+1} = g(t_k) + T·u(k) (exact under the zero-order hold).
     fn advance(&self, t: &Target, u: Vector3<f64>) -> Option<Target> {
         let step = t.fix.step.checked_add(1)?;
-        Some(Target { fix: Fix { step, stamp: next_stamp(t.fix.stamp, self.h), pose: t.fix.pose + u * self.h }, ahead: t.ahead + 1 })
+        Some(Target {
+            fix: Fix { step, stamp: next_stamp(t.fix.stamp, self.h), pose: t.fix.pose + u * self.h },
+            ahead: t.ahead + 1,
+        })
     }
 
     /// That tick (or a later one) is already computed or waiting.

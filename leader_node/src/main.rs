@@ -25,20 +25,29 @@ enum Event {
 }
 
 async fn run(mut shell: NodeShell) -> Result<()> {
-    let p = LeaderParams::from_lookup(&core_lookup(shell.params())).context("leader parameters (see `formation params FILE --agent K`)")?;
+    let p = LeaderParams::from_lookup(&core_lookup(shell.params()))
+        .context("leader parameters (see `formation params FILE --agent K`)")?;
     let sync = shell.params().get_bool_or("sync_maneuver", false)?;
     let timeout = Duration::from_secs_f64(shell.params().get_f64_or("maneuver_timeout", 1.0)?.max(0.001));
-    let timing: Timing = shell.params().get_string_or("timing", "reactive".into())?.parse().map_err(anyhow::Error::msg)?;
-    let loop_qos: qos::LoopQos = shell.params().get_string_or("loop_qos", "reliable".into())?.parse().map_err(anyhow::Error::msg)?;
+    let timing: Timing =
+        shell.params().get_string_or("timing", "reactive".into())?.parse().map_err(anyhow::Error::msg)?;
+    let loop_qos: qos::LoopQos =
+        shell.params().get_string_or("loop_qos", "reliable".into())?.parse().map_err(anyhow::Error::msg)?;
     let id = p.agent_id;
-    log::info!("leader {id}: nominal {:?}, k_l {}, sync_maneuver {sync}, timing {timing}, loop_qos {loop_qos}, rate {} Hz", p.nominal, p.k_l, p.control_rate);
+    log::info!(
+        "leader {id}: nominal {:?}, k_l {}, sync_maneuver {sync}, timing {timing}, loop_qos {loop_qos}, rate {} Hz",
+        p.nominal,
+        p.k_l,
+        p.control_rate
+    );
     let watchdog_timeout = shell.params().get_f64_or("watchdog_timeout", 5.0 / p.control_rate)?;
     if !(watchdog_timeout.is_finite() && watchdog_timeout > 0.0) {
         anyhow::bail!("parameter watchdog_timeout: {watchdog_timeout} must be a positive number of seconds");
     }
     let hold = shell.params().get_f64_or("maneuver_hold", leader_node::DEFAULT_HOLD_S)?;
     let rejoin = shell.params().get_f64_or("maneuver_rejoin", leader_node::DEFAULT_REJOIN_S)?;
-    let fingerprint = formation_core::params::fingerprint_param(&core_lookup(shell.params())).context("leader parameters")?;
+    let fingerprint =
+        formation_core::params::fingerprint_param(&core_lookup(shell.params())).context("leader parameters")?;
     let mut step = LeaderStep::with_timing(p, sync, timing);
     step.set_hold(hold, rejoin);
 
@@ -50,19 +59,23 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let c = clock.clone();
     // sim time: a fix stamped more than the step window before the world's clock is old
     let max_age = clock.is_sim().then_some(leader_node::STEP_WINDOW as f64 / step.params().control_rate);
-    inbox.forward(shell.subscription::<AgentPose>("gps", qos::control_reader(loop_qos))?, &format!("/agent_{id}/gps"), move |m: AgentPose| {
-        match leader_node::wire::fix_input(&m, id, known_now(&c), max_age) {
+    inbox.forward(
+        shell.subscription::<AgentPose>("gps", qos::control_reader(loop_qos))?,
+        &format!("/agent_{id}/gps"),
+        move |m: AgentPose| match leader_node::wire::fix_input(&m, id, known_now(&c), max_age) {
             Ok(f) => Verdict::Forward(Event::Fix(f)),
             Err(why) => Verdict::Reject(why),
-        }
-    });
+        },
+    );
     let c = clock.clone();
-    inbox.forward(shell.subscription::<ManeuverState>("/formation/maneuver", qos::latched())?, "/formation/maneuver", move |m: ManeuverState| {
-        match leader_node::wire::maneuver_input(&m, known_now(&c)) {
+    inbox.forward(
+        shell.subscription::<ManeuverState>("/formation/maneuver", qos::latched())?,
+        "/formation/maneuver",
+        move |m: ManeuverState| match leader_node::wire::maneuver_input(&m, known_now(&c)) {
             Ok(x) => Verdict::Forward(Event::Maneuver(x)),
             Err(why) => Verdict::Reject(why),
-        }
-    });
+        },
+    );
     inbox.close();
 
     let mut schedule = TwistSchedule::default();
@@ -161,7 +174,16 @@ async fn run(mut shell: NodeShell) -> Result<()> {
             _ = token.wait() => break,
         }
     }
-    formation_node::agent_io::finish_agent(&format!("leader {id}"), &step.counters, &watchdog, outputs, inbox, shell, started).await?;
+    formation_node::agent_io::finish_agent(
+        &format!("leader {id}"),
+        &step.counters,
+        &watchdog,
+        outputs,
+        inbox,
+        shell,
+        started,
+    )
+    .await?;
     Ok(())
 }
 

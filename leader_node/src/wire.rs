@@ -45,7 +45,12 @@ mod tests {
 
     #[test]
     fn gps_and_maneuver_checks() {
-        let gps = |id: u32, x: f64, t: f64| AgentPose { header: world_header(t), agent_id: id, step: 3, pose: Pose2D { x, y: 0.0, theta: 0.0 } };
+        let gps = |id: u32, x: f64, t: f64| AgentPose {
+            header: world_header(t),
+            agent_id: id,
+            step: 3,
+            pose: Pose2D { x, y: 0.0, theta: 0.0 },
+        };
         assert_eq!(fix_input(&gps(1, 2.0, 0.03), 1, Some(0.03), Some(0.64)).unwrap().pose[0], 2.0);
         assert!(fix_input(&gps(7, 2.0, 0.03), 1, None, None).unwrap_err().contains("agent_id = 7 on /agent_1/gps"));
         assert!(fix_input(&gps(1, f64::NAN, 0.03), 1, None, None).unwrap_err().contains("non-finite"));

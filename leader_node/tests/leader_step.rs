@@ -144,7 +144,10 @@ fn holds_then_catches_up_without_a_jump() {
     }
     // the plan's g* moves 2 cm per tick: a continuous target moves at most a few times that
     assert!(max_jump < 0.1, "g* jumped by {max_jump} m in one tick");
-    assert!(max_speed_after <= 2.6 * 2.0 + 0.1, "leader speed {max_speed_after} m/s after the planner came back (plan 2 m/s)");
+    assert!(
+        max_speed_after <= 2.6 * 2.0 + 0.1,
+        "leader speed {max_speed_after} m/s after the planner came back (plan 2 m/s)"
+    );
     // back on the plan: the target at t = 39.99 is the plan's (the blend lasted 2 × 5 s, from 20 s)
     let want = plan(39.99);
     let (g_star, _) = {

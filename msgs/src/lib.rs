@@ -149,10 +149,7 @@ pub mod std_msgs {
     impl Header {
         /// A header with this stamp and frame id.
         pub fn new(stamp: crate::builtin_interfaces::Time, frame_id: impl Into<String>) -> Self {
-            Header {
-                stamp,
-                frame_id: frame_id.into(),
-            }
+            Header { stamp, frame_id: frame_id.into() }
         }
     }
 
@@ -193,12 +190,7 @@ pub mod geometry_msgs {
         /// The rotation by `yaw` radians about z.
         pub fn from_yaw(yaw: f64) -> Self {
             let h = 0.5 * yaw;
-            Quaternion {
-                x: 0.0,
-                y: 0.0,
-                z: h.sin(),
-                w: h.cos(),
-            }
+            Quaternion { x: 0.0, y: 0.0, z: h.sin(), w: h.cos() }
         }
     }
 }
@@ -234,10 +226,7 @@ mod tests {
     fn names() {
         assert_eq!(msg::ManeuverGoal::PACKAGE, "formation_msgs");
         assert_eq!(msg::ManeuverGoal::NAME, "ManeuverGoal");
-        assert_eq!(
-            msg::ManeuverGoal::dds_type_name(),
-            "formation_msgs::msg::dds_::ManeuverGoal_"
-        );
+        assert_eq!(msg::ManeuverGoal::dds_type_name(), "formation_msgs::msg::dds_::ManeuverGoal_");
         assert_eq!(std_msgs::Header::ros_type_name(), "std_msgs/msg/Header");
         // msg/*.msg and std_defs/*/*.msg
         assert_eq!(ALL_MESSAGE_TYPES.len(), 13 + 17);
@@ -251,11 +240,7 @@ mod tests {
         let q = geometry_msgs::Quaternion::default();
         assert_eq!((q.x, q.y, q.z, q.w), (0.0, 0.0, 0.0, 1.0));
         assert_eq!(geometry_msgs::Pose::default().orientation.w, 1.0);
-        let g = msg::ManeuverGoal {
-            s: [1.0, 2.0, 1.0],
-            tau: [5.0, 0.0, 0.0],
-            duration: 4.0,
-        };
+        let g = msg::ManeuverGoal { s: [1.0, 2.0, 1.0], tau: [5.0, 0.0, 0.0], duration: 4.0 };
         assert_eq!(g.clone(), g);
     }
 
@@ -269,19 +254,10 @@ mod tests {
         assert_eq!(t.to_secs_f64(), -1.5);
         let t = Time::from_secs_f64(0.999_999_999_9);
         assert_eq!((t.sec, t.nanosec), (1, 0));
-        assert_eq!(
-            Time::from_nanos(-1),
-            Time {
-                sec: -1,
-                nanosec: 999_999_999
-            }
-        );
+        assert_eq!(Time::from_nanos(-1), Time { sec: -1, nanosec: 999_999_999 });
         assert_eq!(Time::from_nanos(-1).to_nanos(), -1);
         assert!(Time::from_secs_f64(-0.5) < Time::ZERO && Time::ZERO < Time::from_nanos(1));
-        assert_eq!(
-            Duration::from(std::time::Duration::from_millis(1500)).to_secs_f64(),
-            1.5
-        );
+        assert_eq!(Duration::from(std::time::Duration::from_millis(1500)).to_secs_f64(), 1.5);
         let h = std_msgs::Header::new(Time::from_secs_f64(3.0), "world");
         assert_eq!(h.frame_id, "world");
         assert_eq!(h.stamp.sec, 3);
@@ -306,47 +282,12 @@ mod tests {
         assert_eq!(e.inner, Inner { x: 2.5 });
         assert_eq!(e.inner_pair, [Inner { x: 2.5 }; 2]);
         assert_eq!(e.r#type, 0);
-        let _: (
-            u8,
-            u8,
-            i8,
-            u8,
-            [i32; 4],
-            Vec<f64>,
-            Vec<u8>,
-            [String; 2],
-            Vec<Inner>,
-        ) = (
-            e.by,
-            e.ch,
-            e.i8v,
-            e.u8v,
-            e.fixed,
-            e.unbounded,
-            e.bounded,
-            e.strings,
-            e.inners,
-        );
-        let _: (i16, u16, i32, u32, i64, u64, f32, f64, String, String, bool) = (
-            e.i16v,
-            e.u16v,
-            e.i32v,
-            e.u32v,
-            e.i64v,
-            e.u64v,
-            e.f32v,
-            e.f64v,
-            e.s,
-            e.bounded_s,
-            e.b,
-        );
+        let _: (u8, u8, i8, u8, [i32; 4], Vec<f64>, Vec<u8>, [String; 2], Vec<Inner>) =
+            (e.by, e.ch, e.i8v, e.u8v, e.fixed, e.unbounded, e.bounded, e.strings, e.inners);
+        let _: (i16, u16, i32, u32, i64, u64, f32, f64, String, String, bool) =
+            (e.i16v, e.u16v, e.i32v, e.u32v, e.i64v, e.u64v, e.f32v, e.f64v, e.s, e.bounded_s, e.b);
         // rosidl's placeholder member for a message without fields.
-        assert_eq!(
-            Empty::default(),
-            Empty {
-                structure_needs_at_least_one_member: 0
-            }
-        );
+        assert_eq!(Empty::default(), Empty { structure_needs_at_least_one_member: 0 });
         assert_eq!(<Everything as RosMessage>::PACKAGE, "parser_test");
         assert!(!ALL_MESSAGE_TYPES.iter().any(|(p, _)| *p == "parser_test"));
     }

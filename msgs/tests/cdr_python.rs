@@ -39,8 +39,8 @@ struct Case {
 
 /// The bytes RustDDS sends for `value`: encapsulation header + CDR body.
 fn wire_bytes<T: Serialize>(value: &T) -> Vec<u8> {
-    let body = <CDRSerializerAdapter<T, LittleEndian> as SerializerAdapter<T>>::to_bytes(value)
-        .expect("CDR serialization");
+    let body =
+        <CDRSerializerAdapter<T, LittleEndian> as SerializerAdapter<T>>::to_bytes(value).expect("CDR serialization");
     let rep = <CDRSerializerAdapter<T, LittleEndian> as SerializerAdapter<T>>::output_encoding();
     assert_eq!(rep, RepresentationIdentifier::CDR_LE);
     Bytes::from(SerializedPayload::new_from_bytes(rep, body)).to_vec()
@@ -48,8 +48,7 @@ fn wire_bytes<T: Serialize>(value: &T) -> Vec<u8> {
 
 /// Decodes wire bytes as a ros2-client subscription would (CDRDeserializerAdapter).
 fn from_wire<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, String> {
-    let sp = SerializedPayload::from_bytes(&Bytes::copy_from_slice(bytes))
-        .map_err(|e| format!("bad payload: {e}"))?;
+    let sp = SerializedPayload::from_bytes(&Bytes::copy_from_slice(bytes)).map_err(|e| format!("bad payload: {e}"))?;
     let (v, used) = deserialize_from_cdr_with_rep_id::<T>(&sp.value, sp.representation_identifier)
         .map_err(|e| format!("CDR decode failed: {e}"))?;
     if used != sp.value.len() {
@@ -67,11 +66,7 @@ where
     let back: T = from_wire(&rust).unwrap_or_else(|e| panic!("{}: {e}", T::ros_type_name()));
     assert_eq!(back, value, "{}: Rust round trip", T::ros_type_name());
     // `default` cases send `{}`: Python must build the same value from its own defaults.
-    let json = if label == "default" {
-        serde_json::json!({})
-    } else {
-        serde_json::to_value(&value).unwrap()
-    };
+    let json = if label == "default" { serde_json::json!({}) } else { serde_json::to_value(&value).unwrap() };
     Case {
         ty: T::ros_type_name(),
         label,
@@ -110,39 +105,23 @@ fn marker(id: i32, ns: &str, npoints: usize) -> Marker {
         id,
         r#type: Marker::LINE_STRIP,
         action: Marker::ADD,
-        pose: Pose {
-            position: Point::new(1.5, -2.25, 0.125),
-            orientation: Quaternion::from_yaw(0.3),
-        },
+        pose: Pose { position: Point::new(1.5, -2.25, 0.125), orientation: Quaternion::from_yaw(0.3) },
         scale: Vector3::new(0.05, 0.0, -0.0),
         color: ColorRGBA::new(0.1, 0.2, 0.3, 1.0),
-        lifetime: Duration {
-            sec: 0,
-            nanosec: 500_000_000,
-        },
+        lifetime: Duration { sec: 0, nanosec: 500_000_000 },
         frame_locked: true,
-        points: (0..npoints)
-            .map(|i| Point::new(i as f64, -(i as f64) * 0.5, 1e-9))
-            .collect(),
-        colors: (0..npoints)
-            .map(|i| ColorRGBA::new(i as f32 * 0.25, 1.0, -0.5, 0.75))
-            .collect(),
+        points: (0..npoints).map(|i| Point::new(i as f64, -(i as f64) * 0.5, 1e-9)).collect(),
+        colors: (0..npoints).map(|i| ColorRGBA::new(i as f32 * 0.25, 1.0, -0.5, 0.75)).collect(),
         texture_resource: "embedded://tex".into(),
         texture: CompressedImage {
             header: header(-3, 7, "cam"),
             format: "png".into(),
             data: vec![0x89, b'P', b'N', b'G', 0, 255, 7],
         },
-        uv_coordinates: vec![
-            UVCoordinate { u: 0.0, v: 1.0 },
-            UVCoordinate { u: 0.5, v: -0.125 },
-        ],
+        uv_coordinates: vec![UVCoordinate { u: 0.0, v: 1.0 }, UVCoordinate { u: 0.5, v: -0.125 }],
         text: "agent φ_3".into(),
         mesh_resource: "".into(),
-        mesh_file: MeshFile {
-            filename: "m.stl".into(),
-            data: vec![1, 2, 3],
-        },
+        mesh_file: MeshFile { filename: "m.stl".into(), data: vec![1, 2, 3] },
         mesh_use_embedded_materials: true,
     }
 }
@@ -159,21 +138,12 @@ fn agent(id: u32, lead: bool) -> AgentState {
 }
 
 fn cases() -> Vec<Case> {
-    let twist = Twist {
-        linear: Vector3::new(0.3, -0.4, 0.0),
-        angular: Vector3::new(0.0, 0.0, -1.75),
-    };
+    let twist = Twist { linear: Vector3::new(0.3, -0.4, 0.0), angular: Vector3::new(0.0, 0.0, -1.75) };
     vec![
         // builtin_interfaces
         case("sample", t(-7, 123_456_789)),
         defaults::<Time>(),
-        case(
-            "sample",
-            Duration {
-                sec: 3,
-                nanosec: 999_999_999,
-            },
-        ),
+        case("sample", Duration { sec: 3, nanosec: 999_999_999 }),
         // std_msgs
         case("sample", header(1_700_000_000, 5, "map")),
         defaults::<Header>(),
@@ -182,69 +152,25 @@ fn cases() -> Vec<Case> {
         case("sample", Pose2D::new(-1.25, 3.5e-3, 3.25159)),
         case("sample", Vector3::new(1.0, -2.0, 1e-12)),
         case("sample", Point::new(-1e6, 0.0, 42.0)),
-        case(
-            "sample",
-            Quaternion {
-                x: 0.1,
-                y: -0.2,
-                z: 0.3,
-                w: -0.9,
-            },
-        ),
+        case("sample", Quaternion { x: 0.1, y: -0.2, z: 0.3, w: -0.9 }),
         defaults::<Quaternion>(),
-        case(
-            "sample",
-            Pose {
-                position: Point::new(1.0, 2.0, 3.0),
-                orientation: Quaternion::from_yaw(-2.0),
-            },
-        ),
+        case("sample", Pose { position: Point::new(1.0, 2.0, 3.0), orientation: Quaternion::from_yaw(-2.0) }),
         defaults::<Pose>(),
         case("sample", twist),
         // frame_id of 12 chars: 4 + 13 bytes, then padding before the f64s
-        case(
-            "sample",
-            TwistStamped {
-                header: header(100, 999, "agent_3/base"),
-                twist,
-            },
-        ),
+        case("sample", TwistStamped { header: header(100, 999, "agent_3/base"), twist }),
         // rosgraph_msgs
-        case(
-            "sample",
-            Clock {
-                clock: t(2_000_000_000, 1),
-            },
-        ),
+        case("sample", Clock { clock: t(2_000_000_000, 1) }),
         // sensor_msgs
-        case(
-            "sample",
-            CompressedImage {
-                header: header(1, 2, "c"),
-                format: "jpeg".into(),
-                data: vec![9, 8, 7, 6, 5],
-            },
-        ),
+        case("sample", CompressedImage { header: header(1, 2, "c"), format: "jpeg".into(), data: vec![9, 8, 7, 6, 5] }),
         // visualization_msgs
         case("sample", UVCoordinate { u: -0.75, v: 0.1 }),
-        case(
-            "sample",
-            MeshFile {
-                filename: "mesh.dae".into(),
-                data: vec![],
-            },
-        ),
+        case("sample", MeshFile { filename: "mesh.dae".into(), data: vec![] }),
         case("sample", marker(7, "formation", 3)),
         defaults::<Marker>(),
         case(
             "sample",
-            MarkerArray {
-                markers: vec![
-                    marker(1, "agents", 2),
-                    marker(-2, "t", 0),
-                    marker(3, "edges", 1),
-                ],
-            },
+            MarkerArray { markers: vec![marker(1, "agents", 2), marker(-2, "t", 0), marker(3, "edges", 1)] },
         ),
         defaults::<MarkerArray>(),
         // formation_msgs
@@ -271,14 +197,7 @@ fn cases() -> Vec<Case> {
             },
         ),
         defaults::<FormationState>(),
-        case(
-            "sample",
-            ManeuverGoal {
-                s: [1.0, 2.0, 1.0],
-                tau: [5.0, 0.0, 0.0],
-                duration: 4.0,
-            },
-        ),
+        case("sample", ManeuverGoal { s: [1.0, 2.0, 1.0], tau: [5.0, 0.0, 0.0], duration: 4.0 }),
         case(
             "sample",
             ManeuverState {
@@ -289,34 +208,15 @@ fn cases() -> Vec<Case> {
                 tau_dot: [1e-3, -1e-3, -0.0],
             },
         ),
-        case(
-            "sample",
-            ManeuverWaypoint {
-                t: 2.5,
-                s: [1.0, 1.0, 1.0],
-                tau: [0.0, -1.0, 0.5],
-            },
-        ),
+        case("sample", ManeuverWaypoint { t: 2.5, s: [1.0, 1.0, 1.0], tau: [0.0, -1.0, 0.5] }),
         case(
             "sample",
             Mission {
                 interpolation: "natural_cubic".into(),
                 waypoints: vec![
-                    ManeuverWaypoint {
-                        t: 0.0,
-                        s: [1.0, 1.0, 1.0],
-                        tau: [0.0, 0.0, 0.0],
-                    },
-                    ManeuverWaypoint {
-                        t: 4.0,
-                        s: [2.0, 0.5, 1.0],
-                        tau: [3.0, -1.0, 0.25],
-                    },
-                    ManeuverWaypoint {
-                        t: 9.5,
-                        s: [-1.0, 1.0, 1.5],
-                        tau: [6.0, 2.0, -0.5],
-                    },
+                    ManeuverWaypoint { t: 0.0, s: [1.0, 1.0, 1.0], tau: [0.0, 0.0, 0.0] },
+                    ManeuverWaypoint { t: 4.0, s: [2.0, 0.5, 1.0], tau: [3.0, -1.0, 0.25] },
+                    ManeuverWaypoint { t: 9.5, s: [-1.0, 1.0, 1.5], tau: [6.0, 2.0, -0.5] },
                 ],
             },
         ),
@@ -365,8 +265,22 @@ fn cases() -> Vec<Case> {
                 header: header(3, 141_592_653, "world"),
                 observer_id: 5,
                 states: vec![
-                    RelativeState { header: header(3, 141_592_653, "world"), observer_id: 5, target_id: 2, step: 314, pose: Pose2D::new(-0.5, 0.75, -3.0), twist: twist.clone() },
-                    RelativeState { header: header(3, 141_592_653, "world"), observer_id: 5, target_id: 4, step: 314, pose: Pose2D::new(1.5, -0.25, 3.0), twist: Twist::default() },
+                    RelativeState {
+                        header: header(3, 141_592_653, "world"),
+                        observer_id: 5,
+                        target_id: 2,
+                        step: 314,
+                        pose: Pose2D::new(-0.5, 0.75, -3.0),
+                        twist: twist.clone(),
+                    },
+                    RelativeState {
+                        header: header(3, 141_592_653, "world"),
+                        observer_id: 5,
+                        target_id: 4,
+                        step: 314,
+                        pose: Pose2D::new(1.5, -0.25, 3.0),
+                        twist: Twist::default(),
+                    },
                 ],
             },
         ),
@@ -386,17 +300,11 @@ fn cases() -> Vec<Case> {
 }
 
 fn repo_root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .unwrap()
-        .to_path_buf()
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
 }
 
 fn first_diff(a: &[u8], b: &[u8]) -> usize {
-    a.iter()
-        .zip(b)
-        .position(|(x, y)| x != y)
-        .unwrap_or(a.len().min(b.len()))
+    a.iter().zip(b).position(|(x, y)| x != y).unwrap_or(a.len().min(b.len()))
 }
 
 #[test]
@@ -404,20 +312,14 @@ fn every_type_has_a_case() {
     let mut have: Vec<String> = cases().iter().map(|c| c.ty.clone()).collect();
     have.sort();
     have.dedup();
-    let mut all: Vec<String> = ALL_MESSAGE_TYPES
-        .iter()
-        .map(|(p, n)| format!("{p}/msg/{n}"))
-        .collect();
+    let mut all: Vec<String> = ALL_MESSAGE_TYPES.iter().map(|(p, n)| format!("{p}/msg/{n}")).collect();
     all.sort();
     assert_eq!(have, all, "add a case for every generated type");
 }
 
 #[test]
 fn encapsulation_header_is_cdr_le() {
-    let b = wire_bytes(&Time {
-        sec: -1,
-        nanosec: 2,
-    });
+    let b = wire_bytes(&Time { sec: -1, nanosec: 2 });
     assert_eq!(b, [0, 1, 0, 0, 0xff, 0xff, 0xff, 0xff, 2, 0, 0, 0]);
 }
 
@@ -446,37 +348,19 @@ fn cdr_matches_cyclonedds_python() {
     let dir = tempdir();
     let path = dir.join("cases.json");
     std::fs::write(&path, serde_json::to_vec_pretty(&input).unwrap()).unwrap();
-    let out = Command::new(&python)
-        .arg(root.join("tests/python/cdr_dump.py"))
-        .arg(&path)
-        .output()
-        .expect("run python");
+    let out = Command::new(&python).arg(root.join("tests/python/cdr_dump.py")).arg(&path).output().expect("run python");
     let _ = std::fs::remove_dir_all(&dir);
-    assert!(
-        out.status.success(),
-        "cdr_dump.py failed ({}):\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "cdr_dump.py failed ({}):\n{}", out.status, String::from_utf8_lossy(&out.stderr));
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON report");
 
-    let mut py_types: Vec<String> = report["types"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_str().unwrap().to_string())
-        .collect();
+    let mut py_types: Vec<String> =
+        report["types"].as_array().unwrap().iter().map(|v| v.as_str().unwrap().to_string()).collect();
     py_types.sort();
-    let mut all: Vec<String> = ALL_MESSAGE_TYPES
-        .iter()
-        .map(|(p, n)| format!("{p}/msg/{n}"))
-        .collect();
+    let mut all: Vec<String> = ALL_MESSAGE_TYPES.iter().map(|(p, n)| format!("{p}/msg/{n}")).collect();
     all.sort();
     let mut failures = Vec::new();
     if py_types != all {
-        failures.push(format!(
-            "formation_idl.py defines {py_types:?}\n  Rust has {all:?}"
-        ));
+        failures.push(format!("formation_idl.py defines {py_types:?}\n  Rust has {all:?}"));
     }
 
     let results = report["results"].as_array().unwrap();
@@ -501,25 +385,14 @@ fn cdr_matches_cyclonedds_python() {
             ));
         }
         if r["python_reencodes_rust"] != serde_json::Value::Bool(true) {
-            failures.push(format!(
-                "{name}: Python did not decode and re-encode the Rust bytes identically"
-            ));
+            failures.push(format!("{name}: Python did not decode and re-encode the Rust bytes identically"));
         }
         if let Err(e) = (c.decode)(&py) {
             failures.push(format!("{name}: Rust decoding the Python bytes: {e}"));
         }
     }
-    assert!(
-        failures.is_empty(),
-        "{} CDR interop failure(s):\n{}",
-        failures.len(),
-        failures.join("\n")
-    );
-    println!(
-        "{} cases over {} types: Rust and Cyclone DDS bytes identical",
-        cases.len(),
-        all.len()
-    );
+    assert!(failures.is_empty(), "{} CDR interop failure(s):\n{}", failures.len(), failures.join("\n"));
+    println!("{} cases over {} types: Rust and Cyclone DDS bytes identical", cases.len(), all.len());
 }
 
 fn hex(b: &[u8]) -> String {
@@ -527,10 +400,7 @@ fn hex(b: &[u8]) -> String {
 }
 
 fn unhex(s: &str) -> Vec<u8> {
-    (0..s.len())
-        .step_by(2)
-        .map(|i| u8::from_str_radix(&s[i..i + 2], 16).unwrap())
-        .collect()
+    (0..s.len()).step_by(2).map(|i| u8::from_str_radix(&s[i..i + 2], 16).unwrap()).collect()
 }
 
 fn tempdir() -> PathBuf {

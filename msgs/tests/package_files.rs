@@ -52,26 +52,12 @@ fn cmakelists_lists_every_msg_and_dependency() {
         .collect();
     let mut sorted = listed.clone();
     sorted.sort();
-    assert_eq!(
-        sorted,
-        msg_files(),
-        "rosidl_generate_interfaces must list exactly msg/*.msg"
-    );
-    let deps_line = cmake
-        .lines()
-        .find(|l| l.trim_start().starts_with("DEPENDENCIES"))
-        .expect("DEPENDENCIES line");
+    assert_eq!(sorted, msg_files(), "rosidl_generate_interfaces must list exactly msg/*.msg");
+    let deps_line = cmake.lines().find(|l| l.trim_start().starts_with("DEPENDENCIES")).expect("DEPENDENCIES line");
     let deps: BTreeSet<&str> = deps_line.split_whitespace().skip(1).collect();
-    for p in used_packages()
-        .iter()
-        .map(String::as_str)
-        .chain(["builtin_interfaces"])
-    {
+    for p in used_packages().iter().map(String::as_str).chain(["builtin_interfaces"]) {
         assert!(deps.contains(p), "DEPENDENCIES lacks {p}");
-        assert!(
-            cmake.contains(&format!("find_package({p} REQUIRED)")),
-            "find_package({p}) missing"
-        );
+        assert!(cmake.contains(&format!("find_package({p} REQUIRED)")), "find_package({p}) missing");
     }
     assert!(cmake.contains("ament_export_dependencies(rosidl_default_runtime)"));
     assert!(cmake.contains("project(formation_msgs)"));
@@ -81,10 +67,7 @@ fn cmakelists_lists_every_msg_and_dependency() {
 fn package_xml_depends_on_used_packages() {
     let xml = std::fs::read_to_string(msgs_dir().join("package.xml")).unwrap();
     for p in used_packages() {
-        assert!(
-            xml.contains(&format!("<depend>{p}</depend>")),
-            "package.xml lacks <depend>{p}</depend>"
-        );
+        assert!(xml.contains(&format!("<depend>{p}</depend>")), "package.xml lacks <depend>{p}</depend>");
     }
 }
 
@@ -109,11 +92,7 @@ fn package_xml_is_valid_format3() {
         .output()
         .expect("run python");
     println!("{}", String::from_utf8_lossy(&out.stdout));
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
 }
 
 /// rosidl_adapter copies .msg comments into IDL string literals through Python's

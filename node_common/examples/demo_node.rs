@@ -28,7 +28,12 @@ async fn run() -> formation_node::Result<()> {
     }
     let state_pub = shell.publisher::<ManeuverState>("/formation/maneuver", qos::latched())?;
     let cmd_pub = shell.publisher::<Twist>("cmd_vel", qos::control())?;
-    ros_info!(shell, "demo_node up as {} (cmd_vel -> {}), {rate} Hz", shell.fully_qualified_name(), shell.resolve_topic("cmd_vel")?);
+    ros_info!(
+        shell,
+        "demo_node up as {} (cmd_vel -> {}), {rate} Hz",
+        shell.fully_qualified_name(),
+        shell.resolve_topic("cmd_vel")?
+    );
     let token = shell.shutdown_token();
     let mut tick = tokio::time::interval(std::time::Duration::from_secs_f64(1.0 / rate));
     let mut n = 0u64;

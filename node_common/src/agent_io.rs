@@ -55,7 +55,11 @@ impl AgentOutputs {
         Ok(AgentOutputs {
             id,
             matches: std::sync::Arc::clone(shell.matches()),
-            sweep_beta: if beta { Some(shell.publisher(sweep_suffix(SweepMessage::KIND_BETA), qos::control())?) } else { None },
+            sweep_beta: if beta {
+                Some(shell.publisher(sweep_suffix(SweepMessage::KIND_BETA), qos::control())?)
+            } else {
+                None
+            },
             sweep_velocity: shell.publisher(sweep_suffix(SweepMessage::KIND_VELOCITY), qos::control())?,
             cmd: shell.publisher("cmd_vel", qos::cmd_vel())?,
             cmd_stamped: shell.publisher("cmd_vel_stamped", qos::control())?,
@@ -81,8 +85,16 @@ impl AgentOutputs {
 
     /// Publish a sweep message (`kind`: [`SweepMessage::KIND_BETA`] or `KIND_VELOCITY`).
     pub fn sweep(&self, step: u64, stamp: f64, kind: u8, value: &Vector3<f64>) {
-        let msg = SweepMessage { header: world_header(stamp), sender_id: self.id, step, kind, value: array_of(value), design_fingerprint: self.fingerprint };
-        let publisher = if kind == SweepMessage::KIND_BETA { self.sweep_beta.as_ref() } else { Some(&self.sweep_velocity) };
+        let msg = SweepMessage {
+            header: world_header(stamp),
+            sender_id: self.id,
+            step,
+            kind,
+            value: array_of(value),
+            design_fingerprint: self.fingerprint,
+        };
+        let publisher =
+            if kind == SweepMessage::KIND_BETA { self.sweep_beta.as_ref() } else { Some(&self.sweep_velocity) };
         let Some(publisher) = publisher else {
             log::warn!("agent {}: a β sweep message for step {step}, but this agent publishes no sweep/beta", self.id);
             return;

@@ -165,8 +165,7 @@ impl RosArgs {
     }
 
     fn add_param(&mut self, v: &str) -> Result<()> {
-        let (lhs, val) =
-            split_assign(v).ok_or_else(|| Error::Args(format!("-p expects name:=value, got '{v}'")))?;
+        let (lhs, val) = split_assign(v).ok_or_else(|| Error::Args(format!("-p expects name:=value, got '{v}'")))?;
         let (node, name) = match lhs.rsplit_once(':') {
             Some((n, p)) => (Some(n.to_string()), p),
             None => (None, lhs),
@@ -187,8 +186,7 @@ impl RosArgs {
     }
 
     fn add_remap(&mut self, v: &str) -> Result<()> {
-        let (lhs, to) =
-            split_assign(v).ok_or_else(|| Error::Args(format!("-r expects from:=to, got '{v}'")))?;
+        let (lhs, to) = split_assign(v).ok_or_else(|| Error::Args(format!("-r expects from:=to, got '{v}'")))?;
         let (node, from) = split_node_prefix(lhs);
         if from.is_empty() || to.is_empty() {
             return Err(Error::Args(format!("-r '{v}': empty name")));
@@ -286,8 +284,5 @@ impl RosArgs {
 }
 
 fn first_rule(rules: &[(Option<String>, String)], default_name: &str) -> Option<String> {
-    rules
-        .iter()
-        .find(|(node, _)| node.as_deref().is_none_or(|n| n == default_name))
-        .map(|(_, v)| v.clone())
+    rules.iter().find(|(node, _)| node.as_deref().is_none_or(|n| n == default_name)).map(|(_, v)| v.clone())
 }

@@ -86,7 +86,10 @@ impl ClockFilter {
     /// One `/clock` message.
     pub fn observe(&mut self, msg: &builtin_interfaces::Time) -> ClockVerdict {
         if msg.sec < 0 || msg.nanosec >= 1_000_000_000 {
-            return ClockVerdict::Reject(format!("/clock {}.{:09} s is not a valid time (sec < 0 or nanosec ≥ 1e9)", msg.sec, msg.nanosec));
+            return ClockVerdict::Reject(format!(
+                "/clock {}.{:09} s is not a valid time (sec < 0 or nanosec ≥ 1e9)",
+                msg.sec, msg.nanosec
+            ));
         }
         let t = from_msg(msg);
         let max = (MAX_STEP_S * 1e9) as i64;
@@ -226,9 +229,8 @@ pub fn spawn_sim_clock(node: &mut Node, topic: &ros2_client::Name) -> Result<(Cl
     let t = node
         .create_topic(topic, ClockMsg::message_type_name(), &qos)
         .map_err(|e| Error::dds(format!("create topic {topic}"), e))?;
-    let sub = node
-        .create_subscription::<ClockMsg>(&t, Some(qos))
-        .map_err(|e| Error::dds(format!("subscribe {topic}"), e))?;
+    let sub =
+        node.create_subscription::<ClockMsg>(&t, Some(qos)).map_err(|e| Error::dds(format!("subscribe {topic}"), e))?;
     let (tx, rx) = watch::channel(None);
     let clock = Clock::from_watch(rx);
     let rejected = clock.rejected.clone();

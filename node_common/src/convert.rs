@@ -3,11 +3,11 @@
 //! Velocities as `geometry_msgs/Twist`: `linear.x = u_x`, `linear.y = u_y`, `angular.z = ω`
 //! (world frame, single integrator); poses as `geometry_msgs/Pose2D` (x, y, theta = φ).
 
+use formation_core::maneuver::{ManeuverSample, StampedManeuver};
 use formation_msgs::builtin_interfaces::Time;
 use formation_msgs::geometry_msgs::{Pose2D, Twist, Vector3 as RosVector3};
 use formation_msgs::msg::ManeuverState;
 use formation_msgs::std_msgs::Header;
-use formation_core::maneuver::{ManeuverSample, StampedManeuver};
 use nalgebra::Vector3;
 
 /// The frame id of every world-aligned quantity.
@@ -41,12 +41,24 @@ pub fn world_header(t: f64) -> Header {
 /// THE conversion of a received `/formation/maneuver` sample (every subscriber uses it).
 pub fn maneuver_of_msg(m: &ManeuverState) -> StampedManeuver {
     let v = Vector3::from;
-    StampedManeuver { stamp: m.header.stamp.to_secs_f64(), s: v(m.s), tau: v(m.tau), s_dot: v(m.s_dot), tau_dot: v(m.tau_dot) }
+    StampedManeuver {
+        stamp: m.header.stamp.to_secs_f64(),
+        s: v(m.s),
+        tau: v(m.tau),
+        s_dot: v(m.s_dot),
+        tau_dot: v(m.tau_dot),
+    }
 }
 
 /// THE conversion of a planner sample valid at `header.stamp` into a `ManeuverState`.
 pub fn msg_of_maneuver(header: Header, m: &ManeuverSample) -> ManeuverState {
-    ManeuverState { header, s: array_of(&m.s), tau: array_of(&m.tau), s_dot: array_of(&m.s_dot), tau_dot: array_of(&m.tau_dot) }
+    ManeuverState {
+        header,
+        s: array_of(&m.s),
+        tau: array_of(&m.tau),
+        s_dot: array_of(&m.s_dot),
+        tau_dot: array_of(&m.tau_dot),
+    }
 }
 
 #[cfg(test)]

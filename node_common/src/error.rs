@@ -36,7 +36,11 @@ pub enum Error {
 
     /// A params file that cannot be read.
     #[error("cannot read parameters file {}: {source}", path.display())]
-    ParamsFileIo { path: PathBuf, #[source] source: std::io::Error },
+    ParamsFileIo {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
 
     /// A params file that is not valid YAML or has the wrong structure.
     #[error("parameters file {}: {reason}", path.display())]

@@ -32,9 +32,9 @@
 pub mod agent_io;
 pub mod args;
 pub mod clock;
-pub mod core_params;
 pub mod context;
 pub mod convert;
+pub mod core_params;
 pub mod error;
 pub mod logging;
 pub mod names;

@@ -103,7 +103,15 @@ impl NodeLogger {
     }
 
     /// Log one message (what the macros call).
-    pub fn log(&self, level: log::Level, fatal: bool, file: &str, line: u32, function: &str, args: std::fmt::Arguments<'_>) {
+    pub fn log(
+        &self,
+        level: log::Level,
+        fatal: bool,
+        file: &str,
+        line: u32,
+        function: &str,
+        args: std::fmt::Arguments<'_>,
+    ) {
         if !self.enabled(level) && !fatal {
             return;
         }
@@ -183,7 +191,8 @@ struct Backend {
 
 static BACKEND: OnceLock<Backend> = OnceLock::new();
 
-const DDS_TARGETS: &[&str] = &["rustdds", "ros2_client", "mio", "polling", "async_io", "async_channel", "tokio", "tracing", "socket2"];
+const DDS_TARGETS: &[&str] =
+    &["rustdds", "ros2_client", "mio", "polling", "async_io", "async_channel", "tokio", "tracing", "socket2"];
 
 /// DDS-stack warnings that are routine here: RustDDS warns on every UDP datagram above the MTU.
 /// Shown only at error level unless `FORMATION_DDS_LOG` is set.
@@ -213,7 +222,9 @@ impl log::Log for Facade {
         let Some(b) = BACKEND.get() else { return false };
         let lvl = if is_dds_target(m.target()) {
             dds_level_for(m.target(), b.dds_level, b.dds_level_explicit)
-        } else { *b.app_level.lock().unwrap_or_else(|e| e.into_inner()) };
+        } else {
+            *b.app_level.lock().unwrap_or_else(|e| e.into_inner())
+        };
         m.level() <= lvl
     }
 
@@ -228,7 +239,14 @@ impl log::Log for Facade {
         }
         let node = b.node.lock().unwrap_or_else(|e| e.into_inner()).clone();
         match node {
-            Some(n) => n.log(r.level(), false, r.file().unwrap_or("?"), r.line().unwrap_or(0), r.module_path().unwrap_or("?"), *r.args()),
+            Some(n) => n.log(
+                r.level(),
+                false,
+                r.file().unwrap_or("?"),
+                r.line().unwrap_or(0),
+                r.module_path().unwrap_or("?"),
+                *r.args(),
+            ),
             None => {
                 let name = b.default_name.lock().unwrap_or_else(|e| e.into_inner()).clone();
                 write_stderr(level_tag(r.level(), false), &name, r.args());

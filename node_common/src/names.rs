@@ -156,7 +156,9 @@ impl NameResolver {
                     continue;
                 }
             }
-            let from = self.expand(&rule.from).map_err(|e| Error::Args(format!("remap rule '{}:={}': {e}", rule.from, rule.to)))?;
+            let from = self
+                .expand(&rule.from)
+                .map_err(|e| Error::Args(format!("remap rule '{}:={}': {e}", rule.from, rule.to)))?;
             if from == full {
                 return self
                     .expand(&rule.to)

@@ -1,10 +1,7 @@
 //! Running commands inside the project's private network namespace (`launch_scripts/netns.sh`):
 //! only loopback, multicast on, so DDS traffic never leaves the machine.
 
-use std::{
-    path::PathBuf,
-    process::Command,
-};
+use std::{path::PathBuf, process::Command};
 
 use crate::error::{Error, Result};
 
@@ -93,7 +90,9 @@ pub fn rerun_test_inside(test_name: &str, envs: &[(&str, &str)], timeout: std::t
             let pid = child.id();
             let _ = child.kill();
             let _ = child.wait();
-            return Err(Error::Netns(format!("test '{test_name}' inside netns.sh did not finish within {timeout:?}; killed pid {pid}")));
+            return Err(Error::Netns(format!(
+                "test '{test_name}' inside netns.sh did not finish within {timeout:?}; killed pid {pid}"
+            )));
         }
         std::thread::sleep(std::time::Duration::from_millis(50));
     };

@@ -82,12 +82,16 @@ impl ParamValue {
             Y::String(s) => Ok(ParamValue::Str(s.clone())),
             Y::Null => Err("empty (null) value is not a ROS parameter value".into()),
             Y::Tagged(t) => ParamValue::from_yaml(&t.value),
-            Y::Mapping(_) => Err("a mapping is not a parameter value (nested keys are only allowed in params files)".into()),
+            Y::Mapping(_) => {
+                Err("a mapping is not a parameter value (nested keys are only allowed in params files)".into())
+            }
             Y::Sequence(seq) => {
                 let items: Vec<ParamValue> = seq
                     .iter()
                     .map(|x| match x {
-                        Y::Sequence(_) | Y::Mapping(_) => Err("nested lists / mappings inside a list are not ROS parameter values".to_string()),
+                        Y::Sequence(_) | Y::Mapping(_) => {
+                            Err("nested lists / mappings inside a list are not ROS parameter values".to_string())
+                        }
                         other => ParamValue::from_yaml(other),
                     })
                     .collect::<std::result::Result<_, _>>()?;
@@ -266,7 +270,8 @@ impl Params {
 
     /// Read one params file and merge the sections that match `node_fqn`.
     pub fn load_file(&mut self, path: &Path, node_fqn: &str) -> Result<()> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::ParamsFileIo { path: path.to_path_buf(), source })?;
+        let text =
+            std::fs::read_to_string(path).map_err(|source| Error::ParamsFileIo { path: path.to_path_buf(), source })?;
         self.load_str(&text, path, node_fqn)
     }
 
@@ -356,7 +361,10 @@ impl Params {
     /// }));
     /// let fp = FollowerParams::from_lookup(&lookup)?;
     /// ```
-    pub fn as_lookup<'a, T>(&'a self, convert: impl Fn(&ParamValue) -> Option<T> + 'a) -> impl Fn(&str) -> Option<T> + 'a {
+    pub fn as_lookup<'a, T>(
+        &'a self,
+        convert: impl Fn(&ParamValue) -> Option<T> + 'a,
+    ) -> impl Fn(&str) -> Option<T> + 'a {
         move |name| self.get(name).and_then(&convert)
     }
 }

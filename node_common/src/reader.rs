@@ -67,7 +67,13 @@ fn worth_logging(n: u64) -> bool {
 /// Act on one verdict: forward (dropped and counted when the inbox is full), skip, or count and
 /// log the rejection — the first ones *of this topic* (`topic_rejects`: a flood on one topic must
 /// not hide the first rejections of another). False once the inbox is closed.
-fn deliver<E>(verdict: Verdict<E>, tx: &mpsc::Sender<E>, stats: &InboxStats, topic: &str, topic_rejects: &mut u64) -> bool {
+fn deliver<E>(
+    verdict: Verdict<E>,
+    tx: &mpsc::Sender<E>,
+    stats: &InboxStats,
+    topic: &str,
+    topic_rejects: &mut u64,
+) -> bool {
     match verdict {
         Verdict::Forward(ev) => match tx.try_send(ev) {
             Ok(()) => true,
@@ -108,8 +114,12 @@ impl<E: Send + 'static> Inbox<E> {
     }
 
     /// Drain `sub` (on `topic`, for log lines) into the inbox through `map`.
-    pub fn forward<M>(&mut self, sub: Subscription<M>, topic: &str, mut map: impl FnMut(M) -> Verdict<E> + Send + 'static)
-    where
+    pub fn forward<M>(
+        &mut self,
+        sub: Subscription<M>,
+        topic: &str,
+        mut map: impl FnMut(M) -> Verdict<E> + Send + 'static,
+    ) where
         M: Message + Send + Sync + 'static,
     {
         let tx = self.tx.clone().expect("Inbox::forward after close");

@@ -38,7 +38,12 @@ pub struct ShellOptions {
 
 impl Default for ShellOptions {
     fn default() -> Self {
-        ShellOptions { signal_handlers: true, install_logger: true, domain_id: None, stop_timeout: Duration::from_secs(5) }
+        ShellOptions {
+            signal_handlers: true,
+            install_logger: true,
+            domain_id: None,
+            stop_timeout: Duration::from_secs(5),
+        }
     }
 }
 
@@ -202,7 +207,10 @@ impl NodeShell {
     }
     /// Resolves once `publisher` has a matched subscription (at once if it has one). The future
     /// does not borrow the shell. In place of ros2-client's `Publisher::wait_for_subscription`.
-    pub fn wait_for_subscription<T: serde::Serialize>(&self, publisher: &Publisher<T>) -> impl Future<Output = ()> + Send + 'static {
+    pub fn wait_for_subscription<T: serde::Serialize>(
+        &self,
+        publisher: &Publisher<T>,
+    ) -> impl Future<Output = ()> + Send + 'static {
         self.matches.wait_for_subscription(publisher.guid())
     }
     /// Resolves once `subscription` has a matched publisher (at once if it has one).
@@ -268,7 +276,8 @@ impl NodeShell {
         let t = node
             .create_topic(&name, T::message_type_name(), &qos)
             .map_err(|e| Error::dds(format!("create topic {name} ({})", T::ros_type_name()), e))?;
-        node.create_subscription::<T>(&t, Some(qos)).map_err(|e| Error::dds(format!("create subscription on {name}"), e))
+        node.create_subscription::<T>(&t, Some(qos))
+            .map_err(|e| Error::dds(format!("create subscription on {name}"), e))
     }
 
     /// Orderly teardown: stop the clock task, stop the spinner and wait for it, drop the node,

@@ -119,7 +119,12 @@ pub fn install_signal_handlers(token: &ShutdownToken) -> Result<JoinHandle<()>> 
 /// Why this order: a DDS writer dropped after its participant logs "Cannot remove Writer", so the
 /// context goes last, after the spinner's service writers and the node's own writers
 /// (parameter events, rosout).
-pub async fn stop_node(node: Arc<RwLock<Node>>, spinner: Option<Spinner>, context: Context, timeout: Duration) -> Result<()> {
+pub async fn stop_node(
+    node: Arc<RwLock<Node>>,
+    spinner: Option<Spinner>,
+    context: Context,
+    timeout: Duration,
+) -> Result<()> {
     let res = match spinner {
         Some(s) => s.stop(timeout).await,
         None => Ok(()),

@@ -122,7 +122,10 @@ impl MatchTracker {
     }
 
     /// Resolves once `count()` is at least 1 (at once if it already is).
-    fn wait_for(self: &Arc<Self>, count: impl Fn(&MatchTracker) -> usize + Send + 'static) -> impl Future<Output = ()> + Send + 'static {
+    fn wait_for(
+        self: &Arc<Self>,
+        count: impl Fn(&MatchTracker) -> usize + Send + 'static,
+    ) -> impl Future<Output = ()> + Send + 'static {
         let me = Arc::clone(self);
         async move {
             // Subscribe before checking, so a change between check and wait is not missed.
@@ -174,7 +177,8 @@ impl ParameterAccess for Node {
 
 /// `GetParameters`: the values, `NOT_SET` for unknown names.
 pub fn get_parameters(p: &impl ParameterAccess, req: &GetParametersRequest) -> GetParametersResponse {
-    let values = req.names.iter().map(|n| raw::ParameterValue::from(p.get(n).unwrap_or(ParameterValue::NotSet))).collect();
+    let values =
+        req.names.iter().map(|n| raw::ParameterValue::from(p.get(n).unwrap_or(ParameterValue::NotSet))).collect();
     GetParametersResponse { values }
 }
 
@@ -227,7 +231,10 @@ fn check_settable(p: &impl ParameterAccess, name: &str, value: &ParameterValue) 
 }
 
 /// `SetParametersAtomically`: every value checked first; none is set unless all pass.
-pub fn set_parameters_atomically(p: &impl ParameterAccess, req: &SetParametersRequest) -> SetParametersAtomicallyResponse {
+pub fn set_parameters_atomically(
+    p: &impl ParameterAccess,
+    req: &SetParametersRequest,
+) -> SetParametersAtomicallyResponse {
     let params: Vec<Parameter> = req.parameter.iter().cloned().map(Parameter::from).collect();
     let result = params
         .iter()
@@ -479,9 +486,19 @@ mod tests {
 
     #[test]
     fn list_follows_rclcpp_depth_and_prefix_rules() {
-        let s = Store::new(true, &[("a", ParameterValue::Integer(1)), ("b.c", ParameterValue::Integer(2)), ("b.d.e", ParameterValue::Integer(3))]);
+        let s = Store::new(
+            true,
+            &[
+                ("a", ParameterValue::Integer(1)),
+                ("b.c", ParameterValue::Integer(2)),
+                ("b.d.e", ParameterValue::Integer(3)),
+            ],
+        );
         let list = |prefixes: &[&str], depth| {
-            let r = list_parameters(&s, &ListParametersRequest { prefixes: prefixes.iter().map(|p| p.to_string()).collect(), depth });
+            let r = list_parameters(
+                &s,
+                &ListParametersRequest { prefixes: prefixes.iter().map(|p| p.to_string()).collect(), depth },
+            );
             (r.result.names, r.result.prefixes)
         };
         let v = |x: &[&str]| x.iter().map(|s| s.to_string()).collect::<Vec<_>>();
@@ -495,7 +512,8 @@ mod tests {
 
     #[test]
     fn get_types_and_set_rules() {
-        let s = Store::new(false, &[("use_sim_time", ParameterValue::Boolean(false)), ("k", ParameterValue::Double(0.5))]);
+        let s =
+            Store::new(false, &[("use_sim_time", ParameterValue::Boolean(false)), ("k", ParameterValue::Double(0.5))]);
         let names = vec!["k".to_string(), "nope".to_string()];
         let got = get_parameters(&s, &GetParametersRequest { names: names.clone() });
         assert_eq!((got.values[0].ptype, got.values[0].double_value, got.values[1].ptype), (3, 0.5, 0));
@@ -513,12 +531,21 @@ mod tests {
         );
         let ok: Vec<bool> = r.results.iter().map(|x| x.successful).collect();
         assert_eq!(ok, vec![true, false, false, false]);
-        assert!(r.results[1].reason.contains("type") && r.results[2].reason.contains("undeclared") && r.results[3].reason.contains("use_sim_time"));
+        assert!(
+            r.results[1].reason.contains("type")
+                && r.results[2].reason.contains("undeclared")
+                && r.results[3].reason.contains("use_sim_time")
+        );
         assert_eq!(s.get("k"), Some(ParameterValue::Double(2.0)));
         // atomically: one bad value, nothing changes.
         let r = set_parameters_atomically(
             &s,
-            &SetParametersRequest { parameter: vec![raw_param("k", ParameterValue::Double(3.0)), raw_param("nope", ParameterValue::Integer(1))] },
+            &SetParametersRequest {
+                parameter: vec![
+                    raw_param("k", ParameterValue::Double(3.0)),
+                    raw_param("nope", ParameterValue::Integer(1)),
+                ],
+            },
         );
         assert!(!r.result.successful && r.result.reason.contains("nope"), "{:?}", r.result);
         assert_eq!(s.get("k"), Some(ParameterValue::Double(2.0)));
@@ -536,7 +563,10 @@ mod tests {
         tokio::task::yield_now().await;
         assert!(!wait.is_finished());
         assert!(m.apply(&DomainParticipantStatusEvent::RemoteReaderMatched { local_writer: w, remote_reader: r1 }));
-        assert!(!m.apply(&DomainParticipantStatusEvent::RemoteReaderMatched { local_writer: w, remote_reader: r1 }), "duplicate");
+        assert!(
+            !m.apply(&DomainParticipantStatusEvent::RemoteReaderMatched { local_writer: w, remote_reader: r1 }),
+            "duplicate"
+        );
         m.apply(&DomainParticipantStatusEvent::RemoteReaderMatched { local_writer: w, remote_reader: r2 });
         tokio::time::timeout(std::time::Duration::from_secs(5), wait).await.expect("waiter woken").unwrap();
         assert_eq!(m.subscription_count(w), 2);

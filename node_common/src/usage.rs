@@ -19,7 +19,11 @@ pub fn current() -> Option<Usage> {
     let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
     let status = std::fs::read_to_string("/proc/self/status").ok()?;
     let kb = |key: &str| {
-        status.lines().find(|l| l.starts_with(key)).and_then(|l| l.split_whitespace().nth(1)).and_then(|v| v.parse::<u64>().ok())
+        status
+            .lines()
+            .find(|l| l.starts_with(key))
+            .and_then(|l| l.split_whitespace().nth(1))
+            .and_then(|v| v.parse::<u64>().ok())
     };
     // USER_HZ is 100 on every Linux configuration Rust supports
     Some(Usage { cpu_s: ticks / 100.0, rss_kb: kb("VmRSS:")?, peak_rss_kb: kb("VmHWM:")? })

@@ -22,7 +22,9 @@ pub fn stamp(field: &str, t: f64, now: Option<f64>) -> Result<f64, String> {
     }
     if let Some(now) = now {
         if t > now + MAX_AHEAD_S {
-            return Err(format!("{field} {t:.3} s is in the future (now {now:.3} s, at most {MAX_AHEAD_S} s ahead allowed)"));
+            return Err(format!(
+                "{field} {t:.3} s is in the future (now {now:.3} s, at most {MAX_AHEAD_S} s ahead allowed)"
+            ));
         }
     }
     Ok(t)
@@ -32,7 +34,9 @@ pub fn stamp(field: &str, t: f64, now: Option<f64>) -> Result<f64, String> {
 /// old history, or a stray message stamped long ago).
 pub fn recent(field: &str, t: f64, now: Option<f64>, max_age: f64) -> Result<f64, String> {
     match now {
-        Some(now) if t < now - max_age => Err(format!("{field} {t:.3} s is old (now {now:.3} s, at most {max_age:.3} s before allowed)")),
+        Some(now) if t < now - max_age => {
+            Err(format!("{field} {t:.3} s is old (now {now:.3} s, at most {max_age:.3} s before allowed)"))
+        }
         _ => Ok(t),
     }
 }

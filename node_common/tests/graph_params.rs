@@ -50,7 +50,8 @@ fn workspace() -> PathBuf {
 }
 
 fn python() -> Option<PathBuf> {
-    let p = std::env::var_os("FORMATION_PYTHON").map(PathBuf::from).unwrap_or_else(|| workspace().join(".venv/bin/python"));
+    let p =
+        std::env::var_os("FORMATION_PYTHON").map(PathBuf::from).unwrap_or_else(|| workspace().join(".venv/bin/python"));
     let ok = std::process::Command::new(&p)
         .args(["-c", "import cyclonedds.domain"])
         .stdout(Stdio::null())
@@ -112,7 +113,11 @@ impl Peer {
                     panic!("peer exited ({:?}) before '{event}'\ntranscript: {:#?}", self.child.wait(), self.transcript)
                 }
                 Err(mpsc::TryRecvError::Empty) => {
-                    assert!(Instant::now() < deadline, "no '{event}' from the peer within {STEP:?}: {:#?}", self.transcript);
+                    assert!(
+                        Instant::now() < deadline,
+                        "no '{event}' from the peer within {STEP:?}: {:#?}",
+                        self.transcript
+                    );
                     tokio::time::sleep(Duration::from_millis(10)).await;
                 }
             }
@@ -132,7 +137,9 @@ impl Drop for Peer {
 #[test]
 fn clock_has_one_type_and_parameter_services_work() {
     let Some(py) = python() else {
-        let msg = format!("SKIPPED {TEST_NAME}: no Python with cyclonedds (run tools/setup_python.sh or set FORMATION_PYTHON)");
+        let msg = format!(
+            "SKIPPED {TEST_NAME}: no Python with cyclonedds (run tools/setup_python.sh or set FORMATION_PYTHON)"
+        );
         assert!(std::env::var("FORMATION_REQUIRE_INTEROP").as_deref() != Ok("1"), "{msg}");
         eprintln!("{msg}");
         return;
@@ -152,7 +159,17 @@ async fn inside(py: PathBuf) {
     let opts = || ShellOptions { signal_handlers: false, ..Default::default() };
     let mut source = NodeShell::start_with("clock_source", "/", ["s"], opts()).expect("start source");
     let agent_args = [
-        "a", "--ros-args", "-r", "__ns:=/agent_1", "-p", "use_sim_time:=true", "-p", "answer:=42", "-p", "gain:=0.5", "-p",
+        "a",
+        "--ros-args",
+        "-r",
+        "__ns:=/agent_1",
+        "-p",
+        "use_sim_time:=true",
+        "-p",
+        "answer:=42",
+        "-p",
+        "gain:=0.5",
+        "-p",
         "label:=abc",
     ];
     let agent = NodeShell::start_with("agent_node", "/", agent_args, opts()).expect("start agent");
@@ -161,7 +178,9 @@ async fn inside(py: PathBuf) {
     // /clock runs (the agent's sim clock follows) for the whole test.
     let clock_pub = source.publisher::<Clock>("/clock", qos::clock()).expect("clock publisher");
     let t0 = Instant::now();
-    tokio::time::timeout(STEP, source.wait_for_subscription(&clock_pub)).await.expect("the agent's /clock reader never matched");
+    tokio::time::timeout(STEP, source.wait_for_subscription(&clock_pub))
+        .await
+        .expect("the agent's /clock reader never matched");
     eprintln!("/clock publisher matched the agent's reader {:?} after creation", t0.elapsed());
     assert_eq!(source.subscription_count(&clock_pub), 1, "one /clock reader: the agent's");
     let mut sim = 1.0;
@@ -175,7 +194,20 @@ async fn inside(py: PathBuf) {
     // ---- the graph from outside
     let mut peer = Peer::spawn(
         &py,
-        &["graph", "--nodes", SOURCE, AGENT, "--topic", "rt/clock", "--min-readers", "1", "--min-writers", "1", "--settle", "1.5"],
+        &[
+            "graph",
+            "--nodes",
+            SOURCE,
+            AGENT,
+            "--topic",
+            "rt/clock",
+            "--min-readers",
+            "1",
+            "--min-writers",
+            "1",
+            "--settle",
+            "1.5",
+        ],
     );
     let g = peer.expect("graph").await;
     let endpoints = g["endpoints"].as_array().expect("endpoints");
@@ -184,19 +216,33 @@ async fn inside(py: PathBuf) {
         .expect("nodes")
         .iter()
         .flat_map(|(fqn, n)| {
-            let r = n["readers"].as_array().unwrap().iter().map(move |x| (x.as_str().unwrap().to_string(), (fqn.clone(), "reader")));
-            let w = n["writers"].as_array().unwrap().iter().map(move |x| (x.as_str().unwrap().to_string(), (fqn.clone(), "writer")));
+            let r = n["readers"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(move |x| (x.as_str().unwrap().to_string(), (fqn.clone(), "reader")));
+            let w = n["writers"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(move |x| (x.as_str().unwrap().to_string(), (fqn.clone(), "writer")));
             r.chain(w)
         })
         .collect();
     let clock: Vec<&Value> = endpoints.iter().filter(|e| e["topic"] == "rt/clock").collect();
     eprintln!("rt/clock endpoints seen by Cyclone DDS: {clock:#?}");
-    assert_eq!(str_set(clock.iter().map(|e| &e["type"])), BTreeSet::from([CLOCK_TYPE.to_string()]), "rt/clock: {clock:#?}");
+    assert_eq!(
+        str_set(clock.iter().map(|e| &e["type"])),
+        BTreeSet::from([CLOCK_TYPE.to_string()]),
+        "rt/clock: {clock:#?}"
+    );
     let kinds: Vec<(&str, String)> = clock
         .iter()
         .map(|e| {
             let guid = e["guid"].as_str().unwrap();
-            let (node, kind) = owner.get(guid).unwrap_or_else(|| panic!("rt/clock endpoint {e} belongs to no node in ros_discovery_info"));
+            let (node, kind) = owner
+                .get(guid)
+                .unwrap_or_else(|| panic!("rt/clock endpoint {e} belongs to no node in ros_discovery_info"));
             assert_eq!(e["kind"].as_str(), Some(*kind), "{e}: listed by {node} as a {kind}");
             (*kind, node.clone())
         })
@@ -208,7 +254,10 @@ async fn inside(py: PathBuf) {
     // Every endpoint of our participants belongs to a node; one type per topic.
     let mut types: BTreeMap<&str, BTreeSet<&str>> = BTreeMap::new();
     for e in endpoints {
-        assert!(owner.contains_key(e["guid"].as_str().unwrap()), "endpoint {e} belongs to no node in ros_discovery_info");
+        assert!(
+            owner.contains_key(e["guid"].as_str().unwrap()),
+            "endpoint {e} belongs to no node in ros_discovery_info"
+        );
         types.entry(e["topic"].as_str().unwrap()).or_default().insert(e["type"].as_str().unwrap());
     }
     for (topic, ts) in &types {
@@ -223,12 +272,18 @@ async fn inside(py: PathBuf) {
         ("list_parameters", "ListParameters"),
         ("describe_parameters", "DescribeParameters"),
     ] {
-        for (prefix, kind, suffix, part) in [("rq", "reader", "Request", "Request"), ("rr", "writer", "Reply", "Response")] {
+        for (prefix, kind, suffix, part) in
+            [("rq", "reader", "Request", "Request"), ("rr", "writer", "Reply", "Response")]
+        {
             let topic = format!("{prefix}{AGENT}/{base}{suffix}");
             let ty = format!("rcl_interfaces::srv::dds_::{ty}_{part}_");
             let found: Vec<&Value> = endpoints.iter().filter(|e| e["topic"] == topic.as_str()).collect();
             assert_eq!(found.len(), 1, "{topic}: {found:?}");
-            assert_eq!((found[0]["kind"].as_str(), found[0]["type"].as_str()), (Some(kind), Some(ty.as_str())), "{topic}");
+            assert_eq!(
+                (found[0]["kind"].as_str(), found[0]["type"].as_str()),
+                (Some(kind), Some(ty.as_str())),
+                "{topic}"
+            );
             assert_eq!(owner[found[0]["guid"].as_str().unwrap()].0, AGENT, "{topic} belongs to the agent");
         }
     }
@@ -257,7 +312,10 @@ async fn inside(py: PathBuf) {
     }
     eprintln!("parameter service replies: {reply:#?}");
     // list: exactly the declared parameters (use_sim_time is always there).
-    assert_eq!(str_set(reply[0]["names"].as_array().unwrap()), str_set(&json!(["answer", "gain", "label", "use_sim_time"]).as_array().unwrap().clone()));
+    assert_eq!(
+        str_set(reply[0]["names"].as_array().unwrap()),
+        str_set(&json!(["answer", "gain", "label", "use_sim_time"]).as_array().unwrap().clone())
+    );
     // get: the declared values; NOT_SET (null, type 0) for an unknown name.
     assert_eq!(reply[1]["values"], json!([42, 0.5, "abc", true, null]));
     assert_eq!(reply[1]["types"], json!([2, 3, 4, 1, 0]));
@@ -302,7 +360,9 @@ const RCLPY_TEST: &str = "rclpy_sees_one_clock_type_and_sets_parameters";
 
 /// A Python with rclpy, and the environment the ROS 2 wheels need (the venv is the underlay).
 fn ros_python() -> Option<(PathBuf, Vec<(String, String)>)> {
-    let py = std::env::var_os("FORMATION_ROS_PYTHON").map(PathBuf::from).unwrap_or_else(|| workspace().join(".venv/bin/python"));
+    let py = std::env::var_os("FORMATION_ROS_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| workspace().join(".venv/bin/python"));
     let venv = py.parent()?.parent()?.to_path_buf();
     let v = venv.display().to_string();
     let ld = match std::env::var("LD_LIBRARY_PATH") {
@@ -313,7 +373,10 @@ fn ros_python() -> Option<(PathBuf, Vec<(String, String)>)> {
         ("AMENT_PREFIX_PATH".to_string(), v.clone()),
         ("CMAKE_PREFIX_PATH".to_string(), v.clone()),
         ("LD_LIBRARY_PATH".to_string(), ld),
-        ("RMW_IMPLEMENTATION".to_string(), std::env::var("RMW_IMPLEMENTATION").unwrap_or_else(|_| "rmw_fastrtps_cpp".into())),
+        (
+            "RMW_IMPLEMENTATION".to_string(),
+            std::env::var("RMW_IMPLEMENTATION").unwrap_or_else(|_| "rmw_fastrtps_cpp".into()),
+        ),
     ];
     let ok = std::process::Command::new(&py)
         .args(["-c", "import rclpy, rclpy.parameter_client, rosgraph_msgs.msg"])
@@ -350,7 +413,11 @@ fn rclpy_sees_one_clock_type_and_sets_parameters() {
         let set = peer.expect("set").await;
         assert_eq!(set["results"], json!([[true, ""]]));
         assert_eq!(peer.expect("get_after_set").await["double"], json!(100.0));
-        assert_eq!(agent.node().get_parameter("rate"), Some(ParameterValue::Double(100.0)), "the node holds the new value");
+        assert_eq!(
+            agent.node().get_parameter("rate"),
+            Some(ParameterValue::Double(100.0)),
+            "the node holds the new value"
+        );
         let bad = peer.expect("set_bad").await;
         assert_eq!(bad["results"][0][0], false);
         assert!(bad["results"][0][1].as_str().unwrap().contains("use_sim_time"), "{bad}");

@@ -34,7 +34,8 @@ fn workspace() -> PathBuf {
 }
 
 fn python() -> Option<PathBuf> {
-    let p = std::env::var_os("FORMATION_PYTHON").map(PathBuf::from).unwrap_or_else(|| workspace().join(".venv/bin/python"));
+    let p =
+        std::env::var_os("FORMATION_PYTHON").map(PathBuf::from).unwrap_or_else(|| workspace().join(".venv/bin/python"));
     let ok = std::process::Command::new(&p)
         .args(["-c", "import cyclonedds.domain"])
         .stdout(Stdio::null())
@@ -95,7 +96,10 @@ impl Peer {
                 }
                 Err(mpsc::TryRecvError::Empty) => {
                     if Instant::now() > deadline {
-                        panic!("timeout ({STEP_TIMEOUT:?}) waiting for '{event}' from peer '{}'\ntranscript: {:#?}", self.name, self.transcript);
+                        panic!(
+                            "timeout ({STEP_TIMEOUT:?}) waiting for '{event}' from peer '{}'\ntranscript: {:#?}",
+                            self.name, self.transcript
+                        );
                     }
                     tokio::time::sleep(Duration::from_millis(10)).await;
                 }
@@ -166,7 +170,8 @@ async fn inside_netns(py: PathBuf) {
     eprintln!("node {} started in {:?}", shell.fully_qualified_name(), t_start.elapsed());
 
     // (a) peer -> us: ManeuverGoal, as `ros2 topic pub --once` would.
-    let goal_sub = shell.subscription::<ManeuverGoal>("/formation/maneuver_goal", qos::commands()).expect("subscribe goal");
+    let goal_sub =
+        shell.subscription::<ManeuverGoal>("/formation/maneuver_goal", qos::commands()).expect("subscribe goal");
     let t_a = Instant::now();
     let mut peer = Peer::spawn(&py, &["pub-goal", "--s", "1", "2", "1", "--tau", "5", "0", "0", "--duration", "4"]);
     let goal = {
@@ -177,7 +182,10 @@ async fn inside_netns(py: PathBuf) {
             Ok(Some(Ok((g, _info)))) => g,
             Ok(Some(Err(e))) => panic!("(a) receive error: {e:?}"),
             Ok(None) => panic!("(a) subscription stream ended"),
-            Err(_) => panic!("(a) no ManeuverGoal from the Cyclone peer within {STEP_TIMEOUT:?} (transcript so far: {:?})", peer.transcript),
+            Err(_) => panic!(
+                "(a) no ManeuverGoal from the Cyclone peer within {STEP_TIMEOUT:?} (transcript so far: {:?})",
+                peer.transcript
+            ),
         }
     };
     let t_goal = t_a.elapsed();

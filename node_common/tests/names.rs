@@ -38,12 +38,30 @@ fn remapping() {
     let r = resolver(
         "/agent_3",
         "agent_node",
-        &["--ros-args", "-r", "cmd_vel:=/robot/cmd_vel", "-r", "/formation/maneuver:=maneuver_local", "-r", "other_node:gps:=/nope", "-r", "agent_node:sweep:=~/sweep", "-r", "gps:=first", "-r", "gps:=second"],
+        &[
+            "--ros-args",
+            "-r",
+            "cmd_vel:=/robot/cmd_vel",
+            "-r",
+            "/formation/maneuver:=maneuver_local",
+            "-r",
+            "other_node:gps:=/nope",
+            "-r",
+            "agent_node:sweep:=~/sweep",
+            "-r",
+            "gps:=first",
+            "-r",
+            "gps:=second",
+        ],
     );
     assert_eq!(r.resolve("cmd_vel").unwrap(), "/robot/cmd_vel");
     assert_eq!(r.resolve("/agent_3/cmd_vel").unwrap(), "/robot/cmd_vel", "from is matched after expansion");
     assert_eq!(r.resolve("/formation/maneuver").unwrap(), "/agent_3/maneuver_local");
-    assert_eq!(r.resolve("gps").unwrap(), "/agent_3/first", "node-specific rule for another node is skipped, first match wins");
+    assert_eq!(
+        r.resolve("gps").unwrap(),
+        "/agent_3/first",
+        "node-specific rule for another node is skipped, first match wins"
+    );
     assert_eq!(r.resolve("sweep").unwrap(), "/agent_3/agent_node/sweep");
     assert_eq!(r.resolve("relative/agent_2").unwrap(), "/agent_3/relative/agent_2");
     let n = r.resolve_name("cmd_vel").unwrap();
@@ -53,6 +71,7 @@ fn remapping() {
     assert_eq!(n.to_dds_name("rt", &nn, ""), "rt/robot/cmd_vel");
     assert_eq!(r.resolve_name("sweep").unwrap().to_dds_name("rt", &nn, ""), "rt/agent_3/agent_node/sweep");
     // a bad remap target is reported when used
-    let bad = NameResolver::new("/a", "n", "n", &[RemapRule { node: None, from: "x".into(), to: "9bad".into() }]).unwrap();
+    let bad =
+        NameResolver::new("/a", "n", "n", &[RemapRule { node: None, from: "x".into(), to: "9bad".into() }]).unwrap();
     assert!(bad.resolve("x").unwrap_err().to_string().contains("9bad"));
 }

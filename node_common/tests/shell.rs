@@ -62,7 +62,11 @@ fn sim_clock_and_remaps() {
         }
         waiter.await.unwrap().unwrap();
         assert!(clock::secs(agent.now()) >= 10.0);
-        eprintln!("first /clock seen {:?} after the first publish; sim 10 s reached after {:?}", first_seen, t0.elapsed());
+        eprintln!(
+            "first /clock seen {:?} after the first publish; sim 10 s reached after {:?}",
+            first_seen,
+            t0.elapsed()
+        );
 
         // Remapped relative topic: agent's cmd_vel -> /robot/cmd_vel.
         let sub = world.subscription::<Twist>("/robot/cmd_vel", qos::control()).unwrap();
@@ -99,7 +103,9 @@ fn bad_arguments_are_errors() {
     rt.block_on(async {
         let e = NodeShell::start_with("n", "/", ["x", "--ros-args", "-p", "use_sim_time:=1"], opts()).err().unwrap();
         assert!(e.to_string().contains("use_sim_time") && e.to_string().contains("bool"), "{e}");
-        let e = NodeShell::start_with("n", "/", ["x", "--ros-args", "--params-file", "/no/such.yaml"], opts()).err().unwrap();
+        let e = NodeShell::start_with("n", "/", ["x", "--ros-args", "--params-file", "/no/such.yaml"], opts())
+            .err()
+            .unwrap();
         assert!(e.to_string().contains("/no/such.yaml"), "{e}");
         let e = NodeShell::start_with("bad-name", "/", ["x"], opts()).err().unwrap();
         assert!(e.to_string().contains("bad-name"), "{e}");

@@ -78,7 +78,11 @@ fn main() {
         times.push(t.elapsed().as_secs_f64());
         assert!(r.is_ok(), "corridor goal rejected: {:?}", r.err());
     }
-    println!("corridor goal planning time (s), 3 runs: {:?} (min {:.3})", times.iter().map(|t| format!("{t:.3}")).collect::<Vec<_>>(), times.iter().cloned().fold(f64::INFINITY, f64::min));
+    println!(
+        "corridor goal planning time (s), 3 runs: {:?} (min {:.3})",
+        times.iter().map(|t| format!("{t:.3}")).collect::<Vec<_>>(),
+        times.iter().cloned().fold(f64::INFINITY, f64::min)
+    );
     for (label, plan) in [("idle", false), ("while planning the corridor goal", true)] {
         let (mut iv, pt) = run(20.0, plan);
         let n = iv.len();

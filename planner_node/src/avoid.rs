@@ -103,7 +103,12 @@ impl Problem<'_> {
             let t = self.t0 + dt * i as f64;
             let kin = d.eval(t);
             let wgt = if i == 0 || i == n { 0.5 } else { 1.0 };
-            cost += wgt * dt * (kin.s_dot.norm_squared() + kin.tau_dot.norm_squared() + kin.s_ddot.norm_squared() + kin.tau_ddot.norm_squared());
+            cost += wgt
+                * dt
+                * (kin.s_dot.norm_squared()
+                    + kin.tau_dot.norm_squared()
+                    + kin.s_ddot.norm_squared()
+                    + kin.tau_ddot.norm_squared());
             let win = (i * w / (n + 1)).min(w - 1);
             let mut slot = 0;
             let mut put = |v: f64, cons: &mut Vec<f64>| {
@@ -168,7 +173,9 @@ pub fn plan_detour(
     let extent = nom.agents.iter().map(|(_, g)| g[0].hypot(g[1])).fold(1.0_f64, f64::max);
     let sc_s = start.s.xy().abs().max().max(goal_s.xy().abs().max()).max(0.5);
     let sc_tau = ((goal_tau - start.tau).xy().norm()).max(extent * sc_s).max(1.0);
-    let kinds = if c.obstacles.is_empty() { 0 } else { nom.agents.len() } + usize::from(c.safety_radius.is_some()) + usize::from(c.sensing_range.is_some());
+    let kinds = if c.obstacles.is_empty() { 0 } else { nom.agents.len() }
+        + usize::from(c.safety_radius.is_some())
+        + usize::from(c.sensing_range.is_some());
     let w = settings.windows.max(1);
     let problem = Problem {
         checker,
@@ -226,7 +233,9 @@ pub fn plan_detour(
     }
     let mut tried = vec![];
     // (s_x, s_y starting coefficient, whether s_x resp. s_y may change): one axis first
-    for (cx, cy, fx, fy) in [(0.0, -0.7, false, true), (-0.7, 0.0, true, false), (0.0, 0.0, true, true), (-0.5, -0.5, true, true)] {
+    for (cx, cy, fx, fy) in
+        [(0.0, -0.7, false, true), (-0.7, 0.0, true, false), (0.0, 0.0, true, true), (-0.5, -0.5, true, true)]
+    {
         let mut bounds = vec![(-2.0, 2.0); nx];
         for j in 0..k {
             if !fx {
@@ -246,10 +255,11 @@ pub fn plan_detour(
         }
         let stop = StopTols { ftol_rel: 1e-8, xtol_abs: vec![1e-7; nx], ..StopTols::default() };
         let before = problem.evals.get();
-        let (status, x) = match minimize(cost, &x0, &bounds, &cons, (), settings.max_evals, RhoBeg::All(0.3), Some(stop)) {
-            Ok((st, x, _)) => (format!("{st:?}"), x),
-            Err((st, x, _)) => (format!("{st:?}"), x),
-        };
+        let (status, x) =
+            match minimize(cost, &x0, &bounds, &cons, (), settings.max_evals, RhoBeg::All(0.3), Some(stop)) {
+                Ok((st, x, _)) => (format!("{st:?}"), x),
+                Err((st, x, _)) => (format!("{st:?}"), x),
+            };
         let worst = problem.cached(&x, |e| e.cons.iter().copied().fold(f64::INFINITY, f64::min));
         if let Some((_, xb)) = problem.best.borrow().as_ref() {
             return Ok(problem.detour(xb));

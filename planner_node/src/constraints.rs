@@ -148,7 +148,11 @@ pub fn longest_edge(nom: &Nominal, kin: &Kinematics) -> Option<(f64, f64, f64, u
 
 /// eq:obstacle_constraint at one instant: the target closest to an obstacle (signed distance,
 /// negative inside). Returns (distance, rate, accel, agent, obstacle index).
-pub fn closest_obstacle(nom: &Nominal, obstacles: &[ConvexPolygon], k: &Kinematics) -> Option<(f64, f64, f64, u32, usize)> {
+pub fn closest_obstacle(
+    nom: &Nominal,
+    obstacles: &[ConvexPolygon],
+    k: &Kinematics,
+) -> Option<(f64, f64, f64, u32, usize)> {
     let mut best: Option<(f64, f64, f64, u32, usize)> = None;
     for (id, g) in &nom.agents {
         let p = nom.position(g, &k.s, &k.tau);
@@ -239,7 +243,15 @@ pub struct Checker<'a> {
 }
 
 impl Checker<'_> {
-    fn violation(&self, kind: ConstraintKind, subject: String, t: f64, value: f64, bound: f64, message: String) -> Violation {
+    fn violation(
+        &self,
+        kind: ConstraintKind,
+        subject: String,
+        t: f64,
+        value: f64,
+        bound: f64,
+        message: String,
+    ) -> Violation {
         Violation { kind, subject, t, value, bound, message }
     }
 
@@ -254,10 +266,24 @@ impl Checker<'_> {
             let kin = seg.eval(t);
             let rel = t - now;
             if !kin.is_finite() {
-                return Err(self.violation(ConstraintKind::Finite, "s, tau".into(), rel, f64::NAN, 0.0, format!("the planned maneuver is not finite at t = now + {rel:.3} s (values too large)")));
+                return Err(self.violation(
+                    ConstraintKind::Finite,
+                    "s, tau".into(),
+                    rel,
+                    f64::NAN,
+                    0.0,
+                    format!("the planned maneuver is not finite at t = now + {rel:.3} s (values too large)"),
+                ));
             }
             if let Err(e) = self.nominal.check_attitude(kin.s[2], kin.tau[2]) {
-                return Err(self.violation(ConstraintKind::Attitude, "s[2], tau[2]".into(), rel, kin.s[2], 0.0, format!("the planned maneuver leaves the attitude range at t = now + {rel:.3} s: {e}")));
+                return Err(self.violation(
+                    ConstraintKind::Attitude,
+                    "s[2], tau[2]".into(),
+                    rel,
+                    kin.s[2],
+                    0.0,
+                    format!("the planned maneuver leaves the attitude range at t = now + {rel:.3} s: {e}"),
+                ));
             }
             if let Some(r) = c.safety_radius {
                 if let Some((d, rate, acc, i, j)) = closest_pair(self.nominal, &kin) {
@@ -343,17 +369,29 @@ impl Checker<'_> {
     }
 
     /// Speed and acceleration limits over [a, b]; `extra` is appended to the message.
-    pub fn check_limits(&self, seg: &Segment, a: f64, b: f64, n: usize, now: f64, extra: &str) -> Result<(), Violation> {
+    pub fn check_limits(
+        &self,
+        seg: &Segment,
+        a: f64,
+        b: f64,
+        n: usize,
+        now: f64,
+        extra: &str,
+    ) -> Result<(), Violation> {
         let lim = self.constraints.limits;
         if !lim.any() {
             return Ok(());
         }
         let (sp, ac) = self.peaks(seg, a, b, n);
         if let Some(vmax) = lim.max_speed {
-            self.limit(seg, now, extra, ConstraintKind::Speed, "max_speed", "speed", sp, vmax, |k| self.nominal.peak_rate(&k.s_dot, &k.tau_dot).1)?;
+            self.limit(seg, now, extra, ConstraintKind::Speed, "max_speed", "speed", sp, vmax, |k| {
+                self.nominal.peak_rate(&k.s_dot, &k.tau_dot).1
+            })?;
         }
         if let Some(amax) = lim.max_accel {
-            self.limit(seg, now, extra, ConstraintKind::Accel, "max_accel", "acceleration", ac, amax, |k| self.nominal.peak_rate(&k.s_ddot, &k.tau_ddot).1)?;
+            self.limit(seg, now, extra, ConstraintKind::Accel, "max_accel", "acceleration", ac, amax, |k| {
+                self.nominal.peak_rate(&k.s_ddot, &k.tau_ddot).1
+            })?;
         }
         Ok(())
     }
@@ -377,16 +415,32 @@ impl Checker<'_> {
             return Ok(());
         }
         let id = agent_at(&seg.eval(at));
-        Err(self.violation(kind, format!("agent {id}"), at - now, peak, bound, format!(
-            "{param}: peak target {what} {} (agent {id} at t = now + {:.3} s) exceeds {param} = {}{extra}",
-            fmt_num(peak),
+        Err(self.violation(
+            kind,
+            format!("agent {id}"),
             at - now,
-            fmt_num(bound)
-        )))
+            peak,
+            bound,
+            format!(
+                "{param}: peak target {what} {} (agent {id} at t = now + {:.3} s) exceeds {param} = {}{extra}",
+                fmt_num(peak),
+                at - now,
+                fmt_num(bound)
+            ),
+        ))
     }
 
     /// Every constraint over [a, b]: geometry (n_geo samples) then limits (n_lim samples).
-    pub fn check(&self, seg: &Segment, a: f64, b: f64, n_geo: usize, n_lim: usize, now: f64, extra: &str) -> Result<(), Violation> {
+    pub fn check(
+        &self,
+        seg: &Segment,
+        a: f64,
+        b: f64,
+        n_geo: usize,
+        n_lim: usize,
+        now: f64,
+        extra: &str,
+    ) -> Result<(), Violation> {
         self.check_geometry(seg, a, b, n_geo, now).map_err(|mut v| {
             v.message.push_str(extra);
             v

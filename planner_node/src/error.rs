@@ -23,7 +23,9 @@ pub enum PlannerError {
     #[error("{0}")]
     StartExceeds(String),
     /// An obstacle-avoiding plan could not be found.
-    #[error("obstacle: no maneuver found around the obstacles ({detail}); the straight transition fails with: {straight}")]
+    #[error(
+        "obstacle: no maneuver found around the obstacles ({detail}); the straight transition fails with: {straight}"
+    )]
     NoDetour { detail: String, straight: Box<PlannerError> },
     /// A nominal configuration / initial plan problem (start-up).
     #[error("{0}")]

@@ -38,7 +38,9 @@ pub use constraints::{ConstraintKind, Constraints, Limits, Violation};
 pub use error::{PlannerError, Result};
 pub use nominal::Nominal;
 pub use obstacles::ConvexPolygon;
-pub use planner::{Goal, InitialPlan, MissionRequest, Plan, Planner, PlannerConfig, Prepared, Status, Waypoint, REPEAT_TOLERANCE};
+pub use planner::{
+    Goal, InitialPlan, MissionRequest, Plan, Planner, PlannerConfig, Prepared, Status, Waypoint, REPEAT_TOLERANCE,
+};
 pub use segment::{Kinematics, Quintic, Segment};
 
 /// PlannerStatus codes (same values as `formation_msgs/msg/PlannerStatus`).

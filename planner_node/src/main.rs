@@ -43,14 +43,17 @@ use anyhow::{bail, Context as _, Result};
 use formation_core::config::FormationFile;
 use formation_core::maneuver::{ManeuverSample, ManeuverTrajectory};
 use formation_msgs::builtin_interfaces::Time;
+use formation_msgs::msg::ObstacleArray;
 use formation_msgs::msg::{ManeuverGoal, ManeuverState, Mission, PlannerStatus};
 use formation_msgs::rosgraph_msgs::Clock as ClockMsg;
 use formation_msgs::std_msgs::Header;
 use formation_node::{qos, NodeShell, Params, Publisher};
 use futures::StreamExt;
-use formation_msgs::msg::ObstacleArray;
 use planner_node::worker::{spawn_worker, Action, Dispatcher, Outcome, Request};
-use planner_node::{Constraints, ConvexPolygon, Goal, InitialPlan, Limits, MissionRequest, Nominal, Planner, PlannerConfig, Status, Waypoint};
+use planner_node::{
+    Constraints, ConvexPolygon, Goal, InitialPlan, Limits, MissionRequest, Nominal, Planner, PlannerConfig, Status,
+    Waypoint,
+};
 use tokio::sync::mpsc;
 
 /// Everything read from the parameters.
@@ -76,7 +79,8 @@ struct Settings {
 
 fn array3(params: &Params, name: &str, default: [f64; 3]) -> Result<[f64; 3]> {
     let v = params.get_f64_array_or(name, default.to_vec())?;
-    let a: [f64; 3] = v.as_slice().try_into().map_err(|_| anyhow::anyhow!("parameter {name}: expected 3 numbers, got {v:?}"))?;
+    let a: [f64; 3] =
+        v.as_slice().try_into().map_err(|_| anyhow::anyhow!("parameter {name}: expected 3 numbers, got {v:?}"))?;
     Ok(a)
 }
 
@@ -158,11 +162,19 @@ fn build_planner(st: &Settings) -> Result<Planner> {
     // Constraints: a parameter > 0 wins over the scenario's `constraints:`.
     let sc = file.scenario.as_ref().and_then(|s| s.constraints).unwrap_or_default();
     let obstacles = match &file.scenario {
-        Some(s) => s.obstacles.iter().enumerate().map(|(k, o)| ConvexPolygon::from_spec(k, o)).collect::<planner_node::Result<Vec<_>>>()?,
+        Some(s) => s
+            .obstacles
+            .iter()
+            .enumerate()
+            .map(|(k, o)| ConvexPolygon::from_spec(k, o))
+            .collect::<planner_node::Result<Vec<_>>>()?,
         None => vec![],
     };
     let constraints = Constraints {
-        limits: Limits { max_speed: st.limits.max_speed.or(sc.max_speed), max_accel: st.limits.max_accel.or(sc.max_accel) },
+        limits: Limits {
+            max_speed: st.limits.max_speed.or(sc.max_speed),
+            max_accel: st.limits.max_accel.or(sc.max_accel),
+        },
         safety_radius: st.safety_radius.or(sc.safety_radius),
         sensing_range: st.sensing_range.or(sc.sensing_range),
         obstacle_margin: st.obstacle_margin.or(sc.obstacle_margin).unwrap_or(0.0),
@@ -284,7 +296,13 @@ impl Core {
     }
 
     /// Carry out the dispatcher's actions: publish answers, hand jobs to the worker.
-    fn act(&mut self, io: &mut Io, stamp: Time, actions: Vec<Action>, jobs: &std::sync::mpsc::Sender<planner_node::worker::Job>) {
+    fn act(
+        &mut self,
+        io: &mut Io,
+        stamp: Time,
+        actions: Vec<Action>,
+        jobs: &std::sync::mpsc::Sender<planner_node::worker::Job>,
+    ) {
         let origin = self.origin_secs();
         for a in actions {
             match a {
@@ -329,7 +347,11 @@ fn obstacles_of(m: &ObstacleArray) -> planner_node::Result<Vec<ConvexPolygon>> {
         .enumerate()
         .map(|(k, o)| {
             if o.x.len() != o.y.len() {
-                return Err(planner_node::PlannerError::field(format!("obstacles[{k}] ({:?})", o.name), format!("{} x / {} y", o.x.len(), o.y.len()), ": x and y differ in length"));
+                return Err(planner_node::PlannerError::field(
+                    format!("obstacles[{k}] ({:?})", o.name),
+                    format!("{} x / {} y", o.x.len(), o.y.len()),
+                    ": x and y differ in length",
+                ));
             }
             let v: Vec<[f64; 2]> = o.x.iter().zip(&o.y).map(|(x, y)| [*x, *y]).collect();
             ConvexPolygon::new(if o.name.is_empty() { format!("#{k}") } else { o.name.clone() }, &v)
@@ -362,9 +384,24 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     };
     let (tx, mut rx) = mpsc::unbounded_channel::<Event>();
     let mut tasks = vec![
-        forward!(shell.subscription::<ManeuverGoal>("/formation/maneuver_goal", qos::commands())?, "/formation/maneuver_goal", tx.clone(), Event::Goal),
-        forward!(shell.subscription::<Mission>("/formation/mission", qos::commands())?, "/formation/mission", tx.clone(), Event::Mission),
-        forward!(shell.subscription::<ObstacleArray>("/formation/obstacles", qos::latched())?, "/formation/obstacles", tx.clone(), Event::Obstacles),
+        forward!(
+            shell.subscription::<ManeuverGoal>("/formation/maneuver_goal", qos::commands())?,
+            "/formation/maneuver_goal",
+            tx.clone(),
+            Event::Goal
+        ),
+        forward!(
+            shell.subscription::<Mission>("/formation/mission", qos::commands())?,
+            "/formation/mission",
+            tx.clone(),
+            Event::Mission
+        ),
+        forward!(
+            shell.subscription::<ObstacleArray>("/formation/obstacles", qos::latched())?,
+            "/formation/obstacles",
+            tx.clone(),
+            Event::Obstacles
+        ),
     ];
     // Planning off the control path: a worker thread, its outcomes back into the event channel.
     let worker_tx = tx.clone();
@@ -377,7 +414,9 @@ async fn run(mut shell: NodeShell) -> Result<()> {
         // keeps only the newest value).
         let mut q = qos::clock();
         q = q.history(ros2_client::qos::History::KeepLast { depth: 100 });
-        tasks.push(forward!(shell.subscription::<ClockMsg>("/clock", q)?, "/clock", tx.clone(), |c: ClockMsg| Event::Tick(c.clock)));
+        tasks.push(forward!(shell.subscription::<ClockMsg>("/clock", q)?, "/clock", tx.clone(), |c: ClockMsg| {
+            Event::Tick(c.clock)
+        }));
     }
     drop(tx);
 

@@ -30,7 +30,9 @@ impl Nominal {
             (Some(t), _) => t,
             (None, ThetaSpec::Value(t)) => t,
             (None, ThetaSpec::Auto) => {
-                return Err(PlannerError::Config("formation.theta is `auto`: pass the resolved θ with -p theta:=VALUE".into()))
+                return Err(PlannerError::Config(
+                    "formation.theta is `auto`: pass the resolved θ with -p theta:=VALUE".into(),
+                ))
             }
         };
         if !theta.is_finite() {

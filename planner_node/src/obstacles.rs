@@ -25,10 +25,12 @@ impl ConvexPolygon {
             ));
         }
         let mut v: Vec<Vector2<f64>> = vertices.iter().map(|p| Vector2::new(p[0], p[1])).collect();
-        let area: f64 = (0..v.len()).map(|i| {
-            let (a, b) = (v[i], v[(i + 1) % v.len()]);
-            a[0] * b[1] - b[0] * a[1]
-        }).sum();
+        let area: f64 = (0..v.len())
+            .map(|i| {
+                let (a, b) = (v[i], v[(i + 1) % v.len()]);
+                a[0] * b[1] - b[0] * a[1]
+            })
+            .sum();
         if area < 0.0 {
             v.reverse();
         }

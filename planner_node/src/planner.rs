@@ -20,7 +20,9 @@ use crate::error::{PlannerError, Result};
 use crate::nominal::Nominal;
 use crate::obstacles::ConvexPolygon;
 use crate::segment::{Kinematics, Quintic, Segment};
-use crate::{MAX_SEARCH_DURATION, MIN_DURATION, STATUS_ACCEPTED, STATUS_DONE, STATUS_EXECUTING, STATUS_IDLE, STATUS_REJECTED};
+use crate::{
+    MAX_SEARCH_DURATION, MIN_DURATION, STATUS_ACCEPTED, STATUS_DONE, STATUS_EXECUTING, STATUS_IDLE, STATUS_REJECTED,
+};
 
 /// Planner settings.
 #[derive(Debug, Clone, PartialEq)]
@@ -50,7 +52,8 @@ impl Goal {
     /// Same s, τ and duration within `tol` (a resent goal).
     pub fn same_as(&self, other: &Goal, tol: f64) -> bool {
         let close = |a: f64, b: f64| (a - b).abs() <= tol;
-        (0..3).all(|i| close(self.s[i], other.s[i]) && close(self.tau[i], other.tau[i])) && close(self.duration, other.duration)
+        (0..3).all(|i| close(self.s[i], other.s[i]) && close(self.tau[i], other.tau[i]))
+            && close(self.duration, other.duration)
     }
 }
 
@@ -172,7 +175,11 @@ impl Planner {
         ] {
             if let Some(v) = lim {
                 if !(v.is_finite() && v > 0.0) {
-                    return Err(PlannerError::field(name, v, " must be a finite positive number (or unset / <= 0 for none)"));
+                    return Err(PlannerError::field(
+                        name,
+                        v,
+                        " must be a finite positive number (or unset / <= 0 for none)",
+                    ));
                 }
             }
         }
@@ -180,7 +187,11 @@ impl Planner {
             return Err(PlannerError::field("obstacle_margin", c.obstacle_margin, " must be a finite number >= 0"));
         }
         if !(config.default_duration.is_finite() && config.default_duration >= MIN_DURATION) {
-            return Err(PlannerError::field("default_duration", config.default_duration, format!(" must be a finite number >= {MIN_DURATION} s")));
+            return Err(PlannerError::field(
+                "default_duration",
+                config.default_duration,
+                format!(" must be a finite number >= {MIN_DURATION} s"),
+            ));
         }
         let plan = match initial {
             InitialPlan::Hold { s, tau } => {
@@ -190,7 +201,9 @@ impl Planner {
                         return Err(PlannerError::field(f, v, " is not finite"));
                     }
                 }
-                nominal.check_attitude(s[2], tau[2]).map_err(|e| PlannerError::Config(format!("initial state: {e}")))?;
+                nominal
+                    .check_attitude(s[2], tau[2])
+                    .map_err(|e| PlannerError::Config(format!("initial state: {e}")))?;
                 Plan {
                     segment: Segment::Hold { s: v3(s), tau: v3(tau) },
                     t_end: 0.0,
@@ -267,9 +280,15 @@ impl Planner {
         let p = &mut self.plan;
         let finished = now >= p.t_end;
         let (next, code, reason) = match p.phase {
-            Phase::New if p.announce_accept => (Phase::Accepted, STATUS_ACCEPTED, format!("accepted: {}", p.description)),
-            Phase::New if matches!(p.segment, Segment::Hold { .. }) => (Phase::Idle, STATUS_IDLE, p.description.clone()),
-            Phase::New | Phase::Accepted => (Phase::Executing, STATUS_EXECUTING, format!("executing: {}", p.description)),
+            Phase::New if p.announce_accept => {
+                (Phase::Accepted, STATUS_ACCEPTED, format!("accepted: {}", p.description))
+            }
+            Phase::New if matches!(p.segment, Segment::Hold { .. }) => {
+                (Phase::Idle, STATUS_IDLE, p.description.clone())
+            }
+            Phase::New | Phase::Accepted => {
+                (Phase::Executing, STATUS_EXECUTING, format!("executing: {}", p.description))
+            }
             Phase::Executing if finished => (Phase::Done, STATUS_DONE, format!("done: {}", p.description)),
             Phase::Executing | Phase::Done | Phase::Idle => return None,
         };
@@ -279,7 +298,13 @@ impl Planner {
 
     /// The REJECTED answer to a goal: names the request (its s, τ), t_end = now.
     pub fn reject_goal(&self, goal: &Goal, err: &PlannerError, now: f64) -> Status {
-        Status { status: STATUS_REJECTED, reason: format!("goal rejected: {err}"), s_goal: goal.s, tau_goal: goal.tau, t_end: now }
+        Status {
+            status: STATUS_REJECTED,
+            reason: format!("goal rejected: {err}"),
+            s_goal: goal.s,
+            tau_goal: goal.tau,
+            t_end: now,
+        }
     }
 
     /// The REJECTED answer to a mission (s_goal, τ_goal: the plan that goes on).
@@ -301,7 +326,10 @@ impl Planner {
             // finished: a new request (planned again, e.g. "already at")
             Phase::Done | Phase::Idle => return None,
         };
-        Some(self.plan.status(code, format!("repeat of the goal being executed (not re-planned): {}", self.plan.description)))
+        Some(
+            self.plan
+                .status(code, format!("repeat of the goal being executed (not re-planned): {}", self.plan.description)),
+        )
     }
 
     /// Handle a ManeuverGoal at clock time `now`: `Ok(ACCEPTED status)` with the plan replaced,
@@ -330,8 +358,13 @@ impl Planner {
     pub fn install(&mut self, prepared: Prepared, now: f64) -> Status {
         let Prepared { mut plan, t_start } = prepared;
         if t_start > now {
-            let before = std::mem::replace(&mut self.plan.segment, Segment::Hold { s: Vector3::zeros(), tau: Vector3::zeros() });
-            plan.segment = Segment::Spliced { before: Box::new(before.from_time(now)), at: t_start, after: Box::new(plan.segment) };
+            let before =
+                std::mem::replace(&mut self.plan.segment, Segment::Hold { s: Vector3::zeros(), tau: Vector3::zeros() });
+            plan.segment = Segment::Spliced {
+                before: Box::new(before.from_time(now)),
+                at: t_start,
+                after: Box::new(plan.segment),
+            };
         }
         self.plan = plan;
         self.poll_status(now).expect("a new plan reports ACCEPTED")
@@ -344,7 +377,13 @@ impl Planner {
         let Some((a, b)) = seg.span() else {
             // a hold: check its one state
             let k = seg.eval(from);
-            return self.checker().check_geometry(&Segment::Hold { s: k.s, tau: k.tau }, from, from, 1, from).err().map(|v| v.message).into_iter().collect();
+            return self
+                .checker()
+                .check_geometry(&Segment::Hold { s: k.s, tau: k.tau }, from, from, 1, from)
+                .err()
+                .map(|v| v.message)
+                .into_iter()
+                .collect();
         };
         let a = a.max(from);
         if !(b > a) {
@@ -362,7 +401,10 @@ impl Planner {
         match seg {
             Segment::Table { traj, .. } => {
                 let m = traj.times().len().max(2);
-                ((TABLE_GEO_SAMPLES_PER_INTERVAL * m).clamp(4096, 200_000), (TABLE_SAMPLES_PER_INTERVAL * m).clamp(64, 64_000))
+                (
+                    (TABLE_GEO_SAMPLES_PER_INTERVAL * m).clamp(4096, 200_000),
+                    (TABLE_SAMPLES_PER_INTERVAL * m).clamp(64, 64_000),
+                )
             }
             Segment::Detour(_) => (DETOUR_GEO_SAMPLES, DETOUR_SAMPLES),
             Segment::Spliced { after, .. } => self.samples_for(after),
@@ -384,7 +426,14 @@ impl Planner {
     /// The shortest duration (on a geometric scan refined by bisection) whose transition meets
     /// every constraint. From rest, a failing geometric constraint (attitude, collision, range,
     /// obstacle) fails for every duration (the path does not depend on it): reported at once.
-    fn shortest_duration(&self, start: &Kinematics, s: Vector3<f64>, tau: Vector3<f64>, t0: f64, now: f64) -> Result<f64> {
+    fn shortest_duration(
+        &self,
+        start: &Kinematics,
+        s: Vector3<f64>,
+        tau: Vector3<f64>,
+        t0: f64,
+        now: f64,
+    ) -> Result<f64> {
         // From rest the path (hence attitude, collision, range, obstacles) is the same for every
         // duration: check it once, then search on the limits only.
         let rest = start.at_rest();
@@ -410,7 +459,8 @@ impl Planner {
                 Ok(()) => break,
                 Err(e) => e,
             };
-            let geometric = err.violation().is_some_and(|v| !matches!(v.kind, ConstraintKind::Speed | ConstraintKind::Accel));
+            let geometric =
+                err.violation().is_some_and(|v| !matches!(v.kind, ConstraintKind::Speed | ConstraintKind::Accel));
             if (geometric && start.at_rest()) || t >= MAX_SEARCH_DURATION {
                 return Err(PlannerError::NoDuration { max: MAX_SEARCH_DURATION, last: Box::new(err) });
             }
@@ -450,7 +500,11 @@ impl Planner {
             return Err(PlannerError::field("duration", goal.duration, " s is negative"));
         }
         if goal.duration > 0.0 && goal.duration < MIN_DURATION {
-            return Err(PlannerError::field("duration", goal.duration, format!(" s is shorter than the minimum {MIN_DURATION} s (0 = as fast as the limits allow)")));
+            return Err(PlannerError::field(
+                "duration",
+                goal.duration,
+                format!(" s is shorter than the minimum {MIN_DURATION} s (0 = as fast as the limits allow)"),
+            ));
         }
         Ok(())
     }
@@ -462,12 +516,20 @@ impl Planner {
         let (a0, _) = self.nominal.peak_rate(&start.s_ddot, &start.tau_ddot);
         if let Some(vmax) = lim.max_speed {
             if !(v0 <= vmax * (1.0 + 1e-9)) {
-                return Err(PlannerError::StartExceeds(format!("max_speed: the current maneuver already moves at {} > max_speed = {}", fmt_num(v0), fmt_num(vmax))));
+                return Err(PlannerError::StartExceeds(format!(
+                    "max_speed: the current maneuver already moves at {} > max_speed = {}",
+                    fmt_num(v0),
+                    fmt_num(vmax)
+                )));
             }
         }
         if let Some(amax) = lim.max_accel {
             if !(a0 <= amax * (1.0 + 1e-9)) {
-                return Err(PlannerError::StartExceeds(format!("max_accel: the current maneuver already accelerates at {} > max_accel = {}", fmt_num(a0), fmt_num(amax))));
+                return Err(PlannerError::StartExceeds(format!(
+                    "max_accel: the current maneuver already accelerates at {} > max_accel = {}",
+                    fmt_num(a0),
+                    fmt_num(amax)
+                )));
             }
         }
         Ok(())
@@ -484,7 +546,8 @@ impl Planner {
         self.check_start(&start)?;
         // The goal shape itself must meet the geometric constraints (no detour can fix it).
         self.checker().check_geometry(&Segment::Hold { s, tau }, t0, t0, 1, now).map_err(|mut v| {
-            v.message = format!("the goal itself: {}", v.message.replace(&format!(" at t = now + {:.3} s", t0 - now), ""));
+            v.message =
+                format!("the goal itself: {}", v.message.replace(&format!(" at t = now + {:.3} s", t0 - now), ""));
             PlannerError::from(v)
         })?;
         let (segment, t_end, description) = if start.at_rest() && start.s == s && start.tau == tau {
@@ -493,7 +556,11 @@ impl Planner {
             match self.straight(goal, &start, t0, now) {
                 Ok((q, how)) => {
                     let d = q.duration;
-                    (Segment::Transition(q), t0 + d, format!("transition to s = {}, tau = {} over {d:.3} s{how}", fmt3(&s), fmt3(&tau)))
+                    (
+                        Segment::Transition(q),
+                        t0 + d,
+                        format!("transition to s = {}, tau = {} over {d:.3} s{how}", fmt3(&s), fmt3(&tau)),
+                    )
                 }
                 Err(e) if e.violation().is_some_and(|v| v.kind == ConstraintKind::Obstacle) => {
                     let d = self.detour(goal, &start, t0, now, e)?;
@@ -510,7 +577,16 @@ impl Planner {
                 Err(e) => return Err(e),
             }
         };
-        let plan = Plan { segment, t_end, s_goal: s, tau_goal: tau, description, request: Some(*goal), phase: Phase::New, announce_accept: true };
+        let plan = Plan {
+            segment,
+            t_end,
+            s_goal: s,
+            tau_goal: tau,
+            description,
+            request: Some(*goal),
+            phase: Phase::New,
+            announce_accept: true,
+        };
         Ok(Prepared { plan, t_start: t0 })
     }
 
@@ -531,7 +607,8 @@ impl Planner {
         let duration = if goal.duration > 0.0 {
             let q = Quintic::new(start, s, tau, t0, goal.duration);
             if let Err(e) = self.check_transition(&q, now, &format!(" over duration = {} s", fmt_num(goal.duration))) {
-                let limit_kind = e.violation().is_some_and(|v| matches!(v.kind, ConstraintKind::Speed | ConstraintKind::Accel));
+                let limit_kind =
+                    e.violation().is_some_and(|v| matches!(v.kind, ConstraintKind::Speed | ConstraintKind::Accel));
                 let hint = if lim.any() && limit_kind {
                     match self.shortest_duration(start, s, tau, t0, now) {
                         Ok(t) => format!(" (shortest feasible duration: {t:.3} s)"),
@@ -560,14 +637,22 @@ impl Planner {
     /// from the optimizer, then the duration — the request's; without limits the default; with
     /// limits the shortest that meets them (from rest, speed ∝ 1/T and acceleration ∝ 1/T² for a
     /// fixed shape in u: scaled in closed form, then checked, grown by 10 % while it fails).
-    fn detour(&self, goal: &Goal, start: &Kinematics, t0: f64, now: f64, straight: PlannerError) -> Result<crate::segment::Detour> {
+    fn detour(
+        &self,
+        goal: &Goal,
+        start: &Kinematics,
+        t0: f64,
+        now: f64,
+        straight: PlannerError,
+    ) -> Result<crate::segment::Detour> {
         let (s, tau) = (v3(goal.s), v3(goal.tau));
         let lim = self.config.constraints.limits;
         let t_shape = if goal.duration > 0.0 { goal.duration } else { self.config.default_duration };
         let checker = self.checker();
         let mut d = plan_detour(&checker, start, s, tau, t0, t_shape, &self.config.detour)
             .map_err(|detail| PlannerError::NoDetour { detail, straight: Box::new(straight.clone()) })?;
-        let extra = if goal.duration > 0.0 { format!(" over duration = {} s", fmt_num(goal.duration)) } else { String::new() };
+        let extra =
+            if goal.duration > 0.0 { format!(" over duration = {} s", fmt_num(goal.duration)) } else { String::new() };
         if goal.duration == 0.0 && lim.any() {
             let seg = Segment::Detour(d.clone());
             let (sp, ac) = checker.peaks(&seg, t0, d.base.end(), DETOUR_SAMPLES);
@@ -584,7 +669,12 @@ impl Planner {
                 let r = self.check_segment(&Segment::Detour(cand.clone()), t0, cand.base.end(), now, "");
                 d = cand;
                 // only the limits depend on the duration (from rest): stop on anything else
-                if !r.as_ref().err().and_then(|e| e.violation()).is_some_and(|v| matches!(v.kind, ConstraintKind::Speed | ConstraintKind::Accel)) {
+                if !r
+                    .as_ref()
+                    .err()
+                    .and_then(|e| e.violation())
+                    .is_some_and(|v| matches!(v.kind, ConstraintKind::Speed | ConstraintKind::Accel))
+                {
                     break;
                 }
                 t *= 1.1;
@@ -593,7 +683,10 @@ impl Planner {
         // The optimizer works on coarse samples: the plan must pass the full check.
         let seg = Segment::Detour(d.clone());
         if let Err(e) = self.check_segment(&seg, t0, d.base.end(), now, &extra) {
-            return Err(PlannerError::NoDetour { detail: format!("the best plan found fails: {e}"), straight: Box::new(straight) });
+            return Err(PlannerError::NoDetour {
+                detail: format!("the best plan found fails: {e}"),
+                straight: Box::new(straight),
+            });
         }
         Ok(d)
     }
@@ -601,10 +694,9 @@ impl Planner {
     /// Plan a mission (waypoint times relative to `t_start` ≥ `now`). Does not change the planner.
     pub fn prepare_mission(&self, mission: &MissionRequest, now: f64, t_start: f64) -> Result<Prepared> {
         let t0 = t_start.max(now);
-        let interpolation: Interpolation = mission
-            .interpolation
-            .parse()
-            .map_err(|e: String| PlannerError::field("interpolation", format!("{:?}", mission.interpolation), format!(": {e}")))?;
+        let interpolation: Interpolation = mission.interpolation.parse().map_err(|e: String| {
+            PlannerError::field("interpolation", format!("{:?}", mission.interpolation), format!(": {e}"))
+        })?;
         let w = &mission.waypoints;
         if w.is_empty() {
             return Err(PlannerError::Config("waypoints: empty (at least one waypoint, with t = 0)".into()));
@@ -626,15 +718,25 @@ impl Planner {
         }
         for r in 1..w.len() {
             if !(w[r].t > w[r - 1].t) {
-                return Err(PlannerError::field(format!("waypoints[{r}].t"), w[r].t, format!(" does not increase (waypoints[{}].t = {})", r - 1, w[r - 1].t)));
+                return Err(PlannerError::field(
+                    format!("waypoints[{r}].t"),
+                    w[r].t,
+                    format!(" does not increase (waypoints[{}].t = {})", r - 1, w[r - 1].t),
+                ));
             }
         }
         let last = w.last().expect("non-empty");
         if last.t > MAX_SEARCH_DURATION {
-            return Err(PlannerError::field(format!("waypoints[{}].t", w.len() - 1), last.t, format!(" s is longer than {MAX_SEARCH_DURATION} s")));
+            return Err(PlannerError::field(
+                format!("waypoints[{}].t", w.len() - 1),
+                last.t,
+                format!(" s is longer than {MAX_SEARCH_DURATION} s"),
+            ));
         }
         for (r, p) in w.iter().enumerate() {
-            self.nominal.check_attitude(p.s[2], p.tau[2]).map_err(|e| PlannerError::Config(format!("waypoints[{r}]: {e}")))?;
+            self.nominal
+                .check_attitude(p.s[2], p.tau[2])
+                .map_err(|e| PlannerError::Config(format!("waypoints[{r}]: {e}")))?;
         }
         let times: Vec<f64> = w.iter().map(|p| p.t).collect();
         let s: Vec<Vector3<f64>> = w.iter().map(|p| v3(p.s)).collect();
@@ -647,7 +749,8 @@ impl Planner {
         let jump = ((cur.s - s[0]).norm_squared() + (cur.tau - tau[0]).norm_squared()).sqrt();
         let mut description = format!("mission of {} waypoints ({interpolation}) over {} s", w.len(), fmt_num(total));
         if jump > 1e-9 {
-            description.push_str(&format!("; note: starts with a jump of {jump:.6} in (s, tau) from the current state"));
+            description
+                .push_str(&format!("; note: starts with a jump of {jump:.6} in (s, tau) from the current state"));
         }
         let plan = Plan {
             segment: seg,
@@ -667,4 +770,3 @@ impl Planner {
         self.config.constraints.limits
     }
 }
-

@@ -89,7 +89,8 @@ impl Quintic {
         }
         let b = self.base.eval(t);
         let (s_dd, tau_dd) = self.base.eval_accel(t);
-        let mut k = Kinematics { s: b.s, tau: b.tau, s_dot: b.s_dot, tau_dot: b.tau_dot, s_ddot: s_dd, tau_ddot: tau_dd };
+        let mut k =
+            Kinematics { s: b.s, tau: b.tau, s_dot: b.s_dot, tau_dot: b.tau_dot, s_ddot: s_dd, tau_ddot: tau_dd };
         let u = ((t - self.t0) / self.duration).max(0.0);
         let w = 1.0 - u;
         // h_v = u w³ (1 + 3u) = u − 6u³ + 8u⁴ − 3u⁵; h_a = u² w³ / 2.
@@ -153,7 +154,11 @@ impl Detour {
             }
             for (c, coef) in self.coef.iter().enumerate() {
                 let (v, dv, ddv) = (coef[j] * b, coef[j] * db * d1, coef[j] * ddb * d2);
-                let (x, dx, ddx) = if c < 2 { (&mut k.s, &mut k.s_dot, &mut k.s_ddot) } else { (&mut k.tau, &mut k.tau_dot, &mut k.tau_ddot) };
+                let (x, dx, ddx) = if c < 2 {
+                    (&mut k.s, &mut k.s_dot, &mut k.s_ddot)
+                } else {
+                    (&mut k.tau, &mut k.tau_dot, &mut k.tau_ddot)
+                };
                 x[c % 2] += v;
                 dx[c % 2] += dv;
                 ddx[c % 2] += ddv;
@@ -228,7 +233,9 @@ impl Segment {
     pub fn from_time(self, t: f64) -> Segment {
         match self {
             Segment::Spliced { at, after, .. } if at <= t => after.from_time(t),
-            Segment::Spliced { before, at, after } => Segment::Spliced { before: Box::new(before.from_time(t)), at, after },
+            Segment::Spliced { before, at, after } => {
+                Segment::Spliced { before: Box::new(before.from_time(t)), at, after }
+            }
             s => s,
         }
     }

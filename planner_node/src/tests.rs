@@ -24,7 +24,12 @@ fn nominal() -> Nominal {
 }
 
 fn planner_with(limits: Limits, initial: InitialPlan) -> Planner {
-    Planner::new(nominal(), PlannerConfig { constraints: Constraints { limits, ..Default::default() }, ..Default::default() }, initial).unwrap()
+    Planner::new(
+        nominal(),
+        PlannerConfig { constraints: Constraints { limits, ..Default::default() }, ..Default::default() },
+        initial,
+    )
+    .unwrap()
 }
 
 fn hold_planner(limits: Limits) -> Planner {
@@ -106,7 +111,8 @@ fn agent_rate_matches_the_target_formula() {
     let (ds, dtau) = (Vector3::new(0.3, -0.2, 0.1), Vector3::new(0.5, 0.25, -0.05));
     let h = 1e-6;
     for (_, g) in &n.agents {
-        let fd = (target(&(s + ds * h), &(tau + dtau * h), g) - target(&(s - ds * h), &(tau - dtau * h), g)) / (2.0 * h);
+        let fd =
+            (target(&(s + ds * h), &(tau + dtau * h), g) - target(&(s - ds * h), &(tau - dtau * h), g)) / (2.0 * h);
         assert!(close(&fd, &n.agent_rate(g, &ds, &dtau), 1e-8));
     }
 }
@@ -176,7 +182,10 @@ fn goal_during_the_scenario_is_c2_at_the_junction() {
         assert!(close(&fd, &p.kinematics(t).s_ddot, 1e-5));
     }
     let end = p.sample(now + 6.0);
-    assert_eq!((end.s, end.tau, end.s_dot, end.tau_dot), (v3(goal.s), v3(goal.tau), Vector3::zeros(), Vector3::zeros()));
+    assert_eq!(
+        (end.s, end.tau, end.s_dot, end.tau_dot),
+        (v3(goal.s), v3(goal.tau), Vector3::zeros(), Vector3::zeros())
+    );
     assert_eq!(drain(&mut p, now), vec![STATUS_EXECUTING]);
     assert_eq!(drain(&mut p, now + 6.0), vec![STATUS_DONE]);
 }
@@ -288,7 +297,9 @@ fn mission_is_the_waypoint_table_relative_to_now() {
         wp(5.0, [2.0, 3.0, 0.5], [4.0, 1.0, 0.2]),
     ];
     let now = 7.5;
-    for (name, kind) in [("natural_cubic", Interpolation::NaturalCubic), ("pchip", Interpolation::Pchip), ("", Interpolation::Pchip)] {
+    for (name, kind) in
+        [("natural_cubic", Interpolation::NaturalCubic), ("pchip", Interpolation::Pchip), ("", Interpolation::Pchip)]
+    {
         let st = p.on_mission(&MissionRequest { interpolation: name.into(), waypoints: w.clone() }, now).unwrap();
         assert_eq!(st.status, STATUS_ACCEPTED);
         assert_eq!(st.t_end, now + 5.0);
@@ -354,7 +365,8 @@ fn mission_leaving_the_attitude_range_between_waypoints_is_rejected() {
         wp(2.0, [1.0; 3], [0.0, 0.0, -2.3]),
         wp(3.0, [1.0; 3], [0.0, 0.0, 2.3]),
     ];
-    let st = p.on_mission(&MissionRequest { interpolation: "natural_cubic".into(), waypoints: w.clone() }, 0.0).unwrap_err();
+    let st =
+        p.on_mission(&MissionRequest { interpolation: "natural_cubic".into(), waypoints: w.clone() }, 0.0).unwrap_err();
     assert!(st.reason.contains("leaves the attitude range"), "{}", st.reason);
     // PCHIP does not overshoot: accepted
     assert!(p.on_mission(&MissionRequest { interpolation: "pchip".into(), waypoints: w }, 0.0).is_ok());
@@ -374,8 +386,15 @@ fn initial_scenario_statuses_and_hold_parameters() {
     let m = p.sample(123.0);
     assert_eq!((m.s, m.tau), (Vector3::new(2.0, 3.0, 0.5), Vector3::new(1.0, 2.0, 0.1)));
     // invalid initial hold / limits are refused at start-up (the node exits with the reason)
-    assert!(Planner::new(nominal(), PlannerConfig::default(), InitialPlan::Hold { s: [1.0, 1.0, 9.0], tau: [0.0; 3] }).is_err());
-    let bad = PlannerConfig { constraints: Constraints { limits: Limits { max_speed: Some(f64::NAN), max_accel: None }, ..Default::default() }, ..Default::default() };
+    assert!(Planner::new(nominal(), PlannerConfig::default(), InitialPlan::Hold { s: [1.0, 1.0, 9.0], tau: [0.0; 3] })
+        .is_err());
+    let bad = PlannerConfig {
+        constraints: Constraints {
+            limits: Limits { max_speed: Some(f64::NAN), max_accel: None },
+            ..Default::default()
+        },
+        ..Default::default()
+    };
     assert!(Planner::new(nominal(), bad, InitialPlan::Hold { s: [1.0; 3], tau: [0.0; 3] }).is_err());
 }
 
@@ -421,7 +440,13 @@ fn garbage_never_panics() {
                     wpt
                 })
                 .collect();
-            let _ = p.on_mission(&MissionRequest { interpolation: ["pchip", "natural_cubic", "x"][(rng.next() % 3) as usize].into(), waypoints: w }, now);
+            let _ = p.on_mission(
+                &MissionRequest {
+                    interpolation: ["pchip", "natural_cubic", "x"][(rng.next() % 3) as usize].into(),
+                    waypoints: w,
+                },
+                now,
+            );
             now += 0.37;
             let m = p.sample(now);
             for v in [m.s, m.tau, m.s_dot, m.tau_dot] {
@@ -437,7 +462,10 @@ fn goal_handling_is_fast_enough_for_a_node() {
     // Worst cases: an infeasible goal (scan to MAX_SEARCH_DURATION), a rejected explicit duration
     // (plus the shortest-duration hint), a shortest-duration search from a moving state.
     let lim = Limits { max_speed: Some(3.0), max_accel: Some(2.0) };
-    let mut p = planner_with(lim, InitialPlan::Table { traj: paper_traj(), start_time: 0.0, duration: 45.0, origin: "x".into() });
+    let mut p = planner_with(
+        lim,
+        InitialPlan::Table { traj: paper_traj(), start_time: 0.0, duration: 45.0, origin: "x".into() },
+    );
     let t0 = std::time::Instant::now();
     let _ = p.on_goal(&Goal { s: [1e9, 1.0, 1.0], tau: [0.0; 3], duration: 0.0 }, 50.0);
     let _ = p.on_goal(&Goal { s: [1.0, 1.0, 1.0], tau: [100.0, 0.0, 0.0], duration: 1.0 }, 50.0);

@@ -68,16 +68,21 @@ pub fn run_job(job: &Job) -> Outcome {
 /// A planning thread: jobs in, outcomes to `deliver` (e.g. into the node's event channel). A
 /// panic while planning (a bug) is caught and delivered as a rejection. The thread ends when
 /// the returned sender is dropped.
-pub fn spawn_worker(deliver: impl Fn(Outcome) + Send + 'static) -> std::io::Result<(std::sync::mpsc::Sender<Job>, std::thread::JoinHandle<()>)> {
+pub fn spawn_worker(
+    deliver: impl Fn(Outcome) + Send + 'static,
+) -> std::io::Result<(std::sync::mpsc::Sender<Job>, std::thread::JoinHandle<()>)> {
     let (tx, rx) = std::sync::mpsc::channel::<Job>();
     let h = std::thread::Builder::new().name("planner-worker".into()).spawn(move || {
         while let Ok(job) = rx.recv() {
             let t = Instant::now();
-            let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_job(&job))).unwrap_or_else(|_| Outcome {
-                id: job.id,
-                result: Err(PlannerError::Config("internal error while planning (bug; see stderr); plan unchanged".into())),
-                elapsed: t.elapsed(),
-            });
+            let out =
+                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_job(&job))).unwrap_or_else(|_| Outcome {
+                    id: job.id,
+                    result: Err(PlannerError::Config(
+                        "internal error while planning (bug; see stderr); plan unchanged".into(),
+                    )),
+                    elapsed: t.elapsed(),
+                });
             deliver(out);
         }
     })?;
@@ -181,7 +186,13 @@ impl Dispatcher {
 
     /// The worker's outcome arrived at clock time `now`; `published_until` is the stamp of the
     /// newest sample already published (the plan may change only after it).
-    pub fn on_outcome(&mut self, outcome: Outcome, planner: &mut Planner, now: f64, published_until: f64) -> Vec<Action> {
+    pub fn on_outcome(
+        &mut self,
+        outcome: Outcome,
+        planner: &mut Planner,
+        now: f64,
+        published_until: f64,
+    ) -> Vec<Action> {
         let Some(f) = self.in_flight.take_if(|f| f.id == outcome.id) else {
             return vec![]; // stale
         };

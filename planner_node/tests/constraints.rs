@@ -16,7 +16,12 @@ fn two_agents() -> Nominal {
 }
 
 fn planner(nom: Nominal, c: Constraints) -> Planner {
-    Planner::new(nom, PlannerConfig { constraints: c, ..Default::default() }, InitialPlan::Hold { s: [1.0; 3], tau: [0.0; 3] }).unwrap()
+    Planner::new(
+        nom,
+        PlannerConfig { constraints: c, ..Default::default() },
+        InitialPlan::Hold { s: [1.0; 3], tau: [0.0; 3] },
+    )
+    .unwrap()
 }
 
 #[test]
@@ -55,9 +60,14 @@ fn sensing_range_edge_must_stretch_past_its_range() {
     )
     .unwrap();
     let init = InitialPlan::Table { traj, start_time: 0.0, duration: 1.0, origin: "ramp".into() };
-    let mut p = Planner::new(two_agents(), PlannerConfig { constraints: c.clone(), ..Default::default() }, init).unwrap();
+    let mut p =
+        Planner::new(two_agents(), PlannerConfig { constraints: c.clone(), ..Default::default() }, init).unwrap();
     let st = p.on_goal(&Goal { s: [1.49, 1.0, 1.0], tau: [0.0; 3], duration: 0.5 }, 0.99).unwrap_err();
-    assert!(st.reason.contains("sensing range (eq:range_constraint): edge (1, 2)") && st.reason.contains("t = now + "), "{}", st.reason);
+    assert!(
+        st.reason.contains("sensing range (eq:range_constraint): edge (1, 2)") && st.reason.contains("t = now + "),
+        "{}",
+        st.reason
+    );
     assert!(!st.reason.contains("the goal itself"), "{}", st.reason);
     let mut p = planner(two_agents(), c);
     assert!(p.on_goal(&Goal { s: [1.5 * (1.0 - 1e-6), 1.0, 1.0], tau: [0.0; 3], duration: 2.0 }, 0.0).is_ok());
@@ -135,7 +145,10 @@ fn a_resent_goal_is_answered_without_replanning() {
 #[test]
 fn dispatcher_answers_every_request_exactly_once() {
     use planner_node::worker::*;
-    let mut p = planner(two_agents(), Constraints { limits: Limits { max_speed: Some(1.0), max_accel: None }, ..Default::default() });
+    let mut p = planner(
+        two_agents(),
+        Constraints { limits: Limits { max_speed: Some(1.0), max_accel: None }, ..Default::default() },
+    );
     let mut d = Dispatcher::new(0.1);
     let g = Goal { s: [1.0; 3], tau: [1.0, 0.0, 0.0], duration: 5.0 };
     let bad = Goal { duration: -1.0, ..g };

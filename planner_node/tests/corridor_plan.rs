@@ -3,8 +3,8 @@
 
 mod common;
 
-use planner_node::constraints::closest_obstacle;
 use common::corridor_planner;
+use planner_node::constraints::closest_obstacle;
 
 #[test]
 fn corridor_goal_is_planned_through_the_gap() {
@@ -34,7 +34,10 @@ fn corridor_goal_is_planned_through_the_gap() {
         t += 1e-3;
     }
     eprintln!("s_y/tau_x each second: {}", profile.join(" "));
-    eprintln!("min s_y {min_sy:.4}, max |s_x - 1| {max_dsx:.3e}, min clearance {min_clear:.4}, T = {:.3}", st.t_end - t0);
+    eprintln!(
+        "min s_y {min_sy:.4}, max |s_x - 1| {max_dsx:.3e}, min clearance {min_clear:.4}, T = {:.3}",
+        st.t_end - t0
+    );
     assert!(min_clear >= 0.3, "a target came within {min_clear} of a wall");
     // y-spread of the targets must fit the gap minus margins: 8 s_y <= 4 - 2·0.3
     assert!(min_sy <= 3.4 / 8.0 + 1e-9, "s_y never compressed enough: {min_sy}");

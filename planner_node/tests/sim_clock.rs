@@ -50,7 +50,10 @@ echo "planner exit $PRC"
     }
     let planner_log = std::fs::read_to_string(&log).unwrap_or_default();
     let _ = std::fs::remove_file(&log);
-    assert!(out.status.success(), "peer/planner failed\nstdout:\n{stdout}\nstderr:\n{stderr}\nplanner log:\n{planner_log}");
+    assert!(
+        out.status.success(),
+        "peer/planner failed\nstdout:\n{stdout}\nstderr:\n{stderr}\nplanner log:\n{planner_log}"
+    );
     assert!(stdout.contains("\"goal_reached\": true"), "{stdout}");
     assert!(planner_log.contains("goal rejected: s[2] = NaN is not finite"), "{planner_log}");
     assert!(planner_log.contains("mission rejected: waypoints[1].t = 0 does not increase"), "{planner_log}");

@@ -80,7 +80,10 @@ pub fn nodes_of_run(run_pid: u32) -> BTreeMap<String, Proc> {
     let mut out = BTreeMap::new();
     for pid in descendants(run_pid) {
         let Ok(p) = proc_info(pid) else { continue };
-        let Some(exe) = p.args.first().and_then(|a| Path::new(a).file_name()).map(|f| f.to_string_lossy().into_owned()) else { continue };
+        let Some(exe) = p.args.first().and_then(|a| Path::new(a).file_name()).map(|f| f.to_string_lossy().into_owned())
+        else {
+            continue;
+        };
         let ns = p.args.iter().find_map(|a| a.strip_prefix("__ns:=/agent_")).map(str::to_string);
         let name = match (exe.as_str(), ns) {
             ("world_node", _) => "world".to_string(),
@@ -102,7 +105,10 @@ pub fn wait_node(run_pid: u32, name: &str, limit: Duration) -> Result<Proc> {
             return Ok(p);
         }
         if Instant::now() > end {
-            bail!("no process {name} in run {run_pid} after {limit:?}: {:?}", nodes_of_run(run_pid).keys().collect::<Vec<_>>());
+            bail!(
+                "no process {name} in run {run_pid} after {limit:?}: {:?}",
+                nodes_of_run(run_pid).keys().collect::<Vec<_>>()
+            );
         }
         std::thread::sleep(Duration::from_millis(50));
     }
@@ -179,8 +185,11 @@ impl Trajectory {
         let col = |name: String| head.iter().position(|h| *h == name).with_context(|| format!("no column {name}"));
         let mut cols = Vec::new();
         for &id in &ids {
-            let c: Result<Vec<usize>> =
-                ["x", "y", "phi"].iter().map(|q| col(format!("{q}{id}"))).chain(["x", "y", "phi"].iter().map(|q| col(format!("{q}{id}_star")))).collect();
+            let c: Result<Vec<usize>> = ["x", "y", "phi"]
+                .iter()
+                .map(|q| col(format!("{q}{id}")))
+                .chain(["x", "y", "phi"].iter().map(|q| col(format!("{q}{id}_star"))))
+                .collect();
             cols.push(c?);
         }
         let (mut t, mut rows) = (Vec::new(), Vec::new());
@@ -326,7 +335,8 @@ pub fn sensing_of(file: &Path) -> Result<BTreeMap<u32, [u32; 2]>> {
         if inside {
             if let Some((k, rest)) = t.split_once(": [") {
                 if let Ok(k) = k.parse::<u32>() {
-                    let ij: Vec<u32> = rest.trim_end_matches(']').split(',').filter_map(|x| x.trim().parse().ok()).collect();
+                    let ij: Vec<u32> =
+                        rest.trim_end_matches(']').split(',').filter_map(|x| x.trim().parse().ok()).collect();
                     if ij.len() == 2 {
                         out.insert(k, [ij[0], ij[1]]);
                         continue;

@@ -109,7 +109,8 @@ pub fn run_example(out: &Path, domain: u16, args: &[&str], limit: Duration) -> R
     if !st.success() {
         let console = std::fs::read_to_string(out.with_extension("console.log")).unwrap_or_default();
         let world = std::fs::read_to_string(out.join("logs/world.log")).unwrap_or_default();
-        let tail = |s: &str| s.lines().rev().take(30).collect::<Vec<_>>().into_iter().rev().collect::<Vec<_>>().join("\n");
+        let tail =
+            |s: &str| s.lines().rev().take(30).collect::<Vec<_>>().into_iter().rev().collect::<Vec<_>>().join("\n");
         bail!("run_example.sh {args:?} failed ({st}):\n{}\n--- world.log ---\n{}", tail(&console), tail(&world));
     }
     read_json(&out.join("summary.json"))

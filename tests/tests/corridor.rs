@@ -22,11 +22,20 @@ fn corridor_passage_lockstep() {
     let out = dir.path().join("corridor");
     let formation = root().join("config/corridor.yaml");
     let t = std::time::Instant::now();
-    let summary = run_example(&out, 21, &["--mode", "lockstep", "--rate", "100", "--formation", formation.to_str().unwrap()], Duration::from_secs(300)).unwrap();
+    let summary = run_example(
+        &out,
+        21,
+        &["--mode", "lockstep", "--rate", "100", "--formation", formation.to_str().unwrap()],
+        Duration::from_secs(300),
+    )
+    .unwrap();
     eprintln!("corridor lockstep: {:.1} s wall; summary {summary}", t.elapsed().as_secs_f64());
     assert_eq!(num(&summary, &["step_timeouts"]).unwrap(), 0.0);
     let planner_log = std::fs::read_to_string(out.join("logs/planner.log")).unwrap();
-    assert!(planner_log.contains("shaped around 2 obstacle(s)"), "the planner did not plan around the wall:\n{planner_log}");
+    assert!(
+        planner_log.contains("shaped around 2 obstacle(s)"),
+        "the planner did not plan around the wall:\n{planner_log}"
+    );
 
     // trajectory.csv: t, then per agent x, y, phi, x_star, y_star, phi_star
     let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
@@ -59,7 +68,9 @@ fn corridor_passage_lockstep() {
                 max_err_after = max_err_after.max(e);
             }
         }
-        let spread = |a: &[f64]| a.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - a.iter().cloned().fold(f64::INFINITY, f64::min);
+        let spread = |a: &[f64]| {
+            a.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - a.iter().cloned().fold(f64::INFINITY, f64::min)
+        };
         min_yspread = min_yspread.min(spread(&ys));
         max_xspread_dev = max_xspread_dev.max((spread(&xs) - 8.0).abs());
         last = v;
@@ -75,9 +86,24 @@ fn corridor_passage_lockstep() {
     assert!(min_yspread <= 4.0 - 2.0 * r_a + 1e-9, "the formation was never compressed below the gap: {min_yspread}");
     assert!(max_xspread_dev < 1e-6, "the x-extent changed by {max_xspread_dev}: more than one axis scaled");
     // the goal shape after the gap: targets = nominal + (14, 0, 0), s = (1, 1, 1)
-    let nominal = [(-4.0, -2.0), (2.0, 4.0), (0.0, 1.0), (1.0, -1.0), (-1.0, 0.0), (-2.0, -3.0), (-3.0, -4.0), (3.0, 2.0), (4.0, 3.0)];
+    let nominal = [
+        (-4.0, -2.0),
+        (2.0, 4.0),
+        (0.0, 1.0),
+        (1.0, -1.0),
+        (-1.0, 0.0),
+        (-2.0, -3.0),
+        (-3.0, -4.0),
+        (3.0, 2.0),
+        (4.0, 3.0),
+    ];
     for (k, (x, y)) in nominal.iter().enumerate() {
-        assert!((last[4 + 6 * k] - (x + 14.0)).abs() < 1e-9 && (last[5 + 6 * k] - y).abs() < 1e-9, "agent {} target at the end: {:?}", k + 1, &last[4 + 6 * k..6 + 6 * k]);
+        assert!(
+            (last[4 + 6 * k] - (x + 14.0)).abs() < 1e-9 && (last[5 + 6 * k] - y).abs() < 1e-9,
+            "agent {} target at the end: {:?}",
+            k + 1,
+            &last[4 + 6 * k..6 + 6 * k]
+        );
     }
     // tracking as in the paper example (its lockstep error at 10 s is below 1e-2)
     assert!(max_err_after < 1e-2, "tracking error after 8 s reached {max_err_after:.3e}");

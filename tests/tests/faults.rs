@@ -46,7 +46,11 @@ impl Drop for Orphans {
         }
         std::thread::sleep(Duration::from_secs(2));
         for p in &self.0 {
-            let _ = std::process::Command::new("kill").arg("-KILL").arg(p.pid.to_string()).stderr(std::process::Stdio::null()).status();
+            let _ = std::process::Command::new("kill")
+                .arg("-KILL")
+                .arg(p.pid.to_string())
+                .stderr(std::process::Stdio::null())
+                .status();
         }
     }
 }
@@ -65,7 +69,12 @@ fn kill_and_restart(domain: u16, name: &str, kill_at: u32, restart_at: u32, dura
     let dir = tmp();
     let out = dir.path().join("run");
     let d = duration.to_string();
-    let mut run = spawn_example(&out, domain, &["--mode", "realtime", "--debug", "--rate", "100", "--seed", "7", "--duration", &d]).unwrap();
+    let mut run = spawn_example(
+        &out,
+        domain,
+        &["--mode", "realtime", "--debug", "--rate", "100", "--seed", "7", "--duration", &d],
+    )
+    .unwrap();
     let world_log = out.join("logs/world.log");
     wait_for_line(&world_log, &progress(kill_at), Duration::from_secs(120)).unwrap();
     let victim = wait_node(run.pid(), name, Duration::from_secs(5)).unwrap();
@@ -76,7 +85,11 @@ fn kill_and_restart(domain: u16, name: &str, kill_at: u32, restart_at: u32, dura
         let script = proc_info(run.pid()).unwrap();
         kill9(&script).unwrap();
     }
-    let _others = Orphans(if name == "world" { all.into_iter().filter(|(n, _)| n != name).map(|(_, p)| p).collect() } else { Vec::new() });
+    let _others = Orphans(if name == "world" {
+        all.into_iter().filter(|(n, _)| n != name).map(|(_, p)| p).collect()
+    } else {
+        Vec::new()
+    });
     kill9(&victim).unwrap();
     eprintln!("{name} (pid {}) killed at world t = {kill_at} s", victim.pid);
     let restart_log = out.join(format!("logs/{name}.restarted.log"));
@@ -97,7 +110,11 @@ fn kill_and_restart(domain: u16, name: &str, kill_at: u32, restart_at: u32, dura
         run.stop();
     } else {
         let st = run.wait_until(limit, "run_example.sh").unwrap();
-        assert!(st.success(), "the run failed: {}", std::fs::read_to_string(out.with_extension("console.log")).unwrap_or_default());
+        assert!(
+            st.success(),
+            "the run failed: {}",
+            std::fs::read_to_string(out.with_extension("console.log")).unwrap_or_default()
+        );
     }
     let console = std::fs::read_to_string(out.with_extension("console.log")).unwrap_or_default();
     let traj = Trajectory::read(&out.join("trajectory.csv")).unwrap();
@@ -129,13 +146,19 @@ const WATCHDOG_S: f64 = 0.05;
 /// `stopped` went to zero, when the victim moved again, when the error settled under 1e-2.
 fn measure_stop_and_recovery(o: &Outcome, victim: u32, stopped: &[u32], kill_at: f64, restart_at: f64) -> (f64, f64) {
     let tr = &o.traj;
-    let frozen = tr.frozen_from(victim, kill_at - 1.0, 1.0).unwrap().unwrap_or_else(|| panic!("agent {victim}'s command never froze after {kill_at} s"));
+    let frozen = tr
+        .frozen_from(victim, kill_at - 1.0, 1.0)
+        .unwrap()
+        .unwrap_or_else(|| panic!("agent {victim}'s command never froze after {kill_at} s"));
     let mut worst_stop: f64 = 0.0;
     for &k in stopped {
         let stop = tr.stopped_from(k, frozen - 0.5, 1.0, 1e-9).unwrap().unwrap_or_else(|| {
             let log = log_of(o, &format!("agent_{k}"));
             let tail: Vec<&str> = log.lines().filter(|l| l.contains("WARN")).take(20).collect();
-            panic!("agent {k} never went to a zero command after agent {victim} died at {frozen:.2} s; its log:\n{}", tail.join("\n"))
+            panic!(
+                "agent {k} never went to a zero command after agent {victim} died at {frozen:.2} s; its log:\n{}",
+                tail.join("\n")
+            )
         });
         let dt = stop - frozen;
         eprintln!("  agent {k}: zero command {:.0} ms after agent {victim}'s last command", dt * 1e3);
@@ -153,7 +176,10 @@ fn measure_stop_and_recovery(o: &Outcome, victim: u32, stopped: &[u32], kill_at:
         .map(|r| tr.t[r])
         .unwrap_or_else(|| panic!("agent {victim} never commanded again after its restart"));
     let settled = tr.settled_below(1e-2, back).unwrap_or_else(|| {
-        panic!("error never back under 1e-2 after the restart at {back:.2} s; at the end {:.3e}", tr.max_error(tr.t.len() - 1))
+        panic!(
+            "error never back under 1e-2 after the restart at {back:.2} s; at the end {:.3e}",
+            tr.max_error(tr.t.len() - 1)
+        )
     });
     eprintln!(
         "  agent {victim}: frozen at {frozen:.2} s, moving again at {back:.2} s; max error before the fault {:.3e}, during {:.3e}; every error < 1e-2 again {:.2} s after it re-joined",
@@ -181,7 +207,12 @@ fn follower_killed_and_restarted() {
     for l in [1, 2] {
         assert!(o.traj.stopped_from(l, 15.0, 1.0, 1e-9).unwrap().is_none_or(|t| t > 20.0), "leader {l} stopped");
     }
-    assert!(stop <= WATCHDOG_S + 0.1, "zero command {:.0} ms after the fault (watchdog {:.0} ms)", stop * 1e3, WATCHDOG_S * 1e3);
+    assert!(
+        stop <= WATCHDOG_S + 0.1,
+        "zero command {:.0} ms after the fault (watchdog {:.0} ms)",
+        stop * 1e3,
+        WATCHDOG_S * 1e3
+    );
     // 3.4-21.7 s measured on the shared machine; more than 25 s once in a CI run (the run was
     // 45 s then): the run now lasts 60 s, and recovery must come within 37 s of the re-join
     assert!(recover < 37.0, "recovery took {recover:.1} s");
@@ -189,7 +220,10 @@ fn follower_killed_and_restarted() {
     assert!(log_of(&o, "agent_4").contains("safe stop"), "agent 4 did not say it stopped");
     assert!(log_of(&o, "agent_4").contains("resumed"), "agent 4 did not say it resumed");
     let restarted = log_of(&o, "agent_5.restarted");
-    assert!(!restarted.contains("new session"), "the restarted follower took the replayed history for a world restart:\n{restarted}");
+    assert!(
+        !restarted.contains("new session"),
+        "the restarted follower took the replayed history for a world restart:\n{restarted}"
+    );
     eprintln!("summary: {}", o.summary);
 }
 
@@ -233,7 +267,10 @@ fn planner_killed_and_restarted() {
         let before = max_speed(5.0, 15.0, l);
         let around = max_speed(19.0, 25.0, l);
         eprintln!("  leader {l}: max speed 5-15 s {before:.3} m/s, 19-25 s (planner back) {around:.3} m/s");
-        assert!(around <= 3.0 * before + 0.5, "leader {l} jumped when the planner came back: {around:.3} m/s vs {before:.3}");
+        assert!(
+            around <= 3.0 * before + 0.5,
+            "leader {l} jumped when the planner came back: {around:.3} m/s vs {before:.3}"
+        );
     }
     let leader = log_of(&o, "leader_1");
     assert!(leader.contains("holding"), "leader 1 did not say it holds the maneuver state:\n{leader}");
@@ -258,5 +295,8 @@ fn world_killed_and_restarted() {
     assert!(log_of(&o, "agent_4").contains("new session"), "agent 4 did not notice the world restart");
     assert!(log_of(&o, "leader_1").contains("new session"), "leader 1 did not notice the world restart");
     let world = std::fs::read_to_string(o.dir.path().join("run/logs/world.restarted.log")).unwrap_or_default();
-    assert!(!world.contains("not every agent answered tick 0"), "the restarted world waited for tick 0's answers:\n{world}");
+    assert!(
+        !world.contains("not every agent answered tick 0"),
+        "the restarted world waited for tick 0's answers:\n{world}"
+    );
 }

@@ -15,8 +15,10 @@ fn garbage_on_every_topic_is_rejected_and_counted() {
     assert!(python.exists(), "no Python venv: run `bash tools/setup_python.sh`");
     let dir = tempfile::Builder::new().prefix("formation-garbage-").tempdir().unwrap();
     let out = dir.path().join("run");
-    let mut run = spawn_example(&out, 42, &["--mode", "realtime", "--debug", "--duration", "20", "--seed", "7"]).unwrap();
-    formation_tests::faults::wait_for_line(&out.join("logs/world.log"), "t =   5.0 s", Duration::from_secs(120)).unwrap();
+    let mut run =
+        spawn_example(&out, 42, &["--mode", "realtime", "--debug", "--duration", "20", "--seed", "7"]).unwrap();
+    formation_tests::faults::wait_for_line(&out.join("logs/world.log"), "t =   5.0 s", Duration::from_secs(120))
+        .unwrap();
     let peer = std::process::Command::new(&python)
         .arg(root().join("tests/python/garbage_peer.py"))
         .args(["--seconds", "4"])
@@ -31,7 +33,10 @@ fn garbage_on_every_topic_is_rejected_and_counted() {
     assert!(!console.contains("exited early"), "a node exited: {console}");
     let got = read_json(&out.join("summary.json")).unwrap();
     let log = |name: &str| std::fs::read_to_string(out.join(format!("logs/{name}.log"))).unwrap_or_default();
-    for name in ["world", "planner", "leader_1", "leader_2", "agent_3", "agent_4", "agent_5", "agent_6", "agent_7", "agent_8", "agent_9"] {
+    for name in [
+        "world", "planner", "leader_1", "leader_2", "agent_3", "agent_4", "agent_5", "agent_6", "agent_7", "agent_8",
+        "agent_9",
+    ] {
         assert!(!log(name).contains("panicked"), "{name} panicked:\n{}", log(name));
     }
     // rejected with reasons (the log is rate-limited: the first 10 reasons, then every 100th)
@@ -39,7 +44,9 @@ fn garbage_on_every_topic_is_rejected_and_counted() {
     let rejected_of = |text: &str| -> u64 {
         text.lines()
             .filter(|l| l.contains("stopping;"))
-            .filter_map(|l| l.split("rejected ").nth(1).and_then(|r| r.split(',').next()).and_then(|n| n.trim().parse().ok()))
+            .filter_map(|l| {
+                l.split("rejected ").nth(1).and_then(|r| r.split(',').next()).and_then(|n| n.trim().parse().ok())
+            })
             .last()
             .unwrap_or(0)
     };
@@ -56,7 +63,11 @@ fn garbage_on_every_topic_is_rejected_and_counted() {
         ("agent_4", &a4, "nanosec"),
         ("world", &log("world"), "rejected"),
     ] {
-        assert!(text.contains(why), "{who} did not reject garbage with '{why}':\n{}", text.lines().filter(|l| l.contains("WARN")).take(40).collect::<Vec<_>>().join("\n"));
+        assert!(
+            text.contains(why),
+            "{who} did not reject garbage with '{why}':\n{}",
+            text.lines().filter(|l| l.contains("WARN")).take(40).collect::<Vec<_>>().join("\n")
+        );
     }
     let (n4, n1) = (rejected_of(&a4), rejected_of(&l1));
     eprintln!("rejected and counted: agent 4 {n4}, leader 1 {n1}, world {}", got["rejected_messages"]);

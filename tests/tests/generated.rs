@@ -20,7 +20,11 @@ fn read_csv(path: &Path) -> (String, Vec<Vec<f64>>) {
     let header = lines.next().expect("header").to_string();
     let rows = lines
         .enumerate()
-        .map(|(r, l)| l.split(',').map(|x| x.trim().parse::<f64>().unwrap_or_else(|_| panic!("{} row {r}: `{x}`", path.display()))).collect())
+        .map(|(r, l)| {
+            l.split(',')
+                .map(|x| x.trim().parse::<f64>().unwrap_or_else(|_| panic!("{} row {r}: `{x}`", path.display())))
+                .collect()
+        })
         .collect();
     (header, rows)
 }
@@ -33,7 +37,15 @@ fn generated_matches_reference(n: usize, domain: u16, duration: &str) {
     formation(&["check", file.to_str().unwrap()]).expect("the generated formation passes check");
     let reference = dir.path().join("reference");
     formation(&[
-        "simulate", file.to_str().unwrap(), "--rate", "100", "--duration", duration, "--no-plots", "--out", reference.to_str().unwrap(),
+        "simulate",
+        file.to_str().unwrap(),
+        "--rate",
+        "100",
+        "--duration",
+        duration,
+        "--no-plots",
+        "--out",
+        reference.to_str().unwrap(),
     ])
     .unwrap();
     let out = dir.path().join("lockstep");
@@ -76,7 +88,10 @@ fn generated_matches_reference(n: usize, domain: u16, duration: &str) {
         cols[worst.2]
     );
     assert!(worst.0 <= 1e-9, "column {} row {}: |reference - distributed| = {:.3e}", cols[worst.2], worst.1, worst.0);
-    let logs = std::fs::read_dir(out.join("logs")).unwrap().filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "log")).count();
+    let logs = std::fs::read_dir(out.join("logs"))
+        .unwrap()
+        .filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "log"))
+        .count();
     assert!(logs >= n + 2, "expected >= {} process logs, found {logs}", n + 2);
 }
 

@@ -20,7 +20,17 @@ fn tmp() -> tempfile::TempDir {
 fn paper_example_on_11_hosts_equals_the_reference() {
     let dir = tmp();
     let reference = dir.path().join("reference");
-    formation(&["simulate", paper_example().to_str().unwrap(), "--rate", "100", "--seed", "7", "--out", reference.to_str().unwrap()]).unwrap();
+    formation(&[
+        "simulate",
+        paper_example().to_str().unwrap(),
+        "--rate",
+        "100",
+        "--seed",
+        "7",
+        "--out",
+        reference.to_str().unwrap(),
+    ])
+    .unwrap();
     let out = dir.path().join("hosts");
     let started = Instant::now();
     let mut run = spawn_example(&out, 21, &["--hosts", "--mode", "lockstep", "--rate", "100", "--seed", "7"]).unwrap();
@@ -88,13 +98,17 @@ fn paper_example_on_11_hosts_equals_the_reference() {
 fn paper_example_on_11_hosts_realtime() {
     let dir = tmp();
     let out = dir.path().join("hosts-rt");
-    let netem = std::process::Command::new("bash").arg(root().join("launch_scripts/hosts.sh")).arg("check").output().unwrap();
+    let netem =
+        std::process::Command::new("bash").arg(root().join("launch_scripts/hosts.sh")).arg("check").output().unwrap();
     let netem_ok = String::from_utf8_lossy(&netem.stdout).contains("netem: ok");
     let mut args = vec!["--hosts", "--mode", "realtime", "--debug", "--rate", "100", "--seed", "7", "--duration", "20"];
     if netem_ok {
         args.extend(["--netem", "delay 5ms"]);
     } else {
-        eprintln!("tc netem is not available here ({}): realtime over the bridge without added delay", String::from_utf8_lossy(&netem.stdout).trim());
+        eprintln!(
+            "tc netem is not available here ({}): realtime over the bridge without added delay",
+            String::from_utf8_lossy(&netem.stdout).trim()
+        );
     }
     let got = run_example(&out, 22, &args, Duration::from_secs(300)).unwrap();
     let e10 = num(&got, &["error_at", "10"]).unwrap();

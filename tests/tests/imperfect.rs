@@ -12,7 +12,13 @@ fn noise_loss_and_latency_do_not_diverge() {
     let dir = tempfile::Builder::new().prefix("formation-imperfect-").tempdir().unwrap();
     let out = dir.path().join("run");
     let yaw = 0.5f64.to_radians().to_string();
-    let params = ["noise_pos:=0.01".to_string(), format!("noise_yaw:={yaw}"), "loss:=0.1".into(), "latency:=0.02".into(), "noise_seed:=3".into()];
+    let params = [
+        "noise_pos:=0.01".to_string(),
+        format!("noise_yaw:={yaw}"),
+        "loss:=0.1".into(),
+        "latency:=0.02".into(),
+        "noise_seed:=3".into(),
+    ];
     let mut args = vec!["--mode", "lockstep", "--rate", "100", "--seed", "7", "--duration", "20"];
     for x in &params {
         args.extend(["--world-param", x.as_str()]);

@@ -36,7 +36,17 @@ fn goals_published_once_are_answered() {
     let mut run = spawn_example(
         &out,
         domain,
-        &["--mode", "realtime", "--debug", "--duration", "50", "--formation", formation.to_str().unwrap(), "--scenario", scenario.to_str().unwrap()],
+        &[
+            "--mode",
+            "realtime",
+            "--debug",
+            "--duration",
+            "50",
+            "--formation",
+            formation.to_str().unwrap(),
+            "--scenario",
+            scenario.to_str().unwrap(),
+        ],
     )
     .unwrap();
     std::thread::sleep(Duration::from_secs(6));

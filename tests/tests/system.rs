@@ -17,9 +17,24 @@ fn rel_diff(a: f64, b: f64) -> f64 {
 
 /// The centralized reference (`formation simulate`, 100 Hz, seed 7) and a lockstep run of the
 /// paper example with the same rate and seed plus `extra`: (reference summary, run summary, run dir).
-fn lockstep_beside_reference(dir: &tempfile::TempDir, name: &str, domain: u16, extra: &[&str]) -> (serde_json::Value, serde_json::Value, std::path::PathBuf) {
+fn lockstep_beside_reference(
+    dir: &tempfile::TempDir,
+    name: &str,
+    domain: u16,
+    extra: &[&str],
+) -> (serde_json::Value, serde_json::Value, std::path::PathBuf) {
     let reference = dir.path().join("reference");
-    formation(&["simulate", paper_example().to_str().unwrap(), "--rate", "100", "--seed", "7", "--out", reference.to_str().unwrap()]).unwrap();
+    formation(&[
+        "simulate",
+        paper_example().to_str().unwrap(),
+        "--rate",
+        "100",
+        "--seed",
+        "7",
+        "--out",
+        reference.to_str().unwrap(),
+    ])
+    .unwrap();
     let want = read_json(&reference.join("summary.json")).unwrap();
     let out = dir.path().join(name);
     let mut args = vec!["--mode", "lockstep", "--rate", "100", "--seed", "7"];
@@ -37,7 +52,11 @@ fn paper_example_lockstep_matches_reference() {
     let (w, g) = (num(&want, &["max_error_window"]).unwrap(), num(&got, &["max_error_window"]).unwrap());
     eprintln!("max_error_window over [40, 45]: distributed {g:.4e}, centralized {w:.4e}; summary {got}");
     assert!(w > 0.0 && g.is_finite());
-    assert!(rel_diff(g, w) < 1e-9, "distributed max_error_window {g:.12e} differs from the reference {w:.12e} by {:.2e} relative", rel_diff(g, w));
+    assert!(
+        rel_diff(g, w) < 1e-9,
+        "distributed max_error_window {g:.12e} differs from the reference {w:.12e} by {:.2e} relative",
+        rel_diff(g, w)
+    );
     // (earlier times differ: the random initial headings put some neighbours more than π apart,
     // the world's sensor wraps the relative yaw and the reference does not; the difference has
     // decayed long before 40 s — `any_start_order_and_a_late_node` starts without wrapping and
@@ -49,7 +68,13 @@ fn paper_example_lockstep_matches_reference() {
         assert!(out.join(png).exists(), "{png} was not written");
     }
     // 11 processes: one log per process
-    let logs = std::fs::read_dir(out.join("logs")).unwrap().filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "log") && !e.as_ref().unwrap().file_name().to_string_lossy().starts_with("plot")).count();
+    let logs = std::fs::read_dir(out.join("logs"))
+        .unwrap()
+        .filter(|e| {
+            e.as_ref().unwrap().path().extension().is_some_and(|x| x == "log")
+                && !e.as_ref().unwrap().file_name().to_string_lossy().starts_with("plot")
+        })
+        .count();
     assert!(logs >= 11, "expected >= 11 process logs, found {logs}");
 }
 
@@ -59,7 +84,13 @@ fn paper_example_lockstep_matches_reference() {
 fn paper_example_realtime_converges_and_reports_latency() {
     let dir = tmp();
     let out = dir.path().join("realtime");
-    let got = run_example(&out, 12, &["--mode", "realtime", "--debug", "--rate", "100", "--real-time-factor", "1", "--seed", "7"], Duration::from_secs(600)).unwrap();
+    let got = run_example(
+        &out,
+        12,
+        &["--mode", "realtime", "--debug", "--rate", "100", "--real-time-factor", "1", "--seed", "7"],
+        Duration::from_secs(600),
+    )
+    .unwrap();
     eprintln!("realtime summary: {got}");
     let end = num(&got, &["error_at", "end"]).unwrap();
     let e20 = num(&got, &["error_at", "20"]).unwrap();
@@ -82,7 +113,11 @@ fn paper_example_lockstep_pipelined_matches_reference() {
     assert_eq!(got["timing"], "pipelined", "{got}");
     let (w, g) = (num(&want, &["max_error_window"]).unwrap(), num(&got, &["max_error_window"]).unwrap());
     eprintln!("pipelined lockstep: max_error_window distributed {g:.12e}, centralized {w:.12e}");
-    assert!(rel_diff(g, w) < 1e-9, "pipelined max_error_window {g:.12e} differs from the reference {w:.12e} by {:.2e} relative", rel_diff(g, w));
+    assert!(
+        rel_diff(g, w) < 1e-9,
+        "pipelined max_error_window {g:.12e} differs from the reference {w:.12e} by {:.2e} relative",
+        rel_diff(g, w)
+    );
     assert_eq!(num(&got, &["step_timeouts"]).unwrap(), 0.0, "lockstep timeouts: {got}");
     for l in [1, 2] {
         let log = std::fs::read_to_string(out.join(format!("logs/leader_{l}.log"))).unwrap();
@@ -99,17 +134,27 @@ fn paper_example_lockstep_pipelined_matches_reference() {
 fn reactive_realtime_starts_on_time() {
     let dir = tmp();
     let out = dir.path().join("reactive");
-    let got = run_example(&out, 10, &["--mode", "realtime", "--debug", "--timing", "reactive", "--seed", "7", "--duration", "12"], Duration::from_secs(600)).unwrap();
+    let got = run_example(
+        &out,
+        10,
+        &["--mode", "realtime", "--debug", "--timing", "reactive", "--seed", "7", "--duration", "12"],
+        Duration::from_secs(600),
+    )
+    .unwrap();
     eprintln!("reactive realtime summary: {got}");
     assert_eq!(got["timing"], "reactive", "{got}");
-    let per_second: Vec<f64> = got["missed_per_second"].as_array().map(|v| v.iter().filter_map(|x| x.as_f64()).collect()).unwrap_or_default();
+    let per_second: Vec<f64> =
+        got["missed_per_second"].as_array().map(|v| v.iter().filter_map(|x| x.as_f64()).collect()).unwrap_or_default();
     let ticks_per_second = 9.0 * 100.0;
     if let Some(first) = per_second.first() {
         assert!(*first < 0.5 * ticks_per_second, "most of the first second's agent-ticks missed ({first} of {ticks_per_second}): the run started behind: {per_second:?}");
     }
     let end = num(&got, &["error_at", "end"]).unwrap();
     let e5 = num(&got, &["error_at", "5"]).unwrap();
-    assert!(end < 0.1 && e5 < 0.5, "reactive realtime run did not converge: error at 5 s {e5:.3e}, at the end {end:.3e}");
+    assert!(
+        end < 0.1 && e5 < 0.5,
+        "reactive realtime run did not converge: error at 5 s {e5:.3e}, at the end {end:.3e}"
+    );
 }
 
 /// The gain law (uk) with stationary leaders converges from a random start.
@@ -118,7 +163,13 @@ fn gain_law_with_stationary_leaders_converges() {
     let dir = tmp();
     let out = dir.path().join("gain");
     let scenario = root().join("config/stationary_scenario.yaml");
-    let got = run_example(&out, 13, &["--mode", "lockstep", "--law", "gain", "--scenario", scenario.to_str().unwrap()], Duration::from_secs(600)).unwrap();
+    let got = run_example(
+        &out,
+        13,
+        &["--mode", "lockstep", "--law", "gain", "--scenario", scenario.to_str().unwrap()],
+        Duration::from_secs(600),
+    )
+    .unwrap();
     eprintln!("gain-law summary: {got}");
     let e5 = num(&got, &["error_at", "5"]).unwrap();
     let end = num(&got, &["error_at", "end"]).unwrap();
@@ -168,10 +219,41 @@ fn any_start_order_and_a_late_node() {
     std::fs::write(&scenario, NEAR_START_SCENARIO).unwrap();
     let sc = scenario.to_str().unwrap();
     let reference = dir.path().join("reference");
-    formation(&["simulate", paper_example().to_str().unwrap(), "--scenario", sc, "--rate", "100", "--duration", "12", "--no-plots", "--out", reference.to_str().unwrap()]).unwrap();
+    formation(&[
+        "simulate",
+        paper_example().to_str().unwrap(),
+        "--scenario",
+        sc,
+        "--rate",
+        "100",
+        "--duration",
+        "12",
+        "--no-plots",
+        "--out",
+        reference.to_str().unwrap(),
+    ])
+    .unwrap();
     let want = read_json(&reference.join("summary.json")).unwrap();
     let out = dir.path().join("order");
-    let got = run_example(&out, 14, &["--mode", "lockstep", "--timing", "predictive", "--scenario", sc, "--duration", "12", "--reverse-order", "--late", "5:5"], Duration::from_secs(600)).unwrap();
+    let got = run_example(
+        &out,
+        14,
+        &[
+            "--mode",
+            "lockstep",
+            "--timing",
+            "predictive",
+            "--scenario",
+            sc,
+            "--duration",
+            "12",
+            "--reverse-order",
+            "--late",
+            "5:5",
+        ],
+        Duration::from_secs(600),
+    )
+    .unwrap();
     eprintln!("late-start summary: {got}");
     assert_eq!(got["timing"], "predictive");
     for key in ["5", "10", "end"] {
@@ -199,7 +281,8 @@ fn followers_subscribe_only_to_their_neighbours() {
     let dir = tmp();
     let out = dir.path().join("graph");
     let domain = 15u16;
-    let mut run = spawn_example(&out, domain, &["--mode", "realtime", "--debug", "--duration", "60", "--seed", "7"]).unwrap();
+    let mut run =
+        spawn_example(&out, domain, &["--mode", "realtime", "--debug", "--duration", "60", "--seed", "7"]).unwrap();
     let probe = std::process::Command::new(&python)
         .arg(root().join("tests/python/graph_probe.py"))
         .args(["--seconds", "60", "--expect-nodes", "11"])
@@ -223,7 +306,8 @@ fn followers_subscribe_only_to_their_neighbours() {
         if in_sensing {
             if let Some((k, rest)) = t.split_once(": [") {
                 if let Ok(k) = k.parse::<u32>() {
-                    let ij: Vec<u32> = rest.trim_end_matches(']').split(',').map(|x| x.trim().parse().unwrap()).collect();
+                    let ij: Vec<u32> =
+                        rest.trim_end_matches(']').split(',').map(|x| x.trim().parse().unwrap()).collect();
                     sensing.push((k, ij));
                     continue;
                 }
@@ -237,19 +321,32 @@ fn followers_subscribe_only_to_their_neighbours() {
     assert!(nodes.len() >= 11, "expected 11 nodes, the probe saw {:?}", nodes.keys().collect::<Vec<_>>());
     for (k, ij) in &sensing {
         let fqn = format!("/agent_{k}/agent_node");
-        let node = nodes.get(&fqn).unwrap_or_else(|| panic!("{fqn} not in the graph: {:?}", nodes.keys().collect::<Vec<_>>()));
-        let subs: Vec<String> = node["subscriptions"].as_array().unwrap().iter().map(|v| v.as_str().unwrap().to_string()).collect();
+        let node =
+            nodes.get(&fqn).unwrap_or_else(|| panic!("{fqn} not in the graph: {:?}", nodes.keys().collect::<Vec<_>>()));
+        let subs: Vec<String> =
+            node["subscriptions"].as_array().unwrap().iter().map(|v| v.as_str().unwrap().to_string()).collect();
         // its measurements, and only sweep topics of its two neighbours, at least one of each
         // (which kinds: agent_node::FollowerStep::sweep_inputs)
-        let allowed: Vec<String> = ij.iter().flat_map(|i| [format!("/agent_{i}/sweep/beta"), format!("/agent_{i}/sweep/velocity")]).chain([format!("/agent_{k}/relative")]).collect();
+        let allowed: Vec<String> = ij
+            .iter()
+            .flat_map(|i| [format!("/agent_{i}/sweep/beta"), format!("/agent_{i}/sweep/velocity")])
+            .chain([format!("/agent_{k}/relative")])
+            .collect();
         // what is about agents at all (its own parameter services and /clock are not)
-        let about_agents: Vec<String> = subs.iter().filter(|s| s.starts_with("/agent_") && !s.starts_with(&format!("{fqn}/"))).cloned().collect();
+        let about_agents: Vec<String> =
+            subs.iter().filter(|s| s.starts_with("/agent_") && !s.starts_with(&format!("{fqn}/"))).cloned().collect();
         assert!(about_agents.iter().all(|s| allowed.contains(s)), "{fqn} subscribes to {subs:?}, allowed {allowed:?}");
         assert!(about_agents.contains(&format!("/agent_{k}/relative")), "{fqn} subscribes to {subs:?}");
         for i in ij {
-            assert!(about_agents.iter().any(|s| s.starts_with(&format!("/agent_{i}/sweep/"))), "{fqn} subscribes to no sweep topic of agent {i}: {subs:?}");
+            assert!(
+                about_agents.iter().any(|s| s.starts_with(&format!("/agent_{i}/sweep/"))),
+                "{fqn} subscribes to no sweep topic of agent {i}: {subs:?}"
+            );
         }
-        let others: Vec<&String> = subs.iter().filter(|s| !s.starts_with("/agent_") && s.as_str() != "/clock" && s.as_str() != "/parameter_events").collect();
+        let others: Vec<&String> = subs
+            .iter()
+            .filter(|s| !s.starts_with("/agent_") && s.as_str() != "/clock" && s.as_str() != "/parameter_events")
+            .collect();
         assert!(others.is_empty(), "{fqn} also subscribes to {others:?}");
     }
     assert!(graph["unresolved"].as_array().unwrap().is_empty(), "unresolved endpoints: {}", graph["unresolved"]);
@@ -266,7 +363,12 @@ fn nodes_reject_garbage_and_keep_going() {
     let out = dir.path().join("garbage");
     let domain = 16u16;
     // predictive timing here (realtime's default is pipelined): both ahead timings run realtime
-    let mut run = spawn_example(&out, domain, &["--mode", "realtime", "--debug", "--timing", "predictive", "--duration", "20", "--seed", "7"]).unwrap();
+    let mut run = spawn_example(
+        &out,
+        domain,
+        &["--mode", "realtime", "--debug", "--timing", "predictive", "--duration", "20", "--seed", "7"],
+    )
+    .unwrap();
     std::thread::sleep(Duration::from_secs(6));
     let peer = std::process::Command::new(&python)
         .arg(root().join("tests/python/garbage_peer.py"))
@@ -276,7 +378,11 @@ fn nodes_reject_garbage_and_keep_going() {
         .unwrap();
     assert!(peer.status.success(), "garbage_peer failed: {}", String::from_utf8_lossy(&peer.stderr));
     let st = run.wait_until(std::time::Instant::now() + Duration::from_secs(120), "run_example.sh").unwrap();
-    assert!(st.success(), "the run failed after garbage: {}", std::fs::read_to_string(out.with_extension("console.log")).unwrap_or_default());
+    assert!(
+        st.success(),
+        "the run failed after garbage: {}",
+        std::fs::read_to_string(out.with_extension("console.log")).unwrap_or_default()
+    );
     let got = read_json(&out.join("summary.json")).unwrap();
     eprintln!("after garbage: {got}");
     assert!(num(&got, &["rejected_messages"]).unwrap() > 0.0, "the world rejected nothing: {got}");
@@ -284,7 +390,10 @@ fn nodes_reject_garbage_and_keep_going() {
     assert!(end < 0.1, "did not keep converging: error at the end {end:.3e}");
     let log = |name: &str| std::fs::read_to_string(out.join(format!("logs/{name}.log"))).unwrap();
     let a4 = log("agent_4");
-    assert!(a4.contains("non-finite") && a4.contains("does not sense"), "agent 4 did not say why it ignored input:\n{a4}");
+    assert!(
+        a4.contains("non-finite") && a4.contains("does not sense"),
+        "agent 4 did not say why it ignored input:\n{a4}"
+    );
     assert!(log("planner").contains("rejected"), "planner did not reject the bad goals");
     assert!(log("world").contains("rejected"), "world did not reject the bad commands");
     for name in ["world", "planner", "agent_4", "agent_5"] {

@@ -73,12 +73,16 @@ fn main() -> Result<()> {
             .draw()?;
     }
     chart.draw_series(rows.iter().enumerate().filter(|(_, r)| r.1.is_finite() && r.1 > 0.0).map(|(i, r)| {
-        let mut bar = Rectangle::new([(SegmentValue::Exact(i), lo), (SegmentValue::Exact(i + 1), r.1)], BLUE.mix(0.6).filled());
+        let mut bar =
+            Rectangle::new([(SegmentValue::Exact(i), lo), (SegmentValue::Exact(i + 1), r.1)], BLUE.mix(0.6).filled());
         bar.set_margin(0, 0, 8, 8);
         bar
     }))?;
     // the 1e-2 line
-    chart.draw_series(LineSeries::new([(SegmentValue::Exact(0), 1e-2), (SegmentValue::Exact(n), 1e-2)], RED.stroke_width(2)))?;
+    chart.draw_series(LineSeries::new(
+        [(SegmentValue::Exact(0), 1e-2), (SegmentValue::Exact(n), 1e-2)],
+        RED.stroke_width(2),
+    ))?;
     root.present()?;
     println!("wrote {}", args[2]);
     Ok(())

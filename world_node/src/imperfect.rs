@@ -74,7 +74,9 @@ impl Imperfections {
     /// Every parameter in range, or the first that is not.
     pub fn validate(&self) -> Result<(), BadImperfection> {
         let bad = |name, value, why| Err(BadImperfection { name, value, why });
-        for (name, v) in [("noise_position", self.noise_position), ("noise_yaw", self.noise_yaw), ("latency", self.latency)] {
+        for (name, v) in
+            [("noise_position", self.noise_position), ("noise_yaw", self.noise_yaw), ("latency", self.latency)]
+        {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(name, v, "must be a finite number >= 0");
             }
@@ -387,7 +389,11 @@ mod tests {
         assert!((sdx / 0.01 - 1.0).abs() < 0.03, "sd {sdx}");
         assert!((sdy / p.noise_yaw - 1.0).abs() < 0.03, "yaw sd {sdy}");
         let mut c = Imperfect::new(Imperfections { seed: 43, ..p });
-        assert_ne!(c.measure(&Vector3::zeros()), Imperfect::new(p).measure(&Vector3::zeros()), "another seed, other draws");
+        assert_ne!(
+            c.measure(&Vector3::zeros()),
+            Imperfect::new(p).measure(&Vector3::zeros()),
+            "another seed, other draws"
+        );
     }
 
     #[test]
@@ -426,7 +432,12 @@ mod tests {
 
     #[test]
     fn sensors_drop_or_hold() {
-        let rel = |k: u32, x: f64| crate::RelativeOut { observer: k, target: 1, pose: Vector3::new(x, 0.0, 0.0), velocity: Vector3::zeros() };
+        let rel = |k: u32, x: f64| crate::RelativeOut {
+            observer: k,
+            target: 1,
+            pose: Vector3::new(x, 0.0, 0.0),
+            velocity: Vector3::zeros(),
+        };
         let p = Imperfections { loss: 1.0, ..Default::default() };
         // realtime: everything lost is not published
         let mut s = Sensors::new(p, false);

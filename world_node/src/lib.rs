@@ -214,11 +214,7 @@ impl World {
     /// States for the trajectory record: yaw shifted by a multiple of 2π to the branch nearest
     /// its target, so a CSV reader computes the same error as [`tracking_error`].
     pub fn recorded_states(&self, targets: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
-        self.g
-            .iter()
-            .zip(targets)
-            .map(|(g, gs)| Vector3::new(g[0], g[1], gs[2] + wrap_angle(g[2] - gs[2])))
-            .collect()
+        self.g.iter().zip(targets).map(|(g, gs)| Vector3::new(g[0], g[1], gs[2] + wrap_angle(g[2] - gs[2]))).collect()
     }
 }
 
@@ -231,7 +227,9 @@ pub struct LatencyStats {
 
 impl Default for LatencyStats {
     fn default() -> Self {
-        LatencyStats { hist: hdrhistogram::Histogram::new(3).expect("3 significant digits is a valid histogram precision") }
+        LatencyStats {
+            hist: hdrhistogram::Histogram::new(3).expect("3 significant digits is a valid histogram precision"),
+        }
     }
 }
 

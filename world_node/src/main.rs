@@ -33,11 +33,13 @@ use formation_msgs::builtin_interfaces::Time;
 use formation_msgs::geometry_msgs::TwistStamped;
 use formation_msgs::msg::{AgentPose, AgentState, FormationState, ManeuverState, RelativeState, RelativeStates};
 use formation_msgs::rosgraph_msgs::Clock;
-use formation_node::convert::{array_of, pose2d_of as pose, twist_of as twist, vector_of_twist, world_header as header};
-use formation_node::{qos, NodeShell};
-use nalgebra::Vector3;
-use formation_node::{Publisher, Timing};
+use formation_node::convert::{
+    array_of, pose2d_of as pose, twist_of as twist, vector_of_twist, world_header as header,
+};
 use formation_node::reader::{Inbox, Verdict};
+use formation_node::{qos, NodeShell};
+use formation_node::{Publisher, Timing};
+use nalgebra::Vector3;
 use world_node::{LatencyStats, Maneuver, World};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -75,7 +77,8 @@ struct Settings {
 
 fn settings(shell: &NodeShell) -> Result<Settings> {
     let p = shell.params();
-    let formation_file = p.get_string("formation_file").context("parameter formation_file (path of the formation YAML) is required")?;
+    let formation_file =
+        p.get_string("formation_file").context("parameter formation_file (path of the formation YAML) is required")?;
     let scenario_file = p.get_string_or("scenario_file", String::new())?;
     let mut file = FormationFile::load_with_scenario(
         std::path::Path::new(&formation_file),
@@ -183,7 +186,11 @@ fn command_event(id: AgentId, m: &TwistStamped) -> Verdict<Event> {
     if let Err(why) = formation_node::wire::finite(&format!("/agent_{id}/cmd_vel_stamped twist"), velocity.as_slice()) {
         return Verdict::Reject(why);
     }
-    match formation_node::wire::stamp(&format!("/agent_{id}/cmd_vel_stamped header.stamp"), m.header.stamp.to_secs_f64(), None) {
+    match formation_node::wire::stamp(
+        &format!("/agent_{id}/cmd_vel_stamped header.stamp"),
+        m.header.stamp.to_secs_f64(),
+        None,
+    ) {
         Ok(stamp) => Verdict::Forward(Event::Command { id, stamp, velocity, received: Instant::now() }),
         Err(why) => Verdict::Reject(why),
     }
@@ -326,7 +333,11 @@ impl Sim {
                     self.record.rejected += 1;
                     let n = self.record.rejected;
                     if n <= 10 || n % 100 == 0 {
-                        log::warn!("rejected a maneuver sample stamped {:.3} s: in the future (world time {:.3} s)", m.stamp, self.tick_t);
+                        log::warn!(
+                            "rejected a maneuver sample stamped {:.3} s: in the future (world time {:.3} s)",
+                            m.stamp,
+                            self.tick_t
+                        );
                     }
                     return;
                 }
@@ -373,7 +384,12 @@ impl Sim {
         let end = self.world.t + dt;
         loop {
             self.promote();
-            let next = self.ahead.values().filter_map(|q| q.front().map(|(s, _)| *s)).filter(|&s| s > self.world.t + EPS && s < end - EPS).fold(f64::INFINITY, f64::min);
+            let next = self
+                .ahead
+                .values()
+                .filter_map(|q| q.front().map(|(s, _)| *s))
+                .filter(|&s| s > self.world.t + EPS && s < end - EPS)
+                .fold(f64::INFINITY, f64::min);
             if next.is_finite() {
                 let piece = next - self.world.t;
                 self.world.integrate(piece);
@@ -537,17 +553,22 @@ async fn wait_matched(shell: &NodeShell, io: &Io, deadline: Instant) -> Result<(
 async fn run(mut shell: NodeShell) -> Result<()> {
     let st = settings(&shell)?;
     let design = Design::new(&st.file)?;
-    let scenario = st.file.scenario.clone().context("the formation file has no scenario (needed for the initial states)")?;
+    let scenario =
+        st.file.scenario.clone().context("the formation file has no scenario (needed for the initial states)")?;
     let maneuver = ManeuverTrajectory::from_scenario(&scenario)?;
     let initial = initial_states(&design, &scenario, &maneuver);
     let sensing: BTreeMap<AgentId, [AgentId; 2]> =
         st.file.formation.sensing.iter().map(|(&k, v)| (k, [v[0], v[1]])).collect();
-    let world = World::new(&design, sensing.clone(), initial).with_yaw(world_node::yaw_measurement(&shell.params().get_string_or("yaw_measurement", "wrapped".into())?).map_err(anyhow::Error::msg)?);
+    let world = World::new(&design, sensing.clone(), initial).with_yaw(
+        world_node::yaw_measurement(&shell.params().get_string_or("yaw_measurement", "wrapped".into())?)
+            .map_err(anyhow::Error::msg)?,
+    );
     let h = 1.0 / st.rate;
     let steps = (st.duration * st.rate).round() as u64;
 
     let io = Io {
-        markers: shell.publisher::<formation_msgs::visualization_msgs::MarkerArray>("/formation/markers", qos::commands())?,
+        markers: shell
+            .publisher::<formation_msgs::visualization_msgs::MarkerArray>("/formation/markers", qos::commands())?,
         edges: sensing.iter().flat_map(|(&k, s)| s.iter().map(move |&i| (i, k))).collect(),
         clock: shell.publisher::<Clock>("/clock", qos::clock())?,
         state: shell.publisher::<FormationState>("/formation/state", qos::commands())?,
@@ -556,15 +577,23 @@ async fn run(mut shell: NodeShell) -> Result<()> {
             .iter()
             .map(|&l| Ok((l, shell.publisher::<AgentPose>(&format!("/agent_{l}/gps"), qos::control())?)))
             .collect::<Result<_>>()?,
-        relative: sensing.keys().map(|&k| Ok((k, shell.publisher::<RelativeStates>(&format!("/agent_{k}/relative"), qos::control())?))).collect::<Result<_>>()?,
+        relative: sensing
+            .keys()
+            .map(|&k| Ok((k, shell.publisher::<RelativeStates>(&format!("/agent_{k}/relative"), qos::control())?)))
+            .collect::<Result<_>>()?,
     };
     // every input through one bounded inbox (drops and rejections counted)
     let mut rx: Inbox<Event> = Inbox::new(formation_node::reader::DEFAULT_CAPACITY);
     for &id in &design.ids {
-        let sub = shell.subscription::<TwistStamped>(&format!("/agent_{id}/cmd_vel_stamped"), qos::control_reader(st.loop_qos))?;
+        let sub = shell
+            .subscription::<TwistStamped>(&format!("/agent_{id}/cmd_vel_stamped"), qos::control_reader(st.loop_qos))?;
         rx.forward(sub, &format!("/agent_{id}/cmd_vel_stamped"), move |m: TwistStamped| command_event(id, &m));
     }
-    rx.forward(shell.subscription::<ManeuverState>("/formation/maneuver", qos::latched())?, "/formation/maneuver", |m: ManeuverState| maneuver_event(&m));
+    rx.forward(
+        shell.subscription::<ManeuverState>("/formation/maneuver", qos::latched())?,
+        "/formation/maneuver",
+        |m: ManeuverState| maneuver_event(&m),
+    );
     rx.close();
     let token = shell.shutdown_token();
 
@@ -586,7 +615,11 @@ async fn run(mut shell: NodeShell) -> Result<()> {
         timing: st.timing,
         tick_t: 0.0,
         ahead: BTreeMap::new(),
-        record: Record { csv: trajectory_csv(&st, &design)?, summary: formation_core::summary::SummaryBuilder::new(st.window), ..Record::default() },
+        record: Record {
+            csv: trajectory_csv(&st, &design)?,
+            summary: formation_core::summary::SummaryBuilder::new(st.window),
+            ..Record::default()
+        },
         sent_at: Vec::new(),
         sensors: world_node::imperfect::Sensors::new(st.imperfect, st.mode == Mode::Lockstep),
         latency: st.imperfect.latency,
@@ -655,7 +688,11 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                     log::info!("t = {t:5.1} s  max error {:.3e}", sim.record.summary.last_error().unwrap_or(f64::NAN));
                 }
                 if k < steps {
-                    if sim.latency > 0.0 { sim.integrate_promoting(h) } else { sim.world.integrate(h) }
+                    if sim.latency > 0.0 {
+                        sim.integrate_promoting(h)
+                    } else {
+                        sim.world.integrate(h)
+                    }
                 }
             }
         }
@@ -722,7 +759,9 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                 interval.reset();
             }
             'rt: loop {
-                if interrupted { break 'rt; }
+                if interrupted {
+                    break 'rt;
+                }
                 tokio::select! {
                     _ = interval.tick() => {
                         if j % st.substeps as u64 == 0 {
@@ -776,11 +815,20 @@ fn trajectory_csv(st: &Settings, design: &Design) -> Result<Option<world_node::T
     let Some(dir) = &st.out_dir else { return Ok(None) };
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let path = dir.join("trajectory.csv");
-    let csv = world_node::TrajectoryCsv::create(&path, &design.ids).with_context(|| format!("creating {}", path.display()))?;
+    let csv = world_node::TrajectoryCsv::create(&path, &design.ids)
+        .with_context(|| format!("creating {}", path.display()))?;
     Ok(Some(csv))
 }
 
-async fn finish(shell: NodeShell, rx: Inbox<Event>, io: Io, mut sim: Sim, st: &Settings, started: Instant, interrupted: bool) -> Result<()> {
+async fn finish(
+    shell: NodeShell,
+    rx: Inbox<Event>,
+    io: Io,
+    mut sim: Sim,
+    st: &Settings,
+    started: Instant,
+    interrupted: bool,
+) -> Result<()> {
     if let Some(csv) = sim.record.csv.take() {
         if let Err(e) = csv.finish() {
             log::error!("world: trajectory.csv incomplete: {e}");
@@ -861,7 +909,7 @@ async fn clock_preamble(io: &Io) {
 }
 
 fn main() -> Result<()> {
-let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
+    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
     rt.block_on(async {
         let shell = NodeShell::start("world_node", "/", std::env::args())?;
         run(shell).await

@@ -78,7 +78,10 @@ mod tests {
         let arrow = &m.markers[0];
         assert_eq!(arrow.r#type, Marker::ARROW);
         // yaw π/2 about z
-        assert!((arrow.pose.orientation.z - (0.5f64).sqrt()).abs() < 1e-12 && (arrow.pose.orientation.w - (0.5f64).sqrt()).abs() < 1e-12);
+        assert!(
+            (arrow.pose.orientation.z - (0.5f64).sqrt()).abs() < 1e-12
+                && (arrow.pose.orientation.w - (0.5f64).sqrt()).abs() < 1e-12
+        );
         let lines = m.markers.last().unwrap();
         assert_eq!(lines.points.len(), 4);
         assert_eq!(lines.points[1].x, 3.0);

@@ -47,7 +47,8 @@ fn paper_loop(timing: Timing) -> PaperLoop {
     let rate = 100.0;
     let duration = 12.0;
     let reference = simulate(&design, LawKind::Tracking, &traj, &g0, SimMode::Sampled { rate }, duration).unwrap();
-    let sensing: BTreeMap<AgentId, [AgentId; 2]> = file.formation.sensing.iter().map(|(&k, v)| (k, [v[0], v[1]])).collect();
+    let sensing: BTreeMap<AgentId, [AgentId; 2]> =
+        file.formation.sensing.iter().map(|(&k, v)| (k, [v[0], v[1]])).collect();
     let world = World::new(&design, sensing, g0);
     let mut leaders = BTreeMap::new();
     let mut followers = BTreeMap::new();
@@ -66,7 +67,8 @@ fn paper_loop(timing: Timing) -> PaperLoop {
 
 #[test]
 fn distributed_steps_equal_the_centralized_reference() {
-    let PaperLoop { design, traj, reference, mut world, mut leaders, mut followers, rate, h, duration } = paper_loop(Timing::Reactive);
+    let PaperLoop { design, traj, reference, mut world, mut leaders, mut followers, rate, h, duration } =
+        paper_loop(Timing::Reactive);
     let steps = (duration * rate).round() as u64;
     let mut worst: f64 = 0.0;
     for k in 0..=steps {
@@ -88,13 +90,23 @@ fn distributed_steps_equal_the_centralized_reference() {
         let mut commands: BTreeMap<AgentId, Vector3<f64>> = BTreeMap::new();
         for gps in world.gps() {
             let l = leaders.get_mut(&gps.agent).unwrap();
-            assert!(l.on_fix(Fix { step: k, stamp: t, pose: gps.pose }).unwrap().is_empty(), "sync: waits for the sample");
+            assert!(
+                l.on_fix(Fix { step: k, stamp: t, pose: gps.pose }).unwrap().is_empty(),
+                "sync: waits for the sample"
+            );
             let c = l.on_maneuver(sample).unwrap().pop().expect("sample releases the command");
             commands.insert(gps.agent, c.velocity);
-            queue.push_back((gps.agent, Output::Sweep { step: k, stamp: t, kind: SweepKind::Velocity, value: c.velocity }));
+            queue.push_back((
+                gps.agent,
+                Output::Sweep { step: k, stamp: t, kind: SweepKind::Velocity, value: c.velocity },
+            ));
         }
         for r in world.relatives() {
-            let outs = followers.get_mut(&r.observer).unwrap().handle(Input::Relative { step: k, stamp: t, target: r.target, g_rel: r.pose }).unwrap();
+            let outs = followers
+                .get_mut(&r.observer)
+                .unwrap()
+                .handle(Input::Relative { step: k, stamp: t, target: r.target, g_rel: r.pose })
+                .unwrap();
             queue.extend(outs.into_iter().map(|o| (r.observer, o)));
         }
         while let Some((sender, out)) = queue.pop_front() {
@@ -128,7 +140,8 @@ fn sensors_wrap_relative_yaw_and_errors_ignore_full_turns() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_example.yaml");
     let file = FormationFile::load(&path).unwrap();
     let design = Design::new(&file).unwrap();
-    let sensing: BTreeMap<AgentId, [AgentId; 2]> = file.formation.sensing.iter().map(|(&k, v)| (k, [v[0], v[1]])).collect();
+    let sensing: BTreeMap<AgentId, [AgentId; 2]> =
+        file.formation.sensing.iter().map(|(&k, v)| (k, [v[0], v[1]])).collect();
     let mut g0: Vec<Vector3<f64>> = design.nominal.clone();
     let i3 = design.index_of(3).unwrap();
     let i2 = design.index_of(2).unwrap();
@@ -140,7 +153,10 @@ fn sensors_wrap_relative_yaw_and_errors_ignore_full_turns() {
     assert!((rel.pose[2] - want).abs() < 1e-12, "wrapped relative yaw {} (want {want})", rel.pose[2]);
     assert!((rel.pose[0] - (g0[i2][0] - g0[i3][0])).abs() < 1e-12);
     // a full turn is no error
-    let e = world_node::tracking_error(&Vector3::new(1.0, 2.0, 0.5 + 2.0 * std::f64::consts::PI), &Vector3::new(1.0, 2.0, 0.5));
+    let e = world_node::tracking_error(
+        &Vector3::new(1.0, 2.0, 0.5 + 2.0 * std::f64::consts::PI),
+        &Vector3::new(1.0, 2.0, 0.5),
+    );
     assert!(e < 1e-12);
     // every follower gets exactly its two measurements
     let mut count: BTreeMap<AgentId, usize> = BTreeMap::new();
@@ -171,18 +187,24 @@ fn pipelined_steps_equal_the_centralized_reference() {
 
 fn ahead_steps_equal_the_centralized_reference(timing: Timing) {
     let lookahead = timing.lookahead();
-    let PaperLoop { design, traj, reference, mut world, mut leaders, mut followers, rate, h, duration } = paper_loop(timing);
+    let PaperLoop { design, traj, reference, mut world, mut leaders, mut followers, rate, h, duration } =
+        paper_loop(timing);
     let sample = |t: f64| {
         let m = traj.eval(t);
         Maneuver { stamp: t, s: m.s, tau: m.tau, s_dot: m.s_dot, tau_dot: m.tau_dot }
     };
     // (agent, step) -> (stamp, velocity)
     let mut commands: BTreeMap<(AgentId, u64), (f64, Vector3<f64>)> = BTreeMap::new();
-    let route = |queue: &mut VecDeque<(AgentId, Output)>, followers: &mut BTreeMap<AgentId, FollowerStep>, commands: &mut BTreeMap<(AgentId, u64), (f64, Vector3<f64>)>| {
+    let route = |queue: &mut VecDeque<(AgentId, Output)>,
+                 followers: &mut BTreeMap<AgentId, FollowerStep>,
+                 commands: &mut BTreeMap<(AgentId, u64), (f64, Vector3<f64>)>| {
         while let Some((sender, out)) = queue.pop_front() {
             match out {
                 Output::Command { step, stamp, velocity } => {
-                    assert!(commands.insert((sender, step), (stamp, velocity)).is_none(), "agent {sender}: two commands for step {step}");
+                    assert!(
+                        commands.insert((sender, step), (stamp, velocity)).is_none(),
+                        "agent {sender}: two commands for step {step}"
+                    );
                 }
                 Output::Sweep { step, stamp, kind, value } => {
                     for (&k2, f) in followers.iter_mut() {
@@ -231,17 +253,30 @@ fn ahead_steps_equal_the_centralized_reference(timing: Timing) {
             }
             for c in cs {
                 queue.push_back((gps.agent, Output::Command { step: c.step, stamp: c.stamp, velocity: c.velocity }));
-                queue.push_back((gps.agent, Output::Sweep { step: c.step, stamp: c.stamp, kind: SweepKind::Velocity, value: c.velocity }));
+                queue.push_back((
+                    gps.agent,
+                    Output::Sweep { step: c.step, stamp: c.stamp, kind: SweepKind::Velocity, value: c.velocity },
+                ));
             }
         }
         for r in world.relatives() {
-            let outs = followers.get_mut(&r.observer).unwrap().handle(Input::Relative { step: k, stamp: t, target: r.target, g_rel: r.pose }).unwrap();
+            let outs = followers
+                .get_mut(&r.observer)
+                .unwrap()
+                .handle(Input::Relative { step: k, stamp: t, target: r.target, g_rel: r.pose })
+                .unwrap();
             queue.extend(outs.into_iter().map(|o| (r.observer, o)));
         }
         route(&mut queue, &mut followers, &mut commands);
         for &id in &design.ids {
-            let (stamp, _) = commands.get(&(id, k + lookahead)).unwrap_or_else(|| panic!("step {k}: agent {id} did not compute its command for t_{{k+{lookahead}}}"));
-            assert!((stamp - (t + lookahead as f64 * h)).abs() < 1e-9, "agent {id}: command for step {} stamped {stamp}", k + lookahead);
+            let (stamp, _) = commands
+                .get(&(id, k + lookahead))
+                .unwrap_or_else(|| panic!("step {k}: agent {id} did not compute its command for t_{{k+{lookahead}}}"));
+            assert!(
+                (stamp - (t + lookahead as f64 * h)).abs() < 1e-9,
+                "agent {id}: command for step {} stamped {stamp}",
+                k + lookahead
+            );
         }
         for &id in &design.ids {
             let (stamp, v) = commands[&(id, k)];
@@ -249,8 +284,15 @@ fn ahead_steps_equal_the_centralized_reference(timing: Timing) {
         }
         world.integrate(h);
     }
-    let predicted: u64 = followers.values().map(|f| f.counters.predicted).sum::<u64>() + leaders.values().map(|l| l.counters.predicted).sum::<u64>();
-    eprintln!("{timing}: max |g_distributed - g_reference| over {steps} steps: {worst:.3e}; {predicted} steps predicted");
-    assert_eq!(predicted, (steps + lookahead - 1) * design.ids.len() as u64, "every agent predicts every step after the first");
+    let predicted: u64 = followers.values().map(|f| f.counters.predicted).sum::<u64>()
+        + leaders.values().map(|l| l.counters.predicted).sum::<u64>();
+    eprintln!(
+        "{timing}: max |g_distributed - g_reference| over {steps} steps: {worst:.3e}; {predicted} steps predicted"
+    );
+    assert_eq!(
+        predicted,
+        (steps + lookahead - 1) * design.ids.len() as u64,
+        "every agent predicts every step after the first"
+    );
     assert!(worst < 1e-11, "{timing} loop departs from the reference by {worst:.3e}");
 }

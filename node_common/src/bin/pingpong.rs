@@ -14,7 +14,14 @@ use formation_node::{qos, NodeShell};
 use futures::StreamExt;
 
 fn msg(step: u64) -> SweepMessage {
-    SweepMessage { header: formation_node::convert::world_header(0.0), sender_id: 0, step, kind: SweepMessage::KIND_VELOCITY, value: [1.0, 2.0, 3.0], design_fingerprint: 0 }
+    SweepMessage {
+        header: formation_node::convert::world_header(0.0),
+        sender_id: 0,
+        step,
+        kind: SweepMessage::KIND_VELOCITY,
+        value: [1.0, 2.0, 3.0],
+        design_fingerprint: 0,
+    }
 }
 
 fn profile(best_effort: bool) -> formation_node::QosProfile {
@@ -87,10 +94,14 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                     _ = async { match done_at { Some(t) => tokio::time::sleep_until((t + end_grace).into()).await, None => std::future::pending().await } } => break,
                     _ = token.wait() => break,
                 }
-                if i == count && sent.is_empty() { break; }
+                if i == count && sent.is_empty() {
+                    break;
+                }
             }
             lat_us.sort_by(|a, b| a.total_cmp(b));
-            let q = |p: f64| lat_us.get(((lat_us.len().max(1) - 1) as f64 * p).round() as usize).copied().unwrap_or(f64::NAN);
+            let q = |p: f64| {
+                lat_us.get(((lat_us.len().max(1) - 1) as f64 * p).round() as usize).copied().unwrap_or(f64::NAN)
+            };
             println!(
                 "{{\"qos\": \"{}\", \"rate_hz\": {rate}, \"samples\": {}, \"lost\": {}, \"one_way_us\": {{\"p50\": {:.1}, \"p99\": {:.1}, \"max\": {:.1}}}}}",
                 if best_effort { "best_effort" } else { "reliable" },
