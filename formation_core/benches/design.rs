@@ -84,6 +84,7 @@ pub fn chain(n: usize, seed: u64) -> FormationFile {
             control_rate: 100.0,
         },
         scenario: None,
+        platform: Default::default(),
     }
 }
 

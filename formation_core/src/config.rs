@@ -1,8 +1,10 @@
 //! Formation and scenario files (YAML).
 //!
-//! A file has a `formation:` section (agents, leaders, sensing graph, θ, gains, law, rate) and an
-//! optional `scenario:` section (maneuver table, interpolation, duration, initial states). A
-//! scenario may also come from a second file holding only a `scenario:` section.
+//! A file has a `formation:` section (agents, leaders, sensing graph, θ, gains, law, rate), an
+//! optional `scenario:` section (maneuver table, interpolation, duration, initial states) and an
+//! optional top-level `platform:` (each agent's platform model, [`crate::platform`]; default:
+//! every agent the paper's single integrator). A scenario may also come from a second file
+//! holding only a `scenario:` section (the platform stays the formation file's).
 //!
 //! Parsing is strict (`deny_unknown_fields`); [`FormationFile::validate`] then checks everything
 //! that does not need the paper's mathematics (ids, references, finiteness) and names the item
@@ -14,6 +16,7 @@ use std::path::Path;
 use serde::{Deserialize, Deserializer, Serialize};
 
 use crate::error::{FormationError, Result};
+use crate::platform::PlatformSpec;
 
 /// An agent identifier (1-based, as in the paper).
 pub type AgentId = u32;
@@ -235,6 +238,9 @@ pub struct ShapeFile {
     pub formation: ShapeSpec,
     #[serde(default)]
     pub scenario: Option<ScenarioSpec>,
+    /// Each agent's platform (copied into the designed file).
+    #[serde(default, skip_serializing_if = "PlatformSpec::is_default")]
+    pub platform: PlatformSpec,
 }
 
 impl ShapeFile {
@@ -276,6 +282,7 @@ impl ShapeFile {
                 control_rate: f.control_rate,
             },
             scenario: self.scenario.clone(),
+            platform: self.platform.clone(),
         }
     }
 
@@ -378,6 +385,11 @@ pub struct ScenarioSpec {
     pub duration: Option<f64>,
     #[serde(default, with = "serde_yaml::with::singleton_map")]
     pub initial: InitialSpec,
+    /// Initial base headings ψ_k(0) (rad) of platforms that have a base heading (omni,
+    /// diff_drive_payload), by agent; unset agents draw theirs from the random initial state's
+    /// seed ([`crate::platform::initial_headings`]).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub initial_headings: BTreeMap<AgentId, Real>,
     /// Static convex obstacles (eq:obstacle_constraint) the planner keeps the targets away from.
     #[serde(default)]
     pub obstacles: Vec<ObstacleSpec>,
@@ -455,6 +467,10 @@ pub struct FormationFile {
     pub formation: FormationSpec,
     #[serde(default)]
     pub scenario: Option<ScenarioSpec>,
+    /// Each agent's platform model (top-level `platform:`, [`PlatformSpec`]); default: every
+    /// agent the paper's single integrator.
+    #[serde(default, skip_serializing_if = "PlatformSpec::is_default")]
+    pub platform: PlatformSpec,
 }
 
 /// A file holding only a scenario.
@@ -606,7 +622,17 @@ impl FormationFile {
                 }
             }
         }
+        let id_list: Vec<AgentId> = ids.iter().copied().collect();
+        self.platform.validate(&id_list)?;
         if let Some(s) = &self.scenario {
+            for (k, psi) in &s.initial_headings {
+                if !ids.contains(k) {
+                    return bad(format!("scenario.initial_headings agent {k}"), "is not a listed agent".into());
+                }
+                if !psi.0.is_finite() {
+                    return bad(format!("scenario.initial_headings agent {k}"), format!("{} is not finite", psi.0));
+                }
+            }
             if s.table.is_empty() {
                 return bad("scenario.table".into(), "empty maneuver table".into());
             }
@@ -700,6 +726,9 @@ impl FormationFile {
         for h in header {
             let _ = writeln!(s, "# {h}");
         }
+        if let Some(p) = self.platform.to_yaml_value() {
+            let _ = writeln!(s, "platform: {p}");
+        }
         s += "formation:\n  agents:\n";
         for a in &f.agents {
             let _ = writeln!(s, "    - {{ id: {}, x: {}, y: {}, phi: {} }}", a.id, a.x.0, a.y.0, a.phi.0);
@@ -768,6 +797,10 @@ impl FormationFile {
                         let _ = writeln!(s, "      {k}: [{}, {}, {}]", v[0].0, v[1].0, v[2].0);
                     }
                 }
+            }
+            if !sc.initial_headings.is_empty() {
+                let h: Vec<String> = sc.initial_headings.iter().map(|(k, v)| format!("{k}: {}", v.0)).collect();
+                let _ = writeln!(s, "  initial_headings: {{ {} }}", h.join(", "));
             }
         }
         s

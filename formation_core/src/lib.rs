@@ -15,6 +15,7 @@ pub mod graph;
 pub mod laplacian;
 pub mod laws;
 pub mod params;
+pub mod platform;
 
 pub use design::{check, CheckReport, Design};
 pub use params::{AgentParams, FollowerParams, LeaderParams, ParamValue};

@@ -128,5 +128,6 @@ pub fn generate_shape(n: usize, seed: u64, kind: ShapeKind) -> Result<ShapeFile>
             max_range: None,
         },
         scenario: Some(scenario),
+        platform: Default::default(),
     })
 }

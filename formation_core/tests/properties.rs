@@ -63,6 +63,7 @@ fn build(s: &Spec) -> FormationFile {
             control_rate: 100.0,
         },
         scenario: None,
+        platform: Default::default(),
     }
 }
 
@@ -288,7 +289,7 @@ proptest! {
         let f = FormationFile { formation: FormationSpec {
             agents, leaders: vec![1, 2], sensing, deps: None,
             theta: if theta_auto { ThetaSpec::Auto } else { ThetaSpec::Value(0.0) },
-            gains: Gains::default(), law: LawKind::Gain, control_rate: 50.0 }, scenario: None };
+            gains: Gains::default(), law: LawKind::Gain, control_rate: 50.0 }, scenario: None, platform: Default::default() };
         let r = check(&f);
         prop_assert_eq!(r.admissible, Design::new(&f).is_ok());
         if !r.admissible { prop_assert!(!r.failures.is_empty()); }
