@@ -50,6 +50,12 @@ pub enum Error {
     #[error("missing parameter '{name}' (expected {expected}); set it in a --params-file or with -p {name}:=VALUE")]
     MissingParam { name: String, expected: &'static str },
 
+    /// A node's parameters that do not fit its typed parameter struct: an unknown name, a value
+    /// of another type, or a value out of range (`name` is the parameter, `source_desc` where it
+    /// was set).
+    #[error("node {node}: parameter '{name}'{}: {reason}", source_desc.as_ref().map(|s| format!(" (from {s})")).unwrap_or_default())]
+    ParamStruct { node: String, name: String, source_desc: Option<ParamSource>, reason: String },
+
     /// A parameter of the wrong type.
     #[error("parameter '{name}' (from {source_desc}): expected {expected}, found {found}")]
     ParamType { name: String, expected: &'static str, found: String, source_desc: ParamSource },

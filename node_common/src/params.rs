@@ -51,6 +51,26 @@ impl ParamValue {
         }
     }
 
+    /// The value as JSON (for [`Params::typed`]): numbers, strings, bools and arrays of them.
+    pub fn to_json(&self) -> serde_json::Value {
+        use serde_json::Value as J;
+        // non-finite doubles (YAML `.inf`, `.nan`) as their YAML spelling: JSON has no number for
+        // them; [`double`] reads both forms back
+        let num = |x: f64| {
+            serde_json::Number::from_f64(x).map_or_else(|| J::String(yaml_float_name(x).to_string()), J::Number)
+        };
+        match self {
+            ParamValue::Bool(b) => J::Bool(*b),
+            ParamValue::Int(i) => J::from(*i),
+            ParamValue::Double(x) => num(*x),
+            ParamValue::Str(s) => J::String(s.clone()),
+            ParamValue::DoubleArray(v) => J::Array(v.iter().map(|&x| num(x)).collect()),
+            ParamValue::IntArray(v) => J::Array(v.iter().map(|&i| J::from(i)).collect()),
+            ParamValue::BoolArray(v) => J::Array(v.iter().map(|&b| J::Bool(b)).collect()),
+            ParamValue::StrArray(v) => J::Array(v.iter().map(|s| J::String(s.clone())).collect()),
+        }
+    }
+
     /// Type and value, for messages: `string "fast"`.
     pub fn describe(&self) -> String {
         match self {
@@ -342,6 +362,29 @@ impl Params {
         Error::ParamType { name: name.to_string(), expected, found: e.value.describe(), source_desc: e.source.clone() }
     }
 
+    /// The parameters as one typed struct `T` (serde; give it `#[serde(deny_unknown_fields)]` and
+    /// named defaults), parsed once: an unknown name, a value of another type or a missing
+    /// required one is an error naming the node, the parameter and where it was set. Integers
+    /// are accepted where a double is expected (as `-p rate:=100`), not the other way round.
+    pub fn typed<T: serde::de::DeserializeOwned>(&self, node: &str) -> Result<T> {
+        let map: serde_json::Map<String, serde_json::Value> =
+            self.map.iter().map(|(k, e)| (k.clone(), e.value.to_json())).collect();
+        serde_path_to_error::deserialize(serde_json::Value::Object(map)).map_err(|e| {
+            let path = e.path().to_string();
+            let inner = e.into_inner().to_string();
+            // serde names an unknown field in its message, not in the path
+            let name = match inner.strip_prefix("unknown field `").and_then(|r| r.split('`').next()) {
+                Some(unknown) => unknown.to_string(),
+                None if path != "." => path,
+                None => {
+                    inner.strip_prefix("missing field `").and_then(|r| r.split('`').next()).unwrap_or("?").to_string()
+                }
+            };
+            let source_desc = self.map.get(&name).map(|e| e.source.clone());
+            Error::ParamStruct { node: node.to_string(), name, source_desc, reason: inner }
+        })
+    }
+
     /// A lookup closure `name -> Option<ParamValue>` (clones the value).
     pub fn lookup(&self) -> impl Fn(&str) -> Option<ParamValue> + '_ {
         move |name| self.get(name).cloned()
@@ -367,6 +410,42 @@ impl Params {
     ) -> impl Fn(&str) -> Option<T> + 'a {
         move |name| self.get(name).and_then(&convert)
     }
+}
+
+fn yaml_float_name(x: f64) -> &'static str {
+    if x.is_nan() {
+        ".nan"
+    } else if x > 0.0 {
+        ".inf"
+    } else {
+        "-.inf"
+    }
+}
+
+/// `#[serde(deserialize_with = "formation_node::params::double")]` for an `f64` parameter field:
+/// a number, or a non-finite double (`.inf`, `-.inf`, `.nan`), so that the field's own check can
+/// name the value ("max_speed: .inf" is a valid "no limit"; "rate: .nan" is rejected by the node).
+pub fn double<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f64, D::Error> {
+    #[derive(serde::Deserialize)]
+    #[serde(untagged)]
+    enum Num {
+        N(f64),
+        S(String),
+    }
+    match <Num as serde::Deserialize>::deserialize(d)? {
+        Num::N(x) => Ok(x),
+        Num::S(s) => match s.as_str() {
+            ".nan" => Ok(f64::NAN),
+            ".inf" => Ok(f64::INFINITY),
+            "-.inf" => Ok(f64::NEG_INFINITY),
+            other => Err(serde::de::Error::custom(format!("expected a double, found string {other:?}"))),
+        },
+    }
+}
+
+/// [`double`] for an `Option<f64>` field (absent = `None`; use with `#[serde(default)]`).
+pub fn opt_double<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Option<f64>, D::Error> {
+    double(d).map(Some)
 }
 
 /// Walk the document: keys until `ros__parameters` form the node name.

@@ -54,8 +54,10 @@ pub fn control() -> QosProfile {
 }
 
 /// Reliability of the in-loop readers (node parameter `loop_qos`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum LoopQos {
+    #[default]
     /// [`control`] on both sides (lockstep: every sample must arrive).
     Reliable,
     /// Best-effort, volatile readers: data stale one tick later is not repaired (realtime).

@@ -7,9 +7,13 @@
 //! paper's linear law — see [`relative_pose`]), each leader's absolute pose, and the tracking
 //! errors against g*(t).
 
+pub mod core;
 pub mod imperfect;
 pub mod liveness;
 pub mod markers;
+pub mod ros;
+pub mod settings;
+pub mod shell;
 
 use std::collections::BTreeMap;
 
@@ -118,6 +122,11 @@ impl World {
 
     pub fn ids(&self) -> &[AgentId] {
         &self.ids
+    }
+
+    /// The two leaders.
+    pub fn leaders(&self) -> [AgentId; 2] {
+        self.leaders
     }
 
     pub fn is_leader(&self, id: AgentId) -> bool {

@@ -2,6 +2,8 @@
 //! `LeaderStep` and each follower's `FollowerStep`, messages routed only along the sensing graph,
 //! compared with the centralized reference simulator (`formation_core::sim`, exact M_ff solve,
 //! zero-order hold) on the paper's example. Same inputs, so the trajectories agree to rounding.
+//! The world is the node's own core (`world_node::core::WorldCore`, its lockstep scheduler):
+//! the test only routes messages, as DDS would.
 
 use std::collections::{BTreeMap, VecDeque};
 use std::path::Path;
@@ -15,7 +17,29 @@ use formation_core::sim::{simulate, SimMode};
 use formation_core::Design;
 use leader_node::{Fix, LeaderStep, Maneuver};
 use nalgebra::Vector3;
+use std::time::Instant;
+use world_node::core::{CoreConfig, Event, WorldCore};
+use world_node::imperfect::{Imperfections, Sensors};
 use world_node::World;
+
+/// The world node's core in lockstep, perfect sensors, for this loop.
+fn lockstep_core(world: World, rate: f64, duration: f64, timing: Timing) -> WorldCore {
+    let cfg = CoreConfig {
+        rate,
+        steps: (duration * rate).round() as u64,
+        timing,
+        substeps: 1,
+        state_every: 1,
+        dead_after: 10.0,
+    };
+    let mut core = WorldCore::new(world, Sensors::new(Imperfections::default(), true), 0.0, cfg);
+    core.start();
+    core
+}
+
+fn command(id: AgentId, stamp: f64, velocity: Vector3<f64>) -> Event {
+    Event::Command { id, stamp, velocity, received: Instant::now() }
+}
 
 /// The paper's example, set up for an in-process loop: random positions with yaw near the targets
 /// (so no relative yaw needs wrapping: the reference does not wrap), the centralized sampled
@@ -67,13 +91,16 @@ fn paper_loop(timing: Timing) -> PaperLoop {
 
 #[test]
 fn distributed_steps_equal_the_centralized_reference() {
-    let PaperLoop { design, traj, reference, mut world, mut leaders, mut followers, rate, h, duration } =
+    let PaperLoop { design, traj, reference, world, mut leaders, mut followers, rate, h, duration } =
         paper_loop(Timing::Reactive);
+    let mut core = lockstep_core(world, rate, duration, Timing::Reactive);
     let steps = (duration * rate).round() as u64;
     let mut worst: f64 = 0.0;
     for k in 0..=steps {
         let t = k as f64 * h;
-        world.t = t;
+        let frame = core.lockstep_begin(k, Instant::now());
+        assert_eq!(frame.t, t);
+        let world = &core.world;
         // compare the state at t_k with the reference's sample at t_k
         let i = reference.t.iter().position(|&rt| (rt - t).abs() < 1e-9).expect("reference sampled at each tick");
         for (a, &id) in design.ids.iter().enumerate() {
@@ -86,9 +113,10 @@ fn distributed_steps_equal_the_centralized_reference() {
         // sensors, planner sample, leaders
         let m = traj.eval(t);
         let sample = Maneuver { stamp: t, s: m.s, tau: m.tau, s_dot: m.s_dot, tau_dot: m.tau_dot };
+        core.apply(Event::Maneuver(sample));
         let mut queue: VecDeque<(AgentId, Output)> = VecDeque::new();
         let mut commands: BTreeMap<AgentId, Vector3<f64>> = BTreeMap::new();
-        for gps in world.gps() {
+        for gps in &frame.gps {
             let l = leaders.get_mut(&gps.agent).unwrap();
             assert!(
                 l.on_fix(Fix { step: k, stamp: t, pose: gps.pose }).unwrap().is_empty(),
@@ -101,7 +129,7 @@ fn distributed_steps_equal_the_centralized_reference() {
                 Output::Sweep { step: k, stamp: t, kind: SweepKind::Velocity, value: c.velocity },
             ));
         }
-        for r in world.relatives() {
+        for r in frame.relative.values().flatten() {
             let outs = followers
                 .get_mut(&r.observer)
                 .unwrap()
@@ -126,11 +154,15 @@ fn distributed_steps_equal_the_centralized_reference() {
             }
         }
         assert_eq!(commands.len(), design.ids.len(), "step {k}: every agent commands");
+        assert!(!core.lockstep_ready(k), "step {k}: the world waits for the commands");
         for (&id, v) in &commands {
-            world.set_command(id, t, *v).unwrap();
+            core.apply(command(id, t, *v));
         }
-        world.integrate(h);
+        assert!(core.lockstep_ready(k), "step {k}: every command is in");
+        let state = core.lockstep_end(k).expect("every tick recorded and published");
+        assert_eq!((state.step, state.rows.len()), (k, design.ids.len()));
     }
+    assert_eq!((core.record.missed, core.record.step_timeouts, core.record.rejected), (0, 0, 0));
     eprintln!("max |g_distributed - g_reference| over {steps} steps: {worst:.3e}");
     assert!(worst < 1e-8, "distributed loop departs from the reference by {worst:.3e}");
 }
@@ -187,8 +219,9 @@ fn pipelined_steps_equal_the_centralized_reference() {
 
 fn ahead_steps_equal_the_centralized_reference(timing: Timing) {
     let lookahead = timing.lookahead();
-    let PaperLoop { design, traj, reference, mut world, mut leaders, mut followers, rate, h, duration } =
+    let PaperLoop { design, traj, reference, world, mut leaders, mut followers, rate, h, duration } =
         paper_loop(timing);
+    let mut core = lockstep_core(world, rate, duration, timing);
     let sample = |t: f64| {
         let m = traj.eval(t);
         Maneuver { stamp: t, s: m.s, tau: m.tau, s_dot: m.s_dot, tau_dot: m.tau_dot }
@@ -224,9 +257,11 @@ fn ahead_steps_equal_the_centralized_reference(timing: Timing) {
     }
     let steps = (duration * rate).round() as u64;
     let mut worst: f64 = 0.0;
+    let mut delivered = std::collections::BTreeSet::new();
     for k in 0..=steps {
         let t = k as f64 * h;
-        world.t = t;
+        let frame = core.lockstep_begin(k, Instant::now());
+        let world = &core.world;
         let i = reference.t.iter().position(|&rt| (rt - t).abs() < 1e-9).expect("reference sampled at each tick");
         for (a, &id) in design.ids.iter().enumerate() {
             let d = (world.state(id).unwrap() - reference.g[i][a]).norm();
@@ -244,7 +279,10 @@ fn ahead_steps_equal_the_centralized_reference(timing: Timing) {
         let mut queue: VecDeque<(AgentId, Output)> = VecDeque::new();
         // at t_k: GPS and measurements of t_k, and the planner's samples up to t_{k+lookahead}
         // (all of them at the first tick, then the newest)
-        for gps in world.gps() {
+        for n in if k == 0 { 0 } else { lookahead }..=lookahead {
+            core.apply(Event::Maneuver(sample((k + n) as f64 * h)));
+        }
+        for gps in &frame.gps {
             let l = leaders.get_mut(&gps.agent).unwrap();
             let mut cs = l.on_fix(Fix { step: k, stamp: t, pose: gps.pose }).unwrap();
             let first = if k == 0 { 1 } else { lookahead };
@@ -259,7 +297,7 @@ fn ahead_steps_equal_the_centralized_reference(timing: Timing) {
                 ));
             }
         }
-        for r in world.relatives() {
+        for r in frame.relative.values().flatten() {
             let outs = followers
                 .get_mut(&r.observer)
                 .unwrap()
@@ -278,12 +316,17 @@ fn ahead_steps_equal_the_centralized_reference(timing: Timing) {
                 k + lookahead
             );
         }
-        for &id in &design.ids {
-            let (stamp, v) = commands[&(id, k)];
-            world.set_command(id, stamp, v).unwrap();
+        // every command goes to the world as it is published (those for later ticks are held
+        // back until their stamp)
+        for (&key, &(stamp, v)) in &commands {
+            if key.1 >= k && delivered.insert(key) {
+                core.apply(command(key.0, stamp, v));
+            }
         }
-        world.integrate(h);
+        assert!(core.lockstep_ready(k), "step {k}: every command up to t_{{k+{lookahead}}} is in");
+        core.lockstep_end(k).expect("every tick recorded");
     }
+    assert_eq!((core.record.missed, core.record.step_timeouts, core.record.rejected), (0, 0, 0));
     let predicted: u64 = followers.values().map(|f| f.counters.predicted).sum::<u64>()
         + leaders.values().map(|l| l.counters.predicted).sum::<u64>();
     eprintln!(

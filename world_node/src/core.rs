@@ -1,0 +1,800 @@
+//! The world's pure core: events in, frames out. No DDS, no tokio, no clock of its own.
+//!
+//! [`WorldCore`] holds the [`World`] (true states, physics), the planner samples, the commands
+//! held back until their stamp, liveness and the run's record. The shell (main.rs) only turns
+//! subscriptions into [`Event`]s, [`SensorFrame`]s and [`StateFrame`]s into messages, and waits.
+//!
+//! Its two schedulers:
+//! * lockstep — [`WorldCore::lockstep_begin`] (tick k's sensors), [`WorldCore::lockstep_ready`]
+//!   (may the world integrate from t_k?), [`WorldCore::lockstep_timeout`] (a tick's wait ran out:
+//!   misses counted, agents maybe declared dead), [`WorldCore::lockstep_end`] (record, integrate);
+//! * realtime — [`WorldCore::realtime_substep`], one call per wall-paced substep.
+//!
+//! Timing: every `cmd_vel_stamped` is applied at its stamp — at once if the stamp has been
+//! reached, else held back until the world's time reaches it (the previous command is held
+//! meanwhile). `timing` sets what the world waits for and counts as a miss.
+
+use std::collections::{BTreeMap, VecDeque};
+use std::time::Instant;
+
+use formation_core::config::AgentId;
+use formation_core::summary::SummaryBuilder;
+use formation_node::Timing;
+use nalgebra::Vector3;
+
+use crate::imperfect::Sensors;
+use crate::liveness::{Change, Liveness};
+use crate::{AgentRow, GpsOut, LatencyStats, Maneuver, RelativeOut, TrajectoryCsv, World};
+
+/// What the subscriptions deliver to the core (checked on the wire already).
+#[derive(Debug, Clone, Copy)]
+pub enum Event {
+    /// An agent's `cmd_vel_stamped`: the command that applies from `stamp`.
+    Command { id: AgentId, stamp: f64, velocity: Vector3<f64>, received: Instant },
+    /// A `/formation/maneuver` sample.
+    Maneuver(Maneuver),
+}
+
+/// One tick's sensor output: `/clock`, the leaders' GPS, the followers' relative measurements.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SensorFrame {
+    pub t: f64,
+    pub step: u64,
+    pub gps: Vec<GpsOut>,
+    /// per follower, its measurements of this tick (absent when every one was lost)
+    pub relative: BTreeMap<AgentId, Vec<RelativeOut>>,
+}
+
+/// One tick's record to publish on `/formation/state` and `/formation/markers`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StateFrame {
+    pub t: f64,
+    pub step: u64,
+    pub s: Vector3<f64>,
+    pub tau: Vector3<f64>,
+    pub rows: Vec<AgentRow>,
+    pub max_error: f64,
+    pub missed: u64,
+}
+
+/// A lockstep tick whose wait ran out.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Timeout {
+    /// agents whose command for the tick (or its lookahead) is missing
+    pub missing: Vec<AgentId>,
+    /// agents declared dead now: (id, total wait in s)
+    pub declared_dead: Vec<(AgentId, f64)>,
+    /// the planner's sample for the tick is missing too
+    pub planner_missing: bool,
+}
+
+/// What one realtime substep produced.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Substep {
+    /// the tick this substep starts, if it starts one
+    pub tick: Option<u64>,
+    pub sensors: Option<SensorFrame>,
+    pub state: Option<StateFrame>,
+    /// the run's last tick was recorded: stop
+    pub done: bool,
+}
+
+/// Bookkeeping of a run, reported in summary.json.
+#[derive(Default)]
+pub struct Record {
+    /// the summary.json figures, sample by sample in constant memory; the poses go straight to
+    /// `trajectory.csv`
+    pub summary: SummaryBuilder,
+    pub csv: Option<TrajectoryCsv>,
+    pub missed: u64,
+    pub missed_by_agent: BTreeMap<AgentId, u64>,
+    /// agent-ticks missed in each second of simulated time (where in the run the misses are)
+    pub missed_per_second: Vec<u64>,
+    pub late: u64,
+    pub step_timeouts: u64,
+    pub maneuver_missing: u64,
+    pub rejected: u64,
+    pub latency: LatencyStats,
+}
+
+impl Record {
+    fn miss(&mut self, id: AgentId, t: Option<f64>) {
+        self.missed += 1;
+        *self.missed_by_agent.entry(id).or_default() += 1;
+        if let Some(t) = t {
+            let sec = t as usize;
+            if self.missed_per_second.len() <= sec {
+                self.missed_per_second.resize(sec + 1, 0);
+            }
+            self.missed_per_second[sec] += 1;
+        }
+    }
+}
+
+/// How many recent steps' sensor times the world keeps (for sense → act latency).
+const SENT_RING: usize = 1024;
+
+/// Tolerance when matching stamps.
+pub const EPS: f64 = 1e-6;
+
+/// How many planner samples the world keeps.
+const MANEUVER_QUEUE: usize = 64;
+
+/// A queue ordered by stamp; an element with the stamp of one already queued (within 1e-9)
+/// replaces it.
+pub fn insert_by_stamp<T>(q: &mut VecDeque<T>, item: T, stamp: impl Fn(&T) -> f64) {
+    let s = stamp(&item);
+    let at = q.iter().rposition(|o| stamp(o) <= s).map_or(0, |i| i + 1);
+    if at > 0 && (stamp(&q[at - 1]) - s).abs() < 1e-9 {
+        q[at - 1] = item;
+    } else {
+        q.insert(at, item);
+    }
+}
+
+/// The world's core (module documentation).
+pub struct WorldCore {
+    pub world: World,
+    /// planner samples, ordered by stamp (the planner publishes ahead)
+    maneuvers: VecDeque<Maneuver>,
+    h: f64,
+    timing: Timing,
+    /// time of the current tick t_k (world.t runs through the substeps)
+    tick_t: f64,
+    /// commands received before their stamp, per agent: (stamp, velocity), ordered by stamp
+    ahead: BTreeMap<AgentId, VecDeque<(f64, Vector3<f64>)>>,
+    pub record: Record,
+    /// when the sensors of step k went out: a ring of the recent steps (k mod SENT_RING)
+    sent_at: Vec<Option<(u64, Instant)>>,
+    pub sensors: Sensors,
+    /// added sense → act latency (s)
+    latency: f64,
+    pub liveness: Liveness,
+    /// the newest stamp each agent sent (latency: commands are held back longer than their stamp)
+    sent: BTreeMap<AgentId, f64>,
+    /// the world has started ticking (before: a planner sample of any stamp is accepted)
+    running: bool,
+    /// realtime: integration substeps per tick, and whether tick 0's sensors already went out
+    substeps: u32,
+    sent_tick0: bool,
+    /// the run's last tick
+    steps: u64,
+    /// `/formation/state` every this many ticks
+    state_every: u64,
+}
+
+/// How the core is set up (from the node's settings).
+#[derive(Debug, Clone, Copy)]
+pub struct CoreConfig {
+    pub rate: f64,
+    pub steps: u64,
+    pub timing: Timing,
+    pub substeps: u32,
+    pub state_every: u64,
+    /// lockstep: total wait for one agent before it is declared dead
+    pub dead_after: f64,
+}
+
+impl WorldCore {
+    pub fn new(world: World, sensors: Sensors, latency: f64, cfg: CoreConfig) -> Self {
+        WorldCore {
+            world,
+            maneuvers: VecDeque::new(),
+            h: 1.0 / cfg.rate,
+            timing: cfg.timing,
+            tick_t: 0.0,
+            ahead: BTreeMap::new(),
+            record: Record::default(),
+            sent_at: vec![None; SENT_RING],
+            sensors,
+            latency,
+            liveness: Liveness::new(cfg.dead_after),
+            sent: BTreeMap::new(),
+            running: false,
+            substeps: cfg.substeps.max(1),
+            sent_tick0: false,
+            steps: cfg.steps,
+            state_every: cfg.state_every.max(1),
+        }
+    }
+
+    /// Record into `summary` (window) and stream rows to `csv`.
+    pub fn with_record(mut self, summary: SummaryBuilder, csv: Option<TrajectoryCsv>) -> Self {
+        self.record.summary = summary;
+        self.record.csv = csv;
+        self
+    }
+
+    pub fn h(&self) -> f64 {
+        self.h
+    }
+
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Has the planner's first sample arrived (the world may start)?
+    pub fn has_maneuver(&self) -> bool {
+        !self.maneuvers.is_empty()
+    }
+
+    /// The world starts ticking: planner samples from now on are checked against its time.
+    pub fn start(&mut self) {
+        self.running = true;
+    }
+
+    /// One checked input (module documentation: commands are applied at their stamps).
+    pub fn apply(&mut self, ev: Event) {
+        match ev {
+            Event::Command { id, stamp, velocity, received } => self.on_command(id, stamp, velocity, received),
+            Event::Maneuver(m) => self.on_maneuver(m),
+        }
+    }
+
+    fn reject(&mut self, why: std::fmt::Arguments<'_>) {
+        self.record.rejected += 1;
+        let n = self.record.rejected;
+        if n <= 10 || n % 100 == 0 {
+            log::warn!("rejected {why}");
+        }
+    }
+
+    fn on_command(&mut self, id: AgentId, stamp: f64, velocity: Vector3<f64>, received: Instant) {
+        let velocity = self.sensors.model.saturate(&velocity);
+        if !velocity.iter().all(|x| x.is_finite()) {
+            return self.reject(format_args!("a non-finite command from agent {id}: {:?}", velocity.as_slice()));
+        }
+        let horizon = self.tick_t + self.timing.lookahead() as f64 * self.h;
+        if !stamp.is_finite() || stamp > horizon + EPS {
+            let tick = self.tick_t;
+            return self.reject(format_args!(
+                "a command from agent {id} stamped {stamp} s, after t = {horizon:.3} s (the current tick {tick:.3} s + the lookahead)"
+            ));
+        }
+        if self.world.index_of(id).is_none() {
+            return self.reject(format_args!("command: command from unknown agent {id}"));
+        }
+        let sent = self.sent.entry(id).or_insert(f64::NEG_INFINITY);
+        *sent = sent.max(stamp);
+        if self.liveness.is_dead(id) && stamp + EPS >= self.tick_t {
+            if let Some(Change::Alive { id }) = self.liveness.answered(id) {
+                log::warn!("agent {id} answers again (t = {:.3} s): waited for again", self.tick_t);
+            }
+        }
+        // the added latency: the command acts `latency` s after its stamp
+        let stamp = stamp + self.latency;
+        // never go back to an older command
+        if self.world.command_stamp(id).is_some_and(|s| s > stamp + 1e-9) {
+            self.record.late += 1;
+            return;
+        }
+        if stamp <= self.world.t + EPS {
+            if let Err(e) = self.world.set_command(id, stamp, velocity) {
+                return self.reject(format_args!("command: {e}"));
+            }
+        } else {
+            insert_by_stamp(self.ahead.entry(id).or_default(), (stamp, velocity), |c| c.0);
+        }
+        // sense → act: from the sensor data the command was computed from
+        let step = (stamp / self.h).round() - self.timing.lookahead() as f64;
+        if step >= 0.0 {
+            if let Some(Some((k, sent))) = self.sent_at.get(step as usize % SENT_RING) {
+                if *k == step as u64 {
+                    self.record.latency.push(received.saturating_duration_since(*sent).as_secs_f64() * 1e3);
+                }
+            }
+        }
+    }
+
+    fn on_maneuver(&mut self, m: Maneuver) {
+        let horizon = self.tick_t + self.timing.lookahead() as f64 * self.h + formation_node::wire::MAX_AHEAD_S;
+        if self.running && m.stamp > horizon {
+            let (stamp, tick) = (m.stamp, self.tick_t);
+            return self.reject(format_args!(
+                "a maneuver sample stamped {stamp:.3} s: in the future (world time {tick:.3} s)"
+            ));
+        }
+        if !m.is_finite() {
+            return self.reject(format_args!("a non-finite maneuver sample"));
+        }
+        insert_by_stamp(&mut self.maneuvers, m, |m| m.stamp);
+        while self.maneuvers.len() > MANEUVER_QUEUE {
+            self.maneuvers.pop_front();
+        }
+    }
+
+    /// Apply the commands held back whose stamp the world's time has reached.
+    fn promote(&mut self) {
+        let now = self.world.t + EPS;
+        for (&id, q) in self.ahead.iter_mut() {
+            let mut due = None;
+            while let Some(&(s, v)) = q.front() {
+                if s > now {
+                    break;
+                }
+                q.pop_front();
+                due = Some((s, v));
+            }
+            if let Some((s, v)) = due {
+                // the agent was checked when its command was queued
+                let _ = self.world.set_command(id, s, v);
+            }
+        }
+    }
+
+    /// Integrate over `dt`, applying held-back commands at their stamps inside the interval
+    /// (exact dead time with `latency`, which need not be a multiple of the tick).
+    fn integrate_promoting(&mut self, dt: f64) {
+        let end = self.world.t + dt;
+        loop {
+            self.promote();
+            let next = self
+                .ahead
+                .values()
+                .filter_map(|q| q.front().map(|(s, _)| *s))
+                .filter(|&s| s > self.world.t + EPS && s < end - EPS)
+                .fold(f64::INFINITY, f64::min);
+            if !next.is_finite() {
+                let piece = end - self.world.t;
+                if piece > 0.0 {
+                    self.world.integrate(piece);
+                }
+                self.world.t = end;
+                return;
+            }
+            let piece = next - self.world.t;
+            self.world.integrate(piece);
+            self.world.t = next;
+        }
+    }
+
+    /// Planner samples stamped far after the world's time belong to an old session (a world
+    /// restarted while the planner kept its clock): dropped once the world runs.
+    fn drop_future_maneuvers(&mut self) {
+        let horizon = self.tick_t + self.timing.lookahead() as f64 * self.h + formation_node::wire::MAX_AHEAD_S;
+        while self.maneuvers.len() > 1 && self.maneuvers.back().is_some_and(|m| m.stamp > horizon) {
+            self.maneuvers.pop_back();
+        }
+    }
+
+    /// The newest stamp of a command of agent `id`, held or waiting.
+    pub fn newest_command(&self, id: AgentId) -> Option<f64> {
+        let held = self.world.command_stamp(id);
+        let ahead = self.ahead.get(&id).and_then(|q| q.back()).map(|(s, _)| *s);
+        match (held, ahead) {
+            (Some(a), Some(b)) => Some(a.max(b)),
+            (a, b) => a.or(b),
+        }
+    }
+
+    /// The planner's sample for time `t`: the newest not after it.
+    fn maneuver_at(&self, t: f64) -> Option<Maneuver> {
+        self.maneuvers.iter().rev().find(|m| m.stamp <= t + EPS).or(self.maneuvers.front()).copied()
+    }
+
+    /// Enter tick k at t_k = k·h: held-back commands due by then applied, old-session samples dropped.
+    fn enter_tick(&mut self, k: u64) -> f64 {
+        let t = k as f64 * self.h;
+        self.world.t = t;
+        self.tick_t = t;
+        self.promote();
+        self.drop_future_maneuvers();
+        t
+    }
+
+    /// The sensor output of tick `step` (noise and loss applied), sent at wall instant `now`.
+    fn sense(&mut self, step: u64, now: Instant) -> SensorFrame {
+        let t = self.world.t;
+        let gps = self.sensors.gps(self.world.gps());
+        let mut relative: BTreeMap<AgentId, Vec<RelativeOut>> = BTreeMap::new();
+        for r in self.sensors.relatives(self.world.relatives()) {
+            relative.entry(r.observer).or_default().push(r);
+        }
+        self.sent_at[step as usize % SENT_RING] = Some((step, now));
+        SensorFrame { t, step, gps, relative }
+    }
+
+    /// Record tick `step` (state at t_k against g*(t_k)); the frame to publish when `publish`.
+    fn record_tick(&mut self, step: u64, publish: bool) -> Option<StateFrame> {
+        let t = self.world.t;
+        let Some(m) = self.maneuver_at(t) else {
+            self.record.maneuver_missing += 1;
+            return None;
+        };
+        let m = m.at(t);
+        let rows = self.world.rows(&m.s, &m.tau);
+        let targets: Vec<Vector3<f64>> = rows.iter().map(|r| r.target).collect();
+        let max_error = rows.iter().map(|r| r.error).fold(0.0, f64::max);
+        self.record.summary.push(t, max_error);
+        if let Some(csv) = self.record.csv.as_mut() {
+            csv.row(t, &self.world.recorded_states(&targets), &targets);
+        }
+        publish.then(|| StateFrame { t, step, s: m.s, tau: m.tau, rows, max_error, missed: self.record.missed })
+    }
+
+    /// Lockstep: may the world integrate from tick `t`? Reactive: every live agent's command for
+    /// t is held. Ahead timing: also the command for t + lookahead is in (unless `last`).
+    fn all_answered(&self, t: f64, last: bool) -> bool {
+        let ahead = self.timing.lookahead() as f64 * self.h;
+        self.world.ids().iter().filter(|&&id| !self.liveness.is_dead(id)).all(|&id| {
+            if self.latency > 0.0 {
+                let want = if last { t } else { t + ahead };
+                return self.sent.get(&id).is_some_and(|&s| s + EPS >= want);
+            }
+            let now = self.world.command_stamp(id).is_some_and(|s| s + EPS >= t);
+            let next = last || ahead == 0.0 || self.newest_command(id).is_some_and(|s| s + EPS >= t + ahead);
+            now && next
+        })
+    }
+
+    fn maneuver_ready(&self, t: f64) -> bool {
+        self.maneuvers.back().is_some_and(|m| m.stamp + EPS >= t)
+    }
+
+    // ---- lockstep ----
+
+    /// Lockstep tick k: enter t_k and return its sensor output.
+    pub fn lockstep_begin(&mut self, k: u64, now: Instant) -> SensorFrame {
+        self.enter_tick(k);
+        self.sense(k, now)
+    }
+
+    /// Lockstep tick k: every live agent answered and the planner's sample is in.
+    pub fn lockstep_ready(&self, k: u64) -> bool {
+        let t = self.tick_t;
+        self.all_answered(t, k == self.steps) && self.maneuver_ready(t)
+    }
+
+    /// Lockstep tick k waited `waited` s in vain: the missing agents are counted (and declared
+    /// dead once their total wait passes the dead-agent timeout); the world goes on.
+    pub fn lockstep_timeout(&mut self, k: u64, waited: f64) -> Timeout {
+        let t = self.tick_t;
+        let lookahead = if k < self.steps { self.timing.lookahead() as f64 * self.h } else { 0.0 };
+        self.record.step_timeouts += 1;
+        let missing: Vec<AgentId> = self
+            .world
+            .ids()
+            .iter()
+            .copied()
+            .filter(|&id| !self.newest_command(id).is_some_and(|s| s + EPS >= t + lookahead))
+            .collect();
+        let mut declared_dead = Vec::new();
+        for &id in &missing {
+            self.record.miss(id, None);
+            if let Some(Change::Dead { id, waited }) = self.liveness.waited_for(id, waited, t) {
+                declared_dead.push((id, waited));
+            }
+        }
+        Timeout { missing, declared_dead, planner_missing: !self.maneuver_ready(t) }
+    }
+
+    /// Lockstep tick k is done: record it, then integrate to t_{k+1} (not after the last tick).
+    pub fn lockstep_end(&mut self, k: u64) -> Option<StateFrame> {
+        let frame = self.record_tick(k, k % self.state_every == 0);
+        if k < self.steps {
+            if self.latency > 0.0 {
+                self.integrate_promoting(self.h)
+            } else {
+                self.world.integrate(self.h)
+            }
+        }
+        frame
+    }
+
+    // ---- realtime ----
+
+    /// Realtime with ahead timing: tick 0's sensors go out before the pacing starts (the world
+    /// waits for the commands of t_0 and t_1 with [`WorldCore::realtime_tick0_ready`]).
+    pub fn realtime_tick0(&mut self, now: Instant) -> SensorFrame {
+        self.enter_tick(0);
+        self.sent_tick0 = true;
+        self.sense(0, now)
+    }
+
+    /// Every agent answered tick 0 (both commands of the lookahead) and the planner's sample is in.
+    pub fn realtime_tick0_ready(&self) -> bool {
+        self.all_answered(0.0, false) && self.maneuver_ready(0.0)
+    }
+
+    /// Realtime substep j (of `substeps` per tick): at a tick, the previous period's misses are
+    /// counted (reactive: the command for t_{k−1}; ahead timing: the command for t_k), the tick
+    /// is recorded and its sensors go out; then the world integrates one substep.
+    pub fn realtime_substep(&mut self, j: u64, now: Instant) -> Substep {
+        let dt = self.h / self.substeps as f64;
+        let mut out = Substep::default();
+        if j % self.substeps as u64 == 0 {
+            let k = j / self.substeps as u64;
+            let t = self.enter_tick(k);
+            if k > 0 {
+                let due = if self.timing.is_ahead() { t } else { t - self.h };
+                for id in self.world.ids().to_vec() {
+                    if !self.world.command_stamp(id).is_some_and(|s| s + EPS >= due) {
+                        self.record.miss(id, Some(t));
+                    }
+                }
+            }
+            out.tick = Some(k);
+            out.state = self.record_tick(k, k % self.state_every == 0);
+            if k >= self.steps {
+                out.done = true;
+                return out;
+            }
+            if !(k == 0 && self.sent_tick0) {
+                out.sensors = Some(self.sense(k, now));
+            }
+        } else {
+            self.promote();
+        }
+        self.world.integrate(dt);
+        out
+    }
+
+    /// Print-friendly last error (NaN before the first record).
+    pub fn last_error(&self) -> f64 {
+        self.record.summary.last_error().unwrap_or(f64::NAN)
+    }
+}
+
+/// Counts of the shell's inbox, for the summary.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct InboxCounts {
+    pub dropped: u64,
+    pub rejected: u64,
+    pub read_errors: u64,
+}
+
+impl WorldCore {
+    /// summary.json: the recorded figures and the run's settings and counters (None before the
+    /// first recorded tick).
+    pub fn summary(
+        &self,
+        st: &crate::settings::Settings,
+        inbox: InboxCounts,
+        wall: f64,
+        interrupted: bool,
+    ) -> Option<formation_core::summary::Summary> {
+        let rec = &self.record;
+        if rec.summary.samples() == 0 {
+            return None;
+        }
+        let mut s = rec.summary.finish();
+        let lat = rec.latency.percentiles();
+        let imp = st.imperfect.to_json();
+        let extra = serde_json::json!({
+            "source": "distributed",
+            "mode": st.mode.as_str(),
+            "timing": st.timing.to_string(),
+            "loop_qos": st.loop_qos.to_string(),
+            "noise_pos": st.imperfect.noise_position,
+            "noise_yaw": st.imperfect.noise_yaw,
+            "rate": st.rate,
+            "law": st.law,
+            "seed": st.seed,
+            "duration": st.duration,
+            "real_time_factor": st.rtf,
+            "steps_recorded": rec.summary.samples(),
+            "interrupted": interrupted,
+            "wall_time_s": wall,
+            "missed_deadlines": rec.missed,
+            "missed_by_agent": rec.missed_by_agent,
+            "missed_per_second": rec.missed_per_second,
+            "late_commands": rec.late,
+            "step_timeouts": rec.step_timeouts,
+            "rejected_messages": rec.rejected + inbox.rejected,
+            "inbox": {"dropped": inbox.dropped, "rejected": inbox.rejected, "read_errors": inbox.read_errors},
+            "imperfections": {
+                "noise_pos": st.imperfect.noise_position, "noise_yaw": st.imperfect.noise_yaw,
+                "loss": st.imperfect.loss, "latency": st.imperfect.latency,
+                "max_speed": imp["max_speed"], "max_turn_rate": imp["max_turn_rate"],
+                "seed": st.imperfect.seed, "counters": self.sensors.model.counters,
+            },
+            "dead_agents": self.liveness.declared,
+            "latency_ms": lat.map(|(p50, p99, max)| serde_json::json!({"p50": p50, "p99": p99, "max": max, "samples": rec.latency.len()})),
+        });
+        if let serde_json::Value::Object(map) = extra {
+            s.extra.extend(map);
+        }
+        Some(s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::imperfect::Imperfections;
+    use crate::settings::{Settings, WorldParams};
+    use nalgebra::Vector3;
+
+    const RATE: f64 = 100.0;
+
+    fn core(timing: Timing, steps: u64, dead_after: f64) -> WorldCore {
+        let p = WorldParams {
+            formation_file: concat!(env!("CARGO_MANIFEST_DIR"), "/../config/paper_example.yaml").into(),
+            ..WorldParams::default()
+        };
+        let st = Settings::new(p).unwrap();
+        let mut c = crate::shell::setup(&st).unwrap();
+        c = WorldCore::new(
+            c.world,
+            Sensors::new(Imperfections::default(), true),
+            0.0,
+            CoreConfig { rate: RATE, steps, timing, substeps: 2, state_every: 1, dead_after },
+        );
+        c
+    }
+
+    fn sample(t: f64) -> Event {
+        Event::Maneuver(Maneuver {
+            stamp: t,
+            s: Vector3::new(1.0, 1.0, 1.0),
+            tau: Vector3::zeros(),
+            s_dot: Vector3::zeros(),
+            tau_dot: Vector3::zeros(),
+        })
+    }
+
+    fn cmd(id: AgentId, stamp: f64, vx: f64) -> Event {
+        Event::Command { id, stamp, velocity: Vector3::new(vx, 0.0, 0.0), received: Instant::now() }
+    }
+
+    fn answer_all_but(c: &mut WorldCore, t: f64, skip: &[AgentId]) {
+        for id in c.world.ids().to_vec() {
+            if !skip.contains(&id) {
+                c.apply(cmd(id, t, 1.0));
+            }
+        }
+    }
+
+    #[test]
+    fn lockstep_waits_for_every_command_and_the_planner() {
+        let mut c = core(Timing::Reactive, 3, 10.0);
+        c.start();
+        let f = c.lockstep_begin(0, Instant::now());
+        assert_eq!((f.gps.len(), f.relative.len()), (2, 7), "two leaders' GPS, seven followers' measurements");
+        assert!(f.relative.values().all(|v| v.len() == 2));
+        answer_all_but(&mut c, 0.0, &[]);
+        assert!(!c.lockstep_ready(0), "no planner sample yet");
+        c.apply(sample(0.0));
+        assert!(c.lockstep_ready(0));
+        let x0 = c.world.state(3).unwrap()[0];
+        let st = c.lockstep_end(0).unwrap();
+        assert_eq!(st.rows.len(), 9);
+        assert!((c.world.state(3).unwrap()[0] - (x0 + 1.0 / RATE)).abs() < 1e-12, "integrated u = 1 over h");
+        assert!((c.world.t - 0.01).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_missing_command_is_a_counted_timeout_and_the_old_command_is_held() {
+        let mut c = core(Timing::Reactive, 3, 10.0);
+        c.start();
+        c.apply(sample(0.0));
+        c.lockstep_begin(0, Instant::now());
+        answer_all_but(&mut c, 0.0, &[]);
+        c.lockstep_end(0);
+        c.lockstep_begin(1, Instant::now());
+        c.apply(sample(0.01));
+        answer_all_but(&mut c, 0.01, &[5]);
+        assert!(!c.lockstep_ready(1));
+        let out = c.lockstep_timeout(1, 2.0);
+        assert_eq!(out.missing, vec![5]);
+        assert!(out.declared_dead.is_empty() && !out.planner_missing);
+        assert_eq!((c.record.missed, c.record.step_timeouts, c.record.missed_by_agent[&5]), (1, 1, 1));
+        let x = c.world.state(5).unwrap()[0];
+        c.lockstep_end(1);
+        assert!((c.world.state(5).unwrap()[0] - (x + 0.01)).abs() < 1e-12, "the last command (stamped t_0) is held");
+    }
+
+    #[test]
+    fn a_dead_agent_is_no_longer_waited_for_until_it_answers_again() {
+        let mut c = core(Timing::Reactive, 10, 1.0);
+        c.start();
+        c.apply(sample(0.0));
+        for k in 0..3u64 {
+            let t = k as f64 / RATE;
+            c.lockstep_begin(k, Instant::now());
+            c.apply(sample(t));
+            answer_all_but(&mut c, t, &[5]);
+            if !c.lockstep_ready(k) {
+                let out = c.lockstep_timeout(k, 0.6);
+                assert_eq!(
+                    out.declared_dead.iter().map(|d| d.0).collect::<Vec<_>>(),
+                    if k == 1 { vec![5] } else { vec![] }
+                );
+            }
+            assert_eq!(c.lockstep_ready(k), k >= 1, "tick {k}: waited for 5 until it was declared dead");
+            c.lockstep_end(k);
+        }
+        assert!(c.liveness.is_dead(5));
+        c.lockstep_begin(3, Instant::now());
+        c.apply(sample(0.03));
+        answer_all_but(&mut c, 0.03, &[]);
+        assert!(!c.liveness.is_dead(5), "a current command brings it back");
+        assert!(c.lockstep_ready(3));
+    }
+
+    #[test]
+    fn late_future_unknown_and_non_finite_commands() {
+        let mut c = core(Timing::Predictive, 10, 10.0);
+        c.start();
+        c.apply(sample(0.0));
+        c.apply(sample(0.01));
+        c.lockstep_begin(0, Instant::now());
+        c.apply(cmd(3, 0.0, 1.0));
+        c.apply(cmd(3, 0.01, 2.0)); // predictive: the command for t_1 is held back
+        assert_eq!(c.world.command_stamp(3), Some(0.0));
+        assert_eq!(c.newest_command(3), Some(0.01));
+        c.apply(cmd(3, 0.02, 3.0)); // beyond the lookahead
+        c.apply(cmd(42, 0.0, 1.0)); // no such agent
+        c.apply(cmd(4, 0.0, f64::NAN));
+        assert_eq!(c.record.rejected, 3);
+        answer_all_but(&mut c, 0.0, &[3]);
+        answer_all_but(&mut c, 0.01, &[3]);
+        assert!(c.lockstep_ready(0));
+        let x = c.world.state(3).unwrap()[0];
+        c.lockstep_end(0);
+        assert!((c.world.state(3).unwrap()[0] - (x + 0.01)).abs() < 1e-12, "u = 1 over period 0, not the held-back 2");
+        c.lockstep_begin(1, Instant::now());
+        assert_eq!(c.world.command_stamp(3), Some(0.01), "promoted at its stamp");
+        c.apply(cmd(3, 0.0, 9.0)); // older than the held one: late, not applied
+        assert_eq!((c.record.late, c.world.command_stamp(3)), (1, Some(0.01)));
+    }
+
+    #[test]
+    fn realtime_counts_misses_per_second_and_tick0_goes_out_once() {
+        let mut c = core(Timing::Predictive, 3, 10.0);
+        c.start();
+        c.apply(sample(0.0));
+        c.apply(sample(0.01));
+        let f0 = c.realtime_tick0(Instant::now());
+        assert_eq!(f0.step, 0);
+        answer_all_but(&mut c, 0.0, &[]);
+        answer_all_but(&mut c, 0.01, &[7]);
+        assert!(!c.realtime_tick0_ready());
+        c.apply(cmd(7, 0.01, 1.0));
+        assert!(c.realtime_tick0_ready());
+        let s0 = c.realtime_substep(0, Instant::now());
+        assert_eq!(s0.tick, Some(0));
+        assert!(s0.sensors.is_none(), "tick 0's sensors went out before the pacing");
+        assert!(s0.state.is_some() && !s0.done);
+        assert_eq!(c.realtime_substep(1, Instant::now()).tick, None, "2 substeps a tick");
+        // tick 1: every command for t_1 is in; nobody has sent one for t_2
+        let s2 = c.realtime_substep(2, Instant::now());
+        assert_eq!(s2.tick, Some(1));
+        assert!(s2.sensors.is_some());
+        assert_eq!(c.record.missed, 0);
+        c.realtime_substep(3, Instant::now());
+        c.realtime_substep(4, Instant::now());
+        assert_eq!(c.record.missed, 9, "tick 2: all nine commands for t_2 missing");
+        assert_eq!(c.record.missed_per_second, vec![9]);
+        c.realtime_substep(5, Instant::now());
+        let end = c.realtime_substep(6, Instant::now());
+        assert!(end.done && end.sensors.is_none());
+        assert_eq!(c.record.summary.samples(), 4, "ticks 0..=3 recorded");
+    }
+
+    #[test]
+    fn samples_of_an_old_session_are_dropped_once_the_world_runs() {
+        let mut c = core(Timing::Reactive, 10, 10.0);
+        // before the start a planner sample of any stamp is taken (a planner that kept its clock)
+        c.apply(sample(500.0));
+        assert!(c.has_maneuver());
+        c.start();
+        c.apply(sample(0.0));
+        c.apply(sample(400.0)); // in the future of the running world: rejected
+        assert_eq!(c.record.rejected, 1);
+        c.lockstep_begin(0, Instant::now());
+        answer_all_but(&mut c, 0.0, &[]);
+        assert!(c.lockstep_ready(0));
+        assert_eq!(c.maneuvers.len(), 1, "the old session's 500 s sample was dropped at tick 0");
+        assert_eq!(c.maneuvers[0].stamp, 0.0);
+    }
+
+    #[test]
+    fn stamp_ordered_insert_replaces_equal_stamps() {
+        let mut q: VecDeque<(f64, u8)> = VecDeque::new();
+        for (s, v) in [(0.02, 1), (0.0, 2), (0.01, 3), (0.01, 4)] {
+            insert_by_stamp(&mut q, (s, v), |e| e.0);
+        }
+        assert_eq!(q.into_iter().collect::<Vec<_>>(), vec![(0.0, 2), (0.01, 4), (0.02, 1)]);
+    }
+}

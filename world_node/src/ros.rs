@@ -1,0 +1,301 @@
+//! The world node's ROS shell: publishers, the inbox of its subscriptions, and the waits of its
+//! two schedulers — everything else is [`crate::core::WorldCore`] (pure, tested).
+//!
+//! Publishes `/clock`, each follower's relative measurements of exactly the agents it senses,
+//! each leader's GPS, and `/formation/state`; integrates every agent's `cmd_vel_stamped`.
+//! Parameters: [`crate::settings::WorldParams`] (unknown names are rejected).
+
+use std::collections::BTreeMap;
+use std::time::{Duration, Instant};
+
+use crate::core::{Event, InboxCounts, SensorFrame, StateFrame, WorldCore};
+use crate::settings::{Mode, Settings, WorldParams};
+use crate::shell::{command_event, formation_state, maneuver_event, relative_states, setup, CLOCK_PREAMBLE};
+use anyhow::{bail, Result};
+use formation_core::config::AgentId;
+use formation_msgs::builtin_interfaces::Time;
+use formation_msgs::geometry_msgs::TwistStamped;
+use formation_msgs::msg::{AgentPose, ManeuverState, RelativeStates};
+use formation_msgs::rosgraph_msgs::Clock;
+use formation_msgs::visualization_msgs::MarkerArray;
+use formation_node::reader::Inbox;
+use formation_node::{qos, NodeShell, Publisher};
+
+struct Io {
+    markers: Publisher<MarkerArray>,
+    edges: Vec<(AgentId, AgentId)>,
+    clock: Publisher<Clock>,
+    state: Publisher<formation_msgs::msg::FormationState>,
+    gps: BTreeMap<AgentId, Publisher<AgentPose>>,
+    /// per follower: its `relative` topic (both neighbours' measurements of a tick in one message)
+    relative: BTreeMap<AgentId, Publisher<RelativeStates>>,
+}
+
+impl Io {
+    fn new(shell: &mut NodeShell, core: &WorldCore) -> Result<Io> {
+        let sensing = core.world.sensing();
+        let topic = |k: AgentId, name: &str| format!("/agent_{k}/{name}");
+        Ok(Io {
+            markers: shell.publisher("/formation/markers", qos::commands())?,
+            edges: sensing.iter().flat_map(|(&k, s)| s.iter().map(move |&i| (i, k))).collect(),
+            clock: shell.publisher("/clock", qos::clock())?,
+            state: shell.publisher("/formation/state", qos::commands())?,
+            gps: core
+                .world
+                .leaders()
+                .iter()
+                .map(|&l| Ok((l, shell.publisher(&topic(l, "gps"), qos::control())?)))
+                .collect::<Result<_>>()?,
+            relative: sensing
+                .keys()
+                .map(|&k| Ok((k, shell.publisher(&topic(k, "relative"), qos::control())?)))
+                .collect::<Result<_>>()?,
+        })
+    }
+
+    fn clock(&self, t: f64) {
+        let _ = self.clock.publish(Clock { clock: Time::from_secs_f64(t) });
+    }
+
+    fn sensors(&self, f: SensorFrame) {
+        self.clock(f.t);
+        for g in &f.gps {
+            if let Some(p) = self.gps.get(&g.agent) {
+                let _ = p.publish(crate::shell::gps_message(f.t, f.step, g));
+            }
+        }
+        for (k, states) in &f.relative {
+            if let Some(p) = self.relative.get(k) {
+                let _ = p.publish(relative_states(f.t, f.step, *k, states));
+            }
+        }
+    }
+
+    fn state(&self, f: Option<StateFrame>) {
+        let Some(f) = f else { return };
+        let header = formation_node::convert::world_header(f.t);
+        let _ = self.markers.publish(crate::markers::formation_markers(&header, &f.rows, &self.edges));
+        let _ = self.state.publish(formation_state(&f));
+    }
+
+    /// Every sensor topic has its subscriber (the agent behind it is up); else who is missing.
+    fn unmatched(&self, shell: &NodeShell) -> Vec<String> {
+        let gps = self
+            .gps
+            .iter()
+            .filter(|(_, p)| shell.subscription_count(p) == 0)
+            .map(|(id, _)| format!("leader {id} (gps)"));
+        let rel = self
+            .relative
+            .iter()
+            .filter(|(_, p)| shell.subscription_count(p) == 0)
+            .map(|(k, _)| format!("follower {k} (relative)"));
+        gps.chain(rel).collect()
+    }
+
+    /// `/clock` = 0 [`CLOCK_PREAMBLE`] times, 5 ms apart, before tick 0 (crate::shell).
+    async fn clock_preamble(&self) {
+        for _ in 0..CLOCK_PREAMBLE {
+            self.clock(0.0);
+            tokio::time::sleep(Duration::from_millis(5)).await;
+        }
+    }
+}
+
+/// Why a wait ended.
+enum Woke {
+    Ready,
+    Deadline,
+    Closed,
+    Interrupted,
+}
+
+struct Node {
+    shell: NodeShell,
+    st: Settings,
+    core: WorldCore,
+    io: Io,
+    rx: Inbox<Event>,
+    token: formation_node::shutdown::ShutdownToken,
+}
+
+impl Node {
+    /// Handle events until `ready(core)`, the deadline, the end of the inputs or an interrupt.
+    async fn wait(&mut self, deadline: tokio::time::Instant, ready: impl Fn(&WorldCore) -> bool) -> Woke {
+        while !ready(&self.core) {
+            tokio::select! {
+                ev = self.rx.recv() => match ev { Some(ev) => self.core.apply(ev), None => return Woke::Closed },
+                _ = tokio::time::sleep_until(deadline) => return Woke::Deadline,
+                _ = self.token.wait() => return Woke::Interrupted,
+            }
+        }
+        Woke::Ready
+    }
+
+    /// Startup: every sensor topic has its subscriber, and the planner's latched maneuver is in.
+    async fn startup(&mut self) -> Result<bool> {
+        let deadline = tokio::time::Instant::now() + self.st.startup_timeout;
+        loop {
+            let missing = self.io.unmatched(&self.shell);
+            if missing.is_empty() {
+                break;
+            }
+            if tokio::time::Instant::now() > deadline {
+                bail!("startup timeout: no subscriber yet for {}", missing.join(", "));
+            }
+            let poll = tokio::time::Instant::now() + Duration::from_millis(100);
+            if let Woke::Interrupted = self.wait(poll, |_| false).await {
+                return Ok(false);
+            }
+        }
+        match self.wait(deadline, WorldCore::has_maneuver).await {
+            Woke::Ready => Ok(true),
+            Woke::Deadline => bail!("startup timeout: no /formation/maneuver from the planner"),
+            Woke::Closed => bail!("all subscriptions closed"),
+            Woke::Interrupted => Ok(false),
+        }
+    }
+
+    /// Lockstep: tick k waits for every agent's command for tick k (a timeout is reported).
+    async fn lockstep(&mut self) -> bool {
+        self.io.clock_preamble().await;
+        for k in 0..=self.core.steps() {
+            let frame = self.core.lockstep_begin(k, Instant::now());
+            let t = frame.t;
+            self.io.sensors(frame);
+            let timeout = if k == 0 { self.st.startup_timeout } else { self.st.step_timeout };
+            match self.wait(tokio::time::Instant::now() + timeout, |c| c.lockstep_ready(k)).await {
+                Woke::Ready => {}
+                Woke::Deadline => crate::shell::log_timeout(
+                    k,
+                    t,
+                    timeout,
+                    self.st.dead_after,
+                    &self.core.lockstep_timeout(k, timeout.as_secs_f64()),
+                ),
+                Woke::Closed => return false,
+                Woke::Interrupted => return true,
+            }
+            self.io.state(self.core.lockstep_end(k));
+            if k % (self.st.rate as u64 * 5).max(1) == 0 {
+                log::info!("t = {t:5.1} s  max error {:.3e}", self.core.last_error());
+            }
+        }
+        false
+    }
+
+    /// Realtime: paced by the wall clock; late or missing commands are counted.
+    async fn realtime(&mut self) -> bool {
+        if self.settle().await {
+            return true;
+        }
+        self.io.clock_preamble().await;
+        if self.st.timing.is_ahead() && self.core.steps() > 0 {
+            // tick 0 in lockstep: the commands of t_0 and t_1 are in before the clock runs
+            let f = self.core.realtime_tick0(Instant::now());
+            self.io.sensors(f);
+            match self
+                .wait(tokio::time::Instant::now() + self.st.startup_timeout, WorldCore::realtime_tick0_ready)
+                .await
+            {
+                Woke::Deadline => {
+                    log::warn!("realtime start: not every agent answered tick 0 within the startup timeout")
+                }
+                Woke::Interrupted => return true,
+                Woke::Ready | Woke::Closed => {}
+            }
+        }
+        let period = Duration::from_secs_f64(self.core.h() / self.st.substeps as f64 / self.st.rtf);
+        let mut interval = tokio::time::interval(period);
+        interval.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Burst);
+        interval.reset();
+        let mut j = 0u64;
+        loop {
+            tokio::select! {
+                _ = interval.tick() => {
+                    let out = self.core.realtime_substep(j, Instant::now());
+                    j += 1;
+                    self.io.state(out.state);
+                    if let Some(k) = out.tick.filter(|k| k % (self.st.rate as u64 * 5).max(1) == 0) {
+                        log::info!("t = {:5.1} s  max error {:.3e}  missed {}", k as f64 * self.core.h(), self.core.last_error(), self.core.record.missed);
+                    }
+                    if out.done { return false; }
+                    if let Some(f) = out.sensors { self.io.sensors(f); }
+                }
+                ev = self.rx.recv() => match ev { Some(ev) => self.core.apply(ev), None => return false },
+                _ = self.token.wait() => return true,
+            }
+        }
+    }
+
+    /// Realtime: discovery goes on after our own sensors matched (the agents' sweep pairs,
+    /// parameter services, rosout): let it settle `startup_settle` s, and wait (up to the startup
+    /// timeout) until every agent's /clock reader is matched. True when interrupted.
+    async fn settle(&mut self) -> bool {
+        let settled = tokio::time::Instant::now() + self.st.startup_settle;
+        let give_up = tokio::time::Instant::now() + self.st.startup_timeout;
+        let agents = self.core.world.ids().len();
+        log::info!("world: realtime: letting discovery settle for {:.1} s (startup_settle), and waiting for {agents} /clock readers", self.st.startup_settle.as_secs_f64());
+        loop {
+            let now = tokio::time::Instant::now();
+            let clocks = self.shell.subscription_count(&self.io.clock);
+            if now >= settled && clocks >= agents {
+                return false;
+            }
+            if now >= give_up {
+                log::warn!("world: realtime: only {clocks} /clock readers matched for {agents} agents after the startup timeout; starting anyway");
+                return false;
+            }
+            match self.wait(now + Duration::from_millis(50), |_| false).await {
+                Woke::Interrupted => return true,
+                Woke::Closed => return false,
+                _ => {}
+            }
+        }
+    }
+
+    async fn finish(mut self, started: Instant, interrupted: bool) -> Result<()> {
+        let stats = self.rx.stats();
+        let inbox =
+            InboxCounts { dropped: stats.dropped(), rejected: stats.rejected(), read_errors: stats.read_errors() };
+        crate::shell::write_outputs(&mut self.core, &self.st, inbox, started.elapsed().as_secs_f64(), interrupted)?;
+        formation_node::usage::log_usage("world", started.elapsed().as_secs_f64());
+        self.rx.stop().await;
+        drop(self.io);
+        self.shell.shutdown().await?;
+        Ok(())
+    }
+}
+
+pub async fn run(mut shell: NodeShell) -> Result<()> {
+    let st = Settings::new(shell.params().typed::<WorldParams>("world_node")?)?;
+    let core = setup(&st)?;
+    let io = Io::new(&mut shell, &core)?;
+    // every input through one bounded inbox (drops and rejections counted)
+    let mut rx: Inbox<Event> = Inbox::new(formation_node::reader::DEFAULT_CAPACITY);
+    for &id in core.world.ids() {
+        let topic = format!("/agent_{id}/cmd_vel_stamped");
+        let sub = shell.subscription::<TwistStamped>(&topic, qos::control_reader(st.loop_qos))?;
+        rx.forward(sub, &topic, move |m: TwistStamped| command_event(id, &m));
+    }
+    rx.forward(
+        shell.subscription::<ManeuverState>("/formation/maneuver", qos::latched())?,
+        "/formation/maneuver",
+        |m| maneuver_event(&m),
+    );
+    rx.close();
+    let token = shell.shutdown_token();
+    let started = Instant::now();
+    let mut node = Node { shell, st, core, io, rx, token };
+    if !node.startup().await? {
+        log::info!("interrupted during startup");
+        return node.finish(started, true).await;
+    }
+    log::info!("world: all sensors matched after {:.2} s; starting", started.elapsed().as_secs_f64());
+    node.core.start();
+    let interrupted = match node.st.mode {
+        Mode::Lockstep => node.lockstep().await,
+        Mode::Realtime => node.realtime().await,
+    };
+    node.finish(started, interrupted).await
+}
