@@ -11,6 +11,12 @@ bash tools/setup_python.sh
 export PATH="$ROOT/.venv/bin:$PATH"
 export FORMATION_REQUIRE_INTEROP=1   # the Cyclone DDS interop tests must run, not skip
 export FORMATION_REQUIRE_ROS=1       # and the rclpy (real ROS 2) ones
+echo "== gates: formatting and lints"
+for c in fmt clippy; do
+  cargo "$c" --version >/dev/null 2>&1 || { echo "test.sh: cargo $c is missing (rustup component add ${c/fmt/rustfmt})" >&2; exit 1; }
+done
+cargo fmt --all --check || { echo "test.sh: the code is not formatted: run cargo fmt" >&2; exit 1; }
+cargo clippy --workspace --all-targets -- -D warnings
 echo "== build"
 cargo build --workspace --all-targets
 echo "== unit and component tests"

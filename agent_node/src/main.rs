@@ -179,7 +179,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
             Err(why) => {
                 // say why, without flooding the log: the first few, then every 100th
                 rejected_logged += 1;
-                if rejected_logged <= 10 || rejected_logged % 100 == 0 {
+                if rejected_logged <= 10 || rejected_logged.is_multiple_of(100) {
                     log::warn!("follower {id}: ignored input ({rejected_logged} so far): {why}");
                 }
             }

@@ -21,6 +21,9 @@ const H: f64 = 0.01;
 
 type Msg = (u64, f64, SweepKind, Vector3<f64>);
 
+/// (step, stamp, g_rel) of one relative measurement
+type RelSample = (u64, f64, Vector3<f64>);
+
 struct Team {
     file: FormationFile,
     design: Design,
@@ -33,7 +36,7 @@ struct Team {
     /// each sender's sweep topic history (keep-last HISTORY)
     sweeps: BTreeMap<AgentId, VecDeque<Msg>>,
     /// each (observer, target) relative topic history
-    rels: BTreeMap<(AgentId, AgentId), VecDeque<(u64, f64, Vector3<f64>)>>,
+    rels: BTreeMap<(AgentId, AgentId), VecDeque<RelSample>>,
     /// commanded steps per follower
     commanded: BTreeMap<AgentId, BTreeSet<u64>>,
 }

@@ -140,7 +140,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                 let cs = step.flush();
                 if let Some(c) = cs.last() {
                     flushes += 1;
-                    if flushes <= 10 || flushes % 1000 == 0 {
+                    if flushes <= 10 || flushes.is_multiple_of(1000) {
                         log::warn!("leader {id}: no maneuver sample for t = {:.3} s after {:.3} s; extrapolated {:.3} s ({flushes} so far)", c.stamp, timeout.as_secs_f64(), c.extrapolated);
                     }
                 }

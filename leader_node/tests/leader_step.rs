@@ -122,7 +122,7 @@ fn holds_then_catches_up_without_a_jump() {
         if !(15.0..20.0).contains(&t) {
             step.on_maneuver(plan(t)).unwrap();
         }
-        let pose = g.unwrap_or_else(|| Vector3::zeros());
+        let pose = g.unwrap_or_else(Vector3::zeros);
         let cmds = step.on_fix(Fix { step: k, stamp: t, pose }).unwrap();
         let c = cmds.iter().find(|c| c.step == k).copied().expect("a command every tick");
         if g.is_none() {

@@ -271,7 +271,7 @@ fn cases() -> Vec<Case> {
                         target_id: 2,
                         step: 314,
                         pose: Pose2D::new(-0.5, 0.75, -3.0),
-                        twist: twist.clone(),
+                        twist,
                     },
                     RelativeState {
                         header: header(3, 141_592_653, "world"),

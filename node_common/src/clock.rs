@@ -250,7 +250,7 @@ pub fn spawn_sim_clock(node: &mut Node, topic: &ros2_client::Name) -> Result<(Cl
                     ClockVerdict::Reject(why) => {
                         // rate-limited: the first 10, then every 100th
                         let n = rejected.fetch_add(1, Ordering::Relaxed) + 1;
-                        if n <= 10 || n % 100 == 0 {
+                        if n <= 10 || n.is_multiple_of(100) {
                             log::warn!("{why} (rejected /clock messages: {n})");
                         }
                     }

@@ -61,7 +61,7 @@ impl InboxStats {
 
 /// Log the first 10 of a kind, then every 100th.
 fn worth_logging(n: u64) -> bool {
-    n <= 10 || n % 100 == 0
+    n <= 10 || n.is_multiple_of(100)
 }
 
 /// Act on one verdict: forward (dropped and counted when the inbox is full), skip, or count and

@@ -243,7 +243,7 @@ impl Io {
 
     fn note_error(&mut self, what: &str, e: impl std::fmt::Debug) {
         self.errors += 1;
-        if self.errors <= 10 || self.errors % 1000 == 0 {
+        if self.errors <= 10 || self.errors.is_multiple_of(1000) {
             log::warn!("publish {what} failed ({} so far): {e:?}", self.errors);
         }
     }
@@ -474,7 +474,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                             formation_node::clock::ClockVerdict::Accept(_) => {}
                             formation_node::clock::ClockVerdict::Reject(why) => {
                                 clock_rejected += 1;
-                                if clock_rejected <= 10 || clock_rejected % 100 == 0 {
+                                if clock_rejected <= 10 || clock_rejected.is_multiple_of(100) {
                                     log::warn!("{why} (rejected /clock messages: {clock_rejected})");
                                 }
                                 continue;

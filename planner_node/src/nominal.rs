@@ -97,7 +97,7 @@ impl Nominal {
         }
         for (id, g) in &self.agents {
             let phi = s_phi * g[2] + tau_phi;
-            if !(phi >= -PI && phi < PI) {
+            if !(-PI..PI).contains(&phi) {
                 let (lo, hi) = self.tau_phi_interval(s_phi);
                 return Err(format!(
                     "tau[2] (tau_phi) = {tau_phi} with s_phi = {s_phi}: agent {id} attitude phi* = {phi:.6} leaves [-pi, pi) (tau_phi must lie in [{lo:.6}, {hi:.6}))"

@@ -412,7 +412,7 @@ fn garbage_never_panics() {
         }
         fn pick(&mut self, specials: &[f64]) -> f64 {
             let r = self.next();
-            if r % 3 == 0 {
+            if r.is_multiple_of(3) {
                 specials[(r >> 8) as usize % specials.len()]
             } else {
                 ((r >> 11) as f64 / (1u64 << 53) as f64) * 8.0 - 2.0

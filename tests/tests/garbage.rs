@@ -47,7 +47,7 @@ fn garbage_on_every_topic_is_rejected_and_counted() {
             .filter_map(|l| {
                 l.split("rejected ").nth(1).and_then(|r| r.split(',').next()).and_then(|n| n.trim().parse().ok())
             })
-            .last()
+            .next_back()
             .unwrap_or(0)
     };
     let a4 = log("agent_4");

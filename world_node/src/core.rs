@@ -234,7 +234,7 @@ impl WorldCore {
     fn reject(&mut self, why: std::fmt::Arguments<'_>) {
         self.record.rejected += 1;
         let n = self.record.rejected;
-        if n <= 10 || n % 100 == 0 {
+        if n <= 10 || n.is_multiple_of(100) {
             log::warn!("rejected {why}");
         }
     }
@@ -409,7 +409,7 @@ impl WorldCore {
         if let Some(csv) = self.record.csv.as_mut() {
             csv.row(t, &self.world.recorded_states(&targets), &targets);
         }
-        publish.then(|| StateFrame { t, step, s: m.s, tau: m.tau, rows, max_error, missed: self.record.missed })
+        publish.then_some(StateFrame { t, step, s: m.s, tau: m.tau, rows, max_error, missed: self.record.missed })
     }
 
     /// Lockstep: may the world integrate from tick `t`? Reactive: every live agent's command for
@@ -470,7 +470,7 @@ impl WorldCore {
 
     /// Lockstep tick k is done: record it, then integrate to t_{k+1} (not after the last tick).
     pub fn lockstep_end(&mut self, k: u64) -> Option<StateFrame> {
-        let frame = self.record_tick(k, k % self.state_every == 0);
+        let frame = self.record_tick(k, k.is_multiple_of(self.state_every));
         if k < self.steps {
             if self.latency > 0.0 {
                 self.integrate_promoting(self.h)
@@ -502,7 +502,7 @@ impl WorldCore {
     pub fn realtime_substep(&mut self, j: u64, now: Instant) -> Substep {
         let dt = self.h / self.substeps as f64;
         let mut out = Substep::default();
-        if j % self.substeps as u64 == 0 {
+        if j.is_multiple_of(self.substeps as u64) {
             let k = j / self.substeps as u64;
             let t = self.enter_tick(k);
             if k > 0 {
@@ -514,7 +514,7 @@ impl WorldCore {
                 }
             }
             out.tick = Some(k);
-            out.state = self.record_tick(k, k % self.state_every == 0);
+            out.state = self.record_tick(k, k.is_multiple_of(self.state_every));
             if k >= self.steps {
                 out.done = true;
                 return out;
