@@ -795,6 +795,22 @@ pub fn initial_platform_states(platforms: &[Platform], g0: &[Vector3<f64>], head
     platforms.iter().zip(g0).zip(headings).map(|((p, g), &psi)| platform_state(p, g, psi)).collect()
 }
 
+/// Every agent's platform and initial platform state for a run: `spec` resolved for `ids`
+/// (ascending), the formation states `g0` (crate::initial) and the headings of
+/// [`initial_headings`] from `scenario`. The centralized simulator and the world node call
+/// this one function, so both start bit-identically.
+pub fn initial_platforms(
+    spec: &PlatformSpec,
+    ids: &[AgentId],
+    g0: &[Vector3<f64>],
+    scenario: &crate::config::ScenarioSpec,
+) -> Result<(Vec<Platform>, Vec<PlatformState>), PlatformError> {
+    let platforms = spec.resolve(ids)?;
+    let headings = initial_headings(ids, g0, &scenario.initial, &scenario.initial_headings);
+    let states = initial_platform_states(&platforms, g0, &headings);
+    Ok((platforms, states))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

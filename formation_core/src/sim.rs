@@ -25,6 +25,14 @@
 //! shifted by a multiple of 2π to the branch nearest the target, as the world records them (the
 //! wrapped system converges to the formation modulo 2π per agent, docs/PAPER_NOTES.md).
 //! [`YawModel::Linear`] is the paper's law verbatim: plain differences of the unwrapped states.
+//!
+//! Platforms ([`Simulator::run_platforms`], crate::platform): each agent's law command u_k is
+//! converted to its base's command (`platform::command`: the model's map, then its limits),
+//! held over the control period and integrated exactly (`platform::integrate`); the law sees
+//! the formation states g_k = `platform::formation_state` of the bases. For single integrators
+//! without limits this is the same arithmetic as [`Simulator::run`] (bit for bit); the
+//! continuous mode integrates the platform states by RK4 with the command re-evaluated at each
+//! stage.
 
 use nalgebra::{DMatrix, Vector3};
 
@@ -35,6 +43,7 @@ use crate::geometry::{big_theta, target, target_rate, wrap_angle};
 use crate::laws::{gain_law, leader_law};
 use crate::maneuver::Maneuver;
 use crate::params::{AgentParams, FollowerParams};
+use crate::platform::{command, formation_state, integrate, state_rate, Platform, PlatformState};
 
 /// Default RK4 step of the continuous mode (s).
 pub const DEFAULT_STEP: f64 = 1e-3;
@@ -113,6 +122,26 @@ impl Trajectory {
     }
 }
 
+/// A run of platform models ([`Simulator::run_platforms`]).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PlatformRun {
+    /// The formation states g_k (recorded as [`Simulator::run`] records them) and targets.
+    pub traj: Trajectory,
+    /// `states[i][a]`: the platform state of agent `traj.ids[a]` at `traj.t[i]` (as integrated).
+    pub states: Vec<Vec<PlatformState>>,
+    /// Control ticks (sampled) or RK4 steps (continuous) at which some agent's command was
+    /// saturated.
+    pub saturated_ticks: usize,
+    /// Per agent (index in ids): the ticks at which its command was saturated.
+    pub saturated_by_agent: Vec<usize>,
+    /// Control ticks (sampled) or RK4 steps (continuous) of the run.
+    pub ticks: usize,
+}
+
+fn add_state(x: &PlatformState, k: &PlatformState, c: f64) -> PlatformState {
+    PlatformState { x: x.x + c * k.x, y: x.y + c * k.y, psi: x.psi + c * k.psi, phi: x.phi + c * k.phi }
+}
+
 /// The assembled global system.
 pub struct Simulator<'a> {
     design: &'a Design,
@@ -135,6 +164,8 @@ pub struct Simulator<'a> {
 
 impl<'a> Simulator<'a> {
     /// Assemble M from the design's Laplacian blocks and factor M_ff.
+    // `!(a > b)` is deliberate: a NaN pivot ratio must count as singular.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
     pub fn new(design: &'a Design, law: LawKind) -> Result<Self> {
         let n = design.ids.len();
         let idx = |id: AgentId| -> Result<usize> {
@@ -390,6 +421,124 @@ impl<'a> Simulator<'a> {
             }
         }
         Ok(traj)
+    }
+}
+
+impl Simulator<'_> {
+    /// Simulate the platforms `platforms` (by index in ids) from the platform states `x0` over
+    /// [0, duration] (module documentation): the law's u from the formation states, converted
+    /// and saturated per agent, held over each period and integrated exactly (sampled), or RK4
+    /// of the platform states with the command evaluated at each stage (continuous).
+    pub fn run_platforms(
+        &self,
+        maneuver: &dyn Maneuver,
+        platforms: &[Platform],
+        x0: &[PlatformState],
+        mode: SimMode,
+        duration: f64,
+    ) -> Result<PlatformRun> {
+        let bad = |message: String| Err(FormationError::Invalid { item: "simulation".into(), message });
+        let n = self.design.ids.len();
+        if platforms.len() != n || x0.len() != n {
+            return bad(format!("{} platforms and {} initial states for {n} agents", platforms.len(), x0.len()));
+        }
+        for (p, &k) in platforms.iter().zip(&self.design.ids) {
+            p.validate(k)?;
+        }
+        if !(duration.is_finite() && duration >= 0.0) {
+            return bad(format!("duration {duration} must be finite and >= 0"));
+        }
+        let mut run = PlatformRun {
+            traj: Trajectory { ids: self.design.ids.clone(), ..Default::default() },
+            saturated_by_agent: vec![0; n],
+            ..Default::default()
+        };
+        let formation = |x: &[PlatformState]| -> Vec<Vector3<f64>> {
+            platforms.iter().zip(x).map(|(p, s)| formation_state(p, s)).collect()
+        };
+        let record = |t: f64, x: &[PlatformState], run: &mut PlatformRun| {
+            let targets = self.targets(maneuver, t);
+            run.traj.t.push(t);
+            run.traj.g.push(self.recorded(&formation(x), &targets));
+            run.traj.g_star.push(targets);
+            run.states.push(x.to_vec());
+        };
+        // The platform states' rates at (t, x); marks the agents whose command saturated.
+        let rates = |t: f64, x: &[PlatformState], saturated: &mut Vec<bool>| -> Vec<PlatformState> {
+            let u = self.velocity(maneuver, t, &formation(x));
+            saturated.clear();
+            platforms
+                .iter()
+                .zip(x)
+                .zip(&u)
+                .map(|((p, s), u)| {
+                    let c = command(p, s, u);
+                    saturated.push(c.saturated);
+                    state_rate(p, s, &c.command)
+                })
+                .collect()
+        };
+        let mut x = x0.to_vec();
+        let mut sat = Vec::with_capacity(n);
+        match mode {
+            SimMode::Sampled { rate } => {
+                if !(rate.is_finite() && rate > 0.0) {
+                    return bad(format!("rate {rate} must be a finite positive number of Hz"));
+                }
+                let h = 1.0 / rate;
+                let steps = (duration * rate - 1e-9).ceil().max(0.0) as usize;
+                for k in 0..steps {
+                    let t = k as f64 * h;
+                    record(t, &x, &mut run);
+                    let g = formation(&x);
+                    let u = self.velocity(maneuver, t, &g);
+                    let mut any = false;
+                    for (a, (s, p)) in x.iter_mut().zip(platforms).enumerate() {
+                        let c = command(p, s, &u[a]);
+                        if c.saturated {
+                            any = true;
+                            run.saturated_by_agent[a] += 1;
+                        }
+                        *s = integrate(p, s, &c.command, h);
+                    }
+                    run.saturated_ticks += usize::from(any);
+                }
+                run.ticks = steps;
+                record(steps as f64 * h, &x, &mut run);
+            }
+            SimMode::Continuous { step } => {
+                if !(step.is_finite() && step > 0.0) {
+                    return bad(format!("step {step} must be a finite positive number of seconds"));
+                }
+                let steps = (duration / step - 1e-9).ceil().max(0.0) as usize;
+                let every = ((CONTINUOUS_RECORD_INTERVAL / step).round() as usize).max(1);
+                let add = |a: &[PlatformState], b: &[PlatformState], c: f64| -> Vec<PlatformState> {
+                    a.iter().zip(b).map(|(x, k)| add_state(x, k, c)).collect()
+                };
+                let mut ignore = Vec::with_capacity(n);
+                for k in 0..steps {
+                    let t = k as f64 * step;
+                    if k % every == 0 {
+                        record(t, &x, &mut run);
+                    }
+                    let k1 = rates(t, &x, &mut sat);
+                    let k2 = rates(t + step / 2.0, &add(&x, &k1, step / 2.0), &mut ignore);
+                    let k3 = rates(t + step / 2.0, &add(&x, &k2, step / 2.0), &mut ignore);
+                    let k4 = rates(t + step, &add(&x, &k3, step), &mut ignore);
+                    for a in 0..n {
+                        let sum = add_state(&add_state(&add_state(&k1[a], &k2[a], 2.0), &k3[a], 2.0), &k4[a], 1.0);
+                        x[a] = add_state(&x[a], &sum, step / 6.0);
+                        if sat[a] {
+                            run.saturated_by_agent[a] += 1;
+                        }
+                    }
+                    run.saturated_ticks += usize::from(sat.iter().any(|&b| b));
+                }
+                run.ticks = steps;
+                record(steps as f64 * step, &x, &mut run);
+            }
+        }
+        Ok(run)
     }
 }
 

@@ -7,6 +7,16 @@
 //! `t,x1,y1,phi1,x1_star,y1_star,phi1_star,x2,...` — `x<k>, y<k>, phi<k>` the pose g_k and
 //! `x<k>_star, ...` the target g*_k. Numbers are written in Rust's shortest round-trip form, so
 //! reading a file back gives the exact values.
+//!
+//! Runs of platforms with a base heading (omni, diff_drive_payload; crate::platform) append,
+//! after every agent's six columns, two per agent in the same order: `psi<k>` the base heading
+//! ψ_k and `payload_yaw<k>` the payload's yaw φ_k, both world frame as integrated (unwrapped;
+//! `phi<k>` is the same payload yaw shifted by 2πm to the target's branch):
+//! `t,x1,...,phi9_star,psi1,payload_yaw1,...,psi9,payload_yaw9`. Readers of the six-column
+//! layout ([`read_trajectory_csv`]) accept and skip them.
+//!
+//! Platform limits: [`Summary::with_saturation`] adds `control_ticks`, `saturated_ticks` (ticks
+//! at which some agent's command was saturated) and `saturated_ticks_by_agent`.
 
 use std::collections::BTreeMap;
 use std::io::{BufRead, BufWriter, Write};
@@ -187,6 +197,17 @@ impl Summary {
         self
     }
 
+    /// The platform-limit counters: `control_ticks` (ticks of the run), `saturated_ticks` (ticks
+    /// at which some agent's command was saturated) and `saturated_ticks_by_agent` ({"k": ticks}
+    /// for every agent).
+    pub fn with_saturation(self, control_ticks: usize, saturated_ticks: usize, by_agent: &[(AgentId, usize)]) -> Self {
+        let per: serde_json::Map<String, serde_json::Value> =
+            by_agent.iter().map(|(k, n)| (k.to_string(), serde_json::Value::from(*n))).collect();
+        self.with("control_ticks", control_ticks)
+            .with("saturated_ticks", saturated_ticks)
+            .with("saturated_ticks_by_agent", serde_json::Value::Object(per))
+    }
+
     pub fn to_json_pretty(&self) -> String {
         serde_json::to_string_pretty(self).expect("summary serializes")
     }
@@ -220,6 +241,15 @@ pub fn trajectory_csv_header(ids: &[AgentId]) -> String {
     h
 }
 
+/// The header with the platform columns `psi<k>,payload_yaw<k>` appended (module documentation).
+pub fn trajectory_csv_header_with_platform(ids: &[AgentId]) -> String {
+    let mut h = trajectory_csv_header(ids);
+    for k in ids {
+        h.push_str(&format!(",psi{k},payload_yaw{k}"));
+    }
+    h
+}
+
 /// One CSV row (no newline).
 pub fn trajectory_csv_row(t: f64, g: &[Vector3<f64>], g_star: &[Vector3<f64>]) -> String {
     let mut line = format!("{t}");
@@ -232,6 +262,21 @@ pub fn trajectory_csv_row(t: f64, g: &[Vector3<f64>], g_star: &[Vector3<f64>]) -
     line
 }
 
+/// One CSV row with the platform columns: `platform[a]` = (ψ, payload yaw) of agent a.
+pub fn trajectory_csv_row_with_platform(
+    t: f64,
+    g: &[Vector3<f64>],
+    g_star: &[Vector3<f64>],
+    platform: &[[f64; 2]],
+) -> String {
+    let mut line = trajectory_csv_row(t, g, g_star);
+    for v in platform.iter().flatten() {
+        line.push(',');
+        line.push_str(&format!("{v}"));
+    }
+    line
+}
+
 /// Write a trajectory: `g[i][a]` is agent `ids[a]`'s pose at `t[i]`, `g_star` likewise.
 pub fn write_trajectory_csv(
     path: &Path,
@@ -240,26 +285,65 @@ pub fn write_trajectory_csv(
     g: &[Vec<Vector3<f64>>],
     g_star: &[Vec<Vector3<f64>>],
 ) -> Result<()> {
-    if g.len() != t.len() || g_star.len() != t.len() {
+    write_csv(path, ids, t, g, g_star, None)
+}
+
+/// [`write_trajectory_csv`] with the platform columns: `platform[i][a]` = (ψ, payload yaw) of
+/// agent `ids[a]` at `t[i]`.
+pub fn write_trajectory_csv_with_platform(
+    path: &Path,
+    ids: &[AgentId],
+    t: &[f64],
+    g: &[Vec<Vector3<f64>>],
+    g_star: &[Vec<Vector3<f64>>],
+    platform: &[Vec<[f64; 2]>],
+) -> Result<()> {
+    write_csv(path, ids, t, g, g_star, Some(platform))
+}
+
+fn write_csv(
+    path: &Path,
+    ids: &[AgentId],
+    t: &[f64],
+    g: &[Vec<Vector3<f64>>],
+    g_star: &[Vec<Vector3<f64>>],
+    platform: Option<&[Vec<[f64; 2]>]>,
+) -> Result<()> {
+    if g.len() != t.len() || g_star.len() != t.len() || platform.is_some_and(|p| p.len() != t.len()) {
         return Err(FormationError::Invalid {
             item: path.display().to_string(),
-            message: format!("{} times, {} poses, {} targets", t.len(), g.len(), g_star.len()),
+            message: format!(
+                "{} times, {} poses, {} targets, {} platform rows",
+                t.len(),
+                g.len(),
+                g_star.len(),
+                platform.map_or(t.len(), |p| p.len())
+            ),
         });
     }
     let file = std::fs::File::create(path).map_err(|e| io_err(path, e))?;
     let mut w = BufWriter::new(file);
     let mut go = || -> std::io::Result<()> {
-        writeln!(w, "{}", trajectory_csv_header(ids))?;
+        let header = match platform {
+            Some(_) => trajectory_csv_header_with_platform(ids),
+            None => trajectory_csv_header(ids),
+        };
+        writeln!(w, "{header}")?;
         for i in 0..t.len() {
-            if g[i].len() != ids.len() || g_star[i].len() != ids.len() {
+            let np = platform.map_or(ids.len(), |p| p[i].len());
+            if g[i].len() != ids.len() || g_star[i].len() != ids.len() || np != ids.len() {
                 return Err(std::io::Error::other(format!(
-                    "row {i}: {} poses / {} targets for {} agents",
+                    "row {i}: {} poses / {} targets / {np} platform states for {} agents",
                     g[i].len(),
                     g_star[i].len(),
                     ids.len()
                 )));
             }
-            writeln!(w, "{}", trajectory_csv_row(t[i], &g[i], &g_star[i]))?;
+            let line = match platform {
+                Some(p) => trajectory_csv_row_with_platform(t[i], &g[i], &g_star[i], &p[i]),
+                None => trajectory_csv_row(t[i], &g[i], &g_star[i]),
+            };
+            writeln!(w, "{line}")?;
         }
         w.flush()
     };
@@ -269,9 +353,18 @@ pub fn write_trajectory_csv(
 /// A trajectory read back from CSV: (ids, t, g, g_star).
 pub type TrajectoryTable = (Vec<AgentId>, Vec<f64>, Vec<Vec<Vector3<f64>>>, Vec<Vec<Vector3<f64>>>);
 
+/// The platform columns read back: `[i][a]` = (ψ, payload yaw) of agent a at row i.
+pub type PlatformColumns = Vec<Vec<[f64; 2]>>;
+
 /// Read a file written by [`write_trajectory_csv`] (or by the world node). Agents come in the
-/// order of the header. Blank lines are skipped.
+/// order of the header. Blank lines are skipped. Platform columns, if any, are skipped
+/// ([`read_trajectory_csv_with_platform`] returns them).
 pub fn read_trajectory_csv(path: &Path) -> Result<TrajectoryTable> {
+    read_trajectory_csv_with_platform(path).map(|(table, _)| table)
+}
+
+/// [`read_trajectory_csv`] and the platform columns `psi<k>,payload_yaw<k>` when the file has them.
+pub fn read_trajectory_csv_with_platform(path: &Path) -> Result<(TrajectoryTable, Option<PlatformColumns>)> {
     let file = std::fs::File::open(path).map_err(|e| io_err(path, e))?;
     let reader = std::io::BufReader::new(file);
     let origin = path.display().to_string();
@@ -285,11 +378,13 @@ pub fn read_trajectory_csv(path: &Path) -> Result<TrajectoryTable> {
         None => return Err(parse_err(1, "empty file (no header)".into())),
     };
     let cols: Vec<&str> = header.trim().split(',').map(str::trim).collect();
-    if cols.first() != Some(&"t") || (cols.len() - 1) % 6 != 0 {
+    // the pose block ends where the platform block (psi<k>, ...) begins
+    let split = cols.iter().position(|c| c.starts_with("psi")).unwrap_or(cols.len());
+    if cols.first() != Some(&"t") || !(split - 1).is_multiple_of(6) {
         return Err(parse_err(1, format!("header must be `t` then 6 columns per agent, got `{header}`")));
     }
     let mut ids = Vec::new();
-    for (a, chunk) in cols[1..].chunks(6).enumerate() {
+    for (a, chunk) in cols[1..split].chunks(6).enumerate() {
         let id: AgentId = chunk[0]
             .strip_prefix('x')
             .and_then(|s| s.parse().ok())
@@ -310,7 +405,21 @@ pub fn read_trajectory_csv(path: &Path) -> Result<TrajectoryTable> {
         ids.push(id);
     }
     let n = ids.len();
-    let (mut t, mut g, mut gs) = (Vec::new(), Vec::new(), Vec::new());
+    let has_platform = split < cols.len();
+    if has_platform {
+        let want: Vec<String> = ids.iter().flat_map(|k| [format!("psi{k}"), format!("payload_yaw{k}")]).collect();
+        if cols[split..] != want.iter().map(String::as_str).collect::<Vec<_>>()[..] {
+            return Err(parse_err(
+                1,
+                format!(
+                    "platform columns must be psi<k>,payload_yaw<k> for agents {ids:?}, got `{}`",
+                    cols[split..].join(",")
+                ),
+            ));
+        }
+    }
+    let width = 1 + 6 * n + if has_platform { 2 * n } else { 0 };
+    let (mut t, mut g, mut gs, mut pf) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for (ln, line) in lines {
         let line = line.map_err(|e| io_err(path, e))?;
         if line.trim().is_empty() {
@@ -321,8 +430,8 @@ pub fn read_trajectory_csv(path: &Path) -> Result<TrajectoryTable> {
             .map(|v| v.trim().parse::<f64>())
             .collect::<std::result::Result<_, _>>()
             .map_err(|e| parse_err(ln + 1, format!("not a number: {e}")))?;
-        if vals.len() != 1 + 6 * n {
-            return Err(parse_err(ln + 1, format!("{} values, expected {}", vals.len(), 1 + 6 * n)));
+        if vals.len() != width {
+            return Err(parse_err(ln + 1, format!("{} values, expected {width}", vals.len())));
         }
         t.push(vals[0]);
         let mut row_g = Vec::with_capacity(n);
@@ -334,8 +443,11 @@ pub fn read_trajectory_csv(path: &Path) -> Result<TrajectoryTable> {
         }
         g.push(row_g);
         gs.push(row_s);
+        if has_platform {
+            pf.push((0..n).map(|a| [vals[1 + 6 * n + 2 * a], vals[2 + 6 * n + 2 * a]]).collect());
+        }
     }
-    Ok((ids, t, g, gs))
+    Ok(((ids, t, g, gs), has_platform.then_some(pf)))
 }
 
 #[cfg(test)]
@@ -389,6 +501,29 @@ mod tests {
         std::fs::write(&path, "t,x1,y1,phi1,x1_star,y1_star,phi1_star\n0,1,2,3,4,5\n").unwrap();
         let e = read_trajectory_csv(&path).unwrap_err().to_string();
         assert!(e.contains("line 2"), "{e}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn csv_with_platform_columns_round_trip() {
+        let dir = std::env::temp_dir().join(format!("fc_summary_pf_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("traj.csv");
+        let ids = [1, 2];
+        let t = vec![0.0, 0.01];
+        let g: Vec<Vec<Vector3<f64>>> = (0..2).map(|i| vec![Vector3::new(1.0, 2.0, i as f64); 2]).collect();
+        let pf: Vec<Vec<[f64; 2]>> = (0..2).map(|i| vec![[0.1 * i as f64, -3.5], [1.0 / 3.0, 7.0]]).collect();
+        write_trajectory_csv_with_platform(&path, &ids, &t, &g, &g, &pf).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(text.starts_with("t,x1,y1,phi1,x1_star,y1_star,phi1_star,x2,"), "{text}");
+        assert!(text.lines().next().unwrap().ends_with(",phi2_star,psi1,payload_yaw1,psi2,payload_yaw2"), "{text}");
+        let (table, back) = read_trajectory_csv_with_platform(&path).unwrap();
+        assert_eq!(table, (ids.to_vec(), t.clone(), g.clone(), g.clone()));
+        assert_eq!(back, Some(pf));
+        // the six-column reader skips them
+        assert_eq!(read_trajectory_csv(&path).unwrap(), (ids.to_vec(), t, g.clone(), g));
+        std::fs::write(&path, "t,x1,y1,phi1,x1_star,y1_star,phi1_star,psi1\n").unwrap();
+        assert!(read_trajectory_csv(&path).unwrap_err().to_string().contains("platform columns"));
         std::fs::remove_dir_all(&dir).ok();
     }
 
