@@ -1,6 +1,7 @@
 # tools/ros_env.sh — source me: the environment that rclpy (Fast DDS) and the formation_msgs built by
 # tools/setup_ros.sh need, for ROS 2 Jazzy installed from PyPI wheels into .venv.
-#   . tools/ros_env.sh                  # venv underlay + .ros/install/formation_msgs
+#   . tools/ros_env.sh                  # venv underlay + .ros/install/formation_msgs (+ the node
+#                                       # packages of tools/setup_colcon.sh, when built)
 #   . tools/ros_env.sh --underlay-only  # only the venv (what colcon needs to build formation_msgs)
 # The wheels install every package's share/, lib/, include/ into the venv, so the venv is the
 # underlay prefix: AMENT_PREFIX_PATH and CMAKE_PREFIX_PATH name it.
@@ -17,5 +18,13 @@ if [ "${1:-}" != "--underlay-only" ]; then
   export AMENT_PREFIX_PATH="$_fr_pkg:$_fr_venv" CMAKE_PREFIX_PATH="$_fr_pkg:$_fr_venv"
   export LD_LIBRARY_PATH="$_fr_pkg/lib:$LD_LIBRARY_PATH"
   export PYTHONPATH="$_fr_pkg/lib/python$_fr_pyver/site-packages${PYTHONPATH:+:$PYTHONPATH}"
+  # the node packages colcon built (tools/setup_colcon.sh: .ros/install/<pkg>, one prefix each, as
+  # install/setup.bash adds them), so that the ament index (`ros2 run`'s lookup) finds them
+  for _fr_p in "$_fr_root"/.ros/install/*/; do
+    _fr_n=$(basename "$_fr_p")
+    if [ "$_fr_n" != formation_msgs ] && [ -e "$_fr_p/share/ament_index/resource_index/packages/$_fr_n" ]; then
+      export AMENT_PREFIX_PATH="${_fr_p%/}:$AMENT_PREFIX_PATH"
+    fi
+  done
 fi
-unset _fr_root _fr_venv _fr_pkg _fr_pyver
+unset _fr_root _fr_venv _fr_pkg _fr_pyver _fr_p _fr_n

@@ -7,6 +7,8 @@
 #   3. `colcon build --packages-select formation_msgs` from the repository's msgs/ into .ros/
 #      (build/, install/, log/), with cmake from PyPI (the `cmake` wheel, in .venv) and a C/C++
 #      compiler and make from the system.
+#   (the Rust node packages: tools/setup_colcon.sh, `colcon build` of the repository into the same
+#   .ros/ with colcon-cargo, colcon-ros-cargo and cargo-ament-build, which step 1 installs)
 # Warm runs cost seconds: pip is skipped when every pin is installed, and colcon/cmake rebuild only
 # what changed (a no-op build is a few seconds).
 #   tools/setup_ros.sh            # set up / rebuild what changed
