@@ -10,7 +10,11 @@
 #          [--timing predictive|pipelined|reactive] [--out DIR] [--scenario FILE] [--formation FILE]
 #          [--duration S] [--real-time-factor X] [--seed N] [--host-network] [--release|--debug]
 #          [--no-build] [--reverse-order] [--late ID:SECONDS] [--noise-pos M] [--noise-yaw RAD]
-#          [--loop-qos reliable|best_effort] [--quiet] [--hosts [--netem "delay 5ms"]] [--world-param NAME:=VALUE]... [--planner-param NAME:=VALUE]...
+#          [--loop-qos reliable|best_effort] [--quiet] [--hosts [--netem "delay 5ms"]] [--world-param NAME:=VALUE]... [--planner-param NAME:=VALUE]... [--installed]
+# --installed: the executables of the colcon-built packages, each where `ros2 run PKG EXE` finds it:
+#   the first prefix on AMENT_PREFIX_PATH whose ament index lists PKG, then lib/PKG/EXE (after
+#   tools/setup_colcon.sh and `. tools/ros_env.sh`: .ros/install/<pkg>/lib/<pkg>/); no cargo build;
+#   the paths used are in OUT/logs/executables.txt.
 # --hosts: every process on its own "host" (network namespace) behind one bridge (launch_scripts/hosts.sh).
 # --timing: pipelined (default in realtime) computes each command two ticks ahead (each sweep has
 #   two periods; the planner publishes two ticks ahead); predictive one tick ahead; reactive
@@ -29,7 +33,7 @@ ROOT=$(dirname "$HERE")
 MODE=lockstep RATE=100 LAW="" OUT="$ROOT/out/example" SCENARIO="" FORMATION="$ROOT/config/paper_example.yaml"
 DURATION="" RTF=1 SEED="" HOSTNET=0 PROFILE="" BUILD=1 REVERSE=0 LATE="" QUIET=0 TIMING=""
 NOISE_POS=0 NOISE_YAW=0 LOOP_QOS=""
-STEP_TIMEOUT=5 STARTUP_TIMEOUT=90 HOSTS=0 NETEM="" WORLD_EXTRA=() PLANNER_EXTRA=()
+STEP_TIMEOUT=5 STARTUP_TIMEOUT=90 HOSTS=0 NETEM="" WORLD_EXTRA=() PLANNER_EXTRA=() INSTALLED=0
 
 die() { echo "run_example: $*" >&2; exit 2; }
 need() { [ $# -ge 2 ] || die "$1 needs a value"; }
@@ -61,7 +65,8 @@ while [ $# -gt 0 ]; do
     --netem) need "$@"; NETEM=$2; shift 2 ;;
     --world-param) need "$@"; WORLD_EXTRA+=(-p "$2"); shift 2 ;;
     --planner-param) need "$@"; PLANNER_EXTRA+=(-p "$2"); shift 2 ;;
-    -h|--help) sed -n '2,23p' "$0"; exit 0 ;;
+    --installed) INSTALLED=1 BUILD=0; shift ;;
+    -h|--help) sed -n '2,27p' "$0"; exit 0 ;;
     *) die "unknown option '$1' (see --help)" ;;
   esac
 done
@@ -103,17 +108,39 @@ HOST=(); [ "$HOSTS" = 1 ] && HOST=("$HERE/hosts.sh" host)
 if [ "$HOSTNET" = 0 ] && [ "${FORMATION_NETNS:-}" != 1 ]; then
   exec "$HERE/netns.sh" "$0" "${ORIG_ARGS[@]}" --no-build
 fi
-BIN="${CARGO_TARGET_DIR:-$ROOT/target}/$PROFILE"
-for b in world_node planner_node leader_node agent_node formation; do
-  [ -x "$BIN/$b" ] || die "missing binary $BIN/$b (run without --no-build)"
-done
+# EXE[name]: the executable of each node and of the CLI (`formation`)
+declare -A EXE
+if [ "$INSTALLED" = 1 ]; then
+  ament_exe() { # package executable: what `ros2 run` starts (ros2run: get_package_prefix + lib/<pkg>/)
+    local pkg=$1 exe=$2 prefix
+    local IFS=:
+    for prefix in ${AMENT_PREFIX_PATH:-}; do
+      [ -n "$prefix" ] && [ -e "$prefix/share/ament_index/resource_index/packages/$pkg" ] || continue
+      [ -x "$prefix/lib/$pkg/$exe" ] || die "package $pkg (prefix $prefix) has no executable lib/$pkg/$exe"
+      EXE[$exe]="$prefix/lib/$pkg/$exe"
+      return 0
+    done
+    die "package '$pkg' is not in the ament index (AMENT_PREFIX_PATH='${AMENT_PREFIX_PATH:-}'; run tools/setup_colcon.sh, then . tools/ros_env.sh)"
+  }
+  for pe in world_node:world_node planner_node:planner_node leader_node:leader_node agent_node:agent_node \
+            formation_cli:formation; do
+    ament_exe "${pe%%:*}" "${pe#*:}"
+  done
+else
+  BIN="${CARGO_TARGET_DIR:-$ROOT/target}/$PROFILE"
+  for b in world_node planner_node leader_node agent_node formation; do
+    [ -x "$BIN/$b" ] || die "missing binary $BIN/$b (run without --no-build)"
+    EXE[$b]="$BIN/$b"
+  done
+fi
 
 mkdir -p "$OUT/logs" "$OUT/params"
 OUT=$(cd "$OUT" && pwd)
 rm -f "$OUT"/logs/*.log "$OUT"/params/*.yaml "$OUT/summary.json" "$OUT/trajectory.csv"
+for b in world_node planner_node leader_node agent_node formation; do echo "$b ${EXE[$b]}"; done > "$OUT/logs/executables.txt"
 
-"$BIN/formation" check "$FORMATION" > "$OUT/check.txt" || { cat "$OUT/check.txt"; die "the formation is not admissible"; }
-"$BIN/formation" params "$FORMATION" --all --out-dir "$OUT/params" > /dev/null
+"${EXE[formation]}" check "$FORMATION" > "$OUT/check.txt" || { cat "$OUT/check.txt"; die "the formation is not admissible"; }
+"${EXE[formation]}" params "$FORMATION" --all --out-dir "$OUT/params" > /dev/null
 
 LEADERS=() FOLLOWERS=()
 shopt -s nullglob
@@ -183,10 +210,10 @@ AGENT=(-p "timing:=$TIMING" -p "control_rate:=$RATE" -p "loop_qos:=$LOOP_QOS")
 start_agent() { # id
   local id=$1
   if [[ " ${LEADERS[*]} " == *" $id "* ]]; then
-    start "leader_$id" "$BIN/leader_node" --ros-args -r __node:=leader_node -r "__ns:=/agent_$id" \
+    start "leader_$id" "${EXE[leader_node]}" --ros-args -r __node:=leader_node -r "__ns:=/agent_$id" \
       --params-file "$OUT/params/agent_$id.yaml" "${SIM[@]}" "${AGENT[@]}" -p "sync_maneuver:=$SYNC" -p "maneuver_timeout:=$MTIMEOUT"
   else
-    start "agent_$id" "$BIN/agent_node" --ros-args -r __node:=agent_node -r "__ns:=/agent_$id" \
+    start "agent_$id" "${EXE[agent_node]}" --ros-args -r __node:=agent_node -r "__ns:=/agent_$id" \
       --params-file "$OUT/params/agent_$id.yaml" "${SIM[@]}" "${AGENT[@]}" "${LAWP[@]}"
   fi
 }
@@ -195,16 +222,16 @@ LATE_ID=${LATE%%:*} LATE_S=${LATE#*:}
 ORDER=("${LEADERS[@]}" "${FOLLOWERS[@]}")
 [ "$REVERSE" = 1 ] && mapfile -t ORDER < <(printf '%s\n' "${ORDER[@]}" | tac)
 
-say "formation: $FORMATION (${#LEADERS[@]} leaders, ${#FOLLOWERS[@]} followers); mode $MODE at $RATE Hz, timing $TIMING, $PROFILE build; output $OUT"
-[ "$REVERSE" = 1 ] || start world "$BIN/world_node" --ros-args -r __node:=world_node "${WORLD[@]}"
-[ "$REVERSE" = 1 ] || start planner "$BIN/planner_node" --ros-args -r __node:=planner_node -p "formation_file:=$FORMATION" "${SCEN[@]}" "${SIM[@]}" -p "publish_rate:=$RATE" -p "lookahead_ticks:=$LOOKAHEAD" "${PLANNER_EXTRA[@]}"
+say "formation: $FORMATION (${#LEADERS[@]} leaders, ${#FOLLOWERS[@]} followers); mode $MODE at $RATE Hz, timing $TIMING, $([ "$INSTALLED" = 1 ] && echo "the installed executables (ament index)" || echo "$PROFILE build"); output $OUT"
+[ "$REVERSE" = 1 ] || start world "${EXE[world_node]}" --ros-args -r __node:=world_node "${WORLD[@]}"
+[ "$REVERSE" = 1 ] || start planner "${EXE[planner_node]}" --ros-args -r __node:=planner_node -p "formation_file:=$FORMATION" "${SCEN[@]}" "${SIM[@]}" -p "publish_rate:=$RATE" -p "lookahead_ticks:=$LOOKAHEAD" "${PLANNER_EXTRA[@]}"
 for id in "${ORDER[@]}"; do
   [ -n "$LATE" ] && [ "$id" = "$LATE_ID" ] && continue
   start_agent "$id"
 done
 if [ "$REVERSE" = 1 ]; then
-  start planner "$BIN/planner_node" --ros-args -r __node:=planner_node -p "formation_file:=$FORMATION" "${SCEN[@]}" "${SIM[@]}" -p "publish_rate:=$RATE" -p "lookahead_ticks:=$LOOKAHEAD" "${PLANNER_EXTRA[@]}"
-  start world "$BIN/world_node" --ros-args -r __node:=world_node "${WORLD[@]}"
+  start planner "${EXE[planner_node]}" --ros-args -r __node:=planner_node -p "formation_file:=$FORMATION" "${SCEN[@]}" "${SIM[@]}" -p "publish_rate:=$RATE" -p "lookahead_ticks:=$LOOKAHEAD" "${PLANNER_EXTRA[@]}"
+  start world "${EXE[world_node]}" --ros-args -r __node:=world_node "${WORLD[@]}"
 fi
 if [ -n "$LATE" ]; then
   say "  agent $LATE_ID starts ${LATE_S} s late"
@@ -231,7 +258,7 @@ for i in "${!NAMES[@]}"; do
 done
 [ "$WORLD_RC" = 0 ] || { echo "run_example: world_node failed (exit $WORLD_RC); last lines:" >&2; tail -n 30 "$OUT/logs/world.log" >&2; exit 1; }
 [ -f "$OUT/summary.json" ] || die "world_node wrote no summary.json"
-"$BIN/formation" plot "$OUT" --formation "$FORMATION" > "$OUT/logs/plot.log" 2>&1 || echo "run_example: plotting failed (see $OUT/logs/plot.log)" >&2
+"${EXE[formation]}" plot "$OUT" --formation "$FORMATION" > "$OUT/logs/plot.log" 2>&1 || echo "run_example: plotting failed (see $OUT/logs/plot.log)" >&2
 say "summary ($OUT/summary.json):"
 [ "$QUIET" = 1 ] || cat "$OUT/summary.json"
 say ""
