@@ -11,6 +11,7 @@ pub mod core;
 pub mod imperfect;
 pub mod liveness;
 pub mod markers;
+pub mod record_mcap;
 pub mod ros;
 pub mod settings;
 pub mod shell;
