@@ -25,6 +25,8 @@
 # Build profile: realtime uses the release build unless --debug; lockstep the debug build unless
 #   --release.
 # Leaves in the output folder: logs/*.log, params/*.yaml, trajectory.csv, summary.json, *.png.
+# --record FILE.mcap: formation_record (started first, stopped by SIGINT after the world) records
+#   every topic of the README's table into FILE (ROS 2 schemas, CDR; `ros2 bag info`, Foxglove).
 set -euo pipefail
 
 HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
@@ -34,6 +36,7 @@ MODE=lockstep RATE=100 LAW="" OUT="$ROOT/out/example" SCENARIO="" FORMATION="$RO
 DURATION="" RTF=1 SEED="" HOSTNET=0 PROFILE="" BUILD=1 REVERSE=0 LATE="" QUIET=0 TIMING=""
 NOISE_POS=0 NOISE_YAW=0 LOOP_QOS=""
 STEP_TIMEOUT=5 STARTUP_TIMEOUT=90 HOSTS=0 NETEM="" WORLD_EXTRA=() PLANNER_EXTRA=() INSTALLED=0
+RECORD=""
 
 die() { echo "run_example: $*" >&2; exit 2; }
 need() { [ $# -ge 2 ] || die "$1 needs a value"; }
@@ -66,7 +69,8 @@ while [ $# -gt 0 ]; do
     --world-param) need "$@"; WORLD_EXTRA+=(-p "$2"); shift 2 ;;
     --planner-param) need "$@"; PLANNER_EXTRA+=(-p "$2"); shift 2 ;;
     --installed) INSTALLED=1 BUILD=0; shift ;;
-    -h|--help) sed -n '2,27p' "$0"; exit 0 ;;
+    --record) need "$@"; RECORD=$2; shift 2 ;;
+    -h|--help) sed -n '2,29p' "$0"; exit 0 ;;
     *) die "unknown option '$1' (see --help)" ;;
   esac
 done
@@ -82,6 +86,10 @@ case "$LOOP_QOS" in reliable|best_effort) ;; *) die "--loop-qos must be reliable
 [ -z "$SCENARIO" ] || [ -f "$SCENARIO" ] || die "scenario file '$SCENARIO' not found"
 FORMATION=$(cd "$(dirname "$FORMATION")" && pwd)/$(basename "$FORMATION")
 [ -z "$SCENARIO" ] || SCENARIO=$(cd "$(dirname "$SCENARIO")" && pwd)/$(basename "$SCENARIO")
+if [ -n "$RECORD" ]; then
+  mkdir -p "$(dirname "$RECORD")" || die "cannot create the folder of --record $RECORD"
+  RECORD=$(cd "$(dirname "$RECORD")" && pwd)/$(basename "$RECORD")
+fi
 
 say() { [ "$QUIET" = 1 ] || echo "$*"; }
 
@@ -134,6 +142,10 @@ else
   done
 fi
 
+if [ -n "$RECORD" ]; then # formation_record is a world_node executable
+  if [ "$INSTALLED" = 1 ]; then ament_exe world_node formation_record; else EXE[formation_record]="$BIN/formation_record"; fi
+  [ -x "${EXE[formation_record]}" ] || die "missing executable ${EXE[formation_record]} (run without --no-build)"
+fi
 mkdir -p "$OUT/logs" "$OUT/params"
 OUT=$(cd "$OUT" && pwd)
 rm -f "$OUT"/logs/*.log "$OUT"/params/*.yaml "$OUT/summary.json" "$OUT/trajectory.csv"
@@ -223,6 +235,17 @@ ORDER=("${LEADERS[@]}" "${FOLLOWERS[@]}")
 [ "$REVERSE" = 1 ] && mapfile -t ORDER < <(printf '%s\n' "${ORDER[@]}" | tac)
 
 say "formation: $FORMATION (${#LEADERS[@]} leaders, ${#FOLLOWERS[@]} followers); mode $MODE at $RATE Hz, timing $TIMING, $([ "$INSTALLED" = 1 ] && echo "the installed executables (ament index)" || echo "$PROFILE build"); output $OUT"
+RECORD_PID=""
+if [ -n "$RECORD" ]; then
+  start record "${EXE[formation_record]}" --ros-args -r __node:=formation_record -p "formation_file:=$FORMATION" \
+    -p "output:=$RECORD" "${SIM[@]}"
+  RECORD_PID=$!
+  for _ in $(seq 100); do # its subscriptions exist before any publisher starts
+    grep -q "recording" "$OUT/logs/record.log" 2>/dev/null && break
+    kill -0 "$RECORD_PID" 2>/dev/null || die "formation_record exited at start: $(tail -n 5 "$OUT/logs/record.log")"
+    sleep 0.1
+  done
+fi
 [ "$REVERSE" = 1 ] || start world "${EXE[world_node]}" --ros-args -r __node:=world_node "${WORLD[@]}"
 [ "$REVERSE" = 1 ] || start planner "${EXE[planner_node]}" --ros-args -r __node:=planner_node -p "formation_file:=$FORMATION" "${SCEN[@]}" "${SIM[@]}" -p "publish_rate:=$RATE" -p "lookahead_ticks:=$LOOKAHEAD" "${PLANNER_EXTRA[@]}"
 for id in "${ORDER[@]}"; do
@@ -252,10 +275,16 @@ set -e
 sleep 0.2
 # a node that died early is an error worth seeing
 for i in "${!NAMES[@]}"; do
-  if ! kill -0 "${PIDS[$i]}" 2>/dev/null && [ "${NAMES[$i]}" != world ]; then
+  if ! kill -0 "${PIDS[$i]}" 2>/dev/null && [ "${NAMES[$i]}" != world ] && [ "${NAMES[$i]}" != record ]; then
     echo "run_example: ${NAMES[$i]} exited early; its log:" >&2; tail -n 20 "$OUT/logs/${NAMES[$i]}.log" >&2
   fi
 done
+if [ -n "$RECORD_PID" ]; then # SIGINT: formation_record finishes the file (summary, indexes)
+  kill -INT "$RECORD_PID" 2>/dev/null || true
+  set +e; wait "$RECORD_PID"; RECORD_RC=$?; set -e
+  [ "$RECORD_RC" = 0 ] || { echo "run_example: formation_record failed (exit $RECORD_RC); its log:" >&2; tail -n 20 "$OUT/logs/record.log" >&2; }
+  say "recorded: $RECORD ($(grep -o 'wrote .*' "$OUT/logs/record.log" | tail -n 1))"
+fi
 [ "$WORLD_RC" = 0 ] || { echo "run_example: world_node failed (exit $WORLD_RC); last lines:" >&2; tail -n 30 "$OUT/logs/world.log" >&2; exit 1; }
 [ -f "$OUT/summary.json" ] || die "world_node wrote no summary.json"
 "${EXE[formation]}" plot "$OUT" --formation "$FORMATION" > "$OUT/logs/plot.log" 2>&1 || echo "run_example: plotting failed (see $OUT/logs/plot.log)" >&2
