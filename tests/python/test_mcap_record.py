@@ -65,6 +65,8 @@ def expected_topics():
     followers = [k for k in ids if k not in leaders]
     out = {}
     for pattern, ty in readme_topics():
+        if "/_action/" in pattern:  # an action's topics: not recorded yet (docs/DESIGN.md, "Recording (MCAP)")
+            continue
         if "<k>" not in pattern:
             out[pattern] = ty
             continue
