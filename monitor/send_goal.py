@@ -30,6 +30,14 @@ for it); --wait-status is accepted for compatibility and changes nothing;
 --follow: keep printing status changes until DONE or REJECTED (--timeout is the longest wait
 between two changes: make it longer than the maneuver).
 
+The action (--action, default auto): when rclpy, action_msgs and formation_msgs.action import
+(and --backend is not cyclonedds), the goal or mission is sent as a goal of the planner's action
+/formation/execute_maneuver (formation_msgs/action/Maneuver) if its server appears within
+--action-wait seconds; else the topics above. Through the action: the planner accepts or rejects
+(the reason comes from /formation/planner_status; exit 3); --follow waits for the result
+(printing feedback); --cancel-after S cancels the goal S seconds after acceptance and waits for
+the result (the formation holds).
+
 Backends (--backend): rclpy when `import rclpy` and `formation_msgs` work, else Cyclone DDS.
 ROS_DOMAIN_ID is honoured.
 
@@ -205,6 +213,115 @@ def status_json(m):
             "s_goal": list(m["s_goal"]), "tau_goal": list(m["tau_goal"]), "t_end": m["t_end"]}
 
 
+def _action_modules():
+    """(rclpy, ActionClient, Maneuver, ManeuverWaypoint) or None when the action cannot be used."""
+    try:
+        import rclpy
+        from rclpy.action import ActionClient
+        import action_msgs.msg  # noqa: F401
+        from formation_msgs.action import Maneuver
+        from formation_msgs.msg import ManeuverWaypoint
+    except Exception:  # noqa: BLE001 - any import failure means: no action here
+        return None
+    return rclpy, ActionClient, Maneuver, ManeuverWaypoint
+
+
+ACTION = ("/formation/execute_maneuver", "formation_msgs/action/Maneuver")
+OUTCOMES = {1: "SUCCEEDED", 2: "CANCELED", 3: "PREEMPTED", 4: "ABORTED"}
+
+
+def send_action(a, mods, type_name, msg, report):
+    """Send ``msg`` as an action goal. Returns the exit status, or None when the server did not
+    appear within --action-wait (then the caller uses the topics)."""
+    rclpy, ActionClient, Maneuver, ManeuverWaypoint = mods
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from formation_msgs.msg import PlannerStatus
+    rclpy.init()
+    node = rclpy.create_node("send_goal")
+    try:
+        watch = StatusWatch(key=answer_key(type_name, msg))
+        watch.published = True
+        t0 = node.get_clock().now()
+
+        def on_status(m):
+            stamp = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+            if m.status == REJECTED and stamp >= t0.nanoseconds * 1e-9 - 0.5:
+                watch.replies.append({"status": m.status, "reason": m.reason, "s_goal": list(m.s_goal),
+                                      "tau_goal": list(m.tau_goal), "header": None})
+        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        node.create_subscription(PlannerStatus, STATUS[0], on_status, qos)
+        client = ActionClient(node, Maneuver, ACTION[0])
+        report("waiting", f"waiting for the action server {ACTION[0]} ...", action=ACTION[0])
+        if not client.wait_for_server(timeout_sec=a.action_wait):
+            report("no_action", f"no action server {ACTION[0]} within {a.action_wait} s: using the topics",
+                   action=ACTION[0])
+            return None
+        goal = Maneuver.Goal()
+        if type_name == MISSION[1]:
+            goal.interpolation = msg["interpolation"]
+            for w in msg["waypoints"]:
+                goal.waypoints.append(ManeuverWaypoint(t=float(w["t"]), s=[float(x) for x in w["s"]],
+                                                       tau=[float(x) for x in w["tau"]]))
+        else:
+            goal.s = [float(x) for x in msg["s"]]
+            goal.tau = [float(x) for x in msg["tau"]]
+            goal.duration = float(msg["duration"])
+        feedback = {"n": 0, "last": None}
+
+        def on_feedback(fb):
+            f = fb.feedback
+            feedback["n"] += 1
+            feedback["last"] = {"progress": f.progress, "s": list(f.s), "tau": list(f.tau), "max_error": f.max_error}
+            if feedback["n"] == 1 or a.follow:
+                if a.json or feedback["n"] == 1:
+                    report("feedback", f"feedback: progress {f.progress:.3f}, s = {list(f.s)}, tau = {list(f.tau)}, "
+                                       f"max_error {f.max_error:.4g}", n=feedback["n"], **feedback["last"])
+        report("sending", f"sending the goal to {ACTION[0]}: {json.dumps(msg)}", action=ACTION[0], msg=msg)
+        fut = client.send_goal_async(goal, feedback_callback=on_feedback)
+        deadline = time.monotonic() + a.timeout
+        while not fut.done():
+            if time.monotonic() > deadline:
+                report("error", f"send_goal: no goal response from {ACTION[0]} within {a.timeout} s",
+                       error="no goal response")
+                return 1
+            rclpy.spin_once(node, timeout_sec=0.05)
+        handle = fut.result()
+        if not handle.accepted:
+            # the reason: the planner's REJECTED status for this request
+            end = time.monotonic() + 2.0
+            while not watch.replies and time.monotonic() < end:
+                rclpy.spin_once(node, timeout_sec=0.05)
+            reason = watch.replies[-1]["reason"] if watch.replies else "(reason not received)"
+            report("rejected", f"planner: REJECTED: {reason}", reason=reason)
+            return 3
+        report("accepted", "accepted by the planner", accepted=True)
+        if not (a.follow or a.cancel_after is not None):
+            return 0
+        res_fut = handle.get_result_async()
+        cancel_at = None if a.cancel_after is None else time.monotonic() + a.cancel_after
+        cancel_fut = None
+        deadline = time.monotonic() + a.timeout
+        while not res_fut.done():
+            if cancel_at is not None and cancel_fut is None and time.monotonic() >= cancel_at:
+                cancel_fut = handle.cancel_goal_async()
+                last = feedback["last"] or {}
+                report("cancel", "cancel requested", at_s=last.get("s"), at_tau=last.get("tau"))
+            if time.monotonic() > deadline:
+                report("error", f"send_goal: no result within {a.timeout} s", error="no result")
+                return 1
+            rclpy.spin_once(node, timeout_sec=0.05)
+        r = res_fut.result()
+        res = r.result
+        report("result", f"result: {OUTCOMES.get(res.outcome, res.outcome)}: {res.reason} "
+                         f"(final error {res.final_error:.4g}, {feedback['n']} feedback messages)",
+               outcome=OUTCOMES.get(res.outcome, res.outcome), status=r.status, reason=res.reason,
+               final_error=res.final_error, s=list(res.s), tau=list(res.tau), feedback=feedback["n"])
+        return 0
+    finally:
+        node.destroy_node()
+        rclpy.shutdown()
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("values", nargs="?", help='the goal as YAML, like ros2 topic pub: "{s: [1, 2, 1], tau: [5, 0, 0], duration: 4}"')
@@ -232,6 +349,12 @@ def main(argv=None):
     ap.add_argument("--dry-run", action="store_true", help="print the message as JSON, send nothing")
     ap.add_argument("--json", action="store_true", help="report on stdout as JSON lines")
     ap.add_argument("--backend", choices=["auto", "rclpy", "cyclonedds"], default="auto")
+    ap.add_argument("--action", choices=["auto", "on", "off"], default="auto",
+                    help="use the action /formation/execute_maneuver (auto: when rclpy has it and the server is up)")
+    ap.add_argument("--action-wait", type=float, default=2.0, metavar="S",
+                    help="how long to wait for the action server (default 2)")
+    ap.add_argument("--cancel-after", type=float, default=None, metavar="S",
+                    help="action: cancel the goal S s after acceptance and wait for the result")
     a = ap.parse_args(argv)
 
     def report(event, text, **kw):
@@ -275,6 +398,21 @@ def main(argv=None):
         return 0
 
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    if a.action != "off" and a.backend != "cyclonedds" and not a.no_confirm:
+        mods = _action_modules()
+        if mods is None and a.action == "on":
+            print("send_goal: --action on: rclpy, action_msgs or formation_msgs.action does not import",
+                  file=sys.stderr)
+            return 2
+        if mods is not None:
+            try:
+                rc = send_action(a, mods, type_name, msg, report)
+            except KeyboardInterrupt:
+                return 130
+            if rc is not None:
+                return rc
+            if a.action == "on":
+                return 1
     try:
         io = open_backend(a.backend, node_name="send_goal")
     except (BackendError, ImportError) as e:

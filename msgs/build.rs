@@ -3,6 +3,9 @@
 //! * `msg/*.msg`                    → package `formation_msgs`  → `$OUT_DIR/formation_msgs.rs`
 //! * `std_defs/<pkg>/<Type>.msg`    → standard package `<pkg>`  → `$OUT_DIR/<pkg>.rs`
 //! * `$OUT_DIR/all_types.rs`: the list of every (package, name).
+//! * `action/<Name>.action`         → `$OUT_DIR/formation_msgs_action.rs`: its three parts (split
+//!   at `---`) as the structs `<Name>Goal`, `<Name>Result`, `<Name>Feedback` (ros2-client builds
+//!   the action's services and topics from them).
 //!
 //! The supported `.msg` subset: primitive types (bool, byte, char, int8..uint64, float32, float64,
 //! string, bounded `string<=N`), fixed arrays `T[N]` (N ≤ 32), unbounded `T[]` and bounded `T[<=N]`
@@ -19,6 +22,8 @@ use std::fs;
 use std::path::{Path, PathBuf};
 
 const OWN_PACKAGE: &str = "formation_msgs";
+/// The package key of action parts (a name no message package has).
+const ACTION_KEY: &str = "formation_msgs::action";
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Prim {
@@ -495,11 +500,20 @@ fn compute_traits(defs: &[&MsgDef]) -> Traits {
 }
 
 fn emit(def: &MsgDef, traits: &Traits, out: &mut String) {
+    emit_as(def, traits, out, None)
+}
+
+/// `action`: Some((action name, part)) for a part of an `.action` file (no `RosMessage`: it is
+/// not a `msg` type).
+fn emit_as(def: &MsgDef, traits: &Traits, out: &mut String, action: Option<(&str, &str)>) {
     let mut doc = def.doc.clone();
     if !doc.is_empty() {
         doc.push(String::new());
     }
-    doc.push(format!("ROS 2 message `{}/msg/{}`.", def.pkg, def.name));
+    match action {
+        Some((a, part)) => doc.push(format!("The {part} of ROS 2 action `{OWN_PACKAGE}/action/{a}`.")),
+        None => doc.push(format!("ROS 2 message `{}/msg/{}`.", def.pkg, def.name)),
+    }
     write_doc(out, "", &doc);
     let has_defaults = def.fields.iter().any(|f| f.default.is_some());
     let key = (def.pkg.clone(), def.name.clone());
@@ -550,13 +564,15 @@ fn emit(def: &MsgDef, traits: &Traits, out: &mut String) {
         writeln!(out, "}}\n").unwrap();
     }
 
-    writeln!(
+    if action.is_none() {
+        writeln!(
         out,
         "impl crate::RosMessage for {n} {{\n    const PACKAGE: &'static str = {p:?};\n    const NAME: &'static str = {n:?};\n}}\n",
         n = def.name,
         p = def.pkg
     )
     .unwrap();
+    }
     writeln!(out, "#[cfg(feature = \"ros2\")]\nimpl ::ros2_client::Message for {} {{}}\n", def.name).unwrap();
 }
 
@@ -598,6 +614,56 @@ fn main() {
         add_dir(&pkg, &p);
     }
 
+    // Actions: each part of action/<Name>.action is parsed as a .msg (written to OUT_DIR).
+    let mut actions: Vec<(String, Vec<(&'static str, MsgDef)>)> = vec![];
+    let action_dir = root.join("action");
+    if action_dir.is_dir() {
+        println!("cargo:rerun-if-changed={}", action_dir.display());
+        let parts_dir = out_dir.join("action_parts");
+        fs::create_dir_all(&parts_dir).unwrap();
+        let mut files: Vec<PathBuf> = fs::read_dir(&action_dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|x| x == "action"))
+            .collect();
+        files.sort();
+        for path in files {
+            println!("cargo:rerun-if-changed={}", path.display());
+            let name = path.file_stem().unwrap().to_str().unwrap().to_string();
+            if !is_camel(&name) {
+                panic!("{}: action name must be CamelCase", path.display());
+            }
+            let text = fs::read_to_string(&path).unwrap();
+            let mut parts: Vec<String> = vec![String::new()];
+            for line in text.lines() {
+                if line.trim() == "---" {
+                    parts.push(String::new());
+                } else {
+                    let last = parts.last_mut().unwrap();
+                    last.push_str(line);
+                    last.push('\n');
+                }
+            }
+            if parts.len() != 3 {
+                panic!(
+                    "{}: an action has 3 parts (goal --- result --- feedback), found {}",
+                    path.display(),
+                    parts.len()
+                );
+            }
+            let mut defs = vec![];
+            for (part, text) in ["Goal", "Result", "Feedback"].into_iter().zip(parts) {
+                let p = parts_dir.join(format!("{name}_{part}.msg"));
+                fs::write(&p, text).unwrap();
+                let mut d = parse_msg(OWN_PACKAGE, &format!("{name}{part}"), &p);
+                // its own key for the derive analysis (`ManeuverGoal` is also a msg)
+                d.pkg = ACTION_KEY.to_string();
+                defs.push((part, d));
+            }
+            actions.push((name, defs));
+        }
+    }
+
     // Parser self-test definitions (only included by `#[cfg(test)] mod parser_test` in lib.rs).
     let mut test_packages: BTreeMap<String, Vec<MsgDef>> = BTreeMap::new();
     let test_dir = root.join("tests/defs/parser_test");
@@ -625,7 +691,24 @@ fn main() {
         }
     }
 
-    let all_defs: Vec<&MsgDef> = packages.values().chain(test_packages.values()).flatten().collect();
+    for (_, defs) in &actions {
+        for (_, d) in defs {
+            for f in &d.fields {
+                if let Base::Nested { pkg, name } = &f.base {
+                    if !known.contains(&(pkg.clone(), name.clone())) {
+                        panic!("action {}: field `{}` uses unknown type {pkg}/{name}", d.name, f.name);
+                    }
+                }
+            }
+        }
+    }
+
+    let all_defs: Vec<&MsgDef> = packages
+        .values()
+        .chain(test_packages.values())
+        .flatten()
+        .chain(actions.iter().flat_map(|(_, d)| d.iter().map(|(_, m)| m)))
+        .collect();
     let traits = compute_traits(&all_defs);
     let mut all = String::from(
         "/// Every generated message type as (package, name).\npub const ALL_MESSAGE_TYPES: &[(&str, &str)] = &[\n",
@@ -644,5 +727,12 @@ fn main() {
         emit(d, &traits, &mut test_out);
     }
     fs::write(out_dir.join("parser_test.rs"), test_out).unwrap();
+    let mut action_out = String::from("// Generated by msgs/build.rs from action/*.action. Do not edit.\n\n");
+    for (name, defs) in &actions {
+        for (part, d) in defs {
+            emit_as(d, &traits, &mut action_out, Some((name, part)));
+        }
+    }
+    fs::write(out_dir.join("formation_msgs_action.rs"), action_out).unwrap();
     fs::write(out_dir.join("all_types.rs"), all).unwrap();
 }

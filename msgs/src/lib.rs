@@ -43,6 +43,14 @@ pub mod msg {
     include!(concat!(env!("OUT_DIR"), "/formation_msgs.rs"));
 }
 
+/// The actions of package `formation_msgs` (generated from `msgs/action/*.action`): for each
+/// action `<Name>`, its parts `<Name>Goal`, `<Name>Result`, `<Name>Feedback` (e.g.
+/// [`action::ManeuverGoal`] of `formation_msgs/action/Maneuver`), to give to ros2-client's
+/// `Node::create_action_server` with `ActionTypeName::new("formation_msgs", "Maneuver")`.
+pub mod action {
+    include!(concat!(env!("OUT_DIR"), "/formation_msgs_action.rs"));
+}
+
 /// ROS 2 package `builtin_interfaces`.
 pub mod builtin_interfaces {
     include!(concat!(env!("OUT_DIR"), "/builtin_interfaces.rs"));

@@ -25,6 +25,7 @@
 //!
 //! Nothing here panics on any input: every message field may be NaN, huge or negative.
 
+pub mod action;
 pub mod avoid;
 pub mod constraints;
 pub mod error;

@@ -5,6 +5,11 @@
 //! (ManeuverGoal), `/formation/mission` (Mission), reliable volatile keep-last 10, and
 //! `/formation/obstacles` (ObstacleArray, latched: replaces the obstacles).
 //!
+//! The same requests as the action `/formation/execute_maneuver` (formation_msgs/action/Maneuver;
+//! planner_node::action): accepted or rejected with the planner's reason, feedback at 20 Hz
+//! (progress, s, τ, the max error of `/formation/state`, which it subscribes to), a new goal
+//! preempts the running one, cancel holds smoothly.
+//!
 //! Requests are planned on a worker thread (planner_node::worker), never on the publishing
 //! loop: the new plan starts `plan_lookahead` s after the request, from the old plan's state
 //! there, and is swapped in when ready. Every goal and mission gets exactly one answer on
@@ -29,7 +34,7 @@
 //! | `initial_s`, `initial_tau` | [1,1,1], [0,0,0] | held when there is no scenario |
 //! | `publish_rate` | 100.0 | Hz |
 //! | `max_speed`, `max_accel` | 0.0 | limits of eq:vel_constraint / eq:acc_constraint (0 = the scenario's `constraints:`, else none) |
-//! | `safety_radius`, `sensing_range`, `obstacle_margin` | 0.0 | r, r_max, r_a of eq:collision_constraint / eq:range_constraint / eq:obstacle_constraint (0 = the scenario's, else none) |
+//! | `safety_radius`, `sensing_range`, `obstacle_margin` | 0.0 | r, r_max, r_a of eq:collision_constraint / eq:range_constraint / eq:obstacle_constraint (0 = the scenario's; r and r_max else the documented defaults of planner_node::constraints, with a warning; r_a else none) |
 //! | `plan_lookahead` | 0.1 | s from a request to the junction where its plan starts |
 //! | `lookahead_ticks` | 1 | sim time: at tick t_k the samples up to t_{k+lookahead_ticks} not yet published (t_{k+1} ..= t_{k+lookahead_ticks} at the first tick, then one a tick; 0 = t_k) |
 //! | `default_duration` | 5.0 | s, for goals with duration 0 when no limit is set |
@@ -49,10 +54,10 @@ use formation_msgs::rosgraph_msgs::Clock as ClockMsg;
 use formation_msgs::std_msgs::Header;
 use formation_node::{qos, NodeShell, Params, Publisher};
 use futures::StreamExt;
+use planner_node::constraints::{constraints_of_file, ConstraintOverrides};
 use planner_node::worker::{spawn_worker, Action, Dispatcher, Outcome, Request};
 use planner_node::{
-    Constraints, ConvexPolygon, Goal, InitialPlan, Limits, MissionRequest, Nominal, Planner, PlannerConfig, Status,
-    Waypoint,
+    ConvexPolygon, Goal, InitialPlan, Limits, MissionRequest, Nominal, Planner, PlannerConfig, Status, Waypoint,
 };
 use tokio::sync::mpsc;
 
@@ -159,27 +164,17 @@ fn build_planner(st: &Settings) -> Result<Planner> {
         }
         _ => InitialPlan::Hold { s: st.initial_s, tau: st.initial_tau },
     };
-    // Constraints: a parameter > 0 wins over the scenario's `constraints:`.
-    let sc = file.scenario.as_ref().and_then(|s| s.constraints).unwrap_or_default();
-    let obstacles = match &file.scenario {
-        Some(s) => s
-            .obstacles
-            .iter()
-            .enumerate()
-            .map(|(k, o)| ConvexPolygon::from_spec(k, o))
-            .collect::<planner_node::Result<Vec<_>>>()?,
-        None => vec![],
+    // Constraints: a parameter > 0 wins over the file; r and r_max always set (defaults warned).
+    let overrides = ConstraintOverrides {
+        limits: st.limits,
+        safety_radius: st.safety_radius,
+        sensing_range: st.sensing_range,
+        obstacle_margin: st.obstacle_margin,
     };
-    let constraints = Constraints {
-        limits: Limits {
-            max_speed: st.limits.max_speed.or(sc.max_speed),
-            max_accel: st.limits.max_accel.or(sc.max_accel),
-        },
-        safety_radius: st.safety_radius.or(sc.safety_radius),
-        sensing_range: st.sensing_range.or(sc.sensing_range),
-        obstacle_margin: st.obstacle_margin.or(sc.obstacle_margin).unwrap_or(0.0),
-        obstacles,
-    };
+    let (constraints, warnings) = constraints_of_file(&file, nominal.theta, &overrides)?;
+    for w in &warnings {
+        log::warn!("{w}");
+    }
     let config = PlannerConfig { constraints, default_duration: st.default_duration, ..Default::default() };
     let mut planner = Planner::new(nominal, config, initial)?;
     // The scenario's goal: planned now, starting when the table ends.
@@ -202,6 +197,7 @@ enum Event {
     Mission(Mission),
     Obstacles(ObstacleArray),
     Planned(Outcome),
+    State(f64),
 }
 
 /// Forward a subscription's messages into the event channel; read errors are logged and skipped.
@@ -234,6 +230,8 @@ struct Io {
     errors: u64,
     /// Stamp (clock ns) of the newest sample published: a new plan may start only after it.
     published_ns: i64,
+    /// Statuses published since the action glue last looked: (an answer to a request?, status).
+    log: Vec<(bool, Status)>,
 }
 
 impl Io {
@@ -292,6 +290,7 @@ impl Core {
         while let Some(st) = self.planner.poll_status(t) {
             log::info!("status {}: {}", status_name(st.status), st.reason);
             io.publish_status(stamp, &st, origin);
+            io.log.push((false, st));
         }
     }
 
@@ -313,6 +312,7 @@ impl Core {
                         log::info!("{}", st.reason);
                     }
                     io.publish_status(stamp, &st, origin);
+                    io.log.push((true, st));
                 }
                 Action::Dispatch(job) => {
                     if jobs.send(job).is_err() {
@@ -322,6 +322,276 @@ impl Core {
             }
         }
         self.drain_status(io, stamp);
+    }
+}
+
+type ActionGoalMsg = formation_msgs::action::ManeuverGoal;
+type ActionResultMsg = formation_msgs::action::ManeuverResult;
+type ActionFeedbackMsg = formation_msgs::action::ManeuverFeedback;
+type GoalId = ros2_client::action::GoalId;
+
+/// The action `/formation/execute_maneuver` on ros2-client's (synchronous) ActionServer, polled
+/// from the node's loop: goals into the dispatcher, the planner's statuses into
+/// [`planner_node::action::ActionTracker`], its events back out as goal responses, results and
+/// the goal status array.
+struct ActionGlue {
+    server: ros2_client::action::ActionServer<ActionGoalMsg, ActionResultMsg, ActionFeedbackMsg>,
+    tracker: planner_node::action::ActionTracker<GoalId>,
+    /// Goal requests waiting for the planner's answer.
+    goal_requests: std::collections::BTreeMap<GoalId, ros2_client::service::request_id::RmwRequestId>,
+    /// Result requests of goals not ended yet.
+    result_requests: Vec<(GoalId, ros2_client::service::request_id::RmwRequestId)>,
+    /// Ended goals' results (the newest 100).
+    results: std::collections::VecDeque<(GoalId, ros2_client::action_msgs::GoalStatusEnum, ActionResultMsg)>,
+    /// The status array: accepted goals not ended, and the newest ended ones.
+    statuses: Vec<ros2_client::action_msgs::GoalStatus>,
+}
+
+impl ActionGlue {
+    const NAME: &'static str = "execute_maneuver";
+
+    fn new(shell: &mut NodeShell) -> Result<Self> {
+        use ros2_client::action::ActionServerQosPolicies;
+        let name = ros2_client::Name::new("/formation", Self::NAME).map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        let q = ActionServerQosPolicies {
+            goal_service: qos::commands(),
+            result_service: qos::commands(),
+            cancel_service: qos::commands(),
+            feedback_publisher: qos::commands(),
+            status_publisher: qos::latched(),
+        };
+        let server = shell
+            .node_mut()
+            .create_action_server::<ActionGoalMsg, ActionResultMsg, ActionFeedbackMsg>(
+                ros2_client::ServiceMapping::Enhanced,
+                &name,
+                &ros2_client::ActionTypeName::new("formation_msgs", "Maneuver"),
+                q,
+            )
+            .map_err(|e| anyhow::anyhow!("creating the action server /formation/{}: {e:?}", Self::NAME))?;
+        Ok(ActionGlue {
+            server,
+            tracker: Default::default(),
+            goal_requests: Default::default(),
+            result_requests: vec![],
+            results: Default::default(),
+            statuses: vec![],
+        })
+    }
+
+    fn set_status(&mut self, id: GoalId, status: ros2_client::action_msgs::GoalStatusEnum) {
+        use ros2_client::action_msgs::{GoalInfo, GoalStatus};
+        match self.statuses.iter_mut().find(|g| g.goal_info.goal_id == id) {
+            Some(g) => g.status = status,
+            None => self.statuses.push(GoalStatus {
+                goal_info: GoalInfo { goal_id: id, stamp: ros2_client::builtin_interfaces::Time::now() },
+                status,
+            }),
+        }
+        let ended = |g: &GoalStatus| (g.status as i8) >= 4;
+        while self.statuses.iter().filter(|g| ended(g)).count() > 20 {
+            let i = self.statuses.iter().position(ended).expect("an ended goal");
+            self.statuses.remove(i);
+        }
+        let array = ros2_client::action_msgs::GoalStatusArray { status_list: self.statuses.clone() };
+        if let Err(e) = self.server.send_goal_statuses(array) {
+            log::warn!("action status: {e:?}");
+        }
+    }
+
+    fn answer_goal(&mut self, id: GoalId, accepted: bool) {
+        if let Some(req) = self.goal_requests.remove(&id) {
+            let stamp = ros2_client::builtin_interfaces::Time::now();
+            let r = self.server.send_goal_response(req, ros2_client::action::SendGoalResponse { accepted, stamp });
+            if let Err(e) = r {
+                log::warn!("action goal response: {e:?}");
+            }
+        }
+    }
+
+    fn send_results(&mut self) {
+        let mut i = 0;
+        while i < self.result_requests.len() {
+            let (id, req) = self.result_requests[i];
+            if let Some((_, status, result)) = self.results.iter().find(|(g, _, _)| *g == id) {
+                let resp = ros2_client::action::GetResultResponse { status: *status, result: result.clone() };
+                if let Err(e) = self.server.send_result(req, resp) {
+                    log::warn!("action result: {e:?}");
+                }
+                self.result_requests.remove(i);
+            } else {
+                i += 1;
+            }
+        }
+    }
+
+    /// Hand the statuses published since the last call to the tracker; carry out its events.
+    fn pump(
+        &mut self,
+        core: &mut Core,
+        io: &mut Io,
+        dispatcher: &mut Dispatcher,
+        jobs: &std::sync::mpsc::Sender<planner_node::worker::Job>,
+        now: Time,
+        _lookahead: f64,
+    ) {
+        use planner_node::action::{ActionEvent, End};
+        use ros2_client::action_msgs::GoalStatusEnum;
+        let t = core.t(&now);
+        while !io.log.is_empty() {
+            let log = std::mem::take(&mut io.log);
+            for (answer, st) in log {
+                let events = if answer {
+                    self.tracker.on_answer(&st, &core.planner, t)
+                } else {
+                    self.tracker.on_report(&st, &core.planner, t)
+                };
+                for ev in events {
+                    match ev {
+                        ActionEvent::Accept(id) => {
+                            log::info!("action goal {id:?} accepted");
+                            self.answer_goal(id, true);
+                            self.set_status(id, GoalStatusEnum::Executing);
+                        }
+                        ActionEvent::Reject(id, reason) => {
+                            log::info!("action goal {id:?} rejected: {reason}");
+                            self.answer_goal(id, false);
+                        }
+                        ActionEvent::Hold(g) => {
+                            let actions = dispatcher.on_request(Request::Goal(g), &core.planner, t);
+                            core.act(io, now, actions, jobs);
+                        }
+                        ActionEvent::Finish(id, end, result) => {
+                            let status = match end {
+                                End::Succeeded => GoalStatusEnum::Succeeded,
+                                End::Canceled => GoalStatusEnum::Canceled,
+                                End::Aborted => GoalStatusEnum::Aborted,
+                            };
+                            log::info!("action goal {id:?} ended ({status:?}): {}", result.reason);
+                            self.results.push_back((id, status, result));
+                            if self.results.len() > 100 {
+                                self.results.pop_front();
+                            }
+                            self.set_status(id, status);
+                        }
+                    }
+                }
+            }
+        }
+        self.send_results();
+    }
+
+    /// Read the action's requests (goals, cancels, result requests); publish feedback.
+    fn poll(
+        &mut self,
+        core: &mut Core,
+        io: &mut Io,
+        dispatcher: &mut Dispatcher,
+        jobs: &std::sync::mpsc::Sender<planner_node::worker::Job>,
+        now: Time,
+        lookahead: f64,
+    ) {
+        use ros2_client::action_msgs::{CancelGoalResponse, CancelGoalResponseEnum, GoalInfo, GoalStatusEnum};
+        let t = core.t(&now);
+        loop {
+            match self.server.receive_goal() {
+                Ok(Some((req, g))) => {
+                    log::info!(
+                        "action goal {:?}: s = {:?}, tau = {:?}, duration = {}, {} waypoints",
+                        g.goal_id,
+                        g.goal.s,
+                        g.goal.tau,
+                        g.goal.duration,
+                        g.goal.waypoints.len()
+                    );
+                    self.goal_requests.insert(g.goal_id, req);
+                    let request = self.tracker.on_goal(g.goal_id, &g.goal);
+                    let actions = dispatcher.on_request(request, &core.planner, t);
+                    core.act(io, now, actions, jobs);
+                    self.pump(core, io, dispatcher, jobs, now, lookahead);
+                }
+                Ok(None) => break,
+                Err(e) => {
+                    log::warn!("action goal request: {e:?}");
+                    break;
+                }
+            }
+        }
+        loop {
+            match self.server.receive_cancel_request() {
+                Ok(Some((req, c))) => {
+                    // ros2-client keeps the request's goal id private: read it from the Debug
+                    // text (the UUID in simple hex); the zero UUID means "all goals"
+                    let text = format!("{c:?}");
+                    let running = self.tracker.running();
+                    let wanted = running.filter(|id| {
+                        text.contains(&format!("{id:?}")) || text.contains(&format!("{:?}", GoalId::ZERO))
+                    });
+                    let hold = wanted.and_then(|id| self.tracker.on_cancel(id, &core.planner, t + lookahead));
+                    let resp = match (wanted, hold) {
+                        (Some(id), Some(planner_node::action::ActionEvent::Hold(g))) => {
+                            log::info!("action goal {id:?}: cancel, holding s = {:?}, tau = {:?}", g.s, g.tau);
+                            let stamp = self
+                                .statuses
+                                .iter()
+                                .find(|s| s.goal_info.goal_id == id)
+                                .map_or(ros2_client::builtin_interfaces::Time::ZERO, |s| s.goal_info.stamp);
+                            self.set_status(id, GoalStatusEnum::Canceling);
+                            let actions = dispatcher.on_request(Request::Goal(g), &core.planner, t);
+                            core.act(io, now, actions, jobs);
+                            CancelGoalResponse {
+                                return_code: CancelGoalResponseEnum::None,
+                                goals_canceling: vec![GoalInfo { goal_id: id, stamp }],
+                            }
+                        }
+                        _ => CancelGoalResponse {
+                            return_code: CancelGoalResponseEnum::Rejected,
+                            goals_canceling: vec![],
+                        },
+                    };
+                    if let Err(e) = self.server.send_cancel_response(req, resp) {
+                        log::warn!("action cancel response: {e:?}");
+                    }
+                    self.pump(core, io, dispatcher, jobs, now, lookahead);
+                }
+                Ok(None) => break,
+                Err(e) => {
+                    log::warn!("action cancel request: {e:?}");
+                    break;
+                }
+            }
+        }
+        loop {
+            match self.server.receive_result_request() {
+                Ok(Some((req, r))) => {
+                    let known = self.results.iter().any(|(g, _, _)| *g == r.goal_id)
+                        || self.tracker.running() == Some(r.goal_id)
+                        || self.tracker.is_pending(r.goal_id);
+                    if known {
+                        self.result_requests.push((r.goal_id, req));
+                    } else {
+                        let resp = ros2_client::action::GetResultResponse {
+                            status: GoalStatusEnum::Unknown,
+                            result: ActionResultMsg::default(),
+                        };
+                        if let Err(e) = self.server.send_result(req, resp) {
+                            log::warn!("action result: {e:?}");
+                        }
+                    }
+                }
+                Ok(None) => break,
+                Err(e) => {
+                    log::warn!("action result request: {e:?}");
+                    break;
+                }
+            }
+        }
+        self.send_results();
+        if let Some((id, fb)) = self.tracker.feedback(&core.planner, t) {
+            if let Err(e) = self.server.send_feedback(id, fb) {
+                log::warn!("action feedback: {e:?}");
+            }
+        }
     }
 }
 
@@ -381,7 +651,9 @@ async fn run(mut shell: NodeShell) -> Result<()> {
         frame_id: st.frame_id.clone(),
         errors: 0,
         published_ns: i64::MIN,
+        log: vec![],
     };
+    let mut glue = ActionGlue::new(&mut shell)?;
     let (tx, mut rx) = mpsc::unbounded_channel::<Event>();
     let mut tasks = vec![
         forward!(
@@ -395,6 +667,12 @@ async fn run(mut shell: NodeShell) -> Result<()> {
             "/formation/mission",
             tx.clone(),
             Event::Mission
+        ),
+        forward!(
+            shell.subscription::<formation_msgs::msg::FormationState>("/formation/state", qos::commands())?,
+            "/formation/state",
+            tx.clone(),
+            |m: formation_msgs::msg::FormationState| Event::State(m.max_error)
         ),
         forward!(
             shell.subscription::<ObstacleArray>("/formation/obstacles", qos::latched())?,
@@ -457,9 +735,19 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     };
     let mut clock_filter = formation_node::clock::ClockFilter::new();
     let mut clock_rejected: u64 = 0;
+    let mut action_timer = tokio::time::interval(Duration::from_millis(50));
+    action_timer.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     loop {
+        if !io.log.is_empty() {
+            let now = clock_now(last_tick, &shell);
+            glue.pump(&mut core, &mut io, &mut dispatcher, &jobs, now, st.plan_lookahead);
+        }
         tokio::select! {
             _ = token.wait() => { log::info!("shutdown requested"); break; }
+            _ = action_timer.tick() => {
+                let now = clock_now(last_tick, &shell);
+                glue.poll(&mut core, &mut io, &mut dispatcher, &jobs, now, st.plan_lookahead);
+            }
             _ = timer.tick(), if !sim => {
                 let now = clock_now(None, &shell);
                 io.publish_sample(now, &core.planner.sample(core.t(&now)));
@@ -532,6 +820,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                         let actions = dispatcher.on_outcome(o, &mut core.planner, t, published);
                         core.act(&mut io, now, actions, &jobs);
                     }
+                    Event::State(e) => glue.tracker.max_error = e,
                     Event::Obstacles(m) => {
                         let now = clock_now(last_tick, &shell);
                         match obstacles_of(&m) {
@@ -552,6 +841,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     }
     drop(jobs);
     let _ = worker.join();
+    drop(glue);
     for t in &tasks {
         t.abort();
     }
