@@ -241,13 +241,21 @@ def send_action(a, mods, type_name, msg, report):
     try:
         watch = StatusWatch(key=answer_key(type_name, msg))
         watch.published = True
-        t0 = node.get_clock().now()
+        sent = {"at": None}
 
         def on_status(m):
-            stamp = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
-            if m.status == REJECTED and stamp >= t0.nanoseconds * 1e-9 - 0.5:
-                watch.replies.append({"status": m.status, "reason": m.reason, "s_goal": list(m.s_goal),
-                                      "tau_goal": list(m.tau_goal), "header": None})
+            # the planner's answer to this request: it carries the request's s, tau (a rejected
+            # mission: the plan that goes on, and says "mission rejected")
+            if sent["at"] is None:
+                return
+            ours = _close(list(m.s_goal), watch.key[0]) and _close(list(m.tau_goal), watch.key[1])
+            if type_name == MISSION[1] and m.status == REJECTED:
+                ours = m.reason.startswith("mission rejected")
+            if ours:
+                watch.replies.append({"stamp": m.header.stamp.sec + m.header.stamp.nanosec * 1e-9,
+                                      "status": m.status, "status_name": STATUS_NAMES.get(m.status, str(m.status)),
+                                      "reason": m.reason, "s_goal": list(m.s_goal), "tau_goal": list(m.tau_goal),
+                                      "t_end": m.t_end})
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         node.create_subscription(PlannerStatus, STATUS[0], on_status, qos)
         client = ActionClient(node, Maneuver, ACTION[0])
@@ -277,6 +285,7 @@ def send_action(a, mods, type_name, msg, report):
                     report("feedback", f"feedback: progress {f.progress:.3f}, s = {list(f.s)}, tau = {list(f.tau)}, "
                                        f"max_error {f.max_error:.4g}", n=feedback["n"], **feedback["last"])
         report("sending", f"sending the goal to {ACTION[0]}: {json.dumps(msg)}", action=ACTION[0], msg=msg)
+        sent["at"] = time.monotonic()
         fut = client.send_goal_async(goal, feedback_callback=on_feedback)
         deadline = time.monotonic() + a.timeout
         while not fut.done():
@@ -286,12 +295,17 @@ def send_action(a, mods, type_name, msg, report):
                 return 1
             rclpy.spin_once(node, timeout_sec=0.05)
         handle = fut.result()
+        # the planner's status for this request (the reason of a rejection), as the topic path
+        # reports it
+        end = time.monotonic() + 2.0
+        while not watch.replies and time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        if watch.replies:
+            m = watch.replies[0]
+            report("status", f"planner: {m['status_name']}: {m['reason']}", status=m, sends=1)
         if not handle.accepted:
-            # the reason: the planner's REJECTED status for this request
-            end = time.monotonic() + 2.0
-            while not watch.replies and time.monotonic() < end:
-                rclpy.spin_once(node, timeout_sec=0.05)
-            reason = watch.replies[-1]["reason"] if watch.replies else "(reason not received)"
+            rej = [m for m in watch.replies if m["status"] == REJECTED]
+            reason = rej[-1]["reason"] if rej else "(reason not received)"
             report("rejected", f"planner: REJECTED: {reason}", reason=reason)
             return 3
         report("accepted", "accepted by the planner", accepted=True)
