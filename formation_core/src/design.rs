@@ -13,7 +13,7 @@ use crate::config::{AgentId, FormationFile, Gains, LawKind, ThetaSpec};
 use crate::error::{FormationError, Result};
 use crate::geometry::{big_theta, target, w_diag};
 use crate::graph::{Dep, SensingGraph};
-use crate::laplacian::{dense_m, dep_block, numeric_rank, sweep_gains, FollowerRow, Tridiag, REL_TOL};
+use crate::laplacian::{dense_m, dep_block, sweep_gains, FollowerRow, Tridiag, REL_TOL};
 use crate::params::{AgentParams, FollowerParams, LeaderParams};
 
 /// Above this many agents the dense rank of M is skipped (per-DEP reasoning, Lemma lem:PathG).
@@ -106,7 +106,7 @@ impl CheckReport {
             s += &format!("  [{}] {name}\n", if a.ok { "ok" } else { "FAIL" });
         }
         for sp in &self.d_spectra {
-            let eig: Vec<String> = sp.eigenvalues.iter().map(|e| fmt_c(e)).collect();
+            let eig: Vec<String> = sp.eigenvalues.iter().map(fmt_c).collect();
             s += &format!(
                 "  D DEP {} {} ({}): eig(D M_ff) = [{}], rho(I - hDM) = {:.4}\n",
                 sp.dep + 1,
@@ -787,6 +787,14 @@ fn follower_data(
 
 /// Theorem the:rankL (Lemma LaplacianProperties): rank M = 3n − 6 (dense SVD below
 /// DENSE_LIMIT agents, else from the per-DEP determinants of Lemma lem:PathG).
+///
+/// The rank is exact algebra: the leaders' rows of M are zero and the six vectors of A(g̃, θ)
+/// span a kernel whose leader part has full rank (Lemma lemma_leader_selection), so
+/// rank M = 3n − 6 exactly when M̂_ff is non-singular. The dense SVD is an independent numerical
+/// cross-check of that, not a conditioning test: a singular value counts as zero when it is
+/// within the SVD's own rounding of zero, 3n·ε·σ_max (see [`dense_rank`]). An ill-conditioned but
+/// non-singular M (long chains of DEPs that extrapolate) keeps its rank; how ill-conditioned it is
+/// is reported in `rank_method` (σ_{3n−6} / σ_max).
 fn check_rank_m(
     ids: &[AgentId],
     rows: &BTreeMap<AgentId, FollowerRow>,
@@ -800,8 +808,16 @@ fn check_rank_m(
         let m = dense_m(ids, rows, theta);
         rep.laplacian = Some((0..m.nrows()).map(|r| m.row(r).iter().copied().collect()).collect());
         if n < DENSE_LIMIT {
-            rep.rank_m = Some(numeric_rank(&m));
-            rep.rank_method = "dense SVD".into();
+            let r = dense_rank(&m);
+            rep.rank_m = Some(r.rank);
+            let ratio = |k: usize| r.sv.get(k.wrapping_sub(1)).map_or(0.0, |s| s / r.sv[0].max(f64::MIN_POSITIVE));
+            rep.rank_method = format!(
+                "dense SVD (zero below 3n·ε·σ_max = {:.1e}; σ_{want}/σ_max = {:.1e}, σ_{}/σ_max = {:.1e})",
+                r.tol,
+                ratio(want),
+                want + 1,
+                ratio(want + 1)
+            );
         }
     }
     if n >= DENSE_LIMIT {
@@ -826,6 +842,33 @@ fn check_rank_m(
         ));
     }
     rep.assumptions.insert("rank_m".into(), report_of(off));
+}
+
+/// The numerical rank of a dense matrix, the tolerance used and the singular values (descending).
+struct DenseRank {
+    rank: usize,
+    tol: f64,
+    sv: Vec<f64>,
+}
+
+/// Numerical rank by SVD: singular values above tol = N·ε·σ_max, N = max(rows, cols) (the
+/// tolerance of LAPACK's and NumPy's `matrix_rank`). A backward-stable SVD returns every singular
+/// value within a small multiple of ε·σ_max of the exact one, and the entries of M carry rounding
+/// of the same relative size: an exact zero lands below tol, and a value well above it is not a
+/// rounded zero.
+///
+/// A larger, arbitrary tolerance (the earlier 1e-9·√N·σ_max) turns conditioning into rank: it
+/// declared the n = 91 design of `tests/sensing_design.rs` rank deficient although its smallest
+/// non-zero singular value, 6.9e-9, is four million times ε·σ_max (exact rank 3n − 6).
+fn dense_rank(m: &DMatrix<f64>) -> DenseRank {
+    if m.is_empty() {
+        return DenseRank { rank: 0, tol: 0.0, sv: Vec::new() };
+    }
+    let mut sv: Vec<f64> = m.clone().singular_values().iter().copied().collect();
+    sv.sort_by(|a, b| b.total_cmp(a));
+    let tol = m.nrows().max(m.ncols()) as f64 * f64::EPSILON * sv[0].max(f64::MIN_POSITIVE);
+    let rank = sv.iter().filter(|&&s| s > tol).count();
+    DenseRank { rank, tol, sv }
 }
 
 fn push_failures(rep: &mut CheckReport, _name: &str, what: &str, off: &[Offending]) {
@@ -1220,16 +1263,13 @@ fn surely_not_better(t: &Tridiag, d: &[f64], bar: f64) -> bool {
     min_re / max_abs2.sqrt() < bar - 0.01
 }
 
+/// What [`scale_d`] returns: (c, unscaled eigenvalues, scaled eigenvalues, sampled spectral radius).
+type ScaledD = (f64, Vec<[f64; 2]>, Vec<[f64; 2]>, f64);
+
 /// Scale c for D: slowest continuous rate = k_f if the sampled law x⁺ = (I − h c D T) x is then
 /// stable, else the c ∈ (0, k_f / min Re λ] minimising its spectral radius (golden section; the
 /// radius is convex in c). Returns (c, unscaled eig, scaled eig, radius), None if Re λ ≤ 0.
-fn scale_d(
-    t: &Tridiag,
-    d: &[f64],
-    known: Option<Eigs>,
-    k_f: f64,
-    h: f64,
-) -> Option<(f64, Vec<[f64; 2]>, Vec<[f64; 2]>, f64)> {
+fn scale_d(t: &Tridiag, d: &[f64], known: Option<Eigs>, k_f: f64, h: f64) -> Option<ScaledD> {
     let e0 = known.unwrap_or_else(|| eig_of(t, d)).as_slice().to_vec();
     let m = min_re(&e0);
     if !(m > 0.0) {

@@ -353,7 +353,7 @@ impl Problem {
     fn two_connected(&self, adj: &[Vec<usize>]) -> bool {
         let n = self.g.len();
         let (disc, arts) = articulation_points(adj, n);
-        if !arts.is_empty() || disc.iter().any(|&d| d == usize::MAX) {
+        if !arts.is_empty() || disc.contains(&usize::MAX) {
             return false;
         }
         // The root is no cut either: G itself connected.
@@ -488,13 +488,15 @@ fn precheck(p: &Problem) -> Result<()> {
             let d = w_diag(&p.g[l0], &p.g[l1], t)[q];
             if d.abs() <= p.tol[q] {
                 return Err(not_admissible(format!(
-                    "leaders {a} and {b} have the same {} ({d:.3e}) at θ = {t}: singular leader configuration (Lemma lemma_leader_selection)",
-                    COORD[q]
+                    "leaders {a} and {b} have the same {} to within {:.1e} (difference {d:.3e}) at θ = {t}: singular leader configuration (Lemma lemma_leader_selection; the designer's margin is {SEP_MARGIN:e} of the largest coordinate); choose another theta or `theta: auto`",
+                    COORD[q], p.tol[q]
                 )));
             }
         } else if q == 2 && (p.g[l0][2] - p.g[l1][2]).abs() <= p.tol[2] {
             return Err(not_admissible(format!(
-                "leaders {a} and {b} have the same nominal yaw: singular leader configuration (Lemma lemma_leader_selection)"
+                "leaders {a} and {b} have the same nominal yaw to within {:.1e} (difference {:.3e}): singular leader configuration (Lemma lemma_leader_selection; the designer's margin is {SEP_MARGIN:e} of the largest yaw, at least 1 rad)",
+                p.tol[2],
+                p.g[l0][2] - p.g[l1][2]
             )));
         }
     }

@@ -6,8 +6,9 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use formation_core::config::{AgentId, AgentSpec, FormationFile, Real, ShapeFile, ThetaSpec};
-use formation_core::design::check;
-use formation_core::sensing_design::{design_graph, GraphDesign};
+use formation_core::design::{check, Design};
+use formation_core::geometry::a_matrix;
+use formation_core::sensing_design::{design_graph, GraphDesign, SEP_MARGIN};
 use formation_core::shapes::{generate_shape, ShapeKind};
 use formation_core::FormationError;
 use proptest::prelude::*;
@@ -81,17 +82,50 @@ fn assert_good(d: &GraphDesign, shape: &ShapeFile) {
     assert_eq!(back.scenario, shape.scenario);
 }
 
+/// The shape's two leaders share a θ-frame coordinate (only the yaw for θ = auto, which is chosen
+/// off their direction) to within the designer's margin, SEP_MARGIN of the largest |coordinate|
+/// (at least 1): then the designer must refuse (Lemma lemma_leader_selection; the leaders are the
+/// shape's, not the designer's to choose). Computed here from the poses, independently.
+fn leaders_within_margin(shape: &ShapeFile) -> bool {
+    let a = &shape.formation.agents;
+    let pose = |id: AgentId| a.iter().find(|s| s.id == id).map(|s| (s.x.0, s.y.0, s.phi.0)).unwrap();
+    let scale_p = a.iter().map(|s| s.x.0.abs().max(s.y.0.abs())).fold(1.0, f64::max);
+    let scale_phi = a.iter().map(|s| s.phi.0.abs()).fold(1.0, f64::max);
+    let (p, q) = (pose(shape.formation.leaders[0]), pose(shape.formation.leaders[1]));
+    let (dx, dy, dphi) = (p.0 - q.0, p.1 - q.1, p.2 - q.2);
+    let yaw = dphi.abs() <= SEP_MARGIN * scale_phi;
+    match shape.formation.theta {
+        ThetaSpec::Auto => yaw,
+        ThetaSpec::Value(t) => {
+            let (s, c) = t.sin_cos();
+            let near = |d: f64| d.abs() <= SEP_MARGIN * scale_p;
+            yaw || near(c * dx + s * dy) || near(-s * dx + c * dy)
+        }
+    }
+}
+
+/// The design, or None after checking that it was refused because of the leaders (and only then).
+fn design_unless_leaders_refused(shape: &ShapeFile) -> Option<GraphDesign> {
+    if leaders_within_margin(shape) {
+        let e = design_graph(shape).unwrap_err().to_string();
+        assert!(e.contains("leaders 1 and 2") && e.contains("singular leader configuration"), "{e}");
+        return None;
+    }
+    Some(design_graph(shape).unwrap())
+}
+
 proptest! {
-    // A fixed seed: the suite must not depend on which 24 shapes a run draws. A random draw found
-    // a shape the designer gets wrong with a given θ (`designer_with_given_theta_on_shape_91_277342`
-    // below, ignored: a known bug).
-    #![proptest_config(ProptestConfig { cases: 24, rng_seed: proptest::test_runner::RngSeed::Fixed(20_261_215), .. ProptestConfig::default() })]
-    /// Random shapes, n = 9 … 500: every design passes the full check, edges ≥ the bounds.
+    // Fresh seeds every run (proptest's default); a failing case is saved, shrunk, in
+    // sensing_design.proptest-regressions and re-run first from then on.
+    #![proptest_config(ProptestConfig { cases: 24, .. ProptestConfig::default() })]
+    /// Random shapes, n = 9 … 500: every design passes the full check, edges ≥ the bounds (or the
+    /// leaders are refused, see `leaders_within_margin`).
     #[test]
     fn random_shapes_always_designed(n in 9usize..=500, seed in 0u64..1_000_000) {
         let shape = generate_shape(n, seed, ShapeKind::Random).unwrap();
-        let d = design_graph(&shape).unwrap();
-        assert_good(&d, &shape);
+        if let Some(d) = design_unless_leaders_refused(&shape) {
+            assert_good(&d, &shape);
+        }
     }
 
     /// The same with a given θ (not auto) and with a max_range just above the found optimum.
@@ -99,7 +133,7 @@ proptest! {
     fn random_shapes_given_theta_and_range(n in 9usize..=120, seed in 0u64..1_000_000) {
         let mut shape = generate_shape(n, seed, ShapeKind::Random).unwrap();
         shape.formation.theta = ThetaSpec::Value(0.3);
-        let d = design_graph(&shape).unwrap();
+        let Some(d) = design_unless_leaders_refused(&shape) else { return Ok(()) };
         assert_good(&d, &shape);
         shape.formation.max_range = Some(d.stats.longest_edge * 1.000001);
         let d2 = design_graph(&shape).unwrap();
@@ -107,18 +141,68 @@ proptest! {
     }
 }
 
-/// Found by a random draw of `random_shapes_given_theta_and_range` (CI, 2026-12-15): with θ = 0.3
-/// the designed graph of this 91-agent shape fails the dense-SVD rank check of M by one (rank
-/// 3n − 7 at the relative tolerance 1e-9). Whether M is truly rank-deficient for this θ (the
-/// designer should then pick another graph or say θ is degenerate) or only ill-conditioned (the
-/// check's tolerance) is not found yet.
+/// Found by a fresh draw of `random_shapes_given_theta_and_range`: at θ = 0.3 the leaders of this
+/// shape differ by 1.21e-3 m in x_θ, within the designer's margin (SEP_MARGIN × 12.1 m = 1.21e-3 m):
+/// refused, naming the leaders and the coordinate; with θ = auto the same shape is designed.
 #[test]
-#[ignore = "known bug: design_graph with theta 0.3 on random shape n=91 seed=277342 fails the rank check"]
+fn refuses_theta_with_leaders_level_within_margin() {
+    let mut shape = generate_shape(99, 526_202, ShapeKind::Random).unwrap();
+    shape.formation.theta = ThetaSpec::Value(0.3);
+    assert!(leaders_within_margin(&shape));
+    let e = refusal(&shape);
+    assert!(
+        e.contains("leaders 1 and 2") && e.contains("x_theta") && e.contains("singular leader configuration"),
+        "{e}"
+    );
+    assert!(e.contains("theta: auto"), "{e}");
+    shape.formation.theta = ThetaSpec::Auto;
+    assert!(!leaders_within_margin(&shape));
+    assert_good(&design_graph(&shape).unwrap(), &shape);
+}
+
+/// Found by a random draw of `random_shapes_given_theta_and_range` (CI, 2026-12-15): with θ = 0.3
+/// the designed graph of this 91-agent shape failed the dense-SVD rank check of M by one (rank
+/// 3n − 7 = 266).
+///
+/// Cause: the check's tolerance, not the graph. M (273 × 273, σ_max = 7.52) has six singular
+/// values ≤ 2.3e-16 (the kernel A(g̃, θ) of Lemma LaplacianProperties, rounded zeros) and its
+/// smallest non-zero one, σ_267 = 6.90e-9 (coordinate y_θ), is real: 6.89791e-9 again in 60-digit
+/// arithmetic (mpmath), and det M̂_ff^y = −5.04e-11 ≠ 0 (block triangular over the DEPs, nearly all
+/// ℓ = 1: the product of the w_ij). So rank M = 3n − 6 exactly (Theorem the:rankL), as the per-DEP
+/// checks said. The old tolerance, 1e-9·√(3n)·σ_max = 1.24e-7, was a bound on the condition number
+/// (6e7; this M has 1.1e9) posing as a rank test, and only below DENSE_LIMIT agents. The check now
+/// counts as zero what is within the SVD's rounding, 3n·ε·σ_max = 4.6e-13 (`design::dense_rank`):
+/// four orders of magnitude below σ_267, three above the zeros.
+///
+/// Why M is ill-conditioned (left to the designer, which does not optimise it): entry pairs nearly
+/// level in y_θ (|w_ij| down to 2.9e-3 m for edges of metres) make followers extrapolate with
+/// coefficients up to 270, compounded down the DEP cascade (cond M̂_ff^y ≈ 1.5e9).
+#[test]
 fn designer_with_given_theta_on_shape_91_277342() {
     let mut shape = generate_shape(91, 277_342, ShapeKind::Random).unwrap();
     shape.formation.theta = ThetaSpec::Value(0.3);
     let d = design_graph(&shape).unwrap();
     assert_good(&d, &shape);
+    let n = 91;
+    assert_eq!(d.report.rank_m, Some(3 * n - 6), "{}", d.report.rank_method);
+    // Independently: M's singular values have a clear gap at 3n − 6, the six below it are the
+    // kernel the theory predicts (M·A = 0, rank A = 6), the ones above are far above rounding.
+    let design = Design::new(&d.file).unwrap();
+    let m = design.laplacian_dense();
+    let mut sv: Vec<f64> = m.clone().singular_values().iter().copied().collect();
+    sv.sort_by(|a, b| b.total_cmp(a));
+    let rounding = f64::EPSILON * sv[0];
+    eprintln!(
+        "σ_max {:.3e}, σ_(3n-6) {:.3e}, σ_(3n-5) {:.3e}, ε·σ_max {rounding:.1e}",
+        sv[0],
+        sv[3 * n - 7],
+        sv[3 * n - 6]
+    );
+    assert!(sv[3 * n - 7] > 1e5 * rounding, "σ_(3n-6) = {:.3e}", sv[3 * n - 7]);
+    assert!(sv[3 * n - 6..].iter().all(|&s| s < 10.0 * rounding), "{:?}", &sv[3 * n - 6..]);
+    let a = a_matrix(&design.nominal, design.theta);
+    assert!((&m * &a).norm() < 1e-12 * m.norm() * a.norm());
+    assert_eq!(a.clone().svd(false, false).rank(1e-9 * a.norm()), 6);
 }
 
 #[test]
@@ -252,9 +336,12 @@ fn shape_files_with_a_graph_are_refused_with_a_hint() {
 fn yaml_round_trip_keeps_planner_fields() {
     let text =
         std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_example.yaml")).unwrap();
+    // (constraints only if the example has none of its own: a second one is a duplicate field)
+    let constraints =
+        if text.contains("\n  constraints:") { "" } else { "  constraints: { safety_radius: 0.5, max_speed: 4 }\n" };
     let text = text.replacen(
         "  duration: 45\n",
-        "  duration: 45\n  obstacles:\n    - { name: \"rock: 1\", vertices: [[0, 0], [1, 0], [0.5, 1]] }\n  constraints: { safety_radius: 0.5, max_speed: 4 }\n  goal: { s: [1, 1, 1], tau: [3, \"pi/4\", 0], duration: 10 }\n",
+        &format!("  duration: 45\n  obstacles:\n    - {{ name: \"rock: 1\", vertices: [[0, 0], [1, 0], [0.5, 1]] }}\n{constraints}  goal: {{ s: [1, 1, 1], tau: [3, \"pi/4\", 0], duration: 10 }}\n"),
         1,
     );
     let f = FormationFile::from_yaml(&text, "with planner fields").unwrap();
