@@ -71,7 +71,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                 .into_iter()
                 .map(|r| match r {
                     Ok(input) => Verdict::Forward(input),
-                    Err(why) => Verdict::Reject(why),
+                    Err(why) => Verdict::Reject(why.to_string()),
                 })
                 .collect(),
         )
@@ -84,7 +84,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
         inbox.forward(sw, &topic, move |m: SweepMessage| {
             match agent_node::wire::sweep_input(&m, i, kind, fingerprint, known_now(&c)) {
                 Ok(input) => Verdict::Forward(input),
-                Err(why) => Verdict::Reject(why),
+                Err(why) => Verdict::Reject(why.to_string()),
             }
         });
     }

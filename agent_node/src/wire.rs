@@ -13,7 +13,7 @@
 use formation_core::config::AgentId;
 use formation_msgs::msg::{RelativeState, RelativeStates, SweepMessage};
 use formation_node::convert::vector_of_pose2d;
-use formation_node::wire;
+use formation_node::wire::{self, WireError};
 use nalgebra::Vector3;
 
 use crate::{Input, SweepKind};
@@ -26,17 +26,17 @@ pub fn relatives_input(
     me: AgentId,
     neighbours: [AgentId; 2],
     now: Option<f64>,
-) -> Vec<Result<Input, String>> {
+) -> Vec<Result<Input, WireError>> {
     let topic = format!("/agent_{me}/relative");
     if let Err(why) = wire::owner(&topic, "observer_id", m.observer_id, me) {
         return vec![Err(why)];
     }
     if m.states.len() > neighbours.len() {
-        return vec![Err(format!(
+        return vec![Err(WireError::Invalid(format!(
             "{topic}: {} states in one message; agent {me} senses {} neighbours ({neighbours:?})",
             m.states.len(),
             neighbours.len()
-        ))];
+        )))];
     }
     m.states
         .iter()
@@ -52,13 +52,16 @@ fn relative_input(
     me: AgentId,
     neighbours: [AgentId; 2],
     now: Option<f64>,
-) -> Result<Input, String> {
+) -> Result<Input, WireError> {
     if m.observer_id != me {
-        return Err(format!("{field}.observer_id = {}, but the topic's owner is {me}", m.observer_id));
+        return Err(WireError::Invalid(format!(
+            "{field}.observer_id = {}, but the topic's owner is {me}",
+            m.observer_id
+        )));
     }
     let target = m.target_id;
     if !neighbours.contains(&target) {
-        return Err(format!("{field}.target_id = {target}: a message about agent {target}, which agent {me} does not sense (it senses {neighbours:?})"));
+        return Err(WireError::Invalid(format!("{field}.target_id = {target}: a message about agent {target}, which agent {me} does not sense (it senses {neighbours:?})")));
     }
     let g_rel = vector_of_pose2d(&m.pose);
     wire::finite(&format!("{field}.pose"), g_rel.as_slice())?;
@@ -87,17 +90,21 @@ pub fn sweep_input(
     kind: SweepKind,
     fingerprint: u64,
     now: Option<f64>,
-) -> Result<Input, String> {
+) -> Result<Input, WireError> {
     let topic = sweep_topic(owner, kind);
     wire::owner(&topic, "sender_id", m.sender_id, owner)?;
     if m.kind != kind_code(kind) {
-        return Err(format!("{topic}: kind {} on the topic of kind {} ({kind:?})", m.kind, kind_code(kind)));
+        return Err(WireError::Invalid(format!(
+            "{topic}: kind {} on the topic of kind {} ({kind:?})",
+            m.kind,
+            kind_code(kind)
+        )));
     }
     if fingerprint != 0 && m.design_fingerprint != fingerprint {
-        return Err(format!(
+        return Err(WireError::Invalid(format!(
             "{topic}: design fingerprint {} differs from this agent's {fingerprint}: agent {owner} runs the parameters of another design (regenerate every agent's parameters with `formation params FILE --all`)",
             m.design_fingerprint
-        ));
+        )));
     }
     let value = Vector3::from(m.value);
     wire::finite(&format!("{topic} value"), value.as_slice())?;
@@ -138,7 +145,7 @@ mod tests {
     }
 
     /// The one element's verdict of a one-element message.
-    fn one(s: RelativeState, now: Option<f64>) -> Result<Input, String> {
+    fn one(s: RelativeState, now: Option<f64>) -> Result<Input, WireError> {
         let mut v = relatives_input(&bundle(4, vec![s]), 4, [3, 5], now);
         assert_eq!(v.len(), 1);
         v.remove(0)
@@ -157,20 +164,20 @@ mod tests {
         // the message's own observer, and its size
         let e = relatives_input(&bundle(6, vec![rel(4, 3, 1.0, 0.05)]), 4, [3, 5], None);
         assert!(
-            matches!(&e[..], [Err(e)] if e.contains("observer_id = 6") && e.contains("/agent_4/relative")),
+            matches!(&e[..], [Err(e)] if e.to_string().contains("observer_id = 6") && e.to_string().contains("/agent_4/relative")),
             "{e:?}"
         );
         let e = relatives_input(&bundle(4, vec![rel(4, 3, 1.0, 0.05); 3]), 4, [3, 5], None);
-        assert!(matches!(&e[..], [Err(e)] if e.contains("3 states")), "{e:?}");
+        assert!(matches!(&e[..], [Err(e)] if e.to_string().contains("3 states")), "{e:?}");
         // each element on its own: a bad one does not cost the good one
         let v = relatives_input(&bundle(4, vec![rel(4, 9, 1.0, 0.05), rel(4, 5, 2.0, 0.05)]), 4, [3, 5], None);
         assert!(
-            matches!(&v[..], [Err(e), Ok(Input::Relative { target: 5, .. })] if e.contains("states[0].target_id = 9")),
+            matches!(&v[..], [Err(e), Ok(Input::Relative { target: 5, .. })] if e.to_string().contains("states[0].target_id = 9")),
             "{v:?}"
         );
-        assert!(one(rel(6, 3, 1.0, 0.05), None).unwrap_err().contains("states[0].observer_id = 6"));
-        assert!(one(rel(4, 3, f64::INFINITY, 0.05), None).unwrap_err().contains("non-finite"));
-        assert!(one(rel(4, 3, 1.0, 2e9), Some(10.0)).unwrap_err().contains("in the future"));
+        assert!(one(rel(6, 3, 1.0, 0.05), None).unwrap_err().to_string().contains("states[0].observer_id = 6"));
+        assert!(one(rel(4, 3, f64::INFINITY, 0.05), None).unwrap_err().to_string().contains("non-finite"));
+        assert!(one(rel(4, 3, 1.0, 2e9), Some(10.0)).unwrap_err().to_string().contains("in the future"));
         assert!(relatives_input(&bundle(4, vec![]), 4, [3, 5], None).is_empty());
     }
 
@@ -189,18 +196,30 @@ mod tests {
         // the sender is the topic's owner, whatever the body says
         assert!(sweep_input(&sweep(9, 1, 1.0, 0.0, fp), 3, v, fp, None)
             .unwrap_err()
+            .to_string()
             .contains("sender_id = 9 on /agent_3/sweep/velocity"));
         // the kind is the topic's
         assert!(sweep_input(&sweep(3, 7, 1.0, 0.0, fp), 3, v, fp, None)
             .unwrap_err()
+            .to_string()
             .contains("kind 7 on the topic of kind 1"));
         assert!(sweep_input(&sweep(3, 0, 1.0, 0.0, fp), 3, v, fp, None)
             .unwrap_err()
+            .to_string()
             .contains("/agent_3/sweep/velocity: kind 0"));
-        assert!(sweep_input(&sweep(3, 1, f64::NAN, 0.0, fp), 3, v, fp, None).unwrap_err().contains("non-finite"));
-        assert!(sweep_input(&sweep(3, 1, 1.0, 2e9, fp), 3, v, fp, Some(3.0)).unwrap_err().contains("in the future"));
+        assert!(sweep_input(&sweep(3, 1, f64::NAN, 0.0, fp), 3, v, fp, None)
+            .unwrap_err()
+            .to_string()
+            .contains("non-finite"));
+        assert!(sweep_input(&sweep(3, 1, 1.0, 2e9, fp), 3, v, fp, Some(3.0))
+            .unwrap_err()
+            .to_string()
+            .contains("in the future"));
         let e = sweep_input(&sweep(3, 1, 1.0, 0.0, 0xDEAD), 3, v, fp, None).unwrap_err();
-        assert!(e.contains("fingerprint") && e.contains("57005") && e.contains("12345"), "{e}");
+        assert!(
+            e.to_string().contains("fingerprint") && e.to_string().contains("57005") && e.to_string().contains("12345"),
+            "{e}"
+        );
         // an agent without a fingerprint in its parameters does not check
         assert!(sweep_input(&sweep(3, 1, 1.0, 0.0, 0xDEAD), 3, v, 0, None).is_ok());
     }

@@ -106,6 +106,17 @@ pub struct LeaderStep {
 /// [`formation_node::wire::EVIDENCE`] consistent fixes of a new world session.
 pub const STEP_WINDOW: u64 = 64;
 
+/// An input [`LeaderStep`] rejects (counted in its counters; the node logs it and goes on).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LeaderError {
+    #[error("maneuver sample with a non-finite value")]
+    NonFiniteManeuver,
+    #[error("GPS fix for step {step} with a non-finite value")]
+    NonFiniteFix { step: u64 },
+    #[error("GPS fix for step {step} is more than {STEP_WINDOW} steps from the newest step {newest} (a new world session takes {} consistent fixes)", formation_node::wire::EVIDENCE)]
+    FarStep { step: u64, newest: u64 },
+}
+
 impl LeaderStep {
     /// Reactive timing.
     pub fn new(p: LeaderParams, sync: bool) -> Self {
@@ -153,10 +164,10 @@ impl LeaderStep {
     }
 
     /// A new planner sample. Returns the commands of the fixes that were waiting for it.
-    pub fn on_maneuver(&mut self, m: Maneuver) -> Result<Vec<Command>, String> {
+    pub fn on_maneuver(&mut self, m: Maneuver) -> Result<Vec<Command>, LeaderError> {
         if !m.is_finite() {
             self.counters.rejected += 1;
-            return Err("maneuver sample with a non-finite value".into());
+            return Err(LeaderError::NonFiniteManeuver);
         }
         // keep the samples ordered by stamp (the planner publishes ahead; any order is accepted)
         let at = self.maneuvers.iter().rposition(|o| o.stamp <= m.stamp).map_or(0, |i| i + 1);
@@ -173,10 +184,10 @@ impl LeaderStep {
 
     /// A GPS fix. Returns the commands computed now (none if it waits (sync) or has no maneuver
     /// yet; predictive: the next tick's, and this tick's first if it had none).
-    pub fn on_fix(&mut self, fix: Fix) -> Result<Vec<Command>, String> {
+    pub fn on_fix(&mut self, fix: Fix) -> Result<Vec<Command>, LeaderError> {
         if !(fix.stamp.is_finite() && fix.pose.iter().all(|x| x.is_finite())) {
             self.counters.rejected += 1;
-            return Err(format!("GPS fix for step {} with a non-finite value", fix.step));
+            return Err(LeaderError::NonFiniteFix { step: fix.step });
         }
         // The world restarted: its GPS fixes go back in time (the shell rejects fixes older than
         // the window before its clock, so a stray old stamp is not taken for this), or its steps
@@ -187,11 +198,7 @@ impl LeaderStep {
         let jumped = !back && self.session.observe(fix.step, STEP_WINDOW);
         if let (Some(newest), false, false) = (far, back, jumped) {
             self.counters.rejected += 1;
-            return Err(format!(
-                "GPS fix for step {} is more than {STEP_WINDOW} steps from the newest step {newest} (a new world session takes {} consistent fixes)",
-                fix.step,
-                formation_node::wire::EVIDENCE
-            ));
+            return Err(LeaderError::FarStep { step: fix.step, newest });
         }
         // A new session: the old one's own commands would stop the prediction (it never predicts
         // a step it has already computed), its waiting fixes and hold state mean nothing any more.

@@ -64,7 +64,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
         &format!("/agent_{id}/gps"),
         move |m: AgentPose| match leader_node::wire::fix_input(&m, id, known_now(&c), max_age) {
             Ok(f) => Verdict::Forward(Event::Fix(f)),
-            Err(why) => Verdict::Reject(why),
+            Err(why) => Verdict::Reject(why.to_string()),
         },
     );
     let c = clock.clone();
@@ -73,7 +73,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
         "/formation/maneuver",
         move |m: ManeuverState| match leader_node::wire::maneuver_input(&m, known_now(&c)) {
             Ok(x) => Verdict::Forward(Event::Maneuver(x)),
-            Err(why) => Verdict::Reject(why),
+            Err(why) => Verdict::Reject(why.to_string()),
         },
     );
     inbox.close();

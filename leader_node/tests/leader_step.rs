@@ -202,7 +202,7 @@ fn far_steps_are_rejected_unless_consistent() {
     let stray = |k: u64| Fix { step: k, stamp: 4.995, pose: Vector3::new(9.0, 9.0, 0.0) };
     for k in [u64::MAX, u64::MAX, 3, 100_000] {
         let e = step.on_fix(stray(k)).unwrap_err();
-        assert!(e.contains("steps from the newest step 499"), "{e}");
+        assert!(e.to_string().contains("steps from the newest step 499"), "{e}");
     }
     assert_eq!(step.counters.sessions, 0);
     assert_eq!(step.counters.rejected, 4);

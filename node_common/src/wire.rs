@@ -6,25 +6,43 @@
 /// skew and queueing a real system has, far less than what would freeze a "newest sample" rule.
 pub const MAX_AHEAD_S: f64 = 1.0;
 
+/// What is wrong with a message from the wire, naming the topic or field and the value: every
+/// node's wire checks return it (the node counts and logs it, never panics on it).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum WireError {
+    #[error("{field} has a non-finite value ({value}) in {values:?}")]
+    NonFinite { field: String, value: f64, values: Vec<f64> },
+    #[error("{field} {t} is not a valid time")]
+    BadTime { field: String, t: f64 },
+    #[error("{field} {t:.3} s is in the future (now {now:.3} s, at most {MAX_AHEAD_S} s ahead allowed)")]
+    Future { field: String, t: f64, now: f64 },
+    #[error("{field} {t:.3} s is old (now {now:.3} s, at most {max_age:.3} s before allowed)")]
+    Old { field: String, t: f64, now: f64, max_age: f64 },
+    #[error("{field} = {got} on {topic}, whose owner is {want}")]
+    Owner { topic: String, field: String, got: u32, want: u32 },
+    /// A check of one node's own (a neighbour it does not sense, a sweep kind on the wrong
+    /// topic, another design's fingerprint, …): the sentence says which field and value.
+    #[error("{0}")]
+    Invalid(String),
+}
+
 /// All values finite.
-pub fn finite(field: &str, v: &[f64]) -> Result<(), String> {
+pub fn finite(field: &str, v: &[f64]) -> Result<(), WireError> {
     match v.iter().find(|x| !x.is_finite()) {
-        Some(x) => Err(format!("{field} has a non-finite value ({x}) in {v:?}")),
+        Some(&value) => Err(WireError::NonFinite { field: field.to_string(), value, values: v.to_vec() }),
         None => Ok(()),
     }
 }
 
 /// A stamp (s): finite, not negative, and not more than [`MAX_AHEAD_S`] after `now` (when the
 /// receiver knows its time).
-pub fn stamp(field: &str, t: f64, now: Option<f64>) -> Result<f64, String> {
+pub fn stamp(field: &str, t: f64, now: Option<f64>) -> Result<f64, WireError> {
     if !t.is_finite() || t < 0.0 {
-        return Err(format!("{field} {t} is not a valid time"));
+        return Err(WireError::BadTime { field: field.to_string(), t });
     }
     if let Some(now) = now {
         if t > now + MAX_AHEAD_S {
-            return Err(format!(
-                "{field} {t:.3} s is in the future (now {now:.3} s, at most {MAX_AHEAD_S} s ahead allowed)"
-            ));
+            return Err(WireError::Future { field: field.to_string(), t, now });
         }
     }
     Ok(t)
@@ -32,20 +50,18 @@ pub fn stamp(field: &str, t: f64, now: Option<f64>) -> Result<f64, String> {
 
 /// A stamp not older than `max_age` s before `now` (when the receiver follows a clock it trusts:
 /// old history, or a stray message stamped long ago).
-pub fn recent(field: &str, t: f64, now: Option<f64>, max_age: f64) -> Result<f64, String> {
+pub fn recent(field: &str, t: f64, now: Option<f64>, max_age: f64) -> Result<f64, WireError> {
     match now {
-        Some(now) if t < now - max_age => {
-            Err(format!("{field} {t:.3} s is old (now {now:.3} s, at most {max_age:.3} s before allowed)"))
-        }
+        Some(now) if t < now - max_age => Err(WireError::Old { field: field.to_string(), t, now, max_age }),
         _ => Ok(t),
     }
 }
 
 /// An id field must name the owner of the topic the message came on (the sender is the topic's
 /// owner, not whatever the body says).
-pub fn owner(topic: &str, field: &str, got: u32, want: u32) -> Result<(), String> {
+pub fn owner(topic: &str, field: &str, got: u32, want: u32) -> Result<(), WireError> {
     if got != want {
-        return Err(format!("{field} = {got} on {topic}, whose owner is {want}"));
+        return Err(WireError::Owner { topic: topic.to_string(), field: field.to_string(), got, want });
     }
     Ok(())
 }
@@ -117,17 +133,17 @@ mod tests {
     fn checks_name_the_field_and_value() {
         assert!(finite("value", &[1.0, 2.0]).is_ok());
         let e = finite("sweep value", &[1.0, f64::INFINITY]).unwrap_err();
-        assert!(e.contains("sweep value") && e.contains("inf"), "{e}");
+        assert!(e.to_string().contains("sweep value") && e.to_string().contains("inf"), "{e}");
         assert!(stamp("stamp", f64::NAN, None).is_err());
         assert!(stamp("stamp", -1.0, None).is_err());
         assert_eq!(stamp("stamp", 10.5, Some(10.0)), Ok(10.5));
         let e = stamp("header.stamp", 2e9, Some(10.0)).unwrap_err();
-        assert!(e.contains("future") && e.contains("header.stamp"), "{e}");
+        assert!(e.to_string().contains("future") && e.to_string().contains("header.stamp"), "{e}");
         assert_eq!(recent("stamp", 9.5, Some(10.0), 0.64), Ok(9.5));
-        assert!(recent("stamp", 0.0, Some(10.0), 0.64).unwrap_err().contains("old"));
+        assert!(recent("stamp", 0.0, Some(10.0), 0.64).unwrap_err().to_string().contains("old"));
         assert_eq!(recent("stamp", 0.0, None, 0.64), Ok(0.0));
         let e = owner("/agent_3/sweep", "sender_id", 9, 3).unwrap_err();
-        assert!(e.contains("9") && e.contains("/agent_3/sweep") && e.contains("owner is 3"), "{e}");
+        assert!(e.to_string().contains("9") && e.to_string().contains("/agent_3/sweep") && e.to_string().contains("owner is 3"), "{e}");
     }
 
     #[test]

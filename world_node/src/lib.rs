@@ -68,16 +68,20 @@ pub fn relative_pose(target: &Vector3<f64>, observer: &Vector3<f64>, yaw: YawMod
     }
 }
 
-/// The `yaw_measurement` parameter: `wrapped` (default) or `linear`.
-pub fn yaw_measurement(value: &str) -> Result<YawModel, String> {
-    value.parse().map_err(|e| format!("parameter yaw_measurement: {e}"))
-}
-
 /// Tracking error ‖g − g*‖ with the yaw difference taken modulo 2π (a heading φ and φ + 2π
 /// are the same heading; the relative-yaw sensor cannot tell them apart).
 pub fn tracking_error(g: &Vector3<f64>, g_star: &Vector3<f64>) -> f64 {
     let d = Vector3::new(g[0] - g_star[0], g[1] - g_star[1], wrap_angle(g[2] - g_star[2]));
     d.norm()
+}
+
+/// A command the world cannot apply.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CommandError {
+    #[error("command from unknown agent {0}")]
+    UnknownAgent(AgentId),
+    #[error("agent {id}: non-finite command {u:?}")]
+    NonFinite { id: AgentId, u: [f64; 3] },
 }
 
 /// The world's state.
@@ -147,10 +151,10 @@ impl World {
     }
 
     /// Hold a new command for agent `id`, answering the sensor stamp `stamp`.
-    pub fn set_command(&mut self, id: AgentId, stamp: f64, u: Vector3<f64>) -> Result<(), String> {
-        let i = self.index_of(id).ok_or_else(|| format!("command from unknown agent {id}"))?;
+    pub fn set_command(&mut self, id: AgentId, stamp: f64, u: Vector3<f64>) -> Result<(), CommandError> {
+        let i = self.index_of(id).ok_or(CommandError::UnknownAgent(id))?;
         if !u.iter().all(|x| x.is_finite()) {
-            return Err(format!("agent {id}: non-finite command {:?}", u.as_slice()));
+            return Err(CommandError::NonFinite { id, u: [u[0], u[1], u[2]] });
         }
         self.u[i] = u;
         self.u_stamp[i] = Some(stamp);
@@ -269,6 +273,11 @@ impl LatencyStats {
     }
 }
 
+/// A write of trajectory.csv failed (the file and the OS error).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct CsvError(pub String);
+
 /// The trajectory, streamed to `trajectory.csv` row by row as the run goes (the world keeps no
 /// per-tick poses in memory: its RSS stays flat over a long run).
 pub struct TrajectoryCsv {
@@ -298,12 +307,12 @@ impl TrajectoryCsv {
     }
 
     /// Flush; the first write error, if any, naming the file.
-    pub fn finish(mut self) -> Result<(), String> {
+    pub fn finish(mut self) -> Result<(), CsvError> {
         use std::io::Write as _;
         if let Some(e) = self.failed.take() {
-            return Err(e);
+            return Err(CsvError(e));
         }
-        self.w.flush().map_err(|e| format!("{}: {e}", self.path.display()))
+        self.w.flush().map_err(|e| CsvError(format!("{}: {e}", self.path.display())))
     }
 }
 

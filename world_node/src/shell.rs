@@ -30,12 +30,12 @@ pub const CLOCK_PREAMBLE: usize = 5;
 pub fn command_event(id: AgentId, m: &TwistStamped) -> Verdict<Event> {
     let velocity = vector_of_twist(&m.twist);
     if let Err(why) = formation_node::wire::finite(&format!("/agent_{id}/cmd_vel_stamped twist"), velocity.as_slice()) {
-        return Verdict::Reject(why);
+        return Verdict::Reject(why.to_string());
     }
     let what = format!("/agent_{id}/cmd_vel_stamped header.stamp");
     match formation_node::wire::stamp(&what, m.header.stamp.to_secs_f64(), None) {
         Ok(stamp) => Verdict::Forward(Event::Command { id, stamp, velocity, received: std::time::Instant::now() }),
-        Err(why) => Verdict::Reject(why),
+        Err(why) => Verdict::Reject(why.to_string()),
     }
 }
 
@@ -48,7 +48,7 @@ pub fn maneuver_event(m: &ManeuverState) -> Verdict<Event> {
     }
     match formation_node::wire::stamp("/formation/maneuver header.stamp", s.stamp, None) {
         Ok(_) => Verdict::Forward(Event::Maneuver(s)),
-        Err(why) => Verdict::Reject(why),
+        Err(why) => Verdict::Reject(why.to_string()),
     }
 }
 
