@@ -42,5 +42,14 @@ scenario:
     - [35, 4.5, 35,  4.5, 10, 1,  "-pi/4"]
     - [45, 2,   50,  2,   -5, 1,  "-pi/4"]
   duration: 45
+  # The team's physical constraints, which the planner checks on every goal and mission (Section
+  # "Discussions for Practical Scenarios"): r of eq:collision_constraint (targets >= 2r apart) is
+  # the platforms' footprint radius (0.25 m, the platform default); r_max of eq:range_constraint
+  # (every sensing edge <= r_max) covers this table's longest edge, 18.38 m, x 1.25
+  # (formation_core::shapes::physical_constraints). Add `platform: diff_drive_payload` (one line,
+  # top level) to run the same example on differential-drive bases with steerable payloads.
+  constraints:
+    safety_radius: 0.25    # r (m)
+    sensing_range: 23.0    # r_max (m)
   initial:
     random: { seed: 7, position_spread: 5.0 }   # uniform around g*(0): +-spread m, yaw uniform in [-pi, pi)

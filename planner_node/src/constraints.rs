@@ -9,14 +9,27 @@
 //! f(t) ≥ f(t_k) − (h/2)|f'(t_k)| − (h²/8)·f''_max (f''_max bounded from the samples, factor
 //! 1.25), so a plan accepted here meets the constraint at every instant, not only at the samples.
 //! Speed and acceleration peaks are found by sampling plus golden-section refinement.
+//!
+//! Physical constraints by default ([`constraints_of_file`]): a formation file always gets a
+//! safety radius r and a sensing range r_max. A parameter > 0 wins; then the scenario's
+//! `constraints:`; then (r only) a footprint radius declared in the file's `platform:`; else the
+//! documented default of formation_core::shapes::physical_constraints, with a warning: r = the
+//! platform footprint radius (formation_core::platform::DEFAULT_FOOTPRINT_RADIUS = 0.25 m),
+//! reduced to 0.4 × the closest nominal pair when the nominal shape is tighter; r_max = 1.25 ×
+//! the longest sensing edge of the file's own maneuver (nominal edges, scenario table, scenario
+//! goal). So a goal collapsing the team or stretching its sensing edges beyond what the file's
+//! own maneuver needs is always rejected; never "no check".
 
 // `!(x < bound)` is deliberate: it rejects NaN, which `x >= bound` would let through.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use std::fmt;
 
+use formation_core::config::FormationFile;
+use formation_core::shapes::physical_constraints;
 use nalgebra::Vector2;
 
+use crate::error::{PlannerError, Result as PlannerResult};
 use crate::nominal::Nominal;
 use crate::obstacles::ConvexPolygon;
 use crate::segment::{Kinematics, Segment};
@@ -53,6 +66,82 @@ impl Constraints {
     pub fn geometric(&self) -> bool {
         self.safety_radius.is_some() || self.sensing_range.is_some() || !self.obstacles.is_empty()
     }
+}
+
+/// Constraint values given as node parameters (each wins over the file when set).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ConstraintOverrides {
+    pub limits: Limits,
+    pub safety_radius: Option<f64>,
+    pub sensing_range: Option<f64>,
+    pub obstacle_margin: Option<f64>,
+}
+
+/// The planner's constraints for `file` with scaling direction `theta` (the resolved θ): every
+/// value from `overrides`, else from the scenario's `constraints:` and `obstacles:`, else the
+/// defaults of the module documentation. The second value lists one warning per default used
+/// (for the node's log).
+pub fn constraints_of_file(
+    file: &FormationFile,
+    theta: f64,
+    overrides: &ConstraintOverrides,
+) -> PlannerResult<(Constraints, Vec<String>)> {
+    let sc = file.scenario.as_ref().and_then(|s| s.constraints).unwrap_or_default();
+    let obstacles = match &file.scenario {
+        Some(s) => s
+            .obstacles
+            .iter()
+            .enumerate()
+            .map(|(k, o)| ConvexPolygon::from_spec(k, o))
+            .collect::<PlannerResult<Vec<_>>>()?,
+        None => vec![],
+    };
+    let mut warnings = Vec::new();
+    let declared_r = overrides
+        .safety_radius
+        .or(sc.safety_radius)
+        .or_else(|| file.platform.footprint_declared().then(|| file.platform.footprint_radius(&file.agent_ids())));
+    let declared_range = overrides.sensing_range.or(sc.sensing_range);
+    let (safety_radius, sensing_range) = match (declared_r, declared_range) {
+        (Some(r), Some(rmax)) => (r, rmax),
+        _ => {
+            let pc = physical_constraints(file, theta)
+                .map_err(|e| PlannerError::Config(format!("default physical constraints: {e}")))?;
+            let r = declared_r.unwrap_or_else(|| {
+                warnings.push(format!(
+                    "the formation file declares no safety radius (scenario.constraints.safety_radius, platform footprint_radius or -p safety_radius): using r = {} m for eq:collision_constraint (the default footprint radius {} m{})",
+                    fmt_num(pc.safety_radius),
+                    fmt_num(pc.footprint_radius),
+                    if pc.radius_reduced() {
+                        format!(", reduced to 0.4 x the closest nominal pair {}", fmt_num(pc.closest_pair))
+                    } else {
+                        String::new()
+                    }
+                ));
+                pc.safety_radius
+            });
+            let rmax = declared_range.unwrap_or_else(|| {
+                warnings.push(format!(
+                    "the formation file declares no sensing range (scenario.constraints.sensing_range or -p sensing_range): using r_max = {} m for eq:range_constraint (1.25 x the longest sensing edge of its own maneuver, {})",
+                    fmt_num(pc.sensing_range),
+                    fmt_num(pc.longest_edge)
+                ));
+                pc.sensing_range
+            });
+            (r, rmax)
+        }
+    };
+    let constraints = Constraints {
+        limits: Limits {
+            max_speed: overrides.limits.max_speed.or(sc.max_speed),
+            max_accel: overrides.limits.max_accel.or(sc.max_accel),
+        },
+        safety_radius: Some(safety_radius),
+        sensing_range: Some(sensing_range),
+        obstacle_margin: overrides.obstacle_margin.or(sc.obstacle_margin).unwrap_or(0.0),
+        obstacles,
+    };
+    Ok((constraints, warnings))
 }
 
 /// Which constraint failed.
@@ -431,6 +520,7 @@ impl Checker<'_> {
     }
 
     /// Every constraint over [a, b]: geometry (n_geo samples) then limits (n_lim samples).
+    #[allow(clippy::too_many_arguments)]
     pub fn check(
         &self,
         seg: &Segment,
