@@ -42,7 +42,7 @@ pub fn chain(n: usize, seed: u64) -> FormationFile {
         let left = n + 1 - next as usize;
         let l = if left <= 3 {
             left
-        } else if h % 2 == 0 {
+        } else if h.is_multiple_of(2) {
             2
         } else {
             3
@@ -135,13 +135,7 @@ fn bench(c: &mut Criterion) {
             bytes
         ));
         eprintln!("{}", lines.last().unwrap());
-        group.sample_size(if n >= 100_000 {
-            10
-        } else if n >= 10_000 {
-            10
-        } else {
-            20
-        });
+        group.sample_size(if n >= 10_000 { 10 } else { 20 });
         if n >= 10_000 {
             group.measurement_time(std::time::Duration::from_secs((once * 12.0).ceil().max(3.0) as u64));
         }

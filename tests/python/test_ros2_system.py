@@ -136,6 +136,8 @@ class RealSystem(unittest.TestCase):
         from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
         got, subs = {}, []
         for topic, ty, qos_text in self.readme_rows():
+            if "/_action/" in topic:
+                continue  # the action's own topics carry samples only while a goal runs: test_ros2_action.py
             if not [p for p in self.node.get_publishers_info_by_topic(topic) if p.node_name != self.node.get_name()]:
                 continue  # user inputs (maneuver_goal, mission): nothing publishes them here
             pkg, _, name = ty.partition("/msg/")
