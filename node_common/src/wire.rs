@@ -143,7 +143,12 @@ mod tests {
         assert!(recent("stamp", 0.0, Some(10.0), 0.64).unwrap_err().to_string().contains("old"));
         assert_eq!(recent("stamp", 0.0, None, 0.64), Ok(0.0));
         let e = owner("/agent_3/sweep", "sender_id", 9, 3).unwrap_err();
-        assert!(e.to_string().contains("9") && e.to_string().contains("/agent_3/sweep") && e.to_string().contains("owner is 3"), "{e}");
+        assert!(
+            e.to_string().contains("9")
+                && e.to_string().contains("/agent_3/sweep")
+                && e.to_string().contains("owner is 3"),
+            "{e}"
+        );
     }
 
     #[test]
