@@ -17,14 +17,17 @@ use formation_core::design::{check, Design};
 use formation_core::geometry::{target, target_rate};
 use formation_core::initial::initial_states;
 use formation_core::maneuver::ManeuverTrajectory;
+use formation_core::platform::{initial_platforms, Platform, PlatformKind};
 use formation_core::sensing_design::design_graph;
-use formation_core::shapes::{generate_shape, ShapeKind};
+use formation_core::shapes::{declare_physical_constraints, generate_shape, ShapeKind};
 use formation_core::sim::{SimMode, Simulator, YawModel, DEFAULT_STEP};
-use formation_core::summary::{read_trajectory_csv, summarize, write_trajectory_csv};
+use formation_core::summary::{
+    read_trajectory_csv_with_platform, summarize, write_trajectory_csv, write_trajectory_csv_with_platform,
+};
 use formation_core::FormationError;
 use serde_json::json;
 
-use plot::{plot_all, PlotInfo};
+use plot::{plot_all, plot_headings, PlotInfo};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -57,7 +60,9 @@ enum Cmd {
         scenario: Option<PathBuf>,
     },
     /// Run the centralized reference simulation; write trajectory.csv, summary.json, paths.png,
-    /// errors.png into --out.
+    /// errors.png into --out. Each agent runs on its platform model (the file's `platform:`;
+    /// trajectory.csv gains psi<k>,payload_yaw<k> for bases with a heading, summary.json the
+    /// saturated ticks).
     Simulate {
         file: PathBuf,
         /// Take the scenario from this file instead (a `scenario:` file or a formation file).
@@ -85,6 +90,10 @@ enum Cmd {
         /// Seed of the random initial states (replaces explicit initial states by random ones).
         #[arg(long)]
         seed: Option<u64>,
+        /// Every agent on this platform (single_integrator, omni, diff_drive_payload), replacing
+        /// the file's `platform:` kind (its parameters and per-agent overrides stay).
+        #[arg(long)]
+        platform: Option<PlatformKind>,
         /// Window A:B (s) of `max_error_window` (default 40:45).
         #[arg(long, value_parser = parse_window, default_value = "40:45")]
         window: (f64, f64),
@@ -186,13 +195,28 @@ fn run(cli: Cli) -> Result<u8, Fail> {
     match cli.cmd {
         Cmd::Check { file, json } => cmd_check(&file, json),
         Cmd::Targets { file, at, scenario } => cmd_targets(&file, scenario.as_deref(), &at),
-        Cmd::Simulate { file, scenario, rate, continuous, step, law, duration, yaw, seed, window, out, no_plots } => {
+        Cmd::Simulate {
+            file,
+            scenario,
+            rate,
+            continuous,
+            step,
+            law,
+            duration,
+            yaw,
+            seed,
+            platform,
+            window,
+            out,
+            no_plots,
+        } => {
             let mode = if continuous {
                 SimMode::Continuous { step: step.unwrap_or(DEFAULT_STEP) }
             } else {
                 SimMode::Sampled { rate: rate.unwrap_or(f64::NAN) }
             };
-            cmd_simulate(&file, scenario.as_deref(), mode, law, duration, yaw, seed, window, &out, !no_plots)
+            let opts = SimOptions { law, duration, yaw, seed, platform, window, plots: !no_plots };
+            cmd_simulate(&file, scenario.as_deref(), mode, &opts, &out)
         }
         Cmd::Params { file, agent, all, out_dir } => cmd_params(&file, agent, all, out_dir.as_deref()),
         Cmd::Plot { dir, formation } => cmd_plot(&dir, formation.as_deref()),
@@ -293,22 +317,47 @@ fn plot_info(file: &FormationFile) -> PlotInfo {
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn cmd_simulate(
-    path: &Path,
-    scenario: Option<&Path>,
-    mode: SimMode,
+/// The options of `simulate` besides the files and the mode.
+struct SimOptions {
     law: Option<LawKind>,
     duration: Option<f64>,
     yaw: YawModel,
     seed: Option<u64>,
+    platform: Option<PlatformKind>,
     window: (f64, f64),
-    out: &Path,
     plots: bool,
-) -> Result<u8, Fail> {
+}
+
+/// summary.json's `platform`: the kind when every agent has the same, else {"id": kind}.
+fn platform_json(ids: &[u32], platforms: &[Platform]) -> serde_json::Value {
+    match platforms.first() {
+        Some(p0) if platforms.iter().all(|p| p.kind == p0.kind) => json!(p0.kind.to_string()),
+        _ => serde_json::Value::Object(
+            ids.iter().zip(platforms).map(|(k, p)| (k.to_string(), json!(p.kind.to_string()))).collect(),
+        ),
+    }
+}
+
+/// summary.json's `platforms`: {"id": every parameter of the agent's platform}.
+fn platforms_json(ids: &[u32], platforms: &[Platform]) -> Result<serde_json::Value, Fail> {
+    let mut m = serde_json::Map::new();
+    for (k, p) in ids.iter().zip(platforms) {
+        m.insert(k.to_string(), serde_json::to_value(p).map_err(|e| fail(format!("platform of agent {k}: {e}")))?);
+    }
+    Ok(serde_json::Value::Object(m))
+}
+
+fn cmd_simulate(path: &Path, scenario: Option<&Path>, mode: SimMode, o: &SimOptions, out: &Path) -> Result<u8, Fail> {
+    let (duration, yaw, seed, window, plots) = (o.duration, o.yaw, o.seed, o.window, o.plots);
     let mut file = FormationFile::load_with_scenario(path, scenario)?;
-    if let Some(l) = law {
+    if let Some(l) = o.law {
         file.formation.law = l;
+    }
+    if let Some(k) = o.platform {
+        file.platform.all.kind = Some(k);
+        for a in file.platform.agents.values_mut() {
+            a.kind = None;
+        }
     }
     if let Some(seed) = seed {
         let sc = file.scenario.as_mut().ok_or_else(|| fail("scenario: the file has no `scenario:` section"))?;
@@ -341,9 +390,28 @@ fn cmd_simulate(
     }
     let g0 = initial_states(&design, &sc, &man);
     let sim = Simulator::new(&design, law)?.with_yaw(yaw);
-    let tr = sim.run(&man, &g0, mode, duration)?;
+    let (platforms, x0) = initial_platforms(&file.platform, &design.ids, &g0, &sc).map_err(FormationError::from)?;
     std::fs::create_dir_all(out).map_err(|e| fail(format!("{}: {e}", out.display())))?;
-    write_trajectory_csv(&out.join("trajectory.csv"), &tr.ids, &tr.t, &tr.g, &tr.g_star)?;
+    let csv = out.join("trajectory.csv");
+    // the paper's single integrators without limits: the plain run, exactly as before platforms
+    let mut headings: Option<Vec<Vec<[f64; 2]>>> = None;
+    let (tr, platform_run) = if platforms.iter().all(Platform::is_trivial) {
+        let tr = sim.run(&man, &g0, mode, duration)?;
+        write_trajectory_csv(&csv, &tr.ids, &tr.t, &tr.g, &tr.g_star)?;
+        (tr, None)
+    } else {
+        let run = sim.run_platforms(&man, &platforms, &x0, mode, duration)?;
+        if platforms.iter().any(|p| p.kind != PlatformKind::SingleIntegrator) {
+            let pf: Vec<Vec<[f64; 2]>> =
+                run.states.iter().map(|row| row.iter().map(|x| [x.psi, x.phi]).collect()).collect();
+            write_trajectory_csv_with_platform(&csv, &run.traj.ids, &run.traj.t, &run.traj.g, &run.traj.g_star, &pf)?;
+            headings = Some(pf);
+        } else {
+            write_trajectory_csv(&csv, &run.traj.ids, &run.traj.t, &run.traj.g, &run.traj.g_star)?;
+        }
+        let tr = run.traj.clone();
+        (tr, Some(run))
+    };
     let (mode_name, rate, step) = match mode {
         SimMode::Sampled { rate } => ("sampled", json!(rate), json!(null)),
         SimMode::Continuous { step } => ("continuous", json!(null), json!(step)),
@@ -352,7 +420,7 @@ fn cmd_simulate(
         InitialSpec::Random(r) => json!(r.seed),
         InitialSpec::Explicit(_) => json!(null),
     };
-    let summary = summarize(&tr.t, &tr.max_errors(), window)
+    let mut summary = summarize(&tr.t, &tr.max_errors(), window)
         .with("mode", mode_name)
         .with("rate", rate)
         .with("step", step)
@@ -363,6 +431,14 @@ fn cmd_simulate(
         .with("interpolation", sc.interpolation.to_string())
         .with("n", design.ids.len())
         .with("source", "centralized");
+    if let Some(run) = &platform_run {
+        let by_agent: Vec<(u32, usize)> =
+            design.ids.iter().copied().zip(run.saturated_by_agent.iter().copied()).collect();
+        summary = summary
+            .with("platform", platform_json(&design.ids, &platforms))
+            .with("platforms", platforms_json(&design.ids, &platforms)?)
+            .with_saturation(run.ticks, run.saturated_ticks, &by_agent);
+    }
     summary.write_json(&out.join("summary.json"))?;
     if plots {
         let mut info = plot_info(&file);
@@ -371,10 +447,22 @@ fn cmd_simulate(
             SimMode::Continuous { .. } => format!("{law} law, continuous"),
         };
         plot_all(out, &tr.ids, &tr.t, &tr.g, &tr.g_star, &info)?;
+        if let Some(pf) = &headings {
+            plot_headings(&out.join("headings.png"), &tr.ids, &tr.t, pf, &info)?;
+        }
     }
     let fmt = |v: Option<&f64>| v.map(|x| format!("{x:.3e}")).unwrap_or_else(|| "-".into());
+    let platform_note = match &platform_run {
+        Some(run) => format!(
+            " ({} platforms; {} of {} ticks saturated)",
+            platform_json(&design.ids, &platforms).to_string().trim_matches('"'),
+            run.saturated_ticks,
+            run.ticks
+        ),
+        None => String::new(),
+    };
     println!(
-        "{mode_name} {law}: max error over [{}, {}] = {:.3e}; at 5 s {}, 10 s {}, 20 s {}, end {}; wrote {}",
+        "{mode_name} {law}{platform_note}: max error over [{}, {}] = {:.3e}; at 5 s {}, 10 s {}, 20 s {}, end {}; wrote {}",
         window.0,
         window.1,
         summary.max_error_window,
@@ -413,7 +501,9 @@ fn cmd_params(path: &Path, agent: Option<u32>, all: bool, out_dir: Option<&Path>
 
 /// Design the sensing graph, write the formation file, re-check what was written.
 fn cmd_design(shape: &ShapeFile, mut header: Vec<String>, out: Option<&Path>) -> Result<u8, Fail> {
-    let d = design_graph(shape)?;
+    let mut d = design_graph(shape)?;
+    // r (eq:collision_constraint) and r_max (eq:range_constraint) for the planner, unless declared
+    let constraint_notes = declare_physical_constraints(&mut d.file, d.stats.theta)?;
     let st = &d.stats;
     header.push(format!(
         "{} agents, {} DEPs (longest {} inner); longest sensing edge {:.4} m (lower bound {:.4}, {}); total {:.4} m (lower bound {:.4})",
@@ -430,6 +520,7 @@ fn cmd_design(shape: &ShapeFile, mut header: Vec<String>, out: Option<&Path>) ->
     if let Some(r) = shape.formation.max_range {
         header.push(format!("max_range = {r} m (every sensing edge is within it)"));
     }
+    header.extend(constraint_notes);
     let text = d.file.to_yaml(&header);
     // What is written must pass `formation check` as written.
     let back = FormationFile::from_yaml(&text, "designed formation")?;
@@ -454,7 +545,7 @@ fn cmd_design(shape: &ShapeFile, mut header: Vec<String>, out: Option<&Path>) ->
 }
 
 fn cmd_plot(dir: &Path, formation: Option<&Path>) -> Result<u8, Fail> {
-    let (ids, t, g, gs) = read_trajectory_csv(&dir.join("trajectory.csv"))?;
+    let ((ids, t, g, gs), platform) = read_trajectory_csv_with_platform(&dir.join("trajectory.csv"))?;
     let mut info = match formation {
         Some(p) => plot_info(&FormationFile::load(p)?),
         None => PlotInfo::default(),
@@ -466,6 +557,10 @@ fn cmd_plot(dir: &Path, formation: Option<&Path>) -> Result<u8, Fail> {
         return Err(fail(format!("{}: no samples", dir.join("trajectory.csv").display())));
     }
     plot_all(dir, &ids, &t, &g, &gs, &info)?;
+    if let Some(pf) = &platform {
+        plot_headings(&dir.join("headings.png"), &ids, &t, pf, &info)?;
+        println!("wrote {}", dir.join("headings.png").display());
+    }
     println!("wrote {} and {}", dir.join("paths.png").display(), dir.join("errors.png").display());
     Ok(0)
 }

@@ -357,6 +357,83 @@ pub fn plot_errors(
     Ok(())
 }
 
+/// Base heading ψ_k beside payload yaw φ_k over time, one panel per agent (runs of platforms
+/// with a base heading; `platform[i][a]` = (ψ, payload yaw) of agent `ids[a]` at `t[i]`, as
+/// integrated). ψ is drawn on the branch nearest φ (φ + wrap(ψ − φ)), so the gap between the
+/// two curves is the payload's joint angle in (−π, π].
+pub fn plot_headings(
+    path: &Path,
+    ids: &[AgentId],
+    t: &[f64],
+    platform: &[Vec<[f64; 2]>],
+    info: &PlotInfo,
+) -> Result<()> {
+    let text = fonts_available();
+    let n = ids.len().max(1);
+    let cols = (n as f64).sqrt().ceil() as usize;
+    let rows = n.div_ceil(cols);
+    let root = BitMapBackend::new(path, (320 * cols as u32 + 40, 240 * rows as u32 + 60)).into_drawing_area();
+    root.fill(&WHITE).map_err(bad)?;
+    let root = if text {
+        let title = if info.title.is_empty() {
+            "Base heading ψ (colour) and payload yaw φ (black)".to_string()
+        } else {
+            format!("Base heading ψ (colour) and payload yaw φ (black) — {}", info.title)
+        };
+        root.titled(&title, ("sans-serif", 22)).map_err(bad)?
+    } else {
+        root
+    };
+    let (t0, t1) = (t.first().copied().unwrap_or(0.0), t.last().copied().unwrap_or(1.0));
+    let t1 = if t1 > t0 { t1 } else { t0 + 1.0 };
+    let platform: Vec<Vec<[f64; 2]>> = platform
+        .iter()
+        .map(|r| r.iter().map(|&[psi, phi]| [phi + formation_core::geometry::wrap_angle(psi - phi), phi]).collect())
+        .collect();
+    let platform = &platform;
+    for (a, (&id, area)) in ids.iter().zip(root.split_evenly((rows, cols))).enumerate() {
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for v in platform.iter().flat_map(|r| r.get(a)).flatten().filter(|v| v.is_finite()) {
+            lo = lo.min(*v);
+            hi = hi.max(*v);
+        }
+        if !lo.is_finite() {
+            (lo, hi) = (-std::f64::consts::PI, std::f64::consts::PI);
+        }
+        let pad = 0.05 * (hi - lo).max(0.2);
+        let mut builder = ChartBuilder::on(&area);
+        builder.margin(8).x_label_area_size(if text { 28 } else { 0 }).y_label_area_size(if text { 44 } else { 0 });
+        if text {
+            let role = if info.leaders.contains(&id) { " (leader)" } else { "" };
+            builder.caption(format!("agent {id}{role}"), ("sans-serif", 16));
+        }
+        let mut chart = builder.build_cartesian_2d(t0..t1, (lo - pad)..(hi + pad)).map_err(bad)?;
+        {
+            let mut mesh = chart.configure_mesh();
+            if text {
+                mesh.x_labels(5).y_labels(5).y_label_formatter(&|v| format!("{v:.1}"));
+            } else {
+                mesh.x_labels(0).y_labels(0);
+            }
+            mesh.draw().map_err(bad)?;
+        }
+        let c = agent_color(a);
+        for (col, style) in [(0usize, c.stroke_width(2)), (1, BLACK.stroke_width(1))] {
+            chart
+                .draw_series(LineSeries::new(
+                    t.iter()
+                        .zip(platform)
+                        .filter_map(|(&ti, r)| r.get(a).map(|v| (ti, v[col])))
+                        .filter(|(_, v)| v.is_finite()),
+                    style,
+                ))
+                .map_err(bad)?;
+        }
+    }
+    root.present().map_err(bad).with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
 /// Both plots into `dir` (paths.png, errors.png).
 pub fn plot_all(
     dir: &Path,

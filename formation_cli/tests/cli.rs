@@ -378,3 +378,94 @@ fn generate_design_and_yaw() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("unknown yaw model `spiral`"), "{}", stderr(&o));
 }
+
+/// `simulate` on platform models (issue 18): one line `platform: diff_drive_payload` makes the
+/// paper example run on diff-drive bases; trajectory.csv gains psi<k>,payload_yaw<k>, the summary
+/// the platform and the saturated ticks; the plain file's outputs keep their layout.
+#[test]
+fn simulate_on_platforms() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(example()).unwrap();
+    let dd = dir.path().join("dd.yaml");
+    std::fs::write(&dd, format!("platform: diff_drive_payload\n{text}")).unwrap();
+    let out = dir.path().join("dd");
+    let o = run(&["simulate", dd.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(stdout(&o).contains("diff_drive_payload platforms; 0 of 4500 ticks saturated"), "{}", stdout(&o));
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    assert_eq!(header.split(',').count(), 1 + 8 * 9);
+    assert!(header.contains(",phi9_star,psi1,payload_yaw1,") && header.ends_with(",psi9,payload_yaw9"), "{header}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["platform"], "diff_drive_payload");
+    assert_eq!(s["platforms"]["3"]["offset"], 0.2);
+    assert_eq!((s["saturated_ticks"].as_u64(), s["control_ticks"].as_u64()), (Some(0), Some(4500)));
+    let w = s["max_error_window"].as_f64().unwrap();
+    assert!(w > 0.0 && w < 5e-2, "diff drive window error {w}");
+    assert!(is_png(&out.join("headings.png")));
+    // `plot` reads the platform columns back and draws the headings again
+    std::fs::remove_file(out.join("headings.png")).unwrap();
+    let o = run(&["plot", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(is_png(&out.join("headings.png")));
+    // --platform on the plain file: the same run
+    let out2 = dir.path().join("dd2");
+    let o = run(&[
+        "simulate",
+        example().to_str().unwrap(),
+        "--platform",
+        "diff_drive_payload",
+        "--no-plots",
+        "--out",
+        out2.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(std::fs::read_to_string(out2.join("trajectory.csv")).unwrap(), csv);
+    // the plain file: no platform keys, six columns per agent
+    let plain = dir.path().join("plain");
+    let o = run(&["simulate", example().to_str().unwrap(), "--no-plots", "--out", plain.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(plain.join("summary.json")).unwrap()).unwrap();
+    assert!(s.get("platform").is_none() && s.get("saturated_ticks").is_none(), "{s}");
+    let header = std::fs::read_to_string(plain.join("trajectory.csv")).unwrap().lines().next().unwrap().to_string();
+    assert_eq!(header.split(',').count(), 1 + 6 * 9);
+    // limits that bind during the maneuver: counted
+    let lim = dir.path().join("lim.yaml");
+    std::fs::write(&lim, format!("platform: {{ kind: diff_drive_payload, v_max: 6.0, omega_max: 8.0 }}\n{text}"))
+        .unwrap();
+    let out3 = dir.path().join("lim");
+    let o = run(&["simulate", lim.to_str().unwrap(), "--no-plots", "--out", out3.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out3.join("summary.json")).unwrap()).unwrap();
+    let sat = s["saturated_ticks"].as_u64().unwrap();
+    eprintln!("v_max 6, omega_max 8: {sat} saturated ticks; window error {}", s["max_error_window"]);
+    assert!(sat > 0 && sat < 4500, "{s}");
+    assert_eq!(s["saturated_ticks_by_agent"].as_object().unwrap().len(), 9);
+    // bad kinds: one line naming the value
+    let bad = dir.path().join("bad.yaml");
+    std::fs::write(&bad, format!("platform: tank\n{text}")).unwrap();
+    assert_clean_error(&run(&["simulate", bad.to_str().unwrap(), "--out", out3.to_str().unwrap()]), 2, "`tank`");
+    std::fs::write(&bad, format!("platform: {{ agents: {{ 3: {{ offset: -0.1 }} }} }}\n{text}")).unwrap();
+    assert_clean_error(&run(&["check", bad.to_str().unwrap()]), 2, "agent 3: platform.offset = -0.1");
+    let o = run(&["simulate", example().to_str().unwrap(), "--platform", "tank", "--out", out3.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("`tank`"), "{}", stderr(&o));
+}
+
+/// `generate` and `design` declare the planner's safety radius and sensing range (issue 18).
+#[test]
+fn generate_declares_physical_constraints() {
+    let o = run(&["generate", "12", "--seed", "1"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let text = stdout(&o);
+    assert!(text.contains("# safety_radius r = ") && text.contains("eq:collision_constraint"), "{text}");
+    assert!(text.contains("# sensing_range r_max = ") && text.contains("eq:range_constraint"), "{text}");
+    let line = text.lines().find(|l| l.starts_with("  constraints:")).expect("a constraints line");
+    assert!(line.contains("safety_radius: ") && line.contains("sensing_range: "), "{line}");
+    // a grid's nominal pairs are 2.5 m apart: the footprint radius stays
+    let o = run(&["generate", "16", "--shape", "grid"]);
+    assert!(stdout(&o).contains("constraints: { safety_radius: 0.25, sensing_range: "), "{}", stdout(&o));
+}
