@@ -392,7 +392,7 @@ impl Params {
 
     /// A lookup closure converting with `convert`, e.g. to `formation_core::params::ParamValue`:
     ///
-    /// ```ignore
+    /// ```text
     /// let lookup = params.as_lookup(|v| Some(match v {
     ///     ParamValue::Bool(b) => core::ParamValue::Bool(*b),
     ///     ParamValue::Int(i) => core::ParamValue::Int(*i),
