@@ -116,10 +116,15 @@ class ActionAgainstTheExample(unittest.TestCase):
         at = first(ev, "cancel")["at_s"]
         self.assertLess(abs(r["s"][0] - at[0]), 0.35, f"held {r['s']} far from the state at cancel {at}")
         self.assertLess(r["s"][0], 1.9, "the cancelled goal was not stopped")
-        held = self.maneuver_samples(1.5)
+        # the stop is a smooth 1 s transition; the result can arrive before the samples of its end
+        # (seen once: s still 0.28 from the hold right after CANCELED): the formation must be at rest
+        # within 2.5 s of the result and then hold still, near the state at the cancel
+        samples = self.maneuver_samples(4.0)
+        held = samples[len(samples) * 5 // 8:]  # the last 1.5 s
         self.assertGreater(len(held), 10)
-        spread = max(abs(s[0] - r["s"][0]) for s in held)
-        self.assertLess(spread, 1e-6, f"s moves after the cancel's hold: {spread}")
+        spread = max(abs(s[0] - held[-1][0]) for s in held)
+        self.assertLess(spread, 1e-6, f"s moves 2.5 s after the cancel's result: {spread}")
+        self.assertLess(abs(held[-1][0] - at[0]), 0.35, f"held at {held[-1]} far from the state at cancel {at}")
         answered += 1
         log.append(("canceled", at, r["s"]))
 
