@@ -19,6 +19,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Obstacle.msg"
   "msg/ObstacleArray.msg"
   "msg/PlannerStatus.msg"
+  "msg/PlatformCommand.msg"
   "msg/RelativeState.msg"
   "msg/RelativeStates.msg"
   "msg/SweepMessage.msg"

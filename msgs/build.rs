@@ -8,7 +8,7 @@
 //!   the action's services and topics from them).
 //!
 //! The supported `.msg` subset: primitive types (bool, byte, char, int8..uint64, float32, float64,
-//! string, bounded `string<=N`), fixed arrays `T[N]` (N ≤ 32), unbounded `T[]` and bounded `T[<=N]`
+//! string, bounded `string<=N`), fixed arrays `T[N]` (N ≤ 4096; above 32 through `serde_big_array`), unbounded `T[]` and bounded `T[<=N]`
 //! arrays, nested `pkg/Type` (or `pkg/msg/Type`) and same-package `Type`, constants
 //! `TYPE NAME=value`, default values `TYPE name value`, and `#` comments. Anything else is a build
 //! error naming the file and line.
@@ -22,6 +22,11 @@ use std::fs;
 use std::path::{Path, PathBuf};
 
 const OWN_PACKAGE: &str = "formation_msgs";
+/// The largest fixed array size (`float64[36]` covariances need more than serde's 32).
+const MAX_FIXED: usize = 4096;
+/// Above this size a fixed array needs `serde_big_array` and a hand-written `Default` (serde and
+/// `Default` are implemented for arrays up to 32 elements).
+const SERDE_ARRAY_MAX: usize = 32;
 /// The package key of action parts (a name no message package has).
 const ACTION_KEY: &str = "formation_msgs::action";
 
@@ -197,8 +202,8 @@ fn parse_type(ctx: &Ctx, pkg: &str, s: &str) -> (Base, Arr) {
                 Arr::Seq
             } else {
                 let n = inner.parse::<usize>().unwrap_or_else(|_| ctx.fail(format!("bad array size in `{s}`")));
-                if n == 0 || n > 32 {
-                    ctx.fail(format!("fixed array size {n} unsupported (1..=32) in `{s}`"));
+                if n == 0 || n > MAX_FIXED {
+                    ctx.fail(format!("fixed array size {n} unsupported (1..={MAX_FIXED}) in `{s}`"));
                 }
                 Arr::Fixed(n)
             };
@@ -386,8 +391,15 @@ fn literal(ctx: &Ctx, base: &Base, v: &str, for_const: bool) -> String {
     }
 }
 
+fn is_big(f: &Field) -> bool {
+    matches!(f.arr, Arr::Fixed(n) if n > SERDE_ARRAY_MAX)
+}
+
 fn default_expr(ctx: &Ctx, f: &Field) -> String {
     let Some(v) = &f.default else {
+        if is_big(f) {
+            return "::core::array::from_fn(|_| ::core::default::Default::default())".into();
+        }
         return "::core::default::Default::default()".into();
     };
     match f.arr {
@@ -515,7 +527,7 @@ fn emit_as(def: &MsgDef, traits: &Traits, out: &mut String, action: Option<(&str
         None => doc.push(format!("ROS 2 message `{}/msg/{}`.", def.pkg, def.name)),
     }
     write_doc(out, "", &doc);
-    let has_defaults = def.fields.iter().any(|f| f.default.is_some());
+    let has_defaults = def.fields.iter().any(|f| f.default.is_some() || is_big(f));
     let key = (def.pkg.clone(), def.name.clone());
     let mut derives = String::from("Debug, Clone, PartialEq");
     if traits.copy.contains(&key) {
@@ -532,6 +544,9 @@ fn emit_as(def: &MsgDef, traits: &Traits, out: &mut String, action: Option<(&str
     writeln!(out, "pub struct {} {{", def.name).unwrap();
     for f in &def.fields {
         write_doc(out, "    ", &f.doc);
+        if is_big(f) {
+            writeln!(out, "    #[serde(with = \"::serde_big_array::BigArray\")]").unwrap();
+        }
         writeln!(out, "    pub {}: {},", ident(&f.name), rust_type(f)).unwrap();
     }
     writeln!(out, "}}\n").unwrap();

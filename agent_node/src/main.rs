@@ -4,7 +4,11 @@
 //! one formation_msgs/RelativeStates a tick, in its namespace) and the sweep topics of theirs it
 //! uses (`/agent_<i>/sweep/velocity`, `/agent_<i>/sweep/beta`: `FollowerStep::sweep_inputs`).
 //! Publishes its `sweep/beta` and `sweep/velocity`, `cmd_vel` (geometry_msgs/Twist) and
-//! `cmd_vel_stamped` (TwistStamped, stamped with the time the command applies from). Parameters: the output of `formation params FILE --agent K`,
+//! `cmd_vel_stamped` (TwistStamped, stamped with the time the command applies from). On a robot
+//! base (`platform` omni | diff_drive_payload, formation_node::base) it also reads the base's
+//! `odom` (nav_msgs/Odometry) and publishes the REP-103 body-frame `cmd_vel`, `payload/cmd_vel`
+//! (std_msgs/Float64, a diff drive's payload joint) and `platform_cmd` (PlatformCommand) instead
+//! of `cmd_vel_stamped`. Parameters: the output of `formation params FILE --agent K`,
 //! plus `timing` (`reactive`, the default, or `predictive`: see `formation_node::timing`; with
 //! `predictive`, `cmd_vel` is published when the node's clock reaches the command's tick). On
 //! shutdown it publishes a zero `cmd_vel`.
@@ -13,10 +17,17 @@ use agent_node::{FollowerStep, Input, Output};
 use anyhow::{Context as _, Result};
 use formation_core::params::FollowerParams;
 use formation_msgs::msg::{RelativeStates, SweepMessage};
-use formation_node::agent_io::{wait_until_secs, watchdog_sleep, AgentOutputs, TwistSchedule};
+use formation_node::agent_io::{wait_until_secs, watchdog_sleep, AgentOutputs, BaseSetup, TwistSchedule};
+use formation_node::base::OdomFix;
 use formation_node::reader::{self, Inbox, Verdict};
 use formation_node::watchdog::{Transition, Watchdog};
 use formation_node::{core_lookup, qos, NodeShell, Timing};
+
+/// What the inbox carries: the follower's inputs and its base's odometry.
+enum Event {
+    Step(Input),
+    Odom(OdomFix),
+}
 
 async fn run(mut shell: NodeShell) -> Result<()> {
     let p = FollowerParams::from_lookup(&core_lookup(shell.params()))
@@ -50,11 +61,28 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     if !(watchdog_timeout.is_finite() && watchdog_timeout > 0.0) {
         anyhow::bail!("parameter watchdog_timeout: {watchdog_timeout} must be a positive number of seconds");
     }
-    let publishers = AgentOutputs::new(&mut shell, id, p_law == formation_core::config::LawKind::Tracking)?
-        .with_fingerprint(fingerprint);
+    let base = BaseSetup::from_params(&shell, id, p_rate)?;
+    let mut driver = base.driver(timing);
+    if driver.needs_odometry() {
+        log::info!(
+            "follower {id}: platform {:?}: reads odom ({} → {}, odom_timeout {} s, {}), publishes body-frame cmd_vel",
+            base.platform,
+            base.odom_frame,
+            base.base_frame,
+            base.odom_timeout,
+            base.odom_qos
+        );
+    }
+    let publishers = AgentOutputs::with_platform(
+        &mut shell,
+        id,
+        p_law == formation_core::config::LawKind::Tracking,
+        base.platform.kind,
+    )?
+    .with_fingerprint(fingerprint);
 
     // Every input through the one bounded inbox; every field checked first (agent_node::wire).
-    let mut inbox: Inbox<Input> = Inbox::new(reader::DEFAULT_CAPACITY);
+    let mut inbox: Inbox<Event> = Inbox::new(reader::DEFAULT_CAPACITY);
     let clock = shell.clock().clone();
     // sim time: follow the world's /clock (old history replayed to a restarted follower is
     // rejected, a backward jump of the clock is a world restart; agent_node::FollowerStep::follow_clock)
@@ -70,7 +98,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
             agent_node::wire::relatives_input(&m, id, neighbours, known_now(&c))
                 .into_iter()
                 .map(|r| match r {
-                    Ok(input) => Verdict::Forward(input),
+                    Ok(input) => Verdict::Forward(Event::Step(input)),
                     Err(why) => Verdict::Reject(why.to_string()),
                 })
                 .collect(),
@@ -83,11 +111,12 @@ async fn run(mut shell: NodeShell) -> Result<()> {
         let c = clock.clone();
         inbox.forward(sw, &topic, move |m: SweepMessage| {
             match agent_node::wire::sweep_input(&m, i, kind, fingerprint, known_now(&c)) {
-                Ok(input) => Verdict::Forward(input),
+                Ok(input) => Verdict::Forward(Event::Step(input)),
                 Err(why) => Verdict::Reject(why.to_string()),
             }
         });
     }
+    base.subscribe(&mut shell, &mut inbox, id, Event::Odom)?;
     inbox.close();
     let stats = inbox.stats();
     let token = shell.shutdown_token();
@@ -109,6 +138,14 @@ async fn run(mut shell: NodeShell) -> Result<()> {
         let res = tokio::select! {
             input = inbox.recv() => {
                 let Some(input) = input else { break };
+                let input = match input {
+                    Event::Step(input) => input,
+                    Event::Odom(fix) => {
+                        let outs = driver.on_odom(fix);
+                        send(&publishers, &mut driver, &outs, timing, &mut schedule, &mut watchdog, watch_now(), &mut last_stamp, id);
+                        continue;
+                    }
+                };
                 let r = step.handle(input);
                 if step.is_holding() {
                     hold_until = hold_until.or(Some(tokio::time::Instant::now() + HOLD_FOR_CLOCK));
@@ -150,6 +187,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
         if step.counters.sessions != sessions {
             log::warn!("follower {id}: the world restarted (its clock went back or its steps started again): new session {}, step window reset", step.counters.sessions);
             schedule = TwistSchedule::default();
+            driver.reset();
         }
         match res {
             Ok(outputs) => {
@@ -159,19 +197,8 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                             publishers.sweep(k, stamp, agent_node::wire::kind_code(kind), &value);
                         }
                         Output::Command { stamp, velocity, .. } => {
-                            last_stamp = Some(stamp);
-                            if let Some(Transition::Resumed { down }) = watchdog.fresh(watch_now()) {
-                                log::warn!(
-                                    "follower {id}: resumed after {down:.3} s of safe stop (fresh inputs again)"
-                                );
-                            }
-                            match timing {
-                                Timing::Reactive => publishers.command(stamp, &velocity),
-                                Timing::Predictive | Timing::Pipelined => {
-                                    publishers.stamped(stamp, &velocity);
-                                    schedule.push(stamp, velocity);
-                                }
-                            }
+                            let outs = driver.on_command(stamp, velocity);
+                            send(&publishers, &mut driver, &outs, timing, &mut schedule, &mut watchdog, watch_now(), &mut last_stamp, id);
                         }
                     }
                 }
@@ -185,6 +212,9 @@ async fn run(mut shell: NodeShell) -> Result<()> {
             }
         }
     }
+    if driver.needs_odometry() {
+        log::info!("follower {id}: base {:?}", driver.counters);
+    }
     formation_node::agent_io::finish_agent(
         &format!("follower {id}"),
         &step.counters,
@@ -196,6 +226,34 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     )
     .await?;
     Ok(())
+}
+
+/// Publish what the base driver released; a command that went out marks the inputs fresh for
+/// the watchdog, a zero command for want of odometry is said (rate-limited).
+#[allow(clippy::too_many_arguments)]
+fn send(
+    publishers: &AgentOutputs,
+    driver: &mut formation_node::base::BaseDriver,
+    outs: &[formation_node::base::BaseOutput],
+    timing: Timing,
+    schedule: &mut TwistSchedule,
+    watchdog: &mut Watchdog,
+    now: f64,
+    last_stamp: &mut Option<f64>,
+    id: u32,
+) {
+    for s in publishers.deliver(timing, outs, schedule) {
+        let n = driver.counters.stale;
+        if let (Some(why), true) = (s.stale, n <= 10 || n.is_multiple_of(100)) {
+            log::warn!("follower {id}: zero command for t = {:.3}: {why} ({n} so far)", s.stamp);
+        }
+    }
+    for o in outs.iter().filter(|o| o.stale.is_none()) {
+        *last_stamp = Some(o.stamp);
+        if let Some(Transition::Resumed { down }) = watchdog.fresh(now) {
+            log::warn!("follower {id}: resumed after {down:.3} s of safe stop (fresh inputs again)");
+        }
+    }
 }
 
 /// How long inputs wait for the first `/clock` (agent_node::FollowerStep::release_held).

@@ -485,7 +485,9 @@ fn cmd_params(path: &Path, agent: Option<u32>, all: bool, out_dir: Option<&Path>
         for &k in &design.ids {
             let p = design.agent_params(k)?;
             let target = dir.join(format!("agent_{k}.yaml"));
-            std::fs::write(&target, p.to_ros_params_yaml_signed(fp))
+            let text = p.to_ros_params_yaml_signed(fp)
+                + &formation_core::params::platform_params_yaml(&file.platform.for_agent(k));
+            std::fs::write(&target, text)
                 .map_err(|e| fail(format!("{}: {e}", target.display())))?;
         }
         println!("wrote {} parameter files to {}", design.ids.len(), dir.display());
@@ -494,7 +496,10 @@ fn cmd_params(path: &Path, agent: Option<u32>, all: bool, out_dir: Option<&Path>
         if design.index_of(k).is_none() {
             return Err(fail(format!("agent {k}: is not an agent of this formation (agents: {:?})", design.ids)));
         }
-        emit(&design.agent_params(k)?.to_ros_params_yaml_signed(fp));
+        emit(
+            &(design.agent_params(k)?.to_ros_params_yaml_signed(fp)
+                + &formation_core::params::platform_params_yaml(&file.platform.for_agent(k))),
+        );
     }
     Ok(0)
 }

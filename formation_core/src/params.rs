@@ -425,3 +425,68 @@ pub fn parse_ros_params_yaml(text: &str) -> Result<std::collections::BTreeMap<St
     }
     Ok(out)
 }
+
+/// The parameter keys of an agent's platform (docs/DESIGN.md, "Per-agent parameters"):
+/// `platform` (kind), `platform_offset`, `platform_v_max`, `platform_omega_max`,
+/// `platform_payload_rate_max`.
+pub const PLATFORM_KEYS: [&str; 5] =
+    ["platform", "platform_offset", "platform_v_max", "platform_omega_max", "platform_payload_rate_max"];
+
+/// The parameter lines of agent `p`'s platform, to append to its parameter file (nothing for the
+/// paper's single integrator without limits: a file without them means exactly that).
+pub fn platform_params_yaml(p: &crate::platform::Platform) -> String {
+    let mut s = String::new();
+    if p.is_trivial() {
+        return s;
+    }
+    let _ = writeln!(s, "    platform: {}", p.kind);
+    if p.kind == crate::platform::PlatformKind::DiffDrivePayload {
+        let _ = writeln!(s, "    platform_offset: {}", fmt_f(p.offset));
+    }
+    for (k, v) in [
+        ("platform_v_max", p.v_max),
+        ("platform_omega_max", p.omega_max),
+        ("platform_payload_rate_max", p.payload_rate_max),
+    ] {
+        if let Some(v) = v {
+            let _ = writeln!(s, "    {k}: {}", fmt_f(v));
+        }
+    }
+    s
+}
+
+/// Agent `agent`'s platform from its parameters ([`PLATFORM_KEYS`]; absent: the single
+/// integrator, no limits). An unknown kind, a non-finite or non-positive value, or a value of
+/// the wrong type is an error naming the key and the value.
+pub fn platform_from_lookup(
+    get: &dyn Fn(&str) -> Option<ParamValue>,
+    agent: AgentId,
+) -> Result<crate::platform::Platform> {
+    use crate::platform::{Platform, PlatformKind};
+    let kind = match get("platform") {
+        None => PlatformKind::SingleIntegrator,
+        Some(ParamValue::Str(s)) => s.parse::<PlatformKind>().map_err(|_| {
+            FormationError::from(crate::platform::PlatformError::UnknownKind { agent: Some(agent), value: s.clone() })
+        })?,
+        Some(other) => return Err(bad("platform", format!("expected a platform kind (string), got {other:?}"))),
+    };
+    let opt = |key: &str| -> Result<Option<f64>> {
+        if get(key).is_none() {
+            return Ok(None);
+        }
+        let v = get_f(get, key)?;
+        if v <= 0.0 {
+            return Err(bad(key, format!("agent {agent}: {v} must be a finite positive value")));
+        }
+        Ok(Some(v))
+    };
+    let mut p = Platform::of_kind(kind);
+    if let Some(d) = opt("platform_offset")? {
+        p.offset = d;
+    }
+    p.v_max = opt("platform_v_max")?;
+    p.omega_max = opt("platform_omega_max")?;
+    p.payload_rate_max = opt("platform_payload_rate_max")?;
+    p.validate(agent).map_err(FormationError::from)?;
+    Ok(p)
+}

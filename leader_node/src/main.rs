@@ -2,6 +2,8 @@
 //!
 //! Subscribes to its GPS (`gps`, in its namespace) and to `/formation/maneuver`; publishes
 //! `cmd_vel`, `cmd_vel_stamped` and its `sweep/velocity` (what the followers that sense it need).
+//! On a robot base (`platform` omni | diff_drive_payload) it reads the base's `odom` and
+//! publishes the body-frame `cmd_vel`, `payload/cmd_vel` and `platform_cmd` (formation_node::base).
 //! Parameters: the output of `formation params FILE --agent K`, plus `sync_maneuver` (lockstep:
 //! wait for the planner's sample of each tick), `maneuver_timeout` (s) and `timing` (`reactive`,
 //! the default, or `predictive`: the command for t_{k+1} from the fix of t_k and the planner's
@@ -13,7 +15,8 @@ use std::time::Duration;
 use anyhow::{Context as _, Result};
 use formation_core::params::LeaderParams;
 use formation_msgs::msg::{AgentPose, ManeuverState, SweepMessage};
-use formation_node::agent_io::{wait_until_secs, watchdog_sleep, AgentOutputs, TwistSchedule};
+use formation_node::agent_io::{wait_until_secs, watchdog_sleep, AgentOutputs, BaseSetup, TwistSchedule};
+use formation_node::base::OdomFix;
 use formation_node::reader::{self, Inbox, Verdict};
 use formation_node::watchdog::{Transition, Watchdog};
 use formation_node::{core_lookup, qos, NodeShell, Timing};
@@ -22,6 +25,7 @@ use leader_node::{Command, Fix, LeaderStep, Maneuver};
 enum Event {
     Fix(Fix),
     Maneuver(Maneuver),
+    Odom(OdomFix),
 }
 
 async fn run(mut shell: NodeShell) -> Result<()> {
@@ -48,10 +52,22 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let rejoin = shell.params().get_f64_or("maneuver_rejoin", leader_node::DEFAULT_REJOIN_S)?;
     let fingerprint =
         formation_core::params::fingerprint_param(&core_lookup(shell.params())).context("leader parameters")?;
+    let base = BaseSetup::from_params(&shell, id, p.control_rate)?;
     let mut step = LeaderStep::with_timing(p, sync, timing);
     step.set_hold(hold, rejoin);
+    let driver = std::cell::RefCell::new(base.driver(timing));
+    if driver.borrow().needs_odometry() {
+        log::info!(
+            "leader {id}: platform {:?}: reads odom ({} → {}, odom_timeout {} s, {}), publishes body-frame cmd_vel",
+            base.platform,
+            base.odom_frame,
+            base.base_frame,
+            base.odom_timeout,
+            base.odom_qos
+        );
+    }
 
-    let outputs = AgentOutputs::new(&mut shell, id, false)?.with_fingerprint(fingerprint);
+    let outputs = AgentOutputs::with_platform(&mut shell, id, false, base.platform.kind)?.with_fingerprint(fingerprint);
 
     // Every input through the one bounded inbox; every field checked first (leader_node::wire).
     let mut inbox: Inbox<Event> = Inbox::new(reader::DEFAULT_CAPACITY);
@@ -76,21 +92,29 @@ async fn run(mut shell: NodeShell) -> Result<()> {
             Err(why) => Verdict::Reject(why.to_string()),
         },
     );
+    base.subscribe(&mut shell, &mut inbox, id, Event::Odom)?;
     inbox.close();
 
     let mut schedule = TwistSchedule::default();
     let mut last_stamp: Option<f64> = None;
+    // the sweep message goes out at once; the base command once the driver has the heading
+    let deliver = |outs: Vec<formation_node::base::BaseOutput>, schedule: &mut TwistSchedule, last_stamp: &mut Option<f64>| {
+        let d = driver.borrow();
+        for s in outputs.deliver(timing, &outs, schedule) {
+            let n = d.counters.stale;
+            if let (Some(why), true) = (s.stale, n <= 10 || n.is_multiple_of(100)) {
+                log::warn!("leader {id}: zero command for t = {:.3}: {why} ({n} so far)", s.stamp);
+            }
+        }
+        for o in outs.iter().filter(|o| o.stale.is_none()) {
+            *last_stamp = Some(o.stamp);
+        }
+    };
     let publish = |cs: Vec<Command>, schedule: &mut TwistSchedule, last_stamp: &mut Option<f64>| {
         for c in cs {
-            *last_stamp = Some(c.stamp);
             outputs.sweep(c.step, c.stamp, SweepMessage::KIND_VELOCITY, &c.velocity);
-            match timing {
-                Timing::Reactive => outputs.command(c.stamp, &c.velocity),
-                Timing::Predictive | Timing::Pipelined => {
-                    outputs.stamped(c.stamp, &c.velocity);
-                    schedule.push(c.stamp, c.velocity);
-                }
-            }
+            let outs = driver.borrow_mut().on_command(c.stamp, c.velocity);
+            deliver(outs, schedule, last_stamp);
         }
     };
 
@@ -118,10 +142,16 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                 let r = match ev {
                     Event::Fix(f) => step.on_fix(f),
                     Event::Maneuver(m) => step.on_maneuver(m),
+                    Event::Odom(fix) => {
+                        let outs = driver.borrow_mut().on_odom(fix);
+                        deliver(outs, &mut schedule, &mut last_stamp);
+                        continue;
+                    }
                 };
                 if step.counters.sessions != sessions {
                     log::warn!("leader {id}: the world restarted (a GPS fix older than the newest): new session {}, old commands dropped", step.counters.sessions);
                     schedule = TwistSchedule::default();
+                    driver.borrow_mut().reset();
                 }
                 match r {
                     Ok(cs) => {
@@ -173,6 +203,9 @@ async fn run(mut shell: NodeShell) -> Result<()> {
             }
             _ = token.wait() => break,
         }
+    }
+    if driver.borrow().needs_odometry() {
+        log::info!("leader {id}: base {:?}", driver.borrow().counters);
     }
     formation_node::agent_io::finish_agent(
         &format!("leader {id}"),

@@ -203,6 +203,16 @@ pub mod geometry_msgs {
     }
 }
 
+/// ROS 2 package `nav_msgs` (Odometry: what a robot base reports).
+pub mod nav_msgs {
+    include!(concat!(env!("OUT_DIR"), "/nav_msgs.rs"));
+}
+
+/// ROS 2 package `tf2_msgs` (`/tf`).
+pub mod tf2_msgs {
+    include!(concat!(env!("OUT_DIR"), "/tf2_msgs.rs"));
+}
+
 /// ROS 2 package `rosgraph_msgs` (the types we use).
 pub mod rosgraph_msgs {
     include!(concat!(env!("OUT_DIR"), "/rosgraph_msgs.rs"));
@@ -236,8 +246,8 @@ mod tests {
         assert_eq!(msg::ManeuverGoal::NAME, "ManeuverGoal");
         assert_eq!(msg::ManeuverGoal::dds_type_name(), "formation_msgs::msg::dds_::ManeuverGoal_");
         assert_eq!(std_msgs::Header::ros_type_name(), "std_msgs/msg/Header");
-        // msg/*.msg and std_defs/*/*.msg
-        assert_eq!(ALL_MESSAGE_TYPES.len(), 13 + 17);
+        // 14 formation_msgs msg/*.msg + 24 std_defs/*/*.msg (the action parts are not in the list)
+        assert_eq!(ALL_MESSAGE_TYPES.len(), 14 + 24);
     }
 
     #[test]

@@ -31,6 +31,7 @@
 
 pub mod agent_io;
 pub mod args;
+pub mod base;
 pub mod clock;
 pub mod context;
 pub mod convert;

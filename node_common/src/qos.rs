@@ -93,6 +93,16 @@ pub fn control_reader(q: LoopQos) -> QosProfile {
     }
 }
 
+/// The QoS of an agent's `odom` reader: volatile (it matches a base that publishes its odometry
+/// volatile, as real bases do, and the world's [`control`] writer), reliable or best-effort
+/// (parameter `odom_qos`: a base that publishes with the sensor-data profile needs best_effort).
+pub fn odometry_reader(q: LoopQos) -> QosProfile {
+    match q {
+        LoopQos::Reliable => base(reliable(), Durability::Volatile, CONTROL_DEPTH),
+        LoopQos::BestEffort => base(Reliability::BestEffort, Durability::Volatile, CONTROL_DEPTH),
+    }
+}
+
 /// History depth of [`control`].
 pub const CONTROL_DEPTH: usize = 20;
 
