@@ -27,6 +27,8 @@ echo "== real ROS 2 Jazzy: colcon build of formation_msgs from msgs/ (no DDS: ou
 bash -c '. tools/ros_env.sh && exec python -m unittest -v tests/python/test_ros2_build.py'
 echo "== real ROS 2 Jazzy: rclpy on Fast DDS and colcon-built formation_msgs against the running example"
 launch_scripts/netns.sh bash -c '. tools/ros_env.sh && exec python -m unittest -v tests/python/test_ros2_system.py'
+echo "== real ROS 2 Jazzy: a diff-drive team's cmd_vel, payload/cmd_vel and odom from rclpy (geometry_msgs, nav_msgs, std_msgs), /tf from Cyclone DDS"
+launch_scripts/netns.sh bash -c '. tools/ros_env.sh && exec python -m unittest -v tests/python/test_platform_topics.py'
 echo "== real ROS 2 Jazzy: the planner's action /formation/execute_maneuver from rclpy's ActionClient (20 goals from fresh send_goal.py processes)"; launch_scripts/netns.sh bash -c '. tools/ros_env.sh && exec python -m unittest -v tests/python/test_ros2_action.py'
 echo "== MCAP recording: run_example.sh --record, read back with PyPI mcap-ros2-support"; launch_scripts/netns.sh python -m unittest -v tests/python/test_mcap_record.py
 echo "== real ROS 2 Jazzy: colcon build of the node packages (tools/setup_colcon.sh, outside the namespace); ros2 run's ament lookup, the launch file from share/, the paper example from install/"
