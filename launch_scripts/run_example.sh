@@ -11,6 +11,9 @@
 #          [--duration S] [--real-time-factor X] [--seed N] [--host-network] [--release|--debug]
 #          [--no-build] [--reverse-order] [--late ID:SECONDS] [--noise-pos M] [--noise-yaw RAD]
 #          [--loop-qos reliable|best_effort] [--quiet] [--hosts [--netem "delay 5ms"]] [--world-param NAME:=VALUE]... [--planner-param NAME:=VALUE]... [--installed]
+#          [--platform single_integrator|omni|diff_drive_payload]
+# --platform: every agent on this robot base model (README, "Driving real bases"): the formation file
+#   plus `platform: KIND`, written to OUT/formation.yaml and used by every process.
 # --installed: the executables of the colcon-built packages, each where `ros2 run PKG EXE` finds it:
 #   the first prefix on AMENT_PREFIX_PATH whose ament index lists PKG, then lib/PKG/EXE (after
 #   tools/setup_colcon.sh and `. tools/ros_env.sh`: .ros/install/<pkg>/lib/<pkg>/); no cargo build;
@@ -36,7 +39,7 @@ MODE=lockstep RATE=100 LAW="" OUT="$ROOT/out/example" SCENARIO="" FORMATION="$RO
 DURATION="" RTF=1 SEED="" HOSTNET=0 PROFILE="" BUILD=1 REVERSE=0 LATE="" QUIET=0 TIMING=""
 NOISE_POS=0 NOISE_YAW=0 LOOP_QOS=""
 STEP_TIMEOUT=5 STARTUP_TIMEOUT=90 HOSTS=0 NETEM="" WORLD_EXTRA=() PLANNER_EXTRA=() INSTALLED=0
-RECORD=""
+RECORD="" PLATFORM=""
 
 die() { echo "run_example: $*" >&2; exit 2; }
 need() { [ $# -ge 2 ] || die "$1 needs a value"; }
@@ -70,7 +73,8 @@ while [ $# -gt 0 ]; do
     --planner-param) need "$@"; PLANNER_EXTRA+=(-p "$2"); shift 2 ;;
     --installed) INSTALLED=1 BUILD=0; shift ;;
     --record) need "$@"; RECORD=$2; shift 2 ;;
-    -h|--help) sed -n '2,29p' "$0"; exit 0 ;;
+    --platform) need "$@"; PLATFORM=$2; shift 2 ;;
+    -h|--help) sed -n '2,32p' "$0"; exit 0 ;;
     *) die "unknown option '$1' (see --help)" ;;
   esac
 done
@@ -86,6 +90,10 @@ case "$LOOP_QOS" in reliable|best_effort) ;; *) die "--loop-qos must be reliable
 [ -z "$SCENARIO" ] || [ -f "$SCENARIO" ] || die "scenario file '$SCENARIO' not found"
 FORMATION=$(cd "$(dirname "$FORMATION")" && pwd)/$(basename "$FORMATION")
 [ -z "$SCENARIO" ] || SCENARIO=$(cd "$(dirname "$SCENARIO")" && pwd)/$(basename "$SCENARIO")
+case "$PLATFORM" in ""|single_integrator|omni|diff_drive_payload) ;; *) die "--platform must be single_integrator, omni or diff_drive_payload, not '$PLATFORM'" ;; esac
+if [ -n "$PLATFORM" ] && grep -q '^platform:' "$FORMATION"; then
+  die "--platform $PLATFORM: $FORMATION already has a top-level platform: (edit the file instead)"
+fi
 if [ -n "$RECORD" ]; then
   mkdir -p "$(dirname "$RECORD")" || die "cannot create the folder of --record $RECORD"
   RECORD=$(cd "$(dirname "$RECORD")" && pwd)/$(basename "$RECORD")
@@ -150,6 +158,11 @@ mkdir -p "$OUT/logs" "$OUT/params"
 OUT=$(cd "$OUT" && pwd)
 rm -f "$OUT"/logs/*.log "$OUT"/params/*.yaml "$OUT/summary.json" "$OUT/trajectory.csv"
 for b in world_node planner_node leader_node agent_node formation; do echo "$b ${EXE[$b]}"; done > "$OUT/logs/executables.txt"
+if [ -n "$PLATFORM" ]; then
+  # the formation file with every agent on this platform (one more top-level line), used by every process
+  { cat "$FORMATION"; printf '\nplatform: %s\n' "$PLATFORM"; } > "$OUT/formation.yaml"
+  FORMATION="$OUT/formation.yaml"
+fi
 
 "${EXE[formation]}" check "$FORMATION" > "$OUT/check.txt" || { cat "$OUT/check.txt"; die "the formation is not admissible"; }
 "${EXE[formation]}" params "$FORMATION" --all --out-dir "$OUT/params" > /dev/null
