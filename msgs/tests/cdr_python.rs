@@ -15,9 +15,11 @@ use byteorder::LittleEndian;
 use formation_msgs::builtin_interfaces::{Duration, Time};
 use formation_msgs::geometry_msgs::*;
 use formation_msgs::msg::*;
+use formation_msgs::nav_msgs::Odometry;
 use formation_msgs::rosgraph_msgs::Clock;
 use formation_msgs::sensor_msgs::CompressedImage;
-use formation_msgs::std_msgs::{ColorRGBA, Header};
+use formation_msgs::std_msgs::{ColorRGBA, Float64, Header};
+use formation_msgs::tf2_msgs::TFMessage;
 use formation_msgs::visualization_msgs::{Marker, MarkerArray, MeshFile, UVCoordinate};
 use formation_msgs::{RosMessage, ALL_MESSAGE_TYPES};
 use rustdds::bytes::Bytes;
@@ -126,6 +128,19 @@ fn marker(id: i32, ns: &str, npoints: usize) -> Marker {
     }
 }
 
+/// A row-major 6x6 covariance with 36 distinct entries (so a transposed or shifted element shows).
+fn covariance(scale: f64) -> [f64; 36] {
+    std::array::from_fn(|i| if i % 7 == 0 { scale * (i as f64 + 1.0) } else { -scale * 1e-3 * (i as f64 + 1.0) })
+}
+
+fn transform(frame: &str, child: &str, x: f64, yaw: f64) -> TransformStamped {
+    TransformStamped {
+        header: header(1_700_000_123, 456_789, frame),
+        child_frame_id: child.into(),
+        transform: Transform { translation: Vector3::new(x, -0.5 * x, 0.0), rotation: Quaternion::from_yaw(yaw) },
+    }
+}
+
 fn agent(id: u32, lead: bool) -> AgentState {
     AgentState {
         id,
@@ -148,6 +163,7 @@ fn cases() -> Vec<Case> {
         case("sample", header(1_700_000_000, 5, "map")),
         defaults::<Header>(),
         case("sample", ColorRGBA::new(0.25, -0.5, 1.0, 0.1)),
+        case("sample", Float64 { data: -1.0 / 3.0 }),
         // geometry_msgs
         case("sample", Pose2D::new(-1.25, 3.5e-3, 3.25159)),
         case("sample", Vector3::new(1.0, -2.0, 1e-12)),
@@ -159,6 +175,41 @@ fn cases() -> Vec<Case> {
         case("sample", twist),
         // frame_id of 12 chars: 4 + 13 bytes, then padding before the f64s
         case("sample", TwistStamped { header: header(100, 999, "agent_3/base"), twist }),
+        case(
+            "sample",
+            PoseWithCovariance {
+                pose: Pose { position: Point::new(4.0, -1.5, 0.0), orientation: Quaternion::from_yaw(0.75) },
+                covariance: covariance(0.01),
+            },
+        ),
+        defaults::<PoseWithCovariance>(),
+        case("sample", TwistWithCovariance { twist, covariance: covariance(-2.5) }),
+        case("sample", Transform { translation: Vector3::new(0.1, 0.2, -0.3), rotation: Quaternion::from_yaw(1.0) }),
+        defaults::<Transform>(),
+        // child_frame_id of 6 chars: 4 + 7 bytes, then padding before the f64s
+        case("sample", transform("world", "agent1", 2.5, -0.4)),
+        // nav_msgs
+        case(
+            "sample",
+            Odometry {
+                header: header(42, 7, "agent_2/odom"),
+                child_frame_id: "agent_2/base_link".into(),
+                pose: PoseWithCovariance {
+                    pose: Pose { position: Point::new(-3.0, 1.25, 0.0), orientation: Quaternion::from_yaw(2.5) },
+                    covariance: covariance(0.05),
+                },
+                twist: TwistWithCovariance { twist, covariance: covariance(1e-4) },
+            },
+        ),
+        defaults::<Odometry>(),
+        // tf2_msgs
+        case(
+            "sample",
+            TFMessage {
+                transforms: vec![transform("world", "agent_1/base_link", 1.0, 0.5), transform("odom", "a", -2.0, 3.0)],
+            },
+        ),
+        defaults::<TFMessage>(),
         // rosgraph_msgs
         case("sample", Clock { clock: t(2_000_000_000, 1) }),
         // sensor_msgs
@@ -237,6 +288,27 @@ fn cases() -> Vec<Case> {
             },
         ),
         defaults::<ObstacleArray>(),
+        case(
+            "sample",
+            PlatformCommand {
+                header: header(8, 100_000_000, "agent_3/base_link"),
+                twist: Twist { linear: Vector3::new(0.4, 0.0, 0.0), angular: Vector3::new(0.0, 0.0, -0.6) },
+                payload_rate: 0.35,
+                platform: PlatformCommand::PLATFORM_DIFF_DRIVE_PAYLOAD,
+                scale: 0.8125,
+            },
+        ),
+        case(
+            "sample",
+            PlatformCommand {
+                header: header(8, 100_000_000, "agent_1/base_link"),
+                twist: Twist { linear: Vector3::new(0.2, -0.1, 0.0), angular: Vector3::new(0.0, 0.0, 0.05) },
+                payload_rate: 0.0,
+                platform: PlatformCommand::PLATFORM_OMNI,
+                scale: 1.0,
+            },
+        ),
+        defaults::<PlatformCommand>(),
         case(
             "sample",
             PlannerStatus {

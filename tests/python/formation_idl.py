@@ -30,6 +30,11 @@ def _f3():
     return [0.0, 0.0, 0.0]
 
 
+def _f36():
+    """A zero 6x6 covariance (row-major float64[36])."""
+    return [0.0] * 36
+
+
 def _n(cls):
     """default_factory for a nested struct field."""
     return field(default_factory=cls)
@@ -82,6 +87,11 @@ class ColorRGBA(IdlStruct, typename="std_msgs::msg::dds_::ColorRGBA_"):
     a: types.float32 = 0.0
 
 
+@dataclass
+class Float64(IdlStruct, typename="std_msgs::msg::dds_::Float64_"):
+    data: types.float64 = 0.0
+
+
 # ---------------------------------------------------------------- geometry_msgs
 
 @dataclass
@@ -131,11 +141,53 @@ class TwistStamped(IdlStruct, typename="geometry_msgs::msg::dds_::TwistStamped_"
     twist: Twist = _n(Twist)
 
 
+@dataclass
+class PoseWithCovariance(IdlStruct, typename="geometry_msgs::msg::dds_::PoseWithCovariance_"):
+    pose: Pose = _n(Pose)
+    covariance: types.array[types.float64, 36] = field(default_factory=_f36)
+
+
+@dataclass
+class TwistWithCovariance(IdlStruct, typename="geometry_msgs::msg::dds_::TwistWithCovariance_"):
+    twist: Twist = _n(Twist)
+    covariance: types.array[types.float64, 36] = field(default_factory=_f36)
+
+
+@dataclass
+class Transform(IdlStruct, typename="geometry_msgs::msg::dds_::Transform_"):
+    translation: Vector3 = _n(Vector3)
+    rotation: Quaternion = _n(Quaternion)
+
+
+@dataclass
+class TransformStamped(IdlStruct, typename="geometry_msgs::msg::dds_::TransformStamped_"):
+    header: Header = _n(Header)
+    child_frame_id: str = ""
+    transform: Transform = _n(Transform)
+
+
+# ---------------------------------------------------------------- nav_msgs
+
+@dataclass
+class Odometry(IdlStruct, typename="nav_msgs::msg::dds_::Odometry_"):
+    header: Header = _n(Header)
+    child_frame_id: str = ""
+    pose: PoseWithCovariance = _n(PoseWithCovariance)
+    twist: TwistWithCovariance = _n(TwistWithCovariance)
+
+
 # ---------------------------------------------------------------- rosgraph_msgs
 
 @dataclass
 class Clock(IdlStruct, typename="rosgraph_msgs::msg::dds_::Clock_"):
     clock: Time = _n(Time)
+
+
+# ---------------------------------------------------------------- tf2_msgs
+
+@dataclass
+class TFMessage(IdlStruct, typename="tf2_msgs::msg::dds_::TFMessage_"):
+    transforms: types.sequence[TransformStamped] = _seq()
 
 
 # ---------------------------------------------------------------- sensor_msgs
@@ -295,6 +347,19 @@ class PlannerStatus(IdlStruct, typename="formation_msgs::msg::dds_::PlannerStatu
     s_goal: types.array[types.float64, 3] = field(default_factory=_f3)
     tau_goal: types.array[types.float64, 3] = field(default_factory=_f3)
     t_end: types.float64 = 0.0
+
+
+@dataclass
+class PlatformCommand(IdlStruct, typename="formation_msgs::msg::dds_::PlatformCommand_"):
+    PLATFORM_SINGLE_INTEGRATOR = 0
+    PLATFORM_OMNI = 1
+    PLATFORM_DIFF_DRIVE_PAYLOAD = 2
+
+    header: Header = _n(Header)
+    twist: Twist = _n(Twist)
+    payload_rate: types.float64 = 0.0
+    platform: types.uint8 = 0
+    scale: types.float64 = 0.0
 
 
 @dataclass
