@@ -10,27 +10,36 @@
 //!   misses counted, agents maybe declared dead), [`WorldCore::lockstep_end`] (record, integrate);
 //! * realtime — [`WorldCore::realtime_substep`], one call per wall-paced substep.
 //!
-//! Timing: every `cmd_vel_stamped` is applied at its stamp — at once if the stamp has been
-//! reached, else held back until the world's time reaches it (the previous command is held
-//! meanwhile). `timing` sets what the world waits for and counts as a miss.
+//! Timing: every `cmd_vel_stamped` (a single integrator's) and `platform_cmd` (a base's) is
+//! applied at its stamp — at once if the stamp has been reached, else held back until the
+//! world's time reaches it (the previous command is held meanwhile). `timing` sets what the
+//! world waits for and counts as a miss.
+//!
+//! Platforms (docs/DESIGN.md, "Platforms"): with some agent a base, every tick's
+//! [`SensorFrame`] carries every agent's base ([`crate::BaseOut`]: odometry and `/tf`, which the
+//! shell publishes before the tick's measurements), trajectory.csv has the platform columns, and
+//! the record counts saturated ticks (a tick at which some agent integrates a saturated command).
 
 use std::collections::{BTreeMap, VecDeque};
 use std::time::Instant;
 
 use formation_core::config::AgentId;
+use formation_core::platform::BaseCommand;
 use formation_core::summary::SummaryBuilder;
 use formation_node::Timing;
 use nalgebra::Vector3;
 
 use crate::imperfect::Sensors;
 use crate::liveness::{Change, Liveness};
-use crate::{AgentRow, GpsOut, LatencyStats, Maneuver, RelativeOut, TrajectoryCsv, World};
+use crate::{AgentRow, BaseOut, Command, GpsOut, LatencyStats, Maneuver, RelativeOut, TrajectoryCsv, World};
 
 /// What the subscriptions deliver to the core (checked on the wire already).
 #[derive(Debug, Clone, Copy)]
 pub enum Event {
     /// An agent's `cmd_vel_stamped`: the command that applies from `stamp`.
     Command { id: AgentId, stamp: f64, velocity: Vector3<f64>, received: Instant },
+    /// A base's `platform_cmd`: its command (body frame) from `stamp`, scaled by `scale` ∈ (0, 1].
+    Platform { id: AgentId, stamp: f64, command: BaseCommand, scale: f64, received: Instant },
     /// A `/formation/maneuver` sample.
     Maneuver(Maneuver),
 }
@@ -43,6 +52,8 @@ pub struct SensorFrame {
     pub gps: Vec<GpsOut>,
     /// per follower, its measurements of this tick (absent when every one was lost)
     pub relative: BTreeMap<AgentId, Vec<RelativeOut>>,
+    /// every agent's base (odometry, `/tf`) when some agent is a base; empty otherwise
+    pub bases: Vec<BaseOut>,
 }
 
 /// One tick's record to publish on `/formation/state` and `/formation/markers`.
@@ -95,6 +106,15 @@ pub struct Record {
     pub maneuver_missing: u64,
     pub rejected: u64,
     pub latency: LatencyStats,
+    /// ticks integrated (the summary's `control_ticks`)
+    pub control_ticks: u64,
+    /// ticks at which some agent integrated a saturated command
+    pub saturated_ticks: u64,
+    /// per agent: ticks at which it integrated a saturated command
+    pub saturated_by_agent: BTreeMap<AgentId, u64>,
+    /// the last tick counted in `saturated_ticks`, and per agent
+    saturated_last: Option<u64>,
+    saturated_last_by_agent: BTreeMap<AgentId, u64>,
 }
 
 impl Record {
@@ -141,8 +161,8 @@ pub struct WorldCore {
     timing: Timing,
     /// time of the current tick t_k (world.t runs through the substeps)
     tick_t: f64,
-    /// commands received before their stamp, per agent: (stamp, velocity), ordered by stamp
-    ahead: BTreeMap<AgentId, VecDeque<(f64, Vector3<f64>)>>,
+    /// commands received before their stamp, per agent: (stamp, command), ordered by stamp
+    ahead: BTreeMap<AgentId, VecDeque<(f64, Command)>>,
     pub record: Record,
     /// when the sensors of step k went out: a ring of the recent steps (k mod SENT_RING)
     sent_at: Vec<Option<(u64, Instant)>>,
@@ -226,7 +246,12 @@ impl WorldCore {
     /// One checked input (module documentation: commands are applied at their stamps).
     pub fn apply(&mut self, ev: Event) {
         match ev {
-            Event::Command { id, stamp, velocity, received } => self.on_command(id, stamp, velocity, received),
+            Event::Command { id, stamp, velocity, received } => {
+                self.on_command(id, stamp, Command::Velocity(velocity), received)
+            }
+            Event::Platform { id, stamp, command, scale, received } => {
+                self.on_command(id, stamp, Command::Base { command, scale }, received)
+            }
             Event::Maneuver(m) => self.on_maneuver(m),
         }
     }
@@ -239,10 +264,25 @@ impl WorldCore {
         }
     }
 
-    fn on_command(&mut self, id: AgentId, stamp: f64, velocity: Vector3<f64>, received: Instant) {
-        let velocity = self.sensors.model.saturate(&velocity);
-        if !velocity.iter().all(|x| x.is_finite()) {
-            return self.reject(format_args!("a non-finite command from agent {id}: {:?}", velocity.as_slice()));
+    /// The world's own actuator limits (`max_speed`, `max_turn_rate`; crate::imperfect) on a
+    /// command: on u for a single integrator, on the body twist (linear.x, linear.y, angular.z)
+    /// for a base.
+    fn actuator(&mut self, cmd: Command) -> Command {
+        match cmd {
+            Command::Velocity(u) => Command::Velocity(self.sensors.model.saturate(&u)),
+            Command::Base { command: c, scale } => {
+                let v = self.sensors.model.saturate(&Vector3::new(c.linear_x, c.linear_y, c.angular_z));
+                Command::Base { command: BaseCommand { linear_x: v.x, linear_y: v.y, angular_z: v.z, ..c }, scale }
+            }
+        }
+    }
+
+    fn on_command(&mut self, id: AgentId, stamp: f64, cmd: Command, received: Instant) {
+        let cmd = self.actuator(cmd);
+        if let Command::Velocity(velocity) = cmd {
+            if !velocity.iter().all(|x| x.is_finite()) {
+                return self.reject(format_args!("a non-finite command from agent {id}: {:?}", velocity.as_slice()));
+            }
         }
         let horizon = self.tick_t + self.timing.lookahead() as f64 * self.h;
         if !stamp.is_finite() || stamp > horizon + EPS {
@@ -251,8 +291,8 @@ impl WorldCore {
                 "a command from agent {id} stamped {stamp} s, after t = {horizon:.3} s (the current tick {tick:.3} s + the lookahead)"
             ));
         }
-        if self.world.index_of(id).is_none() {
-            return self.reject(format_args!("command: command from unknown agent {id}"));
+        if let Err(e) = self.world.check(id, &cmd) {
+            return self.reject(format_args!("command: {e}"));
         }
         let sent = self.sent.entry(id).or_insert(f64::NEG_INFINITY);
         *sent = sent.max(stamp);
@@ -269,11 +309,11 @@ impl WorldCore {
             return;
         }
         if stamp <= self.world.t + EPS {
-            if let Err(e) = self.world.set_command(id, stamp, velocity) {
+            if let Err(e) = self.world.hold(id, stamp, cmd) {
                 return self.reject(format_args!("command: {e}"));
             }
         } else {
-            insert_by_stamp(self.ahead.entry(id).or_default(), (stamp, velocity), |c| c.0);
+            insert_by_stamp(self.ahead.entry(id).or_default(), (stamp, cmd), |c| c.0);
         }
         // sense → act: from the sensor data the command was computed from
         let step = (stamp / self.h).round() - self.timing.lookahead() as f64;
@@ -315,9 +355,9 @@ impl WorldCore {
                 q.pop_front();
                 due = Some((s, v));
             }
-            if let Some((s, v)) = due {
-                // the agent was checked when its command was queued
-                let _ = self.world.set_command(id, s, v);
+            if let Some((s, c)) = due {
+                // the agent and its command were checked when the command was queued
+                let _ = self.world.hold(id, s, c);
             }
         }
     }
@@ -337,15 +377,35 @@ impl WorldCore {
             if !next.is_finite() {
                 let piece = end - self.world.t;
                 if piece > 0.0 {
-                    self.world.integrate(piece);
+                    self.integrate_world(piece);
                 }
                 self.world.t = end;
                 return;
             }
             let piece = next - self.world.t;
-            self.world.integrate(piece);
+            self.integrate_world(piece);
             self.world.t = next;
         }
+    }
+
+    /// Integrate the world over `dt` (inside the current tick), counting the saturated commands
+    /// it integrates: a tick counts once per agent, and once in all, however many pieces.
+    fn integrate_world(&mut self, dt: f64) {
+        let k = (self.tick_t / self.h).round() as u64;
+        let rec = &mut self.record;
+        let mut any = false;
+        for (&id, &sat) in self.world.ids().iter().zip(self.world.saturated()) {
+            if sat {
+                any = true;
+                if rec.saturated_last_by_agent.insert(id, k) != Some(k) {
+                    *rec.saturated_by_agent.entry(id).or_default() += 1;
+                }
+            }
+        }
+        if any && rec.saturated_last.replace(k) != Some(k) {
+            rec.saturated_ticks += 1;
+        }
+        self.world.integrate(dt);
     }
 
     /// Planner samples stamped far after the world's time belong to an old session (a world
@@ -391,7 +451,8 @@ impl WorldCore {
             relative.entry(r.observer).or_default().push(r);
         }
         self.sent_at[step as usize % SENT_RING] = Some((step, now));
-        SensorFrame { t, step, gps, relative }
+        let bases = if self.world.has_bases() { self.world.bases() } else { Vec::new() };
+        SensorFrame { t, step, gps, relative, bases }
     }
 
     /// Record tick `step` (state at t_k against g*(t_k)); the frame to publish when `publish`.
@@ -407,7 +468,12 @@ impl WorldCore {
         let max_error = rows.iter().map(|r| r.error).fold(0.0, f64::max);
         self.record.summary.push(t, max_error);
         if let Some(csv) = self.record.csv.as_mut() {
-            csv.row(t, &self.world.recorded_states(&targets), &targets);
+            let g = self.world.recorded_states(&targets);
+            if csv.has_platform() {
+                csv.row_with_platform(t, &g, &targets, &self.world.platform_columns());
+            } else {
+                csv.row(t, &g, &targets);
+            }
         }
         publish.then_some(StateFrame { t, step, s: m.s, tau: m.tau, rows, max_error, missed: self.record.missed })
     }
@@ -472,10 +538,11 @@ impl WorldCore {
     pub fn lockstep_end(&mut self, k: u64) -> Option<StateFrame> {
         let frame = self.record_tick(k, k.is_multiple_of(self.state_every));
         if k < self.steps {
+            self.record.control_ticks += 1;
             if self.latency > 0.0 {
                 self.integrate_promoting(self.h)
             } else {
-                self.world.integrate(self.h)
+                self.integrate_world(self.h)
             }
         }
         frame
@@ -522,10 +589,11 @@ impl WorldCore {
             if !(k == 0 && self.sent_tick0) {
                 out.sensors = Some(self.sense(k, now));
             }
+            self.record.control_ticks += 1;
         } else {
             self.promote();
         }
-        self.world.integrate(dt);
+        self.integrate_world(dt);
         out
     }
 
@@ -594,8 +662,39 @@ impl WorldCore {
         if let serde_json::Value::Object(map) = extra {
             s.extra.extend(map);
         }
+        if !self.world.all_trivial() {
+            let ids = self.world.ids();
+            let platforms = self.world.platforms();
+            let by_agent: Vec<(AgentId, usize)> =
+                ids.iter().map(|&id| (id, rec.saturated_by_agent.get(&id).copied().unwrap_or(0) as usize)).collect();
+            s = s
+                .with("platform", platform_json(ids, platforms))
+                .with("platforms", platforms_json(ids, platforms))
+                .with_saturation(rec.control_ticks as usize, rec.saturated_ticks as usize, &by_agent);
+        }
         Some(s)
     }
+}
+
+/// summary.json's `platform`: the kind when every agent has the same, else {"id": kind} (as
+/// `formation simulate` writes it).
+pub fn platform_json(ids: &[AgentId], platforms: &[formation_core::platform::Platform]) -> serde_json::Value {
+    match platforms.first() {
+        Some(p0) if platforms.iter().all(|p| p.kind == p0.kind) => serde_json::json!(p0.kind.to_string()),
+        _ => serde_json::Value::Object(
+            ids.iter().zip(platforms).map(|(k, p)| (k.to_string(), serde_json::json!(p.kind.to_string()))).collect(),
+        ),
+    }
+}
+
+/// summary.json's `platforms`: {"id": every parameter of the agent's platform}.
+pub fn platforms_json(ids: &[AgentId], platforms: &[formation_core::platform::Platform]) -> serde_json::Value {
+    serde_json::Value::Object(
+        ids.iter()
+            .zip(platforms)
+            .map(|(k, p)| (k.to_string(), serde_json::to_value(p).unwrap_or(serde_json::Value::Null)))
+            .collect(),
+    )
 }
 
 #[cfg(test)]
@@ -787,6 +886,211 @@ mod tests {
         assert!(c.lockstep_ready(0));
         assert_eq!(c.maneuvers.len(), 1, "the old session's 500 s sample was dropped at tick 0");
         assert_eq!(c.maneuvers[0].stamp, 0.0);
+    }
+
+    // ---- platforms ----
+
+    use formation_core::platform::{self as pf, Platform, PlatformKind, PlatformState};
+
+    /// The paper's example with agent 3 a diff drive (offset 0.25 m, v_max 0.5 m/s, base heading
+    /// 0.7 rad behind its formation point) and agent 4 an omni base; the rest single integrators.
+    fn platform_core(timing: Timing, steps: u64, substeps: u32) -> WorldCore {
+        let p = WorldParams {
+            formation_file: concat!(env!("CARGO_MANIFEST_DIR"), "/../config/paper_example.yaml").into(),
+            ..WorldParams::default()
+        };
+        let st = Settings::new(p).unwrap();
+        let c = crate::shell::setup(&st).unwrap();
+        let ids = c.world.ids().to_vec();
+        let platforms: Vec<Platform> = ids
+            .iter()
+            .map(|&id| match id {
+                3 => Platform { offset: 0.25, v_max: Some(0.5), ..Platform::of_kind(PlatformKind::DiffDrivePayload) },
+                4 => Platform::of_kind(PlatformKind::Omni),
+                _ => Platform::default(),
+            })
+            .collect();
+        let states: Vec<PlatformState> = ids
+            .iter()
+            .zip(&platforms)
+            .map(|(&id, p)| {
+                let g = c.world.state(id).unwrap();
+                pf::platform_state(p, &g, if id == 3 { 0.7 } else { g.z })
+            })
+            .collect();
+        let world = c.world.with_platforms(platforms, states);
+        WorldCore::new(
+            world,
+            Sensors::new(Imperfections::default(), true),
+            0.0,
+            CoreConfig { rate: RATE, steps, timing, substeps, state_every: 1, dead_after: 10.0 },
+        )
+    }
+
+    fn base_cmd(id: AgentId, stamp: f64, command: BaseCommand, scale: f64) -> Event {
+        Event::Platform { id, stamp, command, scale, received: Instant::now() }
+    }
+
+    /// Every agent's command of tick k: the single integrators u = 1 along x, the bases a turning
+    /// command that changes every tick (agent 3 saturated on odd ticks).
+    fn answer_tick(c: &mut WorldCore, k: u64) -> BaseCommand {
+        let t = k as f64 / RATE;
+        let dd = BaseCommand { linear_x: 0.4, linear_y: 0.0, angular_z: 1.5 - 0.2 * k as f64, payload_rate: 0.3 };
+        let omni = BaseCommand { linear_x: 0.2, linear_y: -0.1, angular_z: 0.8, payload_rate: 0.0 };
+        for id in c.world.ids().to_vec() {
+            match id {
+                3 => c.apply(base_cmd(3, t, dd, if k % 2 == 1 { 0.5 } else { 1.0 })),
+                4 => c.apply(base_cmd(4, t, omni, 1.0)),
+                _ => c.apply(cmd(id, t, 1.0)),
+            }
+        }
+        dd
+    }
+
+    #[test]
+    fn a_diff_drive_integrates_as_the_platform_model_step_for_step() {
+        let steps = 6;
+        let mut c = platform_core(Timing::Reactive, steps, 1);
+        c.start();
+        let p3 = *c.world.platform(3).unwrap();
+        let mut x = c.world.platform_state(3).unwrap();
+        assert_eq!(x.psi, 0.7);
+        let g0 = c.world.state(3).unwrap();
+        assert!((pf::formation_state(&p3, &x) - g0).norm() == 0.0, "g is the formation point");
+        let si0 = c.world.state(5).unwrap();
+        for k in 0..=steps {
+            let f = c.lockstep_begin(k, Instant::now());
+            assert_eq!(f.bases.len(), 9, "every agent's base with the sensors");
+            let b3 = f.bases.iter().find(|b| b.agent == 3).unwrap();
+            assert_eq!(b3.state, x, "tick {k}: the world's base state is the model's, bit for bit");
+            assert_eq!(c.world.state(3).unwrap(), pf::formation_state(&p3, &x));
+            c.apply(sample(k as f64 / RATE));
+            let dd = answer_tick(&mut c, k);
+            assert!(c.lockstep_ready(k));
+            // the measured relative velocities: each base's command's rate at its current heading
+            let omni = BaseCommand { linear_x: 0.2, linear_y: -0.1, angular_z: 0.8, payload_rate: 0.0 };
+            let p4 = *c.world.platform(4).unwrap();
+            let u_of = |id: AgentId| match id {
+                3 => pf::from_command(&p3, x.psi, &dd),
+                4 => pf::from_command(&p4, c.world.platform_state(4).unwrap().psi, &omni),
+                _ => Vector3::new(1.0, 0.0, 0.0),
+            };
+            let rel = c.world.relatives();
+            assert!(rel.iter().any(|r| r.target == 3 || r.observer == 3));
+            for r in &rel {
+                assert!((r.velocity - (u_of(r.target) - u_of(r.observer))).norm() < 1e-15, "tick {k}: {r:?}");
+            }
+            c.lockstep_end(k);
+            if k < steps {
+                x = pf::integrate(&p3, &x, &dd, 1.0 / RATE);
+            }
+        }
+        // single integrators unchanged: g += u·h, bit for bit
+        let mut si = si0;
+        for _ in 0..steps {
+            si += Vector3::new(1.0, 0.0, 0.0) * (1.0 / RATE);
+        }
+        assert_eq!(c.world.state(5).unwrap(), si);
+        // agent 3 saturated on ticks 1, 3, 5 (scale 0.5); nobody else
+        assert_eq!((c.record.control_ticks, c.record.saturated_ticks), (6, 3));
+        assert_eq!(c.record.saturated_by_agent, BTreeMap::from([(3, 3)]));
+        let st = Settings::new(WorldParams {
+            formation_file: concat!(env!("CARGO_MANIFEST_DIR"), "/../config/paper_example.yaml").into(),
+            ..WorldParams::default()
+        })
+        .unwrap();
+        let s = c.summary(&st, InboxCounts::default(), 1.0, false).unwrap();
+        assert_eq!(s.extra["control_ticks"], 6);
+        assert_eq!(s.extra["saturated_ticks"], 3);
+        assert_eq!(s.extra["saturated_ticks_by_agent"]["3"], 3);
+        assert_eq!(s.extra["saturated_ticks_by_agent"]["5"], 0);
+        assert_eq!(s.extra["platform"]["3"], "diff_drive_payload");
+        assert_eq!(s.extra["platforms"]["3"]["offset"], 0.25);
+    }
+
+    #[test]
+    fn realtime_substeps_compose_the_exact_arc() {
+        let mut c = platform_core(Timing::Reactive, 3, 7);
+        c.start();
+        c.apply(sample(0.0));
+        c.apply(sample(0.01));
+        let p3 = *c.world.platform(3).unwrap();
+        let p4 = *c.world.platform(4).unwrap();
+        let (x3, x4) = (c.world.platform_state(3).unwrap(), c.world.platform_state(4).unwrap());
+        let dd = answer_tick(&mut c, 0); // stamped t_0 = the world's time: held at once
+        let omni = BaseCommand { linear_x: 0.2, linear_y: -0.1, angular_z: 0.8, payload_rate: 0.0 };
+        let s0 = c.realtime_substep(0, Instant::now());
+        assert_eq!(s0.tick, Some(0));
+        assert_eq!(s0.sensors.as_ref().unwrap().bases.len(), 9);
+        let h = 1.0 / RATE;
+        for j in 1..7 {
+            assert_eq!(c.realtime_substep(j, Instant::now()).tick, None, "7 substeps a tick");
+        }
+        // one tick of 7 substeps against one exact arc over h
+        let one3 = pf::integrate(&p3, &x3, &dd, h);
+        let one4 = pf::integrate(&p4, &x4, &omni, h);
+        let (g3, g4) = (c.world.platform_state(3).unwrap(), c.world.platform_state(4).unwrap());
+        for (got, want) in [(g3, one3), (g4, one4)] {
+            let d = [got.x - want.x, got.y - want.y, got.psi - want.psi, got.phi - want.phi];
+            assert!(d.iter().all(|v| v.abs() < 1e-12), "7 substeps vs one arc: {d:?}");
+        }
+        assert!((c.world.state(3).unwrap() - pf::formation_state(&p3, &one3)).norm() < 1e-12);
+        assert!((g3.psi - x3.psi).abs() > 1e-3, "the base turned");
+        assert_eq!(c.record.saturated_ticks, 0, "tick 0's commands were within their limits");
+    }
+
+    #[test]
+    fn a_command_for_the_wrong_platform_is_rejected() {
+        let mut c = platform_core(Timing::Reactive, 3, 1);
+        c.start();
+        c.apply(sample(0.0));
+        c.lockstep_begin(0, Instant::now());
+        c.apply(cmd(3, 0.0, 1.0)); // a velocity for the diff drive
+        c.apply(base_cmd(5, 0.0, BaseCommand::default(), 1.0)); // a base command for a single integrator
+        c.apply(base_cmd(3, 0.0, BaseCommand { linear_x: f64::NAN, ..Default::default() }, 1.0));
+        c.apply(base_cmd(3, 0.0, BaseCommand::default(), 0.0));
+        assert_eq!(c.record.rejected, 4);
+        assert_eq!(c.world.command_stamp(3), None);
+        assert_eq!(
+            c.world.check(3, &Command::Velocity(Vector3::zeros())).unwrap_err().to_string(),
+            "agent 3: a world-frame velocity (cmd_vel_stamped) for a diff_drive_payload platform (it takes a base command on platform_cmd)"
+        );
+    }
+
+    #[test]
+    fn a_single_integrator_on_its_limit_counts_as_saturated() {
+        let p = Platform { v_max: Some(0.5), omega_max: Some(1.0), ..Platform::default() };
+        assert!(crate::on_limit(&p, &Vector3::new(0.3, 0.4, 0.0)));
+        assert!(crate::on_limit(&p, &Vector3::new(0.0, 0.0, -1.0)));
+        assert!(!crate::on_limit(&p, &Vector3::new(0.3, 0.39, 0.9)));
+        assert!(!crate::on_limit(&Platform::default(), &Vector3::new(1e9, 0.0, 0.0)), "no limits");
+    }
+
+    #[test]
+    fn trajectory_csv_has_the_platform_columns_with_bases() {
+        let dir = std::env::temp_dir().join(format!("world-core-csv-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("trajectory.csv");
+        let c = platform_core(Timing::Reactive, 2, 1);
+        let ids = c.world.ids().to_vec();
+        let csv = TrajectoryCsv::create_with_platform(&path, &ids, c.world.has_bases()).unwrap();
+        let mut c = c.with_record(SummaryBuilder::new((0.0, 1.0)), Some(csv));
+        c.start();
+        for k in 0..=2 {
+            c.lockstep_begin(k, Instant::now());
+            c.apply(sample(k as f64 / RATE));
+            answer_tick(&mut c, k);
+            c.lockstep_end(k);
+        }
+        let x3 = c.world.platform_state(3).unwrap();
+        c.record.csv.take().unwrap().finish().unwrap();
+        let ((ids2, t, _, _), pf) = formation_core::summary::read_trajectory_csv_with_platform(&path).unwrap();
+        assert_eq!((ids2, t.len()), (ids.clone(), 3));
+        let pf = pf.expect("platform columns");
+        let i3 = ids.iter().position(|&k| k == 3).unwrap();
+        assert_eq!(pf[2][i3], [x3.psi, x3.phi], "agent 3's ψ and payload yaw at the last tick, as integrated");
+        assert_ne!(x3.psi, x3.phi);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

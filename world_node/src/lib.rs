@@ -1,12 +1,17 @@
-//! The simulated world, without DDS: true states, single-integrator physics, sensors, errors.
+//! The simulated world, without DDS: true states, platform physics, sensors, errors.
 //!
-//! The world is the only place that knows every agent's true state. It integrates
-//! ġ_k = (u_k, ω_k) (equ_dy) with each agent's latest command held (zero-order hold), produces
+//! The world is the only place that knows every agent's true state. It integrates each agent's
+//! platform (docs/DESIGN.md, "Platforms") with its latest command held (zero-order hold): the
+//! paper's single integrator ġ_k = (u_k, ω_k) (equ_dy) from the world-frame `cmd_vel_stamped`,
+//! an omni or diff-drive-with-payload base from its body-frame `platform_cmd` with the exact arc
+//! of `formation_core::platform::integrate`. The formation state g_k of a base is
+//! `formation_core::platform::formation_state`. It produces
 //! each follower's relative measurements of exactly the agents it senses (relative yaw wrapped
 //! to (−π, π] by default; parameter `yaw_measurement: linear` gives the plain difference, the
 //! paper's linear law — see [`relative_pose`]), each leader's absolute pose, and the tracking
 //! errors against g*(t).
 
+pub mod bases;
 pub mod core;
 pub mod imperfect;
 pub mod liveness;
@@ -21,6 +26,7 @@ use std::collections::BTreeMap;
 use formation_core::config::AgentId;
 use formation_core::design::Design;
 use formation_core::geometry::{self, wrap_angle};
+use formation_core::platform::{self, BaseCommand, Platform, PlatformKind, PlatformState};
 use nalgebra::Vector3;
 
 /// One planner sample (ManeuverState) as the world sees it.
@@ -75,6 +81,16 @@ pub fn tracking_error(g: &Vector3<f64>, g_star: &Vector3<f64>) -> f64 {
     d.norm()
 }
 
+/// A command the world holds for one agent from its stamp on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Command {
+    /// `cmd_vel_stamped`: a single integrator's world-frame u = (u_x, u_y, ω).
+    Velocity(Vector3<f64>),
+    /// `platform_cmd`: an omni or diff-drive base's command (REP-103 body frame, payload joint
+    /// rate) and the saturation factor c ∈ (0, 1] the agent scaled it by (< 1: saturated).
+    Base { command: BaseCommand, scale: f64 },
+}
+
 /// A command the world cannot apply.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CommandError {
@@ -82,6 +98,46 @@ pub enum CommandError {
     UnknownAgent(AgentId),
     #[error("agent {id}: non-finite command {u:?}")]
     NonFinite { id: AgentId, u: [f64; 3] },
+    #[error("agent {id}: non-finite base command {command:?} (scale {scale})")]
+    NonFiniteBase { id: AgentId, command: BaseCommand, scale: f64 },
+    #[error("agent {id}: base command scale = {scale}: must be in (0, 1]")]
+    BadScale { id: AgentId, scale: f64 },
+    #[error("agent {id}: {got} for a {kind} platform (it takes {want})")]
+    WrongPlatform { id: AgentId, kind: PlatformKind, got: &'static str, want: &'static str },
+}
+
+impl CommandError {
+    fn wrong_platform(id: AgentId, kind: PlatformKind) -> Self {
+        let (got, want) = if kind == PlatformKind::SingleIntegrator {
+            ("a base command (platform_cmd)", "a world-frame velocity on cmd_vel_stamped")
+        } else {
+            ("a world-frame velocity (cmd_vel_stamped)", "a base command on platform_cmd")
+        };
+        CommandError::WrongPlatform { id, kind, got, want }
+    }
+}
+
+/// One agent's base for odometry and `/tf`: its platform, its state as integrated and the
+/// command it holds (body frame; a single integrator's world-frame u).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BaseOut {
+    pub agent: AgentId,
+    pub platform: Platform,
+    pub state: PlatformState,
+    pub command: BaseCommand,
+}
+
+/// Relative tolerance under which a single integrator's command is on one of its limits: its
+/// `cmd_vel_stamped` carries no saturation factor, and a command the agent scaled down to a
+/// limit is on it up to rounding.
+pub const ON_LIMIT_TOLERANCE: f64 = 1e-9;
+
+/// A single integrator's world-frame command is on one of the platform's limits (v_max on
+/// |u_xy|, omega_max on |ω|, within [`ON_LIMIT_TOLERANCE`]): what the world counts as a
+/// saturated command of an agent whose topic carries no scale.
+pub fn on_limit(p: &Platform, u: &Vector3<f64>) -> bool {
+    let near = |value: f64, limit: Option<f64>| limit.is_some_and(|l| value >= l * (1.0 - ON_LIMIT_TOLERANCE));
+    near(u.x.hypot(u.y), p.v_max) || near(u.z.abs(), p.omega_max)
 }
 
 /// The world's state.
@@ -98,6 +154,19 @@ pub struct World {
     u_stamp: Vec<Option<f64>>,
     pub t: f64,
     yaw: YawModel,
+    /// each agent's platform (default: the paper's single integrator)
+    platforms: Vec<Platform>,
+    /// each agent's platform state: integrated for a base, g itself for a single integrator
+    x: Vec<PlatformState>,
+    /// the held base command (a single integrator's: its u)
+    base: Vec<BaseCommand>,
+    /// the held command was saturated (scale < 1; a single integrator: on a limit)
+    saturated: Vec<bool>,
+}
+
+/// The platform state of a single integrator at g (ψ = φ).
+fn integrator_state(g: &Vector3<f64>) -> PlatformState {
+    PlatformState { x: g.x, y: g.y, psi: g.z, phi: g.z }
 }
 
 impl World {
@@ -105,6 +174,7 @@ impl World {
     pub fn new(design: &Design, sensing: BTreeMap<AgentId, [AgentId; 2]>, initial: Vec<Vector3<f64>>) -> Self {
         let n = design.ids.len();
         assert_eq!(initial.len(), n, "one initial state per agent");
+        let x = initial.iter().map(integrator_state).collect();
         World {
             ids: design.ids.clone(),
             leaders: design.leaders,
@@ -116,7 +186,75 @@ impl World {
             u_stamp: vec![None; n],
             t: 0.0,
             yaw: YawModel::Wrapped,
+            platforms: vec![Platform::default(); n],
+            x,
+            base: vec![BaseCommand::default(); n],
+            saturated: vec![false; n],
         }
+    }
+
+    /// The same world with each agent on its platform (index in `design.ids`), started in
+    /// `states` (`formation_core::platform::initial_platforms`, as `formation simulate` starts):
+    /// g becomes each platform's formation state (unchanged for a single integrator).
+    pub fn with_platforms(mut self, platforms: Vec<Platform>, states: Vec<PlatformState>) -> Self {
+        let n = self.ids.len();
+        assert!(platforms.len() == n && states.len() == n, "one platform and one platform state per agent");
+        for (i, (p, x)) in platforms.iter().zip(&states).enumerate() {
+            if p.kind == PlatformKind::SingleIntegrator {
+                self.g[i] = Vector3::new(x.x, x.y, x.phi);
+                self.x[i] = integrator_state(&self.g[i]);
+            } else {
+                self.g[i] = platform::formation_state(p, x);
+                self.x[i] = *x;
+            }
+            self.u[i] = Vector3::zeros();
+            self.base[i] = BaseCommand::default();
+        }
+        self.platforms = platforms;
+        self
+    }
+
+    /// Each agent's platform, by index in [`World::ids`].
+    pub fn platforms(&self) -> &[Platform] {
+        &self.platforms
+    }
+
+    pub fn platform(&self, id: AgentId) -> Option<&Platform> {
+        self.index_of(id).map(|i| &self.platforms[i])
+    }
+
+    /// Agent `id`'s platform state (a single integrator's: g with ψ = φ).
+    pub fn platform_state(&self, id: AgentId) -> Option<PlatformState> {
+        self.index_of(id).map(|i| self.x[i])
+    }
+
+    /// Some agent is a base (omni or diff drive): odometry, `/tf` and the CSV's platform columns.
+    pub fn has_bases(&self) -> bool {
+        self.platforms.iter().any(|p| p.kind != PlatformKind::SingleIntegrator)
+    }
+
+    /// Every agent is the paper's single integrator without limits (nothing of platforms to report).
+    pub fn all_trivial(&self) -> bool {
+        self.platforms.iter().all(Platform::is_trivial)
+    }
+
+    /// Per agent (index in [`World::ids`]): is the held command saturated?
+    pub fn saturated(&self) -> &[bool] {
+        &self.saturated
+    }
+
+    /// Every agent's base: platform, state, held command (ids ascending).
+    pub fn bases(&self) -> Vec<BaseOut> {
+        self.ids
+            .iter()
+            .enumerate()
+            .map(|(i, &agent)| BaseOut { agent, platform: self.platforms[i], state: self.x[i], command: self.base[i] })
+            .collect()
+    }
+
+    /// (ψ, payload yaw φ) of every agent as integrated: the CSV's platform columns.
+    pub fn platform_columns(&self) -> Vec<[f64; 2]> {
+        self.x.iter().map(|x| [x.psi, x.phi]).collect()
     }
 
     /// The same world measuring relative yaw per `yaw` (default wrapped).
@@ -150,13 +288,58 @@ impl World {
         self.index_of(id).map(|i| self.g[i])
     }
 
-    /// Hold a new command for agent `id`, answering the sensor stamp `stamp`.
+    /// Hold a new world-frame command for single integrator `id`, answering the sensor stamp `stamp`.
     pub fn set_command(&mut self, id: AgentId, stamp: f64, u: Vector3<f64>) -> Result<(), CommandError> {
+        self.hold(id, stamp, Command::Velocity(u))
+    }
+
+    /// Can agent `id` hold `cmd`? A known agent, the command for its platform (a velocity for a
+    /// single integrator, a base command for a base), finite, a scale in (0, 1].
+    pub fn check(&self, id: AgentId, cmd: &Command) -> Result<usize, CommandError> {
         let i = self.index_of(id).ok_or(CommandError::UnknownAgent(id))?;
-        if !u.iter().all(|x| x.is_finite()) {
-            return Err(CommandError::NonFinite { id, u: [u[0], u[1], u[2]] });
+        let kind = self.platforms[i].kind;
+        match cmd {
+            Command::Velocity(u) => {
+                if kind != PlatformKind::SingleIntegrator {
+                    return Err(CommandError::wrong_platform(id, kind));
+                }
+                if !u.iter().all(|x| x.is_finite()) {
+                    return Err(CommandError::NonFinite { id, u: [u[0], u[1], u[2]] });
+                }
+            }
+            Command::Base { command: c, scale } => {
+                if kind == PlatformKind::SingleIntegrator {
+                    return Err(CommandError::wrong_platform(id, kind));
+                }
+                if ![c.linear_x, c.linear_y, c.angular_z, c.payload_rate, *scale].iter().all(|v| v.is_finite()) {
+                    return Err(CommandError::NonFiniteBase { id, command: *c, scale: *scale });
+                }
+                if !(*scale > 0.0 && *scale <= 1.0) {
+                    return Err(CommandError::BadScale { id, scale: *scale });
+                }
+            }
         }
-        self.u[i] = u;
+        Ok(i)
+    }
+
+    /// Hold a new command for agent `id` from `stamp` on ([`World::check`]ed). The formation-state
+    /// rate of a base's command (for the relative velocities) is `from_command` at its current
+    /// heading.
+    pub fn hold(&mut self, id: AgentId, stamp: f64, cmd: Command) -> Result<(), CommandError> {
+        let i = self.check(id, &cmd)?;
+        let p = self.platforms[i];
+        match cmd {
+            Command::Velocity(u) => {
+                self.u[i] = u;
+                self.base[i] = BaseCommand { linear_x: u.x, linear_y: u.y, angular_z: u.z, payload_rate: 0.0 };
+                self.saturated[i] = on_limit(&p, &u);
+            }
+            Command::Base { command, scale } => {
+                self.base[i] = command;
+                self.u[i] = platform::from_command(&p, self.x[i].psi, &command);
+                self.saturated[i] = scale < 1.0;
+            }
+        }
         self.u_stamp[i] = Some(stamp);
         Ok(())
     }
@@ -165,10 +348,20 @@ impl World {
         self.index_of(id).and_then(|i| self.u_stamp[i])
     }
 
-    /// Integrate the single integrators over `dt` with the held commands.
+    /// Integrate every platform over `dt` with the held commands: a single integrator by
+    /// g += u·dt, a base by its exact arc (`formation_core::platform::integrate`; arcs of one
+    /// held command compose, so substeps give the arc of the whole period).
     pub fn integrate(&mut self, dt: f64) {
-        for (g, u) in self.g.iter_mut().zip(&self.u) {
-            *g += u * dt;
+        for i in 0..self.g.len() {
+            let p = &self.platforms[i];
+            if p.kind == PlatformKind::SingleIntegrator {
+                self.g[i] += self.u[i] * dt;
+                self.x[i] = integrator_state(&self.g[i]);
+            } else {
+                self.x[i] = platform::integrate(p, &self.x[i], &self.base[i], dt);
+                self.g[i] = platform::formation_state(p, &self.x[i]);
+                self.u[i] = platform::from_command(p, self.x[i].psi, &self.base[i]);
+            }
         }
         self.t += dt;
     }
@@ -285,22 +478,52 @@ pub struct TrajectoryCsv {
     w: std::io::BufWriter<std::fs::File>,
     /// the first write error (later rows are dropped, the error is reported at the end)
     failed: Option<String>,
+    /// the platform columns `psi<k>,payload_yaw<k>` follow the six of every agent
+    platform: bool,
 }
 
 impl TrajectoryCsv {
-    /// Create `path` and write the header for these agents.
+    /// Create `path` and write the header for these agents (six columns per agent).
     pub fn create(path: &std::path::Path, ids: &[AgentId]) -> std::io::Result<Self> {
+        Self::create_with_platform(path, ids, false)
+    }
+
+    /// Create `path` and write the header for these agents, with the platform columns
+    /// `psi<k>,payload_yaw<k>` when `platform` (`formation_core::summary`, as `formation
+    /// simulate` writes them for any platform but the single integrator).
+    pub fn create_with_platform(path: &std::path::Path, ids: &[AgentId], platform: bool) -> std::io::Result<Self> {
         use std::io::Write as _;
         let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
-        writeln!(w, "{}", formation_core::summary::trajectory_csv_header(ids))?;
-        Ok(TrajectoryCsv { path: path.to_path_buf(), w, failed: None })
+        let header = if platform {
+            formation_core::summary::trajectory_csv_header_with_platform(ids)
+        } else {
+            formation_core::summary::trajectory_csv_header(ids)
+        };
+        writeln!(w, "{header}")?;
+        Ok(TrajectoryCsv { path: path.to_path_buf(), w, failed: None, platform })
+    }
+
+    /// The file has the platform columns.
+    pub fn has_platform(&self) -> bool {
+        self.platform
     }
 
     /// Append the row of time `t`.
     pub fn row(&mut self, t: f64, g: &[Vector3<f64>], g_star: &[Vector3<f64>]) {
+        let line = formation_core::summary::trajectory_csv_row(t, g, g_star);
+        self.line(&line);
+    }
+
+    /// Append the row of time `t` with the platform columns (ψ, payload yaw) of every agent.
+    pub fn row_with_platform(&mut self, t: f64, g: &[Vector3<f64>], g_star: &[Vector3<f64>], pf: &[[f64; 2]]) {
+        let line = formation_core::summary::trajectory_csv_row_with_platform(t, g, g_star, pf);
+        self.line(&line);
+    }
+
+    fn line(&mut self, line: &str) {
         use std::io::Write as _;
         if self.failed.is_none() {
-            if let Err(e) = writeln!(self.w, "{}", formation_core::summary::trajectory_csv_row(t, g, g_star)) {
+            if let Err(e) = writeln!(self.w, "{line}") {
                 self.failed = Some(format!("{}: {e}", self.path.display()));
             }
         }

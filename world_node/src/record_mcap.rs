@@ -14,6 +14,7 @@ use std::io::{Seek, Write};
 
 use anyhow::{anyhow, bail, Context as _, Result};
 use formation_core::config::{AgentId, FormationFile};
+use formation_core::platform::PlatformKind;
 
 /// The `.msg` texts known here: `(package, type, text)`. The formation's own (msgs/msg) and the
 /// standard ones it uses (msgs/std_defs), plus `rcl_interfaces/Log` (`/rosout`).
@@ -28,6 +29,7 @@ pub const MSG_TEXTS: &[(&str, &str, &str)] = &[
     ("formation_msgs", "Obstacle", include_str!("../../msgs/msg/Obstacle.msg")),
     ("formation_msgs", "ObstacleArray", include_str!("../../msgs/msg/ObstacleArray.msg")),
     ("formation_msgs", "PlannerStatus", include_str!("../../msgs/msg/PlannerStatus.msg")),
+    ("formation_msgs", "PlatformCommand", include_str!("../../msgs/msg/PlatformCommand.msg")),
     ("formation_msgs", "RelativeState", include_str!("../../msgs/msg/RelativeState.msg")),
     ("formation_msgs", "RelativeStates", include_str!("../../msgs/msg/RelativeStates.msg")),
     ("formation_msgs", "SweepMessage", include_str!("../../msgs/msg/SweepMessage.msg")),
@@ -36,14 +38,21 @@ pub const MSG_TEXTS: &[(&str, &str, &str)] = &[
     ("geometry_msgs", "Point", include_str!("../../msgs/std_defs/geometry_msgs/Point.msg")),
     ("geometry_msgs", "Pose", include_str!("../../msgs/std_defs/geometry_msgs/Pose.msg")),
     ("geometry_msgs", "Pose2D", include_str!("../../msgs/std_defs/geometry_msgs/Pose2D.msg")),
+    ("geometry_msgs", "PoseWithCovariance", include_str!("../../msgs/std_defs/geometry_msgs/PoseWithCovariance.msg")),
     ("geometry_msgs", "Quaternion", include_str!("../../msgs/std_defs/geometry_msgs/Quaternion.msg")),
+    ("geometry_msgs", "Transform", include_str!("../../msgs/std_defs/geometry_msgs/Transform.msg")),
+    ("geometry_msgs", "TransformStamped", include_str!("../../msgs/std_defs/geometry_msgs/TransformStamped.msg")),
     ("geometry_msgs", "Twist", include_str!("../../msgs/std_defs/geometry_msgs/Twist.msg")),
     ("geometry_msgs", "TwistStamped", include_str!("../../msgs/std_defs/geometry_msgs/TwistStamped.msg")),
+    ("geometry_msgs", "TwistWithCovariance", include_str!("../../msgs/std_defs/geometry_msgs/TwistWithCovariance.msg")),
     ("geometry_msgs", "Vector3", include_str!("../../msgs/std_defs/geometry_msgs/Vector3.msg")),
+    ("nav_msgs", "Odometry", include_str!("../../msgs/std_defs/nav_msgs/Odometry.msg")),
     ("rosgraph_msgs", "Clock", include_str!("../../msgs/std_defs/rosgraph_msgs/Clock.msg")),
     ("sensor_msgs", "CompressedImage", include_str!("../../msgs/std_defs/sensor_msgs/CompressedImage.msg")),
     ("std_msgs", "ColorRGBA", include_str!("../../msgs/std_defs/std_msgs/ColorRGBA.msg")),
+    ("std_msgs", "Float64", include_str!("../../msgs/std_defs/std_msgs/Float64.msg")),
     ("std_msgs", "Header", include_str!("../../msgs/std_defs/std_msgs/Header.msg")),
+    ("tf2_msgs", "TFMessage", include_str!("../../msgs/std_defs/tf2_msgs/TFMessage.msg")),
     ("visualization_msgs", "Marker", include_str!("../../msgs/std_defs/visualization_msgs/Marker.msg")),
     ("visualization_msgs", "MarkerArray", include_str!("../../msgs/std_defs/visualization_msgs/MarkerArray.msg")),
     ("visualization_msgs", "MeshFile", include_str!("../../msgs/std_defs/visualization_msgs/MeshFile.msg")),
@@ -158,8 +167,22 @@ impl TopicSpec {
     }
 }
 
-/// Every topic of the README table, expanded for a formation's leaders and followers.
+/// Every topic of the README table, expanded for a formation's leaders and followers (every
+/// agent the paper's single integrator).
 pub fn topics(leaders: &[AgentId], followers: &[AgentId]) -> Vec<TopicSpec> {
+    topics_with_platforms(leaders, followers, &BTreeMap::new())
+}
+
+/// [`topics`] with each agent on its platform (`kinds`; absent: the single integrator): a base
+/// (omni, diff drive) has `platform_cmd` (formation_msgs/PlatformCommand) instead of
+/// `cmd_vel_stamped`, and `odom` (nav_msgs/Odometry, recorded with a volatile reader, which
+/// matches the world's writer and a real base's), a diff drive `payload/cmd_vel`
+/// (std_msgs/Float64); with some base, `/tf` (tf2_msgs/TFMessage).
+pub fn topics_with_platforms(
+    leaders: &[AgentId],
+    followers: &[AgentId],
+    kinds: &BTreeMap<AgentId, PlatformKind>,
+) -> Vec<TopicSpec> {
     use QosKind::{TransientLocal as Tl, Volatile as Vo};
     let f = "formation_msgs";
     let mut v = vec![
@@ -187,7 +210,21 @@ pub fn topics(leaders: &[AgentId], followers: &[AgentId]) -> Vec<TopicSpec> {
             v.push(TopicSpec::new(t("sweep/beta"), f, "SweepMessage", Tl));
         }
         v.push(TopicSpec::new(t("cmd_vel"), "geometry_msgs", "Twist", Vo));
-        v.push(TopicSpec::new(t("cmd_vel_stamped"), "geometry_msgs", "TwistStamped", Tl));
+        match kinds.get(&k).copied().unwrap_or_default() {
+            PlatformKind::SingleIntegrator => {
+                v.push(TopicSpec::new(t("cmd_vel_stamped"), "geometry_msgs", "TwistStamped", Tl))
+            }
+            kind => {
+                v.push(TopicSpec::new(t("platform_cmd"), f, "PlatformCommand", Tl));
+                v.push(TopicSpec::new(t("odom"), "nav_msgs", "Odometry", Vo));
+                if kind == PlatformKind::DiffDrivePayload {
+                    v.push(TopicSpec::new(t("payload/cmd_vel"), "std_msgs", "Float64", Vo));
+                }
+            }
+        }
+    }
+    if kinds.values().any(|&k| k != PlatformKind::SingleIntegrator) {
+        v.push(TopicSpec::new("/tf", "tf2_msgs", "TFMessage", Vo));
     }
     v.push(TopicSpec::new("/rosout", "rcl_interfaces", "Log", Tl));
     v
@@ -198,7 +235,8 @@ pub fn formation_topics(file: &FormationFile) -> Vec<TopicSpec> {
     let leaders = &file.formation.leaders;
     let followers: Vec<AgentId> =
         file.formation.agents.iter().map(|a| a.id).filter(|id| !leaders.contains(id)).collect();
-    topics(leaders, &followers)
+    let kinds = file.formation.agents.iter().map(|a| (a.id, file.platform.for_agent(a.id).kind)).collect();
+    topics_with_platforms(leaders, &followers, &kinds)
 }
 
 /// CDR little-endian with its encapsulation header, as a ROS 2 publisher sends `msg`.
@@ -358,6 +396,25 @@ mod tests {
         for t in &v {
             schema_text(&t.package, &t.type_name).unwrap();
         }
+    }
+
+    #[test]
+    fn topics_of_bases() {
+        let kinds = BTreeMap::from([(1, PlatformKind::Omni), (3, PlatformKind::DiffDrivePayload)]);
+        let v = topics_with_platforms(&[1, 2], &[3, 4], &kinds);
+        let names: Vec<&str> = v.iter().map(|t| t.topic.as_str()).collect();
+        for want in
+            ["/agent_1/platform_cmd", "/agent_1/odom", "/agent_3/payload/cmd_vel", "/agent_2/cmd_vel_stamped", "/tf"]
+        {
+            assert!(names.contains(&want), "{want}");
+        }
+        for not in ["/agent_1/cmd_vel_stamped", "/agent_1/payload/cmd_vel", "/agent_2/odom", "/agent_4/platform_cmd"] {
+            assert!(!names.contains(&not), "{not}");
+        }
+        for t in &v {
+            schema_text(&t.package, &t.type_name).unwrap();
+        }
+        assert!(!topics(&[1, 2], &[3]).iter().any(|t| t.topic == "/tf"), "no /tf without bases");
     }
 
     #[test]

@@ -2,7 +2,12 @@
 //! two schedulers — everything else is [`crate::core::WorldCore`] (pure, tested).
 //!
 //! Publishes `/clock`, each follower's relative measurements of exactly the agents it senses,
-//! each leader's GPS, and `/formation/state`; integrates every agent's `cmd_vel_stamped`.
+//! each leader's GPS, and `/formation/state`; integrates every single integrator's
+//! `cmd_vel_stamped` and every base's `platform_cmd`. With some agent a base (omni or
+//! diff_drive_payload; crate::bases): each base's `/agent_<k>/odom` (nav_msgs/Odometry, QoS
+//! `control` like the other sensor topics) and one `/tf` (tf2_msgs/TFMessage, reliable, volatile,
+//! keep-last 100) per tick, both published before the tick's measurements and `/clock`, so that
+//! an agent that has tick k's measurements has (usually) its odometry too.
 //! Parameters: [`crate::settings::WorldParams`] (unknown names are rejected).
 
 use std::collections::BTreeMap;
@@ -13,10 +18,13 @@ use crate::settings::{Mode, Settings, WorldParams};
 use crate::shell::{command_event, formation_state, maneuver_event, relative_states, setup, CLOCK_PREAMBLE};
 use anyhow::{bail, Result};
 use formation_core::config::AgentId;
+use formation_core::platform::PlatformKind;
 use formation_msgs::builtin_interfaces::Time;
 use formation_msgs::geometry_msgs::TwistStamped;
-use formation_msgs::msg::{AgentPose, ManeuverState, RelativeStates};
+use formation_msgs::msg::{AgentPose, ManeuverState, PlatformCommand, RelativeStates};
+use formation_msgs::nav_msgs::Odometry;
 use formation_msgs::rosgraph_msgs::Clock;
+use formation_msgs::tf2_msgs::TFMessage;
 use formation_msgs::visualization_msgs::MarkerArray;
 use formation_node::reader::Inbox;
 use formation_node::{qos, NodeShell, Publisher};
@@ -29,6 +37,10 @@ struct Io {
     gps: BTreeMap<AgentId, Publisher<AgentPose>>,
     /// per follower: its `relative` topic (both neighbours' measurements of a tick in one message)
     relative: BTreeMap<AgentId, Publisher<RelativeStates>>,
+    /// per base (omni, diff drive): its `odom`
+    odom: BTreeMap<AgentId, Publisher<Odometry>>,
+    /// `/tf`, when some agent is a base
+    tf: Option<Publisher<TFMessage>>,
 }
 
 impl Io {
@@ -50,6 +62,15 @@ impl Io {
                 .keys()
                 .map(|&k| Ok((k, shell.publisher(&topic(k, "relative"), qos::control())?)))
                 .collect::<Result<_>>()?,
+            odom: core
+                .world
+                .ids()
+                .iter()
+                .zip(core.world.platforms())
+                .filter(|(_, p)| p.kind != PlatformKind::SingleIntegrator)
+                .map(|(&k, _)| Ok((k, shell.publisher(&topic(k, "odom"), qos::control())?)))
+                .collect::<Result<_>>()?,
+            tf: if core.world.has_bases() { Some(shell.publisher("/tf", crate::bases::tf_qos())?) } else { None },
         })
     }
 
@@ -58,6 +79,15 @@ impl Io {
     }
 
     fn sensors(&self, f: SensorFrame) {
+        // the bases' odometry and /tf first: an agent converts tick k's command at tick k's odometry
+        for b in &f.bases {
+            if let Some(p) = self.odom.get(&b.agent) {
+                let _ = p.publish(crate::bases::odometry(f.t, b));
+            }
+        }
+        if let Some(tf) = &self.tf {
+            let _ = tf.publish(crate::bases::tf_message(f.t, &f.bases));
+        }
         self.clock(f.t);
         for g in &f.gps {
             if let Some(p) = self.gps.get(&g.agent) {
@@ -90,7 +120,10 @@ impl Io {
             .iter()
             .filter(|(_, p)| shell.subscription_count(p) == 0)
             .map(|(k, _)| format!("follower {k} (relative)"));
-        gps.chain(rel).collect()
+        // a base's odometry reader is volatile: it must be matched before tick 0's odometry goes out
+        let odom =
+            self.odom.iter().filter(|(_, p)| shell.subscription_count(p) == 0).map(|(k, _)| format!("base {k} (odom)"));
+        gps.chain(rel).chain(odom).collect()
     }
 
     /// `/clock` = 0 [`CLOCK_PREAMBLE`] times, 5 ms apart, before tick 0 (crate::shell).
@@ -273,10 +306,17 @@ pub async fn run(mut shell: NodeShell) -> Result<()> {
     let io = Io::new(&mut shell, &core)?;
     // every input through one bounded inbox (drops and rejections counted)
     let mut rx: Inbox<Event> = Inbox::new(formation_node::reader::DEFAULT_CAPACITY);
-    for &id in core.world.ids() {
-        let topic = format!("/agent_{id}/cmd_vel_stamped");
-        let sub = shell.subscription::<TwistStamped>(&topic, qos::control_reader(st.loop_qos))?;
-        rx.forward(sub, &topic, move |m: TwistStamped| command_event(id, &m));
+    for (&id, p) in core.world.ids().iter().zip(core.world.platforms()) {
+        let kind = p.kind;
+        if kind == PlatformKind::SingleIntegrator {
+            let topic = format!("/agent_{id}/cmd_vel_stamped");
+            let sub = shell.subscription::<TwistStamped>(&topic, qos::control_reader(st.loop_qos))?;
+            rx.forward(sub, &topic, move |m: TwistStamped| command_event(id, &m));
+        } else {
+            let topic = format!("/agent_{id}/platform_cmd");
+            let sub = shell.subscription::<PlatformCommand>(&topic, qos::control_reader(st.loop_qos))?;
+            rx.forward(sub, &topic, move |m: PlatformCommand| crate::bases::platform_command_event(id, kind, &m));
+        }
     }
     rx.forward(
         shell.subscription::<ManeuverState>("/formation/maneuver", qos::latched())?,

@@ -9,6 +9,7 @@ use formation_core::config::AgentId;
 use formation_core::design::Design;
 use formation_core::initial::initial_states;
 use formation_core::maneuver::ManeuverTrajectory;
+use formation_core::platform::initial_platforms;
 use formation_msgs::geometry_msgs::TwistStamped;
 use formation_msgs::msg::{AgentPose, AgentState, FormationState, ManeuverState, RelativeState, RelativeStates};
 use formation_node::convert::{
@@ -107,13 +108,18 @@ pub fn setup(st: &Settings) -> Result<WorldCore> {
     let initial = initial_states(&design, &scenario, &maneuver);
     let sensing: BTreeMap<AgentId, [AgentId; 2]> =
         st.file.formation.sensing.iter().map(|(&k, v)| (k, [v[0], v[1]])).collect();
-    let world = World::new(&design, sensing, initial).with_yaw(st.yaw);
+    // every agent's platform and its start, exactly as `formation simulate` starts them
+    let (platforms, states) = initial_platforms(&st.file.platform, &design.ids, &initial, &scenario)?;
+    let world = World::new(&design, sensing, initial).with_yaw(st.yaw).with_platforms(platforms, states);
     let csv = match &st.out_dir {
         None => None,
         Some(dir) => {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
             let path = dir.join("trajectory.csv");
-            Some(TrajectoryCsv::create(&path, &design.ids).with_context(|| format!("creating {}", path.display()))?)
+            Some(
+                TrajectoryCsv::create_with_platform(&path, &design.ids, world.has_bases())
+                    .with_context(|| format!("creating {}", path.display()))?,
+            )
         }
     };
     let cfg = CoreConfig {
@@ -129,14 +135,15 @@ pub fn setup(st: &Settings) -> Result<WorldCore> {
         log::info!("world: imperfect: {}", st.imperfect.to_json());
     }
     log::info!(
-        "world: {} agents, {:?} mode at {} Hz for {} s ({} steps), law {}, seed {:?}",
+        "world: {} agents, {:?} mode at {} Hz for {} s ({} steps), law {}, seed {:?}, platform {}",
         design.ids.len(),
         st.mode,
         st.rate,
         st.duration,
         st.steps(),
         st.law,
-        st.seed
+        st.seed,
+        crate::core::platform_json(world.ids(), world.platforms())
     );
     let summary = formation_core::summary::SummaryBuilder::new(st.window);
     Ok(WorldCore::new(world, sensors, st.imperfect.latency, cfg).with_record(summary, csv))

@@ -13,7 +13,8 @@ use formation_core::config::{AgentId, FormationFile, LawKind};
 use formation_core::initial::initial_states;
 use formation_core::maneuver::ManeuverTrajectory;
 use formation_core::params::AgentParams;
-use formation_core::sim::{simulate, SimMode};
+use formation_core::platform::{self, initial_platforms, PlatformKind, PlatformSpec};
+use formation_core::sim::{simulate, SimMode, Simulator};
 use formation_core::Design;
 use leader_node::{Fix, LeaderStep, Maneuver};
 use nalgebra::Vector3;
@@ -54,6 +55,9 @@ struct PaperLoop {
     rate: f64,
     h: f64,
     duration: f64,
+    /// the initial formation states and the scenario (for the platforms' start)
+    g0: Vec<Vector3<f64>>,
+    scenario: formation_core::config::ScenarioSpec,
 }
 
 fn paper_loop(timing: Timing) -> PaperLoop {
@@ -73,7 +77,7 @@ fn paper_loop(timing: Timing) -> PaperLoop {
     let reference = simulate(&design, LawKind::Tracking, &traj, &g0, SimMode::Sampled { rate }, duration).unwrap();
     let sensing: BTreeMap<AgentId, [AgentId; 2]> =
         file.formation.sensing.iter().map(|(&k, v)| (k, [v[0], v[1]])).collect();
-    let world = World::new(&design, sensing, g0);
+    let world = World::new(&design, sensing, g0.clone());
     let mut leaders = BTreeMap::new();
     let mut followers = BTreeMap::new();
     for &id in &design.ids {
@@ -86,12 +90,12 @@ fn paper_loop(timing: Timing) -> PaperLoop {
             }
         }
     }
-    PaperLoop { design, traj, reference, world, leaders, followers, rate, h: 1.0 / rate, duration }
+    PaperLoop { design, traj, reference, world, leaders, followers, rate, h: 1.0 / rate, duration, g0, scenario }
 }
 
 #[test]
 fn distributed_steps_equal_the_centralized_reference() {
-    let PaperLoop { design, traj, reference, world, mut leaders, mut followers, rate, h, duration } =
+    let PaperLoop { design, traj, reference, world, mut leaders, mut followers, rate, h, duration, .. } =
         paper_loop(Timing::Reactive);
     let mut core = lockstep_core(world, rate, duration, Timing::Reactive);
     let steps = (duration * rate).round() as u64;
@@ -219,7 +223,7 @@ fn pipelined_steps_equal_the_centralized_reference() {
 
 fn ahead_steps_equal_the_centralized_reference(timing: Timing) {
     let lookahead = timing.lookahead();
-    let PaperLoop { design, traj, reference, world, mut leaders, mut followers, rate, h, duration } =
+    let PaperLoop { design, traj, reference, world, mut leaders, mut followers, rate, h, duration, .. } =
         paper_loop(timing);
     let mut core = lockstep_core(world, rate, duration, timing);
     let sample = |t: f64| {
@@ -338,4 +342,141 @@ fn ahead_steps_equal_the_centralized_reference(timing: Timing) {
         "every agent predicts every step after the first"
     );
     assert!(worst < 1e-11, "{timing} loop departs from the reference by {worst:.3e}");
+}
+
+/// The paper's example with every agent on a platform of `spec` (random initial base headings
+/// from the scenario's seed), reactive lockstep: each agent's command u converted at the heading
+/// of the odometry the world sent with the tick's sensors (`formation_core::platform::command`,
+/// what an agent node's base driver does), sent as its `platform_cmd`; compared with the
+/// centralized `Simulator::run_platforms` on the same models. Returns the largest difference of
+/// the formation states, of the platform states, and the world's and the reference's saturated
+/// tick counts.
+struct PlatformLoop {
+    /// max |g − g_ref| and max over x, y, ψ of |x − x_ref|
+    g: f64,
+    x: f64,
+    /// (saturated ticks, per agent in id order): the world's and the reference's
+    world_sat: (usize, Vec<usize>),
+    ref_sat: (usize, Vec<usize>),
+}
+
+fn platform_loop(spec: PlatformSpec) -> PlatformLoop {
+    let PaperLoop { design, traj, world, mut leaders, mut followers, rate, h, duration, g0, scenario, .. } =
+        paper_loop(Timing::Reactive);
+    let (platforms, x0) = initial_platforms(&spec, &design.ids, &g0, &scenario).unwrap();
+    let sim = Simulator::new(&design, LawKind::Tracking).unwrap();
+    let run = sim.run_platforms(&traj, &platforms, &x0, SimMode::Sampled { rate }, duration).unwrap();
+    let world = world.with_platforms(platforms.clone(), x0);
+    let mut core = lockstep_core(world, rate, duration, Timing::Reactive);
+    let steps = (duration * rate).round() as u64;
+    let (mut worst_g, mut worst_x): (f64, f64) = (0.0, 0.0);
+    for k in 0..=steps {
+        let t = k as f64 * h;
+        let frame = core.lockstep_begin(k, Instant::now());
+        assert_eq!(frame.bases.len(), design.ids.len(), "every base's odometry goes out with the tick");
+        let i = run.traj.t.iter().position(|&rt| (rt - t).abs() < 1e-9).expect("reference sampled at each tick");
+        for (a, &id) in design.ids.iter().enumerate() {
+            worst_g = worst_g.max((core.world.state(id).unwrap() - run.traj.g[i][a]).norm());
+            let (x, r) = (core.world.platform_state(id).unwrap(), run.states[i][a]);
+            worst_x = worst_x.max((x.x - r.x).abs().max((x.y - r.y).abs()).max((x.psi - r.psi).abs()));
+        }
+        if k == steps {
+            break;
+        }
+        let m = traj.eval(t);
+        let sample = Maneuver { stamp: t, s: m.s, tau: m.tau, s_dot: m.s_dot, tau_dot: m.tau_dot };
+        core.apply(Event::Maneuver(sample));
+        let mut queue: VecDeque<(AgentId, Output)> = VecDeque::new();
+        let mut commands: BTreeMap<AgentId, Vector3<f64>> = BTreeMap::new();
+        for gps in &frame.gps {
+            let l = leaders.get_mut(&gps.agent).unwrap();
+            assert!(l.on_fix(Fix { step: k, stamp: t, pose: gps.pose }).unwrap().is_empty());
+            let c = l.on_maneuver(sample).unwrap().pop().expect("sample releases the command");
+            commands.insert(gps.agent, c.velocity);
+            queue.push_back((
+                gps.agent,
+                Output::Sweep { step: k, stamp: t, kind: SweepKind::Velocity, value: c.velocity },
+            ));
+        }
+        for r in frame.relative.values().flatten() {
+            let outs = followers
+                .get_mut(&r.observer)
+                .unwrap()
+                .handle(Input::Relative { step: k, stamp: t, target: r.target, g_rel: r.pose })
+                .unwrap();
+            queue.extend(outs.into_iter().map(|o| (r.observer, o)));
+        }
+        while let Some((sender, out)) = queue.pop_front() {
+            match out {
+                Output::Command { velocity, .. } => {
+                    commands.insert(sender, velocity);
+                }
+                Output::Sweep { step, stamp, kind, value } => {
+                    for (&k2, f) in followers.iter_mut() {
+                        if f.sweep_inputs().contains(&(sender, kind)) {
+                            let outs = f.handle(Input::Sweep { step, stamp, sender, kind, value }).unwrap();
+                            queue.extend(outs.into_iter().map(|o| (k2, o)));
+                        }
+                    }
+                }
+            }
+        }
+        assert_eq!(commands.len(), design.ids.len(), "step {k}: every agent commands");
+        for (&id, u) in &commands {
+            // the agent's base driver: the heading of the odometry stamped t_k
+            let odom = frame.bases.iter().find(|b| b.agent == id).unwrap();
+            let p = &platforms[design.index_of(id).unwrap()];
+            let c = platform::command(p, &odom.state, u);
+            if p.kind == PlatformKind::SingleIntegrator {
+                let b = c.command;
+                core.apply(command(id, t, Vector3::new(b.linear_x, b.linear_y, b.angular_z)));
+            } else {
+                core.apply(Event::Platform {
+                    id,
+                    stamp: t,
+                    command: c.command,
+                    scale: c.scale,
+                    received: Instant::now(),
+                });
+            }
+        }
+        assert!(core.lockstep_ready(k), "step {k}: every command is in");
+        core.lockstep_end(k).expect("every tick recorded");
+    }
+    assert_eq!((core.record.missed, core.record.step_timeouts, core.record.rejected), (0, 0, 0));
+    let by_agent = |id: &AgentId| core.record.saturated_by_agent.get(id).copied().unwrap_or(0) as usize;
+    let world_sat = (core.record.saturated_ticks as usize, design.ids.iter().map(by_agent).collect());
+    assert_eq!(core.record.control_ticks, steps);
+    PlatformLoop { g: worst_g, x: worst_x, world_sat, ref_sat: (run.saturated_ticks, run.saturated_by_agent.clone()) }
+}
+
+/// Every agent a diff drive with payload: the lockstep world equals `formation simulate`'s
+/// model run (`Simulator::run_platforms`) to rounding, formation states and base states.
+#[test]
+fn diff_drive_lockstep_equals_the_platform_reference() {
+    let PlatformLoop { g, x, world_sat, ref_sat } =
+        platform_loop(PlatformSpec::of_kind(PlatformKind::DiffDrivePayload));
+    eprintln!("diff_drive_payload: max |g - g_ref| {g:.3e}, max |x - x_ref| {x:.3e}");
+    assert!(g < 1e-9 && x < 1e-9, "diff-drive loop departs from the reference: g {g:.3e}, x {x:.3e}");
+    assert_eq!(world_sat.0, 0);
+    assert_eq!(ref_sat.0, 0);
+}
+
+/// Every agent an omni base with limits that saturate during the maneuver (and one single
+/// integrator with a speed limit): the same trajectories, and the world counts the saturated
+/// ticks the reference counts, in all and per agent.
+#[test]
+fn saturating_bases_count_the_reference_saturated_ticks() {
+    let json = r#"{"kind": "diff_drive_payload", "v_max": 6.0, "omega_max": 8.0,
+        "agents": {"4": "omni", "5": {"kind": "single_integrator"}}}"#;
+    let spec: PlatformSpec = serde_json::from_str(json).unwrap();
+    let PlatformLoop { g, x, world_sat, ref_sat } = platform_loop(spec);
+    eprintln!(
+        "saturating: max |g - g_ref| {g:.3e}, max |x - x_ref| {x:.3e}; saturated ticks world {:?}, reference {:?}",
+        world_sat, ref_sat
+    );
+    assert!(g < 1e-9 && x < 1e-9, "saturating loop departs from the reference: g {g:.3e}, x {x:.3e}");
+    assert!(ref_sat.0 > 0 && ref_sat.0 < 1200, "the limits saturate during part of the maneuver");
+    assert!(ref_sat.1[4] > 0, "the single integrator with a speed limit too (agent 5: counted on its limit)");
+    assert_eq!(world_sat, ref_sat);
 }

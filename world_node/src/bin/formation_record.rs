@@ -12,7 +12,7 @@ use std::time::Duration;
 use anyhow::{Context as _, Result};
 use formation_core::config::FormationFile;
 use formation_msgs::builtin_interfaces::Time;
-use formation_msgs::{geometry_msgs, msg, rosgraph_msgs, visualization_msgs, RosMessage};
+use formation_msgs::{geometry_msgs, msg, nav_msgs, rosgraph_msgs, std_msgs, tf2_msgs, visualization_msgs, RosMessage};
 use formation_node::{Clock, NodeShell, QosProfile, Subscription};
 use ros2_client::qos::{Durability, History};
 use tokio::sync::mpsc;
@@ -151,6 +151,14 @@ fn start_reader(
         "geometry_msgs/msg/Twist" => subscribe(shell, spec, index, tx, |_: &geometry_msgs::Twist| None),
         "geometry_msgs/msg/TwistStamped" => {
             subscribe(shell, spec, index, tx, |m: &geometry_msgs::TwistStamped| Some(m.header.stamp))
+        }
+        "formation_msgs/msg/PlatformCommand" => {
+            subscribe(shell, spec, index, tx, |m: &msg::PlatformCommand| Some(m.header.stamp))
+        }
+        "nav_msgs/msg/Odometry" => subscribe(shell, spec, index, tx, |m: &nav_msgs::Odometry| Some(m.header.stamp)),
+        "std_msgs/msg/Float64" => subscribe(shell, spec, index, tx, |_: &std_msgs::Float64| None),
+        "tf2_msgs/msg/TFMessage" => {
+            subscribe(shell, spec, index, tx, |m: &tf2_msgs::TFMessage| m.transforms.first().map(|t| t.header.stamp))
         }
         "rcl_interfaces/msg/Log" => rosout(shell, spec, index, tx),
         other => anyhow::bail!("{}: no subscriber for type {other}", spec.topic),
