@@ -263,8 +263,10 @@ impl BaseSetup {
         if !(odom_timeout.is_finite() && odom_timeout > 0.0) {
             return Err(bad("odom_timeout", format!("{odom_timeout} must be a positive number of seconds")));
         }
-        let odom_qos: qos::LoopQos =
-            p.get_string_or("odom_qos", "reliable".into())?.parse().map_err(|e| bad("odom_qos", format!("{e}")))?;
+        let odom_qos: qos::LoopQos = p
+            .get_string_or("odom_qos", "reliable".into())?
+            .parse()
+            .map_err(|e: String| bad("odom_qos", e.to_string()))?;
         Ok(BaseSetup {
             platform,
             odom_frame: p.get_string_or("odom_frame", "odom".into())?,
@@ -293,7 +295,8 @@ impl BaseSetup {
             return Ok(());
         }
         let (frame, child) = (self.odom_frame.clone(), self.base_frame.clone());
-        let sub = shell.subscription::<formation_msgs::nav_msgs::Odometry>("odom", qos::odometry_reader(self.odom_qos))?;
+        let sub =
+            shell.subscription::<formation_msgs::nav_msgs::Odometry>("odom", qos::odometry_reader(self.odom_qos))?;
         inbox.forward(sub, &format!("/agent_{id}/odom"), move |m: formation_msgs::nav_msgs::Odometry| {
             match crate::base::odom_fix(&m, &frame, &child) {
                 Ok(f) => crate::reader::Verdict::Forward(wrap(f)),

@@ -276,10 +276,18 @@ pub enum OdomError {
 /// the orientation (about z; a planar base).
 pub fn odom_fix(m: &Odometry, frame: &str, child: &str) -> Result<OdomFix, OdomError> {
     if m.header.frame_id != frame {
-        return Err(OdomError::WrongFrame { field: "header.frame_id", got: m.header.frame_id.clone(), want: frame.into() });
+        return Err(OdomError::WrongFrame {
+            field: "header.frame_id",
+            got: m.header.frame_id.clone(),
+            want: frame.into(),
+        });
     }
     if m.child_frame_id != child {
-        return Err(OdomError::WrongFrame { field: "child_frame_id", got: m.child_frame_id.clone(), want: child.into() });
+        return Err(OdomError::WrongFrame {
+            field: "child_frame_id",
+            got: m.child_frame_id.clone(),
+            want: child.into(),
+        });
     }
     let p = &m.pose.pose;
     let q = &p.orientation;

@@ -28,17 +28,8 @@ fn paper_example_on(dir: &Path, platform: &str) -> PathBuf {
 }
 
 fn simulate(file: &Path, out: &Path) -> serde_json::Value {
-    formation(&[
-        "simulate",
-        file.to_str().unwrap(),
-        "--rate",
-        "100",
-        "--seed",
-        "7",
-        "--out",
-        out.to_str().unwrap(),
-    ])
-    .unwrap();
+    formation(&["simulate", file.to_str().unwrap(), "--rate", "100", "--seed", "7", "--out", out.to_str().unwrap()])
+        .unwrap();
     read_json(&out.join("summary.json")).unwrap()
 }
 
@@ -47,7 +38,7 @@ fn last_row(path: &Path) -> (Vec<String>, Vec<f64>) {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let mut lines = text.lines().filter(|l| !l.starts_with('#'));
     let header: Vec<String> = lines.next().unwrap().split(',').map(str::to_string).collect();
-    let last = lines.last().unwrap();
+    let last = lines.next_back().unwrap();
     (header, last.split(',').map(|x| x.trim().parse::<f64>().unwrap()).collect())
 }
 
