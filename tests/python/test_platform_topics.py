@@ -75,11 +75,6 @@ def wrap(a):
 class DiffDriveTopics(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
-        import rclpy
-        from rclpy.qos import QoSProfile, ReliabilityPolicy, DurabilityPolicy, HistoryPolicy
-        from geometry_msgs.msg import Twist
-        from nav_msgs.msg import Odometry
-        from std_msgs.msg import Float64
         cls.tmp = tempfile.mkdtemp(prefix="platform_topics_")
         with open(os.path.join(ROOT, "config", "paper_example.yaml"), encoding="utf-8") as f:
             text = f.read()
@@ -91,6 +86,19 @@ class DiffDriveTopics(unittest.TestCase):
         if not cls.system.wait_started():
             cls.system.stop()
             raise AssertionError(f"run_example.sh did not start its processes:\n{cls.system.tail()}")
+        try:
+            cls._subscribe_and_collect()
+        except BaseException:
+            cls.system.stop()
+            raise
+
+    @classmethod
+    def _subscribe_and_collect(cls):
+        import rclpy
+        from rclpy.qos import QoSProfile, ReliabilityPolicy, DurabilityPolicy, HistoryPolicy
+        from geometry_msgs.msg import Twist
+        from nav_msgs.msg import Odometry
+        from std_msgs.msg import Float64
         rclpy.init()
         cls.node = rclpy.create_node("platform_topics_test")
         vol = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
@@ -105,13 +113,15 @@ class DiffDriveTopics(unittest.TestCase):
         from cyclonedds.topic import Topic
         from cyclonedds.sub import DataReader
         from cyclonedds.core import Qos, Policy
+        from cyclonedds.util import duration
         from formation_idl import TFMessage
         cls.dp = DomainParticipant(int(os.environ.get("ROS_DOMAIN_ID", "0")))
         cls.tf_reader = DataReader(cls.dp, Topic(cls.dp, "rt/tf", TFMessage),
-                                   qos=Qos(Policy.Reliability.Reliable(duration=0), Policy.Durability.Volatile,
+                                   qos=Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.Durability.Volatile,
                                            Policy.History.KeepLast(1000)))
         cls.tfs = []
-        end = time.monotonic() + 60
+        # the world starts ticking once every reader is matched (up to run_example.sh's 90 s startup limit)
+        end = time.monotonic() + 120
         while time.monotonic() < end and (len(cls.odoms) < 300 or len(cls.twists) < 300):
             rs.spin_for(cls.node, 0.2)
             cls.tfs.extend(cls.tf_reader.take(N=1000))
@@ -129,6 +139,8 @@ class DiffDriveTopics(unittest.TestCase):
             rclpy.shutdown()
         finally:
             cls.system.stop()
+            print(f"platform topics: {len(cls.twists)} cmd_vel, {len(cls.payload)} payload/cmd_vel, "
+                  f"{len(cls.odoms)} odom, {len(cls.tfs)} /tf messages read")
 
     def test_cmd_vel_is_a_body_frame_twist_of_a_diff_drive(self):
         self.assertGreater(len(self.twists), 100, f"few cmd_vel messages:\n{self.system.tail()}")
