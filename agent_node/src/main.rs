@@ -198,7 +198,17 @@ async fn run(mut shell: NodeShell) -> Result<()> {
                         }
                         Output::Command { stamp, velocity, .. } => {
                             let outs = driver.on_command(stamp, velocity);
-                            send(&publishers, &mut driver, &outs, timing, &mut schedule, &mut watchdog, watch_now(), &mut last_stamp, id);
+                            send(
+                                &publishers,
+                                &mut driver,
+                                &outs,
+                                timing,
+                                &mut schedule,
+                                &mut watchdog,
+                                watch_now(),
+                                &mut last_stamp,
+                                id,
+                            );
                         }
                     }
                 }

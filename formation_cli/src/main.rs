@@ -487,8 +487,7 @@ fn cmd_params(path: &Path, agent: Option<u32>, all: bool, out_dir: Option<&Path>
             let target = dir.join(format!("agent_{k}.yaml"));
             let text = p.to_ros_params_yaml_signed(fp)
                 + &formation_core::params::platform_params_yaml(&file.platform.for_agent(k));
-            std::fs::write(&target, text)
-                .map_err(|e| fail(format!("{}: {e}", target.display())))?;
+            std::fs::write(&target, text).map_err(|e| fail(format!("{}: {e}", target.display())))?;
         }
         println!("wrote {} parameter files to {}", design.ids.len(), dir.display());
     } else {

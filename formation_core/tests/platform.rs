@@ -462,13 +462,14 @@ fn platform_parameters_round_trip_and_refuse_bad_values() {
     let p = Platform { v_max: Some(1.5), omega_max: Some(2.25), offset: 0.3, ..dd(0.3) };
     let text = format!("/**:\n  ros__parameters:\n{}", platform_params_yaml(&p));
     let map = parse_ros_params_yaml(&text).unwrap();
-    assert_eq!(platform_from_lookup(&|k: &str| map.get(k).cloned(), 4).unwrap(), Platform { footprint_radius: p.footprint_radius, ..p });
+    assert_eq!(
+        platform_from_lookup(&|k: &str| map.get(k).cloned(), 4).unwrap(),
+        Platform { footprint_radius: p.footprint_radius, ..p }
+    );
     // the plain single integrator writes nothing, and nothing reads back as it
     assert_eq!(platform_params_yaml(&Platform::default()), "");
     assert_eq!(platform_from_lookup(&|_: &str| None, 4).unwrap(), Platform::default());
-    let one = |k: &'static str, v: ParamValue| {
-        move |key: &str| if key == k { Some(v.clone()) } else { None }
-    };
+    let one = |k: &'static str, v: ParamValue| move |key: &str| if key == k { Some(v.clone()) } else { None };
     let e = platform_from_lookup(&one("platform", ParamValue::Str("tank".into())), 4).unwrap_err().to_string();
     assert!(e.contains("agent 4") && e.contains("tank"), "{e}");
     let e = platform_from_lookup(&one("platform_v_max", ParamValue::Double(-1.0)), 4).unwrap_err().to_string();

@@ -98,18 +98,19 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let mut schedule = TwistSchedule::default();
     let mut last_stamp: Option<f64> = None;
     // the sweep message goes out at once; the base command once the driver has the heading
-    let deliver = |outs: Vec<formation_node::base::BaseOutput>, schedule: &mut TwistSchedule, last_stamp: &mut Option<f64>| {
-        let d = driver.borrow();
-        for s in outputs.deliver(timing, &outs, schedule) {
-            let n = d.counters.stale;
-            if let (Some(why), true) = (s.stale, n <= 10 || n.is_multiple_of(100)) {
-                log::warn!("leader {id}: zero command for t = {:.3}: {why} ({n} so far)", s.stamp);
+    let deliver =
+        |outs: Vec<formation_node::base::BaseOutput>, schedule: &mut TwistSchedule, last_stamp: &mut Option<f64>| {
+            let d = driver.borrow();
+            for s in outputs.deliver(timing, &outs, schedule) {
+                let n = d.counters.stale;
+                if let (Some(why), true) = (s.stale, n <= 10 || n.is_multiple_of(100)) {
+                    log::warn!("leader {id}: zero command for t = {:.3}: {why} ({n} so far)", s.stamp);
+                }
             }
-        }
-        for o in outs.iter().filter(|o| o.stale.is_none()) {
-            *last_stamp = Some(o.stamp);
-        }
-    };
+            for o in outs.iter().filter(|o| o.stale.is_none()) {
+                *last_stamp = Some(o.stamp);
+            }
+        };
     let publish = |cs: Vec<Command>, schedule: &mut TwistSchedule, last_stamp: &mut Option<f64>| {
         for c in cs {
             outputs.sweep(c.step, c.stamp, SweepMessage::KIND_VELOCITY, &c.velocity);
