@@ -86,6 +86,19 @@ class DiffDriveTopics(unittest.TestCase):
         if not cls.system.wait_started():
             cls.system.stop()
             raise AssertionError(f"run_example.sh did not start its processes:\n{cls.system.tail()}")
+        # join the domain only once the world has matched every reader and started ticking: once, a
+        # world still waiting for its agents' readers when these two participants joined never saw
+        # them all matched (63 s, no tick) — lockstep leaves over a minute of ticks to read anyway
+        world_log = os.path.join(cls.tmp, "run", "logs", "world.log")
+        end = time.monotonic() + 90
+        while time.monotonic() < end and cls.system.alive():
+            try:
+                with open(world_log, encoding="utf-8", errors="replace") as f:
+                    if "matched after" in f.read():
+                        break
+            except OSError:
+                pass
+            time.sleep(0.2)
         try:
             cls._subscribe_and_collect()
         except BaseException:
