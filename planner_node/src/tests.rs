@@ -486,3 +486,134 @@ fn initial_scenario_warnings() {
     assert_eq!(w.len(), 1);
     assert!(w[0].starts_with("max_speed: peak target speed"), "{w:?}");
 }
+
+// ---- ActionTracker (the action /formation/execute_maneuver as a pure state machine), driven by a
+// real planner: its statuses are the answers and reports the node hands over.
+
+fn action_goal(s: [f64; 3], tau: [f64; 3], duration: f64) -> formation_msgs::action::ManeuverGoal {
+    formation_msgs::action::ManeuverGoal { s, tau, duration, ..Default::default() }
+}
+
+fn goal_of(r: &crate::worker::Request) -> Goal {
+    match r {
+        crate::worker::Request::Goal(g) => *g,
+        other => panic!("expected a goal request, got {other:?}"),
+    }
+}
+
+#[test]
+fn action_goal_accepted_then_succeeds_at_the_planners_done() {
+    use crate::action::{ActionEvent, ActionTracker, End};
+    let mut p = hold_planner(Limits::default());
+    drain(&mut p, 0.0);
+    let mut a: ActionTracker<u32> = ActionTracker::new();
+    let g = goal_of(&a.on_goal(7, &action_goal([1.0, 2.0, 1.0], [3.0, 0.0, 0.0], 2.0)));
+    assert!(a.is_pending(7));
+    let st = p.on_goal(&g, 1.0).unwrap();
+    assert_eq!(a.on_answer(&st, &p, 1.0), vec![ActionEvent::Accept(7)]);
+    assert_eq!(a.running(), Some(7));
+    // feedback: progress from the plan's own times
+    let (id, fb) = a.feedback(&p, 2.0).unwrap();
+    assert_eq!(id, 7);
+    assert!((fb.progress - 0.5).abs() < 1e-12, "{}", fb.progress);
+    let mut ends = vec![];
+    for t in [1.5, 2.5, 3.0, 3.5] {
+        while let Some(st) = p.poll_status(t) {
+            ends.extend(a.on_report(&st, &p, t));
+        }
+    }
+    assert_eq!(ends.len(), 1, "{ends:?}");
+    let ActionEvent::Finish(7, End::Succeeded, res) = &ends[0] else { panic!("{ends:?}") };
+    assert_eq!(res.s, [1.0, 2.0, 1.0]);
+    assert_eq!(res.tau, [3.0, 0.0, 0.0]);
+    assert_eq!(a.running(), None);
+}
+
+#[test]
+fn action_goal_rejected_names_the_planners_reason() {
+    use crate::action::{ActionEvent, ActionTracker};
+    let mut p = hold_planner(Limits { max_speed: Some(0.1), ..Default::default() });
+    drain(&mut p, 0.0);
+    let mut a: ActionTracker<u32> = ActionTracker::new();
+    let g = goal_of(&a.on_goal(1, &action_goal([1.0, 1.0, 1.0], [50.0, 0.0, 0.0], 1.0)));
+    let st = p.on_goal(&g, 0.0).unwrap_err();
+    assert_eq!(st.status, STATUS_REJECTED);
+    assert_eq!(a.on_answer(&st, &p, 0.0), vec![ActionEvent::Reject(1, st.reason.clone())]);
+    assert!(!a.is_pending(1) && a.running().is_none());
+}
+
+#[test]
+fn another_accepted_request_preempts_the_running_action_goal() {
+    use crate::action::{ActionEvent, ActionTracker, End};
+    let mut p = hold_planner(Limits::default());
+    drain(&mut p, 0.0);
+    let mut a: ActionTracker<u32> = ActionTracker::new();
+    let g = goal_of(&a.on_goal(1, &action_goal([1.0, 1.0, 1.0], [4.0, 0.0, 0.0], 4.0)));
+    let st = p.on_goal(&g, 0.0).unwrap();
+    a.on_answer(&st, &p, 0.0);
+    // a topic goal (not the tracker's) accepted at t = 1
+    let other = Goal { s: [1.0, 1.0, 1.0], tau: [-2.0, 0.0, 0.0], duration: 3.0 };
+    let st2 = p.on_goal(&other, 1.0).unwrap();
+    let ev = a.on_answer(&st2, &p, 1.0);
+    assert!(
+        matches!(&ev[..], [ActionEvent::Finish(1, End::Aborted, r)] if r.reason.starts_with("preempted by a newer request")),
+        "{ev:?}"
+    );
+    assert_eq!(a.running(), None);
+}
+
+#[test]
+fn cancel_plans_a_smooth_hold_and_ends_canceled_at_rest() {
+    use crate::action::{ActionEvent, ActionTracker, End, HOLD_DURATION};
+    let mut p = hold_planner(Limits::default());
+    drain(&mut p, 0.0);
+    let mut a: ActionTracker<u32> = ActionTracker::new();
+    let g = goal_of(&a.on_goal(3, &action_goal([1.5, 1.0, 1.0], [10.0, 0.0, 0.0], 10.0)));
+    let st = p.on_goal(&g, 0.0).unwrap();
+    a.on_answer(&st, &p, 0.0);
+    // cancel mid-maneuver, while the plan is moving
+    let tj = 4.0;
+    assert!(p.kinematics(tj).tau_dot.norm() > 0.1);
+    let Some(ActionEvent::Hold(hold)) = a.on_cancel(3, &p, tj) else { panic!("cancel refused") };
+    assert_eq!(a.on_cancel(3, &p, tj), None, "a second cancel of the same goal");
+    assert_eq!(hold.duration, HOLD_DURATION);
+    let st = p.on_goal(&hold, tj).unwrap();
+    assert_eq!(a.on_answer(&st, &p, tj), vec![], "the hold's acceptance ends nothing");
+    assert_eq!(a.running(), Some(3));
+    let mut ends = vec![];
+    let mut t = tj;
+    while t < tj + 2.0 * HOLD_DURATION {
+        t += 0.01;
+        while let Some(st) = p.poll_status(t) {
+            for e in a.on_report(&st, &p, t) {
+                ends.push((t, e));
+            }
+        }
+    }
+    assert_eq!(ends.len(), 1, "{ends:?}");
+    let (t_end, ActionEvent::Finish(3, End::Canceled, res)) = &ends[0] else { panic!("{ends:?}") };
+    // the result comes when the planned stop is complete: at rest, where the hold said
+    assert!(*t_end >= tj + HOLD_DURATION - 1e-9, "CANCELED at {t_end}, before the stop's end {}", tj + HOLD_DURATION);
+    let k = p.kinematics(*t_end);
+    assert!(k.s_dot.norm() == 0.0 && k.tau_dot.norm() == 0.0, "not at rest at the result: {k:?}");
+    assert_eq!(res.tau, hold.tau);
+    assert_eq!(res.s, hold.s);
+}
+
+#[test]
+fn a_rejected_hold_aborts_the_goal_and_the_plan_goes_on() {
+    use crate::action::{ActionEvent, ActionTracker, End};
+    let mut p = hold_planner(Limits::default());
+    drain(&mut p, 0.0);
+    let mut a: ActionTracker<u32> = ActionTracker::new();
+    let g = goal_of(&a.on_goal(5, &action_goal([1.0, 1.0, 1.0], [6.0, 0.0, 0.0], 6.0)));
+    let st = p.on_goal(&g, 0.0).unwrap();
+    a.on_answer(&st, &p, 0.0);
+    let Some(ActionEvent::Hold(hold)) = a.on_cancel(5, &p, 2.0) else { panic!("cancel refused") };
+    let rejected = p.reject_goal(&hold, &PlannerError::Config("test: no".into()), 2.0);
+    let ev = a.on_answer(&rejected, &p, 2.0);
+    assert!(
+        matches!(&ev[..], [ActionEvent::Finish(5, End::Aborted, r)] if r.reason.starts_with("cancel: the hold was rejected")),
+        "{ev:?}"
+    );
+}
