@@ -42,22 +42,21 @@ fn last_row(path: &Path) -> (Vec<String>, Vec<f64>) {
     (header, last.split(',').map(|x| x.trim().parse::<f64>().unwrap()).collect())
 }
 
-/// Lockstep at 100 Hz for 45 s, every agent a diff drive with payload (offset 0.2 m, base
-/// headings drawn from the seed): the distributed run equals the centralized reference with the
-/// same models to 1e-9 relative (max error over 40–45 s, error at the end, and every column of
-/// the final row of trajectory.csv: formation states, targets, base headings, payload yaws).
-/// Printed beside it: the single integrator's reference figure (a rotating base under a
-/// zero-order hold does not move its point by h·u: the difference is the model's, not an error).
-#[test]
-fn diff_drive_lockstep_matches_reference() {
+/// Lockstep at 100 Hz for 45 s, every agent on `platform` (base headings drawn from the seed): the
+/// distributed run equals the centralized reference with the same models to 1e-9 relative (max
+/// error over 40–45 s, error at the end, and every column of the final row of trajectory.csv:
+/// formation states, targets, base headings, payload yaws), and every follower converted every
+/// command at the odometry of its own tick. Returns (run, reference, single-integrator reference)
+/// max errors over 40–45 s.
+fn lockstep_on(platform: &str, domain: u16) -> (f64, f64, f64) {
     let dir = tmp();
-    let file = paper_example_on(dir.path(), "diff_drive_payload");
+    let file = paper_example_on(dir.path(), platform);
     let want = simulate(&file, &dir.path().join("reference"));
     let si = simulate(&paper_example(), &dir.path().join("reference_si"));
     let out = dir.path().join("lockstep");
     let got = run_example(
         &out,
-        31,
+        domain,
         &["--mode", "lockstep", "--rate", "100", "--seed", "7", "--formation", file.to_str().unwrap()],
         Duration::from_secs(900),
     )
@@ -65,17 +64,13 @@ fn diff_drive_lockstep_matches_reference() {
     let (w, g) = (num(&want, &["max_error_window"]).unwrap(), num(&got, &["max_error_window"]).unwrap());
     let s = num(&si, &["max_error_window"]).unwrap();
     eprintln!(
-        "diff_drive_payload lockstep: max error over [40, 45] distributed {g:.6e}, reference {w:.6e}; single integrator reference {s:.6e}"
+        "{platform} lockstep: max error over [40, 45] distributed {g:.6e}, reference {w:.6e}; single integrator reference {s:.6e}"
     );
     assert!(w > 0.0 && g.is_finite());
-    assert!(rel_diff(g, w) < 1e-9, "max_error_window {g:.12e} vs the reference {w:.12e}");
+    assert!(rel_diff(g, w) < 1e-9, "{platform}: max_error_window {g:.12e} vs the reference {w:.12e}");
     let (a, b) = (num(&got, &["error_at", "end"]).unwrap(), num(&want, &["error_at", "end"]).unwrap());
-    assert!(rel_diff(a, b) < 1e-9, "error at the end: distributed {a:.12e}, reference {b:.12e}");
+    assert!(rel_diff(a, b) < 1e-9, "{platform}: error at the end: distributed {a:.12e}, reference {b:.12e}");
     assert_eq!(num(&got, &["step_timeouts"]).unwrap(), 0.0, "lockstep timeouts: {got}");
-    assert!(
-        rel_diff(w, s) > 1e-3,
-        "the diff drive's figure should differ from the single integrator's ({w:e} vs {s:e}): is the platform simulated?"
-    );
     // the final state, column by column (including psi<k>, payload_yaw<k>)
     let (hw, rw) = last_row(&dir.path().join("reference/trajectory.csv"));
     let (hg, rg) = last_row(&out.join("trajectory.csv"));
@@ -90,6 +85,25 @@ fn diff_drive_lockstep_matches_reference() {
         let line = log.lines().find(|l| l.contains("base BaseCounters")).unwrap_or_else(|| panic!("agent {k}:\n{log}"));
         assert!(line.contains("stale: 0") && line.contains("predicted: 0"), "agent {k}: {line}");
     }
+    (g, w, s)
+}
+
+/// Every agent a differential-drive base with a steerable payload (offset 0.2 m). Its figure
+/// differs from the single integrator's: a rotating base under a zero-order hold does not move its
+/// point by h·u (the difference is the model's, not an error).
+#[test]
+fn diff_drive_lockstep_matches_reference() {
+    let (_, w, s) = lockstep_on("diff_drive_payload", 31);
+    assert!(
+        rel_diff(w, s) > 1e-3,
+        "the diff drive's figure should differ from the single integrator's ({w:e} vs {s:e}): is the platform simulated?"
+    );
+}
+
+/// Every agent an omnidirectional base (attitude = base yaw, body-frame twist R(ψ)ᵀ u).
+#[test]
+fn omni_lockstep_matches_reference() {
+    lockstep_on("omni", 33);
 }
 
 /// Realtime (wall-paced, pipelined, the debug build) with speed and yaw-rate limits low enough
