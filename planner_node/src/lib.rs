@@ -44,12 +44,12 @@ pub use planner::{
 };
 pub use segment::{Kinematics, Quintic, Segment};
 
-/// PlannerStatus codes (same values as `formation_msgs/msg/PlannerStatus`).
-pub const STATUS_IDLE: u8 = 0;
-pub const STATUS_ACCEPTED: u8 = 1;
-pub const STATUS_EXECUTING: u8 = 2;
-pub const STATUS_DONE: u8 = 3;
-pub const STATUS_REJECTED: u8 = 4;
+/// PlannerStatus codes: the constants of `formation_msgs/msg/PlannerStatus` (defined once, in the .msg).
+pub const STATUS_IDLE: u8 = formation_msgs::msg::PlannerStatus::STATUS_IDLE;
+pub const STATUS_ACCEPTED: u8 = formation_msgs::msg::PlannerStatus::STATUS_ACCEPTED;
+pub const STATUS_EXECUTING: u8 = formation_msgs::msg::PlannerStatus::STATUS_EXECUTING;
+pub const STATUS_DONE: u8 = formation_msgs::msg::PlannerStatus::STATUS_DONE;
+pub const STATUS_REJECTED: u8 = formation_msgs::msg::PlannerStatus::STATUS_REJECTED;
 
 /// Shortest accepted explicit goal duration (s). Shorter ones would be a jump in all but name.
 pub const MIN_DURATION: f64 = 1e-3;
