@@ -63,6 +63,7 @@ pub const DEFAULT_HOLD_S: f64 = 0.5;
 /// Default time (s) to blend back onto a returning planner.
 pub const DEFAULT_REJOIN_S: f64 = 2.0;
 
+pub mod node;
 pub mod wire;
 
 /// Tolerance when matching a sample stamp to a tick stamp.
@@ -170,12 +171,7 @@ impl LeaderStep {
             return Err(LeaderError::NonFiniteManeuver);
         }
         // keep the samples ordered by stamp (the planner publishes ahead; any order is accepted)
-        let at = self.maneuvers.iter().rposition(|o| o.stamp <= m.stamp).map_or(0, |i| i + 1);
-        if at > 0 && (self.maneuvers[at - 1].stamp - m.stamp).abs() < STAMP_EPS {
-            self.maneuvers[at - 1] = m;
-        } else {
-            self.maneuvers.insert(at, m);
-        }
+        formation_node::stamped::insert_by_stamp(&mut self.maneuvers, m, |o| o.stamp);
         while self.maneuvers.len() > 256 {
             self.maneuvers.pop_front();
         }

@@ -3,10 +3,8 @@
 //! neighbour receives only the kind it uses: [`sweep_topic`]) and `cmd_vel_stamped` (geometry_msgs/TwistStamped, stamped with
 //! the time the command applies from) with the [`qos::control`] profile, and `cmd_vel`
 //! (geometry_msgs/Twist) with [`qos::cmd_vel`] (volatile: a robot base must never be replayed a
-//! stale command); the `cmd_vel` schedule of predictive timing ([`TwistSchedule`]); the zero
-//! command on shutdown; and the orderly stop of the tasks that own the subscriptions.
-
-use std::collections::VecDeque;
+//! stale command), the zero command on shutdown, and the base an agent drives ([`BaseSetup`]).
+//! The loop that uses them: formation_node::control (pure) and formation_node::agent_shell.
 
 use formation_core::platform::{BaseCommand, PlatformKind};
 use formation_msgs::geometry_msgs::{Twist, TwistStamped, Vector3 as Vector3Msg};
@@ -14,7 +12,6 @@ use formation_msgs::msg::{PlatformCommand, SweepMessage};
 use formation_msgs::std_msgs::{Float64, Header};
 use nalgebra::Vector3;
 use ros2_client::Publisher;
-use tokio::task::JoinHandle;
 
 use crate::convert::{array_of, world_header};
 use crate::error::Result;
@@ -206,34 +203,6 @@ impl AgentOutputs {
     }
 }
 
-impl AgentOutputs {
-    /// Send what the base driver released: reactive timing publishes `cmd_vel` and the stamped
-    /// command now; predictive and pipelined the stamped command now and `cmd_vel` when the node's
-    /// clock reaches the stamp (`schedule`). Returns the stale outputs (zero commands for want of
-    /// odometry) for the node to log.
-    pub fn deliver(
-        &self,
-        timing: crate::Timing,
-        outs: &[crate::base::BaseOutput],
-        schedule: &mut TwistSchedule,
-    ) -> Vec<crate::base::BaseOutput> {
-        let mut stale = vec![];
-        for o in outs {
-            match timing {
-                crate::Timing::Reactive => self.command(o),
-                crate::Timing::Predictive | crate::Timing::Pipelined => {
-                    self.stamped(o);
-                    schedule.push(o.stamp, o.command);
-                }
-            }
-            if o.stale.is_some() {
-                stale.push(*o);
-            }
-        }
-        stale
-    }
-}
-
 /// An agent's base as its parameters set it (docs/DESIGN.md, "Per-agent parameters"): the
 /// platform (`platform`, `platform_offset`, `platform_*_max`, written by `formation params`),
 /// the odometry frames it expects (`odom_frame`, default `odom`; `base_frame`, default
@@ -248,32 +217,52 @@ pub struct BaseSetup {
     pub odom_qos: qos::LoopQos,
 }
 
+/// The base knobs of an agent node's typed parameters (agent_node / leader_node `NodeParams`).
+#[derive(Debug, Clone)]
+pub struct BaseKnobs {
+    pub odom_frame: String,
+    /// default `agent_<k>/base_link`
+    pub base_frame: Option<String>,
+    /// s; default 5 control periods
+    pub odom_timeout: Option<f64>,
+    pub odom_qos: qos::LoopQos,
+}
+
 impl BaseSetup {
-    pub fn from_params(shell: &NodeShell, id: u32, control_rate: f64) -> Result<Self> {
-        let p = shell.params();
+    /// Agent `id`'s base: its `platform` (formation_core::params::platform_from_lookup) and the
+    /// node's own `knobs`; an odom_timeout that is not a positive number of seconds is an error
+    /// naming it.
+    pub fn new(
+        platform: formation_core::platform::Platform,
+        id: u32,
+        control_rate: f64,
+        knobs: BaseKnobs,
+    ) -> Result<Self> {
         let bad = |name: &str, reason: String| crate::Error::ParamStruct {
             node: format!("agent {id}"),
             name: name.into(),
             source_desc: None,
             reason,
         };
-        let platform = formation_core::params::platform_from_lookup(&crate::core_lookup(p), id)
-            .map_err(|e| bad("platform", e.to_string()))?;
-        let odom_timeout = p.get_f64_or("odom_timeout", 5.0 / control_rate)?;
+        let odom_timeout = knobs.odom_timeout.unwrap_or(5.0 / control_rate);
         if !(odom_timeout.is_finite() && odom_timeout > 0.0) {
             return Err(bad("odom_timeout", format!("{odom_timeout} must be a positive number of seconds")));
         }
-        let odom_qos: qos::LoopQos = p
-            .get_string_or("odom_qos", "reliable".into())?
-            .parse()
-            .map_err(|e: String| bad("odom_qos", e.to_string()))?;
         Ok(BaseSetup {
             platform,
-            odom_frame: p.get_string_or("odom_frame", "odom".into())?,
-            base_frame: p.get_string_or("base_frame", format!("agent_{id}/base_link"))?,
+            odom_frame: knobs.odom_frame,
+            base_frame: knobs.base_frame.unwrap_or_else(|| format!("agent_{id}/base_link")),
             odom_timeout,
-            odom_qos,
+            odom_qos: knobs.odom_qos,
         })
+    }
+
+    /// For the start-up line.
+    pub fn describe(&self) -> String {
+        format!(
+            "platform {:?}: reads odom ({} → {}, odom_timeout {} s, {}), publishes body-frame cmd_vel",
+            self.platform, self.odom_frame, self.base_frame, self.odom_timeout, self.odom_qos
+        )
     }
 
     /// The driver: with reactive timing a command waits for the odometry of its own stamp.
@@ -313,151 +302,5 @@ pub fn platform_code(kind: PlatformKind) -> u8 {
         PlatformKind::SingleIntegrator => PlatformCommand::PLATFORM_SINGLE_INTEGRATOR,
         PlatformKind::Omni => PlatformCommand::PLATFORM_OMNI,
         PlatformKind::DiffDrivePayload => PlatformCommand::PLATFORM_DIFF_DRIVE_PAYLOAD,
-    }
-}
-
-/// The end of an agent process (leader or follower), in this order: the closing counters line
-/// (`<who>: stopping; …`), a zero `cmd_vel`, the CPU/RSS usage line, the inbox's reader tasks
-/// stopped, the publishers dropped, the node shut down.
-pub async fn finish_agent<E: Send + 'static>(
-    who: &str,
-    counters: &dyn std::fmt::Debug,
-    watchdog: &crate::watchdog::Watchdog,
-    outputs: AgentOutputs,
-    inbox: crate::reader::Inbox<E>,
-    shell: NodeShell,
-    started: std::time::Instant,
-) -> Result<()> {
-    let stats = inbox.stats();
-    log::info!(
-        "{who}: stopping; {counters:?}; watchdog stops {} ({:.3} s); messages received {}, published {} (the inbox's samples, not /clock), inbox dropped {}, rejected {}, read errors {}, /clock rejected {}",
-        watchdog.trips,
-        watchdog.stopped_s,
-        stats.received(),
-        outputs.published(),
-        stats.dropped(),
-        stats.rejected(),
-        stats.read_errors(),
-        shell.clock().rejected()
-    );
-    outputs.stop();
-    crate::usage::log_usage(who, started.elapsed().as_secs_f64());
-    inbox.stop().await;
-    drop(outputs);
-    shell.shutdown().await
-}
-
-/// Commands waiting for their tick (predictive timing): `cmd_vel` carries the command for
-/// t_{k+1} only once the node's clock reaches t_{k+1}.
-#[derive(Debug, Clone)]
-pub struct TwistSchedule<T = BaseCommand> {
-    /// (stamp, command), ordered by stamp.
-    queue: VecDeque<(f64, T)>,
-}
-
-impl<T> Default for TwistSchedule<T> {
-    fn default() -> Self {
-        TwistSchedule { queue: VecDeque::new() }
-    }
-}
-
-impl<T: Copy> TwistSchedule<T> {
-    /// At most this many commands wait (older ones are dropped).
-    pub const MAX: usize = 16;
-
-    /// Schedule `velocity` for `stamp` (replaces a command for the same stamp).
-    pub fn push(&mut self, stamp: f64, velocity: T) {
-        let at = self.queue.iter().rposition(|(s, _)| *s <= stamp).map_or(0, |i| i + 1);
-        if at > 0 && (self.queue[at - 1].0 - stamp).abs() < 1e-9 {
-            self.queue[at - 1].1 = velocity;
-        } else {
-            self.queue.insert(at, (stamp, velocity));
-        }
-        while self.queue.len() > Self::MAX {
-            self.queue.pop_front();
-        }
-    }
-
-    /// The stamp of the next command to publish.
-    pub fn next_due(&self) -> Option<f64> {
-        self.queue.front().map(|(s, _)| *s)
-    }
-
-    /// The newest command due at `now` (dropping the older due ones), if any.
-    pub fn pop_due(&mut self, now: f64) -> Option<T> {
-        let mut due = None;
-        while let Some(&(s, v)) = self.queue.front() {
-            if s > now + 1e-9 {
-                break;
-            }
-            self.queue.pop_front();
-            due = Some(v);
-        }
-        due
-    }
-}
-
-/// Wait until `clock` reaches `t` seconds (forever if `t` is None, or the clock source is gone).
-pub async fn wait_until_secs(clock: &crate::Clock, t: Option<f64>) {
-    match t {
-        Some(t) => {
-            let at = ros2_client::ROSTime::from_nanos((t * 1e9).round() as i64);
-            if clock.wait_until(at).await.is_err() {
-                std::future::pending::<()>().await;
-            }
-        }
-        None => std::future::pending().await,
-    }
-}
-
-/// Sleep until `t` seconds after `origin` on the wall clock, plus 1 ms (a watchdog deadline: the
-/// check trips only once the age *exceeds* the timeout); forever if `t` is None.
-pub async fn sleep_until_wall(origin: std::time::Instant, t: Option<f64>) {
-    match t {
-        Some(t) if t.is_finite() => {
-            let at = origin + std::time::Duration::from_secs_f64(t.max(0.0) + 0.001);
-            tokio::time::sleep_until(tokio::time::Instant::from_std(at)).await
-        }
-        _ => std::future::pending().await,
-    }
-}
-
-/// Sleep until a watchdog deadline `t` (None: forever) on the node's clock: sim time when the
-/// clock is sim time, else wall seconds since `origin`; 1 ms after it (the check trips only once
-/// the age *exceeds* the timeout).
-pub async fn watchdog_sleep(clock: &crate::Clock, origin: std::time::Instant, t: Option<f64>) {
-    if clock.is_sim() {
-        wait_until_secs(clock, t.map(|t| t + 0.001)).await
-    } else {
-        sleep_until_wall(origin, t).await
-    }
-}
-
-/// Stop the tasks that own subscriptions and wait for them, so the subscriptions are dropped
-/// before the node shuts down (otherwise RustDDS logs spurious "Cannot remove Reader" errors).
-pub async fn stop_readers(readers: Vec<JoinHandle<()>>) {
-    for r in &readers {
-        r.abort();
-    }
-    for r in readers {
-        let _ = r.await;
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn schedule_releases_commands_at_their_stamp() {
-        let mut s: TwistSchedule<Vector3<f64>> = TwistSchedule::default();
-        s.push(0.02, Vector3::new(2.0, 0.0, 0.0));
-        s.push(0.01, Vector3::new(1.0, 0.0, 0.0));
-        assert_eq!(s.next_due(), Some(0.01));
-        assert_eq!(s.pop_due(0.005), None);
-        assert_eq!(s.pop_due(0.01), Some(Vector3::new(1.0, 0.0, 0.0)));
-        s.push(0.02, Vector3::new(3.0, 0.0, 0.0)); // replaces
-        assert_eq!(s.pop_due(0.5), Some(Vector3::new(3.0, 0.0, 0.0)));
-        assert_eq!(s.next_due(), None);
     }
 }

@@ -28,6 +28,8 @@ use formation_msgs::nav_msgs::Odometry;
 use nalgebra::Vector3;
 use thiserror::Error;
 
+use crate::stamped::insert_by_stamp;
+
 /// Stamps closer than this are the same tick (s).
 const EPS: f64 = 1e-6;
 /// How many odometry fixes, sent yaw rates and waiting commands are kept.
@@ -118,16 +120,6 @@ pub struct BaseDriver {
     pub counters: BaseCounters,
 }
 
-fn insert_sorted<T>(q: &mut VecDeque<T>, item: T, stamp: impl Fn(&T) -> f64) {
-    let s = stamp(&item);
-    let at = q.iter().rposition(|o| stamp(o) <= s + EPS).map_or(0, |i| i + 1);
-    if at > 0 && (stamp(&q[at - 1]) - s).abs() < EPS {
-        q[at - 1] = item;
-    } else {
-        q.insert(at, item);
-    }
-}
-
 impl BaseDriver {
     /// `wait_for_stamp`: a command waits for the odometry of its own stamp (reactive timing);
     /// `stale_after` (s, > 0): the oldest odometry a command may be converted at.
@@ -171,7 +163,7 @@ impl BaseDriver {
         if !self.needs_odometry() {
             return vec![self.output(stamp, &u, None, None)];
         }
-        insert_sorted(&mut self.pending, (stamp, u), |c| c.0);
+        insert_by_stamp(&mut self.pending, (stamp, u), |c| c.0);
         while self.pending.len() > KEEP {
             self.pending.pop_front();
             self.counters.dropped += 1;
@@ -182,7 +174,7 @@ impl BaseDriver {
     /// A checked odometry fix ([`odom_fix`]): the commands it lets go.
     pub fn on_odom(&mut self, fix: OdomFix) -> Vec<BaseOutput> {
         self.counters.odometry += 1;
-        insert_sorted(&mut self.odom, fix, |o| o.stamp);
+        insert_by_stamp(&mut self.odom, fix, |o| o.stamp);
         while self.odom.len() > KEEP {
             self.odom.pop_front();
         }
@@ -250,7 +242,7 @@ impl BaseDriver {
             self.counters.saturated += 1;
         }
         if self.needs_odometry() {
-            insert_sorted(&mut self.sent, (stamp, sat.command.angular_z), |c| c.0);
+            insert_by_stamp(&mut self.sent, (stamp, sat.command.angular_z), |c| c.0);
             while self.sent.len() > KEEP {
                 self.sent.pop_front();
             }

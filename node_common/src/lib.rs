@@ -30,10 +30,12 @@
 //! ```
 
 pub mod agent_io;
+pub mod agent_shell;
 pub mod args;
 pub mod base;
 pub mod clock;
 pub mod context;
+pub mod control;
 pub mod convert;
 pub mod core_params;
 pub mod error;
@@ -46,6 +48,7 @@ pub mod reader;
 pub mod shell;
 pub mod shutdown;
 pub mod spinner;
+pub mod stamped;
 pub mod timing;
 pub mod usage;
 pub mod watchdog;

@@ -367,8 +367,14 @@ impl Params {
     /// required one is an error naming the node, the parameter and where it was set. Integers
     /// are accepted where a double is expected (as `-p rate:=100`), not the other way round.
     pub fn typed<T: serde::de::DeserializeOwned>(&self, node: &str) -> Result<T> {
+        self.typed_except(node, &|_| false)
+    }
+
+    /// [`Self::typed`] over the parameters whose name `skip` does not take (those another part
+    /// of the node reads: `core_params::ParamAudit`).
+    pub fn typed_except<T: serde::de::DeserializeOwned>(&self, node: &str, skip: &dyn Fn(&str) -> bool) -> Result<T> {
         let map: serde_json::Map<String, serde_json::Value> =
-            self.map.iter().map(|(k, e)| (k.clone(), e.value.to_json())).collect();
+            self.map.iter().filter(|(k, _)| !skip(k)).map(|(k, e)| (k.clone(), e.value.to_json())).collect();
         serde_path_to_error::deserialize(serde_json::Value::Object(map)).map_err(|e| {
             let path = e.path().to_string();
             let inner = e.into_inner().to_string();

@@ -147,6 +147,12 @@ impl<E: Send + 'static> Inbox<E> {
         }));
     }
 
+    /// A sender for events that come from elsewhere than a subscription (a worker thread's
+    /// results: `blocking_send` there); None once closed.
+    pub fn sender(&self) -> Option<mpsc::Sender<E>> {
+        self.tx.clone()
+    }
+
     /// No more subscriptions: the inbox ends (`recv` → None) when every reader task has ended.
     pub fn close(&mut self) {
         self.tx = None;
@@ -169,6 +175,18 @@ impl<E: Send + 'static> Inbox<E> {
     /// Stop the reader tasks and wait for them (their subscriptions are dropped).
     pub async fn stop(mut self) {
         self.tx = None;
-        crate::agent_io::stop_readers(std::mem::take(&mut self.readers)).await;
+        stop_readers(std::mem::take(&mut self.readers)).await;
     }
 }
+
+/// Stop the tasks that own subscriptions and wait for them, so the subscriptions are dropped
+/// before the node shuts down (otherwise RustDDS logs spurious "Cannot remove Reader" errors).
+pub async fn stop_readers(readers: Vec<JoinHandle<()>>) {
+    for r in &readers {
+        r.abort();
+    }
+    for r in readers {
+        let _ = r.await;
+    }
+}
+

@@ -24,7 +24,7 @@ use formation_msgs::action::{ManeuverFeedback, ManeuverGoal, ManeuverResult};
 
 use crate::planner::{Goal, MissionRequest, Planner, Status, Waypoint};
 use crate::worker::Request;
-use crate::{STATUS_ACCEPTED, STATUS_DONE, STATUS_EXECUTING, STATUS_REJECTED};
+use crate::StatusCode;
 
 /// Duration (s) of the smooth stop after a cancel.
 pub const HOLD_DURATION: f64 = 1.0;
@@ -50,7 +50,7 @@ fn answers(request: &Request, st: &Status) -> bool {
     match request {
         Request::Goal(g) => same(&g.s, &st.s_goal) && same(&g.tau, &st.tau_goal) && !st.reason.starts_with("mission"),
         Request::Mission(m) => {
-            if st.status == STATUS_REJECTED {
+            if st.status == StatusCode::Rejected {
                 st.reason.starts_with("mission rejected")
             } else {
                 st.reason.contains("mission")
@@ -139,7 +139,7 @@ impl<Id: Copy + PartialEq> ActionTracker<Id> {
     /// An answer of the dispatcher (to some request) at planner time `t`.
     pub fn on_answer(&mut self, st: &Status, planner: &Planner, t: f64) -> Vec<ActionEvent<Id>> {
         let mut out = vec![];
-        let accepted = matches!(st.status, STATUS_ACCEPTED | STATUS_EXECUTING | STATUS_DONE);
+        let accepted = matches!(st.status, StatusCode::Accepted | StatusCode::Executing | StatusCode::Done);
         // the answer to our hold?
         if let Some(r) = self.running.as_mut() {
             if let Some((g, started)) = r.hold.as_mut() {
@@ -163,7 +163,7 @@ impl<Id: Copy + PartialEq> ActionTracker<Id> {
         let mine = self.pending.iter().position(|(_, r)| answers(r, st));
         if let Some(i) = mine {
             let (id, _) = self.pending.remove(i).expect("index in range");
-            if st.status == STATUS_REJECTED {
+            if st.status == StatusCode::Rejected {
                 out.push(ActionEvent::Reject(id, st.reason.clone()));
                 return out;
             }
@@ -175,7 +175,7 @@ impl<Id: Copy + PartialEq> ActionTracker<Id> {
             out.push(ActionEvent::Accept(id));
             self.running =
                 Some(Running { id, t_begin: t, t_end: st.t_end, s_goal: st.s_goal, tau_goal: st.tau_goal, hold: None });
-            if st.status == STATUS_DONE {
+            if st.status == StatusCode::Done {
                 out.extend(self.on_report(st, planner, t));
             }
             return out;
@@ -195,7 +195,7 @@ impl<Id: Copy + PartialEq> ActionTracker<Id> {
     pub fn on_report(&mut self, st: &Status, planner: &Planner, t: f64) -> Vec<ActionEvent<Id>> {
         let Some(r) = self.running.as_ref() else { return vec![] };
         let is_ours = same(&r.s_goal, &st.s_goal) && same(&r.tau_goal, &st.tau_goal) && r.t_end == st.t_end;
-        if st.status != STATUS_DONE || !is_ours {
+        if st.status != StatusCode::Done || !is_ours {
             return vec![];
         }
         let (end, outcome, reason) = match &r.hold {

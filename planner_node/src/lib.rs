@@ -32,8 +32,30 @@ pub mod error;
 pub mod nominal;
 pub mod obstacles;
 pub mod planner;
+pub mod schedule;
 pub mod segment;
+pub mod settings;
+pub mod shell;
 pub mod worker;
+
+#[cfg(test)]
+mod status_tests {
+    use super::StatusCode;
+
+    #[test]
+    fn codes_are_the_messages_and_round_trip() {
+        use formation_msgs::msg::PlannerStatus as M;
+        assert_eq!(StatusCode::Rejected.code(), M::STATUS_REJECTED);
+        assert_eq!(StatusCode::Idle.code(), M::STATUS_IDLE);
+        for c in 0..=255u8 {
+            if let Some(s) = StatusCode::from_code(c) {
+                assert_eq!(s.code(), c);
+            }
+        }
+        let all: Vec<u8> = (0..=255u8).filter(|c| StatusCode::from_code(*c).is_some()).collect();
+        assert_eq!(all.len(), 5, "five distinct codes: {all:?}");
+    }
+}
 
 pub use constraints::{ConstraintKind, Constraints, Limits, Violation};
 pub use error::{PlannerError, Result};
@@ -44,12 +66,47 @@ pub use planner::{
 };
 pub use segment::{Kinematics, Quintic, Segment};
 
-/// PlannerStatus codes: the constants of `formation_msgs/msg/PlannerStatus` (defined once, in the .msg).
-pub const STATUS_IDLE: u8 = formation_msgs::msg::PlannerStatus::STATUS_IDLE;
-pub const STATUS_ACCEPTED: u8 = formation_msgs::msg::PlannerStatus::STATUS_ACCEPTED;
-pub const STATUS_EXECUTING: u8 = formation_msgs::msg::PlannerStatus::STATUS_EXECUTING;
-pub const STATUS_DONE: u8 = formation_msgs::msg::PlannerStatus::STATUS_DONE;
-pub const STATUS_REJECTED: u8 = formation_msgs::msg::PlannerStatus::STATUS_REJECTED;
+/// The planner's status (formation_msgs/msg/PlannerStatus `status`): one enum, its wire code
+/// from the message's own constants (defined once, in the .msg).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum StatusCode {
+    Idle,
+    Accepted,
+    Executing,
+    Done,
+    Rejected,
+}
+
+impl StatusCode {
+    /// The code on the wire.
+    pub fn code(self) -> u8 {
+        use formation_msgs::msg::PlannerStatus as M;
+        match self {
+            StatusCode::Idle => M::STATUS_IDLE,
+            StatusCode::Accepted => M::STATUS_ACCEPTED,
+            StatusCode::Executing => M::STATUS_EXECUTING,
+            StatusCode::Done => M::STATUS_DONE,
+            StatusCode::Rejected => M::STATUS_REJECTED,
+        }
+    }
+
+    /// The code of a message (None: not one of the five).
+    pub fn from_code(code: u8) -> Option<StatusCode> {
+        use StatusCode::*;
+        [Idle, Accepted, Executing, Done, Rejected].into_iter().find(|s| s.code() == code)
+    }
+
+    /// As the log lines say it: `IDLE`, `ACCEPTED`, ...
+    pub fn name(self) -> &'static str {
+        match self {
+            StatusCode::Idle => "IDLE",
+            StatusCode::Accepted => "ACCEPTED",
+            StatusCode::Executing => "EXECUTING",
+            StatusCode::Done => "DONE",
+            StatusCode::Rejected => "REJECTED",
+        }
+    }
+}
 
 /// Shortest accepted explicit goal duration (s). Shorter ones would be a jump in all but name.
 pub const MIN_DURATION: f64 = 1e-3;

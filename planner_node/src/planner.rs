@@ -20,9 +20,7 @@ use crate::error::{PlannerError, Result};
 use crate::nominal::Nominal;
 use crate::obstacles::ConvexPolygon;
 use crate::segment::{Kinematics, Quintic, Segment};
-use crate::{
-    MAX_SEARCH_DURATION, MIN_DURATION, STATUS_ACCEPTED, STATUS_DONE, STATUS_EXECUTING, STATUS_IDLE, STATUS_REJECTED,
-};
+use crate::{StatusCode, MAX_SEARCH_DURATION, MIN_DURATION};
 
 /// Planner settings.
 #[derive(Debug, Clone, PartialEq)]
@@ -78,7 +76,7 @@ pub struct MissionRequest {
 /// A status report (the fields of `PlannerStatus` but the header).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Status {
-    pub status: u8,
+    pub status: StatusCode,
     pub reason: String,
     pub s_goal: [f64; 3],
     pub tau_goal: [f64; 3],
@@ -113,7 +111,7 @@ pub struct Plan {
 }
 
 impl Plan {
-    fn status(&self, code: u8, reason: String) -> Status {
+    fn status(&self, code: StatusCode, reason: String) -> Status {
         Status { status: code, reason, s_goal: self.s_goal.into(), tau_goal: self.tau_goal.into(), t_end: self.t_end }
     }
 }
@@ -281,15 +279,15 @@ impl Planner {
         let finished = now >= p.t_end;
         let (next, code, reason) = match p.phase {
             Phase::New if p.announce_accept => {
-                (Phase::Accepted, STATUS_ACCEPTED, format!("accepted: {}", p.description))
+                (Phase::Accepted, StatusCode::Accepted, format!("accepted: {}", p.description))
             }
             Phase::New if matches!(p.segment, Segment::Hold { .. }) => {
-                (Phase::Idle, STATUS_IDLE, p.description.clone())
+                (Phase::Idle, StatusCode::Idle, p.description.clone())
             }
             Phase::New | Phase::Accepted => {
-                (Phase::Executing, STATUS_EXECUTING, format!("executing: {}", p.description))
+                (Phase::Executing, StatusCode::Executing, format!("executing: {}", p.description))
             }
-            Phase::Executing if finished => (Phase::Done, STATUS_DONE, format!("done: {}", p.description)),
+            Phase::Executing if finished => (Phase::Done, StatusCode::Done, format!("done: {}", p.description)),
             Phase::Executing | Phase::Done | Phase::Idle => return None,
         };
         p.phase = next;
@@ -299,7 +297,7 @@ impl Planner {
     /// The REJECTED answer to a goal: names the request (its s, τ), t_end = now.
     pub fn reject_goal(&self, goal: &Goal, err: &PlannerError, now: f64) -> Status {
         Status {
-            status: STATUS_REJECTED,
+            status: StatusCode::Rejected,
             reason: format!("goal rejected: {err}"),
             s_goal: goal.s,
             tau_goal: goal.tau,
@@ -309,7 +307,7 @@ impl Planner {
 
     /// The REJECTED answer to a mission (s_goal, τ_goal: the plan that goes on).
     pub fn reject_mission(&self, err: &PlannerError) -> Status {
-        self.plan.status(STATUS_REJECTED, format!("mission rejected: {err}"))
+        self.plan.status(StatusCode::Rejected, format!("mission rejected: {err}"))
     }
 
     /// If `goal` is the goal being executed (same s, τ, duration within [`REPEAT_TOLERANCE`],
@@ -321,8 +319,8 @@ impl Planner {
             return None;
         }
         let code = match self.plan.phase {
-            Phase::Executing => STATUS_EXECUTING,
-            Phase::New | Phase::Accepted => STATUS_ACCEPTED,
+            Phase::Executing => StatusCode::Executing,
+            Phase::New | Phase::Accepted => StatusCode::Accepted,
             // finished: a new request (planned again, e.g. "already at")
             Phase::Done | Phase::Idle => return None,
         };

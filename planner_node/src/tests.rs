@@ -120,11 +120,11 @@ fn agent_rate_matches_the_target_formula() {
 #[test]
 fn goal_from_rest_starts_at_current_and_ends_exactly_at_goal() {
     let mut p = hold_planner(Limits::default());
-    assert_eq!(drain(&mut p, 0.0), vec![STATUS_IDLE]);
+    assert_eq!(drain(&mut p, 0.0), vec![StatusCode::Idle]);
     let goal = Goal { s: [1.0, 2.0, 0.5], tau: [5.0, -2.0, 0.3], duration: 4.0 };
     let now = 10.0;
     let st = p.on_goal(&goal, now).unwrap();
-    assert_eq!(st.status, STATUS_ACCEPTED);
+    assert_eq!(st.status, StatusCode::Accepted);
     assert_eq!(st.t_end, 14.0);
     assert_eq!(st.s_goal, goal.s);
     assert_eq!(st.tau_goal, goal.tau);
@@ -153,16 +153,16 @@ fn goal_from_rest_starts_at_current_and_ends_exactly_at_goal() {
         assert!(close(&x.s_dot, &y.s_dot, 1e-12) && close(&x.tau_dot, &y.tau_dot, 1e-12), "t = {t}");
     }
     // statuses: EXECUTING, then DONE at the end
-    assert_eq!(drain(&mut p, 11.0), vec![STATUS_EXECUTING]);
+    assert_eq!(drain(&mut p, 11.0), vec![StatusCode::Executing]);
     assert_eq!(drain(&mut p, 13.99), Vec::<u8>::new());
-    assert_eq!(drain(&mut p, 14.0), vec![STATUS_DONE]);
+    assert_eq!(drain(&mut p, 14.0), vec![StatusCode::Done]);
     assert_eq!(drain(&mut p, 15.0), Vec::<u8>::new());
 }
 
 #[test]
 fn goal_during_the_scenario_is_c2_at_the_junction() {
     let mut p = table_planner(0.0);
-    assert_eq!(drain(&mut p, 0.0), vec![STATUS_EXECUTING]);
+    assert_eq!(drain(&mut p, 0.0), vec![StatusCode::Executing]);
     let now = 12.3; // mid-table: the spline moves here
     let before = p.kinematics(now);
     assert!(before.tau_dot.norm() > 0.1);
@@ -186,8 +186,8 @@ fn goal_during_the_scenario_is_c2_at_the_junction() {
         (end.s, end.tau, end.s_dot, end.tau_dot),
         (v3(goal.s), v3(goal.tau), Vector3::zeros(), Vector3::zeros())
     );
-    assert_eq!(drain(&mut p, now), vec![STATUS_EXECUTING]);
-    assert_eq!(drain(&mut p, now + 6.0), vec![STATUS_DONE]);
+    assert_eq!(drain(&mut p, now), vec![StatusCode::Executing]);
+    assert_eq!(drain(&mut p, now + 6.0), vec![StatusCode::Done]);
 }
 
 #[test]
@@ -210,7 +210,7 @@ fn rejected_goals_name_the_field_and_keep_the_plan() {
     ];
     for (g, want) in cases {
         let st = p.on_goal(&g, 1.0).unwrap_err();
-        assert_eq!(st.status, STATUS_REJECTED);
+        assert_eq!(st.status, StatusCode::Rejected);
         assert!(st.reason.contains(want), "{:?}: reason {:?} lacks {want:?}", g, st.reason);
         assert_eq!(p.plan(), &plan_before, "a rejected goal must not change the plan");
     }
@@ -270,7 +270,7 @@ fn zero_duration_without_limits_uses_the_default() {
     // a goal equal to the held state completes at once
     let st = p.on_goal(&Goal { s: [2.0, 2.0, 1.0], tau: [0.0; 3], duration: 0.0 }, 9.0).unwrap();
     assert_eq!(st.t_end, 9.0);
-    assert_eq!(drain(&mut p, 9.0), vec![STATUS_EXECUTING, STATUS_DONE]);
+    assert_eq!(drain(&mut p, 9.0), vec![StatusCode::Executing, StatusCode::Done]);
 }
 
 #[test]
@@ -301,7 +301,7 @@ fn mission_is_the_waypoint_table_relative_to_now() {
         [("natural_cubic", Interpolation::NaturalCubic), ("pchip", Interpolation::Pchip), ("", Interpolation::Pchip)]
     {
         let st = p.on_mission(&MissionRequest { interpolation: name.into(), waypoints: w.clone() }, now).unwrap();
-        assert_eq!(st.status, STATUS_ACCEPTED);
+        assert_eq!(st.status, StatusCode::Accepted);
         assert_eq!(st.t_end, now + 5.0);
         assert_eq!(st.s_goal, [2.0, 3.0, 0.5]);
         let times = [0.0, 2.0, 5.0];
@@ -312,8 +312,8 @@ fn mission_is_the_waypoint_table_relative_to_now() {
             let t = k as f64 * 0.01;
             assert_eq!(p.sample(now + t), tr.eval((now + t) - now), "{name} at {t}");
         }
-        assert_eq!(drain(&mut p, now + 1.0), vec![STATUS_EXECUTING]);
-        assert_eq!(drain(&mut p, now + 5.0), vec![STATUS_DONE]);
+        assert_eq!(drain(&mut p, now + 1.0), vec![StatusCode::Executing]);
+        assert_eq!(drain(&mut p, now + 5.0), vec![StatusCode::Done]);
     }
 }
 
@@ -347,7 +347,7 @@ fn bad_missions_are_rejected_naming_the_field() {
     ];
     for (m, want) in cases {
         let st = p.on_mission(&m, 1.0).unwrap_err();
-        assert_eq!(st.status, STATUS_REJECTED);
+        assert_eq!(st.status, StatusCode::Rejected);
         assert!(st.reason.starts_with("mission rejected: "));
         assert!(st.reason.contains(want), "reason {:?} lacks {want:?}", st.reason);
         assert_eq!(p.plan(), &plan_before);
@@ -376,11 +376,11 @@ fn mission_leaving_the_attitude_range_between_waypoints_is_rejected() {
 fn initial_scenario_statuses_and_hold_parameters() {
     let mut p = table_planner(2.0);
     let st = p.poll_status(0.0).unwrap();
-    assert_eq!(st.status, STATUS_EXECUTING);
+    assert_eq!(st.status, StatusCode::Executing);
     assert_eq!(st.t_end, 47.0);
     assert_eq!(st.s_goal, [2.0, 2.0, 1.0]);
     assert!(p.poll_status(46.9).is_none());
-    assert_eq!(p.poll_status(47.0).unwrap().status, STATUS_DONE);
+    assert_eq!(p.poll_status(47.0).unwrap().status, StatusCode::Done);
     // initial hold from parameters
     let p = planner_with(Limits::default(), InitialPlan::Hold { s: [2.0, 3.0, 0.5], tau: [1.0, 2.0, 0.1] });
     let m = p.sample(123.0);
@@ -537,7 +537,7 @@ fn action_goal_rejected_names_the_planners_reason() {
     let mut a: ActionTracker<u32> = ActionTracker::new();
     let g = goal_of(&a.on_goal(1, &action_goal([1.0, 1.0, 1.0], [50.0, 0.0, 0.0], 1.0)));
     let st = p.on_goal(&g, 0.0).unwrap_err();
-    assert_eq!(st.status, STATUS_REJECTED);
+    assert_eq!(st.status, StatusCode::Rejected);
     assert_eq!(a.on_answer(&st, &p, 0.0), vec![ActionEvent::Reject(1, st.reason.clone())]);
     assert!(!a.is_pending(1) && a.running().is_none());
 }

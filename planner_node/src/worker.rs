@@ -18,7 +18,7 @@ use std::time::{Duration, Instant};
 
 use crate::error::PlannerError;
 use crate::planner::{Goal, MissionRequest, Planner, Prepared, Status, REPEAT_TOLERANCE};
-use crate::STATUS_REJECTED;
+use crate::StatusCode;
 
 /// Most planning attempts per request (the lookahead grows 4× each time).
 pub const MAX_ATTEMPTS: u32 = 4;
@@ -235,7 +235,7 @@ impl Dispatcher {
             Request::Goal(g) => planner.reject_goal(g, e, now),
             Request::Mission(_) => planner.reject_mission(e),
         };
-        debug_assert_eq!(st.status, STATUS_REJECTED);
+        debug_assert_eq!(st.status, StatusCode::Rejected);
         st
     }
 }

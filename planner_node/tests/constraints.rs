@@ -127,18 +127,18 @@ fn a_resent_goal_is_answered_without_replanning() {
     let mut p = planner(two_agents(), Constraints::default());
     let g = Goal { s: [1.0, 2.0, 1.0], tau: [3.0, 0.0, 0.0], duration: 4.0 };
     let first = p.on_goal(&g, 1.0).unwrap();
-    assert_eq!(first.status, STATUS_ACCEPTED);
+    assert_eq!(first.status, StatusCode::Accepted);
     // resent later while executing: same plan, answered as a repeat
     while p.poll_status(2.0).is_some() {}
     let plan = p.plan().clone();
     let again = p.on_goal(&Goal { tau: [3.0 + 1e-13, 0.0, 0.0], ..g }, 2.0).unwrap();
-    assert_eq!(again.status, STATUS_EXECUTING);
+    assert_eq!(again.status, StatusCode::Executing);
     assert!(again.reason.starts_with("repeat of the goal being executed"), "{}", again.reason);
     assert_eq!(again.t_end, first.t_end);
     assert_eq!(p.plan(), &plan);
     // a different goal (1e-9 away) is planned anew, from the state at its time
     let other = p.on_goal(&Goal { tau: [3.0 + 1e-9, 0.0, 0.0], ..g }, 2.0).unwrap();
-    assert_eq!(other.status, STATUS_ACCEPTED);
+    assert_eq!(other.status, StatusCode::Accepted);
     assert_eq!(other.t_end, 6.0);
 }
 
@@ -171,7 +171,7 @@ fn dispatcher_answers_every_request_exactly_once() {
     let out = run_job(&j);
     handle(d.on_outcome(out, &mut p, 0.05, 0.05), &mut answers, &mut jobs);
     assert_eq!(answers.len(), 2, "{answers:?}");
-    assert!(answers.iter().all(|a| a.status == STATUS_ACCEPTED));
+    assert!(answers.iter().all(|a| a.status == StatusCode::Accepted));
     assert!(answers[1].reason.starts_with("repeat"));
     // the plan starts at the junction: before it the old hold
     assert_eq!(p.sample(0.09).tau[0], 0.0);
@@ -179,7 +179,7 @@ fn dispatcher_answers_every_request_exactly_once() {
     let j = jobs.remove(0);
     handle(d.on_outcome(run_job(&j), &mut p, 0.06, 0.06), &mut answers, &mut jobs);
     assert_eq!(answers.len(), 3);
-    assert_eq!(answers[2].status, STATUS_REJECTED);
+    assert_eq!(answers[2].status, StatusCode::Rejected);
     assert!(answers[2].reason.contains("duration = -1 s is negative"));
     // a late outcome is re-planned further ahead, not installed
     handle(d.on_request(Request::Goal(Goal { tau: [2.0, 0.0, 0.0], ..g }), &p, 1.0), &mut answers, &mut jobs);

@@ -1,0 +1,145 @@
+//! When the planner publishes its maneuver samples in sim time (pure; the node calls
+//! [`PublishSchedule::on_tick`] on every accepted `/clock` tick and publishes what it returns).
+//!
+//! On a tick t_k (ns) the samples for t_(k+1) ..= t_(k+lookahead_ticks) not yet published go out
+//! — all of them at the first tick, then one a tick — so that with a lookahead of two or more
+//! every tick up to the horizon still has its own sample when a leader computes ahead
+//! (formation_node::timing). With `lookahead_ticks` 0 the sample for t_k itself goes out. Ticks
+//! between publish instants (a /clock faster than `publish_rate`) publish nothing; a /clock that
+//! goes back (the world restarted) restarts the schedule.
+
+/// The publish schedule of one run (module docs).
+#[derive(Debug, Clone)]
+pub struct PublishSchedule {
+    period_ns: i64,
+    lookahead_ticks: i64,
+    last_tick: Option<i64>,
+    /// the next tick (ns) at which samples go out
+    next_ns: i64,
+    /// stamp (ns) of the furthest sample published
+    ahead_until: Option<i64>,
+}
+
+/// What one tick asks for.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct TickPlan {
+    /// The clock went back from this tick (ns): the schedule restarted.
+    pub went_back_from: Option<i64>,
+    /// Stamps (ns) of the samples to publish now, in order.
+    pub publish: Vec<i64>,
+}
+
+impl PublishSchedule {
+    /// `period_ns` (≥ 1): 1 / publish_rate; `lookahead_ticks` ≥ 0.
+    pub fn new(period_ns: i64, lookahead_ticks: i64) -> Self {
+        PublishSchedule {
+            period_ns: period_ns.max(1),
+            lookahead_ticks: lookahead_ticks.max(0),
+            last_tick: None,
+            next_ns: i64::MIN,
+            ahead_until: None,
+        }
+    }
+
+    /// The newest tick seen (ns).
+    pub fn last_tick(&self) -> Option<i64> {
+        self.last_tick
+    }
+
+    /// A `/clock` tick at `ns`.
+    pub fn on_tick(&mut self, ns: i64) -> TickPlan {
+        let mut plan = TickPlan::default();
+        if let Some(last) = self.last_tick.filter(|&last| ns < last) {
+            plan.went_back_from = Some(last);
+            self.next_ns = i64::MIN;
+            self.ahead_until = None;
+        }
+        self.last_tick = Some(ns);
+        if ns < self.next_ns {
+            return plan;
+        }
+        let p = self.period_ns;
+        let horizon = ns.saturating_add(self.lookahead_ticks.saturating_mul(p));
+        let first = match self.ahead_until {
+            Some(a) if a > ns => a.saturating_add(p),
+            _ if self.lookahead_ticks == 0 => ns,
+            _ => ns.saturating_add(p),
+        };
+        let mut at = first;
+        while at <= horizon {
+            plan.publish.push(at);
+            at = at.saturating_add(p);
+        }
+        self.ahead_until = Some(horizon);
+        self.next_ns = (ns.div_euclid(p) + 1).saturating_mul(p);
+        plan
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MS10: i64 = 10_000_000;
+
+    fn ticks(s: &mut PublishSchedule, from: i64, to: i64, step: i64) -> Vec<Vec<i64>> {
+        (from..=to).step_by(step as usize).map(|ns| s.on_tick(ns).publish).collect()
+    }
+
+    #[test]
+    fn lookahead_one_publishes_the_next_tick_on_every_tick() {
+        let mut s = PublishSchedule::new(MS10, 1);
+        let got = ticks(&mut s, 0, 3 * MS10, MS10);
+        assert_eq!(got, vec![vec![MS10], vec![2 * MS10], vec![3 * MS10], vec![4 * MS10]]);
+    }
+
+    #[test]
+    fn lookahead_two_fills_the_horizon_at_the_first_tick_then_one_a_tick() {
+        let mut s = PublishSchedule::new(MS10, 2);
+        let got = ticks(&mut s, 0, 2 * MS10, MS10);
+        assert_eq!(got, vec![vec![MS10, 2 * MS10], vec![3 * MS10], vec![4 * MS10]]);
+        // every stamp up to the horizon published exactly once
+        let all: Vec<i64> = got.concat();
+        assert_eq!(all, (1..=4).map(|k| k * MS10).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn lookahead_zero_publishes_the_tick_itself() {
+        let mut s = PublishSchedule::new(MS10, 0);
+        assert_eq!(ticks(&mut s, 0, MS10, MS10), vec![vec![0], vec![MS10]]);
+    }
+
+    #[test]
+    fn a_clock_faster_than_the_publish_rate_publishes_once_a_period() {
+        // /clock every 5 ms, samples every 10 ms
+        let mut s = PublishSchedule::new(MS10, 1);
+        let got = ticks(&mut s, 0, 2 * MS10, MS10 / 2);
+        assert_eq!(got, vec![vec![MS10], vec![], vec![2 * MS10], vec![], vec![3 * MS10]]);
+    }
+
+    #[test]
+    fn the_same_tick_twice_publishes_nothing_new() {
+        let mut s = PublishSchedule::new(MS10, 2);
+        s.on_tick(0);
+        assert_eq!(s.on_tick(0), TickPlan::default());
+        assert_eq!(s.last_tick(), Some(0));
+    }
+
+    #[test]
+    fn a_clock_that_goes_back_restarts_the_schedule() {
+        let mut s = PublishSchedule::new(MS10, 2);
+        ticks(&mut s, 0, 5 * MS10, MS10);
+        let plan = s.on_tick(0);
+        assert_eq!(plan.went_back_from, Some(5 * MS10));
+        assert_eq!(plan.publish, vec![MS10, 2 * MS10], "the new session's horizon, all of it");
+        assert_eq!(s.on_tick(MS10).publish, vec![3 * MS10]);
+    }
+
+    #[test]
+    fn a_gap_in_the_ticks_publishes_from_the_new_tick_on() {
+        let mut s = PublishSchedule::new(MS10, 2);
+        ticks(&mut s, 0, MS10, MS10); // published up to 3
+        // a jump forward past the horizon: the samples ahead of the new tick, none in the past
+        assert_eq!(s.on_tick(10 * MS10).publish, vec![11 * MS10, 12 * MS10]);
+    }
+}
