@@ -5,6 +5,7 @@
 //! admissible design); 2 bad input (unreadable or malformed file, unknown field, invalid item,
 //! bad option), reported as one line `error: ...` naming the item.
 
+mod error;
 mod plot;
 
 use std::path::{Path, PathBuf};
@@ -27,6 +28,7 @@ use formation_core::summary::{
 use formation_core::FormationError;
 use serde_json::json;
 
+use error::WindowError;
 use plot::{plot_all, plot_headings, PlotInfo};
 
 #[derive(Parser, Debug)]
@@ -142,12 +144,13 @@ enum Cmd {
     },
 }
 
-fn parse_window(s: &str) -> Result<(f64, f64), String> {
-    let (a, b) = s.split_once(':').ok_or_else(|| format!("`{s}`: expected A:B, e.g. 40:45"))?;
-    let a: f64 = a.trim().parse().map_err(|_| format!("`{a}` is not a number"))?;
-    let b: f64 = b.trim().parse().map_err(|_| format!("`{b}` is not a number"))?;
+/// `--window A:B`: two finite numbers, A <= B.
+fn parse_window(s: &str) -> Result<(f64, f64), WindowError> {
+    let (a, b) = s.split_once(':').ok_or_else(|| WindowError::NotARange { text: s.to_string() })?;
+    let number = |x: &str| x.trim().parse::<f64>().map_err(|_| WindowError::NotANumber { text: x.to_string() });
+    let (a, b) = (number(a)?, number(b)?);
     if !(a.is_finite() && b.is_finite() && a <= b) {
-        return Err(format!("`{s}`: need finite A <= B"));
+        return Err(WindowError::Order { text: s.to_string() });
     }
     Ok((a, b))
 }
@@ -567,4 +570,20 @@ fn cmd_plot(dir: &Path, formation: Option<&Path>) -> Result<u8, Fail> {
     }
     println!("wrote {} and {}", dir.join("paths.png").display(), dir.join("errors.png").display());
     Ok(0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn window_errors_name_the_text() {
+        assert_eq!(parse_window(" 4 : 6"), Ok((4.0, 6.0)));
+        let e = |s: &str| parse_window(s).unwrap_err().to_string();
+        assert_eq!(e("5"), "`5`: expected A:B, e.g. 40:45");
+        assert_eq!(e("x:6"), "`x` is not a number");
+        assert_eq!(e("4: y"), "` y` is not a number");
+        assert_eq!(e("6:4"), "`6:4`: need finite A <= B");
+        assert_eq!(e("0:inf"), "`0:inf`: need finite A <= B");
+    }
 }

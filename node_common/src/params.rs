@@ -20,7 +20,7 @@ use std::{
     path::{Path, PathBuf},
 };
 
-use crate::error::{Error, ParamSource, Result};
+use crate::error::{Error, ParamSource, ParamValueError, ParamsFileProblem, Result};
 
 /// A ROS 2 parameter value. The first six variants are the same as
 /// `formation_core::params::ParamValue`; ROS also has bool and string arrays.
@@ -80,38 +80,34 @@ impl ParamValue {
     }
 
     /// Parse a `-p name:=VALUE` value with the ROS YAML rules.
-    pub fn parse_cli(text: &str) -> std::result::Result<ParamValue, String> {
+    pub fn parse_cli(text: &str) -> std::result::Result<ParamValue, ParamValueError> {
         if text.trim().is_empty() {
             return Ok(ParamValue::Str(text.to_string()));
         }
         let t = text.trim();
         let digits = t.strip_prefix(['-', '+']).unwrap_or(t);
         if !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit()) && t.parse::<i64>().is_err() {
-            return Err(format!("integer {t} does not fit in a 64-bit signed integer"));
+            return Err(ParamValueError::IntegerOverflow { text: t.to_string() });
         }
-        let v: serde_yaml::Value = serde_yaml::from_str(text).map_err(|e| format!("not a YAML value: {e}"))?;
+        let v: serde_yaml::Value = serde_yaml::from_str(text).map_err(ParamValueError::NotYaml)?;
         ParamValue::from_yaml(&v)
     }
 
     /// Convert a YAML node (scalar or flat list) to a parameter value.
-    pub fn from_yaml(v: &serde_yaml::Value) -> std::result::Result<ParamValue, String> {
+    pub fn from_yaml(v: &serde_yaml::Value) -> std::result::Result<ParamValue, ParamValueError> {
         use serde_yaml::Value as Y;
         match v {
             Y::Bool(b) => Ok(ParamValue::Bool(*b)),
             Y::Number(n) => number(n),
             Y::String(s) => Ok(ParamValue::Str(s.clone())),
-            Y::Null => Err("empty (null) value is not a ROS parameter value".into()),
+            Y::Null => Err(ParamValueError::Null),
             Y::Tagged(t) => ParamValue::from_yaml(&t.value),
-            Y::Mapping(_) => {
-                Err("a mapping is not a parameter value (nested keys are only allowed in params files)".into())
-            }
+            Y::Mapping(_) => Err(ParamValueError::Mapping),
             Y::Sequence(seq) => {
                 let items: Vec<ParamValue> = seq
                     .iter()
                     .map(|x| match x {
-                        Y::Sequence(_) | Y::Mapping(_) => {
-                            Err("nested lists / mappings inside a list are not ROS parameter values".to_string())
-                        }
+                        Y::Sequence(_) | Y::Mapping(_) => Err(ParamValueError::NestedInList),
                         other => ParamValue::from_yaml(other),
                     })
                     .collect::<std::result::Result<_, _>>()?;
@@ -208,17 +204,17 @@ impl std::fmt::Display for ParamValue {
     }
 }
 
-fn number(n: &serde_yaml::Number) -> std::result::Result<ParamValue, String> {
+fn number(n: &serde_yaml::Number) -> std::result::Result<ParamValue, ParamValueError> {
     if let Some(i) = n.as_i64() {
         Ok(ParamValue::Int(i))
     } else if n.is_f64() {
         Ok(ParamValue::Double(n.as_f64().unwrap_or(f64::NAN)))
     } else {
-        Err(format!("integer {n} does not fit in a 64-bit signed integer"))
+        Err(ParamValueError::IntegerOverflow { text: n.to_string() })
     }
 }
 
-fn array(items: Vec<ParamValue>) -> std::result::Result<ParamValue, String> {
+fn array(items: Vec<ParamValue>) -> std::result::Result<ParamValue, ParamValueError> {
     if items.is_empty() {
         return Ok(ParamValue::DoubleArray(vec![]));
     }
@@ -234,8 +230,7 @@ fn array(items: Vec<ParamValue>) -> std::result::Result<ParamValue, String> {
     if items.iter().all(|x| matches!(x, ParamValue::Str(_))) {
         return Ok(ParamValue::StrArray(items.iter().filter_map(|x| x.as_str().map(str::to_string)).collect()));
     }
-    let kinds: Vec<&str> = items.iter().map(ParamValue::type_name).collect();
-    Err(format!("a list must hold one type, found a mix of {}", kinds.join(", ")))
+    Err(ParamValueError::MixedList { kinds: items.iter().map(ParamValue::type_name).collect() })
 }
 
 /// One parameter: its value and where it came from.
@@ -297,12 +292,12 @@ impl Params {
 
     /// Like [`Self::load_file`] with the file's text given; `path` is only used in messages.
     pub fn load_str(&mut self, text: &str, path: &Path, node_fqn: &str) -> Result<()> {
-        let ferr = |reason: String| Error::ParamsFileFormat { path: path.to_path_buf(), reason };
-        let doc: serde_yaml::Value = serde_yaml::from_str(text).map_err(|e| ferr(format!("not valid YAML: {e}")))?;
+        let ferr = |reason: ParamsFileProblem| Error::ParamsFileFormat { path: path.to_path_buf(), reason };
+        let doc: serde_yaml::Value = serde_yaml::from_str(text).map_err(|e| ferr(ParamsFileProblem::NotYaml(e)))?;
         let root = match doc {
             serde_yaml::Value::Null => return Ok(()), // empty file
             serde_yaml::Value::Mapping(m) => m,
-            _ => return Err(ferr("top level must be a mapping of node names".into())),
+            _ => return Err(ferr(ParamsFileProblem::TopLevelNotMapping)),
         };
         let mut sections = Vec::new();
         collect_sections(&root, "", &mut sections).map_err(ferr)?;
@@ -311,12 +306,14 @@ impl Params {
                 continue;
             }
             let mut flat = Vec::new();
-            flatten(params, "", &mut flat).map_err(|r| ferr(format!("section '{node_key}': {r}")))?;
+            flatten(params, "", &mut flat).map_err(|problem| {
+                ferr(ParamsFileProblem::InSection { section: node_key.clone(), problem: Box::new(problem) })
+            })?;
             for (name, yv) in flat {
-                let value = ParamValue::from_yaml(yv).map_err(|reason| Error::BadParamValue {
+                let value = ParamValue::from_yaml(yv).map_err(|e| Error::BadParamValue {
                     name: name.clone(),
                     source_desc: ParamSource::File(path.to_path_buf()),
-                    reason,
+                    reason: e.to_string(),
                 })?;
                 self.map.insert(name, ParamEntry { value, source: ParamSource::File(path.to_path_buf()) });
             }
@@ -453,17 +450,17 @@ fn collect_sections<'a>(
     m: &'a serde_yaml::Mapping,
     prefix: &str,
     out: &mut Vec<(String, &'a serde_yaml::Mapping)>,
-) -> std::result::Result<(), String> {
+) -> std::result::Result<(), ParamsFileProblem> {
     for (k, v) in m {
         let key = yaml_key(k)?;
         if key == "ros__parameters" {
             if prefix.is_empty() {
-                return Err("'ros__parameters' must be under a node name (e.g. '/**:')".into());
+                return Err(ParamsFileProblem::ParametersWithoutNode);
             }
             match v {
                 serde_yaml::Value::Mapping(pm) => out.push((prefix.to_string(), pm)),
                 serde_yaml::Value::Null => {}
-                _ => return Err(format!("'{prefix}: ros__parameters' must be a mapping")),
+                _ => return Err(ParamsFileProblem::ParametersNotMapping { node: prefix.to_string() }),
             }
             continue;
         }
@@ -475,7 +472,7 @@ fn collect_sections<'a>(
         match v {
             serde_yaml::Value::Mapping(sub) => collect_sections(sub, &name, out)?,
             serde_yaml::Value::Null => {}
-            _ => return Err(format!("'{name}' must contain 'ros__parameters:' (found a value instead of a mapping)")),
+            _ => return Err(ParamsFileProblem::NodeNotMapping { key: name }),
         }
     }
     Ok(())
@@ -485,7 +482,7 @@ fn flatten<'a>(
     m: &'a serde_yaml::Mapping,
     prefix: &str,
     out: &mut Vec<(String, &'a serde_yaml::Value)>,
-) -> std::result::Result<(), String> {
+) -> std::result::Result<(), ParamsFileProblem> {
     for (k, v) in m {
         let key = yaml_key(k)?;
         let name = if prefix.is_empty() { key } else { format!("{prefix}.{key}") };
@@ -497,12 +494,12 @@ fn flatten<'a>(
     Ok(())
 }
 
-fn yaml_key(k: &serde_yaml::Value) -> std::result::Result<String, String> {
+fn yaml_key(k: &serde_yaml::Value) -> std::result::Result<String, ParamsFileProblem> {
     match k {
         serde_yaml::Value::String(s) => Ok(s.clone()),
         serde_yaml::Value::Number(n) => Ok(n.to_string()),
         serde_yaml::Value::Bool(b) => Ok(b.to_string()),
-        other => Err(format!("unsupported key {other:?}")),
+        other => Err(ParamsFileProblem::UnsupportedKey { key: other.clone() }),
     }
 }
 
@@ -529,5 +526,35 @@ fn glob(p: &[u8], s: &[u8]) -> bool {
         None => s.is_empty(),
         Some(b'*') => (0..=s.len()).any(|i| glob(&p[1..], &s[i..])),
         Some(c) => s.first() == Some(c) && glob(&p[1..], &s[1..]),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn value_and_file_errors_keep_their_texts() {
+        let e = |t: &str| ParamValue::parse_cli(t).unwrap_err().to_string();
+        assert_eq!(e("99999999999999999999"), "integer 99999999999999999999 does not fit in a 64-bit signed integer");
+        assert_eq!(e("~"), "empty (null) value is not a ROS parameter value");
+        assert_eq!(e("{a: 1}"), "a mapping is not a parameter value (nested keys are only allowed in params files)");
+        assert_eq!(e("[1, [2]]"), "nested lists / mappings inside a list are not ROS parameter values");
+        assert_eq!(e("[1, a, true]"), "a list must hold one type, found a mix of integer, string, bool");
+        let f = |text: &str| Params::new().load_str(text, Path::new("p.yaml"), "/n").unwrap_err().to_string();
+        let file = "parameters file p.yaml: ";
+        assert_eq!(f("- 1"), format!("{file}top level must be a mapping of node names"));
+        assert_eq!(
+            f("ros__parameters: {}"),
+            format!("{file}'ros__parameters' must be under a node name (e.g. '/**:')")
+        );
+        assert_eq!(
+            f("n: 3"),
+            format!("{file}'n' must contain 'ros__parameters:' (found a value instead of a mapping)")
+        );
+        assert_eq!(f("n: {ros__parameters: 3}"), format!("{file}'n: ros__parameters' must be a mapping"));
+        assert!(f("a: [").starts_with(&format!("{file}not valid YAML: ")));
+        let v = Params::new().load_str("/n: {ros__parameters: {x: ~}}", Path::new("p.yaml"), "/n").unwrap_err();
+        assert_eq!(v.to_string(), "parameter 'x' from file p.yaml: empty (null) value is not a ROS parameter value");
     }
 }

@@ -42,7 +42,7 @@ use tokio::{
     task::JoinHandle,
 };
 
-use crate::error::{Error, Result};
+use crate::error::{Error, ParamSetError, Result};
 
 /// The parameter services' mapping, as ros2-client's (rmw_fastrtps: request id in the RTPS
 /// related-sample-identity; clients that send none get replies keyed by the request's own
@@ -155,7 +155,7 @@ impl MatchTracker {
 /// What the services need from a node's parameter store.
 pub trait ParameterAccess {
     fn get(&self, name: &str) -> Option<ParameterValue>;
-    fn set(&self, name: &str, value: ParameterValue) -> std::result::Result<(), String>;
+    fn set(&self, name: &str, value: ParameterValue) -> std::result::Result<(), ParamSetError>;
     fn names(&self) -> Vec<String>;
     fn allow_undeclared(&self) -> bool;
 }
@@ -164,8 +164,8 @@ impl ParameterAccess for Node {
     fn get(&self, name: &str) -> Option<ParameterValue> {
         self.get_parameter(name)
     }
-    fn set(&self, name: &str, value: ParameterValue) -> std::result::Result<(), String> {
-        self.set_parameter(name, value)
+    fn set(&self, name: &str, value: ParameterValue) -> std::result::Result<(), ParamSetError> {
+        self.set_parameter(name, value).map_err(|reason| ParamSetError::Refused { name: name.to_string(), reason })
     }
     fn names(&self) -> Vec<String> {
         self.list_parameters()
@@ -200,32 +200,36 @@ pub fn set_parameters(p: &impl ParameterAccess, req: &SetParametersRequest) -> S
         .iter()
         .cloned()
         .map(Parameter::from)
-        .map(|Parameter { name, value }| raw::SetParametersResult::from(p.set(&name, value)))
+        .map(|Parameter { name, value }| answer_of(p.set(&name, value)))
         .collect();
     SetParametersResponse { results }
 }
 
 /// The checks ros2-client's parameter store makes before it applies a value (the project's
 /// nodes install no validator of their own).
-fn check_settable(p: &impl ParameterAccess, name: &str, value: &ParameterValue) -> std::result::Result<(), String> {
+fn check_settable(
+    p: &impl ParameterAccess,
+    name: &str,
+    value: &ParameterValue,
+) -> std::result::Result<(), ParamSetError> {
     let existing = p.get(name);
     if existing.is_none() && !p.allow_undeclared() {
-        return Err(format!("Setting undeclared parameter '{name}' is not allowed."));
+        return Err(ParamSetError::Undeclared { name: name.to_string() });
     }
     if !p.allow_undeclared() {
         if let Some(old) = &existing {
             let unset = |v: &ParameterValue| matches!(v, ParameterValue::NotSet);
             if !unset(value) && !unset(old) && std::mem::discriminant(old) != std::mem::discriminant(value) {
-                return Err(format!(
-                    "Cannot change type of parameter '{name}' from {:?} to {:?}.",
-                    old.to_parameter_type(),
-                    value.to_parameter_type()
-                ));
+                return Err(ParamSetError::TypeChange {
+                    name: name.to_string(),
+                    from: old.to_parameter_type(),
+                    to: value.to_parameter_type(),
+                });
             }
         }
     }
     if name == "use_sim_time" && !matches!(value, ParameterValue::Boolean(_)) {
-        return Err(format!("Parameter '{name}' must be Boolean."));
+        return Err(ParamSetError::NotBoolean { name: name.to_string() });
     }
     Ok(())
 }
@@ -240,7 +244,12 @@ pub fn set_parameters_atomically(
         .iter()
         .try_for_each(|q| check_settable(p, &q.name, &q.value))
         .and_then(|()| params.into_iter().try_for_each(|Parameter { name, value }| p.set(&name, value)));
-    SetParametersAtomicallyResponse { result: result.into() }
+    SetParametersAtomicallyResponse { result: answer_of(result) }
+}
+
+/// The service answer for a set: success, or failure with the error's text as the reason.
+fn answer_of(result: std::result::Result<(), ParamSetError>) -> raw::SetParametersResult {
+    raw::SetParametersResult::from(result.map_err(|e| e.to_string()))
 }
 
 /// `ListParameters`, with rclcpp's semantics (as ros2-client's): without prefixes, the names
@@ -467,7 +476,7 @@ mod tests {
         fn get(&self, name: &str) -> Option<ParameterValue> {
             lock(&self.values).get(name).cloned()
         }
-        fn set(&self, name: &str, value: ParameterValue) -> std::result::Result<(), String> {
+        fn set(&self, name: &str, value: ParameterValue) -> std::result::Result<(), ParamSetError> {
             check_settable(self, name, &value)?;
             lock(&self.values).insert(name.to_string(), value);
             Ok(())
@@ -531,11 +540,19 @@ mod tests {
         );
         let ok: Vec<bool> = r.results.iter().map(|x| x.successful).collect();
         assert_eq!(ok, vec![true, false, false, false]);
-        assert!(
-            r.results[1].reason.contains("type")
-                && r.results[2].reason.contains("undeclared")
-                && r.results[3].reason.contains("use_sim_time")
+        // the reasons word it as ros2-client's parameter store does
+        let reasons: Vec<&str> = r.results.iter().map(|x| x.reason.as_str()).collect();
+        assert_eq!(
+            reasons[1..],
+            [
+                "Cannot change type of parameter 'k' from Double to Integer.",
+                "Setting undeclared parameter 'nope' is not allowed.",
+                "Cannot change type of parameter 'use_sim_time' from Bool to Integer.",
+            ]
         );
+        let open = Store::new(true, &[("use_sim_time", ParameterValue::Boolean(false))]);
+        let e = open.set("use_sim_time", ParameterValue::Integer(1)).unwrap_err();
+        assert_eq!(e.to_string(), "Parameter 'use_sim_time' must be Boolean.");
         assert_eq!(s.get("k"), Some(ParameterValue::Double(2.0)));
         // atomically: one bad value, nothing changes.
         let r = set_parameters_atomically(

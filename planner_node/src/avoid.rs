@@ -24,6 +24,7 @@ use cobyla::{minimize, Func, RhoBeg, StopTols};
 use nalgebra::Vector3;
 
 use crate::constraints::{closest_pair, longest_edge, Checker};
+use crate::error::{DetourAttempt, DetourError};
 use crate::segment::{Detour, Kinematics, Quintic};
 
 /// Settings of the obstacle optimizer.
@@ -165,7 +166,7 @@ pub fn plan_detour(
     t0: f64,
     duration: f64,
     settings: &DetourSettings,
-) -> Result<Detour, String> {
+) -> Result<Detour, DetourError> {
     let k = settings.bumps.max(1);
     let nom = checker.nominal;
     let c = checker.constraints;
@@ -264,10 +265,7 @@ pub fn plan_detour(
         if let Some((_, xb)) = problem.best.borrow().as_ref() {
             return Ok(problem.detour(xb));
         }
-        tried.push(format!(
-            "start ({cx}, {cy}): COBYLA {status} after {} evaluations, worst constraint {worst:.4}",
-            problem.evals.get() - before
-        ));
+        tried.push(DetourAttempt { start: (cx, cy), status, evaluations: problem.evals.get() - before, worst });
     }
-    Err(tried.join("; "))
+    Err(DetourError { attempts: tried })
 }

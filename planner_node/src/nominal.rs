@@ -9,7 +9,7 @@ use std::f64::consts::PI;
 use formation_core::config::{FormationFile, ThetaSpec};
 use nalgebra::{Vector2, Vector3};
 
-use crate::error::{PlannerError, Result};
+use crate::error::{AttitudeError, PlannerError, Result};
 
 /// The nominal configuration (g̃, θ) and the sensing edges.
 #[derive(Debug, Clone, PartialEq)]
@@ -87,21 +87,16 @@ impl Nominal {
     /// The attitude-range condition (Section "Scaling and Translation of an Attitude Formation"):
     /// |s_φ| < 2π/Δ and every φ*_i = s_φ φ̃_i + τ_φ in [−π, π). The error names the field
     /// (`s[2]`, `tau[2]`), the value and the bound.
-    pub fn check_attitude(&self, s_phi: f64, tau_phi: f64) -> std::result::Result<(), String> {
+    pub fn check_attitude(&self, s_phi: f64, tau_phi: f64) -> std::result::Result<(), AttitudeError> {
         let bound = self.s_phi_bound();
         if !(s_phi.abs() < bound) {
-            return Err(format!(
-                "s[2] (s_phi) = {s_phi}: |s_phi| must be < 2*pi/Delta = {bound:.6} (Delta = max - min nominal attitude = {:.6} rad)",
-                self.attitude_spread()
-            ));
+            return Err(AttitudeError::ScaleTooLarge { s_phi, bound, spread: self.attitude_spread() });
         }
         for (id, g) in &self.agents {
             let phi = s_phi * g[2] + tau_phi;
             if !(-PI..PI).contains(&phi) {
                 let (lo, hi) = self.tau_phi_interval(s_phi);
-                return Err(format!(
-                    "tau[2] (tau_phi) = {tau_phi} with s_phi = {s_phi}: agent {id} attitude phi* = {phi:.6} leaves [-pi, pi) (tau_phi must lie in [{lo:.6}, {hi:.6}))"
-                ));
+                return Err(AttitudeError::OutOfRange { tau_phi, s_phi, agent: *id, phi, lo, hi });
             }
         }
         Ok(())

@@ -539,7 +539,7 @@ impl Planner {
     /// from `now`). Does not change the planner.
     pub fn prepare_goal(&self, goal: &Goal, now: f64, t_start: f64) -> Result<Prepared> {
         Self::check_fields(goal)?;
-        self.nominal.check_attitude(goal.s[2], goal.tau[2]).map_err(PlannerError::Config)?;
+        self.nominal.check_attitude(goal.s[2], goal.tau[2]).map_err(|e| PlannerError::Config(e.to_string()))?;
         let (s, tau) = (v3(goal.s), v3(goal.tau));
         let t0 = t_start.max(now);
         let start = self.kinematics(t0);
@@ -650,7 +650,7 @@ impl Planner {
         let t_shape = if goal.duration > 0.0 { goal.duration } else { self.config.default_duration };
         let checker = self.checker();
         let mut d = plan_detour(&checker, start, s, tau, t0, t_shape, &self.config.detour)
-            .map_err(|detail| PlannerError::NoDetour { detail, straight: Box::new(straight.clone()) })?;
+            .map_err(|e| PlannerError::NoDetour { detail: e.to_string(), straight: Box::new(straight.clone()) })?;
         let extra =
             if goal.duration > 0.0 { format!(" over duration = {} s", fmt_num(goal.duration)) } else { String::new() };
         if goal.duration == 0.0 && lim.any() {
