@@ -13,6 +13,7 @@ use std::sync::OnceLock;
 use anyhow::{Context, Result};
 use formation_core::config::AgentId;
 use nalgebra::Vector3;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 /// Common locations of a sans-serif TrueType font.
@@ -105,22 +106,11 @@ fn snapshot_indices(t: &[f64], every: f64) -> Vec<usize> {
     out
 }
 
-/// paths.png: agent paths, formation snapshots (links along the sensing edges), heading arrows,
-/// leaders drawn as squares, followers as circles; targets' paths as thin grey lines.
-pub fn plot_paths(
-    path: &Path,
-    ids: &[AgentId],
-    t: &[f64],
-    g: &[Vec<Vector3<f64>>],
-    g_star: &[Vec<Vector3<f64>>],
-    info: &PlotInfo,
-) -> Result<()> {
-    let text = fonts_available();
-    let (w, h) = (1400u32, 1000u32);
-    let root = BitMapBackend::new(path, (w, h)).into_drawing_area();
-    root.fill(&WHITE).map_err(bad)?;
-    let n = ids.len();
-    // data range over poses and targets
+/// A chart in data coordinates (x, y) on a bitmap.
+type Chart<'a, 'b, Y> = ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, Y>>;
+
+/// The x and y extent (x0, x1, y0, y1) of the finite poses and targets; [−1, 1]² if none.
+fn data_range(g: &[Vec<Vector3<f64>>], g_star: &[Vec<Vector3<f64>>]) -> (f64, f64, f64, f64) {
     let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
     for row in g.iter().chain(g_star.iter()) {
         for v in row {
@@ -135,12 +125,12 @@ pub fn plot_paths(
     if !x0.is_finite() {
         (x0, x1, y0, y1) = (-1.0, 1.0, -1.0, 1.0);
     }
-    // equal aspect: pad the shorter side to the plotting area's ratio
-    let margin = 40u32;
-    let (label_x, label_y) = if text { (50u32, 60u32) } else { (0, 0) };
-    let cap = if text { 40u32 } else { 0 };
-    let pw = (w - 2 * margin - label_y) as f64;
-    let ph = (h - 2 * margin - label_x - cap) as f64;
+    (x0, x1, y0, y1)
+}
+
+/// The padded plotted spans (dx, dy) of `range` with equal aspect: the shorter side padded to the
+/// plotting area's ratio pw / ph.
+fn equal_aspect((x0, x1, y0, y1): (f64, f64, f64, f64), pw: f64, ph: f64) -> (f64, f64) {
     let (mut dx, mut dy) = ((x1 - x0).max(1e-6), (y1 - y0).max(1e-6));
     let pad = 0.06;
     dx *= 1.0 + 2.0 * pad;
@@ -150,6 +140,175 @@ pub fn plot_paths(
     } else {
         dx = dy * pw / ph;
     }
+    (dx, dy)
+}
+
+/// Obstacles filled, clamped to the data range plus 1 m (so a long wall does not shrink the plot).
+fn draw_obstacles(
+    chart: &mut Chart<'_, '_, RangedCoordf64>,
+    obstacles: &[Vec<[f64; 2]>],
+    (x0, x1, y0, y1): (f64, f64, f64, f64),
+) -> Result<()> {
+    for poly in obstacles {
+        let pts: Vec<(f64, f64)> =
+            poly.iter().map(|v| (v[0].clamp(x0 - 1.0, x1 + 1.0), v[1].clamp(y0 - 1.0, y1 + 1.0))).collect();
+        chart.draw_series(std::iter::once(Polygon::new(pts.clone(), RGBColor(120, 120, 120).filled()))).map_err(bad)?;
+        let mut closed = pts;
+        if let Some(&f) = closed.first() {
+            closed.push(f);
+        }
+        chart.draw_series(std::iter::once(PathElement::new(closed, BLACK.stroke_width(1)))).map_err(bad)?;
+    }
+    Ok(())
+}
+
+/// Target paths (grey), then agent paths (labelled when there is text).
+fn draw_paths(
+    chart: &mut Chart<'_, '_, RangedCoordf64>,
+    ids: &[AgentId],
+    g: &[Vec<Vector3<f64>>],
+    g_star: &[Vec<Vector3<f64>>],
+    info: &PlotInfo,
+    text: bool,
+) -> Result<()> {
+    for a in 0..ids.len() {
+        chart
+            .draw_series(LineSeries::new(
+                g_star.iter().map(|r| (r[a].x, r[a].y)),
+                RGBColor(200, 200, 200).stroke_width(1),
+            ))
+            .map_err(bad)?;
+    }
+    for (a, &id) in ids.iter().enumerate() {
+        let s = chart
+            .draw_series(LineSeries::new(g.iter().map(|r| (r[a].x, r[a].y)), agent_color(a).stroke_width(2)))
+            .map_err(bad)?;
+        if text {
+            let c = agent_color(a);
+            let role = if info.leaders.contains(&id) { " (leader)" } else { "" };
+            s.label(format!("agent {id}{role}"))
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+        }
+    }
+    Ok(())
+}
+
+/// Seconds between snapshots for a run of `span` seconds.
+fn snapshot_every(span: f64) -> f64 {
+    if span > 30.0 {
+        5.0
+    } else if span > 10.0 {
+        2.5
+    } else {
+        (span / 4.0).max(1e-9)
+    }
+}
+
+/// One agent in a snapshot at pose `p`: heading arrow (shaft and two barbs, `arrow` long), then
+/// a red square for a leader or a circle of its colour for a follower.
+fn draw_agent(
+    chart: &mut Chart<'_, '_, RangedCoordf64>,
+    p: Vector3<f64>,
+    leader: bool,
+    color: RGBColor,
+    arrow: f64,
+) -> Result<()> {
+    let tip = (p.x + arrow * p.z.cos(), p.y + arrow * p.z.sin());
+    let barb = |da: f64| (tip.0 - 0.35 * arrow * (p.z + da).cos(), tip.1 - 0.35 * arrow * (p.z + da).sin());
+    chart
+        .draw_series([
+            PathElement::new(vec![(p.x, p.y), tip], BLACK.stroke_width(2)),
+            PathElement::new(vec![barb(0.5), tip, barb(-0.5)], BLACK.stroke_width(2)),
+        ])
+        .map_err(bad)?;
+    if leader {
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(p.x - 0.3 * arrow, p.y - 0.3 * arrow), (p.x + 0.3 * arrow, p.y + 0.3 * arrow)],
+                RED.filled(),
+            )))
+            .map_err(bad)?;
+    } else {
+        chart.draw_series(std::iter::once(Circle::new((p.x, p.y), 5, color.filled()))).map_err(bad)?;
+    }
+    Ok(())
+}
+
+/// The formation at sample `row` (time `t`): links along the sensing edges, each agent, and the
+/// time above the topmost agent when there is text.
+fn draw_snapshot(
+    chart: &mut Chart<'_, '_, RangedCoordf64>,
+    ids: &[AgentId],
+    row: &[Vector3<f64>],
+    t: f64,
+    info: &PlotInfo,
+    text: bool,
+    arrow: f64,
+) -> Result<()> {
+    let index_of = |id: AgentId| ids.iter().position(|&k| k == id);
+    for &(si, sk) in &info.edges {
+        if let (Some(a), Some(b)) = (index_of(si), index_of(sk)) {
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![(row[a].x, row[a].y), (row[b].x, row[b].y)],
+                    RGBColor(90, 90, 90).stroke_width(1),
+                )))
+                .map_err(bad)?;
+        }
+    }
+    for (a, &id) in ids.iter().enumerate() {
+        let p = row[a];
+        if p.x.is_finite() && p.y.is_finite() && p.z.is_finite() {
+            draw_agent(chart, p, info.leaders.contains(&id), agent_color(a), arrow)?;
+        }
+    }
+    if text {
+        let p = row.iter().fold((f64::NEG_INFINITY, 0.0), |acc, v| if v.y > acc.0 { (v.y, v.x) } else { acc });
+        chart
+            .draw_series(std::iter::once(Text::new(
+                format!("t={t:.0}s"),
+                (p.1, p.0 + 1.5 * arrow),
+                ("sans-serif", 14).into_font().color(&RGBColor(60, 60, 60)),
+            )))
+            .map_err(bad)?;
+    }
+    Ok(())
+}
+
+/// The series legend at `position`.
+fn draw_legend<'a, 'b: 'a, Y: Ranged>(chart: &mut Chart<'a, 'b, Y>, position: SeriesLabelPosition) -> Result<()> {
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(position)
+        .draw()
+        .map_err(bad)
+}
+
+/// paths.png: agent paths, formation snapshots (links along the sensing edges), heading arrows,
+/// leaders drawn as squares, followers as circles; targets' paths as thin grey lines.
+pub fn plot_paths(
+    path: &Path,
+    ids: &[AgentId],
+    t: &[f64],
+    g: &[Vec<Vector3<f64>>],
+    g_star: &[Vec<Vector3<f64>>],
+    info: &PlotInfo,
+) -> Result<()> {
+    let text = fonts_available();
+    let (w, h) = (1400u32, 1000u32);
+    let root = BitMapBackend::new(path, (w, h)).into_drawing_area();
+    root.fill(&WHITE).map_err(bad)?;
+    // data range over poses and targets, equal aspect
+    let range = data_range(g, g_star);
+    let (x0, x1, y0, y1) = range;
+    let margin = 40u32;
+    let (label_x, label_y) = if text { (50u32, 60u32) } else { (0, 0) };
+    let cap = if text { 40u32 } else { 0 };
+    let pw = (w - 2 * margin - label_y) as f64;
+    let ph = (h - 2 * margin - label_x - cap) as f64;
+    let (dx, dy) = equal_aspect(range, pw, ph);
     let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
     let (xr, yr) = ((cx - dx / 2.0)..(cx + dx / 2.0), (cy - dy / 2.0)..(cy + dy / 2.0));
     let mut builder = ChartBuilder::on(&root);
@@ -170,108 +329,47 @@ pub fn plot_paths(
         }
         mesh.draw().map_err(bad)?;
     }
-    // obstacles (clamped to the data range plus 1 m, so a long wall does not shrink the plot)
-    for poly in &info.obstacles {
-        let pts: Vec<(f64, f64)> =
-            poly.iter().map(|v| (v[0].clamp(x0 - 1.0, x1 + 1.0), v[1].clamp(y0 - 1.0, y1 + 1.0))).collect();
-        chart.draw_series(std::iter::once(Polygon::new(pts.clone(), RGBColor(120, 120, 120).filled()))).map_err(bad)?;
-        let mut closed = pts;
-        if let Some(&f) = closed.first() {
-            closed.push(f);
-        }
-        chart.draw_series(std::iter::once(PathElement::new(closed, BLACK.stroke_width(1)))).map_err(bad)?;
-    }
-    // target paths (grey), then agent paths
-    for a in 0..n {
-        chart
-            .draw_series(LineSeries::new(
-                g_star.iter().map(|r| (r[a].x, r[a].y)),
-                RGBColor(200, 200, 200).stroke_width(1),
-            ))
-            .map_err(bad)?;
-    }
-    for (a, &id) in ids.iter().enumerate() {
-        let s = chart
-            .draw_series(LineSeries::new(g.iter().map(|r| (r[a].x, r[a].y)), agent_color(a).stroke_width(2)))
-            .map_err(bad)?;
-        if text {
-            let c = agent_color(a);
-            let role = if info.leaders.contains(&id) { " (leader)" } else { "" };
-            s.label(format!("agent {id}{role}"))
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
-        }
-    }
-    // snapshots
+    draw_obstacles(&mut chart, &info.obstacles, range)?;
+    draw_paths(&mut chart, ids, g, g_star, info, text)?;
     let span = t.last().copied().unwrap_or(0.0) - t.first().copied().unwrap_or(0.0);
-    let every = if span > 30.0 {
-        5.0
-    } else if span > 10.0 {
-        2.5
-    } else {
-        (span / 4.0).max(1e-9)
-    };
-    let index_of = |id: AgentId| ids.iter().position(|&k| k == id);
     let arrow = 0.025 * dx.max(dy);
-    for &i in &snapshot_indices(t, every) {
-        let row = &g[i];
-        for &(si, sk) in &info.edges {
-            if let (Some(a), Some(b)) = (index_of(si), index_of(sk)) {
-                chart
-                    .draw_series(std::iter::once(PathElement::new(
-                        vec![(row[a].x, row[a].y), (row[b].x, row[b].y)],
-                        RGBColor(90, 90, 90).stroke_width(1),
-                    )))
-                    .map_err(bad)?;
-            }
-        }
-        for (a, &id) in ids.iter().enumerate() {
-            let p = row[a];
-            if !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()) {
-                continue;
-            }
-            let c = agent_color(a);
-            // heading arrow: shaft and two barbs
-            let tip = (p.x + arrow * p.z.cos(), p.y + arrow * p.z.sin());
-            let barb = |da: f64| (tip.0 - 0.35 * arrow * (p.z + da).cos(), tip.1 - 0.35 * arrow * (p.z + da).sin());
-            chart
-                .draw_series([
-                    PathElement::new(vec![(p.x, p.y), tip], BLACK.stroke_width(2)),
-                    PathElement::new(vec![barb(0.5), tip, barb(-0.5)], BLACK.stroke_width(2)),
-                ])
-                .map_err(bad)?;
-            if info.leaders.contains(&id) {
-                chart
-                    .draw_series(std::iter::once(Rectangle::new(
-                        [(p.x - 0.3 * arrow, p.y - 0.3 * arrow), (p.x + 0.3 * arrow, p.y + 0.3 * arrow)],
-                        RED.filled(),
-                    )))
-                    .map_err(bad)?;
-            } else {
-                chart.draw_series(std::iter::once(Circle::new((p.x, p.y), 5, c.filled()))).map_err(bad)?;
-            }
-        }
-        if text {
-            let p = row.iter().fold((f64::NEG_INFINITY, 0.0), |acc, v| if v.y > acc.0 { (v.y, v.x) } else { acc });
-            chart
-                .draw_series(std::iter::once(Text::new(
-                    format!("t={:.0}s", t[i]),
-                    (p.1, p.0 + 1.5 * arrow),
-                    ("sans-serif", 14).into_font().color(&RGBColor(60, 60, 60)),
-                )))
-                .map_err(bad)?;
-        }
+    for &i in &snapshot_indices(t, snapshot_every(span)) {
+        draw_snapshot(&mut chart, ids, &g[i], t[i], info, text, arrow)?;
     }
     if text {
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperLeft)
-            .draw()
-            .map_err(bad)?;
+        draw_legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
     }
     root.present().map_err(bad).with_context(|| format!("writing {}", path.display()))?;
     Ok(())
+}
+
+/// ‖g_k − g*_k‖ per sample and agent, floored at `floor` (NaN where not finite).
+fn tracking_errors(g: &[Vec<Vector3<f64>>], g_star: &[Vec<Vector3<f64>>], floor: f64) -> Vec<Vec<f64>> {
+    g.iter()
+        .zip(g_star)
+        .map(|(r, s)| {
+            r.iter()
+                .zip(s)
+                .map(|(a, b)| (a - b).norm())
+                .map(|e| if e.is_finite() { e.max(floor) } else { f64::NAN })
+                .collect()
+        })
+        .collect()
+}
+
+/// The log axis range: decades around the finite errors ([1e-3, 1] if none).
+fn log_range(err: &[Vec<f64>]) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in err.iter().flatten().filter(|v| v.is_finite()) {
+        lo = lo.min(*v);
+        hi = hi.max(*v);
+    }
+    if !lo.is_finite() {
+        (lo, hi) = (1e-3, 1.0);
+    }
+    let lo = 10f64.powf(lo.log10().floor());
+    let hi = 10f64.powf((hi.log10() + 1e-9).ceil()).max(lo * 10.0);
+    (lo, hi)
 }
 
 /// errors.png: ‖g_k − g*_k‖ per agent against time, logarithmic scale.
@@ -286,28 +384,8 @@ pub fn plot_errors(
     let text = fonts_available();
     let root = BitMapBackend::new(path, (1000, 700)).into_drawing_area();
     root.fill(&WHITE).map_err(bad)?;
-    let floor = 1e-16;
-    let err: Vec<Vec<f64>> = g
-        .iter()
-        .zip(g_star)
-        .map(|(r, s)| {
-            r.iter()
-                .zip(s)
-                .map(|(a, b)| (a - b).norm())
-                .map(|e| if e.is_finite() { e.max(floor) } else { f64::NAN })
-                .collect()
-        })
-        .collect();
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for v in err.iter().flatten().filter(|v| v.is_finite()) {
-        lo = lo.min(*v);
-        hi = hi.max(*v);
-    }
-    if !lo.is_finite() {
-        (lo, hi) = (1e-3, 1.0);
-    }
-    let lo = 10f64.powf(lo.log10().floor());
-    let hi = 10f64.powf((hi.log10() + 1e-9).ceil()).max(lo * 10.0);
+    let err = tracking_errors(g, g_star, 1e-16);
+    let (lo, hi) = log_range(&err);
     let (t0, t1) = (t.first().copied().unwrap_or(0.0), t.last().copied().unwrap_or(1.0));
     let t1 = if t1 > t0 { t1 } else { t0 + 1.0 };
     let mut builder = ChartBuilder::on(&root);
@@ -345,13 +423,7 @@ pub fn plot_errors(
         }
     }
     if text {
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()
-            .map_err(bad)?;
+        draw_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
     }
     root.present().map_err(bad).with_context(|| format!("writing {}", path.display()))?;
     Ok(())

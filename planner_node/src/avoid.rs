@@ -152,6 +152,137 @@ impl Problem<'_> {
     }
 }
 
+/// The starting guesses, in order: (s_x, s_y starting coefficient, whether s_x resp. s_y may
+/// change) — the straight transition compressed along the θ-frame y axis, then along x (a gap
+/// across either axis), then both ways.
+const GUESSES: [(f64, f64, bool, bool); 4] =
+    [(0.0, -0.7, false, true), (-0.7, 0.0, true, false), (0.0, 0.0, true, true), (-0.5, -0.5, true, true)];
+
+impl<'a> Problem<'a> {
+    /// The problem at a fixed duration, its cost normalised by the straight transition's.
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        checker: &'a Checker<'a>,
+        start: &Kinematics,
+        goal_s: Vector3<f64>,
+        goal_tau: Vector3<f64>,
+        t0: f64,
+        duration: f64,
+        settings: &'a DetourSettings,
+    ) -> Problem<'a> {
+        let k = settings.bumps.max(1);
+        let nom = checker.nominal;
+        let c = checker.constraints;
+        // formation extent (nominal positions) and path length set the coefficient scales
+        let extent = nom.agents.iter().map(|(_, g)| g[0].hypot(g[1])).fold(1.0_f64, f64::max);
+        let sc_s = start.s.xy().abs().max().max(goal_s.xy().abs().max()).max(0.5);
+        let sc_tau = ((goal_tau - start.tau).xy().norm()).max(extent * sc_s).max(1.0);
+        let kinds = if c.obstacles.is_empty() { 0 } else { nom.agents.len() }
+            + usize::from(c.safety_radius.is_some())
+            + usize::from(c.sensing_range.is_some());
+        let mut problem = Problem {
+            checker,
+            start: *start,
+            goal_s,
+            goal_tau,
+            t0,
+            duration,
+            scale: [sc_s, sc_s, sc_tau, sc_tau],
+            k,
+            settings,
+            cache: RefCell::new(None),
+            n_cons: kinds * settings.windows.max(1),
+            evals: Cell::new(0),
+            cost0: 1.0,
+            best: RefCell::new(None),
+        };
+        problem.cost0 = problem.evaluate(&vec![0.0; 4 * k]).cost.max(1e-9);
+        *problem.best.borrow_mut() = None;
+        problem
+    }
+
+    /// The bumps (by index) where the straight transition comes too close to an obstacle (u of
+    /// the samples, widened by one bump): the starting guesses compress there only.
+    fn close_bumps(&self) -> Vec<bool> {
+        let (k, nom, c) = (self.k, self.checker.nominal, self.checker.constraints);
+        let straight = self.detour(&vec![0.0; 4 * k]);
+        let mut close = vec![false; k];
+        if c.obstacles.is_empty() {
+            return close;
+        }
+        let w = 1.0 / (k as f64 + 1.0);
+        let n = self.settings.samples.max(1);
+        for i in 0..=n {
+            let u = i as f64 / n as f64;
+            let kin = straight.eval(self.t0 + self.duration * u);
+            let bad = nom.agents.iter().any(|(_, g)| {
+                let p = nom.position(g, &kin.s, &kin.tau);
+                c.obstacles.iter().any(|o| o.signed_distance(&p) < c.obstacle_margin + 0.3)
+            });
+            if bad {
+                for (j, flag) in close.iter_mut().enumerate() {
+                    if (u - (j as f64 + 1.0) * w).abs() < w {
+                        *flag = true;
+                    }
+                }
+            }
+        }
+        close
+    }
+
+    /// Bounds of the coefficients: s_x (resp. s_y) bumps pinned at 0 unless `fx` (`fy`).
+    fn bounds(&self, fx: bool, fy: bool) -> Vec<(f64, f64)> {
+        let k = self.k;
+        let mut bounds = vec![(-2.0, 2.0); 4 * k];
+        for j in 0..k {
+            if !fx {
+                bounds[j] = (0.0, 0.0);
+            }
+            if !fy {
+                bounds[k + j] = (0.0, 0.0);
+            }
+        }
+        bounds
+    }
+
+    /// The starting point: s_x, s_y bumps at (cx, cy) where `close` (everywhere if nowhere is).
+    fn start_point(&self, cx: f64, cy: f64, close: &[bool]) -> Vec<f64> {
+        let k = self.k;
+        let mut x0 = vec![0.0; 4 * k];
+        let anywhere = !close.iter().any(|f| *f);
+        for j in 0..k {
+            if anywhere || close[j] {
+                x0[j] = cx;
+                x0[k + j] = cy;
+            }
+        }
+        x0
+    }
+
+    /// One COBYLA run from a starting guess: the best feasible detour seen so far (by any run),
+    /// or what this run ended with.
+    fn run(&self, (cx, cy, fx, fy): (f64, f64, bool, bool), close: &[bool]) -> Result<Detour, DetourAttempt> {
+        let nx = 4 * self.k;
+        let cost = |x: &[f64], _: &mut ()| self.cached(x, |e| e.cost);
+        let cons_fns: Vec<_> =
+            (0..self.n_cons).map(|i| move |x: &[f64], _: &mut ()| self.cached(x, |e| e.cons[i])).collect();
+        let cons: Vec<&dyn Func<()>> = cons_fns.iter().map(|f| f as &dyn Func<()>).collect();
+        let (bounds, x0) = (self.bounds(fx, fy), self.start_point(cx, cy, close));
+        let stop = StopTols { ftol_rel: 1e-8, xtol_abs: vec![1e-7; nx], ..StopTols::default() };
+        let before = self.evals.get();
+        let max_evals = self.settings.max_evals;
+        let (status, x) = match minimize(cost, &x0, &bounds, &cons, (), max_evals, RhoBeg::All(0.3), Some(stop)) {
+            Ok((st, x, _)) => (format!("{st:?}"), x),
+            Err((st, x, _)) => (format!("{st:?}"), x),
+        };
+        let worst = self.cached(&x, |e| e.cons.iter().copied().fold(f64::INFINITY, f64::min));
+        if let Some((_, xb)) = self.best.borrow().as_ref() {
+            return Ok(self.detour(xb));
+        }
+        Err(DetourAttempt { start: (cx, cy), status, evaluations: self.evals.get() - before, worst })
+    }
+}
+
 /// Find a detour from `start` at `t0` to (goal_s, goal_tau) over `duration`, meeting the
 /// geometric constraints (obstacles, collision, sensing range); the caller fits the duration to
 /// the speed and acceleration limits (from rest the shape in u = (t − t0)/T does not depend on
@@ -167,105 +298,14 @@ pub fn plan_detour(
     duration: f64,
     settings: &DetourSettings,
 ) -> Result<Detour, DetourError> {
-    let k = settings.bumps.max(1);
-    let nom = checker.nominal;
-    let c = checker.constraints;
-    // formation extent (nominal positions) and path length set the coefficient scales
-    let extent = nom.agents.iter().map(|(_, g)| g[0].hypot(g[1])).fold(1.0_f64, f64::max);
-    let sc_s = start.s.xy().abs().max().max(goal_s.xy().abs().max()).max(0.5);
-    let sc_tau = ((goal_tau - start.tau).xy().norm()).max(extent * sc_s).max(1.0);
-    let kinds = if c.obstacles.is_empty() { 0 } else { nom.agents.len() }
-        + usize::from(c.safety_radius.is_some())
-        + usize::from(c.sensing_range.is_some());
-    let w = settings.windows.max(1);
-    let problem = Problem {
-        checker,
-        start: *start,
-        goal_s,
-        goal_tau,
-        t0,
-        duration,
-        scale: [sc_s, sc_s, sc_tau, sc_tau],
-        k,
-        settings,
-        cache: RefCell::new(None),
-        n_cons: kinds * w,
-        evals: Cell::new(0),
-        cost0: 1.0,
-        best: RefCell::new(None),
-    };
-    let mut problem = problem;
-    problem.cost0 = problem.evaluate(&vec![0.0; 4 * k]).cost.max(1e-9);
-    *problem.best.borrow_mut() = None;
-    let problem = problem;
-    let nx = 4 * k;
-    let cost = |x: &[f64], _: &mut ()| problem.cached(x, |e| e.cost);
-    let cons_fns: Vec<_> = (0..problem.n_cons)
-        .map(|i| {
-            let p = &problem;
-            move |x: &[f64], _: &mut ()| p.cached(x, |e| e.cons[i])
-        })
-        .collect();
-    let cons: Vec<&dyn Func<()>> = cons_fns.iter().map(|f| f as &dyn Func<()>).collect();
-    // Starting guesses: the straight transition, then one compressed along the θ-frame y axis,
-    // then along x (a gap across either axis), then both.
-    // Where the straight transition comes too close to an obstacle (u of the samples, widened
-    // by one bump): the starting guesses compress there only.
-    let straight = problem.detour(&vec![0.0; nx]);
-    let mut close = vec![false; k];
-    let w = 1.0 / (k as f64 + 1.0);
-    if !c.obstacles.is_empty() {
-        let n = settings.samples.max(1);
-        for i in 0..=n {
-            let u = i as f64 / n as f64;
-            let kin = straight.eval(t0 + duration * u);
-            let bad = nom.agents.iter().any(|(_, g)| {
-                let p = nom.position(g, &kin.s, &kin.tau);
-                c.obstacles.iter().any(|o| o.signed_distance(&p) < c.obstacle_margin + 0.3)
-            });
-            if bad {
-                for (j, flag) in close.iter_mut().enumerate() {
-                    if (u - (j as f64 + 1.0) * w).abs() < w {
-                        *flag = true;
-                    }
-                }
-            }
+    let problem = Problem::new(checker, start, goal_s, goal_tau, t0, duration, settings);
+    let close = problem.close_bumps();
+    let mut attempts = vec![];
+    for guess in GUESSES {
+        match problem.run(guess, &close) {
+            Ok(detour) => return Ok(detour),
+            Err(attempt) => attempts.push(attempt),
         }
     }
-    let mut tried = vec![];
-    // (s_x, s_y starting coefficient, whether s_x resp. s_y may change): one axis first
-    for (cx, cy, fx, fy) in
-        [(0.0, -0.7, false, true), (-0.7, 0.0, true, false), (0.0, 0.0, true, true), (-0.5, -0.5, true, true)]
-    {
-        let mut bounds = vec![(-2.0, 2.0); nx];
-        for j in 0..k {
-            if !fx {
-                bounds[j] = (0.0, 0.0);
-            }
-            if !fy {
-                bounds[k + j] = (0.0, 0.0);
-            }
-        }
-        let mut x0 = vec![0.0; nx];
-        for j in 0..k {
-            let on = if close.iter().any(|f| *f) { close[j] } else { true };
-            if on {
-                x0[j] = cx;
-                x0[k + j] = cy;
-            }
-        }
-        let stop = StopTols { ftol_rel: 1e-8, xtol_abs: vec![1e-7; nx], ..StopTols::default() };
-        let before = problem.evals.get();
-        let (status, x) =
-            match minimize(cost, &x0, &bounds, &cons, (), settings.max_evals, RhoBeg::All(0.3), Some(stop)) {
-                Ok((st, x, _)) => (format!("{st:?}"), x),
-                Err((st, x, _)) => (format!("{st:?}"), x),
-            };
-        let worst = problem.cached(&x, |e| e.cons.iter().copied().fold(f64::INFINITY, f64::min));
-        if let Some((_, xb)) = problem.best.borrow().as_ref() {
-            return Ok(problem.detour(xb));
-        }
-        tried.push(DetourAttempt { start: (cx, cy), status, evaluations: problem.evals.get() - before, worst });
-    }
-    Err(DetourError { attempts: tried })
+    Err(DetourError { attempts })
 }

@@ -349,85 +349,103 @@ impl Checker<'_> {
     pub fn check_geometry(&self, seg: &Segment, a: f64, b: f64, n: usize, now: f64) -> Result<(), Violation> {
         let n = n.max(1);
         let h = (b - a) / n as f64;
-        let c = self.constraints;
         for k in 0..=n {
             let t = if k == n { b } else { a + h * k as f64 };
-            let kin = seg.eval(t);
-            let rel = t - now;
-            if !kin.is_finite() {
-                return Err(self.violation(
-                    ConstraintKind::Finite,
-                    "s, tau".into(),
-                    rel,
-                    f64::NAN,
-                    0.0,
-                    format!("the planned maneuver is not finite at t = now + {rel:.3} s (values too large)"),
-                ));
-            }
-            if let Err(e) = self.nominal.check_attitude(kin.s[2], kin.tau[2]) {
-                return Err(self.violation(
-                    ConstraintKind::Attitude,
-                    "s[2], tau[2]".into(),
-                    rel,
-                    kin.s[2],
-                    0.0,
-                    format!("the planned maneuver leaves the attitude range at t = now + {rel:.3} s: {e}"),
-                ));
-            }
-            if let Some(r) = c.safety_radius {
-                if let Some((d, rate, acc, i, j)) = closest_pair(self.nominal, &kin) {
-                    if !(d - sample_margin(h, rate, acc, d) >= 2.0 * r) {
-                        return Err(self.violation(
-                            ConstraintKind::Collision,
-                            format!("agents {i} and {j}"),
-                            rel,
-                            d,
-                            2.0 * r,
-                            format!(
-                                "collision (eq:collision_constraint): agents {i} and {j} are {} apart at t = now + {rel:.3} s (s_x = {}, s_y = {}), less than 2r = {} (safety_radius r = {})",
-                                fmt_num(d), fmt_num(kin.s[0]), fmt_num(kin.s[1]), fmt_num(2.0 * r), fmt_num(r)
-                            ),
-                        ));
-                    }
-                }
-            }
-            if let Some(rmax) = c.sensing_range {
-                if let Some((len, rate, acc, i, j)) = longest_edge(self.nominal, &kin) {
-                    if !(len + sample_margin(h, rate, acc, 0.0) <= rmax) {
-                        return Err(self.violation(
-                            ConstraintKind::SensingRange,
-                            format!("edge ({i}, {j})"),
-                            rel,
-                            len,
-                            rmax,
-                            format!(
-                                "sensing range (eq:range_constraint): edge ({i}, {j}) (agent {j} senses {i}) is {} long at t = now + {rel:.3} s (s_x = {}, s_y = {}), more than sensing_range r_max = {}",
-                                fmt_num(len), fmt_num(kin.s[0]), fmt_num(kin.s[1]), fmt_num(rmax)
-                            ),
-                        ));
-                    }
-                }
-            }
-            if !c.obstacles.is_empty() {
-                if let Some((d, rate, acc, i, o)) = closest_obstacle(self.nominal, &c.obstacles, &kin) {
-                    if !(d - sample_margin(h, rate, acc, d) >= c.obstacle_margin) {
-                        let p = self.nominal.position(self.nominal.agent(i).unwrap(), &kin.s, &kin.tau);
-                        return Err(self.violation(
-                            ConstraintKind::Obstacle,
-                            format!("agent {i} and obstacle {}", c.obstacles[o].name),
-                            rel,
-                            d,
-                            c.obstacle_margin,
-                            format!(
-                                "obstacle (eq:obstacle_constraint): agent {i}'s target ({}, {}) is {} from obstacle {} at t = now + {rel:.3} s, less than obstacle_margin r_a = {}",
-                                fmt_num(p[0]), fmt_num(p[1]), fmt_num(d), c.obstacles[o].name, fmt_num(c.obstacle_margin)
-                            ),
-                        ));
-                    }
-                }
-            }
+            self.check_sample(&seg.eval(t), t - now, h)?;
         }
         Ok(())
+    }
+
+    /// Every geometric constraint at one sample (`rel` = its time from now, `h` the sample
+    /// spacing the margins cover).
+    fn check_sample(&self, kin: &Kinematics, rel: f64, h: f64) -> Result<(), Violation> {
+        if !kin.is_finite() {
+            return Err(self.violation(
+                ConstraintKind::Finite,
+                "s, tau".into(),
+                rel,
+                f64::NAN,
+                0.0,
+                format!("the planned maneuver is not finite at t = now + {rel:.3} s (values too large)"),
+            ));
+        }
+        if let Err(e) = self.nominal.check_attitude(kin.s[2], kin.tau[2]) {
+            return Err(self.violation(
+                ConstraintKind::Attitude,
+                "s[2], tau[2]".into(),
+                rel,
+                kin.s[2],
+                0.0,
+                format!("the planned maneuver leaves the attitude range at t = now + {rel:.3} s: {e}"),
+            ));
+        }
+        self.check_collision(kin, rel, h)?;
+        self.check_sensing_range(kin, rel, h)?;
+        self.check_obstacles(kin, rel, h)
+    }
+
+    /// eq:collision_constraint at one sample: the closest pair at least 2r apart.
+    fn check_collision(&self, kin: &Kinematics, rel: f64, h: f64) -> Result<(), Violation> {
+        let Some(r) = self.constraints.safety_radius else { return Ok(()) };
+        let Some((d, rate, acc, i, j)) = closest_pair(self.nominal, kin) else { return Ok(()) };
+        if d - sample_margin(h, rate, acc, d) >= 2.0 * r {
+            return Ok(());
+        }
+        Err(self.violation(
+            ConstraintKind::Collision,
+            format!("agents {i} and {j}"),
+            rel,
+            d,
+            2.0 * r,
+            format!(
+                "collision (eq:collision_constraint): agents {i} and {j} are {} apart at t = now + {rel:.3} s (s_x = {}, s_y = {}), less than 2r = {} (safety_radius r = {})",
+                fmt_num(d), fmt_num(kin.s[0]), fmt_num(kin.s[1]), fmt_num(2.0 * r), fmt_num(r)
+            ),
+        ))
+    }
+
+    /// eq:range_constraint at one sample: the longest sensing edge within r_max.
+    fn check_sensing_range(&self, kin: &Kinematics, rel: f64, h: f64) -> Result<(), Violation> {
+        let Some(rmax) = self.constraints.sensing_range else { return Ok(()) };
+        let Some((len, rate, acc, i, j)) = longest_edge(self.nominal, kin) else { return Ok(()) };
+        if len + sample_margin(h, rate, acc, 0.0) <= rmax {
+            return Ok(());
+        }
+        Err(self.violation(
+            ConstraintKind::SensingRange,
+            format!("edge ({i}, {j})"),
+            rel,
+            len,
+            rmax,
+            format!(
+                "sensing range (eq:range_constraint): edge ({i}, {j}) (agent {j} senses {i}) is {} long at t = now + {rel:.3} s (s_x = {}, s_y = {}), more than sensing_range r_max = {}",
+                fmt_num(len), fmt_num(kin.s[0]), fmt_num(kin.s[1]), fmt_num(rmax)
+            ),
+        ))
+    }
+
+    /// eq:obstacle_constraint at one sample: every target at least r_a from every obstacle.
+    fn check_obstacles(&self, kin: &Kinematics, rel: f64, h: f64) -> Result<(), Violation> {
+        let c = self.constraints;
+        if c.obstacles.is_empty() {
+            return Ok(());
+        }
+        let Some((d, rate, acc, i, o)) = closest_obstacle(self.nominal, &c.obstacles, kin) else { return Ok(()) };
+        if d - sample_margin(h, rate, acc, d) >= c.obstacle_margin {
+            return Ok(());
+        }
+        let p = self.nominal.position(self.nominal.agent(i).unwrap(), &kin.s, &kin.tau);
+        Err(self.violation(
+            ConstraintKind::Obstacle,
+            format!("agent {i} and obstacle {}", c.obstacles[o].name),
+            rel,
+            d,
+            c.obstacle_margin,
+            format!(
+                "obstacle (eq:obstacle_constraint): agent {i}'s target ({}, {}) is {} from obstacle {} at t = now + {rel:.3} s, less than obstacle_margin r_a = {}",
+                fmt_num(p[0]), fmt_num(p[1]), fmt_num(d), c.obstacles[o].name, fmt_num(c.obstacle_margin)
+            ),
+        ))
     }
 
     /// Peak agent speed and acceleration (eq:vel_constraint / eq:acc_constraint) of `seg` over
