@@ -55,7 +55,9 @@ fn sim_clock_and_remaps() {
             if first_seen.is_none() && agent.clock().is_running() {
                 first_seen = Some(t0.elapsed());
                 let now = clock::secs(agent.now());
-                assert!((5.0..=sim).contains(&now), "sim now {now}");
+                // (the clock's nanoseconds read back as seconds may exceed the published f64 by
+                // an ulp: 7.5 came back as 7.500000000000001 once)
+                assert!((5.0 - 1e-9..=sim + 1e-9).contains(&now), "sim now {now}, latest published {sim}");
             }
             sim += 0.5;
             tokio::time::sleep(Duration::from_millis(20)).await;
