@@ -137,25 +137,11 @@ pub enum LawKind {
     Gain,
 }
 
-impl std::str::FromStr for LawKind {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
-        match s {
-            "tracking" => Ok(LawKind::Tracking),
-            "gain" => Ok(LawKind::Gain),
-            other => Err(format!("unknown law `{other}` (expected tracking or gain)")),
-        }
-    }
+impl LawKind {
+    pub const ALL: [LawKind; 2] = [LawKind::Tracking, LawKind::Gain];
 }
 
-impl std::fmt::Display for LawKind {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            LawKind::Tracking => "tracking",
-            LawKind::Gain => "gain",
-        })
-    }
-}
+crate::impl_names!(LawKind, "law");
 
 fn default_k_l() -> f64 {
     3.0
@@ -322,25 +308,27 @@ pub enum Interpolation {
     Pchip,
 }
 
+impl Interpolation {
+    pub const ALL: [Interpolation; 2] = [Interpolation::NaturalCubic, Interpolation::Pchip];
+    /// What a mission's empty `interpolation` means (msgs/msg/Mission.msg: "" = pchip).
+    pub const MISSION_UNSET: Interpolation = Interpolation::Pchip;
+}
+
+/// The serde names; the empty string is [`Interpolation::MISSION_UNSET`] (the Mission message's
+/// and the Maneuver action's "" = pchip, msgs/msg/Mission.msg), not the `#[default]` of a
+/// scenario without `interpolation:` (natural_cubic). `Err` stays `String`: the planner keeps the
+/// message as a string.
 impl std::str::FromStr for Interpolation {
     type Err = String;
     fn from_str(s: &str) -> std::result::Result<Self, String> {
-        match s {
-            "natural_cubic" => Ok(Interpolation::NaturalCubic),
-            "pchip" | "" => Ok(Interpolation::Pchip),
-            other => Err(format!("unknown interpolation `{other}` (expected natural_cubic or pchip)")),
+        if s.is_empty() {
+            return Ok(Interpolation::MISSION_UNSET);
         }
+        crate::names::parse_name("interpolation", s).map_err(|e| e.to_string())
     }
 }
 
-impl std::fmt::Display for Interpolation {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            Interpolation::NaturalCubic => "natural_cubic",
-            Interpolation::Pchip => "pchip",
-        })
-    }
-}
+crate::impl_names!(@display Interpolation);
 
 fn default_spread() -> f64 {
     5.0

@@ -14,6 +14,7 @@ pub mod geometry;
 pub mod graph;
 pub mod laplacian;
 pub mod laws;
+pub mod names;
 pub mod params;
 pub mod platform;
 

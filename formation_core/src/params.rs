@@ -229,7 +229,7 @@ impl FollowerParams {
     pub fn from_lookup(get: &dyn Fn(&str) -> Option<ParamValue>) -> Result<Self> {
         check_role(get, "follower")?;
         let agent_id = get_id(get, "agent_id")?;
-        let law = get_str(get, "law")?.parse::<LawKind>().map_err(|e| bad("law", e))?;
+        let law = get_str(get, "law")?.parse::<LawKind>().map_err(|e| bad("law", e.to_string()))?;
         let neighbors = match need(get, "neighbors")? {
             ParamValue::IntArray(v) if v.len() == 2 => {
                 let id = |i: i64| AgentId::try_from(i).ok().filter(|&x| x >= 1);

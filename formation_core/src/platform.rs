@@ -57,7 +57,7 @@ pub const DEFAULT_FOOTPRINT_RADIUS: f64 = 0.25;
 const SINC_SERIES_BELOW: f64 = 1e-4;
 
 /// The platform an agent is (serde names `single_integrator`, `omni`, `diff_drive_payload`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PlatformKind {
     /// The paper's ġ = u; the command is u, world frame.
@@ -73,43 +73,46 @@ impl PlatformKind {
     pub const ALL: [PlatformKind; 3] =
         [PlatformKind::SingleIntegrator, PlatformKind::Omni, PlatformKind::DiffDrivePayload];
 
+    /// The serde name.
     pub fn name(self) -> &'static str {
-        match self {
-            PlatformKind::SingleIntegrator => "single_integrator",
-            PlatformKind::Omni => "omni",
-            PlatformKind::DiffDrivePayload => "diff_drive_payload",
-        }
+        crate::names::name_of(&self)
     }
 }
 
-impl std::fmt::Display for PlatformKind {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
+crate::impl_names!(@display PlatformKind);
 
-const KINDS: &str = "single_integrator, omni or diff_drive_payload";
+/// `single_integrator, omni or diff_drive_payload`.
+fn kinds() -> String {
+    crate::names::one_of(&PlatformKind::ALL.map(PlatformKind::name))
+}
 
 /// The message for a kind that is none of [`PlatformKind::ALL`] (the YAML path names where).
 fn unknown_kind(value: &str, every_agent: bool) -> String {
     let scope = if every_agent { " (every agent)" } else { "" };
-    format!("kind = `{value}`{scope}: unknown platform kind (expected {KINDS})")
+    format!("kind = `{value}`{scope}: unknown platform kind (expected {})", kinds())
 }
 
-impl<'de> Deserialize<'de> for PlatformKind {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let s = String::deserialize(d)?;
-        s.parse().map_err(|_| serde::de::Error::custom(unknown_kind(&s, false)))
+/// A `kind:` field: the derived names, with the message of [`unknown_kind`] (docs/DESIGN.md
+/// quotes it) instead of serde's.
+fn kind_field<'de, D: Deserializer<'de>>(d: D) -> Result<PlatformKind, D::Error> {
+    let s = String::deserialize(d)?;
+    s.parse().map_err(|_| serde::de::Error::custom(unknown_kind(&s, false)))
+}
+
+/// An optional `kind:` field ([`kind_field`]; null is none).
+fn optional_kind_field<'de, D: Deserializer<'de>>(d: D) -> Result<Option<PlatformKind>, D::Error> {
+    match Option::<String>::deserialize(d)? {
+        Some(s) => s.parse().map(Some).map_err(|_| serde::de::Error::custom(unknown_kind(&s, false))),
+        None => Ok(None),
     }
 }
 
+/// The names of [`PlatformKind`], with the error [`PlatformError::UnknownKind`].
 impl std::str::FromStr for PlatformKind {
     type Err = PlatformError;
     fn from_str(s: &str) -> Result<Self, PlatformError> {
-        PlatformKind::ALL
-            .into_iter()
-            .find(|k| k.name() == s)
-            .ok_or_else(|| PlatformError::UnknownKind { agent: None, value: s.to_string() })
+        crate::names::parse_name("platform kind", s)
+            .map_err(|e| PlatformError::UnknownKind { agent: None, value: e.value })
     }
 }
 
@@ -125,7 +128,7 @@ fn who(agent: Option<AgentId>) -> String {
 /// `platform:`), the field and the value.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum PlatformError {
-    #[error("{}: platform.kind = `{value}`: unknown platform kind (expected {KINDS})", who(*agent))]
+    #[error("{}: platform.kind = `{value}`: unknown platform kind (expected {})", who(*agent), kinds())]
     UnknownKind { agent: Option<AgentId>, value: String },
     #[error("{}: platform.{field} = {value}: {reason}", who(*agent))]
     Invalid { agent: Option<AgentId>, field: &'static str, value: f64, reason: &'static str },
@@ -147,7 +150,7 @@ impl From<PlatformError> for FormationError {
     fn from(e: PlatformError) -> Self {
         let (item, message) = match &e {
             PlatformError::UnknownKind { agent, value } => {
-                (who(*agent), format!("platform.kind = `{value}`: unknown platform kind (expected {KINDS})"))
+                (who(*agent), format!("platform.kind = `{value}`: unknown platform kind (expected {})", kinds()))
             }
             PlatformError::Invalid { agent, field, value, reason } => {
                 (who(*agent), format!("platform.{field} = {value}: {reason}"))
@@ -171,7 +174,7 @@ fn default_footprint_radius() -> f64 {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Platform {
-    #[serde(default)]
+    #[serde(default, deserialize_with = "kind_field")]
     pub kind: PlatformKind,
     /// d (m): the diff-drive formation point ahead of the axle ([`DEFAULT_OFFSET`]); used by
     /// `diff_drive_payload` only.
@@ -346,7 +349,7 @@ impl<'de> Deserialize<'de> for PlatformFields {
         #[derive(Deserialize)]
         #[serde(deny_unknown_fields)]
         struct Map {
-            #[serde(default)]
+            #[serde(default, deserialize_with = "optional_kind_field")]
             kind: Option<PlatformKind>,
             #[serde(default)]
             offset: Option<f64>,
@@ -412,7 +415,7 @@ impl<'de> Deserialize<'de> for PlatformSpec {
         #[derive(Deserialize)]
         #[serde(deny_unknown_fields)]
         struct Map {
-            #[serde(default)]
+            #[serde(default, deserialize_with = "optional_kind_field")]
             kind: Option<PlatformKind>,
             #[serde(default)]
             offset: Option<f64>,

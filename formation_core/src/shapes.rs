@@ -23,6 +23,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use nalgebra::Vector2;
+use serde::{Deserialize, Serialize};
 
 use crate::config::{
     AgentSpec, ConstraintsSpec, FormationFile, InitialSpec, RandomInitial, Real, ShapeFile, ShapeSpec, ThetaSpec,
@@ -37,7 +38,9 @@ pub const SPACING: f64 = 2.5;
 /// The paper's example, the source of the scenario of generated formations.
 pub const PAPER_EXAMPLE: &str = include_str!("../../config/paper_example.yaml");
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// The shape of `formation generate` (serde names `random`, `grid`, `ring`, `line`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum ShapeKind {
     /// Uniform in a square of side SPACING·√n.
     Random,
@@ -49,18 +52,11 @@ pub enum ShapeKind {
     Line,
 }
 
-impl std::str::FromStr for ShapeKind {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
-        match s {
-            "random" => Ok(ShapeKind::Random),
-            "grid" => Ok(ShapeKind::Grid),
-            "ring" => Ok(ShapeKind::Ring),
-            "line" => Ok(ShapeKind::Line),
-            other => Err(format!("unknown shape `{other}` (expected random, grid, ring or line)")),
-        }
-    }
+impl ShapeKind {
+    pub const ALL: [ShapeKind; 4] = [ShapeKind::Random, ShapeKind::Grid, ShapeKind::Ring, ShapeKind::Line];
 }
+
+crate::impl_names!(ShapeKind, "shape");
 
 /// x rounded to `digits` decimals, as the shortest decimal (so the YAML shows it plainly).
 fn round(x: f64, digits: usize) -> f64 {

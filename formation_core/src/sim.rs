@@ -35,6 +35,7 @@
 //! stage.
 
 use nalgebra::{DMatrix, Vector3};
+use serde::{Deserialize, Serialize};
 
 use crate::config::{AgentId, LawKind};
 use crate::design::Design;
@@ -51,7 +52,8 @@ pub const DEFAULT_STEP: f64 = 1e-3;
 pub const CONTINUOUS_RECORD_INTERVAL: f64 = 0.01;
 
 /// How relative yaw is measured (module documentation).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum YawModel {
     /// Relative yaws and leader yaw errors wrapped to (−π, π], as the world node does.
     #[default]
@@ -60,25 +62,12 @@ pub enum YawModel {
     Linear,
 }
 
-impl std::str::FromStr for YawModel {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
-        match s {
-            "wrapped" => Ok(YawModel::Wrapped),
-            "linear" => Ok(YawModel::Linear),
-            other => Err(format!("unknown yaw model `{other}` (expected wrapped or linear)")),
-        }
-    }
+impl YawModel {
+    pub const ALL: [YawModel; 2] = [YawModel::Wrapped, YawModel::Linear];
 }
 
-impl std::fmt::Display for YawModel {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            YawModel::Wrapped => "wrapped",
-            YawModel::Linear => "linear",
-        })
-    }
-}
+// `FromStr::Err` stays `String`: world_node's settings keep the message as a string.
+crate::impl_names!(YawModel, "yaw model", String);
 
 /// g_i − g_k with the yaw component wrapped to (−π, π] (the relative-yaw sensor).
 pub fn wrapped_relative(g_i: &Vector3<f64>, g_k: &Vector3<f64>) -> Vector3<f64> {

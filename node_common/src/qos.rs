@@ -64,25 +64,12 @@ pub enum LoopQos {
     BestEffort,
 }
 
-impl std::str::FromStr for LoopQos {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
-        match s {
-            "reliable" => Ok(LoopQos::Reliable),
-            "best_effort" => Ok(LoopQos::BestEffort),
-            other => Err(format!("parameter loop_qos: `{other}` is not reliable or best_effort")),
-        }
-    }
+impl LoopQos {
+    pub const ALL: [LoopQos; 2] = [LoopQos::Reliable, LoopQos::BestEffort];
 }
 
-impl std::fmt::Display for LoopQos {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            LoopQos::Reliable => "reliable",
-            LoopQos::BestEffort => "best_effort",
-        })
-    }
-}
+// `FromStr::Err` stays `String`: agent_io's odom_qos keeps the message as a string.
+formation_core::impl_names!(LoopQos, "loop_qos", String);
 
 /// The QoS of an in-loop reader (measurements, sweep messages, stamped commands): [`control`],
 /// or best-effort volatile keep-last [`CONTROL_DEPTH`], which matches a [`control`] writer.
@@ -130,4 +117,22 @@ pub fn clock() -> QosProfile {
 /// Best-effort, volatile, keep-last 1: the `/clock` subscription.
 pub fn clock_subscription() -> QosProfile {
     base(Reliability::BestEffort, Durability::Volatile, 1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn loop_qos_names_round_trip() {
+        for q in LoopQos::ALL {
+            assert_eq!(q.to_string().parse::<LoopQos>(), Ok(q));
+            assert_eq!(serde_json::to_value(q).unwrap(), serde_json::json!(q.to_string()), "one spelling");
+        }
+        assert_eq!(["reliable", "best_effort"].map(|s| s.parse::<LoopQos>().unwrap()), LoopQos::ALL);
+        assert_eq!(
+            "fast".parse::<LoopQos>().unwrap_err(),
+            "unknown loop_qos `fast` (expected reliable or best_effort)"
+        );
+    }
 }

@@ -16,9 +16,6 @@
 //!   ticks ahead: `lookahead_ticks:=2`). A two-step predictor: with noise or model error its
 //!   correction comes one tick later than `predictive`'s.
 
-use std::fmt;
-use std::str::FromStr;
-
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Timing {
@@ -29,6 +26,8 @@ pub enum Timing {
 }
 
 impl Timing {
+    pub const ALL: [Timing; 3] = [Timing::Reactive, Timing::Predictive, Timing::Pipelined];
+
     /// How many ticks ahead of the measurement a command is computed (0, 1 or 2).
     pub fn lookahead(self) -> u64 {
         match self {
@@ -44,27 +43,7 @@ impl Timing {
     }
 }
 
-impl fmt::Display for Timing {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            Timing::Reactive => "reactive",
-            Timing::Predictive => "predictive",
-            Timing::Pipelined => "pipelined",
-        })
-    }
-}
-
-impl FromStr for Timing {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "reactive" => Ok(Timing::Reactive),
-            "predictive" => Ok(Timing::Predictive),
-            "pipelined" => Ok(Timing::Pipelined),
-            other => Err(format!("parameter timing: `{other}` is not predictive, pipelined or reactive")),
-        }
-    }
-}
+formation_core::impl_names!(Timing, "timing");
 
 /// `t + h` rounded to whole nanoseconds (what a `builtin_interfaces/Time` can carry), so every
 /// agent derives the same stamp for the next tick.
@@ -78,11 +57,13 @@ mod tests {
 
     #[test]
     fn parses_and_prints() {
-        for t in [Timing::Reactive, Timing::Predictive, Timing::Pipelined] {
+        for t in Timing::ALL {
             assert_eq!(t.to_string().parse::<Timing>().unwrap(), t);
+            assert_eq!(serde_json::to_value(t).unwrap(), serde_json::json!(t.to_string()), "one spelling");
         }
-        let e = "ahead".parse::<Timing>().unwrap_err();
-        assert!(e.contains("ahead") && e.contains("timing"), "{e}");
+        assert_eq!(["reactive", "predictive", "pipelined"].map(|s| s.parse::<Timing>().unwrap()), Timing::ALL);
+        let e = "ahead".parse::<Timing>().unwrap_err().to_string();
+        assert_eq!(e, "unknown timing `ahead` (expected reactive, predictive or pipelined)");
         assert_eq!(Timing::Predictive.lookahead(), 1);
         assert_eq!(Timing::Pipelined.lookahead(), 2);
         assert!((next_stamp(0.29, 0.01) - 0.3).abs() < 1e-12);
