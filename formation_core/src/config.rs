@@ -15,7 +15,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Deserializer, Serialize};
 
-use crate::error::{FormationError, Result};
+use crate::error::{FormationError, RealError, Result};
 use crate::platform::PlatformSpec;
 
 /// An agent identifier (1-based, as in the paper).
@@ -33,12 +33,12 @@ impl Real {
 }
 
 /// Parse `a`, `pi`, `-pi`, `a*pi`, `pi/b`, `a*pi/b`, `a/b` (a, b decimal numbers).
-pub fn parse_real(text: &str) -> std::result::Result<f64, String> {
+pub fn parse_real(text: &str) -> std::result::Result<f64, RealError> {
     let s: String = text.chars().filter(|c| !c.is_whitespace()).collect();
     if s.is_empty() {
-        return Err("empty number".into());
+        return Err(RealError::Empty);
     }
-    let num = |t: &str| -> std::result::Result<f64, String> {
+    let num = |t: &str| -> std::result::Result<f64, RealError> {
         if t.eq_ignore_ascii_case("pi") {
             return Ok(std::f64::consts::PI);
         }
@@ -47,7 +47,7 @@ pub fn parse_real(text: &str) -> std::result::Result<f64, String> {
                 return Ok(-std::f64::consts::PI);
             }
         }
-        t.parse::<f64>().map_err(|_| format!("`{text}` is not a number or an expression like \"3*pi/16\""))
+        t.parse::<f64>().map_err(|_| RealError::NotANumber(text.to_string()))
     };
     let (top, bottom) = match s.split_once('/') {
         Some((a, b)) => (a, Some(b)),
@@ -60,12 +60,12 @@ pub fn parse_real(text: &str) -> std::result::Result<f64, String> {
     if let Some(b) = bottom {
         let d = num(b)?;
         if d == 0.0 {
-            return Err(format!("`{text}` divides by zero"));
+            return Err(RealError::DividesByZero(text.to_string()));
         }
         value /= d;
     }
     if !value.is_finite() {
-        return Err(format!("`{text}` is not finite"));
+        return Err(RealError::NotFinite(text.to_string()));
     }
     Ok(value)
 }

@@ -10,7 +10,7 @@ use nalgebra::{DMatrix, Matrix2, Matrix3, Vector3};
 use serde::Serialize;
 
 use crate::config::{AgentId, FormationFile, Gains, LawKind, ThetaSpec};
-use crate::error::{FormationError, Result};
+use crate::error::{FormationError, Result, ThetaError};
 use crate::geometry::{big_theta, target, w_diag};
 use crate::graph::{Dep, SensingGraph};
 use crate::laplacian::{dense_m, dep_block, sweep_gains, FollowerRow, Tridiag, REL_TOL};
@@ -543,8 +543,8 @@ fn choose_theta_of(
         ThetaSpec::Value(t) => t,
         ThetaSpec::Auto => match choose_theta(ctx, &all_pairs(leaders, sensing, deps)) {
             Ok(t) => t,
-            Err(msg) => {
-                rep.failures.push(msg);
+            Err(e) => {
+                rep.failures.push(e.to_string());
                 0.0
             }
         },
@@ -953,12 +953,12 @@ pub fn choose_theta_from_directions(psi: &[f64]) -> f64 {
     best.1
 }
 
-fn choose_theta(ctx: &Ctx, pairs: &BTreeSet<(AgentId, AgentId)>) -> std::result::Result<f64, String> {
+fn choose_theta(ctx: &Ctx, pairs: &BTreeSet<(AgentId, AgentId)>) -> std::result::Result<f64, ThetaError> {
     let mut psi = Vec::new();
     for &(u, v) in pairs {
         let d = ctx.g(u) - ctx.g(v);
         if d[0].hypot(d[1]) <= ctx.tol_p {
-            return Err(format!("agents {u} and {v} have the same nominal position: no θ satisfies the assumptions (Remark design_feasibility)"));
+            return Err(ThetaError { u, v });
         }
         psi.push(d[1].atan2(d[0]));
     }

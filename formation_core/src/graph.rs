@@ -10,6 +10,7 @@ use std::collections::{BTreeMap, BTreeSet, BinaryHeap, HashMap};
 use serde::Serialize;
 
 use crate::config::{AgentId, DepSpec};
+use crate::error::DepError;
 
 /// A dual-entry path: a_1 senses entries[0] (= i), a_ℓ senses entries[1] (= j); inner a_1..a_ℓ.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
@@ -148,7 +149,7 @@ impl SensingGraph {
             match self.path_of_component(&comp, &mutual) {
                 Ok(dep) => deps.push(dep),
                 Err(e) => {
-                    errors.push(e);
+                    errors.push(e.to_string());
                     deps.push(Dep { entries: [0, 0], inner: comp });
                 }
             }
@@ -163,14 +164,13 @@ impl SensingGraph {
         &self,
         comp: &[AgentId],
         mutual: &dyn Fn(AgentId) -> Vec<AgentId>,
-    ) -> std::result::Result<Dep, String> {
+    ) -> std::result::Result<Dep, DepError> {
         let set: BTreeSet<AgentId> = comp.iter().copied().collect();
         let outside = |k: AgentId| -> Vec<AgentId> {
             let m = mutual(k);
             let s = self.sensing.get(&k).copied().unwrap_or([0, 0]);
             s.into_iter().filter(|a| !m.contains(a)).collect()
         };
-        let list = |v: &BTreeSet<AgentId>| v.iter().map(|a| a.to_string()).collect::<Vec<_>>().join(", ");
         if comp.len() == 1 {
             let k = comp[0];
             let mut e = self.sensing.get(&k).copied().unwrap_or([0, 0]);
@@ -179,10 +179,7 @@ impl SensingGraph {
         }
         let ends: Vec<AgentId> = set.iter().copied().filter(|&a| mutual(a).len() == 1).collect();
         if ends.len() != 2 {
-            return Err(format!(
-                "followers {{{}}} sense each other in a cycle: no two path ends sensing agents outside (not a DEP, Definition def:dual_entry_path)",
-                list(&set)
-            ));
+            return Err(DepError::Cycle { followers: set.iter().copied().collect() });
         }
         let mut inner = vec![ends[0]];
         let mut prev = 0;
@@ -195,24 +192,19 @@ impl SensingGraph {
                     prev = cur;
                     cur = a;
                 }
-                None => return Err(format!("followers {{{}}} do not form a bidirectional path", list(&set))),
+                None => return Err(DepError::NotAPath { followers: set.iter().copied().collect() }),
             }
         }
         let (Some(&i), Some(&j)) = (outside(ends[0]).first(), outside(ends[1]).first()) else {
-            return Err(format!("path {inner:?}: an end senses no agent outside the path"));
+            return Err(DepError::NoEntry { path: inner });
         };
         for (end, e) in [(ends[0], i), (ends[1], j)] {
             if set.contains(&e) {
-                return Err(format!(
-                    "agent {end} senses agent {e} of its own path one way (edge ({e}, {end}) without ({end}, {e})): not a DEP"
-                ));
+                return Err(DepError::OneWay { end, entry: e });
             }
         }
         if i == j {
-            return Err(format!(
-                "path {:?} has both ends sensing agent {i}: the two entry agents of a DEP must be distinct",
-                inner
-            ));
+            return Err(DepError::SameEntries { path: inner, entry: i });
         }
         Ok(Dep { entries: [i, j], inner })
     }
