@@ -416,6 +416,19 @@ pub struct ConstraintsSpec {
     pub max_accel: Option<f64>,
 }
 
+impl ConstraintsSpec {
+    /// (name, value) of each constraint, in the file's order.
+    fn fields(&self) -> [(&'static str, Option<f64>); 5] {
+        [
+            ("safety_radius", self.safety_radius),
+            ("sensing_range", self.sensing_range),
+            ("obstacle_margin", self.obstacle_margin),
+            ("max_speed", self.max_speed),
+            ("max_accel", self.max_accel),
+        ]
+    }
+}
+
 /// A maneuver goal (the fields of ManeuverGoal); duration 0 = as fast as the limits allow.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -507,199 +520,21 @@ impl FormationFile {
         Ok(file)
     }
 
-    /// Checks that need no mathematics: ids, references, counts, finiteness.
+    /// Checks that need no mathematics: ids, references, counts, finiteness (section by
+    /// section, in this order; the first failure is returned).
     pub fn validate(&self) -> Result<()> {
         let f = &self.formation;
-        let bad = |item: String, message: String| Err(FormationError::Invalid { item, message });
-        if f.agents.is_empty() {
-            return bad("formation.agents".into(), "no agents".into());
-        }
-        let mut ids = BTreeSet::new();
-        for a in &f.agents {
-            if a.id == 0 {
-                return bad(format!("agent {}", a.id), "ids start at 1".into());
-            }
-            if !ids.insert(a.id) {
-                return bad(format!("agent {}", a.id), "duplicate id".into());
-            }
-            for (name, v) in [("x", a.x.0), ("y", a.y.0), ("phi", a.phi.0)] {
-                if !v.is_finite() {
-                    return bad(format!("agent {}", a.id), format!("{name} = {v} is not finite"));
-                }
-            }
-        }
-        let mut leaders = BTreeSet::new();
-        for &l in &f.leaders {
-            if !ids.contains(&l) {
-                return bad(format!("leader {l}"), "is not a listed agent".into());
-            }
-            if !leaders.insert(l) {
-                return bad(format!("leader {l}"), "listed twice".into());
-            }
-        }
-        if leaders.len() != 2 {
-            return bad(
-                "formation.leaders".into(),
-                format!(
-                    "{} leaders given; the method uses exactly two (Lemma leader_selection, DEP-induced graph)",
-                    leaders.len()
-                ),
-            );
-        }
-        for (&k, sensed) in &f.sensing {
-            if !ids.contains(&k) {
-                return bad(format!("sensing of agent {k}"), "agent is not listed".into());
-            }
-            if leaders.contains(&k) {
-                return bad(
-                    format!("sensing of agent {k}"),
-                    "leaders sense no one in this method (they use their absolute pose)".into(),
-                );
-            }
-            if sensed.len() != 2 {
-                return bad(
-                    format!("follower {k}"),
-                    format!("senses {} agents {:?}; every follower must sense exactly two", sensed.len(), sensed),
-                );
-            }
-            for &i in sensed {
-                if !ids.contains(&i) {
-                    return bad(format!("edge ({i}, {k})"), format!("agent {i} is not listed"));
-                }
-                if i == k {
-                    return bad(format!("edge ({i}, {k})"), "an agent cannot sense itself".into());
-                }
-            }
-            if sensed[0] == sensed[1] {
-                return bad(format!("follower {k}"), format!("senses agent {} twice", sensed[0]));
-            }
-        }
-        for &k in &ids {
-            if !leaders.contains(&k) && !f.sensing.contains_key(&k) {
-                return bad(
-                    format!("follower {k}"),
-                    "has no sensing entry; every follower must sense exactly two agents".into(),
-                );
-            }
-        }
-        if let ThetaSpec::Value(t) = f.theta {
-            if !t.is_finite() {
-                return bad("formation.theta".into(), format!("{t} is not finite"));
-            }
-        }
-        for (name, v) in [("gains.k_l", f.gains.k_l), ("gains.k_f", f.gains.k_f)] {
-            if !(v.is_finite() && v > 0.0) {
-                return bad(format!("formation.{name}"), format!("{v} must be a finite positive number"));
-            }
-        }
-        if !(f.control_rate.is_finite() && f.control_rate > 0.0) {
-            return bad(
-                "formation.control_rate".into(),
-                format!("{} must be a finite positive rate in Hz", f.control_rate),
-            );
-        }
+        let ids = validate_agents(&f.agents)?;
+        let leaders = validate_leaders(&f.leaders, &ids)?;
+        validate_sensing(&f.sensing, &ids, &leaders)?;
+        validate_numbers(f)?;
         if let Some(deps) = &f.deps {
-            for (h, d) in deps.iter().enumerate() {
-                for &a in d.entries.iter().chain(d.inner.iter()) {
-                    if !ids.contains(&a) {
-                        return bad(format!("deps[{h}]"), format!("agent {a} is not listed"));
-                    }
-                }
-                if d.inner.is_empty() {
-                    return bad(format!("deps[{h}]"), "a DEP has at least one inner agent".into());
-                }
-            }
+            validate_deps(deps, &ids)?;
         }
         let id_list: Vec<AgentId> = ids.iter().copied().collect();
         self.platform.validate(&id_list)?;
         if let Some(s) = &self.scenario {
-            for (k, psi) in &s.initial_headings {
-                if !ids.contains(k) {
-                    return bad(format!("scenario.initial_headings agent {k}"), "is not a listed agent".into());
-                }
-                if !psi.0.is_finite() {
-                    return bad(format!("scenario.initial_headings agent {k}"), format!("{} is not finite", psi.0));
-                }
-            }
-            if s.table.is_empty() {
-                return bad("scenario.table".into(), "empty maneuver table".into());
-            }
-            let mut last = f64::NEG_INFINITY;
-            for (r, row) in s.table.iter().enumerate() {
-                for (c, v) in row.iter().enumerate() {
-                    if !v.0.is_finite() {
-                        return bad(format!("scenario.table row {r} column {c}"), format!("{} is not finite", v.0));
-                    }
-                }
-                if row[0].0 <= last {
-                    return bad(format!("scenario.table row {r}"), format!("time {} does not increase", row[0].0));
-                }
-                last = row[0].0;
-            }
-            if let Some(d) = s.duration {
-                if !(d.is_finite() && d > 0.0) {
-                    return bad("scenario.duration".into(), format!("{d} must be a finite positive number of seconds"));
-                }
-            }
-            match &s.initial {
-                InitialSpec::Explicit(map) => {
-                    for &k in &ids {
-                        match map.get(&k) {
-                            None => return bad(format!("scenario.initial agent {k}"), "missing initial state".into()),
-                            Some(v) if v.iter().any(|x| !x.0.is_finite()) => {
-                                return bad(format!("scenario.initial agent {k}"), "not finite".into())
-                            }
-                            _ => {}
-                        }
-                    }
-                    for k in map.keys() {
-                        if !ids.contains(k) {
-                            return bad(format!("scenario.initial agent {k}"), "is not a listed agent".into());
-                        }
-                    }
-                }
-                InitialSpec::Random(r) => {
-                    if !(r.position_spread.is_finite() && r.position_spread >= 0.0) {
-                        return bad("scenario.initial.random.position_spread".into(), "must be finite and >= 0".into());
-                    }
-                }
-            }
-            for (k, o) in s.obstacles.iter().enumerate() {
-                if !is_convex_polygon(&o.vertices) {
-                    return bad(
-                        format!("scenario.obstacles[{k}] {:?}", o.name),
-                        format!(
-                            "vertices {:?} are not a convex polygon (>= 3 finite vertices in order, non-zero area)",
-                            o.vertices
-                        ),
-                    );
-                }
-            }
-            if let Some(c) = &s.constraints {
-                for (name, v) in [
-                    ("safety_radius", c.safety_radius),
-                    ("sensing_range", c.sensing_range),
-                    ("obstacle_margin", c.obstacle_margin),
-                    ("max_speed", c.max_speed),
-                    ("max_accel", c.max_accel),
-                ] {
-                    if let Some(v) = v {
-                        if !(v.is_finite() && v > 0.0) {
-                            return bad(
-                                format!("scenario.constraints.{name}"),
-                                format!("{v} must be a finite positive number"),
-                            );
-                        }
-                    }
-                }
-            }
-            if let Some(g) = &s.goal {
-                if g.s.iter().chain(g.tau.iter()).any(|x| !x.0.is_finite())
-                    || !(g.duration.is_finite() && g.duration >= 0.0)
-                {
-                    return bad("scenario.goal".into(), format!("{g:?}: s, tau must be finite and duration >= 0"));
-                }
-            }
+            validate_scenario(s, &ids)?;
         }
         Ok(())
     }
@@ -708,8 +543,6 @@ impl FormationFile {
     /// in Rust's shortest round-trip form), preceded by `header` lines as comments.
     pub fn to_yaml(&self, header: &[String]) -> String {
         use std::fmt::Write;
-        let f = &self.formation;
-        let list = |v: &[AgentId]| v.iter().map(|a| a.to_string()).collect::<Vec<_>>().join(", ");
         let mut s = String::new();
         for h in header {
             let _ = writeln!(s, "# {h}");
@@ -717,79 +550,9 @@ impl FormationFile {
         if let Some(p) = self.platform.to_yaml_value() {
             let _ = writeln!(s, "platform: {p}");
         }
-        s += "formation:\n  agents:\n";
-        for a in &f.agents {
-            let _ = writeln!(s, "    - {{ id: {}, x: {}, y: {}, phi: {} }}", a.id, a.x.0, a.y.0, a.phi.0);
-        }
-        let _ = writeln!(s, "  leaders: [{}]", list(&f.leaders));
-        s += "  sensing:\n";
-        for (k, v) in &f.sensing {
-            let _ = writeln!(s, "    {k}: [{}]", list(v));
-        }
-        if let Some(deps) = &f.deps {
-            s += "  deps:\n";
-            for d in deps {
-                let _ = writeln!(s, "    - {{ entries: [{}], inner: [{}] }}", list(&d.entries), list(&d.inner));
-            }
-        }
-        match f.theta {
-            ThetaSpec::Value(t) => {
-                let _ = writeln!(s, "  theta: {t}");
-            }
-            ThetaSpec::Auto => s += "  theta: auto\n",
-        }
-        let _ = writeln!(s, "  gains: {{ k_l: {}, k_f: {} }}", f.gains.k_l, f.gains.k_f);
-        let _ = writeln!(s, "  law: {}", f.law);
-        let _ = writeln!(s, "  control_rate: {}", f.control_rate);
+        write_formation_yaml(&mut s, &self.formation);
         if let Some(sc) = &self.scenario {
-            let _ = writeln!(s, "scenario:\n  interpolation: {}\n  table:", sc.interpolation);
-            for row in &sc.table {
-                let _ = writeln!(s, "    - [{}]", row.iter().map(|x| x.0.to_string()).collect::<Vec<_>>().join(", "));
-            }
-            if let Some(d) = sc.duration {
-                let _ = writeln!(s, "  duration: {d}");
-            }
-            if !sc.obstacles.is_empty() {
-                s += "  obstacles:\n";
-                for o in &sc.obstacles {
-                    let v: Vec<String> = o.vertices.iter().map(|p| format!("[{}, {}]", p[0], p[1])).collect();
-                    let name = serde_json::to_string(&o.name).unwrap_or_default();
-                    let _ = writeln!(s, "    - {{ name: {name}, vertices: [{}] }}", v.join(", "));
-                }
-            }
-            if let Some(c) = &sc.constraints {
-                let fields: Vec<String> = [
-                    ("safety_radius", c.safety_radius),
-                    ("sensing_range", c.sensing_range),
-                    ("obstacle_margin", c.obstacle_margin),
-                    ("max_speed", c.max_speed),
-                    ("max_accel", c.max_accel),
-                ]
-                .iter()
-                .filter_map(|(k, v)| v.map(|v| format!("{k}: {v}")))
-                .collect();
-                let _ = writeln!(s, "  constraints: {{ {} }}", fields.join(", "));
-            }
-            if let Some(g) = &sc.goal {
-                let l = |a: &[Real; 3]| a.iter().map(|x| x.0.to_string()).collect::<Vec<_>>().join(", ");
-                let _ = writeln!(s, "  goal: {{ s: [{}], tau: [{}], duration: {} }}", l(&g.s), l(&g.tau), g.duration);
-            }
-            s += "  initial:\n";
-            match &sc.initial {
-                InitialSpec::Random(r) => {
-                    let _ = writeln!(s, "    random: {{ seed: {}, position_spread: {} }}", r.seed, r.position_spread);
-                }
-                InitialSpec::Explicit(map) => {
-                    s += "    explicit:\n";
-                    for (k, v) in map {
-                        let _ = writeln!(s, "      {k}: [{}, {}, {}]", v[0].0, v[1].0, v[2].0);
-                    }
-                }
-            }
-            if !sc.initial_headings.is_empty() {
-                let h: Vec<String> = sc.initial_headings.iter().map(|(k, v)| format!("{k}: {}", v.0)).collect();
-                let _ = writeln!(s, "  initial_headings: {{ {} }}", h.join(", "));
-            }
+            write_scenario_yaml(&mut s, sc);
         }
         s
     }
@@ -799,6 +562,323 @@ impl FormationFile {
         let mut v: Vec<AgentId> = self.formation.agents.iter().map(|a| a.id).collect();
         v.sort_unstable();
         v
+    }
+}
+
+/// A structural error naming `item`.
+fn invalid<T>(item: String, message: String) -> Result<T> {
+    Err(FormationError::Invalid { item, message })
+}
+
+/// `formation.agents`: at least one, ids from 1 and distinct, finite poses. Returns the ids.
+fn validate_agents(agents: &[AgentSpec]) -> Result<BTreeSet<AgentId>> {
+    if agents.is_empty() {
+        return invalid("formation.agents".into(), "no agents".into());
+    }
+    let mut ids = BTreeSet::new();
+    for a in agents {
+        if a.id == 0 {
+            return invalid(format!("agent {}", a.id), "ids start at 1".into());
+        }
+        if !ids.insert(a.id) {
+            return invalid(format!("agent {}", a.id), "duplicate id".into());
+        }
+        for (name, v) in [("x", a.x.0), ("y", a.y.0), ("phi", a.phi.0)] {
+            if !v.is_finite() {
+                return invalid(format!("agent {}", a.id), format!("{name} = {v} is not finite"));
+            }
+        }
+    }
+    Ok(ids)
+}
+
+/// `formation.leaders`: exactly two distinct listed agents. Returns them.
+fn validate_leaders(leaders: &[AgentId], ids: &BTreeSet<AgentId>) -> Result<BTreeSet<AgentId>> {
+    let mut set = BTreeSet::new();
+    for &l in leaders {
+        if !ids.contains(&l) {
+            return invalid(format!("leader {l}"), "is not a listed agent".into());
+        }
+        if !set.insert(l) {
+            return invalid(format!("leader {l}"), "listed twice".into());
+        }
+    }
+    if set.len() != 2 {
+        return invalid(
+            "formation.leaders".into(),
+            format!(
+                "{} leaders given; the method uses exactly two (Lemma leader_selection, DEP-induced graph)",
+                set.len()
+            ),
+        );
+    }
+    Ok(set)
+}
+
+/// `formation.sensing`: every follower, and only followers, senses two distinct other listed agents.
+fn validate_sensing(
+    sensing: &BTreeMap<AgentId, Vec<AgentId>>,
+    ids: &BTreeSet<AgentId>,
+    leaders: &BTreeSet<AgentId>,
+) -> Result<()> {
+    for (&k, sensed) in sensing {
+        if !ids.contains(&k) {
+            return invalid(format!("sensing of agent {k}"), "agent is not listed".into());
+        }
+        if leaders.contains(&k) {
+            return invalid(
+                format!("sensing of agent {k}"),
+                "leaders sense no one in this method (they use their absolute pose)".into(),
+            );
+        }
+        if sensed.len() != 2 {
+            return invalid(
+                format!("follower {k}"),
+                format!("senses {} agents {:?}; every follower must sense exactly two", sensed.len(), sensed),
+            );
+        }
+        for &i in sensed {
+            if !ids.contains(&i) {
+                return invalid(format!("edge ({i}, {k})"), format!("agent {i} is not listed"));
+            }
+            if i == k {
+                return invalid(format!("edge ({i}, {k})"), "an agent cannot sense itself".into());
+            }
+        }
+        if sensed[0] == sensed[1] {
+            return invalid(format!("follower {k}"), format!("senses agent {} twice", sensed[0]));
+        }
+    }
+    for &k in ids {
+        if !leaders.contains(&k) && !sensing.contains_key(&k) {
+            return invalid(
+                format!("follower {k}"),
+                "has no sensing entry; every follower must sense exactly two agents".into(),
+            );
+        }
+    }
+    Ok(())
+}
+
+/// θ finite; gains and control rate finite and positive.
+fn validate_numbers(f: &FormationSpec) -> Result<()> {
+    if let ThetaSpec::Value(t) = f.theta {
+        if !t.is_finite() {
+            return invalid("formation.theta".into(), format!("{t} is not finite"));
+        }
+    }
+    for (name, v) in [("gains.k_l", f.gains.k_l), ("gains.k_f", f.gains.k_f)] {
+        if !(v.is_finite() && v > 0.0) {
+            return invalid(format!("formation.{name}"), format!("{v} must be a finite positive number"));
+        }
+    }
+    if !(f.control_rate.is_finite() && f.control_rate > 0.0) {
+        return invalid(
+            "formation.control_rate".into(),
+            format!("{} must be a finite positive rate in Hz", f.control_rate),
+        );
+    }
+    Ok(())
+}
+
+/// `formation.deps`: listed agents, at least one inner agent each.
+fn validate_deps(deps: &[DepSpec], ids: &BTreeSet<AgentId>) -> Result<()> {
+    for (h, d) in deps.iter().enumerate() {
+        for &a in d.entries.iter().chain(d.inner.iter()) {
+            if !ids.contains(&a) {
+                return invalid(format!("deps[{h}]"), format!("agent {a} is not listed"));
+            }
+        }
+        if d.inner.is_empty() {
+            return invalid(format!("deps[{h}]"), "a DEP has at least one inner agent".into());
+        }
+    }
+    Ok(())
+}
+
+/// The `scenario:` section: headings, table, duration, initial states, obstacles, constraints, goal.
+fn validate_scenario(s: &ScenarioSpec, ids: &BTreeSet<AgentId>) -> Result<()> {
+    for (k, psi) in &s.initial_headings {
+        if !ids.contains(k) {
+            return invalid(format!("scenario.initial_headings agent {k}"), "is not a listed agent".into());
+        }
+        if !psi.0.is_finite() {
+            return invalid(format!("scenario.initial_headings agent {k}"), format!("{} is not finite", psi.0));
+        }
+    }
+    validate_table(&s.table)?;
+    if let Some(d) = s.duration {
+        if !(d.is_finite() && d > 0.0) {
+            return invalid("scenario.duration".into(), format!("{d} must be a finite positive number of seconds"));
+        }
+    }
+    validate_initial(&s.initial, ids)?;
+    validate_obstacles(&s.obstacles)?;
+    if let Some(c) = &s.constraints {
+        validate_constraints(c)?;
+    }
+    if let Some(g) = &s.goal {
+        if g.s.iter().chain(g.tau.iter()).any(|x| !x.0.is_finite()) || !(g.duration.is_finite() && g.duration >= 0.0) {
+            return invalid("scenario.goal".into(), format!("{g:?}: s, tau must be finite and duration >= 0"));
+        }
+    }
+    Ok(())
+}
+
+/// `scenario.table`: not empty, finite, times increasing.
+fn validate_table(table: &[TableRow]) -> Result<()> {
+    if table.is_empty() {
+        return invalid("scenario.table".into(), "empty maneuver table".into());
+    }
+    let mut last = f64::NEG_INFINITY;
+    for (r, row) in table.iter().enumerate() {
+        for (c, v) in row.iter().enumerate() {
+            if !v.0.is_finite() {
+                return invalid(format!("scenario.table row {r} column {c}"), format!("{} is not finite", v.0));
+            }
+        }
+        if row[0].0 <= last {
+            return invalid(format!("scenario.table row {r}"), format!("time {} does not increase", row[0].0));
+        }
+        last = row[0].0;
+    }
+    Ok(())
+}
+
+/// `scenario.initial`: explicit states for exactly the listed agents, finite; or a valid spread.
+fn validate_initial(initial: &InitialSpec, ids: &BTreeSet<AgentId>) -> Result<()> {
+    match initial {
+        InitialSpec::Explicit(map) => {
+            for &k in ids {
+                match map.get(&k) {
+                    None => return invalid(format!("scenario.initial agent {k}"), "missing initial state".into()),
+                    Some(v) if v.iter().any(|x| !x.0.is_finite()) => {
+                        return invalid(format!("scenario.initial agent {k}"), "not finite".into())
+                    }
+                    _ => {}
+                }
+            }
+            for k in map.keys() {
+                if !ids.contains(k) {
+                    return invalid(format!("scenario.initial agent {k}"), "is not a listed agent".into());
+                }
+            }
+        }
+        InitialSpec::Random(r) => {
+            if !(r.position_spread.is_finite() && r.position_spread >= 0.0) {
+                return invalid("scenario.initial.random.position_spread".into(), "must be finite and >= 0".into());
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `scenario.obstacles`: convex polygons.
+fn validate_obstacles(obstacles: &[ObstacleSpec]) -> Result<()> {
+    for (k, o) in obstacles.iter().enumerate() {
+        if !is_convex_polygon(&o.vertices) {
+            return invalid(
+                format!("scenario.obstacles[{k}] {:?}", o.name),
+                format!(
+                    "vertices {:?} are not a convex polygon (>= 3 finite vertices in order, non-zero area)",
+                    o.vertices
+                ),
+            );
+        }
+    }
+    Ok(())
+}
+
+/// `scenario.constraints`: each one set is finite and positive.
+fn validate_constraints(c: &ConstraintsSpec) -> Result<()> {
+    for (name, v) in c.fields() {
+        if let Some(v) = v {
+            if !(v.is_finite() && v > 0.0) {
+                return invalid(
+                    format!("scenario.constraints.{name}"),
+                    format!("{v} must be a finite positive number"),
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `1, 2, 3`.
+fn id_list(v: &[AgentId]) -> String {
+    v.iter().map(|a| a.to_string()).collect::<Vec<_>>().join(", ")
+}
+
+/// The `formation:` section of [`FormationFile::to_yaml`].
+fn write_formation_yaml(s: &mut String, f: &FormationSpec) {
+    use std::fmt::Write;
+    *s += "formation:\n  agents:\n";
+    for a in &f.agents {
+        let _ = writeln!(s, "    - {{ id: {}, x: {}, y: {}, phi: {} }}", a.id, a.x.0, a.y.0, a.phi.0);
+    }
+    let _ = writeln!(s, "  leaders: [{}]", id_list(&f.leaders));
+    *s += "  sensing:\n";
+    for (k, v) in &f.sensing {
+        let _ = writeln!(s, "    {k}: [{}]", id_list(v));
+    }
+    if let Some(deps) = &f.deps {
+        *s += "  deps:\n";
+        for d in deps {
+            let _ = writeln!(s, "    - {{ entries: [{}], inner: [{}] }}", id_list(&d.entries), id_list(&d.inner));
+        }
+    }
+    match f.theta {
+        ThetaSpec::Value(t) => {
+            let _ = writeln!(s, "  theta: {t}");
+        }
+        ThetaSpec::Auto => *s += "  theta: auto\n",
+    }
+    let _ = writeln!(s, "  gains: {{ k_l: {}, k_f: {} }}", f.gains.k_l, f.gains.k_f);
+    let _ = writeln!(s, "  law: {}", f.law);
+    let _ = writeln!(s, "  control_rate: {}", f.control_rate);
+}
+
+/// The `scenario:` section of [`FormationFile::to_yaml`].
+fn write_scenario_yaml(s: &mut String, sc: &ScenarioSpec) {
+    use std::fmt::Write;
+    let _ = writeln!(s, "scenario:\n  interpolation: {}\n  table:", sc.interpolation);
+    for row in &sc.table {
+        let _ = writeln!(s, "    - [{}]", row.iter().map(|x| x.0.to_string()).collect::<Vec<_>>().join(", "));
+    }
+    if let Some(d) = sc.duration {
+        let _ = writeln!(s, "  duration: {d}");
+    }
+    if !sc.obstacles.is_empty() {
+        *s += "  obstacles:\n";
+        for o in &sc.obstacles {
+            let v: Vec<String> = o.vertices.iter().map(|p| format!("[{}, {}]", p[0], p[1])).collect();
+            let name = serde_json::to_string(&o.name).unwrap_or_default();
+            let _ = writeln!(s, "    - {{ name: {name}, vertices: [{}] }}", v.join(", "));
+        }
+    }
+    if let Some(c) = &sc.constraints {
+        let fields: Vec<String> = c.fields().iter().filter_map(|(k, v)| v.map(|v| format!("{k}: {v}"))).collect();
+        let _ = writeln!(s, "  constraints: {{ {} }}", fields.join(", "));
+    }
+    if let Some(g) = &sc.goal {
+        let l = |a: &[Real; 3]| a.iter().map(|x| x.0.to_string()).collect::<Vec<_>>().join(", ");
+        let _ = writeln!(s, "  goal: {{ s: [{}], tau: [{}], duration: {} }}", l(&g.s), l(&g.tau), g.duration);
+    }
+    *s += "  initial:\n";
+    match &sc.initial {
+        InitialSpec::Random(r) => {
+            let _ = writeln!(s, "    random: {{ seed: {}, position_spread: {} }}", r.seed, r.position_spread);
+        }
+        InitialSpec::Explicit(map) => {
+            *s += "    explicit:\n";
+            for (k, v) in map {
+                let _ = writeln!(s, "      {k}: [{}, {}, {}]", v[0].0, v[1].0, v[2].0);
+            }
+        }
+    }
+    if !sc.initial_headings.is_empty() {
+        let h: Vec<String> = sc.initial_headings.iter().map(|(k, v)| format!("{k}: {}", v.0)).collect();
+        let _ = writeln!(s, "  initial_headings: {{ {} }}", h.join(", "));
     }
 }
 

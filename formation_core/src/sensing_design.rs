@@ -118,6 +118,15 @@ struct Ear {
     inner: Vec<usize>,
 }
 
+/// Dijkstra tree of [`Problem::find_ear`]: per agent the path length from the placed agents,
+/// the placed root, the parent and the hop count.
+struct EarTree {
+    dist: Vec<f64>,
+    root: Vec<usize>,
+    parent: Vec<usize>,
+    hops: Vec<usize>,
+}
+
 /// The shape, by agent index (ids ascending).
 struct Problem {
     ids: Vec<AgentId>,
@@ -208,68 +217,17 @@ impl Problem {
     /// An ear of ≤ MAX_EAR unplaced agents between two distinct placed agents, edges ≤ r,
     /// shortest total first among the Dijkstra tree paths.
     fn find_ear(&self, r: f64, placed: &[bool]) -> Option<Ear> {
-        let n = self.g.len();
-        let mut dist = vec![f64::INFINITY; n];
-        let mut root = vec![usize::MAX; n];
-        let mut parent = vec![usize::MAX; n];
-        let mut hops = vec![0usize; n];
-        let mut heap: BinaryHeap<Reverse<(u64, usize)>> = BinaryHeap::new();
-        for p in (0..n).filter(|&p| placed[p]) {
-            for &(u, d) in &self.nbr[p] {
-                if !placed[u] && d <= r && d < dist[u] && self.sep(p, u) {
-                    dist[u] = d;
-                    root[u] = p;
-                    parent[u] = p;
-                    hops[u] = 1;
-                    heap.push(Reverse((d.to_bits(), u)));
-                }
-            }
-        }
-        while let Some(Reverse((du, u))) = heap.pop() {
-            let du = f64::from_bits(du);
-            if du > dist[u] || hops[u] >= MAX_EAR {
-                continue;
-            }
-            for &(v, d) in &self.nbr[u] {
-                if !placed[v] && d <= r && du + d < dist[v] && self.sep(u, v) {
-                    dist[v] = du + d;
-                    root[v] = root[u];
-                    parent[v] = u;
-                    hops[v] = hops[u] + 1;
-                    heap.push(Reverse(((du + d).to_bits(), v)));
-                }
-            }
-        }
-        // Closing edges: u–q with q placed (not u's root), or u–v with different roots.
-        let mut closing: Vec<(f64, usize, usize)> = Vec::new();
-        for u in (0..n).filter(|&u| dist[u].is_finite()) {
-            for &(q, d) in &self.nbr[u] {
-                if d > r {
-                    continue;
-                }
-                if placed[q] && q != root[u] {
-                    closing.push((dist[u] + d, u, q));
-                } else if !placed[q]
-                    && u < q
-                    && dist[q].is_finite()
-                    && root[q] != root[u]
-                    && hops[u] + hops[q] <= MAX_EAR
-                {
-                    closing.push((dist[u] + d + dist[q], u, q));
-                }
-            }
-        }
-        closing.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+        let tree = self.ear_tree(r, placed);
         let path = |mut u: usize| -> Vec<usize> {
             let mut p = Vec::new();
             while !placed[u] {
                 p.push(u);
-                u = parent[u];
+                u = tree.parent[u];
             }
             p.reverse();
             p
         };
-        for (_, u, q) in closing {
+        for (_, u, q) in self.closing_edges(r, placed, &tree) {
             if !self.sep(u, q) {
                 continue;
             }
@@ -280,13 +238,78 @@ impl Problem {
                 let mut back = path(q);
                 back.reverse();
                 inner.extend(back);
-                root[q]
+                tree.root[q]
             };
-            if let Some(e) = self.dep_ok(Ear { entries: [root[u], j], inner }) {
+            if let Some(e) = self.dep_ok(Ear { entries: [tree.root[u], j], inner }) {
                 return Some(e);
             }
         }
         None
+    }
+
+    /// Shortest paths (≤ MAX_EAR hops, edges ≤ r, separated pairs) from the placed agents
+    /// through the unplaced ones.
+    fn ear_tree(&self, r: f64, placed: &[bool]) -> EarTree {
+        let n = self.g.len();
+        let mut t = EarTree {
+            dist: vec![f64::INFINITY; n],
+            root: vec![usize::MAX; n],
+            parent: vec![usize::MAX; n],
+            hops: vec![0usize; n],
+        };
+        let mut heap: BinaryHeap<Reverse<(u64, usize)>> = BinaryHeap::new();
+        for p in (0..n).filter(|&p| placed[p]) {
+            for &(u, d) in &self.nbr[p] {
+                if !placed[u] && d <= r && d < t.dist[u] && self.sep(p, u) {
+                    t.dist[u] = d;
+                    t.root[u] = p;
+                    t.parent[u] = p;
+                    t.hops[u] = 1;
+                    heap.push(Reverse((d.to_bits(), u)));
+                }
+            }
+        }
+        while let Some(Reverse((du, u))) = heap.pop() {
+            let du = f64::from_bits(du);
+            if du > t.dist[u] || t.hops[u] >= MAX_EAR {
+                continue;
+            }
+            for &(v, d) in &self.nbr[u] {
+                if !placed[v] && d <= r && du + d < t.dist[v] && self.sep(u, v) {
+                    t.dist[v] = du + d;
+                    t.root[v] = t.root[u];
+                    t.parent[v] = u;
+                    t.hops[v] = t.hops[u] + 1;
+                    heap.push(Reverse(((du + d).to_bits(), v)));
+                }
+            }
+        }
+        t
+    }
+
+    /// Closing edges of the tree, shortest ear first: u–q with q placed (not u's root), or u–v
+    /// with different roots.
+    fn closing_edges(&self, r: f64, placed: &[bool], t: &EarTree) -> Vec<(f64, usize, usize)> {
+        let mut closing: Vec<(f64, usize, usize)> = Vec::new();
+        for u in (0..self.g.len()).filter(|&u| t.dist[u].is_finite()) {
+            for &(q, d) in &self.nbr[u] {
+                if d > r {
+                    continue;
+                }
+                if placed[q] && q != t.root[u] {
+                    closing.push((t.dist[u] + d, u, q));
+                } else if !placed[q]
+                    && u < q
+                    && t.dist[q].is_finite()
+                    && t.root[q] != t.root[u]
+                    && t.hops[u] + t.hops[q] <= MAX_EAR
+                {
+                    closing.push((t.dist[u] + d + t.dist[q], u, q));
+                }
+            }
+        }
+        closing.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+        closing
     }
 
     /// Construct a DEP-induced graph with edges ≤ r, or return the agents left unplaced.
@@ -503,9 +526,8 @@ fn precheck(p: &Problem) -> Result<()> {
     Ok(())
 }
 
-/// Design the sensing graph for `shape` (see the module documentation).
-pub fn design_graph(shape: &ShapeFile) -> Result<GraphDesign> {
-    shape.validate()?;
+/// The design problem of `shape` (agents by index, ids ascending; no neighbour lists yet).
+fn problem_of(shape: &ShapeFile) -> Problem {
     let f = &shape.formation;
     let mut agents: Vec<_> = f.agents.iter().map(|a| (a.id, Vector3::new(a.x.0, a.y.0, a.phi.0))).collect();
     agents.sort_by_key(|a| a.0);
@@ -514,8 +536,7 @@ pub fn design_graph(shape: &ShapeFile) -> Result<GraphDesign> {
     let idx = |id: AgentId| ids.binary_search(&id).unwrap_or(0);
     let scale_p = g.iter().map(|v| v[0].abs().max(v[1].abs())).fold(1.0, f64::max);
     let scale_phi = g.iter().map(|v| v[2].abs()).fold(1.0, f64::max);
-    let n = ids.len();
-    let mut p = Problem {
+    Problem {
         ids: ids.clone(),
         leaders: [idx(f.leaders[0]), idx(f.leaders[1])],
         theta: match f.theta {
@@ -526,18 +547,12 @@ pub fn design_graph(shape: &ShapeFile) -> Result<GraphDesign> {
         tol: [SEP_MARGIN * scale_p, SEP_MARGIN * scale_p, SEP_MARGIN * scale_phi],
         nbr: Vec::new(),
         g,
-    };
-    precheck(&p)?;
-    let cap = f.max_range.unwrap_or(f64::INFINITY);
-    let exact = n <= EXACT_LIMIT;
-    p.nbr = neighbours(&p.g, (n - 1).min(NEIGHBOURS));
-    // Every follower senses two distinct agents: Σ (nearest + second nearest) bounds the total,
-    // the largest second-nearest distance the longest edge.
-    let followers: Vec<usize> = (0..n).filter(|a| !p.leaders.contains(a)).collect();
-    let second = |a: usize| p.nbr[a].get(1).map(|x| x.1).unwrap_or(f64::INFINITY);
-    let lower_bound_total: f64 = followers.iter().map(|&a| p.nbr[a][0].1 + second(a)).sum();
-    let second_nn = followers.iter().map(|&a| second(a)).fold(0.0, f64::max);
-    // Candidate edges within the cap: all pairs (exact) or the neighbour lists.
+    }
+}
+
+/// Candidate edges within `cap`, ascending length: all pairs (`exact`) or the neighbour lists.
+fn candidate_edges(p: &Problem, cap: f64, exact: bool) -> Vec<(f64, usize, usize)> {
+    let n = p.g.len();
     let mut edges: Vec<(f64, usize, usize)> = if exact {
         (0..n)
             .flat_map(|a| (a + 1..n).map(move |b| (a, b)))
@@ -553,31 +568,16 @@ pub fn design_graph(shape: &ShapeFile) -> Result<GraphDesign> {
             .collect()
     };
     edges.sort_by(|x, y| x.0.total_cmp(&y.0));
-    let Some(r2c) = p.two_connected_threshold(&edges) else {
-        let adj = p.adjacency(&edges, edges.len());
-        let mut msg = p.explain_cut(&adj, cap);
-        if !exact {
-            msg += &format!(" (candidates: the {NEIGHBOURS} nearest neighbours of each agent)");
-        }
-        return Err(not_admissible(msg));
-    };
-    let (lower_bound_longest, lower_bound_method) = if exact {
-        (r2c, "2-connectivity threshold over all pairs".to_string())
-    } else {
-        (second_nn, "largest second-nearest-neighbour distance".to_string())
-    };
-    drop(edges);
-    // Candidate thresholds: the neighbour-list edge lengths in [r2c, cap].
-    let mut rs: Vec<f64> = p.nbr.iter().flatten().map(|x| x.1).filter(|&d| d >= r2c && d <= cap).collect();
-    rs.push(r2c);
-    rs.sort_by(|a, b| a.total_cmp(b));
-    rs.dedup();
-    let mut constructions = 0;
+    edges
+}
+
+/// The least threshold of `rs` (ascending) whose construction succeeds, by exponential then
+/// binary search: its index and ears. `constructions` counts the constructions tried.
+fn least_threshold(p: &Problem, rs: &[f64], cap: f64, constructions: &mut usize) -> Result<(usize, Vec<Ear>)> {
     let mut attempt = |r: f64| -> Option<Vec<Ear>> {
-        constructions += 1;
+        *constructions += 1;
         p.build(r).ok()
     };
-    // Exponential then binary search for the least r whose construction succeeds.
     let (mut lo, mut hi) = (None::<usize>, None::<(usize, Vec<Ear>)>);
     let mut step = 1usize;
     let mut i = 0usize;
@@ -620,23 +620,76 @@ pub fn design_graph(shape: &ShapeFile) -> Result<GraphDesign> {
             None => lo_i = mid as isize,
         }
     }
-    // Full check; on a (numerical) failure try larger thresholds.
+    Ok((hi_i, ears))
+}
+
+/// Lower bounds on the longest edge and the total length, for [`DesignStats`].
+struct LowerBounds {
+    longest: f64,
+    method: String,
+    total: f64,
+}
+
+/// Design the sensing graph for `shape` (see the module documentation).
+pub fn design_graph(shape: &ShapeFile) -> Result<GraphDesign> {
+    shape.validate()?;
+    let f = &shape.formation;
+    let mut p = problem_of(shape);
+    let n = p.ids.len();
+    precheck(&p)?;
+    let cap = f.max_range.unwrap_or(f64::INFINITY);
+    let exact = n <= EXACT_LIMIT;
+    p.nbr = neighbours(&p.g, (n - 1).min(NEIGHBOURS));
+    // Every follower senses two distinct agents: Σ (nearest + second nearest) bounds the total,
+    // the largest second-nearest distance the longest edge.
+    let followers: Vec<usize> = (0..n).filter(|a| !p.leaders.contains(a)).collect();
+    let second = |a: usize| p.nbr[a].get(1).map(|x| x.1).unwrap_or(f64::INFINITY);
+    let lower_bound_total: f64 = followers.iter().map(|&a| p.nbr[a][0].1 + second(a)).sum();
+    let second_nn = followers.iter().map(|&a| second(a)).fold(0.0, f64::max);
+    let edges = candidate_edges(&p, cap, exact);
+    let Some(r2c) = p.two_connected_threshold(&edges) else {
+        let adj = p.adjacency(&edges, edges.len());
+        let mut msg = p.explain_cut(&adj, cap);
+        if !exact {
+            msg += &format!(" (candidates: the {NEIGHBOURS} nearest neighbours of each agent)");
+        }
+        return Err(not_admissible(msg));
+    };
+    let (longest, method) = if exact {
+        (r2c, "2-connectivity threshold over all pairs".to_string())
+    } else {
+        (second_nn, "largest second-nearest-neighbour distance".to_string())
+    };
+    let bounds = LowerBounds { longest, method, total: lower_bound_total };
+    drop(edges);
+    // Candidate thresholds: the neighbour-list edge lengths in [r2c, cap].
+    let mut rs: Vec<f64> = p.nbr.iter().flatten().map(|x| x.1).filter(|&d| d >= r2c && d <= cap).collect();
+    rs.push(r2c);
+    rs.sort_by(|a, b| a.total_cmp(b));
+    rs.dedup();
+    let mut constructions = 0;
+    let (hi_i, ears) = least_threshold(&p, &rs, cap, &mut constructions)?;
+    checked_design(shape, &p, &rs, hi_i, ears, bounds, constructions)
+}
+
+/// The full check of the construction at `rs[hi_i]`; on a (numerical) failure, larger thresholds.
+fn checked_design(
+    shape: &ShapeFile,
+    p: &Problem,
+    rs: &[f64],
+    mut hi_i: usize,
+    mut ears: Vec<Ear>,
+    bounds: LowerBounds,
+    mut constructions: usize,
+) -> Result<GraphDesign> {
     let mut tries = 0;
     loop {
-        let file = to_file(shape, &p, &ears);
+        let file = to_file(shape, p, &ears);
         let report = check(&file);
         if report.admissible {
             let mut file = file;
             file.formation.theta = ThetaSpec::Value(report.theta);
-            let stats = stats_of(
-                &p,
-                &ears,
-                report.theta,
-                lower_bound_longest,
-                lower_bound_method,
-                lower_bound_total,
-                constructions,
-            );
+            let stats = stats_of(p, &ears, report.theta, bounds.longest, bounds.method, bounds.total, constructions);
             return Ok(GraphDesign { file, report, stats });
         }
         tries += 1;

@@ -442,92 +442,117 @@ impl Simulator<'_> {
             saturated_by_agent: vec![0; n],
             ..Default::default()
         };
-        let formation = |x: &[PlatformState]| -> Vec<Vector3<f64>> {
-            platforms.iter().zip(x).map(|(p, s)| formation_state(p, s)).collect()
-        };
-        let record = |t: f64, x: &[PlatformState], run: &mut PlatformRun| {
-            let targets = self.targets(maneuver, t);
-            run.traj.t.push(t);
-            run.traj.g.push(self.recorded(&formation(x), &targets));
-            run.traj.g_star.push(targets);
-            run.states.push(x.to_vec());
-        };
-        // The platform states' rates at (t, x); marks the agents whose command saturated.
-        let rates = |t: f64, x: &[PlatformState], saturated: &mut Vec<bool>| -> Vec<PlatformState> {
-            let u = self.velocity(maneuver, t, &formation(x));
-            saturated.clear();
-            platforms
-                .iter()
-                .zip(x)
-                .zip(&u)
-                .map(|((p, s), u)| {
-                    let c = command(p, s, u);
-                    saturated.push(c.saturated);
-                    state_rate(p, s, &c.command)
-                })
-                .collect()
-        };
-        let mut x = x0.to_vec();
-        let mut sat = Vec::with_capacity(n);
+        let on = PlatformRunner { sim: self, maneuver, platforms };
         match mode {
             SimMode::Sampled { rate } => {
                 if !(rate.is_finite() && rate > 0.0) {
                     return bad(format!("rate {rate} must be a finite positive number of Hz"));
                 }
-                let h = 1.0 / rate;
-                let steps = (duration * rate - 1e-9).ceil().max(0.0) as usize;
-                for k in 0..steps {
-                    let t = k as f64 * h;
-                    record(t, &x, &mut run);
-                    let g = formation(&x);
-                    let u = self.velocity(maneuver, t, &g);
-                    let mut any = false;
-                    for (a, (s, p)) in x.iter_mut().zip(platforms).enumerate() {
-                        let c = command(p, s, &u[a]);
-                        if c.saturated {
-                            any = true;
-                            run.saturated_by_agent[a] += 1;
-                        }
-                        *s = integrate(p, s, &c.command, h);
-                    }
-                    run.saturated_ticks += usize::from(any);
-                }
-                run.ticks = steps;
-                record(steps as f64 * h, &x, &mut run);
+                on.sampled(x0.to_vec(), rate, duration, &mut run);
             }
             SimMode::Continuous { step } => {
                 if !(step.is_finite() && step > 0.0) {
                     return bad(format!("step {step} must be a finite positive number of seconds"));
                 }
-                let steps = (duration / step - 1e-9).ceil().max(0.0) as usize;
-                let every = ((CONTINUOUS_RECORD_INTERVAL / step).round() as usize).max(1);
-                let add = |a: &[PlatformState], b: &[PlatformState], c: f64| -> Vec<PlatformState> {
-                    a.iter().zip(b).map(|(x, k)| add_state(x, k, c)).collect()
-                };
-                let mut ignore = Vec::with_capacity(n);
-                for k in 0..steps {
-                    let t = k as f64 * step;
-                    if k % every == 0 {
-                        record(t, &x, &mut run);
-                    }
-                    let k1 = rates(t, &x, &mut sat);
-                    let k2 = rates(t + step / 2.0, &add(&x, &k1, step / 2.0), &mut ignore);
-                    let k3 = rates(t + step / 2.0, &add(&x, &k2, step / 2.0), &mut ignore);
-                    let k4 = rates(t + step, &add(&x, &k3, step), &mut ignore);
-                    for a in 0..n {
-                        let sum = add_state(&add_state(&add_state(&k1[a], &k2[a], 2.0), &k3[a], 2.0), &k4[a], 1.0);
-                        x[a] = add_state(&x[a], &sum, step / 6.0);
-                        if sat[a] {
-                            run.saturated_by_agent[a] += 1;
-                        }
-                    }
-                    run.saturated_ticks += usize::from(sat.iter().any(|&b| b));
-                }
-                run.ticks = steps;
-                record(steps as f64 * step, &x, &mut run);
+                on.continuous(x0.to_vec(), step, duration, &mut run);
             }
         }
         Ok(run)
+    }
+}
+
+/// One [`Simulator::run_platforms`]: the simulator, the maneuver and the platforms.
+struct PlatformRunner<'a, 'd> {
+    sim: &'a Simulator<'d>,
+    maneuver: &'a dyn Maneuver,
+    platforms: &'a [Platform],
+}
+
+impl PlatformRunner<'_, '_> {
+    /// The formation states g_k of the platform states `x`.
+    fn formation(&self, x: &[PlatformState]) -> Vec<Vector3<f64>> {
+        self.platforms.iter().zip(x).map(|(p, s)| formation_state(p, s)).collect()
+    }
+
+    /// Record the states `x` at `t`.
+    fn record(&self, t: f64, x: &[PlatformState], run: &mut PlatformRun) {
+        let targets = self.sim.targets(self.maneuver, t);
+        run.traj.t.push(t);
+        run.traj.g.push(self.sim.recorded(&self.formation(x), &targets));
+        run.traj.g_star.push(targets);
+        run.states.push(x.to_vec());
+    }
+
+    /// The platform states' rates at (t, x); marks the agents whose command saturated.
+    fn rates(&self, t: f64, x: &[PlatformState], saturated: &mut Vec<bool>) -> Vec<PlatformState> {
+        let u = self.sim.velocity(self.maneuver, t, &self.formation(x));
+        saturated.clear();
+        self.platforms
+            .iter()
+            .zip(x)
+            .zip(&u)
+            .map(|((p, s), u)| {
+                let c = command(p, s, u);
+                saturated.push(c.saturated);
+                state_rate(p, s, &c.command)
+            })
+            .collect()
+    }
+
+    /// Zero-order hold at `rate` Hz, each held command integrated exactly.
+    fn sampled(&self, mut x: Vec<PlatformState>, rate: f64, duration: f64, run: &mut PlatformRun) {
+        let h = 1.0 / rate;
+        let steps = (duration * rate - 1e-9).ceil().max(0.0) as usize;
+        for k in 0..steps {
+            let t = k as f64 * h;
+            self.record(t, &x, run);
+            let g = self.formation(&x);
+            let u = self.sim.velocity(self.maneuver, t, &g);
+            let mut any = false;
+            for (a, (s, p)) in x.iter_mut().zip(self.platforms).enumerate() {
+                let c = command(p, s, &u[a]);
+                if c.saturated {
+                    any = true;
+                    run.saturated_by_agent[a] += 1;
+                }
+                *s = integrate(p, s, &c.command, h);
+            }
+            run.saturated_ticks += usize::from(any);
+        }
+        run.ticks = steps;
+        self.record(steps as f64 * h, &x, run);
+    }
+
+    /// RK4 of the platform states with `step`, the command re-evaluated at each stage.
+    fn continuous(&self, mut x: Vec<PlatformState>, step: f64, duration: f64, run: &mut PlatformRun) {
+        let n = x.len();
+        let steps = (duration / step - 1e-9).ceil().max(0.0) as usize;
+        let every = ((CONTINUOUS_RECORD_INTERVAL / step).round() as usize).max(1);
+        let add = |a: &[PlatformState], b: &[PlatformState], c: f64| -> Vec<PlatformState> {
+            a.iter().zip(b).map(|(x, k)| add_state(x, k, c)).collect()
+        };
+        let mut sat = Vec::with_capacity(n);
+        let mut ignore = Vec::with_capacity(n);
+        for k in 0..steps {
+            let t = k as f64 * step;
+            if k % every == 0 {
+                self.record(t, &x, run);
+            }
+            let k1 = self.rates(t, &x, &mut sat);
+            let k2 = self.rates(t + step / 2.0, &add(&x, &k1, step / 2.0), &mut ignore);
+            let k3 = self.rates(t + step / 2.0, &add(&x, &k2, step / 2.0), &mut ignore);
+            let k4 = self.rates(t + step, &add(&x, &k3, step), &mut ignore);
+            for a in 0..n {
+                let sum = add_state(&add_state(&add_state(&k1[a], &k2[a], 2.0), &k3[a], 2.0), &k4[a], 1.0);
+                x[a] = add_state(&x[a], &sum, step / 6.0);
+                if sat[a] {
+                    run.saturated_by_agent[a] += 1;
+                }
+            }
+            run.saturated_ticks += usize::from(sat.iter().any(|&b| b));
+        }
+        run.ticks = steps;
+        self.record(steps as f64 * step, &x, run);
     }
 }
 

@@ -363,32 +363,27 @@ pub fn read_trajectory_csv(path: &Path) -> Result<TrajectoryTable> {
     read_trajectory_csv_with_platform(path).map(|(table, _)| table)
 }
 
-/// [`read_trajectory_csv`] and the platform columns `psi<k>,payload_yaw<k>` when the file has them.
-pub fn read_trajectory_csv_with_platform(path: &Path) -> Result<(TrajectoryTable, Option<PlatformColumns>)> {
-    let file = std::fs::File::open(path).map_err(|e| io_err(path, e))?;
-    let reader = std::io::BufReader::new(file);
-    let origin = path.display().to_string();
-    let parse_err = |line: usize, message: String| FormationError::Parse {
-        path: origin.clone(),
-        message: format!("line {line}: {message}"),
-    };
-    let mut lines = reader.lines().enumerate();
-    let header = match lines.next() {
-        Some((_, l)) => l.map_err(|e| io_err(path, e))?,
-        None => return Err(parse_err(1, "empty file (no header)".into())),
-    };
+/// A parse error of `origin` at `line` (1-based).
+fn line_err(origin: &str, line: usize, message: String) -> FormationError {
+    FormationError::Parse { path: origin.to_string(), message: format!("line {line}: {message}") }
+}
+
+/// The agent ids of a trajectory CSV header (`t`, 6 columns per agent, then optionally
+/// `psi<k>,payload_yaw<k>` per agent), and whether it has the platform columns.
+fn parse_trajectory_header(header: &str, origin: &str) -> Result<(Vec<AgentId>, bool)> {
+    let parse_err = |message: String| line_err(origin, 1, message);
     let cols: Vec<&str> = header.trim().split(',').map(str::trim).collect();
     // the pose block ends where the platform block (psi<k>, ...) begins
     let split = cols.iter().position(|c| c.starts_with("psi")).unwrap_or(cols.len());
     if cols.first() != Some(&"t") || !(split - 1).is_multiple_of(6) {
-        return Err(parse_err(1, format!("header must be `t` then 6 columns per agent, got `{header}`")));
+        return Err(parse_err(format!("header must be `t` then 6 columns per agent, got `{header}`")));
     }
     let mut ids = Vec::new();
     for (a, chunk) in cols[1..split].chunks(6).enumerate() {
         let id: AgentId = chunk[0]
             .strip_prefix('x')
             .and_then(|s| s.parse().ok())
-            .ok_or_else(|| parse_err(1, format!("column {} `{}` is not x<id>", 1 + 6 * a, chunk[0])))?;
+            .ok_or_else(|| parse_err(format!("column {} `{}` is not x<id>", 1 + 6 * a, chunk[0])))?;
         let want = [
             format!("x{id}"),
             format!("y{id}"),
@@ -399,25 +394,36 @@ pub fn read_trajectory_csv_with_platform(path: &Path) -> Result<(TrajectoryTable
         ];
         for (c, w) in chunk.iter().zip(&want) {
             if c != w {
-                return Err(parse_err(1, format!("expected column `{w}`, found `{c}`")));
+                return Err(parse_err(format!("expected column `{w}`, found `{c}`")));
             }
         }
         ids.push(id);
     }
-    let n = ids.len();
     let has_platform = split < cols.len();
     if has_platform {
         let want: Vec<String> = ids.iter().flat_map(|k| [format!("psi{k}"), format!("payload_yaw{k}")]).collect();
         if cols[split..] != want.iter().map(String::as_str).collect::<Vec<_>>()[..] {
-            return Err(parse_err(
-                1,
-                format!(
-                    "platform columns must be psi<k>,payload_yaw<k> for agents {ids:?}, got `{}`",
-                    cols[split..].join(",")
-                ),
-            ));
+            return Err(parse_err(format!(
+                "platform columns must be psi<k>,payload_yaw<k> for agents {ids:?}, got `{}`",
+                cols[split..].join(",")
+            )));
         }
     }
+    Ok((ids, has_platform))
+}
+
+/// [`read_trajectory_csv`] and the platform columns `psi<k>,payload_yaw<k>` when the file has them.
+pub fn read_trajectory_csv_with_platform(path: &Path) -> Result<(TrajectoryTable, Option<PlatformColumns>)> {
+    let file = std::fs::File::open(path).map_err(|e| io_err(path, e))?;
+    let reader = std::io::BufReader::new(file);
+    let origin = path.display().to_string();
+    let mut lines = reader.lines().enumerate();
+    let header = match lines.next() {
+        Some((_, l)) => l.map_err(|e| io_err(path, e))?,
+        None => return Err(line_err(&origin, 1, "empty file (no header)".into())),
+    };
+    let (ids, has_platform) = parse_trajectory_header(&header, &origin)?;
+    let n = ids.len();
     let width = 1 + 6 * n + if has_platform { 2 * n } else { 0 };
     let (mut t, mut g, mut gs, mut pf) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for (ln, line) in lines {
@@ -429,9 +435,9 @@ pub fn read_trajectory_csv_with_platform(path: &Path) -> Result<(TrajectoryTable
             .split(',')
             .map(|v| v.trim().parse::<f64>())
             .collect::<std::result::Result<_, _>>()
-            .map_err(|e| parse_err(ln + 1, format!("not a number: {e}")))?;
+            .map_err(|e| line_err(&origin, ln + 1, format!("not a number: {e}")))?;
         if vals.len() != width {
-            return Err(parse_err(ln + 1, format!("{} values, expected {width}", vals.len())));
+            return Err(line_err(&origin, ln + 1, format!("{} values, expected {width}", vals.len())));
         }
         t.push(vals[0]);
         let mut row_g = Vec::with_capacity(n);
