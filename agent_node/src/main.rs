@@ -59,7 +59,8 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     if driver.needs_odometry() {
         log::info!("follower {id}: {}", base.describe());
     }
-    let outputs = AgentOutputs::with_platform(&mut shell, id, tracking, base.platform.kind)?.with_fingerprint(fingerprint);
+    let outputs =
+        AgentOutputs::with_platform(&mut shell, id, tracking, base.platform.kind)?.with_fingerprint(fingerprint);
 
     // Every input through the one bounded inbox; every field checked first (agent_node::wire).
     let mut inbox: Inbox<AgentEvent<agent_node::Input>> = Inbox::new(reader::DEFAULT_CAPACITY);

@@ -316,15 +316,14 @@ impl Interpolation {
 
 /// The serde names; the empty string is [`Interpolation::MISSION_UNSET`] (the Mission message's
 /// and the Maneuver action's "" = pchip, msgs/msg/Mission.msg), not the `#[default]` of a
-/// scenario without `interpolation:` (natural_cubic). `Err` stays `String`: the planner keeps the
-/// message as a string.
+/// scenario without `interpolation:` (natural_cubic).
 impl std::str::FromStr for Interpolation {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
+    type Err = crate::names::UnknownName;
+    fn from_str(s: &str) -> std::result::Result<Self, Self::Err> {
         if s.is_empty() {
             return Ok(Interpolation::MISSION_UNSET);
         }
-        crate::names::parse_name("interpolation", s).map_err(|e| e.to_string())
+        crate::names::parse_name("interpolation", s)
     }
 }
 

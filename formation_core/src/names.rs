@@ -71,15 +71,6 @@ macro_rules! impl_names {
         }
         $crate::impl_names!(@display $t);
     };
-    ($t:ty, $kind:literal, String) => {
-        impl std::str::FromStr for $t {
-            type Err = String;
-            fn from_str(s: &str) -> std::result::Result<Self, String> {
-                $crate::names::parse_name($kind, s).map_err(|e| e.to_string())
-            }
-        }
-        $crate::impl_names!(@display $t);
-    };
 }
 
 /// The (de)serializer error of this module: the names a failed [`parse_name`] expected.
@@ -256,11 +247,11 @@ mod tests {
         assert_eq!(law, UnknownName { kind: "law", value: "fast".into(), expected: vec!["tracking", "gain"] });
         assert_eq!(law.to_string(), "unknown law `fast` (expected tracking or gain)");
         assert_eq!(
-            "spiral".parse::<YawModel>().unwrap_err(),
+            "spiral".parse::<YawModel>().unwrap_err().to_string(),
             "unknown yaw model `spiral` (expected wrapped or linear)"
         );
         assert_eq!(
-            "cubic".parse::<Interpolation>().unwrap_err(),
+            "cubic".parse::<Interpolation>().unwrap_err().to_string(),
             "unknown interpolation `cubic` (expected natural_cubic or pchip)"
         );
         assert_eq!("".parse::<Interpolation>(), Ok(Interpolation::MISSION_UNSET));

@@ -67,7 +67,7 @@ impl YawModel {
 }
 
 // `FromStr::Err` stays `String`: world_node's settings keep the message as a string.
-crate::impl_names!(YawModel, "yaw model", String);
+crate::impl_names!(YawModel, "yaw model");
 
 /// g_i − g_k with the yaw component wrapped to (−π, π] (the relative-yaw sensor).
 pub fn wrapped_relative(g_i: &Vector3<f64>, g_k: &Vector3<f64>) -> Vector3<f64> {

@@ -14,8 +14,8 @@ use std::fmt;
 use formation_core::platform::BaseCommand;
 use nalgebra::Vector3;
 
-use crate::stamped::TwistSchedule;
 use crate::base::{BaseDriver, BaseOutput, OdomFix};
+use crate::stamped::TwistSchedule;
 use crate::watchdog::{Transition, Watchdog};
 use crate::Timing;
 
@@ -88,7 +88,12 @@ pub trait ControlStep {
 /// What the shell does for the core, in order.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Action {
-    Sweep { step: u64, stamp: f64, kind: u8, value: Vector3<f64> },
+    Sweep {
+        step: u64,
+        stamp: f64,
+        kind: u8,
+        value: Vector3<f64>,
+    },
     /// Reactive timing: `cmd_vel` and the stamped command, now.
     Command(BaseOutput),
     /// Predictive / pipelined: the stamped command now (`cmd_vel` follows at its stamp, as
@@ -97,7 +102,9 @@ pub enum Action {
     /// `cmd_vel`, now (a scheduled command came due).
     Twist(BaseCommand),
     /// The watchdog tripped: a zero command (stamped after `last_stamp`).
-    SafeStop { last_stamp: Option<f64> },
+    SafeStop {
+        last_stamp: Option<f64>,
+    },
     Warn(String),
     Info(String),
     Debug(String),
@@ -249,7 +256,9 @@ impl<S: ControlStep> AgentCore<S> {
             Ok(emits) => {
                 for e in emits {
                     match e {
-                        Emit::Sweep { step, stamp, kind, value } => acts.push(Action::Sweep { step, stamp, kind, value }),
+                        Emit::Sweep { step, stamp, kind, value } => {
+                            acts.push(Action::Sweep { step, stamp, kind, value })
+                        }
                         Emit::Command { stamp, velocity } => {
                             let outs = self.driver.on_command(stamp, velocity);
                             self.deliver(&outs, watch_now, &mut acts);
@@ -430,11 +439,19 @@ mod tests {
         assert!(c.on_watchdog(1.05).is_empty(), "not before the timeout");
         let acts = c.on_watchdog(1.2);
         assert_eq!(acts[0], Action::SafeStop { last_stamp: Some(0.05) });
-        assert!(matches!(&acts[1], Action::Warn(w) if w.contains("toy 1: safe stop: no command from fresh toys for 0.200 s")), "{acts:?}");
+        assert!(
+            matches!(&acts[1], Action::Warn(w) if w.contains("toy 1: safe stop: no command from fresh toys for 0.200 s")),
+            "{acts:?}"
+        );
         assert_eq!(c.next_due(), None, "the scheduled command was dropped, never replayed");
         assert!(c.on_watchdog(1.3).is_empty(), "trips once");
         let acts = c.on_input(6.0, 1.5, 1.5);
-        assert!(acts.iter().any(|a| matches!(a, Action::Warn(w) if w.contains("resumed after 0.500 s of safe stop (fresh toys again)"))), "{acts:?}");
+        assert!(
+            acts.iter().any(
+                |a| matches!(a, Action::Warn(w) if w.contains("resumed after 0.500 s of safe stop (fresh toys again)"))
+            ),
+            "{acts:?}"
+        );
         assert_eq!(c.watchdog.trips, 1);
     }
 
@@ -455,7 +472,10 @@ mod tests {
         c.on_input(4.0, 0.0, 0.0);
         assert_eq!(c.next_due(), Some(0.04));
         let acts = c.on_input(0.0, 0.01, 0.01);
-        assert!(matches!(&acts[0], Action::Warn(w) if w == "toy 1: the world restarted (input 0): new session 1"), "{acts:?}");
+        assert!(
+            matches!(&acts[0], Action::Warn(w) if w == "toy 1: the world restarted (input 0): new session 1"),
+            "{acts:?}"
+        );
         // the old session's command is gone; the new one (stamp 0) is scheduled
         assert_eq!(c.next_due(), Some(0.0));
         assert!(matches!(c.on_due(1.0)[..], [Action::Twist(v)] if v.linear_x == 0.0));
@@ -479,7 +499,10 @@ mod tests {
         let acts = c.on_input(-2.0, 0.0, 0.0);
         assert!(acts.is_empty());
         let mut c = core(Timing::Reactive);
-        assert_eq!(c.on_input(-2.5, 0.0, 0.0), vec![Action::Warn("toy 1: ignored input (1 so far): negative -2.5".into())]);
+        assert_eq!(
+            c.on_input(-2.5, 0.0, 0.0),
+            vec![Action::Warn("toy 1: ignored input (1 so far): negative -2.5".into())]
+        );
     }
 
     #[test]
@@ -513,7 +536,12 @@ mod tests {
     #[test]
     fn a_base_without_odometry_gets_a_zero_command_and_it_is_said() {
         let p = Platform { kind: PlatformKind::Omni, ..Platform::default() };
-        let mut c = AgentCore::new(Toy { fresh_on_command: true, ..Toy::default() }, BaseDriver::new(p, false, 0.05), Timing::Reactive, 1.0);
+        let mut c = AgentCore::new(
+            Toy { fresh_on_command: true, ..Toy::default() },
+            BaseDriver::new(p, false, 0.05),
+            Timing::Reactive,
+            1.0,
+        );
         let acts = c.on_input(7.0, 0.0, 0.0);
         let zero = acts.iter().find_map(|a| match a {
             Action::Command(o) => Some(*o),
@@ -522,7 +550,10 @@ mod tests {
         let zero = zero.expect("a command goes out");
         assert!(zero.stale.is_some(), "no odometry yet: {zero:?}");
         assert_eq!(zero.command, BaseCommand::default());
-        assert!(acts.iter().any(|a| matches!(a, Action::Warn(w) if w.starts_with("toy 1: zero command for t = 0.070"))), "{acts:?}");
+        assert!(
+            acts.iter().any(|a| matches!(a, Action::Warn(w) if w.starts_with("toy 1: zero command for t = 0.070"))),
+            "{acts:?}"
+        );
         // a stale (zero) command does not count as fresh for the watchdog
         assert_eq!(c.watchdog_deadline(), None);
         assert!(c.closing().unwrap().starts_with("toy 1: base "));

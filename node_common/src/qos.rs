@@ -69,7 +69,7 @@ impl LoopQos {
 }
 
 // `FromStr::Err` stays `String`: agent_io's odom_qos keeps the message as a string.
-formation_core::impl_names!(LoopQos, "loop_qos", String);
+formation_core::impl_names!(LoopQos, "loop_qos");
 
 /// The QoS of an in-loop reader (measurements, sweep messages, stamped commands): [`control`],
 /// or best-effort volatile keep-last [`CONTROL_DEPTH`], which matches a [`control`] writer.
@@ -131,7 +131,7 @@ mod tests {
         }
         assert_eq!(["reliable", "best_effort"].map(|s| s.parse::<LoopQos>().unwrap()), LoopQos::ALL);
         assert_eq!(
-            "fast".parse::<LoopQos>().unwrap_err(),
+            "fast".parse::<LoopQos>().unwrap_err().to_string(),
             "unknown loop_qos `fast` (expected reliable or best_effort)"
         );
     }

@@ -189,4 +189,3 @@ pub async fn stop_readers(readers: Vec<JoinHandle<()>>) {
         let _ = r.await;
     }
 }
-

@@ -692,9 +692,10 @@ impl Planner {
     /// Plan a mission (waypoint times relative to `t_start` ≥ `now`). Does not change the planner.
     pub fn prepare_mission(&self, mission: &MissionRequest, now: f64, t_start: f64) -> Result<Prepared> {
         let t0 = t_start.max(now);
-        let interpolation: Interpolation = mission.interpolation.parse().map_err(|e: String| {
-            PlannerError::field("interpolation", format!("{:?}", mission.interpolation), format!(": {e}"))
-        })?;
+        let interpolation: Interpolation =
+            mission.interpolation.parse().map_err(|e: formation_core::names::UnknownName| {
+                PlannerError::field("interpolation", format!("{:?}", mission.interpolation), format!(": {e}"))
+            })?;
         let w = &mission.waypoints;
         if w.is_empty() {
             return Err(PlannerError::Config("waypoints: empty (at least one waypoint, with t = 0)".into()));

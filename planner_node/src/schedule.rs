@@ -139,7 +139,7 @@ mod tests {
     fn a_gap_in_the_ticks_publishes_from_the_new_tick_on() {
         let mut s = PublishSchedule::new(MS10, 2);
         ticks(&mut s, 0, MS10, MS10); // published up to 3
-        // a jump forward past the horizon: the samples ahead of the new tick, none in the past
+                                      // a jump forward past the horizon: the samples ahead of the new tick, none in the past
         assert_eq!(s.on_tick(10 * MS10).publish, vec![11 * MS10, 12 * MS10]);
     }
 }

@@ -239,7 +239,8 @@ mod tests {
     #[test]
     fn defaults_are_the_documented_ones_and_need_a_formation_file() {
         assert!(matches!(Settings::from_params(PlannerParams::default()), Err(SettingsError::NoFormationFile)));
-        let st = Settings::from_params(PlannerParams { formation_file: "f.yaml".into(), ..Default::default() }).unwrap();
+        let st =
+            Settings::from_params(PlannerParams { formation_file: "f.yaml".into(), ..Default::default() }).unwrap();
         assert_eq!(st.publish_rate, 100.0);
         assert_eq!(st.period_ns(), 10_000_000);
         assert_eq!(st.lookahead_ticks, 1);
@@ -254,7 +255,10 @@ mod tests {
             f(&mut p);
             Settings::from_params(p).unwrap_err().to_string()
         };
-        assert_eq!(with(|p| p.publish_rate = 0.0), "parameter publish_rate = 0: must be a positive rate in Hz (at most 1e6)");
+        assert_eq!(
+            with(|p| p.publish_rate = 0.0),
+            "parameter publish_rate = 0: must be a positive rate in Hz (at most 1e6)"
+        );
         assert_eq!(with(|p| p.lookahead_ticks = 101), "parameter lookahead_ticks = 101: must be 0 ..= 100");
         assert_eq!(with(|p| p.max_speed = f64::NAN), "parameter max_speed = NaN: use 0 for no limit");
         assert_eq!(with(|p| p.plan_lookahead = 61.0), "parameter plan_lookahead = 61: must be in (0, 60] s");

@@ -17,7 +17,7 @@ use formation_node::{qos, NodeShell, Publisher};
 use crate::schedule::PublishSchedule;
 use crate::settings::{build_planner, Settings, SettingsError};
 use crate::worker::{spawn_worker, Action, Dispatcher, Job, Outcome, Request};
-use crate::{ConvexPolygon, Goal, MissionRequest, Planner, Status, Waypoint};
+use crate::{ConvexPolygon, Goal, MissionRequest, Planner, Status, StatusCode, Waypoint};
 
 /// What stops the planner node.
 #[derive(Debug, thiserror::Error)]
@@ -170,8 +170,8 @@ impl ActionGlue {
 
     fn new(shell: &mut NodeShell) -> Result<Self, ShellError> {
         use ros2_client::action::ActionServerQosPolicies;
-        let name = ros2_client::Name::new("/formation", Self::NAME)
-            .map_err(|e| ShellError::ActionServer(format!("{e:?}")))?;
+        let name =
+            ros2_client::Name::new("/formation", Self::NAME).map_err(|e| ShellError::ActionServer(format!("{e:?}")))?;
         let q = ActionServerQosPolicies {
             goal_service: qos::commands(),
             result_service: qos::commands(),
@@ -322,7 +322,6 @@ impl ActionGlue {
         }
     }
 }
-
 
 impl ActionGlue {
     fn receive_goals(
@@ -477,7 +476,6 @@ fn mission_of(m: &Mission) -> MissionRequest {
         waypoints: m.waypoints.iter().map(|w| Waypoint { t: w.t, s: w.s, tau: w.tau }).collect(),
     }
 }
-
 
 /// The node between events: the planner and everything around it.
 struct Node {
@@ -648,7 +646,18 @@ pub async fn run(mut shell: NodeShell) -> Result<(), ShellError> {
     let schedule = PublishSchedule::new(st.period_ns(), st.lookahead_ticks);
     let dispatcher = Dispatcher::new(st.plan_lookahead);
     log_start(&shell, &st, sim, &core.planner);
-    let mut node = Node { st, sim, core, io, glue, dispatcher, jobs, schedule, clock_filter: ClockFilter::new(), clock_rejected: 0 };
+    let mut node = Node {
+        st,
+        sim,
+        core,
+        io,
+        glue,
+        dispatcher,
+        jobs,
+        schedule,
+        clock_filter: ClockFilter::new(),
+        clock_rejected: 0,
+    };
     // Initial sample and status (latched): stamped with the clock now (0 before the first /clock).
     let now = formation_node::clock::to_msg(shell.now());
     node.io.publish_sample(now, &node.core.planner.sample(node.core.t(&now)));

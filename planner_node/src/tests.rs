@@ -43,7 +43,7 @@ fn table_planner(start_time: f64) -> Planner {
     )
 }
 
-fn drain(p: &mut Planner, now: f64) -> Vec<u8> {
+fn drain(p: &mut Planner, now: f64) -> Vec<StatusCode> {
     std::iter::from_fn(|| p.poll_status(now)).map(|s| s.status).collect()
 }
 
@@ -154,9 +154,9 @@ fn goal_from_rest_starts_at_current_and_ends_exactly_at_goal() {
     }
     // statuses: EXECUTING, then DONE at the end
     assert_eq!(drain(&mut p, 11.0), vec![StatusCode::Executing]);
-    assert_eq!(drain(&mut p, 13.99), Vec::<u8>::new());
+    assert_eq!(drain(&mut p, 13.99), Vec::<StatusCode>::new());
     assert_eq!(drain(&mut p, 14.0), vec![StatusCode::Done]);
-    assert_eq!(drain(&mut p, 15.0), Vec::<u8>::new());
+    assert_eq!(drain(&mut p, 15.0), Vec::<StatusCode>::new());
 }
 
 #[test]
@@ -219,7 +219,7 @@ fn rejected_goals_name_the_field_and_keep_the_plan() {
     assert!(st.reason.contains("max_speed = 2.0 over duration = 1.0 s"), "{}", st.reason);
     assert!(st.reason.contains("shortest feasible duration: 93.750 s"), "{}", st.reason);
     // no status emitted for the unchanged plan
-    assert_eq!(drain(&mut p, 2.0), Vec::<u8>::new());
+    assert_eq!(drain(&mut p, 2.0), Vec::<StatusCode>::new());
     assert!(p.on_goal(&ok, 1.0).is_ok());
 }
 

@@ -228,10 +228,10 @@ impl Settings {
             seed: p.noise_seed.max(0) as u64,
         };
         imperfect.validate().map_err(|e| SettingsError::Imperfections(e.to_string()))?;
-        let yaw: YawModel = p.yaw_measurement.parse().map_err(|why| SettingsError::Text {
+        let yaw: YawModel = p.yaw_measurement.parse::<YawModel>().map_err(|why| SettingsError::Text {
             name: "yaw_measurement",
             value: p.yaw_measurement.clone(),
-            why,
+            why: why.to_string(),
         })?;
         let secs = |name, v| positive(name, v).map(|v| Duration::from_secs_f64(v.max(0.001)));
         Ok(Settings {
