@@ -9,18 +9,18 @@
 //! `odom` (nav_msgs/Odometry) and publishes the REP-103 body-frame `cmd_vel`, `payload/cmd_vel`
 //! (std_msgs/Float64, a diff drive's payload joint) and `platform_cmd` (PlatformCommand) instead
 //! of `cmd_vel_stamped`. Parameters: the output of `formation params FILE --agent K`, plus the
-//! node's own (`agent_node::node::NodeParams`: `timing` — `reactive`, the default, `predictive`
+//! node's own (`formation_node::agent_params::AgentNodeParams`: `timing` — `reactive`, the default, `predictive`
 //! or `pipelined`, see `formation_node::timing` —, `loop_qos`, `watchdog_timeout`, the odometry
 //! frames); an unknown name is an error. The loop is formation_node's one agent loop
 //! (`formation_node::control::AgentCore` around `FollowerStep`, run by
 //! `formation_node::agent_shell::run_agent`). On shutdown it publishes a zero `cmd_vel`.
 
-use agent_node::node::NodeParams;
 use agent_node::FollowerStep;
 use anyhow::{Context as _, Result};
 use formation_core::params::FollowerParams;
 use formation_msgs::msg::{RelativeStates, SweepMessage};
 use formation_node::agent_io::{AgentOutputs, BaseSetup};
+use formation_node::agent_params::AgentNodeParams;
 use formation_node::agent_shell::{known_now, node_main, run_agent, AgentEvent};
 use formation_node::control::{watchdog_timeout, AgentCore};
 use formation_node::core_params::ParamAudit;
@@ -35,7 +35,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let id = p.agent_id;
     let platform = formation_core::params::platform_from_lookup(&lookup, id).context("agent parameters")?;
     drop(lookup);
-    let own: NodeParams = audit.rest("agent_node")?;
+    let own = audit.rest::<AgentNodeParams>("agent_node")?.follower("agent_node")?;
     let base = BaseSetup::new(platform, id, p.control_rate, own.base_knobs())?;
     let (timing, loop_qos) = (own.timing, own.loop_qos);
     let watchdog_timeout = watchdog_timeout("agent_node", own.watchdog_timeout, p.control_rate)?;

@@ -1,68 +1,15 @@
 //! The follower as the agent loop runs it: [`FollowerStep`] as a
-//! [`ControlStep`](formation_node::control::ControlStep), and the node's own parameters, one typed
-//! struct ([`NodeParams`]; the formation's per-agent parameters are read by
-//! `formation_core::params::FollowerParams`, and a name neither knows is an error).
+//! [`ControlStep`](formation_node::control::ControlStep). The node's own parameters are
+//! `formation_node::agent_params::AgentNodeParams` (the formation's per-agent parameters are read
+//! by `formation_core::params::FollowerParams`; a name neither knows is an error).
 
 use formation_node::control::{ControlStep, Emit};
-use formation_node::params::opt_double;
-use formation_node::qos::LoopQos;
-use formation_node::Timing;
-use serde::Deserialize;
 
 use crate::{FollowerStep, Input, Output, Rejected};
 
 /// How long inputs wait for the first `/clock` (s, wall) before they are taken unchecked
 /// ([`FollowerStep::release_held`]).
 pub const HOLD_FOR_CLOCK_S: f64 = 1.0;
-
-/// agent_node's own parameters, beside the formation's (`formation params FILE --agent K`).
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct NodeParams {
-    /// reactive | predictive | pipelined (formation_node::timing)
-    pub timing: Timing,
-    /// the sweep and relative topics' reliability: reliable | best_effort
-    pub loop_qos: LoopQos,
-    /// s without a command from fresh inputs before the safe stop (default 5 control periods)
-    #[serde(deserialize_with = "opt_double")]
-    pub watchdog_timeout: Option<f64>,
-    /// the base's odometry frames (REP-105)
-    pub odom_frame: String,
-    /// default `agent_<k>/base_link`
-    pub base_frame: Option<String>,
-    /// s: the oldest odometry a command may be converted at (default 5 control periods)
-    #[serde(deserialize_with = "opt_double")]
-    pub odom_timeout: Option<f64>,
-    pub odom_qos: LoopQos,
-    /// the standard ROS parameter (read by the node's clock)
-    pub use_sim_time: bool,
-}
-
-impl Default for NodeParams {
-    fn default() -> Self {
-        NodeParams {
-            timing: Timing::Reactive,
-            loop_qos: LoopQos::Reliable,
-            watchdog_timeout: None,
-            odom_frame: "odom".into(),
-            base_frame: None,
-            odom_timeout: None,
-            odom_qos: LoopQos::Reliable,
-            use_sim_time: false,
-        }
-    }
-}
-
-impl NodeParams {
-    pub fn base_knobs(&self) -> formation_node::agent_io::BaseKnobs {
-        formation_node::agent_io::BaseKnobs {
-            odom_frame: self.odom_frame.clone(),
-            base_frame: self.base_frame.clone(),
-            odom_timeout: self.odom_timeout,
-            odom_qos: self.odom_qos,
-        }
-    }
-}
 
 fn emits(outputs: Vec<Output>) -> Vec<Emit> {
     outputs

@@ -5,7 +5,7 @@
 //! On a robot base (`platform` omni | diff_drive_payload) it reads the base's `odom` and
 //! publishes the body-frame `cmd_vel`, `payload/cmd_vel` and `platform_cmd` (formation_node::base).
 //! Parameters: the output of `formation params FILE --agent K`, plus the node's own
-//! (`leader_node::node::NodeParams`: `sync_maneuver` — lockstep: wait for the planner's sample of
+//! (`formation_node::agent_params::AgentNodeParams`: `sync_maneuver` — lockstep: wait for the planner's sample of
 //! each tick —, `maneuver_timeout` (s), `maneuver_hold`, `maneuver_rejoin`, `timing` —
 //! `reactive`, the default, or `predictive` / `pipelined`: the command for t_{k+1} from the fix
 //! of t_k and the planner's sample for t_{k+1}, see `formation_node::timing`; `cmd_vel` then goes
@@ -18,12 +18,13 @@ use anyhow::{Context as _, Result};
 use formation_core::params::LeaderParams;
 use formation_msgs::msg::{AgentPose, ManeuverState};
 use formation_node::agent_io::{AgentOutputs, BaseSetup};
+use formation_node::agent_params::AgentNodeParams;
 use formation_node::agent_shell::{known_now, node_main, run_agent, AgentEvent};
 use formation_node::control::{watchdog_timeout, AgentCore};
 use formation_node::core_params::ParamAudit;
 use formation_node::reader::{self, Inbox, Verdict};
 use formation_node::{qos, NodeShell};
-use leader_node::node::{Input, LeaderNode, NodeParams};
+use leader_node::node::{Input, LeaderNode};
 use leader_node::LeaderStep;
 
 async fn run(mut shell: NodeShell) -> Result<()> {
@@ -34,9 +35,9 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let id = p.agent_id;
     let platform = formation_core::params::platform_from_lookup(&lookup, id).context("leader parameters")?;
     drop(lookup);
-    let own: NodeParams = audit.rest("leader_node")?;
+    let own: AgentNodeParams = audit.rest("leader_node")?;
     let base = BaseSetup::new(platform, id, p.control_rate, own.base_knobs())?;
-    let (timing, loop_qos, sync) = (own.timing, own.loop_qos, own.sync_maneuver);
+    let (timing, loop_qos, sync) = (own.timing, own.loop_qos, own.sync_maneuver.unwrap_or(false));
     log::info!(
         "leader {id}: nominal {:?}, k_l {}, sync_maneuver {sync}, timing {timing}, loop_qos {loop_qos}, rate {} Hz",
         p.nominal,
@@ -48,7 +49,10 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let watchdog_timeout = watchdog_timeout("leader_node", own.watchdog_timeout, p.control_rate)?;
     let rate = p.control_rate;
     let mut step = LeaderStep::with_timing(p, sync, timing);
-    step.set_hold(own.maneuver_hold, own.maneuver_rejoin);
+    step.set_hold(
+        own.maneuver_hold.unwrap_or(leader_node::DEFAULT_HOLD_S),
+        own.maneuver_rejoin.unwrap_or(leader_node::DEFAULT_REJOIN_S),
+    );
     let driver = base.driver(timing);
     if driver.needs_odometry() {
         log::info!("leader {id}: {}", base.describe());
@@ -80,7 +84,8 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     );
     base.subscribe(&mut shell, &mut inbox, id, AgentEvent::Odom)?;
     inbox.close();
-    let core = AgentCore::new(LeaderNode::new(step, own.maneuver_timeout), driver, timing, watchdog_timeout);
+    let core =
+        AgentCore::new(LeaderNode::new(step, own.maneuver_timeout.unwrap_or(1.0)), driver, timing, watchdog_timeout);
     run_agent(shell, core, outputs, inbox).await?;
     Ok(())
 }

@@ -1,81 +1,13 @@
 //! The leader as the agent loop runs it: [`LeaderNode`] ([`LeaderStep`] with its maneuver
 //! timeout and the planner-silence state) as a
-//! [`ControlStep`](formation_node::control::ControlStep), and the node's own parameters, one typed
-//! struct ([`NodeParams`]; the formation's per-agent parameters are read by
-//! `formation_core::params::LeaderParams`, and a name neither knows is an error).
+//! [`ControlStep`](formation_node::control::ControlStep). The node's own parameters are
+//! `formation_node::agent_params::AgentNodeParams` (the formation's per-agent parameters are read
+//! by `formation_core::params::LeaderParams`; a name neither knows is an error).
 
 use formation_msgs::msg::SweepMessage;
 use formation_node::control::{ControlStep, Emit};
-use formation_node::params::{double, opt_double};
-use formation_node::qos::LoopQos;
-use formation_node::Timing;
-use serde::Deserialize;
 
 use crate::{Command, Fix, LeaderError, LeaderStep, Maneuver};
-
-/// leader_node's own parameters, beside the formation's (`formation params FILE --agent K`).
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct NodeParams {
-    /// reactive | predictive | pipelined (formation_node::timing)
-    pub timing: Timing,
-    /// the GPS topic's reliability: reliable | best_effort
-    pub loop_qos: LoopQos,
-    /// s without a command from a fresh GPS fix before the safe stop (default 5 control periods)
-    #[serde(deserialize_with = "opt_double")]
-    pub watchdog_timeout: Option<f64>,
-    /// lockstep: wait for the planner's sample of each tick
-    pub sync_maneuver: bool,
-    /// s to wait for a tick's maneuver sample before extrapolating the newest
-    #[serde(deserialize_with = "double")]
-    pub maneuver_timeout: f64,
-    /// s without a newer planner sample before the last one is held
-    #[serde(deserialize_with = "double")]
-    pub maneuver_hold: f64,
-    /// s to blend back onto the planner's samples
-    #[serde(deserialize_with = "double")]
-    pub maneuver_rejoin: f64,
-    /// the base's odometry frames (REP-105)
-    pub odom_frame: String,
-    /// default `agent_<k>/base_link`
-    pub base_frame: Option<String>,
-    /// s: the oldest odometry a command may be converted at (default 5 control periods)
-    #[serde(deserialize_with = "opt_double")]
-    pub odom_timeout: Option<f64>,
-    pub odom_qos: LoopQos,
-    /// the standard ROS parameter (read by the node's clock)
-    pub use_sim_time: bool,
-}
-
-impl Default for NodeParams {
-    fn default() -> Self {
-        NodeParams {
-            timing: Timing::Reactive,
-            loop_qos: LoopQos::Reliable,
-            watchdog_timeout: None,
-            sync_maneuver: false,
-            maneuver_timeout: 1.0,
-            maneuver_hold: crate::DEFAULT_HOLD_S,
-            maneuver_rejoin: crate::DEFAULT_REJOIN_S,
-            odom_frame: "odom".into(),
-            base_frame: None,
-            odom_timeout: None,
-            odom_qos: LoopQos::Reliable,
-            use_sim_time: false,
-        }
-    }
-}
-
-impl NodeParams {
-    pub fn base_knobs(&self) -> formation_node::agent_io::BaseKnobs {
-        formation_node::agent_io::BaseKnobs {
-            odom_frame: self.odom_frame.clone(),
-            base_frame: self.base_frame.clone(),
-            odom_timeout: self.odom_timeout,
-            odom_qos: self.odom_qos,
-        }
-    }
-}
 
 /// What a leader's inbox carries besides odometry.
 pub enum Input {

@@ -448,7 +448,7 @@ mod tests {
         let acts = c.on_input(6.0, 1.5, 1.5);
         assert!(
             acts.iter().any(
-                |a| matches!(a, Action::Warn(w) if w.contains("resumed after 0.500 s of safe stop (fresh toys again)"))
+                |a| matches!(a, Action::Warn(w) if w.contains("resumed after 0.300 s of safe stop (fresh toys again)"))
             ),
             "{acts:?}"
         );

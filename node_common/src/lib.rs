@@ -30,6 +30,7 @@
 //! ```
 
 pub mod agent_io;
+pub mod agent_params;
 pub mod agent_shell;
 pub mod args;
 pub mod base;

@@ -1,0 +1,130 @@
+//! The agent nodes' own parameters (agent_node and leader_node), one typed struct read once
+//! beside the formation's per-agent parameters (`core_params::ParamAudit::rest`): an unknown name
+//! is an error naming it, and a leader's knob given to a follower is one too.
+
+use serde::Deserialize;
+
+use crate::agent_io::BaseKnobs;
+use crate::params::opt_double;
+use crate::qos::LoopQos;
+use crate::Timing;
+
+/// Every knob of an agent node, by its ROS name, with its default.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AgentNodeParams {
+    /// reactive | predictive | pipelined (formation_node::timing)
+    pub timing: Timing,
+    /// the control loop topics' reliability: reliable | best_effort
+    pub loop_qos: LoopQos,
+    /// s without a command from fresh inputs before the safe stop (default 5 control periods)
+    #[serde(deserialize_with = "opt_double")]
+    pub watchdog_timeout: Option<f64>,
+    /// the base's odometry frames (REP-105)
+    pub odom_frame: String,
+    /// default `agent_<k>/base_link`
+    pub base_frame: Option<String>,
+    /// s: the oldest odometry a command may be converted at (default 5 control periods)
+    #[serde(deserialize_with = "opt_double")]
+    pub odom_timeout: Option<f64>,
+    pub odom_qos: LoopQos,
+    /// the standard ROS parameter (read by the node's clock)
+    pub use_sim_time: bool,
+    /// leader: lockstep, wait for the planner's sample of each tick
+    pub sync_maneuver: Option<bool>,
+    /// leader: s to wait for a tick's maneuver sample before extrapolating the newest (1)
+    #[serde(deserialize_with = "opt_double")]
+    pub maneuver_timeout: Option<f64>,
+    /// leader: s without a newer planner sample before the last one is held
+    #[serde(deserialize_with = "opt_double")]
+    pub maneuver_hold: Option<f64>,
+    /// leader: s to blend back onto the planner's samples
+    #[serde(deserialize_with = "opt_double")]
+    pub maneuver_rejoin: Option<f64>,
+}
+
+impl Default for AgentNodeParams {
+    fn default() -> Self {
+        AgentNodeParams {
+            timing: Timing::Reactive,
+            loop_qos: LoopQos::Reliable,
+            watchdog_timeout: None,
+            odom_frame: "odom".into(),
+            base_frame: None,
+            odom_timeout: None,
+            odom_qos: LoopQos::Reliable,
+            use_sim_time: false,
+            sync_maneuver: None,
+            maneuver_timeout: None,
+            maneuver_hold: None,
+            maneuver_rejoin: None,
+        }
+    }
+}
+
+impl AgentNodeParams {
+    pub fn base_knobs(&self) -> BaseKnobs {
+        BaseKnobs {
+            odom_frame: self.odom_frame.clone(),
+            base_frame: self.base_frame.clone(),
+            odom_timeout: self.odom_timeout,
+            odom_qos: self.odom_qos,
+        }
+    }
+
+    /// A follower reads none of the leader's knobs: one set is an error naming it.
+    pub fn follower(self, node: &str) -> crate::Result<Self> {
+        let leader_only = [
+            ("sync_maneuver", self.sync_maneuver.is_some()),
+            ("maneuver_timeout", self.maneuver_timeout.is_some()),
+            ("maneuver_hold", self.maneuver_hold.is_some()),
+            ("maneuver_rejoin", self.maneuver_rejoin.is_some()),
+        ];
+        match leader_only.iter().find(|(_, set)| *set) {
+            Some((name, _)) => Err(crate::Error::ParamStruct {
+                node: node.into(),
+                name: (*name).into(),
+                source_desc: None,
+                reason: "a leader's parameter (leader_node); a follower does not read it".into(),
+            }),
+            None => Ok(self),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{ParamValue, Params};
+
+    fn params(kv: &[(&str, ParamValue)]) -> Params {
+        let kv: Vec<(String, ParamValue)> = kv.iter().map(|(k, v)| (k.to_string(), v.clone())).collect();
+        Params::resolve("/agent_3/agent_node", &[], &kv).unwrap()
+    }
+
+    #[test]
+    fn defaults_and_a_typed_read() {
+        let p: AgentNodeParams = params(&[
+            ("timing", ParamValue::Str("pipelined".into())),
+            ("watchdog_timeout", ParamValue::Int(1)),
+            ("maneuver_timeout", ParamValue::Double(0.005)),
+        ])
+        .typed("leader_node")
+        .unwrap();
+        assert_eq!(p.timing, Timing::Pipelined);
+        assert_eq!(p.watchdog_timeout, Some(1.0), "an integer where a double is expected");
+        assert_eq!(p.maneuver_timeout, Some(0.005));
+        assert_eq!(p.loop_qos, LoopQos::Reliable);
+        assert_eq!(p.base_knobs().odom_frame, "odom");
+    }
+
+    #[test]
+    fn a_leaders_knob_on_a_follower_and_a_bad_value_are_errors_naming_them() {
+        let p: AgentNodeParams = params(&[("sync_maneuver", ParamValue::Bool(true))]).typed("agent_node").unwrap();
+        let e = p.follower("agent_node").unwrap_err().to_string();
+        assert!(e.contains("sync_maneuver") && e.contains("leader"), "{e}");
+        let e =
+            params(&[("timing", ParamValue::Str("fast".into()))]).typed::<AgentNodeParams>("agent_node").unwrap_err();
+        assert!(e.to_string().contains("timing"), "{e}");
+    }
+}
