@@ -93,6 +93,54 @@ fn paper_loop(timing: Timing) -> PaperLoop {
     PaperLoop { design, traj, reference, world, leaders, followers, rate, h: 1.0 / rate, duration, g0, scenario }
 }
 
+/// One lockstep tick of the distributed law, every node's step in process: the leaders' fixes
+/// (sync: each waits for the tick's planner `sample`), the followers' relative measurements, then
+/// the sweep messages delivered only to the followers subscribed to them, until every agent has
+/// its command for t_k.
+fn step_commands(
+    frame: &world_node::core::SensorFrame,
+    k: u64,
+    t: f64,
+    sample: Maneuver,
+    leaders: &mut BTreeMap<AgentId, LeaderStep>,
+    followers: &mut BTreeMap<AgentId, FollowerStep>,
+) -> BTreeMap<AgentId, Vector3<f64>> {
+    let mut queue: VecDeque<(AgentId, Output)> = VecDeque::new();
+    let mut commands: BTreeMap<AgentId, Vector3<f64>> = BTreeMap::new();
+    for gps in &frame.gps {
+        let l = leaders.get_mut(&gps.agent).unwrap();
+        assert!(l.on_fix(Fix { step: k, stamp: t, pose: gps.pose }).unwrap().is_empty(), "sync: waits for the sample");
+        let c = l.on_maneuver(sample).unwrap().pop().expect("sample releases the command");
+        commands.insert(gps.agent, c.velocity);
+        queue.push_back((gps.agent, Output::Sweep { step: k, stamp: t, kind: SweepKind::Velocity, value: c.velocity }));
+    }
+    for r in frame.relative.values().flatten() {
+        let outs = followers
+            .get_mut(&r.observer)
+            .unwrap()
+            .handle(Input::Relative { step: k, stamp: t, target: r.target, g_rel: r.pose })
+            .unwrap();
+        queue.extend(outs.into_iter().map(|o| (r.observer, o)));
+    }
+    while let Some((sender, out)) = queue.pop_front() {
+        match out {
+            Output::Command { velocity, .. } => {
+                commands.insert(sender, velocity);
+            }
+            Output::Sweep { step, stamp, kind, value } => {
+                for (&k2, f) in followers.iter_mut() {
+                    // only to the followers subscribed to it (sender's topic of this kind)
+                    if f.sweep_inputs().contains(&(sender, kind)) {
+                        let outs = f.handle(Input::Sweep { step, stamp, sender, kind, value }).unwrap();
+                        queue.extend(outs.into_iter().map(|o| (k2, o)));
+                    }
+                }
+            }
+        }
+    }
+    commands
+}
+
 #[test]
 fn distributed_steps_equal_the_centralized_reference() {
     let PaperLoop { design, traj, reference, world, mut leaders, mut followers, rate, h, duration, .. } =
@@ -118,45 +166,7 @@ fn distributed_steps_equal_the_centralized_reference() {
         let m = traj.eval(t);
         let sample = Maneuver { stamp: t, s: m.s, tau: m.tau, s_dot: m.s_dot, tau_dot: m.tau_dot };
         core.apply(Event::Maneuver(sample));
-        let mut queue: VecDeque<(AgentId, Output)> = VecDeque::new();
-        let mut commands: BTreeMap<AgentId, Vector3<f64>> = BTreeMap::new();
-        for gps in &frame.gps {
-            let l = leaders.get_mut(&gps.agent).unwrap();
-            assert!(
-                l.on_fix(Fix { step: k, stamp: t, pose: gps.pose }).unwrap().is_empty(),
-                "sync: waits for the sample"
-            );
-            let c = l.on_maneuver(sample).unwrap().pop().expect("sample releases the command");
-            commands.insert(gps.agent, c.velocity);
-            queue.push_back((
-                gps.agent,
-                Output::Sweep { step: k, stamp: t, kind: SweepKind::Velocity, value: c.velocity },
-            ));
-        }
-        for r in frame.relative.values().flatten() {
-            let outs = followers
-                .get_mut(&r.observer)
-                .unwrap()
-                .handle(Input::Relative { step: k, stamp: t, target: r.target, g_rel: r.pose })
-                .unwrap();
-            queue.extend(outs.into_iter().map(|o| (r.observer, o)));
-        }
-        while let Some((sender, out)) = queue.pop_front() {
-            match out {
-                Output::Command { velocity, .. } => {
-                    commands.insert(sender, velocity);
-                }
-                Output::Sweep { step, stamp, kind, value } => {
-                    for (&k2, f) in followers.iter_mut() {
-                        // only to the followers subscribed to it (sender's topic of this kind)
-                        if f.sweep_inputs().contains(&(sender, kind)) {
-                            let outs = f.handle(Input::Sweep { step, stamp, sender, kind, value }).unwrap();
-                            queue.extend(outs.into_iter().map(|o| (k2, o)));
-                        }
-                    }
-                }
-            }
-        }
+        let commands = step_commands(&frame, k, t, sample, &mut leaders, &mut followers);
         assert_eq!(commands.len(), design.ids.len(), "step {k}: every agent commands");
         assert!(!core.lockstep_ready(k), "step {k}: the world waits for the commands");
         for (&id, v) in &commands {
@@ -386,41 +396,7 @@ fn platform_loop(spec: PlatformSpec) -> PlatformLoop {
         let m = traj.eval(t);
         let sample = Maneuver { stamp: t, s: m.s, tau: m.tau, s_dot: m.s_dot, tau_dot: m.tau_dot };
         core.apply(Event::Maneuver(sample));
-        let mut queue: VecDeque<(AgentId, Output)> = VecDeque::new();
-        let mut commands: BTreeMap<AgentId, Vector3<f64>> = BTreeMap::new();
-        for gps in &frame.gps {
-            let l = leaders.get_mut(&gps.agent).unwrap();
-            assert!(l.on_fix(Fix { step: k, stamp: t, pose: gps.pose }).unwrap().is_empty());
-            let c = l.on_maneuver(sample).unwrap().pop().expect("sample releases the command");
-            commands.insert(gps.agent, c.velocity);
-            queue.push_back((
-                gps.agent,
-                Output::Sweep { step: k, stamp: t, kind: SweepKind::Velocity, value: c.velocity },
-            ));
-        }
-        for r in frame.relative.values().flatten() {
-            let outs = followers
-                .get_mut(&r.observer)
-                .unwrap()
-                .handle(Input::Relative { step: k, stamp: t, target: r.target, g_rel: r.pose })
-                .unwrap();
-            queue.extend(outs.into_iter().map(|o| (r.observer, o)));
-        }
-        while let Some((sender, out)) = queue.pop_front() {
-            match out {
-                Output::Command { velocity, .. } => {
-                    commands.insert(sender, velocity);
-                }
-                Output::Sweep { step, stamp, kind, value } => {
-                    for (&k2, f) in followers.iter_mut() {
-                        if f.sweep_inputs().contains(&(sender, kind)) {
-                            let outs = f.handle(Input::Sweep { step, stamp, sender, kind, value }).unwrap();
-                            queue.extend(outs.into_iter().map(|o| (k2, o)));
-                        }
-                    }
-                }
-            }
-        }
+        let commands = step_commands(&frame, k, t, sample, &mut leaders, &mut followers);
         assert_eq!(commands.len(), design.ids.len(), "step {k}: every agent commands");
         for (&id, u) in &commands {
             // the agent's base driver: the heading of the odometry stamped t_k
