@@ -5,7 +5,7 @@ Two backends implement it:
 * ``RclpyBackend`` — a ROS 2 node (rclpy), for a machine with ROS 2 and the ``formation_msgs``
   interface package built by colcon (``source install/setup.bash``);
 * ``CycloneBackend`` — Eclipse Cyclone DDS's Python binding directly, with the types of
-  ``tests/python/formation_idl.py`` and ROS 2's topic naming (``/a/b`` is DDS topic ``rt/a/b``),
+  ``monitor/formation_idl.py`` and ROS 2's topic naming (``/a/b`` is DDS topic ``rt/a/b``),
   so it talks to rclpy/rclcpp/Rust nodes without any ROS installation.
 
 Messages cross the interface as plain nested dicts/lists (``{"s": [1.0, 2.0, 1.0], ...}``,
@@ -27,7 +27,7 @@ import sys
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-IDL_DIR = os.path.join(os.path.dirname(HERE), "tests", "python")
+IDL_DIR = HERE  # formation_idl.py lives beside this file
 
 
 # ------------------------------------------------------------------ QoS (the project's profiles)
@@ -167,7 +167,7 @@ class CycloneBackend(Backend):
         except ImportError as e:
             raise BackendError(
                 f"the cyclonedds backend needs the 'cyclonedds' Python package and "
-                f"tests/python/formation_idl.py ({e}); run tools/setup_python.sh and use .venv/bin/python")
+                f"monitor/formation_idl.py ({e}); run tools/setup_python.sh and use .venv/bin/python")
         self._idl = formation_idl
         self._dp = DomainParticipant(domain_id())
         self._readers = []  # (reader, cls, callback)

@@ -1,7 +1,7 @@
 //! Byte-exact CDR interop test: every message type, serialized exactly as ros2-client/RustDDS puts
 //! it on the wire (`CDRSerializerAdapter<T, LittleEndian>` + the 4-byte encapsulation header of
 //! `SerializedPayload`), must equal what Eclipse Cyclone DDS's Python binding produces for the
-//! same values with the hand-written `IdlStruct`s of `tests/python/formation_idl.py`
+//! same values with the hand-written `IdlStruct`s of `monitor/formation_idl.py`
 //! (DDS type names `<pkg>::msg::dds_::<Name>_`); and each side must decode the other's bytes.
 //!
 //! Needs the Python venv: `tools/setup_python.sh` (creates `.venv` at the repo root).

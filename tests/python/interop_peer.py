@@ -2,7 +2,7 @@
 """Cyclone DDS (Python) interop peer for the Rust nodes (issue #3).
 
 Behaves like the ROS 2 tools would over rmw_cyclonedds, and reports on stdout, one JSON object
-per line (the Rust test node_common/tests/interop.rs reads them). Exit status 0 = success,
+per line (the Rust test formation_node/tests/interop.rs reads them). Exit status 0 = success,
 1 = timeout / mismatch (a JSON line with "error" says why), 2 = usage.
 
 Modes:
@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(HERE)), "monitor"))  # formation_idl
 
 from cyclonedds.core import Policy, Qos  # noqa: E402
 from cyclonedds.domain import DomainParticipant  # noqa: E402

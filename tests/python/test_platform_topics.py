@@ -4,7 +4,7 @@ differential-drive base carrying a steerable payload (`platform: diff_drive_payl
 period, so the kinematics below hold to rounding), read from rclpy on Fast DDS (PyPI wheels) with
 the standard message packages geometry_msgs, nav_msgs and std_msgs — and `/tf` from Cyclone DDS
 Python (tf2_msgs is not a PyPI wheel: ../shared/notes/ros2-jazzy-wheels.md, item 15; the
-Cyclone type is tests/python/formation_idl.py's, byte-checked by msgs/tests/cdr_python.rs).
+Cyclone type is monitor/formation_idl.py's, byte-checked by msgs/tests/cdr_python.rs).
 
     launch_scripts/netns.sh bash -c '. tools/ros_env.sh && python -m unittest tests/python/test_platform_topics.py -v'
 
@@ -22,6 +22,7 @@ import unittest
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(HERE)), "monitor"))  # formation_idl
 import ros2_system as rs  # noqa: E402
 
 ROOT = rs.ROOT

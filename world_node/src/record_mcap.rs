@@ -138,7 +138,7 @@ pub fn schema_text(pkg: &str, name: &str) -> Result<String> {
     Ok(out)
 }
 
-/// The QoS a recorder's subscription uses to match the publishers of a topic (node_common::qos).
+/// The QoS a recorder's subscription uses to match the publishers of a topic (formation_node::qos).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum QosKind {
     /// reliable, volatile (`clock`, `commands`, `cmd_vel` publishers)

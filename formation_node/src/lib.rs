@@ -10,7 +10,6 @@
 //! * [`spinner`]: the node's background task (parameter services, match tracking), in place of
 //!   ros2-client's `Spinner`, which would also read `/clock` as `builtin_interfaces/Time`;
 //! * [`logging`]: stderr + `/rosout`, `ros_info!` …;
-//! * [`netns`]: the private-network wrapper for tests;
 //! * [`reader`]: subscriptions → one bounded inbox per node, with drop and reject counts;
 //! * [`watchdog`]: the controllers' safe stop on stale inputs;
 //! * [`NodeShell`]: all of the above in one start-up call.
@@ -42,7 +41,6 @@ pub mod core_params;
 pub mod error;
 pub mod logging;
 pub mod names;
-pub mod netns;
 pub mod params;
 pub mod qos;
 pub mod reader;

@@ -34,7 +34,8 @@ use std::{
 };
 
 use formation_msgs::{builtin_interfaces::Time, rosgraph_msgs::Clock};
-use formation_node::{netns, qos, shell::ShellOptions, NodeShell};
+use formation_node::{qos, shell::ShellOptions, NodeShell};
+use formation_testkit::netns;
 use ros2_client::ParameterValue;
 use serde_json::{json, Value};
 
@@ -74,7 +75,7 @@ impl Peer {
     }
 
     fn spawn_script(py: &PathBuf, script: &str, args: &[&str], env: &[(String, String)]) -> Peer {
-        let script = workspace().join("node_common/tests/python").join(script);
+        let script = workspace().join("formation_node/tests/python").join(script);
         let mut child = netns::command(py)
             .arg(&script)
             .args(args)

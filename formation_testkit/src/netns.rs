@@ -3,7 +3,9 @@
 
 use std::{path::PathBuf, process::Command};
 
-use crate::error::{Error, Result};
+use crate::NetnsError;
+
+type Result<T> = std::result::Result<T, NetnsError>;
 
 /// Path of `netns.sh`: `$FORMATION_NETNS_SCRIPT`, else `launch_scripts/netns.sh` of this
 /// workspace (as built).
@@ -33,13 +35,13 @@ pub fn command(cmd: impl AsRef<std::ffi::OsStr>) -> Command {
 pub fn check() -> Result<()> {
     let p = script_path();
     if !p.exists() {
-        return Err(Error::Netns(format!("{} not found", p.display())));
+        return Err(NetnsError(format!("{} not found", p.display())));
     }
-    let out = command("true").output().map_err(|e| Error::Netns(format!("cannot run {}: {e}", p.display())))?;
+    let out = command("true").output().map_err(|e| NetnsError(format!("cannot run {}: {e}", p.display())))?;
     if out.status.success() {
         Ok(())
     } else {
-        Err(Error::Netns(format!(
+        Err(NetnsError(format!(
             "{} cannot create a network namespace: {}",
             p.display(),
             String::from_utf8_lossy(&out.stderr).trim()
@@ -55,7 +57,7 @@ pub fn check() -> Result<()> {
 /// ```no_run
 /// #[test]
 /// fn talks_dds() {
-///     if formation_node::netns::rerun_test_inside("talks_dds", &[], std::time::Duration::from_secs(120)).unwrap() {
+///     if formation_testkit::netns::rerun_test_inside("talks_dds", &[], std::time::Duration::from_secs(120)).unwrap() {
 ///         return;
 ///     }
 ///     // ... DDS code, now inside the namespace ...
@@ -66,7 +68,7 @@ pub fn rerun_test_inside(test_name: &str, envs: &[(&str, &str)], timeout: std::t
     if inside() && env_ok {
         return Ok(false);
     }
-    let exe = std::env::current_exe().map_err(|e| Error::Netns(format!("current_exe: {e}")))?;
+    let exe = std::env::current_exe().map_err(|e| NetnsError(format!("current_exe: {e}")))?;
     // Already in a private namespace but with other environment: re-run here with `envs`.
     let mut cmd = if inside() {
         std::process::Command::new(&exe)
@@ -78,19 +80,19 @@ pub fn rerun_test_inside(test_name: &str, envs: &[(&str, &str)], timeout: std::t
     for (k, v) in envs {
         cmd.env(k, v);
     }
-    let mut child = cmd.spawn().map_err(|e| Error::Netns(format!("spawn {}: {e}", exe.display())))?;
+    let mut child = cmd.spawn().map_err(|e| NetnsError(format!("spawn {}: {e}", exe.display())))?;
     let deadline = std::time::Instant::now() + timeout;
     let status = loop {
         match child.try_wait() {
             Ok(Some(st)) => break st,
             Ok(None) => {}
-            Err(e) => return Err(Error::Netns(format!("wait: {e}"))),
+            Err(e) => return Err(NetnsError(format!("wait: {e}"))),
         }
         if std::time::Instant::now() > deadline {
             let pid = child.id();
             let _ = child.kill();
             let _ = child.wait();
-            return Err(Error::Netns(format!(
+            return Err(NetnsError(format!(
                 "test '{test_name}' inside netns.sh did not finish within {timeout:?}; killed pid {pid}"
             )));
         }
@@ -99,6 +101,6 @@ pub fn rerun_test_inside(test_name: &str, envs: &[(&str, &str)], timeout: std::t
     if status.success() {
         Ok(true)
     } else {
-        Err(Error::Netns(format!("test '{test_name}' failed inside netns.sh: {status}")))
+        Err(NetnsError(format!("test '{test_name}' failed inside netns.sh: {status}")))
     }
 }

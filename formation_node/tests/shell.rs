@@ -8,7 +8,8 @@ use std::{
 };
 
 use formation_msgs::{builtin_interfaces::Time, geometry_msgs::Twist, rosgraph_msgs::Clock};
-use formation_node::{clock, netns, qos, shell::ShellOptions, NodeShell};
+use formation_node::{clock, qos, shell::ShellOptions, NodeShell};
+use formation_testkit::netns;
 
 const T: Duration = Duration::from_secs(20);
 

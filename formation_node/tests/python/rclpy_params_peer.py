@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Real ROS 2 (rclpy, Jazzy, Fast DDS) looking at one of our nodes, as `ros2 param` and
-`ros2 topic list -t` would. Used by node_common/tests/graph_params.rs (rclpy variant).
+`ros2 topic list -t` would. Used by formation_node/tests/graph_params.rs (rclpy variant).
 
 usage: rclpy_params_peer.py --node /ns/name --param NAME [--timeout S]
   1. publishes rosgraph_msgs/msg/Clock on /clock (so a /clock publisher exists on the graph);

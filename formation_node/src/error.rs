@@ -160,10 +160,6 @@ pub enum Error {
     /// Shutdown problem (e.g. the spinner task failed).
     #[error("shutdown: {0}")]
     Shutdown(String),
-
-    /// Something about the private network namespace wrapper.
-    #[error("netns: {0}")]
-    Netns(String),
 }
 
 impl Error {

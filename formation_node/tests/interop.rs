@@ -21,7 +21,8 @@ use formation_msgs::{
     msg::{ManeuverGoal, ManeuverState},
     std_msgs::Header,
 };
-use formation_node::{netns, qos, shell::ShellOptions, NodeShell};
+use formation_node::{qos, shell::ShellOptions, NodeShell};
+use formation_testkit::netns;
 use futures::StreamExt;
 
 const TEST_NAME: &str = "interop_with_cyclone_dds";

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """An independent DDS participant (Cyclone DDS, Python) that looks at our nodes as ROS 2 tools do.
 
-Used by node_common/tests/graph_params.rs. One JSON object per line on stdout; exit 0 = done,
+Used by formation_node/tests/graph_params.rs. One JSON object per line on stdout; exit 0 = done,
 1 = timeout or failure (a JSON line with "error" says why), 2 = usage.
 
 Modes:
