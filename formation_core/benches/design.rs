@@ -69,6 +69,7 @@ pub fn chain(n: usize, seed: u64) -> FormationFile {
                 x: Real(1.0 * k + 0.2 * rng.next()),
                 y: Real(0.8 * k + 0.2 * rng.next() + if id % 2 == 0 { 0.35 } else { 0.0 }),
                 phi: Real(0.4 * ((id % 7) as f64 - 3.0) + 0.05 * rng.next()),
+                gps: false,
             }
         })
         .collect();

@@ -93,6 +93,10 @@ pub struct AgentSpec {
     pub x: Real,
     pub y: Real,
     pub phi: Real,
+    /// The agent has an absolute pose sensor (GPS) and can be promoted to leader when a leader is
+    /// lost ([`crate::reconfig`]); leaders have one anyway.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub gps: bool,
 }
 
 /// θ: a number (rad) or `auto` (choose per Remark design_feasibility, extended per NOTES.md §6).
@@ -813,7 +817,8 @@ fn write_formation_yaml(s: &mut String, f: &FormationSpec) {
     use std::fmt::Write;
     *s += "formation:\n  agents:\n";
     for a in &f.agents {
-        let _ = writeln!(s, "    - {{ id: {}, x: {}, y: {}, phi: {} }}", a.id, a.x.0, a.y.0, a.phi.0);
+        let gps = if a.gps { ", gps: true" } else { "" };
+        let _ = writeln!(s, "    - {{ id: {}, x: {}, y: {}, phi: {}{gps} }}", a.id, a.x.0, a.y.0, a.phi.0);
     }
     let _ = writeln!(s, "  leaders: [{}]", id_list(&f.leaders));
     *s += "  sensing:\n";

@@ -17,6 +17,7 @@ pub mod laws;
 pub mod names;
 pub mod params;
 pub mod platform;
+pub mod reconfig;
 
 pub use design::{check, CheckReport, Design};
 pub use params::{AgentParams, FollowerParams, LeaderParams, ParamValue};

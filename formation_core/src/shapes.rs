@@ -120,6 +120,7 @@ pub fn generate_shape(n: usize, seed: u64, kind: ShapeKind) -> Result<ShapeFile>
             x: Real(p[0]),
             y: Real(p[1]),
             phi: Real(round(quarter * (2.0 * rng.gen::<f64>() - 1.0), 6)),
+            gps: false,
         })
         .collect();
     let paper = FormationFile::from_yaml(PAPER_EXAMPLE, "config/paper_example.yaml")?;

@@ -32,7 +32,13 @@ fn spec(max_deps: usize, max_l: usize) -> impl Strategy<Value = Spec> {
 fn build(s: &Spec) -> FormationFile {
     let n = s.poses.len();
     let agents = (0..n)
-        .map(|i| AgentSpec { id: i as u32 + 1, x: Real(s.poses[i].0), y: Real(s.poses[i].1), phi: Real(s.poses[i].2) })
+        .map(|i| AgentSpec {
+            id: i as u32 + 1,
+            x: Real(s.poses[i].0),
+            y: Real(s.poses[i].1),
+            phi: Real(s.poses[i].2),
+            gps: false,
+        })
         .collect();
     let mut sensing: BTreeMap<u32, Vec<u32>> = BTreeMap::new();
     let mut next = 3u32;
@@ -276,7 +282,7 @@ proptest! {
     #[test]
     fn check_never_panics(n in 3usize..9, picks in prop::collection::vec((0usize..100, 0usize..100), 7),
                           poses in prop::collection::vec((-3i32..3, -3i32..3, -3i32..3), 9), theta_auto in any::<bool>()) {
-        let agents = (0..n).map(|i| AgentSpec { id: i as u32 + 1, x: Real(poses[i].0 as f64), y: Real(poses[i].1 as f64), phi: Real(poses[i].2 as f64 * 0.5) }).collect();
+        let agents = (0..n).map(|i| AgentSpec { id: i as u32 + 1, x: Real(poses[i].0 as f64), y: Real(poses[i].1 as f64), phi: Real(poses[i].2 as f64 * 0.5), gps: false }).collect();
         let mut sensing = BTreeMap::new();
         for k in 3..=n as u32 {
             let (a, b) = picks[(k - 3) as usize];

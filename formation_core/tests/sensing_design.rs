@@ -256,7 +256,7 @@ fn shape_of(points: &[(f64, f64, f64)], theta: ThetaSpec) -> ShapeFile {
     s.formation.agents = points
         .iter()
         .enumerate()
-        .map(|(k, &(x, y, phi))| AgentSpec { id: k as AgentId + 1, x: Real(x), y: Real(y), phi: Real(phi) })
+        .map(|(k, &(x, y, phi))| AgentSpec { id: k as AgentId + 1, x: Real(x), y: Real(y), phi: Real(phi), gps: false })
         .collect();
     s.formation.theta = theta;
     s

@@ -1,0 +1,914 @@
+//! Online reconfiguration of the sensing graph (issue 19): the team re-forms when agents are
+//! lost for good — the paper's open problem (Section "Impact of Practical Factors on the Sensing
+//! Graph": "online graph reconfiguration would be required").
+//!
+//! Everything here is pure (no ROS, no clock); the nodes carry it:
+//!
+//! * [`redesign`]: the survivors' design. Their nominal poses are unchanged; the sensing graph is
+//!   built anew by the library's designer ([`crate::sensing_design::design_graph`]); θ is kept
+//!   when the designer finds an admissible graph at it, else re-chosen (`theta: auto`) and said
+//!   so; a lost leader is replaced by the surviving follower marked `gps: true` nearest to it.
+//!   Refusals ([`Refusal`]) name why no design exists (too few agents, no GPS follower, the
+//!   designer's reason).
+//! * [`Supervisor`]: the one place that decides. Evidence in ([`Evidence`]: an agent silent, a
+//!   follower's input stale), a [`Decision`] out: a new design to announce (an [`Announcement`]:
+//!   epoch, fingerprint, the tick it applies from, every member's parameters), a safe stop with
+//!   its reason, or nothing yet (and why).
+//! * [`Announcement::accept_for`]: what every node checks before it switches — a stale epoch, a
+//!   fingerprint that is not its parameters', parameters that do not match their own graph, or a
+//!   switch tick already past are rejected ([`Rejection`], naming what is wrong).
+//! * [`ReconfigSchedule`] and [`simulate_reconfig`]: the centralized reference across switches
+//!   (sampled law), so a lockstep run can be compared with it.
+//!
+//! Semantics of a loss at tick `lost_at` switched at tick `switch_at` (≥ `lost_at`): from
+//! `lost_at` on, a lost agent is held still (its process is gone; its base's command timeout
+//! stops it) and stays where it is (still sensed by the world as a body, no longer part of the
+//! formation). On the degraded ticks `lost_at ≤ t_k < switch_at`, every agent whose command needs
+//! a lost agent's messages ([`dependents`]: with the tracking law, every follower whose sweep
+//! passes through it; with the gain law none — it needs only measured relative poses) commands
+//! zero (the fail-safe stop), the others run the old law. From `switch_at` on, the survivors run
+//! the new design from their current states.
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::config::{AgentId, FormationFile, InitialSpec, LawKind, ShapeFile, ShapeSpec, ThetaSpec};
+use crate::design::Design;
+use crate::error::FormationError;
+use crate::geometry::wrap_angle;
+use crate::maneuver::Maneuver;
+use crate::params::{design_fingerprint, AgentParams};
+use crate::sensing_design::design_graph;
+use crate::sim::{Simulator, Trajectory, YawModel};
+
+/// Why no design exists for the survivors (the team stops safely and says this).
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum Refusal {
+    #[error("agent {0} is not a member of the team")]
+    UnknownAgent(AgentId),
+    #[error("{left} agent(s) would be left ({survivors:?}): a formation needs two leaders and at least one follower")]
+    TooFew { left: usize, survivors: Vec<AgentId> },
+    #[error("leader {leader} is lost and no surviving follower is marked `gps: true` to take its place")]
+    NoGpsFollower { leader: AgentId },
+    #[error("no admissible design for the survivors {survivors:?}: {reason}")]
+    NoDesign { survivors: Vec<AgentId>, reason: String },
+}
+
+/// The survivors' design ([`redesign`]).
+#[derive(Debug, Clone)]
+pub struct Redesign {
+    /// Every agent lost so far (not only the latest).
+    pub lost: BTreeSet<AgentId>,
+    /// The survivors' formation file (what `formation check` accepts; the designer's graph).
+    pub file: FormationFile,
+    pub design: Design,
+    /// [`design_fingerprint`] of every member's parameters.
+    pub fingerprint: u64,
+    /// θ of the previous design kept (else the designer chose another; see `notes`).
+    pub theta_kept: bool,
+    /// (lost leader, the follower promoted in its place).
+    pub promoted: Vec<(AgentId, AgentId)>,
+    /// What a user should read: θ re-chosen, a leader promoted.
+    pub notes: Vec<String>,
+}
+
+impl Redesign {
+    /// Every member's parameters, by id.
+    pub fn params(&self) -> Result<BTreeMap<AgentId, AgentParams>, FormationError> {
+        self.design.ids.iter().map(|&k| Ok((k, self.design.agent_params(k)?))).collect()
+    }
+}
+
+/// `base` without the agents in `lost`: every per-agent entry (initial state, heading, platform)
+/// of a lost agent dropped. The sensing graph is left as it is (it still names them).
+fn without(base: &FormationFile, lost: &BTreeSet<AgentId>) -> FormationFile {
+    let mut f = base.clone();
+    f.formation.agents.retain(|a| !lost.contains(&a.id));
+    f.platform.agents.retain(|k, _| !lost.contains(k));
+    if let Some(sc) = &mut f.scenario {
+        sc.initial_headings.retain(|k, _| !lost.contains(k));
+        if let InitialSpec::Explicit(m) = &mut sc.initial {
+            m.retain(|k, _| !lost.contains(k));
+        }
+    }
+    f
+}
+
+/// The survivors' design when the agents in `lost` (every one lost so far) are gone from `base`
+/// (the team as first designed). θ: `base`'s designed θ if admissible for the survivors, else
+/// re-chosen. See the module documentation.
+pub fn redesign(base: &FormationFile, lost: &BTreeSet<AgentId>) -> Result<Redesign, Refusal> {
+    let ids = base.agent_ids();
+    if let Some(&k) = lost.iter().find(|k| !ids.contains(k)) {
+        return Err(Refusal::UnknownAgent(k));
+    }
+    let survivors: Vec<AgentId> = ids.iter().copied().filter(|k| !lost.contains(k)).collect();
+    if survivors.len() < 3 {
+        return Err(Refusal::TooFew { left: survivors.len(), survivors });
+    }
+    let nominal = |k: AgentId| base.formation.agents.iter().find(|a| a.id == k).map(|a| (a.x.0, a.y.0));
+    // The leaders: the surviving ones, each lost one replaced by a GPS follower (nearest first).
+    let mut choices: Vec<Vec<AgentId>> = Vec::new();
+    for &l in &base.formation.leaders {
+        if !lost.contains(&l) {
+            choices.push(vec![l]);
+            continue;
+        }
+        let (lx, ly) = nominal(l).expect("a leader is a listed agent");
+        let mut cands: Vec<(f64, AgentId)> = base
+            .formation
+            .agents
+            .iter()
+            .filter(|a| a.gps && !lost.contains(&a.id) && !base.formation.leaders.contains(&a.id))
+            .map(|a| ((a.x.0 - lx).hypot(a.y.0 - ly), a.id))
+            .collect();
+        cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        if cands.is_empty() {
+            return Err(Refusal::NoGpsFollower { leader: l });
+        }
+        choices.push(cands.into_iter().map(|c| c.1).collect());
+    }
+    let theta0 = Design::new(base)
+        .map_err(|e| Refusal::NoDesign { survivors: survivors.clone(), reason: format!("the team's own design: {e}") })?
+        .theta;
+    let rest = without(base, lost);
+    let mut last_reason = String::new();
+    for &a in &choices[0] {
+        for &b in &choices[1] {
+            if a == b {
+                continue;
+            }
+            match design_for(&rest, [a, b], theta0) {
+                Ok((file, design, theta_kept)) => {
+                    let all: Result<Vec<AgentParams>, _> = design.ids.iter().map(|&k| design.agent_params(k)).collect();
+                    let all =
+                        all.map_err(|e| Refusal::NoDesign { survivors: survivors.clone(), reason: e.to_string() })?;
+                    let mut promoted = Vec::new();
+                    let mut notes = Vec::new();
+                    for (&old, new) in base.formation.leaders.iter().zip([a, b]) {
+                        if old != new {
+                            promoted.push((old, new));
+                            notes.push(format!("leader {old} lost: follower {new} (gps: true) promoted to leader"));
+                        }
+                    }
+                    if !theta_kept {
+                        notes.push(format!(
+                            "theta {theta0} is not admissible for the survivors: re-chosen as {}",
+                            design.theta
+                        ));
+                    }
+                    return Ok(Redesign {
+                        lost: lost.clone(),
+                        fingerprint: design_fingerprint(&all),
+                        file,
+                        design,
+                        theta_kept,
+                        promoted,
+                        notes,
+                    });
+                }
+                Err(e) => last_reason = e.to_string(),
+            }
+        }
+    }
+    Err(Refusal::NoDesign { survivors, reason: last_reason })
+}
+
+/// Design `rest` (the survivors) with leaders `leaders`: at θ = `theta0` first, then `auto`.
+fn design_for(
+    rest: &FormationFile,
+    leaders: [AgentId; 2],
+    theta0: f64,
+) -> Result<(FormationFile, Design, bool), FormationError> {
+    let f = &rest.formation;
+    let shape = |theta: ThetaSpec| ShapeFile {
+        formation: ShapeSpec {
+            agents: f.agents.clone(),
+            leaders: leaders.to_vec(),
+            theta,
+            gains: f.gains,
+            law: f.law,
+            control_rate: f.control_rate,
+            max_range: None,
+        },
+        scenario: rest.scenario.clone(),
+        platform: rest.platform.clone(),
+    };
+    let (gd, kept) = match design_graph(&shape(ThetaSpec::Value(theta0))) {
+        Ok(gd) => (gd, true),
+        Err(first) => match design_graph(&shape(ThetaSpec::Auto)) {
+            Ok(gd) => (gd, false),
+            Err(second) => {
+                return Err(FormationError::NotAdmissible {
+                    reasons: vec![format!("at theta {theta0}: {first}"), format!("with theta auto: {second}")],
+                })
+            }
+        },
+    };
+    let design = Design::new(&gd.file)?;
+    Ok((gd.file, design, kept))
+}
+
+/// The followers whose command needs a message of an agent in `lost` under `design` (module
+/// documentation): with the tracking law, the sweep of a follower's DEP passes through its inner
+/// agents and its entries (and, through an entry's velocity, that entry's own dependencies);
+/// with the gain law, a follower needs only measured relative poses. Ascending, `lost` excluded.
+pub fn dependents(design: &Design, lost: &BTreeSet<AgentId>) -> BTreeSet<AgentId> {
+    if design.law == LawKind::Gain {
+        return BTreeSet::new();
+    }
+    // upstream(k): the agents k's command needs (its DEP's inner agents and entries, and theirs).
+    let mut dep_of: BTreeMap<AgentId, usize> = BTreeMap::new();
+    for (i, d) in design.deps.iter().enumerate() {
+        for &a in &d.inner {
+            dep_of.insert(a, i);
+        }
+    }
+    let mut out = BTreeSet::new();
+    for k in design.followers() {
+        if lost.contains(&k) {
+            continue;
+        }
+        let mut seen = BTreeSet::new();
+        let mut stack = vec![k];
+        while let Some(a) = stack.pop() {
+            if !seen.insert(a) {
+                continue;
+            }
+            if let Some(&i) = dep_of.get(&a) {
+                let d = &design.deps[i];
+                stack.extend(d.inner.iter().copied());
+                stack.extend(d.entries.iter().copied());
+            }
+        }
+        if seen.iter().any(|a| lost.contains(a)) {
+            out.insert(k);
+        }
+    }
+    out
+}
+
+// ---------------------------------------------------------------------------------------------
+// The announcement and what a node checks
+
+/// A design to switch to (what the supervisor publishes, latched).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Announcement {
+    /// 1 for the first re-design; the team as launched is epoch 0.
+    pub epoch: u32,
+    /// The control tick from which the new design applies (every member switches at it).
+    pub apply_tick: u64,
+    /// [`design_fingerprint`] of `params`.
+    pub fingerprint: u64,
+    pub leaders: [AgentId; 2],
+    /// Every agent lost so far.
+    pub lost: Vec<AgentId>,
+    /// θ of the new design, and whether it is the previous one.
+    pub theta: f64,
+    pub theta_kept: bool,
+    /// Every member's parameters (the members are the keys).
+    pub params: BTreeMap<AgentId, AgentParams>,
+    /// What changed, for a user (θ re-chosen, a leader promoted).
+    pub notes: Vec<String>,
+}
+
+/// Why a node rejects an announcement (it keeps its current design and logs this).
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum Rejection {
+    #[error("stale epoch {got}: this node already runs epoch {have}")]
+    StaleEpoch { got: u32, have: u32 },
+    #[error("fingerprint {got} is not the parameters' own ({computed})")]
+    WrongFingerprint { got: u64, computed: u64 },
+    #[error("agent {agent}: {what}")]
+    Graph { agent: AgentId, what: String },
+    #[error("apply tick {apply_tick} has passed (this node is at tick {now})")]
+    Late { apply_tick: u64, now: u64 },
+}
+
+/// What an accepted announcement means for one node.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Role {
+    /// Run these parameters from the apply tick on.
+    Member(AgentParams),
+    /// Not a member of the new design (declared lost): stop and stay stopped.
+    Dropped,
+}
+
+impl Announcement {
+    /// The announcement of a [`Redesign`].
+    pub fn of(r: &Redesign, epoch: u32, apply_tick: u64) -> Result<Announcement, FormationError> {
+        Ok(Announcement {
+            epoch,
+            apply_tick,
+            fingerprint: r.fingerprint,
+            leaders: r.design.leaders,
+            lost: r.lost.iter().copied().collect(),
+            theta: r.design.theta,
+            theta_kept: r.theta_kept,
+            params: r.params()?,
+            notes: r.notes.clone(),
+        })
+    }
+
+    /// Self-consistency, as every receiver checks it: the fingerprint is the parameters', each
+    /// member's parameters are its own, the leaders are members with leader parameters and the
+    /// only ones, every follower's neighbours and sweep partners are other members, no lost agent
+    /// is a member.
+    pub fn check(&self) -> Result<(), Rejection> {
+        let computed = design_fingerprint(self.params.values());
+        if computed != self.fingerprint {
+            return Err(Rejection::WrongFingerprint { got: self.fingerprint, computed });
+        }
+        let graph = |agent: AgentId, what: String| Err(Rejection::Graph { agent, what });
+        for &l in &self.leaders {
+            if !matches!(self.params.get(&l), Some(AgentParams::Leader(_))) {
+                return graph(l, "is a leader without leader parameters".into());
+            }
+        }
+        for &k in &self.lost {
+            if self.params.contains_key(&k) {
+                return graph(k, "is listed as lost and as a member".into());
+            }
+        }
+        for (&k, p) in &self.params {
+            if p.agent_id() != k {
+                return graph(k, format!("carries the parameters of agent {}", p.agent_id()));
+            }
+            match p {
+                AgentParams::Leader(_) if !self.leaders.contains(&k) => {
+                    return graph(k, "has leader parameters but is not a leader".into());
+                }
+                AgentParams::Leader(_) => {}
+                AgentParams::Follower(f) => {
+                    let [i, j] = f.neighbors;
+                    if i == j || i == k || j == k {
+                        return graph(k, format!("senses {i} and {j}: two other agents needed"));
+                    }
+                    for (what, a) in [
+                        ("neighbour", i),
+                        ("neighbour", j),
+                        ("sweep_left", f.sweep_left),
+                        ("sweep_right", f.sweep_right),
+                    ] {
+                        if !self.params.contains_key(&a) {
+                            return graph(k, format!("{what} {a} is not a member of the new design"));
+                        }
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Node `own`, running epoch `have_epoch` and at tick `now`: switch (its parameters, or
+    /// dropped) or reject.
+    pub fn accept_for(&self, own: AgentId, have_epoch: u32, now: u64) -> Result<Role, Rejection> {
+        if self.epoch <= have_epoch {
+            return Err(Rejection::StaleEpoch { got: self.epoch, have: have_epoch });
+        }
+        self.check()?;
+        if self.apply_tick < now {
+            return Err(Rejection::Late { apply_tick: self.apply_tick, now });
+        }
+        Ok(match self.params.get(&own) {
+            Some(p) => Role::Member(p.clone()),
+            None => Role::Dropped,
+        })
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The supervisor
+
+/// What the supervisor learns from the nodes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Evidence {
+    /// The agent's node left the ROS graph or stayed silent past the timeout.
+    Silent { id: AgentId },
+    /// Follower `reporter` says its input from `input` went stale.
+    InputStale { reporter: AgentId, input: AgentId },
+}
+
+/// The supervisor's answer to one piece of evidence.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Decision {
+    /// Announce this design (latched).
+    Switch(Box<Announcement>),
+    /// No admissible design: the whole team stops safely; the reason goes on the status topic.
+    Stop { epoch: u32, reason: Refusal },
+    /// Recorded; not enough for a decision yet (why).
+    Noted(String),
+    /// Not evidence about the current team (why).
+    Ignored(String),
+}
+
+/// The supervisor's knobs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SupervisorConfig {
+    /// Ticks between the evidence and the switch: the time every node has to receive the
+    /// announcement (at 100 Hz, 10 ticks = 0.1 s).
+    #[serde(default = "SupervisorConfig::default_margin")]
+    pub switch_margin_ticks: u64,
+}
+
+impl SupervisorConfig {
+    fn default_margin() -> u64 {
+        10
+    }
+}
+
+impl Default for SupervisorConfig {
+    fn default() -> Self {
+        SupervisorConfig { switch_margin_ticks: Self::default_margin() }
+    }
+}
+
+/// The one place that decides (module documentation). Pure: evidence and the tick it was seen
+/// at in, a [`Decision`] out.
+#[derive(Debug, Clone)]
+pub struct Supervisor {
+    base: FormationFile,
+    cfg: SupervisorConfig,
+    epoch: u32,
+    lost: BTreeSet<AgentId>,
+    current: Design,
+    /// input → the followers that reported it stale (this epoch)
+    stale: BTreeMap<AgentId, BTreeSet<AgentId>>,
+    stopped: Option<Refusal>,
+}
+
+impl Supervisor {
+    /// The team as launched (epoch 0).
+    pub fn new(base: FormationFile, cfg: SupervisorConfig) -> Result<Supervisor, FormationError> {
+        let current = Design::new(&base)?;
+        Ok(Supervisor { base, cfg, epoch: 0, lost: BTreeSet::new(), current, stale: BTreeMap::new(), stopped: None })
+    }
+
+    pub fn epoch(&self) -> u32 {
+        self.epoch
+    }
+
+    /// The design the team runs now.
+    pub fn current(&self) -> &Design {
+        &self.current
+    }
+
+    pub fn lost(&self) -> &BTreeSet<AgentId> {
+        &self.lost
+    }
+
+    /// Why the team stopped, once it has.
+    pub fn stopped(&self) -> Option<&Refusal> {
+        self.stopped.as_ref()
+    }
+
+    /// One piece of evidence, seen at control tick `tick`.
+    pub fn on_evidence(&mut self, ev: Evidence, tick: u64) -> Decision {
+        if let Some(r) = &self.stopped {
+            return Decision::Ignored(format!("the team is stopped: {r}"));
+        }
+        let member = |k: AgentId| self.current.index_of(k).is_some();
+        let lost_now = match ev {
+            Evidence::Silent { id } if !member(id) => {
+                return Decision::Ignored(format!("agent {id} is not a member of epoch {}", self.epoch));
+            }
+            Evidence::Silent { id } => id,
+            Evidence::InputStale { reporter, input } => {
+                if !member(reporter) || !member(input) {
+                    return Decision::Ignored(format!(
+                        "follower {reporter} reporting input {input}: not both members of epoch {}",
+                        self.epoch
+                    ));
+                }
+                let observers: BTreeSet<AgentId> = self
+                    .current
+                    .followers()
+                    .into_iter()
+                    .filter(|&f| self.current.row(f).is_some_and(|r| r.neighbors.contains(&input)))
+                    .collect();
+                if !observers.contains(&reporter) {
+                    return Decision::Ignored(format!("follower {reporter} does not sense agent {input}"));
+                }
+                let seen = self.stale.entry(input).or_default();
+                seen.insert(reporter);
+                if *seen != observers {
+                    let missing: Vec<AgentId> = observers.difference(seen).copied().collect();
+                    return Decision::Noted(format!(
+                        "agent {input} stale at follower(s) {:?}; waiting for {missing:?} (all of its observers) before declaring it lost",
+                        seen.iter().collect::<Vec<_>>()
+                    ));
+                }
+                input
+            }
+        };
+        let mut lost = self.lost.clone();
+        lost.insert(lost_now);
+        let epoch = self.epoch + 1;
+        let out = redesign(&self.base, &lost).and_then(|r| {
+            Announcement::of(&r, epoch, tick + self.cfg.switch_margin_ticks)
+                .map(|a| (r, a))
+                .map_err(|e| Refusal::NoDesign { survivors: vec![], reason: e.to_string() })
+        });
+        self.epoch = epoch;
+        self.lost = lost;
+        self.stale.clear();
+        match out {
+            Ok((r, a)) => {
+                self.current = r.design;
+                Decision::Switch(Box::new(a))
+            }
+            Err(reason) => {
+                self.stopped = Some(reason.clone());
+                Decision::Stop { epoch, reason }
+            }
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The centralized reference across switches
+
+/// Agents lost at one tick and the tick the survivors' design applies from.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Loss {
+    /// The agents lost (their processes gone for good).
+    pub lose: Vec<AgentId>,
+    /// First tick without them.
+    pub lost_at_tick: u64,
+    /// First tick of the new design (≥ `lost_at_tick`); default: `lost_at_tick`.
+    #[serde(default)]
+    pub switch_at_tick: Option<u64>,
+}
+
+impl Loss {
+    pub fn switch_tick(&self) -> u64 {
+        self.switch_at_tick.unwrap_or(self.lost_at_tick)
+    }
+}
+
+/// A reconfiguration schedule: `formation simulate --reconfigure FILE` (YAML `losses: [...]`).
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReconfigSchedule {
+    pub losses: Vec<Loss>,
+}
+
+impl ReconfigSchedule {
+    /// Parse and check the order: losses in time, each switched before the next one is lost.
+    pub fn from_yaml(text: &str, origin: &str) -> Result<ReconfigSchedule, FormationError> {
+        let s: ReconfigSchedule = serde_yaml::from_str(text)
+            .map_err(|e| FormationError::Parse { path: origin.into(), message: e.to_string() })?;
+        s.validate()?;
+        Ok(s)
+    }
+
+    pub fn validate(&self) -> Result<(), FormationError> {
+        let mut prev_switch = None;
+        for (n, l) in self.losses.iter().enumerate() {
+            let item = format!("losses[{n}]");
+            if l.lose.is_empty() {
+                return Err(FormationError::Invalid { item, message: "`lose` lists no agent".into() });
+            }
+            if l.switch_tick() < l.lost_at_tick {
+                return Err(FormationError::Invalid {
+                    item,
+                    message: format!("switch_at_tick {} is before lost_at_tick {}", l.switch_tick(), l.lost_at_tick),
+                });
+            }
+            if let Some(p) = prev_switch {
+                if l.lost_at_tick < p {
+                    return Err(FormationError::Invalid {
+                        item,
+                        message: format!(
+                            "lost_at_tick {} is before the previous loss's switch (tick {p}): one reconfiguration at a time",
+                            l.lost_at_tick
+                        ),
+                    });
+                }
+            }
+            prev_switch = Some(l.switch_tick());
+        }
+        Ok(())
+    }
+}
+
+/// One design of a reconfigured run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Segment {
+    /// First tick of this design.
+    pub from_tick: u64,
+    pub epoch: u32,
+    pub ids: Vec<AgentId>,
+    pub leaders: [AgentId; 2],
+    pub theta: f64,
+    pub fingerprint: u64,
+    pub notes: Vec<String>,
+}
+
+/// A reconfigured run ([`simulate_reconfig`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReconfigRun {
+    /// Every agent of the team as launched (`traj.ids`); a lost agent's pose stays where it
+    /// stopped, its target is that of the design it last belonged to.
+    pub traj: Trajectory,
+    pub segments: Vec<Segment>,
+    /// Agent → the first tick without it.
+    pub lost_at: BTreeMap<AgentId, u64>,
+    /// `h` of the run (s).
+    pub h: f64,
+}
+
+impl ReconfigRun {
+    /// Per recorded time, max ‖g_k − g*_k‖ over the agents still members at that time.
+    pub fn survivor_max_errors(&self) -> Vec<f64> {
+        self.traj
+            .t
+            .iter()
+            .enumerate()
+            .map(|(i, &t)| {
+                let tick = (t / self.h).round() as u64;
+                self.traj
+                    .ids
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, k)| self.lost_at.get(k).is_none_or(|&l| tick < l))
+                    .map(|(a, _)| (self.traj.g[i][a] - self.traj.g_star[i][a]).norm())
+                    .fold(0.0, f64::max)
+            })
+            .collect()
+    }
+}
+
+/// The sampled law (zero-order hold at `design`'s control rate) from `g0` (by index in `base`'s
+/// ids) over `ticks` control ticks, with the agents lost and the designs switched as `schedule`
+/// says (module documentation). Each switch's design is [`redesign`]'s for everyone lost so far;
+/// a refusal is an error naming the loss.
+pub fn simulate_reconfig(
+    base: &FormationFile,
+    schedule: &ReconfigSchedule,
+    maneuver: &dyn Maneuver,
+    g0: &[Vector3<f64>],
+    ticks: u64,
+    yaw: YawModel,
+) -> Result<ReconfigRun, FormationError> {
+    schedule.validate()?;
+    let first = Design::new(base)?;
+    if g0.len() != first.ids.len() {
+        return Err(FormationError::Invalid {
+            item: "simulation".into(),
+            message: format!("{} initial states for {} agents", g0.len(), first.ids.len()),
+        });
+    }
+    let ids = first.ids.clone();
+    let h = 1.0 / first.control_rate;
+    // The designs, in order.
+    let mut designs: Vec<(u64, Design, Segment)> = Vec::new();
+    let seg0 = Segment {
+        from_tick: 0,
+        epoch: 0,
+        ids: first.ids.clone(),
+        leaders: first.leaders,
+        theta: first.theta,
+        fingerprint: crate::params::fingerprint_of(&first)?,
+        notes: vec![],
+    };
+    designs.push((0, first, seg0));
+    let mut lost_at: BTreeMap<AgentId, u64> = BTreeMap::new();
+    let mut lost = BTreeSet::new();
+    for (n, l) in schedule.losses.iter().enumerate() {
+        for &k in &l.lose {
+            if !ids.contains(&k) || lost.contains(&k) {
+                return Err(FormationError::Invalid {
+                    item: format!("losses[{n}] agent {k}"),
+                    message: "is not a member at that time".into(),
+                });
+            }
+            lost.insert(k);
+            lost_at.insert(k, l.lost_at_tick);
+        }
+        let r = redesign(base, &lost)
+            .map_err(|e| FormationError::Invalid { item: format!("losses[{n}]"), message: e.to_string() })?;
+        let seg = Segment {
+            from_tick: l.switch_tick(),
+            epoch: n as u32 + 1,
+            ids: r.design.ids.clone(),
+            leaders: r.design.leaders,
+            theta: r.design.theta,
+            fingerprint: r.fingerprint,
+            notes: r.notes.clone(),
+        };
+        designs.push((l.switch_tick(), r.design, seg));
+    }
+    let sims: Vec<Simulator> = designs
+        .iter()
+        .map(|(_, d, _)| Ok(Simulator::new(d, d.law)?.with_yaw(yaw)))
+        .collect::<Result<_, FormationError>>()?;
+    // index of each design's agents in `ids`
+    let maps: Vec<Vec<usize>> = designs
+        .iter()
+        .map(|(_, d, _)| d.ids.iter().map(|k| ids.binary_search(k).expect("a member")).collect())
+        .collect();
+    let mut traj = Trajectory { ids: ids.clone(), ..Default::default() };
+    let mut g = g0.to_vec();
+    let mut last_target: Vec<Vector3<f64>> = vec![Vector3::zeros(); ids.len()];
+    let mut seg = 0;
+    for k in 0..=ticks {
+        while seg + 1 < designs.len() && designs[seg + 1].0 <= k {
+            seg += 1;
+        }
+        let t = k as f64 * h;
+        let (d, sim, map) = (&designs[seg].1, &sims[seg], &maps[seg]);
+        let is_lost = |a: usize| lost_at.get(&ids[a]).is_some_and(|&l| k >= l);
+        // the targets of this design's members; the others keep their last
+        let m = maneuver.eval(t);
+        for (j, &a) in map.iter().enumerate() {
+            if !is_lost(a) {
+                last_target[a] = crate::geometry::target(&d.nominal[j], d.theta, &m.s, &m.tau);
+            }
+        }
+        traj.t.push(t);
+        traj.g.push(
+            g.iter()
+                .zip(&last_target)
+                .map(|(x, gs)| match yaw {
+                    YawModel::Linear => *x,
+                    YawModel::Wrapped => Vector3::new(x[0], x[1], gs[2] + wrap_angle(x[2] - gs[2])),
+                })
+                .collect(),
+        );
+        traj.g_star.push(last_target.clone());
+        if k == ticks {
+            break;
+        }
+        let local: Vec<Vector3<f64>> = map.iter().map(|&a| g[a]).collect();
+        let mut u = sim.velocity(maneuver, t, &local);
+        // degraded tick: lost agents of this design and their dependents stand still
+        let gone: BTreeSet<AgentId> = map.iter().filter(|&&a| is_lost(a)).map(|&a| ids[a]).collect();
+        if !gone.is_empty() {
+            let stop = dependents(d, &gone);
+            for (j, id) in d.ids.iter().enumerate() {
+                if gone.contains(id) || stop.contains(id) {
+                    u[j] = Vector3::zeros();
+                }
+            }
+        }
+        for (j, &a) in map.iter().enumerate() {
+            g[a] += h * u[j];
+        }
+    }
+    let segments = designs.into_iter().map(|(_, _, s)| s).collect();
+    Ok(ReconfigRun { traj, segments, lost_at, h })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    fn paper() -> FormationFile {
+        FormationFile::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_example.yaml")).unwrap()
+    }
+
+    fn set(ids: &[AgentId]) -> BTreeSet<AgentId> {
+        ids.iter().copied().collect()
+    }
+
+    #[test]
+    fn losing_follower_5_keeps_theta_and_every_other_agent() {
+        let base = paper();
+        let r = redesign(&base, &set(&[5])).unwrap();
+        assert_eq!(r.design.ids, vec![1, 2, 3, 4, 6, 7, 8, 9]);
+        assert_eq!(r.design.leaders, [1, 2]);
+        assert!(r.theta_kept && r.design.theta == 0.0, "θ = 0 stays admissible: {:?}", r.notes);
+        assert!(r.promoted.is_empty() && r.notes.is_empty());
+        // the written file is admissible as written (formation check) and nominal poses are unchanged
+        let back = FormationFile::from_yaml(&r.file.to_yaml(&[]), "redesign").unwrap();
+        assert!(crate::design::check(&back).admissible);
+        for a in &back.formation.agents {
+            let orig = base.formation.agents.iter().find(|b| b.id == a.id).unwrap();
+            assert_eq!((a.x, a.y, a.phi), (orig.x, orig.y, orig.phi));
+        }
+        // nobody senses the lost agent
+        assert!(r.file.formation.sensing.values().all(|v| !v.contains(&5)));
+        assert_eq!(r.fingerprint, crate::params::fingerprint_of(&r.design).unwrap());
+    }
+
+    #[test]
+    fn refusals_name_the_reason() {
+        let base = paper();
+        assert_eq!(redesign(&base, &set(&[12])).unwrap_err(), Refusal::UnknownAgent(12));
+        let e = redesign(&base, &set(&[3, 4, 5, 6, 7, 8, 9])).unwrap_err();
+        assert!(matches!(e, Refusal::TooFew { left: 2, .. }), "{e}");
+        assert_eq!(redesign(&base, &set(&[1])).unwrap_err(), Refusal::NoGpsFollower { leader: 1 });
+    }
+
+    #[test]
+    fn a_lost_leader_is_replaced_by_the_nearest_gps_follower() {
+        let mut base = paper();
+        // agents 6 (at (-2,-3)) and 7 (at (-3,-4)) have GPS; 7 is nearer to leader 1 at (-4,-2)? no:
+        // |7-1| = hypot(1, 2) = 2.236, |6-1| = hypot(2, 1) = 2.236: equal, the lower id wins.
+        for a in &mut base.formation.agents {
+            a.gps = a.id == 6 || a.id == 7 || a.id == 9;
+        }
+        let r = redesign(&base, &set(&[1])).unwrap();
+        assert_eq!(r.promoted, vec![(1, 6)]);
+        assert_eq!(r.design.leaders, [6, 2]);
+        assert!(r.notes[0].contains("follower 6 (gps: true) promoted"), "{:?}", r.notes);
+        assert!(matches!(r.design.agent_params(6).unwrap(), AgentParams::Leader(_)));
+    }
+
+    #[test]
+    fn dependents_follow_the_sweep() {
+        // paper: DEP 1: 2 -> 3 <-> 4 <-> 5 <- 1; DEP 2: 5 -> 6 <-> 7 <- 1; DEP 3: 3 -> 8 <-> 9 <- 2
+        let d = Design::new(&paper()).unwrap();
+        assert_eq!(dependents(&d, &set(&[5])), set(&[3, 4, 6, 7, 8, 9]), "5 is inner of DEP 1, the root of all");
+        assert_eq!(dependents(&d, &set(&[7])), set(&[6]));
+        assert_eq!(dependents(&d, &set(&[9])), set(&[8]));
+        assert_eq!(dependents(&d, &set(&[1])), set(&[3, 4, 5, 6, 7, 8, 9]));
+        let mut gain = paper();
+        gain.formation.law = LawKind::Gain;
+        let dg = Design::new(&gain).unwrap();
+        assert!(dependents(&dg, &set(&[5])).is_empty(), "the gain law needs no messages");
+    }
+
+    #[test]
+    fn supervisor_declares_an_agent_lost_on_silence_or_when_all_its_observers_report() {
+        let mut s = Supervisor::new(paper(), SupervisorConfig::default()).unwrap();
+        // 9 is sensed by 8 only... 8 senses [3, 9]; 9 senses [8, 2]. Observers of 9: {8}.
+        // Observers of 4: 3 ([2,4]) and 5 ([4,1]).
+        match s.on_evidence(Evidence::InputStale { reporter: 3, input: 4 }, 100) {
+            Decision::Noted(m) => assert!(m.contains("waiting for [5]"), "{m}"),
+            d => panic!("{d:?}"),
+        }
+        assert!(matches!(s.on_evidence(Evidence::InputStale { reporter: 9, input: 4 }, 100), Decision::Ignored(_)));
+        let Decision::Switch(a) = s.on_evidence(Evidence::InputStale { reporter: 5, input: 4 }, 101) else {
+            panic!("all observers of 4 reported it");
+        };
+        assert_eq!((a.epoch, a.apply_tick, a.lost.clone()), (1, 111, vec![4]));
+        assert!(a.check().is_ok());
+        assert!(!a.params.contains_key(&4));
+        // silence of a member: the next epoch, everyone lost so far
+        let Decision::Switch(b) = s.on_evidence(Evidence::Silent { id: 9 }, 200) else { panic!() };
+        assert_eq!((b.epoch, b.lost.clone()), (2, vec![4, 9]));
+        assert!(matches!(s.on_evidence(Evidence::Silent { id: 9 }, 201), Decision::Ignored(_)), "already lost");
+        // losing agents until no design exists: a stop with the reason, then nothing more
+        let mut last = None;
+        for id in [3, 5, 6, 7, 8] {
+            last = Some(s.on_evidence(Evidence::Silent { id }, 300));
+            if matches!(last, Some(Decision::Stop { .. })) {
+                break;
+            }
+        }
+        match last.unwrap() {
+            Decision::Stop { reason, .. } => assert!(s.stopped() == Some(&reason)),
+            d => panic!("expected a stop: {d:?}"),
+        }
+        assert!(matches!(s.on_evidence(Evidence::Silent { id: 2 }, 400), Decision::Ignored(_)));
+    }
+
+    #[test]
+    fn nodes_reject_stale_forged_or_inconsistent_announcements() {
+        let mut s = Supervisor::new(paper(), SupervisorConfig::default()).unwrap();
+        let Decision::Switch(a) = s.on_evidence(Evidence::Silent { id: 5 }, 10) else { panic!() };
+        let a = *a;
+        assert!(matches!(a.accept_for(6, 0, 15), Ok(Role::Member(AgentParams::Follower(_)))));
+        assert_eq!(a.accept_for(5, 0, 15), Ok(Role::Dropped));
+        assert_eq!(a.accept_for(6, 1, 15), Err(Rejection::StaleEpoch { got: 1, have: 1 }));
+        assert_eq!(a.accept_for(6, 0, 21), Err(Rejection::Late { apply_tick: 20, now: 21 }));
+        let mut forged = a.clone();
+        forged.fingerprint ^= 2;
+        assert!(matches!(forged.accept_for(6, 0, 15), Err(Rejection::WrongFingerprint { .. })));
+        // parameters that do not match their own graph (fingerprint recomputed, so only the graph is wrong)
+        let mut bad = a.clone();
+        if let Some(AgentParams::Follower(f)) = bad.params.get_mut(&6) {
+            f.neighbors[0] = 5;
+        }
+        bad.fingerprint = design_fingerprint(bad.params.values());
+        assert_eq!(
+            bad.accept_for(7, 0, 15).unwrap_err().to_string(),
+            "agent 6: neighbour 5 is not a member of the new design"
+        );
+        let mut swapped = a.clone();
+        let p3 = swapped.params[&3].clone();
+        swapped.params.insert(4, p3);
+        swapped.fingerprint = design_fingerprint(swapped.params.values());
+        assert_eq!(swapped.check().unwrap_err().to_string(), "agent 4: carries the parameters of agent 3");
+    }
+
+    #[test]
+    fn schedule_checks_its_order() {
+        let bad = "losses:\n  - { lose: [5], lost_at_tick: 100, switch_at_tick: 90 }\n";
+        assert!(ReconfigSchedule::from_yaml(bad, "s").unwrap_err().to_string().contains("before lost_at_tick"));
+        let overlap = "losses:\n  - { lose: [5], lost_at_tick: 100, switch_at_tick: 120 }\n  - { lose: [7], lost_at_tick: 110 }\n";
+        assert!(ReconfigSchedule::from_yaml(overlap, "s")
+            .unwrap_err()
+            .to_string()
+            .contains("one reconfiguration at a time"));
+        assert!(ReconfigSchedule::from_yaml("losses: []\nextra: 1\n", "s").is_err(), "unknown fields refused");
+    }
+}

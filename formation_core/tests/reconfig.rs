@@ -1,0 +1,133 @@
+//! The centralized reference across switches (formation_core::reconfig::simulate_reconfig),
+//! checked against independent runs of the plain simulator: no switch = `Simulator::run`; a
+//! switch at tick T = the team's run to T, then the survivors' design run from the states at T
+//! (a second `Simulator` on the maneuver shifted by T); degraded ticks hold the lost agent and
+//! its sweep dependents still and let the others run; the survivors re-form.
+
+use std::collections::BTreeSet;
+use std::path::Path;
+
+use formation_core::config::FormationFile;
+use formation_core::initial::initial_states;
+use formation_core::maneuver::{Maneuver, ManeuverSample, ManeuverTrajectory};
+use formation_core::reconfig::{redesign, simulate_reconfig, Loss, ReconfigSchedule};
+use formation_core::sim::{SimMode, Simulator, YawModel};
+use formation_core::Design;
+use nalgebra::Vector3;
+
+fn paper() -> FormationFile {
+    FormationFile::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_example.yaml")).unwrap()
+}
+
+/// The maneuver seen from tick `t0` on.
+struct Shifted<'a>(&'a dyn Maneuver, f64);
+impl Maneuver for Shifted<'_> {
+    fn eval(&self, t: f64) -> ManeuverSample {
+        self.0.eval(t + self.1)
+    }
+}
+
+fn rel(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+    (a - b).norm() / b.norm().max(1.0)
+}
+
+#[test]
+fn without_losses_it_is_the_plain_sampled_run() {
+    let file = paper();
+    let d = Design::new(&file).unwrap();
+    let man = ManeuverTrajectory::from_scenario(file.scenario.as_ref().unwrap()).unwrap();
+    let g0 = initial_states(&d, file.scenario.as_ref().unwrap(), &man);
+    let run = simulate_reconfig(&file, &ReconfigSchedule::default(), &man, &g0, 500, YawModel::Wrapped).unwrap();
+    let plain = Simulator::new(&d, d.law).unwrap().run(&man, &g0, SimMode::Sampled { rate: 100.0 }, 5.0).unwrap();
+    assert_eq!(run.traj.t.len(), plain.t.len());
+    for (a, b) in run.traj.g.iter().zip(&plain.g) {
+        for (x, y) in a.iter().zip(b) {
+            assert!(rel(x, y) < 1e-12, "{x} vs {y}");
+        }
+    }
+    assert_eq!(run.segments.len(), 1);
+}
+
+#[test]
+fn a_switch_is_the_survivors_design_run_from_the_states_at_the_switch() {
+    let file = paper();
+    let d = Design::new(&file).unwrap();
+    let man = ManeuverTrajectory::from_scenario(file.scenario.as_ref().unwrap()).unwrap();
+    let g0 = initial_states(&d, file.scenario.as_ref().unwrap(), &man);
+    let (t_switch, ticks) = (1500u64, 2500u64); // follower 5 lost at t = 15 s, as in issue 19
+    let schedule =
+        ReconfigSchedule { losses: vec![Loss { lose: vec![5], lost_at_tick: t_switch, switch_at_tick: None }] };
+    let run = simulate_reconfig(&file, &schedule, &man, &g0, ticks, YawModel::Linear).unwrap();
+    // independent: the team to T, then the survivors' design from the states at T
+    let before = Simulator::new(&d, d.law)
+        .unwrap()
+        .with_yaw(YawModel::Linear)
+        .run(&man, &g0, SimMode::Sampled { rate: 100.0 }, t_switch as f64 / 100.0)
+        .unwrap();
+    let at_switch = before.g.last().unwrap();
+    let r = redesign(&file, &BTreeSet::from([5])).unwrap();
+    let survivors: Vec<usize> = r.design.ids.iter().map(|k| d.index_of(*k).unwrap()).collect();
+    let g_t: Vec<Vector3<f64>> = survivors.iter().map(|&a| at_switch[a]).collect();
+    let shifted = Shifted(&man, t_switch as f64 / 100.0);
+    let after = Simulator::new(&r.design, r.design.law)
+        .unwrap()
+        .with_yaw(YawModel::Linear)
+        .run(&shifted, &g_t, SimMode::Sampled { rate: 100.0 }, (ticks - t_switch) as f64 / 100.0)
+        .unwrap();
+    let mut worst: f64 = 0.0;
+    for (i, g) in before.g.iter().enumerate() {
+        for (x, y) in run.traj.g[i].iter().zip(g) {
+            worst = worst.max(rel(x, y));
+        }
+    }
+    let a5 = d.index_of(5).unwrap();
+    for (i, g) in after.g.iter().enumerate() {
+        let row = &run.traj.g[t_switch as usize + i];
+        for (j, &a) in survivors.iter().enumerate() {
+            worst = worst.max(rel(&row[a], &g[j]));
+        }
+        assert_eq!(row[a5], at_switch[a5], "the lost agent stays where it stopped");
+    }
+    assert!(worst < 1e-9, "reference across the switch vs two plain runs: {worst:e}");
+    assert_eq!(run.segments.len(), 2);
+    assert_eq!(run.segments[1].ids, vec![1, 2, 3, 4, 6, 7, 8, 9]);
+    // the survivors re-form: the error of the last second is small (the maneuver goes on)
+    let errs = run.survivor_max_errors();
+    let tail = errs[(ticks - 100) as usize..].iter().fold(0.0f64, |a, &b| a.max(b));
+    assert!(tail < 1e-2, "survivors' error over the last second {tail:e}");
+}
+
+#[test]
+fn degraded_ticks_hold_the_dependents_and_let_the_rest_run() {
+    let file = paper();
+    let d = Design::new(&file).unwrap();
+    let man = ManeuverTrajectory::from_scenario(file.scenario.as_ref().unwrap()).unwrap();
+    let g0 = initial_states(&d, file.scenario.as_ref().unwrap(), &man);
+    // 7 lost at tick 300, the survivors' design from tick 320: 20 degraded ticks
+    let schedule =
+        ReconfigSchedule { losses: vec![Loss { lose: vec![7], lost_at_tick: 300, switch_at_tick: Some(320) }] };
+    let run = simulate_reconfig(&file, &schedule, &man, &g0, 400, YawModel::Wrapped).unwrap();
+    let plain = Simulator::new(&d, d.law).unwrap().run(&man, &g0, SimMode::Sampled { rate: 100.0 }, 4.0).unwrap();
+    let idx = |k: u32| d.index_of(k).unwrap();
+    for tick in 300..=320usize {
+        // 7 (lost) and 6 (its DEP partner) stand still; everyone else moves as in the plain run
+        assert_eq!(run.traj.g[tick][idx(7)], run.traj.g[300][idx(7)]);
+        // (6's recorded yaw is shifted to the branch of its moving target: equal up to rounding)
+        assert!(rel(&run.traj.g[tick][idx(6)], &run.traj.g[300][idx(6)]) < 1e-15, "6 at tick {tick}");
+        for k in [1, 2, 3, 4, 5, 8, 9] {
+            assert!(rel(&run.traj.g[tick][idx(k)], &plain.g[tick][idx(k)]) < 1e-12, "agent {k} at tick {tick}");
+        }
+    }
+    assert!(rel(&run.traj.g[321][idx(6)], &run.traj.g[320][idx(6)]) > 0.0, "6 moves again after the switch");
+}
+
+#[test]
+fn a_refused_redesign_is_an_error_naming_the_loss() {
+    let file = paper();
+    let d = Design::new(&file).unwrap();
+    let man = ManeuverTrajectory::from_scenario(file.scenario.as_ref().unwrap()).unwrap();
+    let g0 = initial_states(&d, file.scenario.as_ref().unwrap(), &man);
+    let schedule = ReconfigSchedule { losses: vec![Loss { lose: vec![1], lost_at_tick: 10, switch_at_tick: None }] };
+    let e = simulate_reconfig(&file, &schedule, &man, &g0, 20, YawModel::Wrapped).unwrap_err();
+    assert!(e.to_string().contains("losses[0]") && e.to_string().contains("gps: true"), "{e}");
+}
