@@ -84,6 +84,24 @@ pub(crate) enum Cmd {
         /// Skip the PNG plots.
         #[arg(long)]
         no_plots: bool,
+        /// A reconfiguration schedule (YAML `losses: [{ lose: [5], lost_at_tick: 1500,
+        /// switch_at_tick: 1500 }]`): agents lost for good and the tick each survivors' design
+        /// (`formation redesign`) applies from. Sampled law at the design's rate, single
+        /// integrators; summary.json has the members' errors and every design.
+        #[arg(long, conflicts_with_all = ["continuous", "rate", "platform"])]
+        reconfigure: Option<PathBuf>,
+    },
+    /// The survivors' design when agents are lost for good (issue 19): nominal poses unchanged,
+    /// the sensing graph designed anew, θ kept when still admissible, a lost leader replaced by
+    /// the nearest `gps: true` follower. Writes the formation file (stdout without --out); exit 1
+    /// with the reason when no admissible design exists.
+    Redesign {
+        file: PathBuf,
+        /// The agents lost (comma-separated ids).
+        #[arg(long, value_delimiter = ',', required = true)]
+        lose: Vec<u32>,
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Write the ROS 2 parameter file of one agent (stdout) or of all agents (--all --out-dir).
     Params {

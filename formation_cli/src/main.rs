@@ -51,7 +51,18 @@ fn run(cli: Cli) -> Result<u8, Fail> {
             window,
             out,
             no_plots,
+            reconfigure,
         } => {
+            if let Some(schedule) = reconfigure {
+                let mut file = formation_core::config::FormationFile::load_with_scenario(&file, scenario.as_deref())?;
+                if let Some(l) = law {
+                    file.formation.law = l;
+                }
+                if seed.is_some() {
+                    return Err(error::fail("--reconfigure with --seed: not supported; set the file's initial seed"));
+                }
+                return commands::reconfig::cmd_simulate_reconfig(&file, &schedule, duration, yaw, window, &out);
+            }
             let mode = if continuous {
                 SimMode::Continuous { step: step.unwrap_or(DEFAULT_STEP) }
             } else {
@@ -63,6 +74,7 @@ fn run(cli: Cli) -> Result<u8, Fail> {
         Cmd::Params { file, agent, all, out_dir } => {
             commands::params::cmd_params(&file, agent, all, out_dir.as_deref())
         }
+        Cmd::Redesign { file, lose, out } => commands::reconfig::cmd_redesign(&file, &lose, out.as_deref()),
         Cmd::Plot { dir, formation } => commands::plot::cmd_plot(&dir, formation.as_deref()),
         Cmd::Design { shape, out } => {
             let file = ShapeFile::load(&shape)?;

@@ -4,6 +4,7 @@ pub(crate) mod check;
 pub(crate) mod design;
 pub(crate) mod params;
 pub(crate) mod plot;
+pub(crate) mod reconfig;
 pub(crate) mod simulate;
 pub(crate) mod targets;
 
