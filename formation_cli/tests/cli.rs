@@ -469,3 +469,55 @@ fn generate_declares_physical_constraints() {
     let o = run(&["generate", "16", "--shape", "grid"]);
     assert!(stdout(&o).contains("constraints: { safety_radius: 0.25, sensing_range: "), "{}", stdout(&o));
 }
+
+#[test]
+fn redesign_and_simulate_across_a_loss() {
+    let dir = tempfile::tempdir().unwrap();
+    let ex = example();
+    let ex = ex.to_str().unwrap();
+    // the survivors' file is a complete formation file that `check` admits, without agent 5
+    let out = dir.path().join("without5.yaml");
+    let o = run(&["redesign", ex, "--lose", "5", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let o = run(&["check", out.to_str().unwrap(), "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!((v["n"].as_u64(), v["admissible"].as_bool(), v["theta"].as_f64()), (Some(8), Some(true), Some(0.0)));
+    // refusals: exit 1 with the reason; an unknown agent names it
+    assert_clean_error(&run(&["redesign", ex, "--lose", "1"]), 1, "leader 1 is lost and no surviving follower");
+    assert_clean_error(&run(&["redesign", ex, "--lose", "3,4,5,6,7,8,9"]), 1, "2 agent(s) would be left");
+    assert_clean_error(&run(&["redesign", ex, "--lose", "12"]), 1, "agent 12 is not a member");
+    // no loss: simulate --reconfigure is the plain sampled simulation (same summary figure)
+    let empty = dir.path().join("none.yaml");
+    std::fs::write(&empty, "losses: []\n").unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    let o = run(&["simulate", ex, "--reconfigure", empty.to_str().unwrap(), "--out", a.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let o = run(&["simulate", ex, "--out", b.to_str().unwrap(), "--no-plots"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let read = |d: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap()
+    };
+    let (sa, sb) = (read(&a), read(&b));
+    let (wa, wb) = (sa["max_error_window"].as_f64().unwrap(), sb["max_error_window"].as_f64().unwrap());
+    assert!((wa - wb).abs() <= 1e-9 * wb, "{wa} vs {wb}");
+    // follower 5 lost at t = 15 s: two designs, the members' error back to the no-loss level
+    let sched = dir.path().join("lose5.yaml");
+    std::fs::write(&sched, "losses:\n  - { lose: [5], lost_at_tick: 1500, switch_at_tick: 1510 }\n").unwrap();
+    let c = dir.path().join("c");
+    let o = run(&["simulate", ex, "--reconfigure", sched.to_str().unwrap(), "--out", c.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let sc = read(&c);
+    assert_eq!(sc["segments"].as_array().unwrap().len(), 2);
+    assert_eq!(sc["segments"][1]["from_tick"], 1510);
+    assert_eq!(sc["lost_at_tick"]["5"], 1500);
+    assert!(sc["max_error_window"].as_f64().unwrap() < 1e-2, "{}", sc["max_error_window"]);
+    // a bad schedule names its field
+    let bad = dir.path().join("bad.yaml");
+    std::fs::write(&bad, "losses:\n  - { lose: [5], lost_at: 1500 }\n").unwrap();
+    assert_clean_error(
+        &run(&["simulate", ex, "--reconfigure", bad.to_str().unwrap(), "--out", c.to_str().unwrap()]),
+        2,
+        "lost_at",
+    );
+}
