@@ -131,3 +131,65 @@ fn a_refused_redesign_is_an_error_naming_the_loss() {
     let e = simulate_reconfig(&file, &schedule, &man, &g0, 20, YawModel::Wrapped).unwrap_err();
     assert!(e.to_string().contains("losses[0]") && e.to_string().contains("gps: true"), "{e}");
 }
+
+/// Members' max error over the ticks [from, to).
+fn members_max(run: &formation_core::reconfig::ReconfigRun, from: usize, to: usize) -> f64 {
+    run.survivor_max_errors()[from..to].iter().fold(0.0f64, |a, &b| a.max(b))
+}
+
+#[test]
+fn a_generated_21_agent_team_loses_three_followers_one_after_another_and_keeps_going() {
+    use formation_core::sensing_design::design_graph;
+    use formation_core::shapes::{generate_shape, ShapeKind};
+    let file = design_graph(&generate_shape(21, 1, ShapeKind::Random).unwrap()).unwrap().file;
+    let d = Design::new(&file).unwrap();
+    let man = ManeuverTrajectory::from_scenario(file.scenario.as_ref().unwrap()).unwrap();
+    let g0 = initial_states(&d, file.scenario.as_ref().unwrap(), &man);
+    // three followers, each lost 5 s after the previous, each switched 0.1 s after its loss
+    let followers = d.followers();
+    let lose = [followers[0], followers[followers.len() / 2], followers[followers.len() - 1]];
+    let schedule = ReconfigSchedule {
+        losses: lose
+            .iter()
+            .enumerate()
+            .map(|(n, &k)| {
+                let at = 1000 + 500 * n as u64;
+                Loss { lose: vec![k], lost_at_tick: at, switch_at_tick: Some(at + 10) }
+            })
+            .collect(),
+    };
+    let run = simulate_reconfig(&file, &schedule, &man, &g0, 4500, YawModel::Wrapped).unwrap();
+    assert_eq!(run.segments.len(), 4);
+    assert_eq!(run.segments[3].ids.len(), 18);
+    for (n, s) in run.segments.iter().enumerate().skip(1) {
+        for k in &lose[..n] {
+            assert!(!s.ids.contains(k), "design {n} still has lost agent {k}");
+        }
+    }
+    // before each next loss, and over the paper's window, the members are back in formation
+    for n in 0..3 {
+        let next = 1000 + 500 * (n + 1);
+        let e = members_max(&run, next - 100, next);
+        assert!(e < 1e-2, "after loss {n}: members' error in the second before the next loss {e:e}");
+    }
+    assert!(members_max(&run, 4000, 4501) < 1e-2);
+}
+
+#[test]
+fn a_lost_leader_is_replaced_and_the_maneuver_goes_on() {
+    let mut file = paper();
+    for a in &mut file.formation.agents {
+        a.gps = a.id == 6 || a.id == 7;
+    }
+    let d = Design::new(&file).unwrap();
+    let man = ManeuverTrajectory::from_scenario(file.scenario.as_ref().unwrap()).unwrap();
+    let g0 = initial_states(&d, file.scenario.as_ref().unwrap(), &man);
+    let schedule =
+        ReconfigSchedule { losses: vec![Loss { lose: vec![1], lost_at_tick: 1500, switch_at_tick: Some(1510) }] };
+    let run = simulate_reconfig(&file, &schedule, &man, &g0, 4500, YawModel::Wrapped).unwrap();
+    assert_eq!(run.segments[1].leaders, [6, 2]);
+    assert!(run.segments[1].notes.iter().any(|n| n.contains("follower 6 (gps: true) promoted")));
+    // the promoted leader tracks its own target under the same maneuver: the members re-form
+    let e = members_max(&run, 4000, 4501);
+    assert!(e < 1e-2, "members' error over 40-45 s after the leader's loss {e:e}");
+}
