@@ -270,6 +270,19 @@ class AgentPose(IdlStruct, typename="formation_msgs::msg::dds_::AgentPose_"):
 
 
 @dataclass
+class AgentStatus(IdlStruct, typename="formation_msgs::msg::dds_::AgentStatus_"):
+    STATE_RUNNING = 0
+    STATE_SAFE_STOP = 1
+
+    header: Header = _n(Header)
+    agent_id: types.uint32 = 0
+    epoch: types.uint32 = 0
+    design_fingerprint: types.uint64 = 0
+    state: types.uint8 = 0
+    stale_inputs: types.sequence[types.uint32] = _seq()
+
+
+@dataclass
 class AgentState(IdlStruct, typename="formation_msgs::msg::dds_::AgentState_"):
     id: types.uint32 = 0
     is_leader: bool = False
@@ -277,6 +290,26 @@ class AgentState(IdlStruct, typename="formation_msgs::msg::dds_::AgentState_"):
     target: Pose2D = _n(Pose2D)
     command: types.array[types.float64, 3] = field(default_factory=_f3)
     error: types.float64 = 0.0
+
+
+@dataclass
+class FormationDesign(IdlStruct, typename="formation_msgs::msg::dds_::FormationDesign_"):
+    DECISION_SWITCH = 0
+    DECISION_STOP = 1
+
+    header: Header = _n(Header)
+    decision: types.uint8 = 0
+    epoch: types.uint32 = 0
+    apply_tick: types.uint64 = 0
+    design_fingerprint: types.uint64 = 0
+    leaders: types.array[types.uint32, 2] = field(default_factory=lambda: [0, 0])
+    lost: types.sequence[types.uint32] = _seq()
+    theta: types.float64 = 0.0
+    theta_kept: bool = False
+    members: types.sequence[types.uint32] = _seq()
+    params: types.sequence[str] = _seq()
+    notes: types.sequence[str] = _seq()
+    reason: str = ""
 
 
 @dataclass

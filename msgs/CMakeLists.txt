@@ -10,7 +10,9 @@ find_package(action_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/AgentPose.msg"
+  "msg/AgentStatus.msg"
   "msg/AgentState.msg"
+  "msg/FormationDesign.msg"
   "msg/FormationState.msg"
   "msg/ManeuverGoal.msg"
   "msg/ManeuverState.msg"

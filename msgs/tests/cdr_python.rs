@@ -311,6 +311,37 @@ fn cases() -> Vec<Case> {
         defaults::<PlatformCommand>(),
         case(
             "sample",
+            FormationDesign {
+                header: header(15, 100_000_000, "planner"),
+                decision: FormationDesign::DECISION_SWITCH,
+                epoch: 1,
+                apply_tick: 1510,
+                design_fingerprint: 4_821_506_346_664_654_572,
+                leaders: [6, 2],
+                lost: vec![1, 5],
+                theta: -0.25,
+                theta_kept: false,
+                members: vec![2, 3, 4],
+                params: vec!["/**:\n  ros__parameters:\n    agent_id: 2\n".into(), String::new(), "é ∞".into()],
+                notes: vec!["leader 1 lost: follower 6 (gps: true) promoted to leader".into()],
+                reason: String::new(),
+            },
+        ),
+        defaults::<FormationDesign>(),
+        case(
+            "sample",
+            AgentStatus {
+                header: header(15, 5, "agent_4"),
+                agent_id: 4,
+                epoch: 3,
+                design_fingerprint: u64::MAX >> 1,
+                state: AgentStatus::STATE_SAFE_STOP,
+                stale_inputs: vec![5, 7],
+            },
+        ),
+        defaults::<AgentStatus>(),
+        case(
+            "sample",
             PlannerStatus {
                 header: header(9, 8, "planner"),
                 status: PlannerStatus::STATUS_REJECTED,

@@ -1,0 +1,11 @@
+# An agent's heartbeat and health on /agent_<k>/status (issue 19): the supervisor's evidence that
+# an agent is alive, and which of its inputs went stale. Published by every agent node at a fixed
+# wall-clock rate (reliable, volatile, keep-last 1).
+uint8 STATE_RUNNING=0
+uint8 STATE_SAFE_STOP=1         # the watchdog commands zero: inputs stale
+std_msgs/Header header          # stamp: the node's clock
+uint32 agent_id
+uint32 epoch                    # the design epoch the node runs (0: as launched)
+uint64 design_fingerprint
+uint8 state
+uint32[] stale_inputs           # agents whose messages the node waits for in vain (ascending)
