@@ -218,6 +218,32 @@ impl FollowerStep {
         }
     }
 
+    /// The agents whose messages the oldest step in progress still waits for (ascending): a
+    /// neighbour whose relative measurement is missing, the sweep partners (tracking law) and,
+    /// with ahead timing, the neighbours whose velocities are missing. Empty when no step is in
+    /// progress. `/agent_<k>/status` reports it once the watchdog has tripped (issue 19).
+    pub fn waiting_for(&self) -> Vec<AgentId> {
+        let Some(s) = self.steps.values().find(|s| !s.done) else { return vec![] };
+        let p = &self.p;
+        let mut v = Vec::new();
+        for (i, &n) in p.neighbors.iter().enumerate() {
+            if s.rel[i].is_none() || (self.timing.is_ahead() && s.v_nb[i].is_none()) {
+                v.push(n);
+            }
+        }
+        if p.law == LawKind::Tracking {
+            if s.left.is_none() {
+                v.push(p.sweep_left);
+            }
+            if s.right.is_none() {
+                v.push(p.sweep_right);
+            }
+        }
+        v.sort_unstable();
+        v.dedup();
+        v
+    }
+
     /// The sweep messages this follower uses, (sender, kind): what its shell subscribes to (each
     /// kind has its own topic, so nothing it would drop is delivered: a DDS event each, issue 7).
     /// Tracking law: the left partner's β when it is an inner agent, else its velocity, and the

@@ -100,7 +100,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     inbox.close();
     // Watchdog: no command from fresh inputs for `watchdog_timeout` s → zero command.
     let core = AgentCore::new(step, driver, timing, watchdog_timeout);
-    run_agent(shell, core, outputs, inbox).await?;
+    run_agent(shell, core, outputs, inbox, own.status_period).await?;
     Ok(())
 }
 

@@ -59,6 +59,10 @@ impl ControlStep for FollowerStep {
         Ok(emits(self.clock(now)))
     }
 
+    fn waiting_for(&self) -> Vec<u32> {
+        FollowerStep::waiting_for(self)
+    }
+
     fn wake_after(&self) -> Option<f64> {
         self.is_holding().then_some(HOLD_FOR_CLOCK_S)
     }

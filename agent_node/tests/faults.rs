@@ -78,3 +78,39 @@ fn u64_max_steps_and_world_restarts() {
     assert!(first_ok.is_some_and(|k| k <= 3), "steps complete again soon after the restart: {first_ok:?}");
     assert!(tick(&mut f, 10).unwrap());
 }
+
+/// The tracking-law follower `id` of the paper's example.
+fn tracking_follower(id: u32) -> FollowerStep {
+    let file =
+        FormationFile::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_example.yaml")).unwrap();
+    match Design::new(&file).unwrap().agent_params(id).unwrap() {
+        AgentParams::Follower(p) => FollowerStep::new(p),
+        _ => panic!("{id} is a leader"),
+    }
+}
+
+#[test]
+fn waiting_for_names_the_agents_whose_messages_are_missing() {
+    // follower 5 senses [1, 4] (C-order); DEP 2 -> 3 <-> 4 <-> 5 <- 1: its left partner is 4 (β),
+    // its right partner the entry 1 (velocity)
+    let mut f = tracking_follower(5);
+    assert!(f.waiting_for().is_empty(), "no step in progress");
+    let rel = |target| Input::Relative { step: 7, stamp: 0.07, target, g_rel: Vector3::new(1.0, 0.5, 0.1) };
+    f.handle(rel(4)).unwrap();
+    assert_eq!(f.waiting_for(), vec![1, 4], "1's measurement and both partners' messages missing");
+    f.handle(rel(1)).unwrap();
+    let beta =
+        Input::Sweep { step: 7, stamp: 0.07, sender: 4, kind: agent_node::SweepKind::Beta, value: Vector3::zeros() };
+    f.handle(beta).unwrap();
+    assert_eq!(f.waiting_for(), vec![1], "only the entry 1's velocity is missing");
+    let v1 = Input::Sweep {
+        step: 7,
+        stamp: 0.07,
+        sender: 1,
+        kind: agent_node::SweepKind::Velocity,
+        value: Vector3::zeros(),
+    };
+    let out = f.handle(v1).unwrap();
+    assert!(out.iter().any(|o| matches!(o, Output::Command { .. })), "{out:?}");
+    assert!(f.waiting_for().is_empty(), "step 7 done");
+}

@@ -8,7 +8,7 @@
 
 use formation_core::platform::{BaseCommand, PlatformKind};
 use formation_msgs::geometry_msgs::{Twist, TwistStamped, Vector3 as Vector3Msg};
-use formation_msgs::msg::{PlatformCommand, SweepMessage};
+use formation_msgs::msg::{AgentStatus, PlatformCommand, SweepMessage};
 use formation_msgs::std_msgs::{Float64, Header};
 use nalgebra::Vector3;
 use ros2_client::Publisher;
@@ -37,6 +37,8 @@ pub struct AgentOutputs {
     fingerprint: u64,
     /// Samples published (each one DDS event).
     published: std::sync::atomic::AtomicU64,
+    /// `status` heartbeats (issue 19), when the node was asked for them (`status_period` > 0)
+    status: Option<Publisher<AgentStatus>>,
 }
 
 /// The topic of agent `owner`'s sweep messages of `kind` ([`SweepMessage::KIND_BETA`]:
@@ -86,7 +88,30 @@ impl AgentOutputs {
             kind,
             fingerprint: 0,
             published: Default::default(),
+            status: None,
         })
+    }
+
+    /// Also publish `status` heartbeats (formation_msgs/AgentStatus, [`qos::commands`]).
+    pub fn with_status(mut self, shell: &mut NodeShell) -> Result<Self> {
+        self.status = Some(shell.publisher("status", qos::commands())?);
+        Ok(self)
+    }
+
+    /// One heartbeat: safe-stopped or running, and the inputs that went stale.
+    pub fn status(&self, stamp: f64, safe_stop: bool, stale: Vec<u32>) {
+        let Some(p) = &self.status else { return };
+        let msg = AgentStatus {
+            header: world_header(stamp),
+            agent_id: self.id,
+            epoch: 0,
+            design_fingerprint: self.fingerprint,
+            state: if safe_stop { AgentStatus::STATE_SAFE_STOP } else { AgentStatus::STATE_RUNNING },
+            stale_inputs: stale,
+        };
+        if let Err(e) = p.publish(msg) {
+            log::warn!("agent {}: status: {e:?}", self.id);
+        }
     }
 
     /// Samples published so far.

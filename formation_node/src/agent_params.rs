@@ -41,6 +41,10 @@ pub struct AgentNodeParams {
     /// leader: s to blend back onto the planner's samples
     #[serde(deserialize_with = "opt_double")]
     pub maneuver_rejoin: Option<f64>,
+    /// s (wall) between two `/agent_<k>/status` heartbeats (issue 19: the supervisor's
+    /// evidence); 0 = none (the default)
+    #[serde(deserialize_with = "crate::params::double")]
+    pub status_period: f64,
 }
 
 impl Default for AgentNodeParams {
@@ -58,6 +62,7 @@ impl Default for AgentNodeParams {
             maneuver_timeout: None,
             maneuver_hold: None,
             maneuver_rejoin: None,
+            status_period: 0.0,
         }
     }
 }

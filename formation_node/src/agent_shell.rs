@@ -23,16 +23,28 @@ pub enum AgentEvent<I> {
 
 /// Run agent `core` until shutdown (module docs).
 pub async fn run_agent<S>(
-    shell: NodeShell,
+    mut shell: NodeShell,
     mut core: AgentCore<S>,
     outputs: AgentOutputs,
     mut inbox: Inbox<AgentEvent<S::Input>>,
+    status_period: f64,
 ) -> Result<()>
 where
     S: ControlStep,
     S::Input: Send + 'static,
 {
     let label = core.step.label();
+    // heartbeats on `status` (issue 19), when asked for
+    if !(status_period.is_finite() && status_period >= 0.0) {
+        return Err(crate::Error::ParamStruct {
+            node: label,
+            name: "status_period".into(),
+            source_desc: None,
+            reason: format!("{status_period}: must be a finite number of seconds >= 0 (0: no heartbeats)"),
+        });
+    }
+    let outputs = if status_period > 0.0 { outputs.with_status(&mut shell)? } else { outputs };
+    let mut heartbeat = tokio::time::interval(Duration::from_secs_f64(status_period.max(1e-3)));
     let clock = shell.clock().clone();
     // sim time: the law follows the world's /clock
     let mut sim = if core.step.wants_clock() { clock.sim_watch() } else { None };
@@ -61,6 +73,11 @@ where
             // tick is what costs (issue 7)
             _ = watchdog_sleep(&clock, started, core.watchdog_deadline()) => core.on_watchdog(watch_now()),
             _ = poll.tick(), if wants_poll => core.on_poll(),
+            _ = heartbeat.tick(), if status_period > 0.0 => {
+                let (stopped, stale) = core.health();
+                outputs.status(clock.now_secs(), stopped, stale);
+                vec![]
+            }
             _ = report.tick() => {
                 vec![Action::Debug(format!("{label}: {:?}; inbox dropped {}, rejected {}", core.step.counters(), stats.dropped(), stats.rejected()))]
             }

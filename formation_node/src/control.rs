@@ -83,6 +83,11 @@ pub trait ControlStep {
     fn poll(&mut self) -> Option<String> {
         None
     }
+    /// The agents whose messages the law waits for now (ascending): what `/agent_<k>/status`
+    /// reports as stale once the watchdog has tripped (issue 19's evidence).
+    fn waiting_for(&self) -> Vec<u32> {
+        vec![]
+    }
 }
 
 /// What the shell does for the core, in order.
@@ -172,6 +177,16 @@ impl<S: ControlStep> AgentCore<S> {
     /// The watchdog's deadline (on its clock).
     pub fn watchdog_deadline(&self) -> Option<f64> {
         self.watchdog.deadline()
+    }
+
+    /// For `/agent_<k>/status`: safe-stopped (the watchdog tripped) and then the agents whose
+    /// messages the law waits for in vain; running: no stale inputs.
+    pub fn health(&self) -> (bool, Vec<u32>) {
+        if self.watchdog.is_tripped() {
+            (true, self.step.waiting_for())
+        } else {
+            (false, vec![])
+        }
     }
 
     /// An input from the inbox.

@@ -86,7 +86,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     inbox.close();
     let core =
         AgentCore::new(LeaderNode::new(step, own.maneuver_timeout.unwrap_or(1.0)), driver, timing, watchdog_timeout);
-    run_agent(shell, core, outputs, inbox).await?;
+    run_agent(shell, core, outputs, inbox, own.status_period).await?;
     Ok(())
 }
 
