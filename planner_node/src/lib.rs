@@ -36,6 +36,7 @@ pub mod schedule;
 pub mod segment;
 pub mod settings;
 pub mod shell;
+pub mod supervise;
 pub mod worker;
 
 #[cfg(test)]

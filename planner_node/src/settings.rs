@@ -56,6 +56,13 @@ pub struct PlannerParams {
     pub frame_id: String,
     /// the standard ROS parameter (read by the node's clock)
     pub use_sim_time: bool,
+    /// run the supervisor (issue 19): read `/agent_<k>/status`, publish `/formation/design`
+    pub supervise: bool,
+    /// supervisor: s (wall) without a heartbeat from a member before it is declared lost
+    #[serde(deserialize_with = "double")]
+    pub agent_silence_timeout: f64,
+    /// supervisor: ticks between the evidence and the new design's first tick
+    pub switch_margin_ticks: i64,
 }
 
 impl Default for PlannerParams {
@@ -79,6 +86,9 @@ impl Default for PlannerParams {
             theta: None,
             frame_id: "world".into(),
             use_sim_time: false,
+            supervise: false,
+            agent_silence_timeout: 1.0,
+            switch_margin_ticks: 10,
         }
     }
 }
@@ -102,6 +112,15 @@ pub struct Settings {
     pub theta: Option<f64>,
     pub frame_id: String,
     pub lookahead_ticks: i64,
+    /// The supervisor's knobs, when it runs.
+    pub supervise: Option<SuperviseSettings>,
+}
+
+/// `supervise:=true`: the supervisor's knobs, checked.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SuperviseSettings {
+    pub silence: f64,
+    pub switch_margin_ticks: u64,
 }
 
 /// A parameter the planner cannot run with, or a formation it cannot plan for.
@@ -148,6 +167,16 @@ impl Settings {
         if !(0..=100).contains(&p.lookahead_ticks) {
             return Err(bad("lookahead_ticks", p.lookahead_ticks, "must be 0 ..= 100"));
         }
+        if !(p.agent_silence_timeout.is_finite() && p.agent_silence_timeout > 0.0) {
+            return Err(bad("agent_silence_timeout", p.agent_silence_timeout, "must be a positive number of seconds"));
+        }
+        if !(0..=1_000_000).contains(&p.switch_margin_ticks) {
+            return Err(bad("switch_margin_ticks", p.switch_margin_ticks, "must be 0 ..= 1000000"));
+        }
+        let supervise = p.supervise.then_some(SuperviseSettings {
+            silence: p.agent_silence_timeout,
+            switch_margin_ticks: p.switch_margin_ticks as u64,
+        });
         Ok(Settings {
             formation_file: PathBuf::from(p.formation_file),
             scenario_file: (!p.scenario_file.is_empty()).then(|| PathBuf::from(p.scenario_file)),
@@ -165,6 +194,7 @@ impl Settings {
             theta: p.theta,
             frame_id: p.frame_id,
             lookahead_ticks: p.lookahead_ticks,
+            supervise,
         })
     }
 

@@ -6,8 +6,11 @@
 use std::time::Duration;
 
 use formation_core::maneuver::ManeuverSample;
+use formation_core::reconfig::{Decision, SupervisorConfig};
 use formation_msgs::builtin_interfaces::Time;
-use formation_msgs::msg::{FormationState, ManeuverGoal, ManeuverState, Mission, ObstacleArray, PlannerStatus};
+use formation_msgs::msg::{
+    AgentStatus, FormationDesign, FormationState, ManeuverGoal, ManeuverState, Mission, ObstacleArray, PlannerStatus,
+};
 use formation_msgs::rosgraph_msgs::Clock as ClockMsg;
 use formation_msgs::std_msgs::Header;
 use formation_node::clock::{ClockFilter, ClockVerdict};
@@ -15,7 +18,8 @@ use formation_node::reader::{self, Inbox, Verdict};
 use formation_node::{qos, NodeShell, Publisher};
 
 use crate::schedule::PublishSchedule;
-use crate::settings::{build_planner, Settings, SettingsError};
+use crate::settings::{build_planner, Settings, SettingsError, SuperviseSettings};
+use crate::supervise::{Heartbeat, SuperviseCore};
 use crate::worker::{spawn_worker, Action, Dispatcher, Job, Outcome, Request};
 use crate::{ConvexPolygon, Goal, MissionRequest, Planner, Status, StatusCode, Waypoint};
 
@@ -30,6 +34,8 @@ pub enum ShellError {
     ActionServer(String),
     #[error("starting the planning worker: {0}")]
     Worker(std::io::Error),
+    #[error("the supervisor (supervise:=true): {0}")]
+    Supervisor(formation_core::FormationError),
 }
 
 enum Event {
@@ -39,6 +45,96 @@ enum Event {
     Obstacles(ObstacleArray),
     Planned(Outcome),
     State(f64),
+    Status(AgentStatus),
+}
+
+/// The supervisor (`supervise:=true`, issue 19): its pure core, `/formation/design` (latched).
+struct Supervise {
+    core: SuperviseCore,
+    design: Publisher<FormationDesign>,
+    started: std::time::Instant,
+    frame_id: String,
+}
+
+impl Supervise {
+    fn start(shell: &mut NodeShell, st: &Settings, s: SuperviseSettings) -> Result<Supervise, ShellError> {
+        let file =
+            formation_core::config::FormationFile::load_with_scenario(&st.formation_file, st.scenario_file.as_deref())
+                .map_err(|source| SettingsError::Load { path: st.formation_file.display().to_string(), source })?;
+        let cfg = SupervisorConfig { switch_margin_ticks: s.switch_margin_ticks };
+        let core = SuperviseCore::new(file, cfg, s.silence).map_err(ShellError::Supervisor)?;
+        log::info!(
+            "supervisor: watching /agent_<k>/status of agents {:?} (silence {} s, switch margin {} ticks); designs on /formation/design",
+            core.supervisor().current().ids,
+            s.silence,
+            s.switch_margin_ticks
+        );
+        Ok(Supervise {
+            core,
+            design: shell.publisher::<FormationDesign>("/formation/design", qos::latched())?,
+            started: std::time::Instant::now(),
+            frame_id: st.frame_id.clone(),
+        })
+    }
+
+    fn wall(&self) -> f64 {
+        self.started.elapsed().as_secs_f64()
+    }
+
+    fn decide(&mut self, decisions: Vec<Decision>, now: Time) {
+        let header = Header { stamp: now, frame_id: self.frame_id.clone() };
+        for d in decisions {
+            let msg = match d {
+                Decision::Switch(a) => {
+                    log::warn!(
+                        "supervisor: epoch {}: agents {:?} lost; new design for {:?} (leaders {:?}, theta {}{}), fingerprint {}, from tick {}{}",
+                        a.epoch,
+                        a.lost,
+                        a.params.keys().collect::<Vec<_>>(),
+                        a.leaders,
+                        a.theta,
+                        if a.theta_kept { ", kept" } else { ", re-chosen" },
+                        a.fingerprint,
+                        a.apply_tick,
+                        a.notes.iter().map(|n| format!("; {n}")).collect::<String>()
+                    );
+                    formation_node::design_msg::switch_msg(&a, header.clone())
+                }
+                Decision::Stop { epoch, reason } => {
+                    log::error!("supervisor: epoch {epoch}: the team stops: {reason}");
+                    let lost: Vec<u32> = self.core.supervisor().lost().iter().copied().collect();
+                    formation_node::design_msg::stop_msg(epoch, &lost, &reason, header.clone())
+                }
+                Decision::Noted(why) => {
+                    log::info!("supervisor: {why}");
+                    continue;
+                }
+                Decision::Ignored(why) => {
+                    log::debug!("supervisor: ignored: {why}");
+                    continue;
+                }
+            };
+            if let Err(e) = self.design.publish(msg) {
+                log::warn!("supervisor: publishing /formation/design: {e:?}");
+            }
+        }
+    }
+
+    fn on_status(&mut self, m: &AgentStatus) {
+        let hb = Heartbeat {
+            agent_id: m.agent_id,
+            safe_stop: m.state == AgentStatus::STATE_SAFE_STOP,
+            stale_inputs: m.stale_inputs.clone(),
+        };
+        let wall = self.wall();
+        self.core.on_heartbeat(&hb, wall);
+    }
+
+    fn on_check(&mut self, now: Time) {
+        let tick = self.core.tick_at(now.to_secs_f64());
+        let d = self.core.on_check(self.wall(), tick);
+        self.decide(d, now);
+    }
 }
 
 struct Io {
@@ -489,6 +585,7 @@ struct Node {
     schedule: PublishSchedule,
     clock_filter: ClockFilter,
     clock_rejected: u64,
+    supervise: Option<Supervise>,
 }
 
 impl Node {
@@ -577,6 +674,11 @@ impl Node {
                 self.core.act(&mut self.io, now, actions, &self.jobs);
             }
             Event::State(e) => self.glue.tracker.max_error = e,
+            Event::Status(m) => {
+                if let Some(s) = &mut self.supervise {
+                    s.on_status(&m);
+                }
+            }
             Event::Obstacles(m) => self.on_obstacles(&m, now),
         }
     }
@@ -600,7 +702,7 @@ impl Node {
 /// The node's subscriptions, each through the one inbox; the sim-time /clock reader is the
 /// planner's own (reliable, queued: every tick is seen, in order — the shell's clock keeps only
 /// the newest value).
-fn subscribe(shell: &mut NodeShell, inbox: &mut Inbox<Event>, sim: bool) -> Result<(), ShellError> {
+fn subscribe(shell: &mut NodeShell, inbox: &mut Inbox<Event>, sim: bool, statuses: &[u32]) -> Result<(), ShellError> {
     let fwd = |e: Event| Verdict::Forward(e);
     let sub = shell.subscription::<ManeuverGoal>("/formation/maneuver_goal", qos::commands())?;
     inbox.forward(sub, "/formation/maneuver_goal", move |m| fwd(Event::Goal(m)));
@@ -614,6 +716,18 @@ fn subscribe(shell: &mut NodeShell, inbox: &mut Inbox<Event>, sim: bool) -> Resu
         let q = qos::clock().history(ros2_client::qos::History::KeepLast { depth: 100 });
         let sub = shell.subscription::<ClockMsg>("/clock", q)?;
         inbox.forward(sub, "/clock", move |c: ClockMsg| fwd(Event::Tick(c.clock)));
+    }
+    // the supervisor's evidence: each member's heartbeat, checked to come from its owner
+    for &k in statuses {
+        let topic = format!("/agent_{k}/status");
+        let sub = shell.subscription::<AgentStatus>(&topic, qos::commands())?;
+        inbox.forward(sub, &topic, move |m: AgentStatus| {
+            if m.agent_id == k {
+                fwd(Event::Status(m))
+            } else {
+                Verdict::Reject(format!("agent_id {} on the status topic of agent {k}", m.agent_id))
+            }
+        });
     }
     Ok(())
 }
@@ -635,7 +749,12 @@ pub async fn run(mut shell: NodeShell) -> Result<(), ShellError> {
     };
     let glue = ActionGlue::new(&mut shell)?;
     let mut inbox: Inbox<Event> = Inbox::new(reader::DEFAULT_CAPACITY);
-    subscribe(&mut shell, &mut inbox, sim)?;
+    let supervise = match st.supervise {
+        Some(s) => Some(Supervise::start(&mut shell, &st, s)?),
+        None => None,
+    };
+    let statuses: Vec<u32> = supervise.as_ref().map(|s| s.core.supervisor().current().ids.clone()).unwrap_or_default();
+    subscribe(&mut shell, &mut inbox, sim, &statuses)?;
     // Planning off the control path: a worker thread, its outcomes back into the inbox.
     let worker_tx = inbox.sender().expect("the inbox is open");
     let (jobs, worker) = spawn_worker(move |o| {
@@ -657,6 +776,7 @@ pub async fn run(mut shell: NodeShell) -> Result<(), ShellError> {
         schedule,
         clock_filter: ClockFilter::new(),
         clock_rejected: 0,
+        supervise,
     };
     // Initial sample and status (latched): stamped with the clock now (0 before the first /clock).
     let now = formation_node::clock::to_msg(shell.now());
@@ -668,11 +788,20 @@ pub async fn run(mut shell: NodeShell) -> Result<(), ShellError> {
     timer.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let mut action_timer = tokio::time::interval(Duration::from_millis(50));
     action_timer.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    let mut supervise_timer = tokio::time::interval(Duration::from_millis(100));
+    supervise_timer.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    let supervising = node.supervise.is_some();
     loop {
         node.pump(node.now(&shell));
         tokio::select! {
             _ = token.wait() => { log::info!("shutdown requested"); break; }
             _ = action_timer.tick() => node.poll_action(node.now(&shell)),
+            _ = supervise_timer.tick(), if supervising => {
+                let now = node.now(&shell);
+                if let Some(s) = &mut node.supervise {
+                    s.on_check(now);
+                }
+            }
             _ = timer.tick(), if !sim => node.on_timer(formation_node::clock::to_msg(shell.now())),
             ev = inbox.recv() => {
                 let Some(ev) = ev else { log::warn!("all subscriptions closed"); break };

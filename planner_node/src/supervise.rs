@@ -1,0 +1,211 @@
+//! The supervisor as planner_node runs it (issue 19; docs/DESIGN.md "Reconfiguration"): the pure
+//! [`formation_core::reconfig::Supervisor`] fed by the agents' `/agent_<k>/status` heartbeats.
+//!
+//! [`SuperviseCore`] is pure. Heartbeats come in with the wall time they arrived at and the
+//! control tick the planner is at; a periodic check passes the wall time. What comes out is the
+//! supervisor's decisions. An agent is `Silent` when a heartbeat was seen from it and none for
+//! `silence` s (an agent never seen has not joined yet). A safe-stopped agent's `stale_inputs`
+//! are held for `silence / 2` s and become `InputStale` evidence only if the input is then not
+//! safe-stopped itself. A stall propagates down the sweep: when follower 5 dies, 4 and 6 wait for
+//! it, 3 waits for 4, 8 waits for 3, 9 waits for 8. Only the first link of that chain is evidence,
+//! and the others explain themselves by their own safe stop. Each (reporter, input) pair is given
+//! to the supervisor once per epoch.
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use formation_core::config::{AgentId, FormationFile};
+use formation_core::reconfig::{Decision, Evidence, Supervisor, SupervisorConfig};
+use formation_core::FormationError;
+
+/// One heartbeat, as the shell reads it off `/agent_<k>/status`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Heartbeat {
+    pub agent_id: AgentId,
+    pub safe_stop: bool,
+    pub stale_inputs: Vec<AgentId>,
+}
+
+/// The supervisor and the liveness of the team's heartbeats.
+#[derive(Debug, Clone)]
+pub struct SuperviseCore {
+    sup: Supervisor,
+    silence: f64,
+    /// wall s of each member's newest heartbeat (members seen at least once)
+    last_seen: BTreeMap<AgentId, f64>,
+    /// (reporter, input) pairs already given to the supervisor this epoch
+    reported: BTreeSet<(AgentId, AgentId)>,
+    /// each member's newest heartbeat: safe-stopped?
+    safe_stopped: BTreeMap<AgentId, bool>,
+    /// stale reports waiting for confirmation: (reporter, input) → wall s of the first report
+    pending: BTreeMap<(AgentId, AgentId), f64>,
+}
+
+impl SuperviseCore {
+    /// `silence`: s (wall) without a heartbeat before a member is declared silent.
+    pub fn new(file: FormationFile, cfg: SupervisorConfig, silence: f64) -> Result<SuperviseCore, FormationError> {
+        Ok(SuperviseCore {
+            sup: Supervisor::new(file, cfg)?,
+            silence,
+            last_seen: BTreeMap::new(),
+            reported: BTreeSet::new(),
+            safe_stopped: BTreeMap::new(),
+            pending: BTreeMap::new(),
+        })
+    }
+
+    pub fn supervisor(&self) -> &Supervisor {
+        &self.sup
+    }
+
+    /// The control tick at clock time `t` (s) of the design the team runs.
+    pub fn tick_at(&self, t: f64) -> u64 {
+        (t.max(0.0) * self.sup.current().control_rate).round() as u64
+    }
+
+    fn member(&self, k: AgentId) -> bool {
+        self.sup.current().index_of(k).is_some()
+    }
+
+    fn feed(&mut self, ev: Evidence, tick: u64, out: &mut Vec<Decision>) {
+        let epoch = self.sup.epoch();
+        let d = self.sup.on_evidence(ev, tick);
+        if self.sup.epoch() != epoch {
+            // a new design (or the stop): liveness of the members only, stale reports afresh
+            let members: BTreeSet<AgentId> = self.sup.current().ids.iter().copied().collect();
+            self.last_seen.retain(|k, _| members.contains(k) && !self.sup.lost().contains(k));
+            self.reported.clear();
+            self.pending.clear();
+        }
+        out.push(d);
+    }
+
+    /// A heartbeat from `hb.agent_id`, arrived at wall time `wall` (decisions come from
+    /// [`SuperviseCore::on_check`]).
+    pub fn on_heartbeat(&mut self, hb: &Heartbeat, wall: f64) {
+        if !self.member(hb.agent_id) || self.sup.lost().contains(&hb.agent_id) {
+            return;
+        }
+        self.last_seen.insert(hb.agent_id, wall);
+        self.safe_stopped.insert(hb.agent_id, hb.safe_stop);
+        if hb.safe_stop {
+            for &input in &hb.stale_inputs {
+                if !self.reported.contains(&(hb.agent_id, input)) {
+                    self.pending.entry((hb.agent_id, input)).or_insert(wall);
+                }
+            }
+        } else {
+            // running again: its reports are void
+            self.pending.retain(|(r, _), _| *r != hb.agent_id);
+        }
+    }
+
+    /// The periodic check at wall time `wall`: stale reports confirmed (held `silence / 2` s, the
+    /// input not safe-stopped itself), then members silent for longer than `silence`.
+    pub fn on_check(&mut self, wall: f64, tick: u64) -> Vec<Decision> {
+        let mut out = Vec::new();
+        let ripe: Vec<(AgentId, AgentId)> =
+            self.pending.iter().filter(|(_, &t)| wall - t >= self.silence / 2.0).map(|(&k, _)| k).collect();
+        for (reporter, input) in ripe {
+            self.pending.remove(&(reporter, input));
+            let explained = self.safe_stopped.get(&input).copied().unwrap_or(false);
+            if explained || self.sup.lost().contains(&input) || !self.reported.insert((reporter, input)) {
+                continue;
+            }
+            self.feed(Evidence::InputStale { reporter, input }, tick, &mut out);
+        }
+        let silent: Vec<AgentId> =
+            self.last_seen.iter().filter(|(_, &t)| wall - t > self.silence).map(|(&k, _)| k).collect();
+        for id in silent {
+            self.last_seen.remove(&id);
+            if self.member(id) && !self.sup.lost().contains(&id) {
+                self.feed(Evidence::Silent { id }, tick, &mut out);
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    fn core() -> SuperviseCore {
+        let f =
+            FormationFile::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_example.yaml")).unwrap();
+        SuperviseCore::new(f, SupervisorConfig::default(), 1.0).unwrap()
+    }
+
+    fn alive(c: &mut SuperviseCore, ids: &[AgentId], wall: f64) {
+        for &k in ids {
+            c.on_heartbeat(&Heartbeat { agent_id: k, safe_stop: false, stale_inputs: vec![] }, wall);
+        }
+    }
+
+    #[test]
+    fn a_silent_member_is_lost_once_and_the_design_switches() {
+        let mut c = core();
+        let all = [1, 2, 3, 4, 5, 6, 7, 8, 9];
+        alive(&mut c, &all, 0.0);
+        assert!(c.on_check(0.9, 90).is_empty(), "within the silence timeout");
+        alive(&mut c, &[1, 2, 3, 4, 6, 7, 8, 9], 0.9); // 5 falls silent
+        let d = c.on_check(1.05, 1500);
+        let [Decision::Switch(a)] = d.as_slice() else { panic!("{d:?}") };
+        assert_eq!((a.epoch, a.apply_tick, a.lost.clone()), (1, 1510, vec![5]));
+        assert!(c.on_check(5.0, 1600).len() == 8, "the others, now silent too, are lost one by one");
+        assert!(c.supervisor().stopped().is_some(), "down to nothing: stopped");
+    }
+
+    #[test]
+    fn stale_reports_of_every_observer_declare_the_input_lost() {
+        let mut c = core();
+        alive(&mut c, &[1, 2, 3, 4, 5, 6, 7, 8, 9], 0.0);
+        // 6 senses [5, 7], 7 senses [6, 1]: the observers of 7 are {6}
+        let hb = Heartbeat { agent_id: 6, safe_stop: true, stale_inputs: vec![7] };
+        c.on_heartbeat(&hb, 0.1);
+        assert!(c.on_check(0.5, 300).is_empty(), "held for confirmation: not yet silence / 2");
+        c.on_heartbeat(&hb, 0.3); // the repeated report keeps its first time
+        let d = c.on_check(0.65, 301);
+        let [Decision::Switch(a)] = d.as_slice() else { panic!("{d:?}") };
+        assert_eq!(a.lost, vec![7]);
+        // the same report again (the heartbeat repeats): nothing more
+        c.on_heartbeat(&hb, 0.7);
+        alive(&mut c, &[1, 2, 3, 4, 5, 8, 9], 1.0);
+        assert!(c.on_check(1.3, 303).is_empty(), "7 is lost already");
+        assert_eq!(c.supervisor().epoch(), 1);
+        // heartbeats from the lost agent are ignored; it is never "silent" again
+        alive(&mut c, &[7], 0.3);
+        assert!(c.on_check(0.5, 302).is_empty());
+    }
+
+    #[test]
+    fn a_stall_down_the_sweep_is_not_a_loss() {
+        // follower 5 dies: 4 and 6 wait for it, 3 for 4, 8 for 3, 9 for 8 (each safe-stopped)
+        let mut c = core();
+        alive(&mut c, &[1, 2, 3, 4, 5, 6, 7, 8, 9], 0.0);
+        let stop = |c: &mut SuperviseCore, k: AgentId, stale: &[AgentId], wall: f64| {
+            c.on_heartbeat(&Heartbeat { agent_id: k, safe_stop: true, stale_inputs: stale.to_vec() }, wall)
+        };
+        // 9's report comes before 8 says it is stopped itself: held, then explained
+        stop(&mut c, 9, &[8], 0.05);
+        stop(&mut c, 8, &[3], 0.1);
+        stop(&mut c, 3, &[4], 0.12);
+        stop(&mut c, 4, &[5], 0.15);
+        stop(&mut c, 6, &[5], 0.18);
+        stop(&mut c, 7, &[6], 0.2);
+        let d = c.on_check(0.75, 1520);
+        // 4's report of 5 is noted (6, the other observer of 5, not yet counted), 6's completes it
+        let switches: Vec<_> = d.iter().filter(|d| matches!(d, Decision::Switch(_))).collect();
+        let [Decision::Switch(a)] = switches.as_slice() else { panic!("only 5 is lost: {d:?}") };
+        assert_eq!(a.lost, vec![5]);
+        assert_eq!(a.apply_tick, 1530);
+    }
+
+    #[test]
+    fn an_agent_never_seen_is_not_silent() {
+        let mut c = core();
+        alive(&mut c, &[1, 2], 0.0);
+        assert!(c.on_check(0.5, 10).is_empty());
+        assert_eq!(c.tick_at(15.004), 1500);
+    }
+}
