@@ -11,7 +11,10 @@
 #          [--duration S] [--real-time-factor X] [--seed N] [--host-network] [--release|--debug]
 #          [--no-build] [--reverse-order] [--late ID:SECONDS] [--noise-pos M] [--noise-yaw RAD]
 #          [--loop-qos reliable|best_effort] [--quiet] [--hosts [--netem "delay 5ms"]] [--world-param NAME:=VALUE]... [--planner-param NAME:=VALUE]... [--installed]
-#          [--platform single_integrator|omni|diff_drive_payload]
+#          [--platform single_integrator|omni|diff_drive_payload] [--supervise]
+# --supervise: every agent publishes /agent_<k>/status heartbeats (status_period 0.2 s) and the
+#   planner runs the supervisor (supervise:=true): an agent lost for good is detected and the
+#   survivors' design announced on /formation/design (issue 19; the nodes do not switch to it yet).
 # --platform: every agent on this robot base model (README, "Driving real bases"): the formation file
 #   plus `platform: KIND`, written to OUT/formation.yaml and used by every process.
 # --installed: the executables of the colcon-built packages, each where `ros2 run PKG EXE` finds it:
@@ -39,7 +42,7 @@ MODE=lockstep RATE=100 LAW="" OUT="$ROOT/out/example" SCENARIO="" FORMATION="$RO
 DURATION="" RTF=1 SEED="" HOSTNET=0 PROFILE="" BUILD=1 REVERSE=0 LATE="" QUIET=0 TIMING=""
 NOISE_POS=0 NOISE_YAW=0 LOOP_QOS=""
 STEP_TIMEOUT=5 STARTUP_TIMEOUT=90 HOSTS=0 NETEM="" WORLD_EXTRA=() PLANNER_EXTRA=() INSTALLED=0
-RECORD="" PLATFORM=""
+RECORD="" PLATFORM="" SUPERVISE=0
 
 die() { echo "run_example: $*" >&2; exit 2; }
 need() { [ $# -ge 2 ] || die "$1 needs a value"; }
@@ -74,6 +77,7 @@ while [ $# -gt 0 ]; do
     --installed) INSTALLED=1 BUILD=0; shift ;;
     --record) need "$@"; RECORD=$2; shift 2 ;;
     --platform) need "$@"; PLATFORM=$2; shift 2 ;;
+    --supervise) SUPERVISE=1; shift ;;
     -h|--help) sed -n '2,32p' "$0"; exit 0 ;;
     *) die "unknown option '$1' (see --help)" ;;
   esac
@@ -231,6 +235,10 @@ if [ "$TIMING" != reactive ]; then
 fi
 # every agent runs at the world's rate (T = 1 / rate for the prediction)
 AGENT=(-p "timing:=$TIMING" -p "control_rate:=$RATE" -p "loop_qos:=$LOOP_QOS")
+if [ "$SUPERVISE" = 1 ]; then
+  AGENT+=(-p "status_period:=0.2")
+  PLANNER_EXTRA+=(-p "supervise:=true")
+fi
 
 start_agent() { # id
   local id=$1
