@@ -25,6 +25,7 @@
 //! `main.rs` only moves messages.
 
 pub mod node;
+pub mod switch;
 pub mod wire;
 
 use std::collections::BTreeMap;

@@ -37,7 +37,10 @@ fn a_lost_follower_is_announced_once_and_a_lost_leader_stops_the_team_with_the_r
     kill9(&victim).unwrap();
     let killed = Instant::now();
     let seen = wait_for_line(&planner_log, "supervisor: epoch 1:", Duration::from_secs(30)).unwrap();
-    eprintln!("follower 5 killed at world t = 15 s; the new design announced {:.2} s (wall) later", (seen - killed).as_secs_f64());
+    eprintln!(
+        "follower 5 killed at world t = 15 s; the new design announced {:.2} s (wall) later",
+        (seen - killed).as_secs_f64()
+    );
     // the survivors' design, computed here independently of the nodes
     let redesign = formation(&["redesign", paper_example().to_str().unwrap(), "--lose", "5"]).unwrap();
     let fingerprint = redesign
@@ -53,13 +56,19 @@ fn a_lost_follower_is_announced_once_and_a_lost_leader_stops_the_team_with_the_r
     let l = &lines[0];
     assert!(l.contains("agents [5] lost"), "{l}");
     assert!(l.contains("new design for [1, 2, 3, 4, 6, 7, 8, 9]"), "{l}");
-    assert!(l.contains(&format!("fingerprint {fingerprint},")), "fingerprint of `formation redesign --lose 5`: {fingerprint}; {l}");
+    assert!(
+        l.contains(&format!("fingerprint {fingerprint},")),
+        "fingerprint of `formation redesign --lose 5`: {fingerprint}; {l}"
+    );
     // leader 1: no gps follower to promote, no design: the team stops and says why
     let leader = wait_node(run.pid(), "leader_1", Duration::from_secs(5)).unwrap();
     kill9(&leader).unwrap();
     let killed = Instant::now();
     let seen = wait_for_line(&planner_log, "supervisor: epoch 2: the team stops:", Duration::from_secs(30)).unwrap();
-    eprintln!("leader 1 killed at world t = 20 s; the stop announced {:.2} s (wall) later", (seen - killed).as_secs_f64());
+    eprintln!(
+        "leader 1 killed at world t = 20 s; the stop announced {:.2} s (wall) later",
+        (seen - killed).as_secs_f64()
+    );
     let log = std::fs::read_to_string(&planner_log).unwrap();
     assert!(
         log.contains("leader 1 is lost and no surviving follower is marked `gps: true` to take its place"),

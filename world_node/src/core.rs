@@ -181,6 +181,13 @@ pub struct WorldCore {
     steps: u64,
     /// `/formation/state` every this many ticks
     state_every: u64,
+    /// agents lost for good (issue 19): held still, not waited for, their commands ignored, not
+    /// in the recorded error
+    lost: std::collections::BTreeSet<AgentId>,
+    /// until the switch: the lost agents' sweep dependents, held still and not waited for
+    stalled: std::collections::BTreeSet<AgentId>,
+    /// the announced design and the tick it applies from
+    switch: Option<(u64, formation_core::Design)>,
 }
 
 /// How the core is set up (from the node's settings).
@@ -215,7 +222,47 @@ impl WorldCore {
             sent_tick0: false,
             steps: cfg.steps,
             state_every: cfg.state_every.max(1),
+            lost: Default::default(),
+            stalled: Default::default(),
+            switch: None,
         }
+    }
+
+    /// Reconfiguration (issue 19; formation_core::reconfig, whose reference this follows): the
+    /// agents `lost` are gone for good and `design` (the survivors') applies from tick
+    /// `apply_tick`. From now on the lost agents and, until the switch, their sweep dependents
+    /// under the running design (`stalled`) are held still (zero command), not waited for, and
+    /// their commands ignored; at `apply_tick` the world senses for `design`.
+    pub fn reconfigure(
+        &mut self,
+        lost: &[AgentId],
+        stalled: std::collections::BTreeSet<AgentId>,
+        apply_tick: u64,
+        design: formation_core::Design,
+    ) {
+        self.lost.extend(lost.iter().copied());
+        self.stalled = stalled;
+        for id in self.lost.iter().chain(&self.stalled).copied().collect::<Vec<_>>() {
+            self.ahead.remove(&id);
+            let still = match self.world.platform(id).map(|p| p.kind) {
+                Some(formation_core::platform::PlatformKind::SingleIntegrator) | None => {
+                    Command::Velocity(Vector3::zeros())
+                }
+                Some(_) => Command::Base { command: BaseCommand::default(), scale: 1.0 },
+            };
+            let _ = self.world.hold(id, self.tick_t, still);
+        }
+        self.switch = Some((apply_tick, design));
+    }
+
+    /// Lost, or stalled until the switch: held still and not waited for.
+    fn held_still(&self, id: AgentId) -> bool {
+        self.lost.contains(&id) || self.stalled.contains(&id)
+    }
+
+    /// The agents lost for good.
+    pub fn lost(&self) -> &std::collections::BTreeSet<AgentId> {
+        &self.lost
     }
 
     /// Record into `summary` (window) and stream rows to `csv`.
@@ -278,6 +325,10 @@ impl WorldCore {
     }
 
     fn on_command(&mut self, id: AgentId, stamp: f64, cmd: Command, received: Instant) {
+        if self.held_still(id) {
+            self.record.late += 1;
+            return;
+        }
         let cmd = self.actuator(cmd);
         if let Command::Velocity(velocity) = cmd {
             if !velocity.iter().all(|x| x.is_finite()) {
@@ -437,6 +488,12 @@ impl WorldCore {
         let t = k as f64 * self.h;
         self.world.t = t;
         self.tick_t = t;
+        if self.switch.as_ref().is_some_and(|(at, _)| *at <= k) {
+            let (_, d) = self.switch.take().expect("checked");
+            let sensing = d.followers().into_iter().filter_map(|f| d.row(f).map(|r| (f, r.neighbors))).collect();
+            self.world.reconfigure(&d, sensing);
+            self.stalled.clear();
+        }
         self.promote();
         self.drop_future_maneuvers();
         t
@@ -465,7 +522,7 @@ impl WorldCore {
         let m = m.at(t);
         let rows = self.world.rows(&m.s, &m.tau);
         let targets: Vec<Vector3<f64>> = rows.iter().map(|r| r.target).collect();
-        let max_error = rows.iter().map(|r| r.error).fold(0.0, f64::max);
+        let max_error = rows.iter().filter(|r| !self.lost.contains(&r.id)).map(|r| r.error).fold(0.0, f64::max);
         self.record.summary.push(t, max_error);
         if let Some(csv) = self.record.csv.as_mut() {
             let g = self.world.recorded_states(&targets);
@@ -482,7 +539,7 @@ impl WorldCore {
     /// t is held. Ahead timing: also the command for t + lookahead is in (unless `last`).
     fn all_answered(&self, t: f64, last: bool) -> bool {
         let ahead = self.timing.lookahead() as f64 * self.h;
-        self.world.ids().iter().filter(|&&id| !self.liveness.is_dead(id)).all(|&id| {
+        self.world.ids().iter().filter(|&&id| !self.liveness.is_dead(id) && !self.held_still(id)).all(|&id| {
             if self.latency > 0.0 {
                 let want = if last { t } else { t + ahead };
                 return self.sent.get(&id).is_some_and(|&s| s + EPS >= want);
@@ -522,7 +579,7 @@ impl WorldCore {
             .ids()
             .iter()
             .copied()
-            .filter(|&id| !self.newest_command(id).is_some_and(|s| s + EPS >= t + lookahead))
+            .filter(|&id| !self.held_still(id) && !self.newest_command(id).is_some_and(|s| s + EPS >= t + lookahead))
             .collect();
         let mut declared_dead = Vec::new();
         for &id in &missing {
@@ -575,7 +632,7 @@ impl WorldCore {
             if k > 0 {
                 let due = if self.timing.is_ahead() { t } else { t - self.h };
                 for id in self.world.ids().to_vec() {
-                    if !self.world.command_stamp(id).is_some_and(|s| s + EPS >= due) {
+                    if !self.held_still(id) && !self.world.command_stamp(id).is_some_and(|s| s + EPS >= due) {
                         self.record.miss(id, Some(t));
                     }
                 }

@@ -267,6 +267,21 @@ impl World {
         &self.ids
     }
 
+    /// Switch to `design` (issue 19, formation_core::reconfig): its leaders get GPS, its
+    /// followers' sensing is `sensing`, its members' targets are its nominal poses at its θ.
+    /// Agents not in `design` stay bodies in the world (held, measured by nobody, their old
+    /// targets' nominal poses kept).
+    pub fn reconfigure(&mut self, design: &Design, sensing: BTreeMap<AgentId, [AgentId; 2]>) {
+        self.leaders = design.leaders;
+        self.theta = design.theta;
+        for (j, &id) in design.ids.iter().enumerate() {
+            if let Some(i) = self.index_of(id) {
+                self.nominal[i] = design.nominal[j];
+            }
+        }
+        self.sensing = sensing;
+    }
+
     /// The two leaders.
     pub fn leaders(&self) -> [AgentId; 2] {
         self.leaders

@@ -1,0 +1,244 @@
+//! A follower across a design switch (issue 19; docs/DESIGN.md "Reconfiguration"): pure, inputs
+//! in, outputs out. [`FollowerSwitch`] runs the current design's [`FollowerStep`]. A
+//! `/formation/design` announcement checked by
+//! [`Announcement::accept_for`](formation_core::reconfig::Announcement::accept_for) makes the new
+//! parameters' step pending. The first input of a step at or after the apply tick switches to it:
+//! new neighbours, new weights and sweep partners, an empty sweep state. Inputs of earlier steps
+//! still go to the previous design's step, because ahead timings have earlier steps in progress
+//! at the switch. A follower that is not a member of the new design, or a team that stops,
+//! commands nothing more.
+
+use formation_core::config::AgentId;
+use formation_core::params::AgentParams;
+use formation_core::reconfig::{Announcement, Rejection, Role};
+use formation_node::Timing;
+
+use crate::{FollowerStep, Input, Output, Rejected, SweepKind};
+
+/// Why a follower does not take an announcement (it keeps its design and logs this).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SwitchError {
+    #[error(transparent)]
+    Rejected(#[from] Rejection),
+    #[error(
+        "the new design makes follower {0} a leader: a follower process cannot be promoted (start leader_node for it)"
+    )]
+    Promoted(AgentId),
+}
+
+/// What an accepted announcement did.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Switch {
+    /// The new step runs from `apply_tick` on, sensing `neighbours`.
+    Pending { epoch: u32, apply_tick: u64, neighbours: [AgentId; 2] },
+    /// Not a member of the new design: stopped for good.
+    Dropped { epoch: u32 },
+}
+
+/// The follower with its design epochs.
+pub struct FollowerSwitch {
+    timing: Timing,
+    follow_clock: bool,
+    epoch: u32,
+    current: FollowerStep,
+    /// The previous design's step and the apply tick: it takes the steps before it.
+    previous: Option<(u64, FollowerStep)>,
+    /// The accepted design's step, from its apply tick on.
+    pending: Option<(u64, u32, FollowerStep)>,
+    /// Why it stopped for good (dropped from the design, or the team stopped).
+    stopped: Option<String>,
+    /// Inputs ignored while stopped.
+    pub ignored: u64,
+}
+
+impl FollowerSwitch {
+    /// Epoch 0: the design the node was started with.
+    pub fn new(step: FollowerStep, timing: Timing, follow_clock: bool) -> FollowerSwitch {
+        FollowerSwitch {
+            timing,
+            follow_clock,
+            epoch: 0,
+            current: step,
+            previous: None,
+            pending: None,
+            stopped: None,
+            ignored: 0,
+        }
+    }
+
+    pub fn id(&self) -> AgentId {
+        self.current.params().agent_id
+    }
+
+    /// The epoch of the design running now.
+    pub fn epoch(&self) -> u32 {
+        self.epoch
+    }
+
+    /// The step running now.
+    pub fn current(&self) -> &FollowerStep {
+        &self.current
+    }
+
+    pub fn stopped(&self) -> Option<&str> {
+        self.stopped.as_deref()
+    }
+
+    /// An announcement at tick `now`: checked, then the new step pending (or dropped).
+    pub fn on_design(&mut self, a: &Announcement, now: u64) -> Result<Switch, SwitchError> {
+        let have = self.pending.as_ref().map(|p| p.1).unwrap_or(self.epoch);
+        match a.accept_for(self.id(), have, now)? {
+            Role::Dropped => {
+                self.stopped = Some(format!("not a member of the design of epoch {}", a.epoch));
+                self.pending = None;
+                Ok(Switch::Dropped { epoch: a.epoch })
+            }
+            Role::Member(AgentParams::Leader(_)) => Err(SwitchError::Promoted(self.id())),
+            Role::Member(AgentParams::Follower(p)) => {
+                let neighbours = p.neighbors;
+                let mut step = FollowerStep::with_timing(p, self.timing);
+                if self.follow_clock {
+                    step.follow_clock();
+                }
+                self.pending = Some((a.apply_tick, a.epoch, step));
+                Ok(Switch::Pending { epoch: a.epoch, apply_tick: a.apply_tick, neighbours })
+            }
+        }
+    }
+
+    /// The team stops (no admissible design): nothing more is commanded.
+    pub fn on_stop(&mut self, epoch: u32, reason: &str) {
+        self.stopped = Some(format!("the team stopped at epoch {epoch}: {reason}"));
+        self.pending = None;
+    }
+
+    /// Switch when `step` reaches the pending design's apply tick.
+    fn maybe_switch(&mut self, step: u64) {
+        if self.pending.as_ref().is_some_and(|p| step >= p.0) {
+            let (at, epoch, new) = self.pending.take().expect("checked");
+            let old = std::mem::replace(&mut self.current, new);
+            self.previous = Some((at, old));
+            self.epoch = epoch;
+        }
+    }
+
+    /// One input (the step it belongs to decides which design takes it).
+    pub fn handle(&mut self, input: Input) -> Result<Vec<Output>, Rejected> {
+        if self.stopped.is_some() {
+            self.ignored += 1;
+            return Ok(vec![]);
+        }
+        let step = match &input {
+            Input::Relative { step, .. } | Input::Sweep { step, .. } => *step,
+        };
+        self.maybe_switch(step);
+        match &mut self.previous {
+            Some((at, prev)) if step < *at => prev.handle(input),
+            _ => self.current.handle(input),
+        }
+    }
+
+    /// The node's clock moved (sim time): both designs' steps follow it.
+    pub fn clock(&mut self, now: f64) -> Vec<Output> {
+        if self.stopped.is_some() {
+            return vec![];
+        }
+        let mut out = self.current.clock(now);
+        if let Some((_, prev)) = &mut self.previous {
+            out.extend(prev.clock(now));
+        }
+        out
+    }
+
+    /// The sweep messages the running design uses (what the shell subscribes to now).
+    pub fn sweep_inputs(&self) -> Vec<(AgentId, SweepKind)> {
+        if self.stopped.is_some() {
+            return vec![];
+        }
+        self.current.sweep_inputs()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use formation_core::config::FormationFile;
+    use formation_core::reconfig::{Decision, Evidence, Supervisor, SupervisorConfig};
+    use formation_core::Design;
+    use nalgebra::Vector3;
+    use std::path::Path;
+
+    fn paper() -> FormationFile {
+        FormationFile::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_example.yaml")).unwrap()
+    }
+
+    fn follower(id: AgentId) -> FollowerSwitch {
+        match Design::new(&paper()).unwrap().agent_params(id).unwrap() {
+            AgentParams::Follower(p) => FollowerSwitch::new(FollowerStep::new(p), Timing::Reactive, false),
+            _ => panic!(),
+        }
+    }
+
+    fn lose5(at: u64) -> Announcement {
+        let mut s = Supervisor::new(paper(), SupervisorConfig { switch_margin_ticks: 0 }).unwrap();
+        match s.on_evidence(Evidence::Silent { id: 5 }, at) {
+            Decision::Switch(a) => *a,
+            d => panic!("{d:?}"),
+        }
+    }
+
+    #[test]
+    fn the_step_of_the_input_decides_the_design() {
+        // follower 4 senses [3, 5]; without 5 it senses [3, 6] (formation redesign --lose 5)
+        let mut f = follower(4);
+        assert_eq!(f.current().neighbours(), [3, 5]);
+        let a = lose5(100);
+        assert_eq!(f.on_design(&a, 90).unwrap(), Switch::Pending { epoch: 1, apply_tick: 100, neighbours: [3, 6] });
+        let rel = |step, target| Input::Relative {
+            step,
+            stamp: step as f64 * 0.01,
+            target,
+            g_rel: Vector3::new(1.0, 0.0, 0.0),
+        };
+        // before the apply tick: the old design (5 is a neighbour)
+        f.handle(rel(99, 5)).unwrap();
+        assert_eq!((f.epoch(), f.current().neighbours()), (0, [3, 5]));
+        // the apply tick: the new design, its neighbour 6
+        f.handle(rel(100, 6)).unwrap();
+        assert_eq!((f.epoch(), f.current().neighbours()), (1, [3, 6]));
+        assert!(f.sweep_inputs().iter().all(|(a, _)| *a != 5), "{:?}", f.sweep_inputs());
+        // a late input of step 99 still goes to the old design's step (no rejection)
+        assert!(f.handle(rel(99, 3)).is_ok());
+        // the same announcement again: stale epoch
+        assert!(matches!(f.on_design(&a, 101), Err(SwitchError::Rejected(Rejection::StaleEpoch { got: 1, have: 1 }))));
+    }
+
+    #[test]
+    fn a_follower_left_out_or_a_stopped_team_commands_nothing() {
+        let mut f = follower(5);
+        assert_eq!(f.on_design(&lose5(10), 5).unwrap(), Switch::Dropped { epoch: 1 });
+        let rel = Input::Relative { step: 11, stamp: 0.11, target: 4, g_rel: Vector3::zeros() };
+        assert_eq!(f.handle(rel).unwrap(), vec![]);
+        assert_eq!(f.ignored, 1);
+        let mut g = follower(6);
+        g.on_stop(3, "2 agent(s) would be left");
+        assert!(g.stopped().unwrap().contains("epoch 3"));
+        assert!(g.sweep_inputs().is_empty());
+    }
+
+    #[test]
+    fn a_promotion_is_refused_by_a_follower_process() {
+        let mut file = paper();
+        for a in &mut file.formation.agents {
+            a.gps = a.id == 6;
+        }
+        let mut s = Supervisor::new(file.clone(), SupervisorConfig::default()).unwrap();
+        let Decision::Switch(a) = s.on_evidence(Evidence::Silent { id: 1 }, 10) else { panic!() };
+        let p = match Design::new(&file).unwrap().agent_params(6).unwrap() {
+            AgentParams::Follower(p) => p,
+            _ => panic!(),
+        };
+        let mut f = FollowerSwitch::new(FollowerStep::new(p), Timing::Reactive, false);
+        assert_eq!(f.on_design(&a, 10).unwrap_err(), SwitchError::Promoted(6));
+    }
+}
