@@ -456,3 +456,114 @@ fn saturating_bases_count_the_reference_saturated_ticks() {
     assert!(ref_sat.1[4] > 0, "the single integrator with a speed limit too (agent 5: counted on its limit)");
     assert_eq!(world_sat, ref_sat);
 }
+
+/// Follower 5 lost for good at tick 300 (3 s), the survivors' design from tick 310: the whole
+/// distributed loop in process, every follower an `agent_node::switch::FollowerSwitch` taking
+/// the supervisor's announcement, the world's core switching at the announced tick. It equals
+/// the centralized reference across the switch (`formation_core::reconfig::simulate_reconfig`
+/// with the same schedule) at every tick, for every agent, the lost one included (held where it
+/// stopped).
+#[test]
+fn a_lost_follower_and_the_switch_equal_the_reference_across_it() {
+    use agent_node::switch::{FollowerSwitch, Switch};
+    use formation_core::reconfig::{
+        dependents, simulate_reconfig, Decision, Evidence, Loss, ReconfigSchedule, Supervisor, SupervisorConfig,
+    };
+    use formation_core::sim::YawModel;
+    use std::collections::BTreeSet;
+
+    let PaperLoop { design, traj, world, mut leaders, followers, rate, h, g0, .. } = paper_loop(Timing::Reactive);
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_example.yaml");
+    let file = FormationFile::load(&path).unwrap();
+    let (lost_at, margin, duration) = (300u64, 10u64, 8.0);
+    let steps = (duration * rate) as u64;
+    let schedule = ReconfigSchedule {
+        losses: vec![Loss { lose: vec![5], lost_at_tick: lost_at, switch_at_tick: Some(lost_at + margin) }],
+    };
+    let reference = simulate_reconfig(&file, &schedule, &traj, &g0, steps, YawModel::Wrapped).unwrap();
+    let mut supervisor = Supervisor::new(file, SupervisorConfig { switch_margin_ticks: margin }).unwrap();
+    let mut followers: BTreeMap<AgentId, FollowerSwitch> =
+        followers.into_iter().map(|(k, f)| (k, FollowerSwitch::new(f, Timing::Reactive, false))).collect();
+    let mut core = lockstep_core(world, rate, duration, Timing::Reactive);
+    let mut worst: f64 = 0.0;
+    for k in 0..=steps {
+        let t = k as f64 * h;
+        if k == lost_at {
+            // 5 is gone (its process killed between ticks): the supervisor decides, everyone takes it
+            followers.remove(&5);
+            let Decision::Switch(a) = supervisor.on_evidence(Evidence::Silent { id: 5 }, k) else { panic!() };
+            assert_eq!(a.apply_tick, lost_at + margin);
+            for f in followers.values_mut() {
+                assert!(matches!(f.on_design(&a, k), Ok(Switch::Pending { epoch: 1, .. })));
+            }
+            let stalled = dependents(&design, &BTreeSet::from([5]));
+            core.reconfigure(&a.lost, stalled, a.apply_tick, supervisor.current().clone());
+        }
+        let frame = core.lockstep_begin(k, Instant::now());
+        for (a, &id) in design.ids.iter().enumerate() {
+            let d = (core.world.state(id).unwrap() - reference.traj.g[k as usize][a]).norm();
+            worst = worst.max(d);
+        }
+        if k == steps {
+            break;
+        }
+        let m = traj.eval(t);
+        let sample = Maneuver { stamp: t, s: m.s, tau: m.tau, s_dot: m.s_dot, tau_dot: m.tau_dot };
+        core.apply(Event::Maneuver(sample));
+        // leaders, then the followers' measurements, then the sweep along the running designs
+        let mut queue: VecDeque<(AgentId, Output)> = VecDeque::new();
+        let mut commands: BTreeMap<AgentId, Vector3<f64>> = BTreeMap::new();
+        for gps in &frame.gps {
+            let l = leaders.get_mut(&gps.agent).unwrap();
+            assert!(l.on_fix(Fix { step: k, stamp: t, pose: gps.pose }).unwrap().is_empty());
+            let c = l.on_maneuver(sample).unwrap().pop().unwrap();
+            commands.insert(gps.agent, c.velocity);
+            queue.push_back((
+                gps.agent,
+                Output::Sweep { step: k, stamp: t, kind: SweepKind::Velocity, value: c.velocity },
+            ));
+        }
+        for r in frame.relative.values().flatten() {
+            let Some(f) = followers.get_mut(&r.observer) else { continue }; // 5's measurements: nobody reads them
+            let outs = f.handle(Input::Relative { step: k, stamp: t, target: r.target, g_rel: r.pose }).unwrap();
+            queue.extend(outs.into_iter().map(|o| (r.observer, o)));
+        }
+        while let Some((sender, out)) = queue.pop_front() {
+            match out {
+                Output::Command { velocity, .. } => {
+                    commands.insert(sender, velocity);
+                }
+                Output::Sweep { step, stamp, kind, value } => {
+                    for (&k2, f) in followers.iter_mut() {
+                        if f.sweep_inputs().contains(&(sender, kind)) {
+                            let outs = f.handle(Input::Sweep { step, stamp, sender, kind, value }).unwrap();
+                            queue.extend(outs.into_iter().map(|o| (k2, o)));
+                        }
+                    }
+                }
+            }
+        }
+        let degraded = (lost_at..lost_at + margin).contains(&k);
+        let expected = if k < lost_at {
+            9
+        } else if degraded {
+            2
+        } else {
+            8
+        };
+        assert_eq!(commands.len(), expected, "tick {k}: {:?}", commands.keys().collect::<Vec<_>>());
+        for (&id, v) in &commands {
+            core.apply(command(id, t, *v));
+        }
+        assert!(core.lockstep_ready(k), "tick {k}: every command the world waits for is in");
+        core.lockstep_end(k).expect("recorded");
+    }
+    for f in followers.values() {
+        assert_eq!(f.epoch(), 1, "follower {} switched", f.id());
+    }
+    eprintln!("max |g_distributed - g_reference| over {steps} ticks across the switch: {worst:.3e}");
+    assert!(worst < 1e-8, "the distributed loop departs from the reference across the switch by {worst:.3e}");
+    // and the survivors are in formation again at the end (the members' error: 5 excluded)
+    let end = reference.survivor_max_errors()[steps as usize - 1]; // the last tick the loop recorded
+    assert!(core.last_error() < 1e-2 && (core.last_error() - end).abs() < 1e-8, "{} vs {end}", core.last_error());
+}
