@@ -12,9 +12,10 @@
 #          [--no-build] [--reverse-order] [--late ID:SECONDS] [--noise-pos M] [--noise-yaw RAD]
 #          [--loop-qos reliable|best_effort] [--quiet] [--hosts [--netem "delay 5ms"]] [--world-param NAME:=VALUE]... [--planner-param NAME:=VALUE]... [--installed]
 #          [--platform single_integrator|omni|diff_drive_payload] [--supervise]
-# --supervise: every agent publishes /agent_<k>/status heartbeats (status_period 0.2 s) and the
-#   planner runs the supervisor (supervise:=true): an agent lost for good is detected and the
-#   survivors' design announced on /formation/design (issue 19; the nodes do not switch to it yet).
+# --supervise: every agent publishes /agent_<k>/status heartbeats (status_period 0.2 s), the
+#   planner runs the supervisor (supervise:=true), and every agent and the world follow its
+#   /formation/design (follow_design:=true): an agent lost for good is detected, the survivors'
+#   design announced, and the team switches to it at the announced tick (issue 19).
 # --platform: every agent on this robot base model (README, "Driving real bases"): the formation file
 #   plus `platform: KIND`, written to OUT/formation.yaml and used by every process.
 # --installed: the executables of the colcon-built packages, each where `ros2 run PKG EXE` finds it:
@@ -222,6 +223,7 @@ WORLD=(-p "formation_file:=$FORMATION" "${SCEN[@]}" -p "mode:=$MODE" -p "rate:=$
 [ -n "$DURATION" ] && WORLD+=(-p "duration:=$DURATION")
 [ -n "$SEED" ] && WORLD+=(-p "seed:=$SEED")
 [ -n "$LAW" ] && WORLD+=(-p "law:=$LAW")
+[ "$SUPERVISE" = 1 ] && WORLD+=(-p "follow_design:=true")
 WORLD+=("${WORLD_EXTRA[@]}")
 SYNC=false; [ "$MODE" = lockstep ] && SYNC=true
 # predictive: the leader waits for the planner's sample of t_{k+1} (published at t_k), at most
@@ -236,7 +238,7 @@ fi
 # every agent runs at the world's rate (T = 1 / rate for the prediction)
 AGENT=(-p "timing:=$TIMING" -p "control_rate:=$RATE" -p "loop_qos:=$LOOP_QOS")
 if [ "$SUPERVISE" = 1 ]; then
-  AGENT+=(-p "status_period:=0.2")
+  AGENT+=(-p "status_period:=0.2" -p "follow_design:=true")
   PLANNER_EXTRA+=(-p "supervise:=true")
 fi
 

@@ -15,13 +15,14 @@
 //! (`formation_node::control::AgentCore` around `FollowerStep`, run by
 //! `formation_node::agent_shell::run_agent`). On shutdown it publishes a zero `cmd_vel`.
 
+use agent_node::node::{Accept, Follower};
 use agent_node::FollowerStep;
 use anyhow::{Context as _, Result};
 use formation_core::params::FollowerParams;
-use formation_msgs::msg::{RelativeStates, SweepMessage};
+use formation_msgs::msg::{FormationDesign, RelativeStates, SweepMessage};
 use formation_node::agent_io::{AgentOutputs, BaseSetup};
 use formation_node::agent_params::AgentNodeParams;
-use formation_node::agent_shell::{known_now, node_main, run_agent, AgentEvent};
+use formation_node::agent_shell::{known_now, node_main, run_agent, AgentEvent, Resubscribe, RunOptions};
 use formation_node::control::{watchdog_timeout, AgentCore};
 use formation_node::core_params::ParamAudit;
 use formation_node::reader::{self, Inbox, Verdict};
@@ -70,12 +71,25 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     if clock.is_sim() {
         step.follow_clock();
     }
-    // both neighbours' relative measurements of a tick in one message (one DDS event, issue 7)
+    let sweep_inputs = step.sweep_inputs();
+    let follower = Follower::new(step, timing, clock.is_sim(), fingerprint);
+    let accept = follower.accept.clone();
+    // both neighbours' relative measurements of a tick in one message (one DDS event, issue 7),
+    // of the running design's neighbours (or, around a switch, the other design's)
     let rel = shell.subscription::<RelativeStates>("relative", qos::control_reader(loop_qos))?;
-    let c = clock.clone();
+    let (c, acc) = (clock.clone(), accept.clone());
     inbox.forward(rel, &format!("/agent_{id}/relative"), move |m: RelativeStates| {
+        let pairs = acc.lock().unwrap_or_else(|e| e.into_inner()).neighbours.clone();
+        let now = known_now(&c);
+        let mut tries = pairs.iter().map(|&n| agent_node::wire::relatives_input(&m, id, n, now));
+        let first = tries.next().unwrap_or_default();
+        let parts = if first.iter().all(Result::is_ok) {
+            first
+        } else {
+            tries.find(|t| t.iter().all(Result::is_ok)).unwrap_or(first)
+        };
         Verdict::Many(
-            agent_node::wire::relatives_input(&m, id, neighbours, known_now(&c))
+            parts
                 .into_iter()
                 .map(|r| match r {
                     Ok(input) => Verdict::Forward(AgentEvent::Input(input)),
@@ -85,23 +99,74 @@ async fn run(mut shell: NodeShell) -> Result<()> {
         )
     });
     // only the sweep messages this follower uses, each kind on its own topic
-    for (i, kind) in step.sweep_inputs() {
-        let topic = agent_node::wire::sweep_topic(i, kind);
-        let sw = shell.subscription::<SweepMessage>(&topic, qos::control_reader(loop_qos))?;
-        let c = clock.clone();
-        inbox.forward(sw, &topic, move |m: SweepMessage| {
-            match agent_node::wire::sweep_input(&m, i, kind, fingerprint, known_now(&c)) {
-                Ok(input) => Verdict::Forward(AgentEvent::Input(input)),
-                Err(why) => Verdict::Reject(why.to_string()),
-            }
-        });
+    let mut sweeps = sweep_subscriber(clock.clone(), accept.clone(), loop_qos);
+    let codes: Vec<(u32, u8)> = sweep_inputs.iter().map(|&(i, k)| (i, agent_node::wire::kind_code(k))).collect();
+    for line in sweeps(&mut shell, &mut inbox, &codes) {
+        log::debug!("{line}");
     }
     base.subscribe(&mut shell, &mut inbox, id, AgentEvent::Odom)?;
-    inbox.close();
+    let mut opts = RunOptions::new(own.status_period);
+    if own.follow_design {
+        // the supervisor's designs (issue 19): the inbox stays open for the switch's subscriptions
+        let d = shell.subscription::<FormationDesign>("/formation/design", qos::latched())?;
+        inbox.forward(d, "/formation/design", |m: FormationDesign| Verdict::Forward(AgentEvent::Design(Box::new(m))));
+        opts.resubscribe = Some(sweeps);
+        log::info!("follower {id}: follows /formation/design (switches at its apply tick)");
+    } else {
+        inbox.close();
+    }
     // Watchdog: no command from fresh inputs for `watchdog_timeout` s → zero command.
-    let core = AgentCore::new(step, driver, timing, watchdog_timeout);
-    run_agent(shell, core, outputs, inbox, own.status_period).await?;
+    let core = AgentCore::new(follower, driver, timing, watchdog_timeout);
+    run_agent(shell, core, outputs, inbox, opts).await?;
     Ok(())
+}
+
+/// Read exactly these sweep topics: (sender, kind code); the others this follower read are
+/// dropped (the isolation audit holds at every moment). Each message is checked on the wire
+/// against the fingerprints of [`Accept`].
+fn sweep_subscriber(
+    clock: formation_node::Clock,
+    accept: std::sync::Arc<std::sync::Mutex<Accept>>,
+    loop_qos: formation_node::qos::LoopQos,
+) -> Resubscribe<agent_node::Input> {
+    Box::new(move |shell: &mut NodeShell, inbox: &mut Inbox<AgentEvent<agent_node::Input>>, topics: &[(u32, u8)]| {
+        let mut lines = Vec::new();
+        let want: Vec<String> = topics.iter().map(|&(i, k)| formation_node::agent_io::sweep_topic(i, k)).collect();
+        for key in inbox.keys() {
+            if key.starts_with("/agent_") && !want.contains(&key) {
+                inbox.unforward(&key);
+                lines.push(format!("unsubscribed {key}"));
+            }
+        }
+        let have = inbox.keys();
+        for &(i, code) in topics {
+            let topic = formation_node::agent_io::sweep_topic(i, code);
+            if have.contains(&topic) {
+                continue;
+            }
+            let kind = if code == SweepMessage::KIND_BETA { agent_node::SweepKind::Beta } else { agent_node::SweepKind::Velocity };
+            match shell.subscription::<SweepMessage>(&topic, qos::control_reader(loop_qos)) {
+                Ok(sw) => {
+                    let (c, acc) = (clock.clone(), accept.clone());
+                    inbox.forward_keyed(&topic, sw, &topic, move |m: SweepMessage| {
+                        let fps = acc.lock().unwrap_or_else(|e| e.into_inner()).fingerprints.clone();
+                        let fp = if fps.contains(&m.design_fingerprint) || fps.contains(&0) {
+                            m.design_fingerprint
+                        } else {
+                            fps.last().copied().unwrap_or(0)
+                        };
+                        match agent_node::wire::sweep_input(&m, i, kind, fp, known_now(&c)) {
+                            Ok(input) => Verdict::Forward(AgentEvent::Input(input)),
+                            Err(why) => Verdict::Reject(why.to_string()),
+                        }
+                    });
+                    lines.push(format!("subscribed {topic}"));
+                }
+                Err(e) => lines.push(format!("subscribing {topic} failed: {e}")),
+            }
+        }
+        lines
+    })
 }
 
 fn main() -> Result<()> {

@@ -80,6 +80,10 @@ impl FollowerSwitch {
         &self.current
     }
 
+    pub fn current_mut(&mut self) -> &mut FollowerStep {
+        &mut self.current
+    }
+
     pub fn stopped(&self) -> Option<&str> {
         self.stopped.as_deref()
     }

@@ -33,8 +33,11 @@ pub struct AgentOutputs {
     /// the payload joint's rate (`payload/cmd_vel`, std_msgs/Float64), diff_drive_payload only
     payload: Option<Publisher<Float64>>,
     kind: PlatformKind,
-    /// The design fingerprint carried by every sweep message (0: unknown).
-    fingerprint: u64,
+    /// The design fingerprint carried by every sweep message (0: unknown): (from step, fingerprint),
+    /// ascending; a design switch adds one (issue 19)
+    fingerprints: std::sync::Mutex<Vec<(u64, u64)>>,
+    /// the design epoch, for `status`
+    epoch: std::sync::atomic::AtomicU32,
     /// Samples published (each one DDS event).
     published: std::sync::atomic::AtomicU64,
     /// `status` heartbeats (issue 19), when the node was asked for them (`status_period` > 0)
@@ -86,7 +89,8 @@ impl AgentOutputs {
                 None
             },
             kind,
-            fingerprint: 0,
+            fingerprints: std::sync::Mutex::new(vec![(0, 0)]),
+            epoch: Default::default(),
             published: Default::default(),
             status: None,
         })
@@ -104,8 +108,8 @@ impl AgentOutputs {
         let msg = AgentStatus {
             header: world_header(stamp),
             agent_id: self.id,
-            epoch: 0,
-            design_fingerprint: self.fingerprint,
+            epoch: self.epoch.load(std::sync::atomic::Ordering::Relaxed),
+            design_fingerprint: self.fingerprints.lock().unwrap_or_else(|e| e.into_inner()).last().map(|f| f.1).unwrap_or(0),
             state: if safe_stop { AgentStatus::STATE_SAFE_STOP } else { AgentStatus::STATE_RUNNING },
             stale_inputs: stale,
         };
@@ -124,9 +128,23 @@ impl AgentOutputs {
     }
 
     /// Carry this design fingerprint (formation_core::params::fingerprint_of) in every sweep message.
-    pub fn with_fingerprint(mut self, fingerprint: u64) -> Self {
-        self.fingerprint = fingerprint;
+    pub fn with_fingerprint(self, fingerprint: u64) -> Self {
+        *self.fingerprints.lock().unwrap_or_else(|e| e.into_inner()) = vec![(0, fingerprint)];
         self
+    }
+
+    /// A design switch: sweep messages of steps from `step` on carry `fingerprint`.
+    pub fn fingerprint_from(&self, step: u64, fingerprint: u64) {
+        let mut f = self.fingerprints.lock().unwrap_or_else(|e| e.into_inner());
+        f.retain(|&(s, _)| s < step);
+        f.push((step, fingerprint));
+        self.epoch.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    }
+
+    /// The fingerprint of step `step`'s sweep messages.
+    fn fingerprint_of(&self, step: u64) -> u64 {
+        let f = self.fingerprints.lock().unwrap_or_else(|e| e.into_inner());
+        f.iter().rev().find(|&&(s, _)| s <= step).or(f.first()).map(|&(_, fp)| fp).unwrap_or(0)
     }
 
     /// Publish a sweep message (`kind`: [`SweepMessage::KIND_BETA`] or `KIND_VELOCITY`).
@@ -137,7 +155,7 @@ impl AgentOutputs {
             step,
             kind,
             value: array_of(value),
-            design_fingerprint: self.fingerprint,
+            design_fingerprint: self.fingerprint_of(step),
         };
         let publisher =
             if kind == SweepMessage::KIND_BETA { self.sweep_beta.as_ref() } else { Some(&self.sweep_velocity) };

@@ -45,6 +45,8 @@ pub struct AgentNodeParams {
     /// evidence); 0 = none (the default)
     #[serde(deserialize_with = "crate::params::double")]
     pub status_period: f64,
+    /// take the supervisor's `/formation/design` (issue 19): switch at its apply tick
+    pub follow_design: bool,
 }
 
 impl Default for AgentNodeParams {
@@ -63,6 +65,7 @@ impl Default for AgentNodeParams {
             maneuver_hold: None,
             maneuver_rejoin: None,
             status_period: 0.0,
+            follow_design: false,
         }
     }
 }

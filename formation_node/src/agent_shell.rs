@@ -15,10 +15,30 @@ use crate::error::Result;
 use crate::reader::Inbox;
 use crate::NodeShell;
 
-/// What an agent's inbox carries: the law's inputs and its base's odometry.
+/// What an agent's inbox carries: the law's inputs, its base's odometry and (issue 19) the
+/// supervisor's `/formation/design`.
 pub enum AgentEvent<I> {
     Input(I),
     Odom(OdomFix),
+    Design(Box<formation_msgs::msg::FormationDesign>),
+}
+
+/// Change the node's sweep subscriptions to exactly these (sender, kind code) topics; returns
+/// lines to log. The node's `main` gives it (it knows the wire checks); see [`RunOptions`].
+pub type Resubscribe<I> = Box<dyn FnMut(&mut NodeShell, &mut Inbox<AgentEvent<I>>, &[(u32, u8)]) -> Vec<String>>;
+
+/// What [`run_agent`] does besides the law: heartbeats, design switches.
+pub struct RunOptions<I> {
+    /// s (wall) between `status` heartbeats; 0: none
+    pub status_period: f64,
+    /// how to change the sweep subscriptions when the law switches design (followers)
+    pub resubscribe: Option<Resubscribe<I>>,
+}
+
+impl<I> RunOptions<I> {
+    pub fn new(status_period: f64) -> Self {
+        RunOptions { status_period, resubscribe: None }
+    }
 }
 
 /// Run agent `core` until shutdown (module docs).
@@ -27,13 +47,14 @@ pub async fn run_agent<S>(
     mut core: AgentCore<S>,
     outputs: AgentOutputs,
     mut inbox: Inbox<AgentEvent<S::Input>>,
-    status_period: f64,
+    opts: RunOptions<S::Input>,
 ) -> Result<()>
 where
     S: ControlStep,
     S::Input: Send + 'static,
 {
     let label = core.step.label();
+    let RunOptions { status_period, mut resubscribe } = opts;
     // heartbeats on `status` (issue 19), when asked for
     if !(status_period.is_finite() && status_period >= 0.0) {
         return Err(crate::Error::ParamStruct {
@@ -65,6 +86,7 @@ where
                 None => break,
                 Some(AgentEvent::Input(input)) => core.on_input(input, watch_now(), wall()),
                 Some(AgentEvent::Odom(fix)) => core.on_odom(fix, watch_now()),
+                Some(AgentEvent::Design(m)) => core.on_design(&m, clock.now_secs()),
             },
             _ = changed(&mut sim) => core.on_clock(clock.now_secs(), watch_now()),
             _ = sleep_until_wall(started, core.next_wake()) => core.on_wake(watch_now()),
@@ -83,7 +105,16 @@ where
             }
             _ = token.wait() => break,
         };
-        perform(&outputs, acts);
+        if let Some(topics) = perform(&outputs, acts) {
+            match resubscribe.as_mut() {
+                Some(r) => {
+                    for line in r(&mut shell, &mut inbox, &topics) {
+                        log::info!("{line}");
+                    }
+                }
+                None => log::warn!("{label}: switched design but cannot change its subscriptions"),
+            }
+        }
     }
     if let Some(line) = core.closing() {
         log::info!("{line}");
@@ -91,10 +122,13 @@ where
     finish_agent(&label, core.step.counters(), &core.watchdog, outputs, inbox, shell, started).await
 }
 
-/// Carry out the core's actions, in order.
-fn perform(outputs: &AgentOutputs, acts: Vec<Action>) {
+/// Carry out the core's actions, in order; the sweep topics to read from now on, if they change.
+fn perform(outputs: &AgentOutputs, acts: Vec<Action>) -> Option<Vec<(u32, u8)>> {
+    let mut resubscribe = None;
     for a in acts {
         match a {
+            Action::FingerprintFrom { step, fingerprint } => outputs.fingerprint_from(step, fingerprint),
+            Action::Resubscribe(topics) => resubscribe = Some(topics),
             Action::Sweep { step, stamp, kind, value } => outputs.sweep(step, stamp, kind, &value),
             Action::Command(o) => outputs.command(&o),
             Action::Stamped(o) => outputs.stamped(&o),
@@ -105,6 +139,7 @@ fn perform(outputs: &AgentOutputs, acts: Vec<Action>) {
             Action::Debug(line) => log::debug!("{line}"),
         }
     }
+    resubscribe
 }
 
 /// The next change of the sim-time channel (never, for wall time or once the source is gone).

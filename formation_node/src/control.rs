@@ -88,6 +88,27 @@ pub trait ControlStep {
     fn waiting_for(&self) -> Vec<u32> {
         vec![]
     }
+    /// A `/formation/design` message at clock time `now` (issue 19): what the law did with it.
+    fn on_design(&mut self, _m: &formation_msgs::msg::FormationDesign, _now: f64) -> DesignAnswer {
+        DesignAnswer { lines: vec![(false, format!("{}: /formation/design ignored", self.label()))], ..Default::default() }
+    }
+    /// The sweep topics to read now, once, after the law switched design: (sender, kind code).
+    fn take_resubscribe(&mut self) -> Option<Vec<(u32, u8)>> {
+        None
+    }
+    /// The design epoch the law runs (0: as launched).
+    fn epoch(&self) -> u32 {
+        0
+    }
+}
+
+/// What a law did with a `/formation/design` message ([`ControlStep::on_design`]).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct DesignAnswer {
+    /// Lines to log: (a warning?, text).
+    pub lines: Vec<(bool, String)>,
+    /// From this tick on, the law's sweep messages carry this fingerprint: (apply tick, fingerprint).
+    pub fingerprint_from: Option<(u64, u64)>,
 }
 
 /// What the shell does for the core, in order.
@@ -110,6 +131,13 @@ pub enum Action {
     SafeStop {
         last_stamp: Option<f64>,
     },
+    /// Sweep messages of steps from `step` on carry `fingerprint` (a design switch).
+    FingerprintFrom {
+        step: u64,
+        fingerprint: u64,
+    },
+    /// Read these sweep topics now, and no others: (sender, kind code).
+    Resubscribe(Vec<(u32, u8)>),
     Warn(String),
     Info(String),
     Debug(String),
@@ -189,12 +217,27 @@ impl<S: ControlStep> AgentCore<S> {
         }
     }
 
+    /// A `/formation/design` message at clock time `now`.
+    pub fn on_design(&mut self, m: &formation_msgs::msg::FormationDesign, now: f64) -> Vec<Action> {
+        let a = self.step.on_design(m, now);
+        let mut acts: Vec<Action> =
+            a.lines.into_iter().map(|(warn, line)| if warn { Action::Warn(line) } else { Action::Info(line) }).collect();
+        if let Some((step, fingerprint)) = a.fingerprint_from {
+            acts.push(Action::FingerprintFrom { step, fingerprint });
+        }
+        acts
+    }
+
     /// An input from the inbox.
     pub fn on_input(&mut self, input: S::Input, watch_now: f64, wall: f64) -> Vec<Action> {
         let sessions = self.step.sessions();
         let r = self.step.handle(input);
         self.wake_at = self.step.wake_after().map(|d| self.wake_at.unwrap_or(wall + d));
-        self.finish(sessions, r, watch_now)
+        let mut acts = self.finish(sessions, r, watch_now);
+        if let Some(topics) = self.step.take_resubscribe() {
+            acts.insert(0, Action::Resubscribe(topics));
+        }
+        acts
     }
 
     /// The base's odometry: commands waiting for their heading may go out.

@@ -104,13 +104,49 @@ pub struct Inbox<E> {
     rx: mpsc::Receiver<E>,
     tx: Option<mpsc::Sender<E>>,
     readers: Vec<JoinHandle<()>>,
+    /// readers that can be removed again ([`Inbox::forward_keyed`]), by key
+    keyed: std::collections::BTreeMap<String, JoinHandle<()>>,
     stats: Arc<InboxStats>,
 }
 
 impl<E: Send + 'static> Inbox<E> {
     pub fn new(capacity: usize) -> Self {
         let (tx, rx) = mpsc::channel(capacity.max(1));
-        Inbox { rx, tx: Some(tx), readers: Vec::new(), stats: Arc::new(InboxStats::default()) }
+        Inbox { rx, tx: Some(tx), readers: Vec::new(), keyed: Default::default(), stats: Arc::new(InboxStats::default()) }
+    }
+
+    /// [`Inbox::forward`], removable again by `key` ([`Inbox::unforward`]; a reader of the same
+    /// key is replaced).
+    pub fn forward_keyed<M>(
+        &mut self,
+        key: &str,
+        sub: Subscription<M>,
+        topic: &str,
+        map: impl FnMut(M) -> Verdict<E> + Send + 'static,
+    ) where
+        M: Message + Send + Sync + 'static,
+    {
+        self.forward(sub, topic, map);
+        let handle = self.readers.pop().expect("just pushed");
+        if let Some(old) = self.keyed.insert(key.to_string(), handle) {
+            old.abort();
+        }
+    }
+
+    /// Stop the reader of `key` (its subscription is dropped when the task ends); false if none.
+    pub fn unforward(&mut self, key: &str) -> bool {
+        match self.keyed.remove(key) {
+            Some(h) => {
+                h.abort();
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// The keys of the removable readers.
+    pub fn keys(&self) -> Vec<String> {
+        self.keyed.keys().cloned().collect()
     }
 
     /// Drain `sub` (on `topic`, for log lines) into the inbox through `map`.
@@ -175,7 +211,9 @@ impl<E: Send + 'static> Inbox<E> {
     /// Stop the reader tasks and wait for them (their subscriptions are dropped).
     pub async fn stop(mut self) {
         self.tx = None;
-        stop_readers(std::mem::take(&mut self.readers)).await;
+        let mut all = std::mem::take(&mut self.readers);
+        all.extend(std::mem::take(&mut self.keyed).into_values());
+        stop_readers(all).await;
     }
 }
 

@@ -16,10 +16,10 @@
 
 use anyhow::{Context as _, Result};
 use formation_core::params::LeaderParams;
-use formation_msgs::msg::{AgentPose, ManeuverState};
+use formation_msgs::msg::{AgentPose, FormationDesign, ManeuverState};
 use formation_node::agent_io::{AgentOutputs, BaseSetup};
 use formation_node::agent_params::AgentNodeParams;
-use formation_node::agent_shell::{known_now, node_main, run_agent, AgentEvent};
+use formation_node::agent_shell::{known_now, node_main, run_agent, AgentEvent, RunOptions};
 use formation_node::control::{watchdog_timeout, AgentCore};
 use formation_node::core_params::ParamAudit;
 use formation_node::reader::{self, Inbox, Verdict};
@@ -83,10 +83,16 @@ async fn run(mut shell: NodeShell) -> Result<()> {
         },
     );
     base.subscribe(&mut shell, &mut inbox, id, AgentEvent::Odom)?;
+    if own.follow_design {
+        // the supervisor's designs (issue 19): the same law, its sweep fingerprint from the apply tick
+        let d = shell.subscription::<FormationDesign>("/formation/design", qos::latched())?;
+        inbox.forward(d, "/formation/design", |m: FormationDesign| Verdict::Forward(AgentEvent::Design(Box::new(m))));
+        log::info!("leader {id}: follows /formation/design");
+    }
     inbox.close();
     let core =
         AgentCore::new(LeaderNode::new(step, own.maneuver_timeout.unwrap_or(1.0)), driver, timing, watchdog_timeout);
-    run_agent(shell, core, outputs, inbox, own.status_period).await?;
+    run_agent(shell, core, outputs, inbox, RunOptions::new(own.status_period)).await?;
     Ok(())
 }
 

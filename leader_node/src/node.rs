@@ -5,7 +5,7 @@
 //! by `formation_core::params::LeaderParams`; a name neither knows is an error).
 
 use formation_msgs::msg::SweepMessage;
-use formation_node::control::{ControlStep, Emit};
+use formation_node::control::{ControlStep, DesignAnswer, Emit};
 
 use crate::{Command, Fix, LeaderError, LeaderStep, Maneuver};
 
@@ -23,11 +23,22 @@ pub struct LeaderNode {
     pub maneuver_timeout: f64,
     flushes: u64,
     was_holding: bool,
+    /// the design epoch (issue 19): the accepted designs', the newest
+    epoch: u32,
+    /// why it commands nothing more (not a member of a new design, or the team stopped)
+    stopped: Option<String>,
 }
 
 impl LeaderNode {
     pub fn new(step: LeaderStep, maneuver_timeout: f64) -> Self {
-        LeaderNode { step, maneuver_timeout: maneuver_timeout.max(0.001), flushes: 0, was_holding: false }
+        LeaderNode {
+            step,
+            maneuver_timeout: maneuver_timeout.max(0.001),
+            flushes: 0,
+            was_holding: false,
+            epoch: 0,
+            stopped: None,
+        }
     }
 
     fn id(&self) -> u32 {
@@ -53,7 +64,55 @@ impl ControlStep for LeaderNode {
         format!("leader {}", self.id())
     }
 
+    fn epoch(&self) -> u32 {
+        self.epoch
+    }
+
+    /// A leader keeps its law across a design switch when its parameters are unchanged (the
+    /// survivors' design keeps θ): only its sweep messages' fingerprint changes at the apply tick.
+    /// A changed θ is not carried yet (said); not a member, or a stopped team: nothing more.
+    fn on_design(&mut self, m: &formation_msgs::msg::FormationDesign, now: f64) -> DesignAnswer {
+        use formation_core::params::AgentParams;
+        use formation_core::reconfig::Role;
+        use formation_node::design_msg::{received, Received};
+        let me = self.label();
+        let warn = |line: String| DesignAnswer { lines: vec![(true, line)], ..Default::default() };
+        let a = match received(m) {
+            Err(e) => return warn(format!("{me}: /formation/design rejected: {e}")),
+            Ok(Received::Stop { epoch, reason, .. }) => {
+                self.stopped = Some(reason.clone());
+                return warn(format!("{me}: the team stops (epoch {epoch}): {reason}; commanding nothing more"));
+            }
+            Ok(Received::Switch(a)) => a,
+        };
+        let tick = (now.max(0.0) * self.step.params().control_rate).round() as u64;
+        match a.accept_for(self.id(), self.epoch, tick) {
+            Err(e) => warn(format!("{me}: /formation/design of epoch {} rejected: {e}", a.epoch)),
+            Ok(Role::Dropped) => {
+                self.stopped = Some(format!("not a member of the design of epoch {}", a.epoch));
+                warn(format!("{me}: not a member of the design of epoch {}: commanding nothing more", a.epoch))
+            }
+            Ok(Role::Member(AgentParams::Leader(p))) if p == *self.step.params() => {
+                self.epoch = a.epoch;
+                DesignAnswer {
+                    lines: vec![(
+                        false,
+                        format!("{me}: design of epoch {} (fingerprint {}) from tick {}: same law", a.epoch, a.fingerprint, a.apply_tick),
+                    )],
+                    fingerprint_from: Some((a.apply_tick, a.fingerprint)),
+                }
+            }
+            Ok(Role::Member(_)) => warn(format!(
+                "{me}: the design of epoch {} changes this leader's parameters (θ re-chosen or a role change): not carried yet; keeping the running design",
+                a.epoch
+            )),
+        }
+    }
+
     fn handle(&mut self, input: Input) -> Result<Vec<Emit>, LeaderError> {
+        if self.stopped.is_some() {
+            return Ok(vec![]);
+        }
         let is_fix = matches!(input, Input::Fix(_));
         let cs = match input {
             Input::Fix(f) => self.step.on_fix(f)?,

@@ -188,6 +188,9 @@ pub struct WorldCore {
     stalled: std::collections::BTreeSet<AgentId>,
     /// the announced design and the tick it applies from
     switch: Option<(u64, formation_core::Design)>,
+    /// every reconfiguration taken: (epoch, lost so far, the tick it was taken at, the apply tick,
+    /// the stalled dependents, the fingerprint) — summary.json `reconfigurations`
+    pub reconfigurations: Vec<serde_json::Value>,
 }
 
 /// How the core is set up (from the node's settings).
@@ -225,6 +228,7 @@ impl WorldCore {
             lost: Default::default(),
             stalled: Default::default(),
             switch: None,
+            reconfigurations: Vec::new(),
         }
     }
 
@@ -241,6 +245,14 @@ impl WorldCore {
         design: formation_core::Design,
     ) {
         self.lost.extend(lost.iter().copied());
+        let k = (self.tick_t / self.h).round() as u64;
+        self.reconfigurations.push(serde_json::json!({
+            "lost": self.lost.iter().collect::<Vec<_>>(),
+            "lost_at_tick": k,
+            "switch_at_tick": apply_tick.max(k + 1),
+            "stalled": stalled.iter().collect::<Vec<_>>(),
+            "members": design.ids,
+        }));
         self.stalled = stalled;
         for id in self.lost.iter().chain(&self.stalled).copied().collect::<Vec<_>>() {
             self.ahead.remove(&id);
@@ -714,6 +726,7 @@ impl WorldCore {
                 "seed": st.imperfect.seed, "counters": self.sensors.model.counters,
             },
             "dead_agents": self.liveness.declared,
+            "reconfigurations": self.reconfigurations,
             "latency_ms": lat.map(|(p50, p99, max)| serde_json::json!({"p50": p50, "p99": p99, "max": max, "samples": rec.latency.len()})),
         });
         if let serde_json::Value::Object(map) = extra {

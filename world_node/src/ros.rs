@@ -21,12 +21,28 @@ use formation_core::config::AgentId;
 use formation_core::platform::PlatformKind;
 use formation_msgs::builtin_interfaces::Time;
 use formation_msgs::geometry_msgs::TwistStamped;
-use formation_msgs::msg::{AgentPose, ManeuverState, PlatformCommand, RelativeStates};
+use formation_msgs::msg::{AgentPose, FormationDesign, ManeuverState, PlatformCommand, RelativeStates};
 use formation_msgs::nav_msgs::Odometry;
 use formation_msgs::rosgraph_msgs::Clock;
 use formation_msgs::tf2_msgs::TFMessage;
 use formation_msgs::visualization_msgs::MarkerArray;
-use formation_node::reader::Inbox;
+use formation_node::reader::{Inbox, Verdict};
+
+/// What the world's inbox carries: the core's events, and (issue 19) the supervisor's designs.
+enum Input {
+    Core(Event),
+    Design(Box<FormationDesign>),
+}
+
+/// A core event's verdict as the inbox's.
+fn to_input(v: Verdict<Event>) -> Verdict<Input> {
+    match v {
+        Verdict::Forward(e) => Verdict::Forward(Input::Core(e)),
+        Verdict::Skip => Verdict::Skip,
+        Verdict::Reject(why) => Verdict::Reject(why),
+        Verdict::Many(vs) => Verdict::Many(vs.into_iter().map(to_input).collect()),
+    }
+}
 use formation_node::{qos, NodeShell, Publisher};
 
 struct Io {
@@ -148,16 +164,70 @@ struct Node {
     st: Settings,
     core: WorldCore,
     io: Io,
-    rx: Inbox<Event>,
+    rx: Inbox<Input>,
     token: formation_node::shutdown::ShutdownToken,
+    /// the design the world senses for (issue 19: the supervisor's, once switched)
+    design: formation_core::Design,
 }
 
 impl Node {
+    /// A `/formation/design` message: checked, the survivors' design computed here from the
+    /// formation file for the announced lost agents and compared with the announced fingerprint,
+    /// then taken by the core (docs/DESIGN.md "Reconfiguration"). A stop is logged: the agents
+    /// stop themselves, the world goes on simulating.
+    fn on_design(&mut self, m: &FormationDesign) {
+        use formation_node::design_msg::{received, Received};
+        let a = match received(m) {
+            Err(e) => return log::warn!("world: /formation/design rejected: {e}"),
+            Ok(Received::Stop { epoch, reason, .. }) => {
+                return log::warn!("world: the team stops (epoch {epoch}): {reason}")
+            }
+            Ok(Received::Switch(a)) => a,
+        };
+        let epoch = self.core.reconfigurations.len() as u32;
+        if a.epoch <= epoch {
+            return log::warn!("world: /formation/design rejected: stale epoch {} (the world runs epoch {epoch})", a.epoch);
+        }
+        if let Err(e) = a.check() {
+            return log::warn!("world: /formation/design of epoch {} rejected: {e}", a.epoch);
+        }
+        let lost: std::collections::BTreeSet<AgentId> = a.lost.iter().copied().collect();
+        let r = match formation_core::reconfig::redesign(&self.st.file, &lost) {
+            Ok(r) => r,
+            Err(e) => return log::warn!("world: /formation/design of epoch {} rejected: no design here: {e}", a.epoch),
+        };
+        if r.fingerprint != a.fingerprint {
+            return log::warn!(
+                "world: /formation/design of epoch {} rejected: fingerprint {} is not the design for lost {:?} ({})",
+                a.epoch,
+                a.fingerprint,
+                a.lost,
+                r.fingerprint
+            );
+        }
+        let newly: std::collections::BTreeSet<AgentId> = lost.difference(self.core.lost()).copied().collect();
+        let stalled = formation_core::reconfig::dependents(&self.design, &newly);
+        log::warn!(
+            "world: epoch {}: agents {:?} lost; held still with their dependents {:?} until tick {}, then the design for {:?}",
+            a.epoch,
+            a.lost,
+            stalled,
+            a.apply_tick,
+            r.design.ids
+        );
+        self.core.reconfigure(&a.lost, stalled, a.apply_tick, r.design.clone());
+        self.design = r.design;
+    }
+
     /// Handle events until `ready(core)`, the deadline, the end of the inputs or an interrupt.
     async fn wait(&mut self, deadline: tokio::time::Instant, ready: impl Fn(&WorldCore) -> bool) -> Woke {
         while !ready(&self.core) {
             tokio::select! {
-                ev = self.rx.recv() => match ev { Some(ev) => self.core.apply(ev), None => return Woke::Closed },
+                ev = self.rx.recv() => match ev {
+                    Some(Input::Core(ev)) => self.core.apply(ev),
+                    Some(Input::Design(m)) => self.on_design(&m),
+                    None => return Woke::Closed,
+                },
                 _ = tokio::time::sleep_until(deadline) => return Woke::Deadline,
                 _ = self.token.wait() => return Woke::Interrupted,
             }
@@ -255,7 +325,11 @@ impl Node {
                     if out.done { return false; }
                     if let Some(f) = out.sensors { self.io.sensors(f); }
                 }
-                ev = self.rx.recv() => match ev { Some(ev) => self.core.apply(ev), None => return false },
+                ev = self.rx.recv() => match ev {
+                    Some(Input::Core(ev)) => self.core.apply(ev),
+                    Some(Input::Design(m)) => self.on_design(&m),
+                    None => return false,
+                },
                 _ = self.token.wait() => return true,
             }
         }
@@ -305,28 +379,37 @@ pub async fn run(mut shell: NodeShell) -> Result<()> {
     let core = setup(&st)?;
     let io = Io::new(&mut shell, &core)?;
     // every input through one bounded inbox (drops and rejections counted)
-    let mut rx: Inbox<Event> = Inbox::new(formation_node::reader::DEFAULT_CAPACITY);
+    let mut rx: Inbox<Input> = Inbox::new(formation_node::reader::DEFAULT_CAPACITY);
     for (&id, p) in core.world.ids().iter().zip(core.world.platforms()) {
         let kind = p.kind;
         if kind == PlatformKind::SingleIntegrator {
             let topic = format!("/agent_{id}/cmd_vel_stamped");
             let sub = shell.subscription::<TwistStamped>(&topic, qos::control_reader(st.loop_qos))?;
-            rx.forward(sub, &topic, move |m: TwistStamped| command_event(id, &m));
+            rx.forward(sub, &topic, move |m: TwistStamped| to_input(command_event(id, &m)));
         } else {
             let topic = format!("/agent_{id}/platform_cmd");
             let sub = shell.subscription::<PlatformCommand>(&topic, qos::control_reader(st.loop_qos))?;
-            rx.forward(sub, &topic, move |m: PlatformCommand| crate::bases::platform_command_event(id, kind, &m));
+            rx.forward(sub, &topic, move |m: PlatformCommand| to_input(crate::bases::platform_command_event(id, kind, &m)));
         }
     }
     rx.forward(
         shell.subscription::<ManeuverState>("/formation/maneuver", qos::latched())?,
         "/formation/maneuver",
-        |m| maneuver_event(&m),
+        |m| to_input(maneuver_event(&m)),
     );
+    if st.follow_design {
+        rx.forward(
+            shell.subscription::<FormationDesign>("/formation/design", qos::latched())?,
+            "/formation/design",
+            |m: FormationDesign| Verdict::Forward(Input::Design(Box::new(m))),
+        );
+        log::info!("world: follows /formation/design");
+    }
     rx.close();
     let token = shell.shutdown_token();
     let started = Instant::now();
-    let mut node = Node { shell, st, core, io, rx, token };
+    let design = formation_core::Design::new(&st.file)?;
+    let mut node = Node { shell, st, core, io, rx, token, design };
     if !node.startup().await? {
         log::info!("interrupted during startup");
         return node.finish(started, true).await;

@@ -98,6 +98,9 @@ pub struct WorldParams {
     pub yaw_measurement: String,
     /// the standard ROS parameter (the world is the clock: it has no effect here)
     pub use_sim_time: bool,
+    /// take the supervisor's `/formation/design` (issue 19): sense for the new design from its
+    /// apply tick, hold the lost agents (and until then their sweep dependents) still
+    pub follow_design: bool,
 }
 
 impl Default for WorldParams {
@@ -131,6 +134,7 @@ impl Default for WorldParams {
             dead_agent_timeout: 10.0,
             yaw_measurement: "wrapped".into(),
             use_sim_time: false,
+            follow_design: false,
         }
     }
 }
@@ -178,6 +182,8 @@ pub struct Settings {
     /// lockstep: total wait for one agent before it is declared dead (crate::liveness)
     pub dead_after: f64,
     pub yaw: YawModel,
+    /// take `/formation/design` (issue 19)
+    pub follow_design: bool,
 }
 
 fn positive(name: &'static str, value: f64) -> Result<f64, SettingsError> {
@@ -254,6 +260,7 @@ impl Settings {
             dead_after: positive("dead_agent_timeout", p.dead_agent_timeout)?,
             yaw,
             file,
+            follow_design: p.follow_design,
         })
     }
 
