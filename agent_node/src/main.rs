@@ -144,7 +144,11 @@ fn sweep_subscriber(
             if have.contains(&topic) {
                 continue;
             }
-            let kind = if code == SweepMessage::KIND_BETA { agent_node::SweepKind::Beta } else { agent_node::SweepKind::Velocity };
+            let kind = if code == SweepMessage::KIND_BETA {
+                agent_node::SweepKind::Beta
+            } else {
+                agent_node::SweepKind::Velocity
+            };
             match shell.subscription::<SweepMessage>(&topic, qos::control_reader(loop_qos)) {
                 Ok(sw) => {
                     let (c, acc) = (clock.clone(), accept.clone());

@@ -218,6 +218,14 @@ impl ControlStep for Follower {
                         acc.fingerprints.remove(0);
                     }
                     drop(acc);
+                    // read the new partners' topics from now on, so they have matched at the switch
+                    let topics = self
+                        .sw
+                        .sweep_inputs_with_pending()
+                        .into_iter()
+                        .map(|(a, k)| (a, crate::wire::kind_code(k)))
+                        .collect();
+                    self.resubscribe = Some(topics);
                     DesignAnswer {
                         lines: vec![(
                             false,

@@ -47,7 +47,7 @@ pub struct FollowerSwitch {
     pending: Option<(u64, u32, FollowerStep)>,
     /// Why it stopped for good (dropped from the design, or the team stopped).
     stopped: Option<String>,
-    /// Inputs ignored while stopped.
+    /// Inputs ignored: while stopped, and a new neighbour's messages of steps before the switch.
     pub ignored: u64,
 }
 
@@ -137,7 +137,19 @@ impl FollowerSwitch {
         };
         self.maybe_switch(step);
         match &mut self.previous {
-            Some((at, prev)) if step < *at => prev.handle(input),
+            Some((at, prev)) if step < *at => {
+                // a new neighbour's history from before the switch (a late-joining reader is
+                // replayed it): nothing the previous design uses
+                let used = match &input {
+                    Input::Sweep { sender, kind, .. } => prev.sweep_inputs().contains(&(*sender, *kind)),
+                    Input::Relative { target, .. } => prev.neighbours().contains(target),
+                };
+                if !used {
+                    self.ignored += 1;
+                    return Ok(vec![]);
+                }
+                prev.handle(input)
+            }
             _ => self.current.handle(input),
         }
     }
@@ -152,6 +164,19 @@ impl FollowerSwitch {
             out.extend(prev.clock(now));
         }
         out
+    }
+
+    /// The sweep messages of the running design and of the pending one (what the shell reads
+    /// between an announcement and its apply tick, so that the new topics have matched when the
+    /// switch comes).
+    pub fn sweep_inputs_with_pending(&self) -> Vec<(AgentId, SweepKind)> {
+        let mut v = self.sweep_inputs();
+        if let Some((_, _, p)) = &self.pending {
+            v.extend(p.sweep_inputs());
+        }
+        v.sort_by_key(|&(n, k)| (n, k == SweepKind::Velocity));
+        v.dedup();
+        v
     }
 
     /// The sweep messages the running design uses (what the shell subscribes to now).
@@ -213,6 +238,11 @@ mod tests {
         assert!(f.sweep_inputs().iter().all(|(a, _)| *a != 5), "{:?}", f.sweep_inputs());
         // a late input of step 99 still goes to the old design's step (no rejection)
         assert!(f.handle(rel(99, 3)).is_ok());
+        // the new neighbour's history from before the switch: ignored, not rejected
+        let old6 =
+            Input::Sweep { step: 98, stamp: 0.98, sender: 6, kind: SweepKind::Velocity, value: Vector3::zeros() };
+        assert_eq!(f.handle(old6), Ok(vec![]));
+        assert_eq!(f.ignored, 1);
         // the same announcement again: stale epoch
         assert!(matches!(f.on_design(&a, 101), Err(SwitchError::Rejected(Rejection::StaleEpoch { got: 1, have: 1 }))));
     }

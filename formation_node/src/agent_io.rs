@@ -109,7 +109,13 @@ impl AgentOutputs {
             header: world_header(stamp),
             agent_id: self.id,
             epoch: self.epoch.load(std::sync::atomic::Ordering::Relaxed),
-            design_fingerprint: self.fingerprints.lock().unwrap_or_else(|e| e.into_inner()).last().map(|f| f.1).unwrap_or(0),
+            design_fingerprint: self
+                .fingerprints
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .last()
+                .map(|f| f.1)
+                .unwrap_or(0),
             state: if safe_stop { AgentStatus::STATE_SAFE_STOP } else { AgentStatus::STATE_RUNNING },
             stale_inputs: stale,
         };

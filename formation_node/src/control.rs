@@ -90,7 +90,10 @@ pub trait ControlStep {
     }
     /// A `/formation/design` message at clock time `now` (issue 19): what the law did with it.
     fn on_design(&mut self, _m: &formation_msgs::msg::FormationDesign, _now: f64) -> DesignAnswer {
-        DesignAnswer { lines: vec![(false, format!("{}: /formation/design ignored", self.label()))], ..Default::default() }
+        DesignAnswer {
+            lines: vec![(false, format!("{}: /formation/design ignored", self.label()))],
+            ..Default::default()
+        }
     }
     /// The sweep topics to read now, once, after the law switched design: (sender, kind code).
     fn take_resubscribe(&mut self) -> Option<Vec<(u32, u8)>> {
@@ -220,10 +223,16 @@ impl<S: ControlStep> AgentCore<S> {
     /// A `/formation/design` message at clock time `now`.
     pub fn on_design(&mut self, m: &formation_msgs::msg::FormationDesign, now: f64) -> Vec<Action> {
         let a = self.step.on_design(m, now);
-        let mut acts: Vec<Action> =
-            a.lines.into_iter().map(|(warn, line)| if warn { Action::Warn(line) } else { Action::Info(line) }).collect();
+        let mut acts: Vec<Action> = a
+            .lines
+            .into_iter()
+            .map(|(warn, line)| if warn { Action::Warn(line) } else { Action::Info(line) })
+            .collect();
         if let Some((step, fingerprint)) = a.fingerprint_from {
             acts.push(Action::FingerprintFrom { step, fingerprint });
+        }
+        if let Some(topics) = self.step.take_resubscribe() {
+            acts.push(Action::Resubscribe(topics));
         }
         acts
     }

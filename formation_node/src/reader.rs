@@ -112,7 +112,13 @@ pub struct Inbox<E> {
 impl<E: Send + 'static> Inbox<E> {
     pub fn new(capacity: usize) -> Self {
         let (tx, rx) = mpsc::channel(capacity.max(1));
-        Inbox { rx, tx: Some(tx), readers: Vec::new(), keyed: Default::default(), stats: Arc::new(InboxStats::default()) }
+        Inbox {
+            rx,
+            tx: Some(tx),
+            readers: Vec::new(),
+            keyed: Default::default(),
+            stats: Arc::new(InboxStats::default()),
+        }
     }
 
     /// [`Inbox::forward`], removable again by `key` ([`Inbox::unforward`]; a reader of the same

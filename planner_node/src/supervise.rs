@@ -5,11 +5,12 @@
 //! control tick the planner is at; a periodic check passes the wall time. What comes out is the
 //! supervisor's decisions. An agent is `Silent` when a heartbeat was seen from it and none for
 //! `silence` s (an agent never seen has not joined yet). A safe-stopped agent's `stale_inputs`
-//! are held for `silence / 2` s and become `InputStale` evidence only if the input is then not
-//! safe-stopped itself. A stall propagates down the sweep: when follower 5 dies, 4 and 6 wait for
+//! are held for `silence / 2` s and become `InputStale` evidence only if the input has since been
+//! silent for that long, or has said since that it runs (not safe-stopped itself). A stall propagates down the sweep: when follower 5 dies, 4 and 6 wait for
 //! it, 3 waits for 4, 8 waits for 3, 9 waits for 8. Only the first link of that chain is evidence,
 //! and the others explain themselves by their own safe stop. Each (reporter, input) pair is given
-//! to the supervisor once per epoch.
+//! to the supervisor once per epoch. For `silence` s after each decision stale reports are not
+//! evidence: the team is switching, and its new subscriptions take a moment to match.
 
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -38,6 +39,9 @@ pub struct SuperviseCore {
     safe_stopped: BTreeMap<AgentId, bool>,
     /// stale reports waiting for confirmation: (reporter, input) → wall s of the first report
     pending: BTreeMap<(AgentId, AgentId), f64>,
+    /// wall s until which stale reports are not evidence: `silence` s after each decision, while
+    /// the team switches and its new subscriptions match
+    grace_until: f64,
 }
 
 impl SuperviseCore {
@@ -50,6 +54,7 @@ impl SuperviseCore {
             reported: BTreeSet::new(),
             safe_stopped: BTreeMap::new(),
             pending: BTreeMap::new(),
+            grace_until: f64::NEG_INFINITY,
         })
     }
 
@@ -66,9 +71,12 @@ impl SuperviseCore {
         self.sup.current().index_of(k).is_some()
     }
 
-    fn feed(&mut self, ev: Evidence, tick: u64, out: &mut Vec<Decision>) {
+    fn feed(&mut self, ev: Evidence, tick: u64, wall: f64, out: &mut Vec<Decision>) {
         let epoch = self.sup.epoch();
         let d = self.sup.on_evidence(ev, tick);
+        if self.sup.epoch() != epoch {
+            self.grace_until = wall + self.silence;
+        }
         if self.sup.epoch() != epoch {
             // a new design (or the stop): liveness of the members only, stale reports afresh
             let members: BTreeSet<AgentId> = self.sup.current().ids.iter().copied().collect();
@@ -87,7 +95,7 @@ impl SuperviseCore {
         }
         self.last_seen.insert(hb.agent_id, wall);
         self.safe_stopped.insert(hb.agent_id, hb.safe_stop);
-        if hb.safe_stop {
+        if hb.safe_stop && wall >= self.grace_until {
             for &input in &hb.stale_inputs {
                 if !self.reported.contains(&(hb.agent_id, input)) {
                     self.pending.entry((hb.agent_id, input)).or_insert(wall);
@@ -105,20 +113,29 @@ impl SuperviseCore {
         let mut out = Vec::new();
         let ripe: Vec<(AgentId, AgentId)> =
             self.pending.iter().filter(|(_, &t)| wall - t >= self.silence / 2.0).map(|(&k, _)| k).collect();
+        let epoch = self.sup.epoch();
         for (reporter, input) in ripe {
-            self.pending.remove(&(reporter, input));
-            let explained = self.safe_stopped.get(&input).copied().unwrap_or(false);
-            if explained || self.sup.lost().contains(&input) || !self.reported.insert((reporter, input)) {
+            if self.sup.epoch() != epoch {
+                break; // a new design: the other reports were about the old one
+            }
+            let reported_at = self.pending.remove(&(reporter, input)).unwrap_or(wall);
+            // evidence only if the input is silent since, or said since that it runs (a heartbeat
+            // older than the report tells nothing; a safe stop explains the stall)
+            let seen = self.last_seen.get(&input).copied();
+            let silent = seen.is_none_or(|t| wall - t >= self.silence / 2.0);
+            let runs_since =
+                seen.is_some_and(|t| t > reported_at) && !self.safe_stopped.get(&input).copied().unwrap_or(false);
+            if !(silent || runs_since) || self.sup.lost().contains(&input) || !self.reported.insert((reporter, input)) {
                 continue;
             }
-            self.feed(Evidence::InputStale { reporter, input }, tick, &mut out);
+            self.feed(Evidence::InputStale { reporter, input }, tick, wall, &mut out);
         }
         let silent: Vec<AgentId> =
             self.last_seen.iter().filter(|(_, &t)| wall - t > self.silence).map(|(&k, _)| k).collect();
         for id in silent {
             self.last_seen.remove(&id);
             if self.member(id) && !self.sup.lost().contains(&id) {
-                self.feed(Evidence::Silent { id }, tick, &mut out);
+                self.feed(Evidence::Silent { id }, tick, wall, &mut out);
             }
         }
         out
@@ -128,6 +145,7 @@ impl SuperviseCore {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use formation_core::reconfig::Announcement;
     use std::path::Path;
 
     fn core() -> SuperviseCore {
@@ -156,49 +174,89 @@ mod tests {
         assert!(c.supervisor().stopped().is_some(), "down to nothing: stopped");
     }
 
+    /// Heartbeats every 0.2 s over [from, to): `states(k, t)` is agent k's (safe stop, stale
+    /// inputs) at t, None for no heartbeat; a check every 0.05 s; every decision returned.
+    fn beat(
+        c: &mut SuperviseCore,
+        from: f64,
+        to: f64,
+        states: impl Fn(AgentId, f64) -> Option<(bool, Vec<AgentId>)>,
+    ) -> Vec<Decision> {
+        let mut out = Vec::new();
+        let mut t = from;
+        let mut next_beat = from;
+        while t < to {
+            if t + 1e-9 >= next_beat {
+                for k in 1..=9 {
+                    if let Some((safe_stop, stale_inputs)) = states(k, t) {
+                        c.on_heartbeat(&Heartbeat { agent_id: k, safe_stop, stale_inputs }, t);
+                    }
+                }
+                next_beat += 0.2;
+            }
+            out.extend(c.on_check(t, (t * 100.0) as u64 + 1000));
+            t += 0.05;
+        }
+        out
+    }
+
+    fn switches(d: &[Decision]) -> Vec<&Announcement> {
+        d.iter().filter_map(|d| if let Decision::Switch(a) = d { Some(&**a) } else { None }).collect()
+    }
+
     #[test]
     fn stale_reports_of_every_observer_declare_the_input_lost() {
+        // 6 senses [5, 7], 7 senses [6, 1]: the observers of 7 are {6}. 7 runs (its heartbeats
+        // say so) but 6 gets nothing from it: a link problem; the stale report is the evidence.
         let mut c = core();
-        alive(&mut c, &[1, 2, 3, 4, 5, 6, 7, 8, 9], 0.0);
-        // 6 senses [5, 7], 7 senses [6, 1]: the observers of 7 are {6}
-        let hb = Heartbeat { agent_id: 6, safe_stop: true, stale_inputs: vec![7] };
-        c.on_heartbeat(&hb, 0.1);
-        assert!(c.on_check(0.5, 300).is_empty(), "held for confirmation: not yet silence / 2");
-        c.on_heartbeat(&hb, 0.3); // the repeated report keeps its first time
-        let d = c.on_check(0.65, 301);
-        let [Decision::Switch(a)] = d.as_slice() else { panic!("{d:?}") };
-        assert_eq!(a.lost, vec![7]);
+        let d = beat(&mut c, 0.0, 1.0, |k, t| Some(if k == 6 && t > 0.1 { (true, vec![7]) } else { (false, vec![]) }));
+        let s = switches(&d);
+        assert_eq!(s.len(), 1, "{d:?}");
+        assert_eq!(s[0].lost, vec![7]);
         // the same report again (the heartbeat repeats): nothing more
-        c.on_heartbeat(&hb, 0.7);
-        alive(&mut c, &[1, 2, 3, 4, 5, 8, 9], 1.0);
-        assert!(c.on_check(1.3, 303).is_empty(), "7 is lost already");
+        let d = beat(&mut c, 1.0, 2.0, |k, _| (k != 7).then(|| (k == 6, if k == 6 { vec![7] } else { vec![] })));
+        assert!(switches(&d).is_empty(), "{d:?}");
         assert_eq!(c.supervisor().epoch(), 1);
-        // heartbeats from the lost agent are ignored; it is never "silent" again
-        alive(&mut c, &[7], 0.3);
-        assert!(c.on_check(0.5, 302).is_empty());
+    }
+
+    #[test]
+    fn a_report_about_an_agent_that_stopped_itself_is_no_evidence() {
+        // 9 waits for 8, but 8 says it is safe-stopped itself: no loss, however long
+        let mut c = core();
+        let d = beat(&mut c, 0.0, 3.0, |k, t| {
+            Some(match k {
+                9 if t > 0.1 => (true, vec![8]),
+                8 if t > 0.1 => (true, vec![3]),
+                3 if t > 0.1 => (true, vec![4]),
+                4 if t > 0.1 => (true, vec![3]),
+                _ => (false, vec![]),
+            })
+        });
+        assert!(switches(&d).is_empty(), "{d:?}");
     }
 
     #[test]
     fn a_stall_down_the_sweep_is_not_a_loss() {
-        // follower 5 dies: 4 and 6 wait for it, 3 for 4, 8 for 3, 9 for 8 (each safe-stopped)
+        // follower 5 dies at 0.05 s: 4 and 6 wait for it, 3 for 4, 8 for 3, 9 for 8, 7 for 6
+        // (each safe-stopped and saying so)
         let mut c = core();
-        alive(&mut c, &[1, 2, 3, 4, 5, 6, 7, 8, 9], 0.0);
-        let stop = |c: &mut SuperviseCore, k: AgentId, stale: &[AgentId], wall: f64| {
-            c.on_heartbeat(&Heartbeat { agent_id: k, safe_stop: true, stale_inputs: stale.to_vec() }, wall)
-        };
-        // 9's report comes before 8 says it is stopped itself: held, then explained
-        stop(&mut c, 9, &[8], 0.05);
-        stop(&mut c, 8, &[3], 0.1);
-        stop(&mut c, 3, &[4], 0.12);
-        stop(&mut c, 4, &[5], 0.15);
-        stop(&mut c, 6, &[5], 0.18);
-        stop(&mut c, 7, &[6], 0.2);
-        let d = c.on_check(0.75, 1520);
-        // 4's report of 5 is noted (6, the other observer of 5, not yet counted), 6's completes it
-        let switches: Vec<_> = d.iter().filter(|d| matches!(d, Decision::Switch(_))).collect();
-        let [Decision::Switch(a)] = switches.as_slice() else { panic!("only 5 is lost: {d:?}") };
-        assert_eq!(a.lost, vec![5]);
-        assert_eq!(a.apply_tick, 1530);
+        let d = beat(&mut c, 0.0, 3.0, |k, t| {
+            if t < 0.1 {
+                return Some((false, vec![]));
+            }
+            Some(match k {
+                5 => return None,
+                4 | 6 => (true, vec![5]),
+                3 => (true, vec![4]),
+                8 => (true, vec![3]),
+                9 => (true, vec![8]),
+                7 => (true, vec![6]),
+                _ => (false, vec![]),
+            })
+        });
+        let s = switches(&d);
+        assert_eq!(s.len(), 1, "only 5 is lost: {d:?}");
+        assert_eq!(s[0].lost, vec![5]);
     }
 
     #[test]

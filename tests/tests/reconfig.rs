@@ -1,15 +1,44 @@
-//! The supervisor as processes (issue 19): the paper's example in realtime with `--supervise`;
-//! follower 5 `kill -9` at t = 15 s and never restarted, then leader 1 at t = 20 s. The planner's
-//! supervisor must announce, once, the survivors' design: exactly agent 5 lost (the stall that
-//! propagates down the sweep is no loss), and the fingerprint `formation redesign --lose 5`
-//! computes on its own. Losing leader 1 then leaves no admissible design: the paper's file marks
-//! no follower `gps: true`, so the team stops and the supervisor says why. Timings are printed,
-//! not asserted. Inside launch_scripts/netns.sh, one test at a time.
+//! The team re-forms as processes (issue 19): the paper's example with `--supervise`, follower 5
+//! `kill -9` and never restarted.
+//!
+//! * Lockstep: the run across the switch equals the centralized reference with the same schedule
+//!   (`formation simulate --reconfigure`, the loss and apply ticks the world recorded), to 1e-9
+//!   relative, for every agent. Follower 4 reads exactly its new neighbours' sweep topics after
+//!   the switch.
+//! * Realtime: the supervisor announces the survivors' design once (only 5 lost: the stall down
+//!   the sweep is no loss; the fingerprint `formation redesign --lose 5` computes on its own), the
+//!   team switches and re-forms (members' error back below 1e-2). Then leader 1 `kill -9`: the
+//!   paper's file marks no follower `gps: true`, so no design exists, and the supervisor stops the
+//!   team and says why.
+//!
+//! Timings are printed, not asserted. Inside launch_scripts/netns.sh, one test at a time.
 
 use std::time::{Duration, Instant};
 
 use formation_tests::faults::*;
 use formation_tests::*;
+
+/// The run's folder: kept (and its path printed) when the test fails or FORMATION_KEEP_FAULTS=1.
+struct Kept(Option<tempfile::TempDir>);
+
+impl Kept {
+    fn new(d: tempfile::TempDir) -> Self {
+        Kept(Some(d))
+    }
+    fn path(&self) -> &std::path::Path {
+        self.0.as_ref().expect("present until dropped").path()
+    }
+}
+
+impl Drop for Kept {
+    fn drop(&mut self) {
+        if std::thread::panicking() || std::env::var("FORMATION_KEEP_FAULTS").as_deref() == Ok("1") {
+            if let Some(d) = self.0.take() {
+                eprintln!("output kept in {}", d.keep().display());
+            }
+        }
+    }
+}
 
 fn progress(t: u32) -> String {
     format!("t = {:5.1} s", t as f64)
@@ -20,10 +49,91 @@ fn epoch_lines(log: &str) -> Vec<String> {
     log.lines().filter(|l| l.contains("supervisor: epoch ")).map(str::to_string).collect()
 }
 
+/// Max over the members (agents not in `lost`) of the tracking error at row `r`.
+fn members_error(tr: &Trajectory, r: usize, lost: &[u32]) -> f64 {
+    tr.ids.iter().enumerate().filter(|(_, k)| !lost.contains(k)).map(|(a, _)| tr.error(r, a)).fold(0.0, f64::max)
+}
+
 #[test]
-fn a_lost_follower_is_announced_once_and_a_lost_leader_stops_the_team_with_the_reason() {
+fn lockstep_across_the_switch_equals_the_reference() {
     assert_eq!(std::env::var("FORMATION_NETNS").as_deref(), Ok("1"), "run inside launch_scripts/netns.sh");
-    let dir = tempfile::Builder::new().prefix("formation-reconfig-").tempdir().unwrap();
+    let dir = tempfile::Builder::new().prefix("formation-reconfig-ls-").tempdir().unwrap();
+    let dir = Kept::new(dir);
+    let out = dir.path().join("run");
+    let mut run = spawn_example(&out, 44, &["--mode", "lockstep", "--duration", "20", "--supervise"]).unwrap();
+    let world_log = out.join("logs/world.log");
+    wait_for_line(&world_log, &progress(10), Duration::from_secs(180)).unwrap();
+    let victim = wait_node(run.pid(), "agent_5", Duration::from_secs(5)).unwrap();
+    kill9(&victim).unwrap();
+    let killed = Instant::now();
+    let switched = wait_for_line(&world_log, "world: epoch 1:", Duration::from_secs(30)).unwrap();
+    eprintln!(
+        "lockstep: follower 5 killed at t = 10 s; the world took the new design {:.2} s (wall) later",
+        (switched - killed).as_secs_f64()
+    );
+    let st = run.wait_until(Instant::now() + Duration::from_secs(180), "run_example.sh").unwrap();
+    assert!(st.success(), "{}", std::fs::read_to_string(out.with_extension("console.log")).unwrap_or_default());
+    let summary = read_json(&out.join("summary.json")).unwrap();
+    let rc = &summary["reconfigurations"];
+    let planner = std::fs::read_to_string(out.join("logs/planner.log")).unwrap_or_default();
+    assert_eq!(rc.as_array().map(Vec::len), Some(1), "{rc}\nplanner: {:#?}", epoch_lines(&planner));
+    assert_eq!(rc[0]["lost"], serde_json::json!([5]));
+    let (lost_at, switch_at) = (rc[0]["lost_at_tick"].as_u64().unwrap(), rc[0]["switch_at_tick"].as_u64().unwrap());
+    eprintln!("lockstep: 5 lost from tick {lost_at}, the survivors' design from tick {switch_at}");
+    // the centralized reference with the schedule the world recorded
+    let sched = dir.path().join("schedule.yaml");
+    std::fs::write(
+        &sched,
+        format!("losses:\n  - {{ lose: [5], lost_at_tick: {lost_at}, switch_at_tick: {switch_at} }}\n"),
+    )
+    .unwrap();
+    let refdir = dir.path().join("ref");
+    formation(&[
+        "simulate",
+        paper_example().to_str().unwrap(),
+        "--reconfigure",
+        sched.to_str().unwrap(),
+        "--duration",
+        "20",
+        "--out",
+        refdir.to_str().unwrap(),
+    ])
+    .unwrap();
+    let (got, want) = (
+        Trajectory::read(&out.join("trajectory.csv")).unwrap(),
+        Trajectory::read(&refdir.join("trajectory.csv")).unwrap(),
+    );
+    assert_eq!((got.t.len(), &got.ids), (want.t.len(), &want.ids));
+    let mut worst: f64 = 0.0;
+    for (r, (a, b)) in got.rows.iter().zip(&want.rows).enumerate() {
+        assert!((got.t[r] - want.t[r]).abs() < 1e-9);
+        for (p, q) in a.iter().zip(b) {
+            for c in 0..2 {
+                worst = worst.max((p[c] - q[c]).abs() / q[c].abs().max(1.0));
+            }
+            // yaw: each file records it on the branch of its own target (the lost agent's differ)
+            worst = worst.max(
+                (p[2] - q[2]).rem_euclid(std::f64::consts::TAU).min((q[2] - p[2]).rem_euclid(std::f64::consts::TAU)),
+            );
+        }
+    }
+    eprintln!("lockstep across the switch: max relative difference from the reference {worst:.3e}");
+    assert!(worst < 1e-9, "the processes depart from the reference across the switch by {worst:.3e}");
+    let end = members_error(&got, got.t.len() - 1, &[5]);
+    assert!(end < 1e-2, "members' error at the end {end:e}");
+    // follower 4 (sensed [3, 5], now [3, 6]) reads its new partner's topic, not 5's
+    let log4 = std::fs::read_to_string(out.join("logs/agent_4.log")).unwrap();
+    assert!(
+        log4.contains("unsubscribed /agent_5/sweep/velocity") && log4.contains("subscribed /agent_6/sweep/velocity"),
+        "{log4}"
+    );
+}
+
+#[test]
+fn realtime_the_team_re_forms_and_a_lost_leader_stops_it_with_the_reason() {
+    assert_eq!(std::env::var("FORMATION_NETNS").as_deref(), Ok("1"), "run inside launch_scripts/netns.sh");
+    let dir = tempfile::Builder::new().prefix("formation-reconfig-rt-").tempdir().unwrap();
+    let dir = Kept::new(dir);
     let out = dir.path().join("run");
     let mut run = spawn_example(
         &out,
@@ -38,7 +148,7 @@ fn a_lost_follower_is_announced_once_and_a_lost_leader_stops_the_team_with_the_r
     let killed = Instant::now();
     let seen = wait_for_line(&planner_log, "supervisor: epoch 1:", Duration::from_secs(30)).unwrap();
     eprintln!(
-        "follower 5 killed at world t = 15 s; the new design announced {:.2} s (wall) later",
+        "realtime: follower 5 killed at t = 15 s; the new design announced {:.2} s (wall) later",
         (seen - killed).as_secs_f64()
     );
     // the survivors' design, computed here independently of the nodes
@@ -66,7 +176,7 @@ fn a_lost_follower_is_announced_once_and_a_lost_leader_stops_the_team_with_the_r
     let killed = Instant::now();
     let seen = wait_for_line(&planner_log, "supervisor: epoch 2: the team stops:", Duration::from_secs(30)).unwrap();
     eprintln!(
-        "leader 1 killed at world t = 20 s; the stop announced {:.2} s (wall) later",
+        "realtime: leader 1 killed at t = 20 s; the stop announced {:.2} s (wall) later",
         (seen - killed).as_secs_f64()
     );
     let log = std::fs::read_to_string(&planner_log).unwrap();
@@ -77,6 +187,24 @@ fn a_lost_follower_is_announced_once_and_a_lost_leader_stops_the_team_with_the_r
     );
     let st = run.wait_until(Instant::now() + Duration::from_secs(120), "run_example.sh").unwrap();
     let console = std::fs::read_to_string(out.with_extension("console.log")).unwrap_or_default();
+    assert!(st.success(), "{console}");
     assert!(!log.contains("panicked") && !console.contains("panicked"), "{console}");
-    eprintln!("run_example.sh: {st}");
+    // the switch, as the world recorded it, and the members back in formation before 20 s
+    let summary = read_json(&out.join("summary.json")).unwrap();
+    let rc = &summary["reconfigurations"][0];
+    let switch_t = rc["switch_at_tick"].as_f64().unwrap() / 100.0;
+    let tr = Trajectory::read(&out.join("trajectory.csv")).unwrap();
+    let peak = (0..tr.t.len())
+        .filter(|&r| tr.t[r] >= 15.0 && tr.t[r] < 20.0)
+        .map(|r| members_error(&tr, r, &[5]))
+        .fold(0.0, f64::max);
+    let settled = (0..tr.t.len())
+        .filter(|&r| tr.t[r] >= switch_t && tr.t[r] < 20.0)
+        .find(|&r| (r..tr.t.len()).take_while(|&q| tr.t[q] < 20.0).all(|q| members_error(&tr, q, &[5]) < 1e-2))
+        .map(|r| tr.t[r]);
+    eprintln!(
+        "realtime: 5 lost from tick {}, the survivors' design from t = {switch_t:.2} s; members' peak error {peak:.3e}; below 1e-2 from t = {settled:?} s",
+        rc["lost_at_tick"]
+    );
+    assert!(settled.is_some(), "the members did not re-form before 20 s (peak {peak:e})");
 }

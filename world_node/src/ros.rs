@@ -186,7 +186,10 @@ impl Node {
         };
         let epoch = self.core.reconfigurations.len() as u32;
         if a.epoch <= epoch {
-            return log::warn!("world: /formation/design rejected: stale epoch {} (the world runs epoch {epoch})", a.epoch);
+            return log::warn!(
+                "world: /formation/design rejected: stale epoch {} (the world runs epoch {epoch})",
+                a.epoch
+            );
         }
         if let Err(e) = a.check() {
             return log::warn!("world: /formation/design of epoch {} rejected: {e}", a.epoch);
@@ -389,7 +392,9 @@ pub async fn run(mut shell: NodeShell) -> Result<()> {
         } else {
             let topic = format!("/agent_{id}/platform_cmd");
             let sub = shell.subscription::<PlatformCommand>(&topic, qos::control_reader(st.loop_qos))?;
-            rx.forward(sub, &topic, move |m: PlatformCommand| to_input(crate::bases::platform_command_event(id, kind, &m)));
+            rx.forward(sub, &topic, move |m: PlatformCommand| {
+                to_input(crate::bases::platform_command_event(id, kind, &m))
+            });
         }
     }
     rx.forward(
