@@ -246,8 +246,22 @@ mod tests {
         assert_eq!(msg::ManeuverGoal::NAME, "ManeuverGoal");
         assert_eq!(msg::ManeuverGoal::dds_type_name(), "formation_msgs::msg::dds_::ManeuverGoal_");
         assert_eq!(std_msgs::Header::ros_type_name(), "std_msgs/msg/Header");
-        // 14 formation_msgs msg/*.msg + 24 std_defs/*/*.msg (the action parts are not in the list)
-        assert_eq!(ALL_MESSAGE_TYPES.len(), 14 + 24);
+        // every msg/*.msg and std_defs/*/*.msg, counted on disk (the action parts are not in the list)
+        let count = |dir: &std::path::Path| -> usize {
+            std::fs::read_dir(dir)
+                .unwrap()
+                .filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "msg"))
+                .count()
+        };
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let std_defs: usize = std::fs::read_dir(root.join("std_defs"))
+            .unwrap()
+            .map(|d| d.unwrap().path())
+            .filter(|p| p.is_dir())
+            .map(|p| count(&p))
+            .sum();
+        assert_eq!(ALL_MESSAGE_TYPES.len(), count(&root.join("msg")) + std_defs);
+        assert_eq!(count(&root.join("msg")), 16);
     }
 
     #[test]
