@@ -54,47 +54,66 @@ fn members_error(tr: &Trajectory, r: usize, lost: &[u32]) -> f64 {
     tr.ids.iter().enumerate().filter(|(_, k)| !lost.contains(k)).map(|(a, _)| tr.error(r, a)).fold(0.0, f64::max)
 }
 
-#[test]
-fn lockstep_across_the_switch_equals_the_reference() {
-    assert_eq!(std::env::var("FORMATION_NETNS").as_deref(), Ok("1"), "run inside launch_scripts/netns.sh");
-    let dir = tempfile::Builder::new().prefix("formation-reconfig-ls-").tempdir().unwrap();
-    let dir = Kept::new(dir);
+/// A lockstep `--supervise` run of `formation` for `duration` s; each (t, id) of `kills`: follower
+/// `id` killed when the world reaches t. Returns the run's folder, the world's recorded
+/// reconfigurations, and the largest relative difference from `formation simulate --reconfigure`
+/// with those recorded ticks (every agent, every tick).
+fn lockstep_losses(
+    domain: u16,
+    formation_file: &std::path::Path,
+    duration: u32,
+    kills: &[(u32, u32)],
+) -> (Kept, serde_json::Value, f64) {
+    let dir = Kept::new(tempfile::Builder::new().prefix("formation-reconfig-ls-").tempdir().unwrap());
     let out = dir.path().join("run");
-    let mut run = spawn_example(&out, 44, &["--mode", "lockstep", "--duration", "20", "--supervise"]).unwrap();
+    let d = duration.to_string();
+    let f = formation_file.to_str().unwrap();
+    let mut run =
+        spawn_example(&out, domain, &["--mode", "lockstep", "--formation", f, "--duration", &d, "--supervise"])
+            .unwrap();
     let world_log = out.join("logs/world.log");
-    wait_for_line(&world_log, &progress(10), Duration::from_secs(180)).unwrap();
-    let victim = wait_node(run.pid(), "agent_5", Duration::from_secs(5)).unwrap();
-    kill9(&victim).unwrap();
-    let killed = Instant::now();
-    let switched = wait_for_line(&world_log, "world: epoch 1:", Duration::from_secs(30)).unwrap();
-    eprintln!(
-        "lockstep: follower 5 killed at t = 10 s; the world took the new design {:.2} s (wall) later",
-        (switched - killed).as_secs_f64()
-    );
-    let st = run.wait_until(Instant::now() + Duration::from_secs(180), "run_example.sh").unwrap();
+    for (n, &(t, id)) in kills.iter().enumerate() {
+        wait_for_line(&world_log, &progress(t), Duration::from_secs(300)).unwrap();
+        let victim = wait_node(run.pid(), &format!("agent_{id}"), Duration::from_secs(5)).unwrap();
+        kill9(&victim).unwrap();
+        let killed = Instant::now();
+        let switched = wait_for_line(&world_log, &format!("world: epoch {}:", n + 1), Duration::from_secs(30)).unwrap();
+        eprintln!(
+            "lockstep: follower {id} killed at t = {t} s; the world took the new design {:.2} s (wall) later",
+            (switched - killed).as_secs_f64()
+        );
+    }
+    let st = run.wait_until(Instant::now() + Duration::from_secs(300), "run_example.sh").unwrap();
     assert!(st.success(), "{}", std::fs::read_to_string(out.with_extension("console.log")).unwrap_or_default());
     let summary = read_json(&out.join("summary.json")).unwrap();
-    let rc = &summary["reconfigurations"];
+    let rc = summary["reconfigurations"].clone();
     let planner = std::fs::read_to_string(out.join("logs/planner.log")).unwrap_or_default();
-    assert_eq!(rc.as_array().map(Vec::len), Some(1), "{rc}\nplanner: {:#?}", epoch_lines(&planner));
-    assert_eq!(rc[0]["lost"], serde_json::json!([5]));
-    let (lost_at, switch_at) = (rc[0]["lost_at_tick"].as_u64().unwrap(), rc[0]["switch_at_tick"].as_u64().unwrap());
-    eprintln!("lockstep: 5 lost from tick {lost_at}, the survivors' design from tick {switch_at}");
+    assert_eq!(rc.as_array().map(Vec::len), Some(kills.len()), "{rc}\nplanner: {:#?}", epoch_lines(&planner));
     // the centralized reference with the schedule the world recorded
-    let sched = dir.path().join("schedule.yaml");
-    std::fs::write(
-        &sched,
-        format!("losses:\n  - {{ lose: [5], lost_at_tick: {lost_at}, switch_at_tick: {switch_at} }}\n"),
-    )
-    .unwrap();
+    let mut sched = String::from("losses:\n");
+    let mut before: Vec<u64> = Vec::new();
+    for r in rc.as_array().unwrap() {
+        let lost: Vec<u64> = r["lost"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).collect();
+        let new: Vec<String> = lost.iter().filter(|k| !before.contains(k)).map(|k| k.to_string()).collect();
+        sched += &format!(
+            "  - {{ lose: [{}], lost_at_tick: {}, switch_at_tick: {} }}\n",
+            new.join(", "),
+            r["lost_at_tick"],
+            r["switch_at_tick"]
+        );
+        before = lost;
+    }
+    eprintln!("lockstep: the world recorded\n{sched}");
+    let sched_path = dir.path().join("schedule.yaml");
+    std::fs::write(&sched_path, sched).unwrap();
     let refdir = dir.path().join("ref");
     formation(&[
         "simulate",
-        paper_example().to_str().unwrap(),
+        f,
         "--reconfigure",
-        sched.to_str().unwrap(),
+        sched_path.to_str().unwrap(),
         "--duration",
-        "20",
+        &d,
         "--out",
         refdir.to_str().unwrap(),
     ])
@@ -111,22 +130,42 @@ fn lockstep_across_the_switch_equals_the_reference() {
             for c in 0..2 {
                 worst = worst.max((p[c] - q[c]).abs() / q[c].abs().max(1.0));
             }
-            // yaw: each file records it on the branch of its own target (the lost agent's differ)
-            worst = worst.max(
-                (p[2] - q[2]).rem_euclid(std::f64::consts::TAU).min((q[2] - p[2]).rem_euclid(std::f64::consts::TAU)),
-            );
+            // yaw: each file records it on the branch of its own target (a lost agent's differ)
+            let dy = (p[2] - q[2]).rem_euclid(std::f64::consts::TAU);
+            worst = worst.max(dy.min(std::f64::consts::TAU - dy));
         }
     }
-    eprintln!("lockstep across the switch: max relative difference from the reference {worst:.3e}");
-    assert!(worst < 1e-9, "the processes depart from the reference across the switch by {worst:.3e}");
-    let end = members_error(&got, got.t.len() - 1, &[5]);
+    let lost: Vec<u32> = kills.iter().map(|k| k.1).collect();
+    let end = members_error(&got, got.t.len() - 1, &lost);
+    eprintln!("lockstep across the switches: max relative difference from the reference {worst:.3e}; members' error at the end {end:.3e}");
     assert!(end < 1e-2, "members' error at the end {end:e}");
+    (dir, rc, worst)
+}
+
+#[test]
+fn lockstep_across_the_switch_equals_the_reference() {
+    assert_eq!(std::env::var("FORMATION_NETNS").as_deref(), Ok("1"), "run inside launch_scripts/netns.sh");
+    let (dir, rc, worst) = lockstep_losses(44, &paper_example(), 20, &[(10, 5)]);
+    assert_eq!(rc[0]["lost"], serde_json::json!([5]));
+    assert!(worst < 1e-9, "the processes depart from the reference across the switch by {worst:.3e}");
     // follower 4 (sensed [3, 5], now [3, 6]) reads its new partner's topic, not 5's
-    let log4 = std::fs::read_to_string(out.join("logs/agent_4.log")).unwrap();
+    let log4 = std::fs::read_to_string(dir.path().join("run/logs/agent_4.log")).unwrap();
     assert!(
         log4.contains("unsubscribed /agent_5/sweep/velocity") && log4.contains("subscribed /agent_6/sweep/velocity"),
         "{log4}"
     );
+}
+
+#[test]
+fn lockstep_a_generated_21_agent_team_loses_three_followers_one_after_another() {
+    assert_eq!(std::env::var("FORMATION_NETNS").as_deref(), Ok("1"), "run inside launch_scripts/netns.sh");
+    let dir = Kept::new(tempfile::Builder::new().prefix("formation-reconfig-g21-").tempdir().unwrap());
+    let file = dir.path().join("g21.yaml");
+    formation(&["generate", "21", "--seed", "1", "--out", file.to_str().unwrap()]).unwrap();
+    // 9 (sensed by 11 and 20), 16 (sensed by nobody), 4 (sensed by 8, 10 and 12)
+    let (_run, rc, worst) = lockstep_losses(45, &file, 25, &[(5, 9), (10, 16), (15, 4)]);
+    assert_eq!(rc[2]["lost"], serde_json::json!([4, 9, 16]));
+    assert!(worst < 1e-9, "the processes depart from the reference across three switches by {worst:.3e}");
 }
 
 #[test]

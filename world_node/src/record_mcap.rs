@@ -21,6 +21,8 @@ use formation_core::platform::PlatformKind;
 pub const MSG_TEXTS: &[(&str, &str, &str)] = &[
     ("formation_msgs", "AgentPose", include_str!("../../msgs/msg/AgentPose.msg")),
     ("formation_msgs", "AgentState", include_str!("../../msgs/msg/AgentState.msg")),
+    ("formation_msgs", "AgentStatus", include_str!("../../msgs/msg/AgentStatus.msg")),
+    ("formation_msgs", "FormationDesign", include_str!("../../msgs/msg/FormationDesign.msg")),
     ("formation_msgs", "FormationState", include_str!("../../msgs/msg/FormationState.msg")),
     ("formation_msgs", "ManeuverGoal", include_str!("../../msgs/msg/ManeuverGoal.msg")),
     ("formation_msgs", "ManeuverState", include_str!("../../msgs/msg/ManeuverState.msg")),
