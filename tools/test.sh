@@ -27,6 +27,8 @@ echo "== real ROS 2 Jazzy: colcon build of formation_msgs from msgs/ (no DDS: ou
 bash -c '. tools/ros_env.sh && exec python -m unittest -v tests/python/test_ros2_build.py'
 echo "== real ROS 2 Jazzy: rclpy on Fast DDS and colcon-built formation_msgs against the running example"
 launch_scripts/netns.sh bash -c '. tools/ros_env.sh && exec python -m unittest -v tests/python/test_ros2_system.py'
+echo "== real ROS 2 Jazzy: the team re-forms (run_example.sh --supervise, follower 5 kill -9): rclpy reads /formation/design and audits the graph after the switch"
+launch_scripts/netns.sh bash -c '. tools/ros_env.sh && exec python -m unittest -v tests/python/test_ros2_reconfig.py'
 echo "== real ROS 2 Jazzy: a diff-drive team's cmd_vel, payload/cmd_vel and odom from rclpy (geometry_msgs, nav_msgs, std_msgs), /tf from Cyclone DDS"
 launch_scripts/netns.sh bash -c '. tools/ros_env.sh && exec python -m unittest -v tests/python/test_platform_topics.py'
 echo "== real ROS 2 Jazzy: the planner's action /formation/execute_maneuver from rclpy's ActionClient (20 goals from fresh send_goal.py processes)"; launch_scripts/netns.sh bash -c '. tools/ros_env.sh && exec python -m unittest -v tests/python/test_ros2_action.py'

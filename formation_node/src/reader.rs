@@ -99,6 +99,20 @@ fn deliver<E>(
     }
 }
 
+/// Says when a reader task ends (its subscription dropped with it): at info for a removable
+/// reader ([`Inbox::forward_keyed`]), else at debug.
+struct DropLog(String, bool);
+
+impl Drop for DropLog {
+    fn drop(&mut self) {
+        if self.1 {
+            log::info!("reader of {} stopped (subscription dropped)", self.0);
+        } else {
+            log::debug!("reader of {} stopped (subscription dropped)", self.0);
+        }
+    }
+}
+
 /// A node's bounded inbox and the reader tasks that fill it.
 pub struct Inbox<E> {
     rx: mpsc::Receiver<E>,
@@ -132,8 +146,7 @@ impl<E: Send + 'static> Inbox<E> {
     ) where
         M: Message + Send + Sync + 'static,
     {
-        self.forward(sub, topic, map);
-        let handle = self.readers.pop().expect("just pushed");
+        let handle = self.spawn_reader(sub, topic, map, true);
         if let Some(old) = self.keyed.insert(key.to_string(), handle) {
             old.abort();
         }
@@ -160,14 +173,29 @@ impl<E: Send + 'static> Inbox<E> {
         &mut self,
         sub: Subscription<M>,
         topic: &str,
-        mut map: impl FnMut(M) -> Verdict<E> + Send + 'static,
+        map: impl FnMut(M) -> Verdict<E> + Send + 'static,
     ) where
+        M: Message + Send + Sync + 'static,
+    {
+        let handle = self.spawn_reader(sub, topic, map, false);
+        self.readers.push(handle);
+    }
+
+    fn spawn_reader<M>(
+        &mut self,
+        sub: Subscription<M>,
+        topic: &str,
+        mut map: impl FnMut(M) -> Verdict<E> + Send + 'static,
+        removable: bool,
+    ) -> JoinHandle<()>
+    where
         M: Message + Send + Sync + 'static,
     {
         let tx = self.tx.clone().expect("Inbox::forward after close");
         let stats = self.stats.clone();
         let topic = topic.to_string();
-        self.readers.push(tokio::spawn(async move {
+        tokio::spawn(async move {
+            let _dropped = DropLog(topic.clone(), removable);
             let mut topic_rejects = 0;
             let mut s = std::pin::pin!(sub.async_stream());
             while let Some(r) = s.next().await {
@@ -186,7 +214,7 @@ impl<E: Send + 'static> Inbox<E> {
                     }
                 }
             }
-        }));
+        })
     }
 
     /// A sender for events that come from elsewhere than a subscription (a worker thread's

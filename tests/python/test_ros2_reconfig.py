@@ -1,0 +1,137 @@
+"""The team re-forms, seen from real ROS 2 (rclpy on Fast DDS, colcon-built formation_msgs): the
+paper example with `run_example.sh --host-network --mode realtime --supervise`, follower 5
+`kill -9` and never restarted (issue 19).
+
+    launch_scripts/netns.sh bash -c '. tools/ros_env.sh && python -m unittest tests/python/test_ros2_reconfig.py -v'
+
+What is expected comes from elsewhere than the nodes: `formation redesign --lose 5` (the
+survivors' formation file) and `formation params` of that file. rclpy checks three things:
+- it reads the supervisor's latched /formation/design: epoch 1, only 5 lost;
+- the members' parameters are, text for text, what `formation params` writes;
+- it audits the graph after the switch: every surviving follower subscribes to its new
+  neighbours' topics, and to nothing but /clock, its relative, /formation/design and its old and
+  new neighbours' sweep topics. An old neighbour's topic is still listed only because rclpy keeps
+  showing a dropped reader (docs/upstream/reader-removal.md); the follower's log shows the reader
+  stopped at the switch.
+"""
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import unittest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+import ros2_system as rs  # noqa: E402
+
+ROOT = rs.ROOT
+FORMATION_CLI = os.path.join(os.environ.get("CARGO_TARGET_DIR", os.path.join(ROOT, "target")), "debug", "formation")
+
+try:
+    import rclpy  # noqa: F401
+    from formation_msgs.msg import FormationDesign  # noqa: F401
+    HAVE_ROS = True
+except ImportError:
+    HAVE_ROS = False
+
+if os.environ.get("FORMATION_REQUIRE_INTEROP") == "1" and not (HAVE_ROS and rs.in_netns()):
+    raise SystemExit("test_ros2_reconfig: FORMATION_REQUIRE_INTEROP=1 but rclpy/formation_msgs (with FormationDesign) "
+                     "do not import or this is not inside launch_scripts/netns.sh (tools/setup_ros.sh, . tools/ros_env.sh)")
+
+
+def pid_of(namespace, executable):
+    """The pid of the process running ``executable`` in ROS namespace ``namespace`` (from /proc)."""
+    for p in os.listdir("/proc"):
+        if not p.isdigit():
+            continue
+        try:
+            with open(f"/proc/{p}/cmdline", "rb") as f:
+                args = f.read().split(b"\0")
+        except OSError:
+            continue
+        if args and args[0].endswith(executable.encode()) and f"__ns:={namespace}".encode() in args:
+            return int(p)
+    return None
+
+
+@unittest.skipUnless(HAVE_ROS and rs.in_netns(), "needs rclpy + formation_msgs (. tools/ros_env.sh) inside launch_scripts/netns.sh")
+class Reconfiguration(unittest.TestCase):
+    def test_rclpy_reads_the_design_and_audits_the_graph_after_the_switch(self):
+        import rclpy
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        tmp = tempfile.mkdtemp(prefix="ros2_reconfig_")
+        without5 = os.path.join(tmp, "without5.yaml")
+        subprocess.run([FORMATION_CLI, "redesign", rs.FORMATION, "--lose", "5", "--out", without5], check=True)
+        after = rs.Formation(without5)
+        system = rs.System(tmp, duration=60, extra=["--supervise"])
+        rclpy.init()
+        node = None
+        try:
+            self.assertTrue(system.wait_started(), system.tail())
+            node = rclpy.create_node("ros2_reconfig_test")
+            before = rs.Formation()
+            missing = rs.wait_for_nodes(node, ["/world_node", "/planner_node"] + [before.node_fqn(k) for k in before.ids], 90)
+            self.assertEqual(missing, [], rs.graph_report(node))
+            designs = []
+            qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+            node.create_subscription(FormationDesign, "/formation/design", designs.append, qos)
+            rs.spin_for(node, 3.0)
+            self.assertEqual(designs, [], "no design before a loss")
+            victim = pid_of("/agent_5", "agent_node")
+            self.assertIsNotNone(victim, "agent_node of /agent_5 not found")
+            os.kill(victim, 9)
+            killed = time.monotonic()
+            self.assertTrue(rs.spin_for(node, 30.0, until=lambda: len(designs) > 0), system.tail("planner.log"))
+            print(f"\n/formation/design read by rclpy {time.monotonic() - killed:.2f} s after the kill", file=sys.stderr)
+            m = designs[-1]
+            self.assertEqual((m.decision, m.epoch, list(m.lost)), (FormationDesign.DECISION_SWITCH, 1, [5]))
+            self.assertEqual(list(m.members), sorted(after.ids))
+            self.assertEqual(list(m.leaders), after.leaders)
+            for k, text in zip(m.members, m.params):
+                want = subprocess.run([FORMATION_CLI, "params", without5, "--agent", str(k)], check=True,
+                                      capture_output=True, text=True).stdout
+                self.assertEqual(text, want, f"parameters of member {k}")
+
+            # the graph after the switch. Every survivor reads its new neighbours' topics, and nothing
+            # outside its old and new neighbours'. A topic of an old neighbour only stays listed
+            # because its dropped reader is still shown: RustDDS's SEDP dispose does not remove the
+            # endpoint from Fast DDS's discovery, and ros2-client keeps the reader's gid in the
+            # node's ros_discovery_info (docs/upstream/reader-removal.md). The node's own log says
+            # each such reader stopped (its subscription dropped at the switch).
+            def audit():
+                bad, stale = {}, {}
+                for k in after.followers:
+                    subs = set(dict(node.get_subscriber_names_and_types_by_node("agent_node", f"/agent_{k}")))
+                    new_allowed = {"/clock", f"/agent_{k}/relative", "/formation/design"}
+                    for i in after.sensing[k]:
+                        new_allowed |= {f"/agent_{i}/sweep/beta", f"/agent_{i}/sweep/velocity"}
+                    old_allowed = {f"/agent_{i}/sweep/{kind}" for i in before.sensing.get(k, []) for kind in ("beta", "velocity")}
+                    extra = subs - new_allowed - old_allowed
+                    lacking = [i for i in after.sensing[k] if not any(t.startswith(f"/agent_{i}/sweep/") for t in subs)]
+                    if extra or lacking or f"/agent_{k}/relative" not in subs:
+                        bad[k] = {"not a neighbour's (either design)": sorted(extra), "no sweep topic of": lacking}
+                    if subs - new_allowed:
+                        stale[k] = sorted(subs - new_allowed)
+                return bad, stale
+            rs.spin_for(node, 2.0)  # past the apply tick (10 ticks after the decision), the switch made
+            ok = rs.spin_for(node, 20.0, until=lambda: not audit()[0])
+            bad, stale = audit()
+            self.assertTrue(ok, f"isolation after the switch: {bad}")
+            for k, topics in stale.items():
+                with open(os.path.join(tmp, "logs", f"agent_{k}.log"), encoding="utf-8", errors="replace") as f:
+                    log = f.read()
+                for t in topics:
+                    self.assertIn(f"reader of {t} stopped (subscription dropped)", log,
+                                  f"follower {k} still lists {t} and its log does not say the reader stopped")
+            print(f"isolation audit after the switch: held {time.monotonic() - killed:.2f} s after the kill; "
+                  f"dropped readers still listed by rclpy: {stale}", file=sys.stderr)
+        finally:
+            if node is not None:
+                node.destroy_node()
+            rclpy.shutdown()
+            system.stop()
+
+
+if __name__ == "__main__":
+    unittest.main()
