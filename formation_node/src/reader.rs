@@ -169,12 +169,8 @@ impl<E: Send + 'static> Inbox<E> {
     }
 
     /// Drain `sub` (on `topic`, for log lines) into the inbox through `map`.
-    pub fn forward<M>(
-        &mut self,
-        sub: Subscription<M>,
-        topic: &str,
-        map: impl FnMut(M) -> Verdict<E> + Send + 'static,
-    ) where
+    pub fn forward<M>(&mut self, sub: Subscription<M>, topic: &str, map: impl FnMut(M) -> Verdict<E> + Send + 'static)
+    where
         M: Message + Send + Sync + 'static,
     {
         let handle = self.spawn_reader(sub, topic, map, false);
