@@ -31,6 +31,18 @@ pub enum Verdict<E> {
     Many(Vec<Verdict<E>>),
 }
 
+impl<E> Verdict<E> {
+    /// The same verdict about `f(event)` (e.g. a node's own event type around a library's).
+    pub fn map<F>(self, f: impl Fn(E) -> F + Copy) -> Verdict<F> {
+        match self {
+            Verdict::Forward(e) => Verdict::Forward(f(e)),
+            Verdict::Skip => Verdict::Skip,
+            Verdict::Reject(why) => Verdict::Reject(why),
+            Verdict::Many(vs) => Verdict::Many(vs.into_iter().map(|v| v.map(f)).collect()),
+        }
+    }
+}
+
 /// Counters shared by a node's reader tasks.
 #[derive(Debug, Default)]
 pub struct InboxStats {

@@ -143,3 +143,33 @@ pub fn num(v: &Value, path: &[&str]) -> Result<f64> {
 pub fn paper_example() -> PathBuf {
     root().join("config/paper_example.yaml")
 }
+
+/// A run's temporary folder: removed when dropped, unless the test is failing (panicking) or
+/// FORMATION_KEEP_FAULTS=1; then kept and its path printed.
+pub struct KeptDir(Option<tempfile::TempDir>);
+
+impl KeptDir {
+    /// A new folder named `prefix…` in the system temp dir.
+    pub fn new(prefix: &str) -> Self {
+        KeptDir(Some(tempfile::Builder::new().prefix(prefix).tempdir().expect("temp dir")))
+    }
+
+    pub fn path(&self) -> &Path {
+        self.0.as_ref().expect("present until dropped").path()
+    }
+}
+
+impl Drop for KeptDir {
+    fn drop(&mut self) {
+        if std::thread::panicking() || std::env::var("FORMATION_KEEP_FAULTS").as_deref() == Ok("1") {
+            if let Some(d) = self.0.take() {
+                eprintln!("output kept in {}", d.keep().display());
+            }
+        }
+    }
+}
+
+/// The world's progress line for sim time `t` (world_node logs one every 5 s).
+pub fn progress(t: u32) -> String {
+    format!("t = {:5.1} s", t as f64)
+}

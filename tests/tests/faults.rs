@@ -8,32 +8,6 @@ use std::time::{Duration, Instant};
 use formation_tests::faults::*;
 use formation_tests::*;
 
-/// The run's folder: removed afterwards unless FORMATION_KEEP_FAULTS=1.
-struct Dir(#[allow(dead_code)] Option<tempfile::TempDir>, std::path::PathBuf);
-
-impl Dir {
-    fn path(&self) -> &std::path::Path {
-        &self.1
-    }
-}
-
-fn tmp() -> Dir {
-    let d = tempfile::Builder::new().prefix("formation-faults-").tempdir().expect("temp dir");
-    if std::env::var("FORMATION_KEEP_FAULTS").as_deref() == Ok("1") {
-        let p = d.keep();
-        eprintln!("output kept in {}", p.display());
-        Dir(None, p)
-    } else {
-        let p = d.path().to_path_buf();
-        Dir(Some(d), p)
-    }
-}
-
-/// The world's progress line for sim time `t` (world_node logs one every 5 s).
-fn progress(t: u32) -> String {
-    format!("t = {:5.1} s", t as f64)
-}
-
 /// Nodes left without their run_example.sh: stopped (SIGTERM, then SIGKILL) when dropped.
 struct Orphans(Vec<Proc>);
 
@@ -56,7 +30,7 @@ impl Drop for Orphans {
 }
 
 struct Outcome {
-    dir: Dir,
+    dir: KeptDir,
     traj: Trajectory,
     summary: serde_json::Value,
     console: String,
@@ -66,7 +40,7 @@ struct Outcome {
 /// world) is killed with SIGKILL when the world reaches t = `kill_at` and started again, with the
 /// same command line, at t = `restart_at`.
 fn kill_and_restart(domain: u16, name: &str, kill_at: u32, restart_at: u32, duration: u32) -> Outcome {
-    let dir = tmp();
+    let dir = KeptDir::new("formation-faults-");
     let out = dir.path().join("run");
     let d = duration.to_string();
     let mut run = spawn_example(

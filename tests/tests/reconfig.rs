@@ -18,32 +18,6 @@ use std::time::{Duration, Instant};
 use formation_tests::faults::*;
 use formation_tests::*;
 
-/// The run's folder: kept (and its path printed) when the test fails or FORMATION_KEEP_FAULTS=1.
-struct Kept(Option<tempfile::TempDir>);
-
-impl Kept {
-    fn new(d: tempfile::TempDir) -> Self {
-        Kept(Some(d))
-    }
-    fn path(&self) -> &std::path::Path {
-        self.0.as_ref().expect("present until dropped").path()
-    }
-}
-
-impl Drop for Kept {
-    fn drop(&mut self) {
-        if std::thread::panicking() || std::env::var("FORMATION_KEEP_FAULTS").as_deref() == Ok("1") {
-            if let Some(d) = self.0.take() {
-                eprintln!("output kept in {}", d.keep().display());
-            }
-        }
-    }
-}
-
-fn progress(t: u32) -> String {
-    format!("t = {:5.1} s", t as f64)
-}
-
 /// The `supervisor: epoch N:` lines of the planner's log.
 fn epoch_lines(log: &str) -> Vec<String> {
     log.lines().filter(|l| l.contains("supervisor: epoch ")).map(str::to_string).collect()
@@ -63,8 +37,8 @@ fn lockstep_losses(
     formation_file: &std::path::Path,
     duration: u32,
     kills: &[(u32, u32)],
-) -> (Kept, serde_json::Value, f64) {
-    let dir = Kept::new(tempfile::Builder::new().prefix("formation-reconfig-ls-").tempdir().unwrap());
+) -> (KeptDir, serde_json::Value, f64) {
+    let dir = KeptDir::new("formation-reconfig-ls-");
     let out = dir.path().join("run");
     let d = duration.to_string();
     let f = formation_file.to_str().unwrap();
@@ -159,7 +133,7 @@ fn lockstep_across_the_switch_equals_the_reference() {
 #[test]
 fn lockstep_a_generated_21_agent_team_loses_three_followers_one_after_another() {
     assert_eq!(std::env::var("FORMATION_NETNS").as_deref(), Ok("1"), "run inside launch_scripts/netns.sh");
-    let dir = Kept::new(tempfile::Builder::new().prefix("formation-reconfig-g21-").tempdir().unwrap());
+    let dir = KeptDir::new("formation-reconfig-g21-");
     let file = dir.path().join("g21.yaml");
     formation(&["generate", "21", "--seed", "1", "--out", file.to_str().unwrap()]).unwrap();
     // 9 (sensed by 11 and 20), 16 (sensed by nobody), 4 (sensed by 8, 10 and 12)
@@ -171,8 +145,7 @@ fn lockstep_a_generated_21_agent_team_loses_three_followers_one_after_another() 
 #[test]
 fn realtime_the_team_re_forms_and_a_lost_leader_stops_it_with_the_reason() {
     assert_eq!(std::env::var("FORMATION_NETNS").as_deref(), Ok("1"), "run inside launch_scripts/netns.sh");
-    let dir = tempfile::Builder::new().prefix("formation-reconfig-rt-").tempdir().unwrap();
-    let dir = Kept::new(dir);
+    let dir = KeptDir::new("formation-reconfig-rt-");
     let out = dir.path().join("run");
     let mut run = spawn_example(
         &out,

@@ -34,15 +34,6 @@ enum Input {
     Design(Box<FormationDesign>),
 }
 
-/// A core event's verdict as the inbox's.
-fn to_input(v: Verdict<Event>) -> Verdict<Input> {
-    match v {
-        Verdict::Forward(e) => Verdict::Forward(Input::Core(e)),
-        Verdict::Skip => Verdict::Skip,
-        Verdict::Reject(why) => Verdict::Reject(why),
-        Verdict::Many(vs) => Verdict::Many(vs.into_iter().map(to_input).collect()),
-    }
-}
 use formation_node::{qos, NodeShell, Publisher};
 
 struct Io {
@@ -388,19 +379,19 @@ pub async fn run(mut shell: NodeShell) -> Result<()> {
         if kind == PlatformKind::SingleIntegrator {
             let topic = format!("/agent_{id}/cmd_vel_stamped");
             let sub = shell.subscription::<TwistStamped>(&topic, qos::control_reader(st.loop_qos))?;
-            rx.forward(sub, &topic, move |m: TwistStamped| to_input(command_event(id, &m)));
+            rx.forward(sub, &topic, move |m: TwistStamped| command_event(id, &m).map(Input::Core));
         } else {
             let topic = format!("/agent_{id}/platform_cmd");
             let sub = shell.subscription::<PlatformCommand>(&topic, qos::control_reader(st.loop_qos))?;
             rx.forward(sub, &topic, move |m: PlatformCommand| {
-                to_input(crate::bases::platform_command_event(id, kind, &m))
+                crate::bases::platform_command_event(id, kind, &m).map(Input::Core)
             });
         }
     }
     rx.forward(
         shell.subscription::<ManeuverState>("/formation/maneuver", qos::latched())?,
         "/formation/maneuver",
-        |m| to_input(maneuver_event(&m)),
+        |m| maneuver_event(&m).map(Input::Core),
     );
     if st.follow_design {
         rx.forward(

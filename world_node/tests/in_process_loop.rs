@@ -97,13 +97,38 @@ fn paper_loop(timing: Timing) -> PaperLoop {
 /// (sync: each waits for the tick's planner `sample`), the followers' relative measurements, then
 /// the sweep messages delivered only to the followers subscribed to them, until every agent has
 /// its command for t_k.
-fn step_commands(
+/// A follower as the loop drives it: a plain `FollowerStep`, or one across design switches.
+trait Follows {
+    fn take(&mut self, input: Input) -> Vec<Output>;
+    fn reads(&self, sender: AgentId, kind: SweepKind) -> bool;
+}
+
+impl Follows for FollowerStep {
+    fn take(&mut self, input: Input) -> Vec<Output> {
+        self.handle(input).unwrap()
+    }
+    fn reads(&self, sender: AgentId, kind: SweepKind) -> bool {
+        self.sweep_inputs().contains(&(sender, kind))
+    }
+}
+
+impl Follows for agent_node::switch::FollowerSwitch {
+    fn take(&mut self, input: Input) -> Vec<Output> {
+        self.handle(input).unwrap()
+    }
+    fn reads(&self, sender: AgentId, kind: SweepKind) -> bool {
+        self.sweep_inputs().contains(&(sender, kind))
+    }
+}
+
+/// (A measurement of an observer not in `followers` — a lost agent's — is read by nobody.)
+fn step_commands<F: Follows>(
     frame: &world_node::core::SensorFrame,
     k: u64,
     t: f64,
     sample: Maneuver,
     leaders: &mut BTreeMap<AgentId, LeaderStep>,
-    followers: &mut BTreeMap<AgentId, FollowerStep>,
+    followers: &mut BTreeMap<AgentId, F>,
 ) -> BTreeMap<AgentId, Vector3<f64>> {
     let mut queue: VecDeque<(AgentId, Output)> = VecDeque::new();
     let mut commands: BTreeMap<AgentId, Vector3<f64>> = BTreeMap::new();
@@ -115,11 +140,8 @@ fn step_commands(
         queue.push_back((gps.agent, Output::Sweep { step: k, stamp: t, kind: SweepKind::Velocity, value: c.velocity }));
     }
     for r in frame.relative.values().flatten() {
-        let outs = followers
-            .get_mut(&r.observer)
-            .unwrap()
-            .handle(Input::Relative { step: k, stamp: t, target: r.target, g_rel: r.pose })
-            .unwrap();
+        let Some(f) = followers.get_mut(&r.observer) else { continue };
+        let outs = f.take(Input::Relative { step: k, stamp: t, target: r.target, g_rel: r.pose });
         queue.extend(outs.into_iter().map(|o| (r.observer, o)));
     }
     while let Some((sender, out)) = queue.pop_front() {
@@ -130,8 +152,8 @@ fn step_commands(
             Output::Sweep { step, stamp, kind, value } => {
                 for (&k2, f) in followers.iter_mut() {
                     // only to the followers subscribed to it (sender's topic of this kind)
-                    if f.sweep_inputs().contains(&(sender, kind)) {
-                        let outs = f.handle(Input::Sweep { step, stamp, sender, kind, value }).unwrap();
+                    if f.reads(sender, kind) {
+                        let outs = f.take(Input::Sweep { step, stamp, sender, kind, value });
                         queue.extend(outs.into_iter().map(|o| (k2, o)));
                     }
                 }
@@ -510,39 +532,7 @@ fn a_lost_follower_and_the_switch_equal_the_reference_across_it() {
         let m = traj.eval(t);
         let sample = Maneuver { stamp: t, s: m.s, tau: m.tau, s_dot: m.s_dot, tau_dot: m.tau_dot };
         core.apply(Event::Maneuver(sample));
-        // leaders, then the followers' measurements, then the sweep along the running designs
-        let mut queue: VecDeque<(AgentId, Output)> = VecDeque::new();
-        let mut commands: BTreeMap<AgentId, Vector3<f64>> = BTreeMap::new();
-        for gps in &frame.gps {
-            let l = leaders.get_mut(&gps.agent).unwrap();
-            assert!(l.on_fix(Fix { step: k, stamp: t, pose: gps.pose }).unwrap().is_empty());
-            let c = l.on_maneuver(sample).unwrap().pop().unwrap();
-            commands.insert(gps.agent, c.velocity);
-            queue.push_back((
-                gps.agent,
-                Output::Sweep { step: k, stamp: t, kind: SweepKind::Velocity, value: c.velocity },
-            ));
-        }
-        for r in frame.relative.values().flatten() {
-            let Some(f) = followers.get_mut(&r.observer) else { continue }; // 5's measurements: nobody reads them
-            let outs = f.handle(Input::Relative { step: k, stamp: t, target: r.target, g_rel: r.pose }).unwrap();
-            queue.extend(outs.into_iter().map(|o| (r.observer, o)));
-        }
-        while let Some((sender, out)) = queue.pop_front() {
-            match out {
-                Output::Command { velocity, .. } => {
-                    commands.insert(sender, velocity);
-                }
-                Output::Sweep { step, stamp, kind, value } => {
-                    for (&k2, f) in followers.iter_mut() {
-                        if f.sweep_inputs().contains(&(sender, kind)) {
-                            let outs = f.handle(Input::Sweep { step, stamp, sender, kind, value }).unwrap();
-                            queue.extend(outs.into_iter().map(|o| (k2, o)));
-                        }
-                    }
-                }
-            }
-        }
+        let commands = step_commands(&frame, k, t, sample, &mut leaders, &mut followers);
         let degraded = (lost_at..lost_at + margin).contains(&k);
         let expected = if k < lost_at {
             9
