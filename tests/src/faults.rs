@@ -24,11 +24,16 @@ pub struct Proc {
     pub cwd: PathBuf,
 }
 
-fn ppid_of(pid: u32) -> Option<u32> {
+/// The fields of /proc/PID/stat after the command name: state, ppid, ...
+fn stat_fields(pid: u32) -> Option<Vec<String>> {
     let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
     // "pid (comm) state ppid ...": comm may contain spaces and parentheses
     let rest = &stat[stat.rfind(')')? + 2..];
-    rest.split_whitespace().nth(1)?.parse().ok()
+    Some(rest.split_whitespace().map(str::to_string).collect())
+}
+
+fn ppid_of(pid: u32) -> Option<u32> {
+    stat_fields(pid)?.get(1)?.parse().ok()
 }
 
 /// Every descendant of `root` (children, grandchildren, ...).
@@ -57,20 +62,44 @@ pub fn descendants(root: u32) -> Vec<u32> {
 }
 
 /// Read a process's command line, environment and working directory.
+///
+/// A process caught in the middle of `execve` (its parent already running again, the new image's
+/// argument pages not yet set up) shows an empty command line for a moment: read again until it
+/// has one, for up to a second.
 pub fn proc_info(pid: u32) -> Result<Proc> {
+    let start = Instant::now();
+    loop {
+        let p = proc_info_once(pid)?;
+        if !p.args.is_empty() {
+            return Ok(p);
+        }
+        // a zombie (or a dead process) never gets one
+        if stat_fields(pid).and_then(|f| f.first().cloned()).is_none_or(|state| state == "Z" || state == "X") {
+            bail!("process {pid} has exited");
+        }
+        if start.elapsed() > Duration::from_secs(1) {
+            bail!("process {pid} shows no command line after 1 s");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+fn proc_info_once(pid: u32) -> Result<Proc> {
     let split = |b: Vec<u8>| b.split(|&c| c == 0).filter(|s| !s.is_empty()).map(|s| s.to_vec()).collect::<Vec<_>>();
     let args = split(std::fs::read(format!("/proc/{pid}/cmdline")).with_context(|| format!("process {pid} is gone"))?)
         .into_iter()
         .map(|a| String::from_utf8_lossy(&a).into_owned())
         .collect();
-    let env = split(std::fs::read(format!("/proc/{pid}/environ"))?)
-        .into_iter()
-        .filter_map(|kv| {
-            let i = kv.iter().position(|&c| c == b'=')?;
-            Some((OsString::from_vec(kv[..i].to_vec()), OsString::from_vec(kv[i + 1..].to_vec())))
-        })
-        .collect();
-    let cwd = std::fs::read_link(format!("/proc/{pid}/cwd"))?;
+    let env =
+        split(std::fs::read(format!("/proc/{pid}/environ")).with_context(|| format!("process {pid}: environment"))?)
+            .into_iter()
+            .filter_map(|kv| {
+                let i = kv.iter().position(|&c| c == b'=')?;
+                Some((OsString::from_vec(kv[..i].to_vec()), OsString::from_vec(kv[i + 1..].to_vec())))
+            })
+            .collect();
+    let cwd =
+        std::fs::read_link(format!("/proc/{pid}/cwd")).with_context(|| format!("process {pid}: working directory"))?;
     Ok(Proc { pid, args, env, cwd })
 }
 
@@ -389,7 +418,11 @@ mod tests {
         let p = proc_info(child.id()).unwrap();
         assert_eq!(p.args, vec!["sleep".to_string(), "5".to_string()]);
         kill9(&p).unwrap();
+        // a zombie has no command line (nor environment): said at once, not waited for
+        let err = format!("{:#}", proc_info(child.id()).unwrap_err());
+        assert!(err.contains(&child.id().to_string()), "{err}");
         let _ = child.wait();
+        assert!(proc_info(child.id()).is_err());
     }
 
     #[test]
