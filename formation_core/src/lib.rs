@@ -15,6 +15,7 @@ pub mod graph;
 pub mod laplacian;
 pub mod laws;
 pub mod names;
+pub mod param_file;
 pub mod params;
 pub mod platform;
 pub mod reconfig;

@@ -9,16 +9,7 @@ use serde::Serialize;
 use crate::config::{AgentId, LawKind};
 use crate::error::{FormationError, Result};
 
-/// A ROS-parameter-like value (the subset the nodes use).
-#[derive(Debug, Clone, PartialEq)]
-pub enum ParamValue {
-    Bool(bool),
-    Int(i64),
-    Double(f64),
-    Str(String),
-    DoubleArray(Vec<f64>),
-    IntArray(Vec<i64>),
-}
+pub use crate::param_file::ParamValue;
 
 /// Parameters of follower k (C-triple (i, j, k), i = neighbors[0] < j = neighbors[1]).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -379,51 +370,17 @@ pub fn fingerprint_param(get: &dyn Fn(&str) -> Option<ParamValue>) -> Result<u64
     }
 }
 
-/// Parse the YAML written by [`AgentParams::to_ros_params_yaml`] into a flat map (for tests and
-/// tools): integers → Int, numbers with `.`/`e` → Double, `true`/`false` → Bool, lists of those.
+/// Parse the YAML written by [`AgentParams::to_ros_params_yaml`] (its `/**:` section) into a
+/// flat map, with the one params-file reader and typing of [`crate::param_file`] — the nodes'
+/// `--params-file` reads the same text the same way.
 pub fn parse_ros_params_yaml(text: &str) -> Result<std::collections::BTreeMap<String, ParamValue>> {
-    let root: serde_yaml::Value = serde_yaml::from_str(text)
-        .map_err(|e| FormationError::Parse { path: "ros params".into(), message: e.to_string() })?;
-    let params =
-        root.get("/**").and_then(|v| v.get("ros__parameters")).and_then(|v| v.as_mapping()).ok_or_else(|| {
-            FormationError::Parse { path: "ros params".into(), message: "no `/**: ros__parameters:` mapping".into() }
-        })?;
-    let mut out = std::collections::BTreeMap::new();
-    for (k, v) in params {
-        let key = k.as_str().unwrap_or_default().to_string();
-        let conv = |v: &serde_yaml::Value| -> Option<ParamValue> {
-            match v {
-                serde_yaml::Value::Bool(b) => Some(ParamValue::Bool(*b)),
-                serde_yaml::Value::Number(n) if n.is_i64() => n.as_i64().map(ParamValue::Int),
-                serde_yaml::Value::Number(n) => n.as_f64().map(ParamValue::Double),
-                serde_yaml::Value::String(s) => Some(ParamValue::Str(s.clone())),
-                _ => None,
-            }
-        };
-        let value = match v {
-            serde_yaml::Value::Sequence(seq) => {
-                let items: Vec<Option<ParamValue>> = seq.iter().map(conv).collect();
-                if items.iter().all(|x| matches!(x, Some(ParamValue::Int(_)))) {
-                    ParamValue::IntArray(
-                        items.into_iter().map(|x| if let Some(ParamValue::Int(i)) = x { i } else { 0 }).collect(),
-                    )
-                } else {
-                    let mut ds = Vec::new();
-                    for x in items {
-                        match x {
-                            Some(ParamValue::Double(d)) => ds.push(d),
-                            Some(ParamValue::Int(i)) => ds.push(i as f64),
-                            _ => return Err(bad(&key, "mixed or non-numeric list".into())),
-                        }
-                    }
-                    ParamValue::DoubleArray(ds)
-                }
-            }
-            other => conv(other).ok_or_else(|| bad(&key, "unsupported value".into()))?,
-        };
-        out.insert(key, value);
+    let parse = |message: String| FormationError::Parse { path: "ros params".into(), message };
+    let sections =
+        crate::param_file::read_params_file(text, &|node| node == "/**").map_err(|e| parse(e.to_string()))?;
+    if sections.is_empty() {
+        return Err(parse("no `/**: ros__parameters:` mapping".into()));
     }
-    Ok(out)
+    Ok(sections.into_iter().flat_map(|s| s.params).collect())
 }
 
 /// The parameter keys of an agent's platform (docs/DESIGN.md, "Per-agent parameters"):

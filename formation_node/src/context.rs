@@ -67,7 +67,7 @@ pub fn node_options(params: &Params) -> NodeOptions {
         if name == "use_sim_time" && value.as_bool().is_none() {
             continue;
         }
-        opts = opts.declare_parameter(name, value.to_ros());
+        opts = opts.declare_parameter(name, crate::params::to_ros(value));
     }
     opts
 }

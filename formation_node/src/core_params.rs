@@ -1,26 +1,12 @@
-//! Bridge from ROS parameters to `formation_core`'s parameter lookups, so a node builds its
+//! formation_core's parameter lookups over a node's parameters, so a node builds its
 //! `FollowerParams` / `LeaderParams` from `--params-file` / `-p` values.
-
-use formation_core::params::ParamValue as CoreValue;
 
 use crate::params::{ParamValue, Params};
 
-/// Convert one ROS parameter value to the core library's value type.
-pub fn to_core(v: &ParamValue) -> Option<CoreValue> {
-    Some(match v {
-        ParamValue::Bool(b) => CoreValue::Bool(*b),
-        ParamValue::Int(i) => CoreValue::Int(*i),
-        ParamValue::Double(d) => CoreValue::Double(*d),
-        ParamValue::Str(s) => CoreValue::Str(s.clone()),
-        ParamValue::DoubleArray(a) => CoreValue::DoubleArray(a.clone()),
-        ParamValue::IntArray(a) => CoreValue::IntArray(a.clone()),
-        _ => return None,
-    })
-}
-
-/// A lookup closure for `FollowerParams::from_lookup` / `LeaderParams::from_lookup`.
-pub fn core_lookup(params: &Params) -> impl Fn(&str) -> Option<CoreValue> + '_ {
-    move |name| params.get(name).and_then(to_core)
+/// A lookup closure for `FollowerParams::from_lookup` / `LeaderParams::from_lookup` (the node's
+/// values are formation_core's: one [`ParamValue`] type).
+pub fn core_lookup(params: &Params) -> impl Fn(&str) -> Option<ParamValue> + '_ {
+    params.lookup()
 }
 
 /// An agent node's parameters read in two parts: the formation's per-agent parameters through
@@ -39,10 +25,10 @@ impl<'a> ParamAudit<'a> {
     }
 
     /// A lookup for formation_core, recording the names it is asked for.
-    pub fn lookup(&self) -> impl Fn(&str) -> Option<CoreValue> + '_ {
+    pub fn lookup(&self) -> impl Fn(&str) -> Option<ParamValue> + '_ {
         move |name| {
             self.asked.borrow_mut().insert(name.to_string());
-            self.params.get(name).and_then(to_core)
+            self.params.get(name).cloned()
         }
     }
 
@@ -84,8 +70,8 @@ mod tests {
         ]);
         let audit = ParamAudit::new(&p);
         let get = audit.lookup();
-        assert_eq!(get("agent_id"), Some(CoreValue::Int(3)));
-        assert_eq!(get("k_f"), Some(CoreValue::Double(2.0)));
+        assert_eq!(get("agent_id"), Some(ParamValue::Int(3)));
+        assert_eq!(get("k_f"), Some(ParamValue::Double(2.0)));
         assert_eq!(get("absent"), None);
         let k: Knobs = audit.rest("agent_node").unwrap();
         assert_eq!(k, Knobs { timing: "pipelined".into(), use_sim_time: false });

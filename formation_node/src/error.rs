@@ -2,6 +2,8 @@
 
 use std::path::PathBuf;
 
+pub use formation_core::param_file::{ParamValueError, ParamsFileProblem};
+
 /// Where a parameter value came from (used in error messages).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum ParamSource {
@@ -21,57 +23,6 @@ impl std::fmt::Display for ParamSource {
             ParamSource::Program => write!(f, "program"),
         }
     }
-}
-
-/// Why a YAML node (of a params file, or a `-p` value) is not a ROS parameter value; the
-/// parameter's name and source are added by [`Error::BadParamValue`].
-#[derive(Debug, thiserror::Error)]
-pub enum ParamValueError {
-    /// An integer literal outside i64 (`text` as written).
-    #[error("integer {text} does not fit in a 64-bit signed integer")]
-    IntegerOverflow { text: String },
-    /// A `-p` value that YAML cannot parse.
-    #[error("not a YAML value: {0}")]
-    NotYaml(serde_yaml::Error),
-    /// `name:` with nothing after it (`~`, `null`).
-    #[error("empty (null) value is not a ROS parameter value")]
-    Null,
-    /// A mapping where a value belongs.
-    #[error("a mapping is not a parameter value (nested keys are only allowed in params files)")]
-    Mapping,
-    /// A list holding a list or a mapping.
-    #[error("nested lists / mappings inside a list are not ROS parameter values")]
-    NestedInList,
-    /// A list of several element types (`kinds`: each element's ROS type name, in order).
-    #[error("a list must hold one type, found a mix of {}", kinds.join(", "))]
-    MixedList { kinds: Vec<&'static str> },
-}
-
-/// What is wrong with the structure of a params file (the file is named by
-/// [`Error::ParamsFileFormat`]).
-#[derive(Debug, thiserror::Error)]
-pub enum ParamsFileProblem {
-    /// The text is not YAML.
-    #[error("not valid YAML: {0}")]
-    NotYaml(serde_yaml::Error),
-    /// The document is a scalar or a list.
-    #[error("top level must be a mapping of node names")]
-    TopLevelNotMapping,
-    /// `ros__parameters:` directly at the top.
-    #[error("'ros__parameters' must be under a node name (e.g. '/**:')")]
-    ParametersWithoutNode,
-    /// `node: ros__parameters:` holding a value instead of a mapping.
-    #[error("'{node}: ros__parameters' must be a mapping")]
-    ParametersNotMapping { node: String },
-    /// A node key holding a value instead of a mapping.
-    #[error("'{key}' must contain 'ros__parameters:' (found a value instead of a mapping)")]
-    NodeNotMapping { key: String },
-    /// A key that is not a string, number or bool.
-    #[error("unsupported key {key:?}")]
-    UnsupportedKey { key: serde_yaml::Value },
-    /// A problem inside the parameters of one node section.
-    #[error("section '{section}': {problem}")]
-    InSection { section: String, problem: Box<ParamsFileProblem> },
 }
 
 /// Why a parameter service request (`ros2 param set`) refuses a value; the text is the
