@@ -28,22 +28,33 @@ use formation_node::core_params::ParamAudit;
 use formation_node::reader::{self, Inbox, Verdict};
 use formation_node::{qos, NodeShell};
 
-async fn run(mut shell: NodeShell) -> Result<()> {
+/// The follower's parameters, read once: the formation's (`formation params FILE --agent K`:
+/// the law's, the design fingerprint, the platform) and then the node's own knobs from the rest.
+struct Setup {
+    p: FollowerParams,
+    fingerprint: u64,
+    base: BaseSetup,
+    own: AgentNodeParams,
+    watchdog_timeout: f64,
+}
+
+fn setup(shell: &NodeShell) -> Result<Setup> {
     let audit = ParamAudit::new(shell.params());
     let lookup = audit.lookup();
     let p = FollowerParams::from_lookup(&lookup).context("agent parameters (see `formation params FILE --agent K`)")?;
     let fingerprint = formation_core::params::fingerprint_param(&lookup).context("agent parameters")?;
-    let id = p.agent_id;
-    let platform = formation_core::params::platform_from_lookup(&lookup, id).context("agent parameters")?;
+    let platform = formation_core::params::platform_from_lookup(&lookup, p.agent_id).context("agent parameters")?;
     drop(lookup);
     let own = audit.rest::<AgentNodeParams>("agent_node")?.follower("agent_node")?;
-    let base = BaseSetup::new(platform, id, p.control_rate, own.base_knobs())?;
-    let (timing, loop_qos) = (own.timing, own.loop_qos);
+    let base = BaseSetup::new(platform, p.agent_id, p.control_rate, own.base_knobs())?;
     let watchdog_timeout = watchdog_timeout("agent_node", own.watchdog_timeout, p.control_rate)?;
-    let neighbours = p.neighbors;
+    let id = p.agent_id;
     log::info!(
-        "follower {id}: senses {neighbours:?}, law {}, timing {timing}, loop_qos {loop_qos}, rate {} Hz, DEP {} position {}, sweep left {} ({}), right {}",
+        "follower {id}: senses {:?}, law {}, timing {}, loop_qos {}, rate {} Hz, DEP {} position {}, sweep left {} ({}), right {}",
+        p.neighbors,
         p.law,
+        own.timing,
+        own.loop_qos,
         p.control_rate,
         p.dep_index,
         p.dep_position,
@@ -54,6 +65,12 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     if fingerprint == 0 {
         log::warn!("follower {id}: no design_fingerprint in the parameters: sweep messages of another design cannot be told apart");
     }
+    Ok(Setup { p, fingerprint, base, own, watchdog_timeout })
+}
+
+async fn run(mut shell: NodeShell) -> Result<()> {
+    let Setup { p, fingerprint, base, own, watchdog_timeout } = setup(&shell)?;
+    let (id, timing, loop_qos) = (p.agent_id, own.timing, own.loop_qos);
     let tracking = p.law == formation_core::config::LawKind::Tracking;
     let mut step = FollowerStep::with_timing(p, timing);
     let driver = base.driver(timing);
@@ -80,14 +97,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let (c, acc) = (clock.clone(), accept.clone());
     inbox.forward(rel, &format!("/agent_{id}/relative"), move |m: RelativeStates| {
         let pairs = acc.lock().unwrap_or_else(|e| e.into_inner()).neighbours.clone();
-        let now = known_now(&c);
-        let mut tries = pairs.iter().map(|&n| agent_node::wire::relatives_input(&m, id, n, now));
-        let first = tries.next().unwrap_or_default();
-        let parts = if first.iter().all(Result::is_ok) {
-            first
-        } else {
-            tries.find(|t| t.iter().all(Result::is_ok)).unwrap_or(first)
-        };
+        let parts = agent_node::wire::relatives_of_designs(&m, id, &pairs, known_now(&c));
         Verdict::Many(
             parts
                 .into_iter()

@@ -45,6 +45,23 @@ pub fn relatives_input(
         .collect()
 }
 
+/// [`relatives_input`] against the neighbour pairs of every accepted design (the running one
+/// first; around a switch, the announced one too): the first pair for which every element
+/// checks, else the running pair's verdicts.
+pub fn relatives_of_designs(
+    m: &RelativeStates,
+    me: AgentId,
+    pairs: &[[AgentId; 2]],
+    now: Option<f64>,
+) -> Vec<Result<Input, WireError>> {
+    let mut tries = pairs.iter().map(|&n| relatives_input(m, me, n, now));
+    let first = tries.next().unwrap_or_default();
+    if first.iter().all(Result::is_ok) {
+        return first;
+    }
+    tries.find(|t| t.iter().all(Result::is_ok)).unwrap_or(first)
+}
+
 /// One element (`field`, for the reasons) of a `relative` message.
 fn relative_input(
     m: &RelativeState,
@@ -149,6 +166,22 @@ mod tests {
         let mut v = relatives_input(&bundle(4, vec![s]), 4, [3, 5], now);
         assert_eq!(v.len(), 1);
         v.remove(0)
+    }
+
+    #[test]
+    fn around_a_switch_either_designs_neighbours_are_taken() {
+        let m = bundle(4, vec![rel(4, 3, 1.0, 0.05), rel(4, 6, 2.0, 0.05)]);
+        // running design senses 3 and 5, the announced one 3 and 6
+        let v = relatives_of_designs(&m, 4, &[[3, 5], [3, 6]], None);
+        assert!(
+            matches!(v[..], [Ok(Input::Relative { target: 3, .. }), Ok(Input::Relative { target: 6, .. })]),
+            "{v:?}"
+        );
+        // neither design's: the running design's reasons
+        let v = relatives_of_designs(&m, 4, &[[3, 5], [3, 7]], None);
+        assert!(matches!(&v[..], [Ok(_), Err(e)] if e.to_string().contains("target_id = 6")), "{v:?}");
+        // no design accepted at all: nothing taken
+        assert!(relatives_of_designs(&m, 4, &[], None).is_empty());
     }
 
     #[test]

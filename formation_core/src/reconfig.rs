@@ -644,30 +644,18 @@ impl ReconfigRun {
     }
 }
 
-/// The sampled law (zero-order hold at `design`'s control rate) from `g0` (by index in `base`'s
-/// ids) over `ticks` control ticks, with the agents lost and the designs switched as `schedule`
-/// says (module documentation). Each switch's design is [`redesign`]'s for everyone lost so far;
-/// a refusal is an error naming the loss.
-pub fn simulate_reconfig(
+/// A design of a reconfigured run: the tick it applies from, the design, its [`Segment`].
+type Scheduled = (u64, Design, Segment);
+
+/// The designs of a reconfigured run in order (from which tick each applies, the design, its
+/// [`Segment`]) and, per lost agent, the first tick without it.
+fn designs_of(
     base: &FormationFile,
     schedule: &ReconfigSchedule,
-    maneuver: &dyn Maneuver,
-    g0: &[Vector3<f64>],
-    ticks: u64,
-    yaw: YawModel,
-) -> Result<ReconfigRun, FormationError> {
-    schedule.validate()?;
-    let first = Design::new(base)?;
-    if g0.len() != first.ids.len() {
-        return Err(FormationError::Invalid {
-            item: "simulation".into(),
-            message: format!("{} initial states for {} agents", g0.len(), first.ids.len()),
-        });
-    }
+    first: Design,
+) -> Result<(Vec<Scheduled>, BTreeMap<AgentId, u64>), FormationError> {
     let ids = first.ids.clone();
-    let h = 1.0 / first.control_rate;
-    // The designs, in order.
-    let mut designs: Vec<(u64, Design, Segment)> = Vec::new();
+    let mut designs: Vec<Scheduled> = Vec::new();
     let seg0 = Segment {
         from_tick: 0,
         epoch: 0,
@@ -704,6 +692,32 @@ pub fn simulate_reconfig(
         };
         designs.push((l.switch_tick(), r.design, seg));
     }
+    Ok((designs, lost_at))
+}
+
+/// The sampled law (zero-order hold at `design`'s control rate) from `g0` (by index in `base`'s
+/// ids) over `ticks` control ticks, with the agents lost and the designs switched as `schedule`
+/// says (module documentation). Each switch's design is [`redesign`]'s for everyone lost so far;
+/// a refusal is an error naming the loss.
+pub fn simulate_reconfig(
+    base: &FormationFile,
+    schedule: &ReconfigSchedule,
+    maneuver: &dyn Maneuver,
+    g0: &[Vector3<f64>],
+    ticks: u64,
+    yaw: YawModel,
+) -> Result<ReconfigRun, FormationError> {
+    schedule.validate()?;
+    let first = Design::new(base)?;
+    if g0.len() != first.ids.len() {
+        return Err(FormationError::Invalid {
+            item: "simulation".into(),
+            message: format!("{} initial states for {} agents", g0.len(), first.ids.len()),
+        });
+    }
+    let ids = first.ids.clone();
+    let h = 1.0 / first.control_rate;
+    let (designs, lost_at) = designs_of(base, schedule, first)?;
     let sims: Vec<Simulator> = designs
         .iter()
         .map(|(_, d, _)| Ok(Simulator::new(d, d.law)?.with_yaw(yaw)))

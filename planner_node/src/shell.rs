@@ -783,33 +783,7 @@ pub async fn run(mut shell: NodeShell) -> Result<(), ShellError> {
     node.io.publish_sample(now, &node.core.planner.sample(node.core.t(&now)));
     node.core.drain_status(&mut node.io, now);
 
-    let token = shell.shutdown_token();
-    let mut timer = tokio::time::interval(Duration::from_nanos(node.st.period_ns() as u64));
-    timer.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
-    let mut action_timer = tokio::time::interval(Duration::from_millis(50));
-    action_timer.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
-    let mut supervise_timer = tokio::time::interval(Duration::from_millis(100));
-    supervise_timer.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
-    let supervising = node.supervise.is_some();
-    loop {
-        node.pump(node.now(&shell));
-        tokio::select! {
-            _ = token.wait() => { log::info!("shutdown requested"); break; }
-            _ = action_timer.tick() => node.poll_action(node.now(&shell)),
-            _ = supervise_timer.tick(), if supervising => {
-                let now = node.now(&shell);
-                if let Some(s) = &mut node.supervise {
-                    s.on_check(now);
-                }
-            }
-            _ = timer.tick(), if !sim => node.on_timer(formation_node::clock::to_msg(shell.now())),
-            ev = inbox.recv() => {
-                let Some(ev) = ev else { log::warn!("all subscriptions closed"); break };
-                let now = node.now(&shell);
-                node.on_event(ev, now);
-            }
-        }
-    }
+    node.spin(&shell, &mut inbox).await;
     let Node { jobs, glue, io, .. } = node;
     drop(jobs);
     let _ = worker.join();
@@ -818,6 +792,40 @@ pub async fn run(mut shell: NodeShell) -> Result<(), ShellError> {
     drop(io);
     shell.shutdown().await?;
     Ok(())
+}
+
+impl Node {
+    /// The event loop: shutdown, the action and supervision timers, the wall-time publish timer
+    /// (sim time publishes on /clock ticks, from the inbox) and every subscription's events.
+    async fn spin(&mut self, shell: &NodeShell, inbox: &mut Inbox<Event>) {
+        let token = shell.shutdown_token();
+        let mut timer = tokio::time::interval(Duration::from_nanos(self.st.period_ns() as u64));
+        timer.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+        let mut action_timer = tokio::time::interval(Duration::from_millis(50));
+        action_timer.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+        let mut supervise_timer = tokio::time::interval(Duration::from_millis(100));
+        supervise_timer.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+        let supervising = self.supervise.is_some();
+        loop {
+            self.pump(self.now(shell));
+            tokio::select! {
+                _ = token.wait() => { log::info!("shutdown requested"); break; }
+                _ = action_timer.tick() => self.poll_action(self.now(shell)),
+                _ = supervise_timer.tick(), if supervising => {
+                    let now = self.now(shell);
+                    if let Some(s) = &mut self.supervise {
+                        s.on_check(now);
+                    }
+                }
+                _ = timer.tick(), if !self.sim => self.on_timer(formation_node::clock::to_msg(shell.now())),
+                ev = inbox.recv() => {
+                    let Some(ev) = ev else { log::warn!("all subscriptions closed"); break };
+                    let now = self.now(shell);
+                    self.on_event(ev, now);
+                }
+            }
+        }
+    }
 }
 
 fn log_start(shell: &NodeShell, st: &Settings, sim: bool, planner: &Planner) {
