@@ -3,7 +3,10 @@
 code): functions longer than 80 lines, main.rs files longer than 200 lines, and non-test
 signatures returning `Result<_, String>`.
 
-    python3 tools/shape_counts.py [ROOT] [--list]
+    python3 tools/shape_counts.py [ROOT] [--list] [--check]
+
+With --check (the test command's gate) it exits 1 when any count is not zero, listing what broke
+the rule.
 
 A function's length runs from its `fn` line to its closing brace (brace matching on the source
 with strings, chars and comments skipped); `#[cfg(test)]` modules are left out.
@@ -107,7 +110,8 @@ def scan(path):
 
 def main(argv):
     root = next((a for a in argv if not a.startswith("--")), ".")
-    listing = "--list" in argv
+    check = "--check" in argv
+    listing = "--list" in argv or check
     long_fns, string_errs, long_mains = [], [], []
     for d, dirs, files in os.walk(root):
         dirs[:] = [x for x in dirs if x not in SKIP_DIRS]
@@ -132,7 +136,8 @@ def main(argv):
     if listing:
         for p, line, name in string_errs:
             print(f"  {p}:{line} {name}")
+    return 1 if check and (long_fns or long_mains or string_errs) else 0
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    sys.exit(main(sys.argv[1:]))

@@ -17,6 +17,7 @@ for c in fmt clippy; do
 done
 cargo fmt --all --check || { echo "test.sh: the code is not formatted: run cargo fmt" >&2; exit 1; }
 cargo clippy --workspace --all-targets -- -D warnings
+python3 tools/shape_counts.py --check || { echo "test.sh: a shape rule is broken (functions <= 80 lines, main.rs <= 200, no Result<_, String>): see docs/DESIGN.md" >&2; exit 1; }
 echo "== build"
 cargo build --workspace --all-targets
 echo "== unit and component tests"
