@@ -33,7 +33,8 @@
 #   --release.
 # Leaves in the output folder: logs/*.log, params/*.yaml, trajectory.csv, summary.json, *.png.
 # --record FILE.mcap: formation_record (started first, stopped by SIGINT after the world) records
-#   every topic of the README's table into FILE (ROS 2 schemas, CDR; `ros2 bag info`, Foxglove).
+#   every topic of the README's table into FILE (ROS 2 schemas, CDR; `ros2 bag info`, Foxglove);
+#   with --supervise also /formation/design and every /agent_<k>/status.
 set -euo pipefail
 
 HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
@@ -260,8 +261,10 @@ ORDER=("${LEADERS[@]}" "${FOLLOWERS[@]}")
 say "formation: $FORMATION (${#LEADERS[@]} leaders, ${#FOLLOWERS[@]} followers); mode $MODE at $RATE Hz, timing $TIMING, $([ "$INSTALLED" = 1 ] && echo "the installed executables (ament index)" || echo "$PROFILE build"); output $OUT"
 RECORD_PID=""
 if [ -n "$RECORD" ]; then
+  RECORD_EXTRA=() # --supervise: the supervision topics too
+  [ "$SUPERVISE" = 1 ] && RECORD_EXTRA=(-p "supervise:=true")
   start record "${EXE[formation_record]}" --ros-args -r __node:=formation_record -p "formation_file:=$FORMATION" \
-    -p "output:=$RECORD" "${SIM[@]}"
+    -p "output:=$RECORD" "${SIM[@]}" "${RECORD_EXTRA[@]}"
   RECORD_PID=$!
   for _ in $(seq 100); do # its subscriptions exist before any publisher starts
     grep -q "recording" "$OUT/logs/record.log" 2>/dev/null && break

@@ -198,6 +198,37 @@ def row(label, s, n, ref, rate):
     }
 
 
+def steal_pct(a, b):
+    """The hypervisor's steal between two /proc/stat samples, % of all CPU time."""
+    d = [y - x for x, y in zip(a, b)]
+    return 100.0 * d[7] / max(sum(d[:8]), 1) if len(d) > 7 else 0.0
+
+
+# the figures of a repeated row that are reported as median and worst (the largest)
+SPREAD = ("missed_pct", "ratio", "p99", "err")
+
+
+def combine(runs):
+    """One row of a repeated run: the first run's fields, the medians of every number, and for
+    `SPREAD` the worst run too (`<key>_worst`); a failed run counts and is named."""
+    ok = [r for r in runs if not r.get("failed")]
+    if not ok:
+        return dict(runs[0], runs=len(runs), failed_runs=len(runs))
+    out = dict(ok[0])
+    for k, v in ok[0].items():
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            vals = [r[k] for r in ok if r.get(k) is not None]
+            if vals:
+                out[k] = statistics.median(vals)
+                if k in SPREAD:
+                    out[k + "_worst"] = max(vals)
+    out["runs"] = len(runs)
+    out["failed_runs"] = len(runs) - len(ok)
+    out["steal_max"] = max(r.get("steal", 0.0) for r in runs)
+    out["per_run"] = [{k: r.get(k) for k in SPREAD + ("missed", "steal")} for r in runs]
+    return out
+
+
 def fmt(v, f="{:.3g}"):
     return "–" if v is None else f.format(v)
 
@@ -257,6 +288,8 @@ def main():
     ap.add_argument("--baseline-rev")
     ap.add_argument("--baseline-timing", default="reactive", help="timing of the baseline rows (reactive: what every revision has)")
     ap.add_argument("--domain", type=int, default=40)
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="runs of every realtime row (their median and worst are reported; lockstep rows run once)")
     ap.add_argument("--sweep", action="store_true", help="run the rate sweep even with --only")
     ap.add_argument("--no-floors", action="store_true", help="skip the ping-pong and ddsperf floors")
     ap.add_argument("--only", help="'|'-separated row labels: run only those rows (no rate sweep)")
@@ -281,11 +314,17 @@ def main():
         if args.only and label not in args.only.split("|"):
             return None
         bindir = bindir or args.bin
-        d = os.path.join(out, label)
-        print(f"== {label}", flush=True)
-        s = run_example(args, bindir, d, forms[form], mode, rate, timing, duration, extra, target_dir, env_extra)
         ref = reference(args.bin, forms[form], rate, os.path.join(out, "ref", f"{form}-{rate}"))
-        r = row(label, s, agents_of(forms[form]), ref, rate)
+        runs = []
+        for i in range(args.repeat if mode == "realtime" else 1):
+            d = os.path.join(out, label if i == 0 else f"{label} #{i + 1}")
+            print(f"== {label}" + (f" (run {i + 1} of {args.repeat})" if mode == "realtime" and args.repeat > 1 else ""), flush=True)
+            st0 = cpu_stat()
+            s = run_example(args, bindir, d, forms[form], mode, rate, timing, duration, extra, target_dir, env_extra)
+            r = row(label, s, agents_of(forms[form]), ref, rate)
+            r["steal"] = steal_pct(st0, cpu_stat())
+            runs.append(r)
+        r = combine(runs)
         rows.append(r)
         results[label] = r
         return r
@@ -342,21 +381,31 @@ def main():
     
     load1 = os.getloadavg()
     stat1 = cpu_stat()
-    d = [b - a for a, b in zip(stat0, stat1)]
-    steal = 100.0 * d[7] / max(sum(d[:8]), 1) if len(d) > 7 else 0.0
+    steal = steal_pct(stat0, stat1)
 
-    head = "| run | agents | Hz | timing | max err 40–45 s | centralized ref | ratio | missed ticks | sense→act p50 / p99 ms | CPU/agent % | CPU world % | CPU all % | peak RSS/agent MB | msgs in / out per follower tick | lockstep ticks/s |"
-    lines = [head, "|" + "---|" * 15]
+    head = ("| run | agents | Hz | timing | runs | max err 40–45 s | centralized ref | ratio (worst) | missed ticks (worst) | "
+            "sense→act p50 / p99 (worst p99) ms | CPU/agent % | CPU world % | CPU all % | peak RSS/agent MB | "
+            "msgs in / out per follower tick | lockstep ticks/s | steal % (max) |")
+    lines = [head, "|" + "---|" * 17]
+
+    def worst(r, k, f):
+        w = r.get(k + "_worst")
+        return f" ({fmt(w, f)})" if r.get("runs", 1) > 1 and w is not None else ""
+
     for r in rows:
         if r.get("failed"):
-            lines.append(f"| {r['run']} | failed |" + " |" * 13)
+            lines.append(f"| {r['run']} | failed |" + " |" * 15)
             continue
+        failed = f", {r['failed_runs']} failed" if r.get("failed_runs") else ""
         lines.append(
-            f"| {r['run']} | {r['agents']} | {r['rate']} | {r['timing']} | {fmt(r['err'])} | {fmt(r['ref'])} | {fmt(r['ratio'], '{:.3f}')} | "
-            f"{r['missed']} ({r['missed_pct']:.2f} %) | {fmt(r['p50'], '{:.2f}')} / {fmt(r['p99'], '{:.2f}')} | {fmt(r['cpu_agent'], '{:.1f}')} | "
+            f"| {r['run']} | {r['agents']} | {r['rate']} | {r['timing']} | {r.get('runs', 1)}{failed} | {fmt(r['err'])} | {fmt(r['ref'])} | "
+            f"{fmt(r['ratio'], '{:.3f}')}{worst(r, 'ratio', '{:.3f}')} | "
+            f"{r['missed']:.0f} ({r['missed_pct']:.2f} %){worst(r, 'missed_pct', '{:.2f} %')} | "
+            f"{fmt(r['p50'], '{:.2f}')} / {fmt(r['p99'], '{:.2f}')}{worst(r, 'p99', '{:.2f}')} | {fmt(r['cpu_agent'], '{:.1f}')} | "
             f"{fmt(r['cpu_world'], '{:.1f}')} | {fmt(r['cpu_total'], '{:.0f}')} | {fmt(r['rss_agent'], '{:.1f}')} | "
             f"{fmt(r.get('msgs_in'), '{:.2f}')} / {fmt(r.get('msgs_out'), '{:.2f}')} | "
-            f"{fmt(r['ticks_per_s'], '{:.0f}') if 'lockstep' in r['run'] else '–'} |")
+            f"{fmt(r['ticks_per_s'], '{:.0f}') if 'lockstep' in r['run'] else '–'} | "
+            f"{fmt(r.get('steal'), '{:.2f}')} ({fmt(r.get('steal_max'), '{:.2f}')}) |")
     table = "\n".join(lines)
     extra = []
     for form in ("paper", "chain21", "chain51"):
@@ -391,7 +440,10 @@ def main():
 DOC_HEAD = """# Benchmarks
 
 Written by `bash tools/bench.sh` (release build; every run `launch_scripts/run_example.sh
---mode realtime|lockstep --release`, seed 7, inside a private network namespace). Columns: max
+--mode realtime|lockstep --release`, seed 7, inside a private network namespace). Every realtime
+row is run `--repeat` times (default 3): its figures are the medians, with the worst run in
+parentheses (missed ticks, error ratio, p99), and the hypervisor's steal over each run (median and
+max) in the last column; lockstep rows run once (they are deterministic). Columns: max
 error over 40–45 s against the centralized sampled reference at the same rate (`formation simulate
 --rate R`, exact M_ff solve, zero-order hold); missed ticks = agent-ticks whose command was not in
 by its deadline (of ticks × agents); sense→act = the world's sensor publication to the arrival of

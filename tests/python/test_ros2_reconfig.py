@@ -13,6 +13,10 @@ survivors' formation file) and `formation params` of that file. rclpy checks thr
   new neighbours' sweep topics. An old neighbour's topic is still listed only because rclpy keeps
   showing a dropped reader (docs/upstream/reader-removal.md); the follower's log shows the reader
   stopped at the switch.
+The run is recorded (`--record`, with `--supervise` the supervision topics too) and the MCAP file
+is read back with the mcap library's own ROS 2 decoder: the design message there equals the one
+rclpy received, every agent's status heartbeats are there, the survivors' reach epoch 1 and the
+lost follower's never do.
 """
 import os
 import subprocess
@@ -31,13 +35,15 @@ FORMATION_CLI = os.path.join(os.environ.get("CARGO_TARGET_DIR", os.path.join(ROO
 try:
     import rclpy  # noqa: F401
     from formation_msgs.msg import FormationDesign  # noqa: F401
+    from mcap.reader import make_reader  # noqa: F401
+    from mcap_ros2.decoder import DecoderFactory  # noqa: F401
     HAVE_ROS = True
 except ImportError:
     HAVE_ROS = False
 
 if os.environ.get("FORMATION_REQUIRE_INTEROP") == "1" and not (HAVE_ROS and rs.in_netns()):
     raise SystemExit("test_ros2_reconfig: FORMATION_REQUIRE_INTEROP=1 but rclpy/formation_msgs (with FormationDesign) "
-                     "do not import or this is not inside launch_scripts/netns.sh (tools/setup_ros.sh, . tools/ros_env.sh)")
+                     "or mcap / mcap_ros2 do not import, or this is not inside launch_scripts/netns.sh (tools/setup_ros.sh, . tools/ros_env.sh)")
 
 
 def pid_of(namespace, executable):
@@ -64,7 +70,8 @@ class Reconfiguration(unittest.TestCase):
         without5 = os.path.join(tmp, "without5.yaml")
         subprocess.run([FORMATION_CLI, "redesign", rs.FORMATION, "--lose", "5", "--out", without5], check=True)
         after = rs.Formation(without5)
-        system = rs.System(tmp, duration=60, extra=["--supervise"])
+        mcap_file = os.path.join(tmp, "run.mcap")
+        system = rs.System(tmp, duration=60, extra=["--supervise", "--record", mcap_file])
         rclpy.init()
         node = None
         try:
@@ -131,6 +138,35 @@ class Reconfiguration(unittest.TestCase):
                 node.destroy_node()
             rclpy.shutdown()
             system.stop()
+        self.check_recording(mcap_file, m, before, after)
+
+    def check_recording(self, mcap_file, m, before, after):
+        from mcap.reader import make_reader
+        from mcap_ros2.decoder import DecoderFactory
+        self.assertTrue(os.path.exists(mcap_file), "no MCAP file written")
+        designs, status = [], {}
+        with open(mcap_file, "rb") as f:
+            reader = make_reader(f, decoder_factories=[DecoderFactory()])
+            channels = {c.topic for c in reader.get_summary().channels.values()}
+            for _schema, channel, _message, ros in reader.iter_decoded_messages():
+                if channel.topic == "/formation/design":
+                    designs.append(ros)
+                elif channel.topic.endswith("/status"):
+                    status.setdefault(int(channel.topic.split("/")[1].split("_")[1]), []).append(ros.epoch)
+        self.assertIn("/formation/design", channels)
+        self.assertEqual(len(designs), 1, "one decision: the loss of 5")
+        d = designs[0]
+        self.assertEqual((d.decision, d.epoch, list(d.lost), d.apply_tick, d.design_fingerprint, list(d.members)),
+                         (m.decision, m.epoch, list(m.lost), m.apply_tick, m.design_fingerprint, list(m.members)))
+        self.assertEqual(list(d.params), list(m.params))
+        for k in before.ids:
+            self.assertIn(f"/agent_{k}/status", channels)
+            self.assertTrue(status.get(k), f"no status heartbeat of agent {k} recorded")
+        for k in after.ids:
+            self.assertIn(1, status[k], f"agent {k} never reported epoch 1")
+        self.assertNotIn(1, status.get(5, []), "the lost follower reported the new epoch")
+        print(f"recorded: 1 design, status heartbeats of {len(status)} agents "
+              f"({sum(len(v) for v in status.values())} messages)", file=sys.stderr)
 
 
 if __name__ == "__main__":

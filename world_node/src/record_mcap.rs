@@ -232,6 +232,22 @@ pub fn topics_with_platforms(
     v
 }
 
+/// The supervision topics of a `--supervise` run (issue 19), for the recorder's `supervise:=true`:
+/// the supervisor's `/formation/design` (latched) and every agent's `/agent_k/status` heartbeat
+/// (formation_msgs/AgentStatus, volatile). They exist only when the team is supervised, so they
+/// are not in [`topics`] (the README's table).
+pub fn supervision_topics(agents: &[AgentId]) -> Vec<TopicSpec> {
+    let f = "formation_msgs";
+    let mut v = vec![TopicSpec::new("/formation/design", f, "FormationDesign", QosKind::TransientLocal)];
+    let mut ids = agents.to_vec();
+    ids.sort_unstable();
+    ids.dedup();
+    v.extend(
+        ids.into_iter().map(|k| TopicSpec::new(format!("/agent_{k}/status"), f, "AgentStatus", QosKind::Volatile)),
+    );
+    v
+}
+
 /// [`topics`] of a formation file.
 pub fn formation_topics(file: &FormationFile) -> Vec<TopicSpec> {
     let leaders = &file.formation.leaders;
@@ -396,6 +412,22 @@ mod tests {
         assert!(names.contains(&"/agent_3/sweep/beta") && !names.contains(&"/agent_2/sweep/beta"));
         assert_eq!(v.len(), 8 + 2 * 4 + 2 * 5 + 1);
         for t in &v {
+            schema_text(&t.package, &t.type_name).unwrap();
+        }
+    }
+
+    /// The supervision topics: the design once, a status per agent (in id order, each once),
+    /// none of them in the README table's topics, every schema known.
+    #[test]
+    fn supervision_topics_of_the_paper_example() {
+        let v = supervision_topics(&[3, 1, 2, 3]);
+        let names: Vec<&str> = v.iter().map(|t| t.topic.as_str()).collect();
+        assert_eq!(names, ["/formation/design", "/agent_1/status", "/agent_2/status", "/agent_3/status"]);
+        assert_eq!(v[0].qos, QosKind::TransientLocal);
+        assert!(v[1..].iter().all(|t| t.qos == QosKind::Volatile && t.ros_type() == "formation_msgs/msg/AgentStatus"));
+        let table: Vec<String> = topics(&[1, 2], &[3]).into_iter().map(|t| t.topic).collect();
+        for t in &v {
+            assert!(!table.contains(&t.topic), "{}", t.topic);
             schema_text(&t.package, &t.type_name).unwrap();
         }
     }

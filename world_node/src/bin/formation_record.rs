@@ -17,7 +17,7 @@ use formation_node::{Clock, NodeShell, QosProfile, Subscription};
 use ros2_client::qos::{Durability, History};
 use tokio::sync::mpsc;
 use tokio::task::JoinHandle;
-use world_node::record_mcap::{formation_topics, to_cdr, McapRecorder, QosKind, TopicSpec};
+use world_node::record_mcap::{formation_topics, supervision_topics, to_cdr, McapRecorder, QosKind, TopicSpec};
 
 /// Reader history: deep enough that nothing is dropped while the recorder is busy writing.
 const READER_DEPTH: usize = 5000;
@@ -29,6 +29,10 @@ struct RecordParams {
     output: String,
     #[serde(default)]
     use_sim_time: bool,
+    /// Also record the supervision topics (`/formation/design`, `/agent_k/status`) of a
+    /// `--supervise` run.
+    #[serde(default)]
+    supervise: bool,
 }
 
 /// (channel index, log time ns, publish time ns, CDR bytes)
@@ -160,6 +164,12 @@ fn start_reader(
         "tf2_msgs/msg/TFMessage" => {
             subscribe(shell, spec, index, tx, |m: &tf2_msgs::TFMessage| m.transforms.first().map(|t| t.header.stamp))
         }
+        "formation_msgs/msg/FormationDesign" => {
+            subscribe(shell, spec, index, tx, |m: &msg::FormationDesign| Some(m.header.stamp))
+        }
+        "formation_msgs/msg/AgentStatus" => {
+            subscribe(shell, spec, index, tx, |m: &msg::AgentStatus| Some(m.header.stamp))
+        }
         "rcl_interfaces/msg/Log" => rosout(shell, spec, index, tx),
         other => anyhow::bail!("{}: no subscriber for type {other}", spec.topic),
     }
@@ -170,7 +180,11 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     anyhow::ensure!(!p.output.is_empty(), "parameter output (the .mcap file) is required");
     let file = FormationFile::load(std::path::Path::new(&p.formation_file))
         .with_context(|| format!("formation_file {}", p.formation_file))?;
-    let specs = formation_topics(&file);
+    let mut specs = formation_topics(&file);
+    if p.supervise {
+        let ids: Vec<u32> = file.formation.agents.iter().map(|a| a.id).collect();
+        specs.extend(supervision_topics(&ids));
+    }
     let out = std::fs::File::create(&p.output).with_context(|| format!("create {}", p.output))?;
     let mut rec = McapRecorder::new(std::io::BufWriter::new(out), &specs)?;
     rec.metadata(
