@@ -317,7 +317,8 @@ def main():
         ref = reference(args.bin, forms[form], rate, os.path.join(out, "ref", f"{form}-{rate}"))
         runs = []
         for i in range(args.repeat if mode == "realtime" else 1):
-            d = os.path.join(out, label if i == 0 else f"{label} #{i + 1}")
+            # (no '#' in the folder name: a ROS parameter value is YAML, where " #" starts a comment)
+            d = os.path.join(out, label if i == 0 else f"{label} run {i + 1}")
             print(f"== {label}" + (f" (run {i + 1} of {args.repeat})" if mode == "realtime" and args.repeat > 1 else ""), flush=True)
             st0 = cpu_stat()
             s = run_example(args, bindir, d, forms[form], mode, rate, timing, duration, extra, target_dir, env_extra)
