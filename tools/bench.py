@@ -384,14 +384,14 @@ def main():
     stat1 = cpu_stat()
     steal = steal_pct(stat0, stat1)
 
-    head = ("| run | agents | Hz | timing | runs | max err 40–45 s | centralized ref | ratio (worst) | missed ticks (worst) | "
-            "sense→act p50 / p99 (worst p99) ms | CPU/agent % | CPU world % | CPU all % | peak RSS/agent MB | "
+    head = ("| run | agents | Hz | timing | runs | max err 40–45 s | centralized ref | ratio | missed ticks | "
+            "sense→act p50 / p99 ms | CPU/agent % | CPU world % | CPU all % | peak RSS/agent MB | "
             "msgs in / out per follower tick | lockstep ticks/s | steal % (max) |")
     lines = [head, "|" + "---|" * 17]
 
     def worst(r, k, f):
         w = r.get(k + "_worst")
-        return f" ({fmt(w, f)})" if r.get("runs", 1) > 1 and w is not None else ""
+        return f" (worst {fmt(w, f)})" if r.get("runs", 1) > 1 and w is not None else ""
 
     for r in rows:
         if r.get("failed"):

@@ -4,7 +4,9 @@
 # namespace (launch_scripts/netns.sh) and prints one table; writes docs/BENCHMARKS.md.
 #
 #   usage: bash tools/bench.sh [--quick] [--no-build] [--baseline REV] [--out DIR] [--no-doc]
-#     --quick        paper example only, no rate sweep (about 5 min)
+#     --quick        paper example only, no rate sweep (about 12 min with --repeat 1, 35 with 3)
+#     --repeat N     runs of every realtime row (default 3): the table gives their medians, the
+#                    worst run (missed ticks, error ratio, p99) and the steal of each run
 #     --baseline REV also run REV's binaries (built in a temporary worktree) for the "before" CPU
 #                    and error columns, e.g. --baseline c0aace6 (the commit before issue 7)
 #     --baseline-timing T  timing of the baseline rows (default reactive, which every revision has)

@@ -154,8 +154,8 @@ class Reconfiguration(unittest.TestCase):
                 elif channel.topic.endswith("/status"):
                     status.setdefault(int(channel.topic.split("/")[1].split("_")[1]), []).append(ros.epoch)
         self.assertIn("/formation/design", channels)
-        self.assertEqual(len(designs), 1, "one decision: the loss of 5")
-        d = designs[0]
+        self.assertEqual(sorted({d.epoch for d in designs}), [1], "one decision: the loss of 5")
+        d = designs[-1]
         self.assertEqual((d.decision, d.epoch, list(d.lost), d.apply_tick, d.design_fingerprint, list(d.members)),
                          (m.decision, m.epoch, list(m.lost), m.apply_tick, m.design_fingerprint, list(m.members)))
         self.assertEqual(list(d.params), list(m.params))

@@ -64,6 +64,8 @@ fn paper_example_lockstep_matches_reference() {
     let (a, b) = (num(&got, &["error_at", "end"]).unwrap(), num(&want, &["error_at", "end"]).unwrap());
     assert!(rel_diff(a, b) < 1e-9, "error at the end: distributed {a:.12e}, reference {b:.12e}");
     assert_eq!(num(&got, &["step_timeouts"]).unwrap(), 0.0, "lockstep timeouts: {got}");
+    // the sweep's critical path of the design as launched: the hand count of docs/BENCHMARKS.md
+    assert_eq!(num(&got, &["sweep_critical_path", "hops"]).unwrap(), 10.0, "{got}");
     for png in ["paths.png", "errors.png"] {
         assert!(out.join(png).exists(), "{png} was not written");
     }

@@ -252,6 +252,7 @@ impl WorldCore {
             "switch_at_tick": apply_tick.max(k + 1),
             "stalled": stalled.iter().collect::<Vec<_>>(),
             "members": design.ids,
+            "sweep_critical_path_hops": design.sweep_critical_path().hops,
         }));
         self.stalled = stalled;
         for id in self.lost.iter().chain(&self.stalled).copied().collect::<Vec<_>>() {
@@ -680,6 +681,18 @@ pub struct InboxCounts {
     pub read_errors: u64,
 }
 
+/// summary.json `sweep_critical_path` of the design as launched (issue 21): its sequential
+/// messages per step and the chain, as `formation check` prints them.
+fn sweep_path_json(file: &formation_core::config::FormationFile) -> serde_json::Value {
+    match formation_core::Design::new(file) {
+        Ok(d) => {
+            let p = d.sweep_critical_path();
+            serde_json::json!({"hops": p.hops, "chain": p.to_string()})
+        }
+        Err(_) => serde_json::Value::Null,
+    }
+}
+
 impl WorldCore {
     /// summary.json: the recorded figures and the run's settings and counters (None before the
     /// first recorded tick).
@@ -727,6 +740,7 @@ impl WorldCore {
             },
             "dead_agents": self.liveness.declared,
             "reconfigurations": self.reconfigurations,
+            "sweep_critical_path": sweep_path_json(&st.file),
             "latency_ms": lat.map(|(p50, p99, max)| serde_json::json!({"p50": p50, "p99": p99, "max": max, "samples": rec.latency.len()})),
         });
         if let serde_json::Value::Object(map) = extra {

@@ -405,6 +405,15 @@ pub async fn run(mut shell: NodeShell) -> Result<()> {
     let token = shell.shutdown_token();
     let started = Instant::now();
     let design = formation_core::Design::new(&st.file)?;
+    log::info!(
+        "world: sweep critical path {} (timing {}: the sweep of a step has {} period(s))",
+        design.sweep_critical_path(),
+        st.timing,
+        match st.timing {
+            formation_node::timing::Timing::Pipelined => 2,
+            _ => 1,
+        }
+    );
     let mut node = Node { shell, st, core, io, rx, token, design };
     if !node.startup().await? {
         log::info!("interrupted during startup");

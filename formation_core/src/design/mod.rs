@@ -24,6 +24,9 @@ const COORD: [&str; 3] = ["x_theta", "y_theta", "phi"];
 mod numerics;
 mod pipeline;
 mod report;
+mod sweep_path;
+
+pub use sweep_path::{SweepPath, SweepQuantity};
 
 pub use numerics::eig_dense;
 use numerics::*;
