@@ -7,7 +7,7 @@
 # real ROS 2 graph (set ROS_DOMAIN_ID as usual).
 #
 # usage: launch_scripts/run_example.sh [--mode lockstep|realtime] [--rate HZ] [--law tracking|gain]
-#          [--timing predictive|pipelined|reactive] [--out DIR] [--scenario FILE] [--formation FILE]
+#          [--timing reactive|predictive|pipelined|pipelined_3|pipelined_4] [--out DIR] [--scenario FILE] [--formation FILE]
 #          [--duration S] [--real-time-factor X] [--seed N] [--host-network] [--release|--debug]
 #          [--no-build] [--reverse-order] [--late ID:SECONDS] [--noise-pos M] [--noise-yaw RAD]
 #          [--loop-qos reliable|best_effort] [--quiet] [--hosts [--netem "delay 5ms"]] [--world-param NAME:=VALUE]... [--planner-param NAME:=VALUE]... [--installed]
@@ -25,7 +25,9 @@
 # --hosts: every process on its own "host" (network namespace) behind one bridge (launch_scripts/hosts.sh).
 # --timing: pipelined (default in realtime) computes each command two ticks ahead (each sweep has
 #   two periods; the planner publishes two ticks ahead); predictive one tick ahead; reactive
-#   (default in lockstep, today's behaviour in realtime) answers each tick's measurements.
+#   (default in lockstep, today's behaviour in realtime) answers each tick's measurements;
+#   pipelined_3 / pipelined_4 three or four ticks ahead, for a sweep whose critical path
+#   (`formation check` prints it) does not fit in two periods.
 # --loop-qos: reliability of the in-loop readers (measurements, sweep, cmd_vel_stamped); default
 #   reliable; best_effort saves the ACKNACK traffic (about 20 % of an agent's CPU, measured) but
 #   loses samples under overload (see docs/BENCHMARKS.md).
@@ -88,7 +90,7 @@ case "$MODE" in lockstep|realtime) ;; *) die "--mode must be lockstep or realtim
 case "$LAW" in ""|tracking|gain) ;; *) die "--law must be tracking or gain, not '$LAW'" ;; esac
 [ -z "$NETEM" ] || [ "$HOSTS" = 1 ] || die "--netem needs --hosts"
 [ -n "$TIMING" ] || { [ "$MODE" = realtime ] && TIMING=pipelined || TIMING=reactive; }
-case "$TIMING" in predictive|pipelined|reactive) ;; *) die "--timing must be predictive, pipelined or reactive, not '$TIMING'" ;; esac
+case "$TIMING" in predictive|pipelined|pipelined_3|pipelined_4|reactive) ;; *) die "--timing must be reactive, predictive, pipelined, pipelined_3 or pipelined_4, not '$TIMING'" ;; esac
 [ -n "$LOOP_QOS" ] || LOOP_QOS=reliable
 case "$LOOP_QOS" in reliable|best_effort) ;; *) die "--loop-qos must be reliable or best_effort, not '$LOOP_QOS'" ;; esac
 [ -n "$PROFILE" ] || { [ "$MODE" = realtime ] && PROFILE=release || PROFILE=debug; }
@@ -233,7 +235,7 @@ MTIMEOUT=1.0
 LOOKAHEAD=1
 if [ "$TIMING" != reactive ]; then
   SYNC=true
-  [ "$TIMING" = pipelined ] && LOOKAHEAD=2
+  case "$TIMING" in pipelined) LOOKAHEAD=2 ;; pipelined_3) LOOKAHEAD=3 ;; pipelined_4) LOOKAHEAD=4 ;; esac
   [ "$MODE" = realtime ] && MTIMEOUT=$(awk -v r="$RATE" 'BEGIN { printf "%.6f", 0.5 / r }')
 fi
 # every agent runs at the world's rate (T = 1 / rate for the prediction)

@@ -356,7 +356,7 @@ impl<S: ControlStep> AgentCore<S> {
         for o in outs {
             match self.timing {
                 Timing::Reactive => acts.push(Action::Command(*o)),
-                Timing::Predictive | Timing::Pipelined => {
+                _ => {
                     acts.push(Action::Stamped(*o));
                     self.schedule.push(o.stamp, o.command);
                 }

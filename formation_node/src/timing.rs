@@ -15,6 +15,10 @@
 //!   step-(k+2) sweep has two periods to finish instead of one (the planner must publish two
 //!   ticks ahead: `lookahead_ticks:=2`). A two-step predictor: with noise or model error its
 //!   correction comes one tick later than `predictive`'s.
+//! * `pipelined_3`, `pipelined_4` — the same three or four ticks ahead, for a sweep whose critical
+//!   path (`formation_core::Design::sweep_critical_path`) does not fit in two periods; the
+//!   planner publishes as many ticks ahead. Each tick deeper delays a measurement's correction by
+//!   one more tick.
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -23,18 +27,31 @@ pub enum Timing {
     Reactive,
     Predictive,
     Pipelined,
+    #[serde(rename = "pipelined_3")]
+    Pipelined3,
+    #[serde(rename = "pipelined_4")]
+    Pipelined4,
 }
 
 impl Timing {
-    pub const ALL: [Timing; 3] = [Timing::Reactive, Timing::Predictive, Timing::Pipelined];
+    pub const ALL: [Timing; 5] =
+        [Timing::Reactive, Timing::Predictive, Timing::Pipelined, Timing::Pipelined3, Timing::Pipelined4];
 
-    /// How many ticks ahead of the measurement a command is computed (0, 1 or 2).
+    /// How many ticks ahead of the measurement a command is computed (0 to 4): the periods a
+    /// step's sweep has to finish in (reactive: none, it answers late).
     pub fn lookahead(self) -> u64 {
         match self {
             Timing::Reactive => 0,
             Timing::Predictive => 1,
             Timing::Pipelined => 2,
+            Timing::Pipelined3 => 3,
+            Timing::Pipelined4 => 4,
         }
+    }
+
+    /// The ahead timing with `lookahead` ticks (1 to 4), or none.
+    pub fn with_lookahead(lookahead: u64) -> Option<Timing> {
+        Timing::ALL.into_iter().find(|t| t.lookahead() == lookahead && t.is_ahead())
     }
 
     /// Commands computed ahead of their tick (published on `cmd_vel` when the clock reaches it).
@@ -61,11 +78,19 @@ mod tests {
             assert_eq!(t.to_string().parse::<Timing>().unwrap(), t);
             assert_eq!(serde_json::to_value(t).unwrap(), serde_json::json!(t.to_string()), "one spelling");
         }
-        assert_eq!(["reactive", "predictive", "pipelined"].map(|s| s.parse::<Timing>().unwrap()), Timing::ALL);
+        assert_eq!(
+            ["reactive", "predictive", "pipelined", "pipelined_3", "pipelined_4"].map(|s| s.parse::<Timing>().unwrap()),
+            Timing::ALL
+        );
         let e = "ahead".parse::<Timing>().unwrap_err().to_string();
-        assert_eq!(e, "unknown timing `ahead` (expected reactive, predictive or pipelined)");
+        assert_eq!(e, "unknown timing `ahead` (expected reactive, predictive, pipelined, pipelined_3 or pipelined_4)");
         assert_eq!(Timing::Predictive.lookahead(), 1);
         assert_eq!(Timing::Pipelined.lookahead(), 2);
+        for n in 1..=4 {
+            assert_eq!(Timing::with_lookahead(n).map(Timing::lookahead), Some(n));
+        }
+        assert_eq!(Timing::with_lookahead(0), None);
+        assert_eq!(Timing::with_lookahead(5), None);
         assert!((next_stamp(0.29, 0.01) - 0.3).abs() < 1e-12);
     }
 }

@@ -409,10 +409,7 @@ pub async fn run(mut shell: NodeShell) -> Result<()> {
         "world: sweep critical path {} (timing {}: the sweep of a step has {} period(s))",
         design.sweep_critical_path(),
         st.timing,
-        match st.timing {
-            formation_node::timing::Timing::Pipelined => 2,
-            _ => 1,
-        }
+        st.timing.lookahead().max(1)
     );
     let mut node = Node { shell, st, core, io, rx, token, design };
     if !node.startup().await? {

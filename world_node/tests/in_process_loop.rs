@@ -253,6 +253,15 @@ fn pipelined_steps_equal_the_centralized_reference() {
     ahead_steps_equal_the_centralized_reference(Timing::Pipelined);
 }
 
+/// Deeper pipelines (issue 21: a sweep whose critical path needs more than two periods): three
+/// and four ticks ahead, the planner publishing as far ahead. Noise-free the chained prediction
+/// is exact too.
+#[test]
+fn deeper_pipelines_equal_the_centralized_reference() {
+    ahead_steps_equal_the_centralized_reference(Timing::Pipelined3);
+    ahead_steps_equal_the_centralized_reference(Timing::Pipelined4);
+}
+
 fn ahead_steps_equal_the_centralized_reference(timing: Timing) {
     let lookahead = timing.lookahead();
     let PaperLoop { design, traj, reference, world, mut leaders, mut followers, rate, h, duration, .. } =
