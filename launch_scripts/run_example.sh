@@ -7,7 +7,7 @@
 # real ROS 2 graph (set ROS_DOMAIN_ID as usual).
 #
 # usage: launch_scripts/run_example.sh [--mode lockstep|realtime] [--rate HZ] [--law tracking|gain]
-#          [--timing reactive|predictive|pipelined|pipelined_3|pipelined_4] [--out DIR] [--scenario FILE] [--formation FILE]
+#          [--timing reactive|predictive|pipelined|pipelined_3|pipelined_4|auto] [--out DIR] [--scenario FILE] [--formation FILE]
 #          [--duration S] [--real-time-factor X] [--seed N] [--host-network] [--release|--debug]
 #          [--no-build] [--reverse-order] [--late ID:SECONDS] [--noise-pos M] [--noise-yaw RAD]
 #          [--loop-qos reliable|best_effort] [--quiet] [--hosts [--netem "delay 5ms"]] [--world-param NAME:=VALUE]... [--planner-param NAME:=VALUE]... [--installed]
@@ -27,7 +27,8 @@
 #   two periods; the planner publishes two ticks ahead); predictive one tick ahead; reactive
 #   (default in lockstep, today's behaviour in realtime) answers each tick's measurements;
 #   pipelined_3 / pipelined_4 three or four ticks ahead, for a sweep whose critical path
-#   (`formation check` prints it) does not fit in two periods.
+#   (`formation check` prints it) does not fit in two periods; auto: the depth `formation check
+#   FILE --rate RATE` chooses from that path (said on stderr).
 # --loop-qos: reliability of the in-loop readers (measurements, sweep, cmd_vel_stamped); default
 #   reliable; best_effort saves the ACKNACK traffic (about 20 % of an agent's CPU, measured) but
 #   loses samples under overload (see docs/BENCHMARKS.md).
@@ -90,7 +91,7 @@ case "$MODE" in lockstep|realtime) ;; *) die "--mode must be lockstep or realtim
 case "$LAW" in ""|tracking|gain) ;; *) die "--law must be tracking or gain, not '$LAW'" ;; esac
 [ -z "$NETEM" ] || [ "$HOSTS" = 1 ] || die "--netem needs --hosts"
 [ -n "$TIMING" ] || { [ "$MODE" = realtime ] && TIMING=pipelined || TIMING=reactive; }
-case "$TIMING" in predictive|pipelined|pipelined_3|pipelined_4|reactive) ;; *) die "--timing must be reactive, predictive, pipelined, pipelined_3 or pipelined_4, not '$TIMING'" ;; esac
+case "$TIMING" in predictive|pipelined|pipelined_3|pipelined_4|reactive|auto) ;; *) die "--timing must be reactive, predictive, pipelined, pipelined_3, pipelined_4 or auto, not '$TIMING'" ;; esac
 [ -n "$LOOP_QOS" ] || LOOP_QOS=reliable
 case "$LOOP_QOS" in reliable|best_effort) ;; *) die "--loop-qos must be reliable or best_effort, not '$LOOP_QOS'" ;; esac
 [ -n "$PROFILE" ] || { [ "$MODE" = realtime ] && PROFILE=release || PROFILE=debug; }
@@ -172,7 +173,12 @@ if [ -n "$PLATFORM" ]; then
   FORMATION="$OUT/formation.yaml"
 fi
 
-"${EXE[formation]}" check "$FORMATION" > "$OUT/check.txt" || { cat "$OUT/check.txt"; die "the formation is not admissible"; }
+"${EXE[formation]}" check "$FORMATION" --rate "$RATE" > "$OUT/check.txt" || { cat "$OUT/check.txt"; die "the formation is not admissible"; }
+if [ "$TIMING" = auto ]; then # the pipeline depth the sweep's critical path asks for at this rate
+  PIPE=$(grep '^pipeline at ' "$OUT/check.txt") || die "formation check printed no pipeline line"
+  TIMING=$(sed -E 's/.*timing ([a-z_0-9]+) .*/\1/' <<< "$PIPE")
+  echo "run_example: --timing auto: $PIPE" >&2
+fi
 "${EXE[formation]}" params "$FORMATION" --all --out-dir "$OUT/params" > /dev/null
 
 LEADERS=() FOLLOWERS=()

@@ -29,6 +29,12 @@ pub(crate) enum Cmd {
         /// Print the full report as JSON.
         #[arg(long)]
         json: bool,
+        /// Control rate (Hz) for the pipeline depth (default: the file's control_rate).
+        #[arg(long)]
+        rate: Option<f64>,
+        /// Per-hop latency (ms) for the pipeline depth (default: the measured 0.27).
+        #[arg(long = "hop-ms")]
+        hop_ms: Option<f64>,
     },
     /// Print the targets g*_k(t) and rates ġ*_k(t) of the scenario's maneuver as JSON.
     Targets {

@@ -35,7 +35,7 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> Result<u8, Fail> {
     match cli.cmd {
-        Cmd::Check { file, json } => commands::check::cmd_check(&file, json),
+        Cmd::Check { file, json, rate, hop_ms } => commands::check::cmd_check(&file, json, rate, hop_ms),
         Cmd::Targets { file, at, scenario } => commands::targets::cmd_targets(&file, scenario.as_deref(), &at),
         Cmd::Simulate {
             file,

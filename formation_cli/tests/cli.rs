@@ -41,6 +41,26 @@ fn assert_clean_error(o: &Output, code: i32, needle: &str) {
     assert!(err.contains(needle), "`{needle}` not in: {err}");
 }
 
+/// The sweep's critical path and the pipeline depth it asks for (issue 21): 10 hops on the
+/// example; at 400 Hz three ticks ahead, at 800 Hz none is enough (said); bad numbers refused.
+#[test]
+fn check_prints_the_critical_path_and_the_pipeline_depth() {
+    let e = example();
+    let o = run(&["check", e.to_str().unwrap(), "--rate", "400"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(out.contains("sweep critical path: 10 hops: world → 2 (velocity)"), "{out}");
+    assert!(out.contains("pipeline at 400 Hz: timing pipelined_3 (3 ticks ahead)"), "{out}");
+    let o = run(&["check", e.to_str().unwrap(), "--json", "--rate", "800", "--hop-ms", "0.27"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["sweep_critical_path"]["hops"], 10);
+    assert_eq!((v["pipeline"]["lookahead"].as_u64(), v["pipeline"]["fits"].as_bool()), (Some(4), Some(false)));
+    assert_eq!(v["pipeline"]["timing"], "pipelined_4");
+    let o = run(&["check", e.to_str().unwrap(), "--hop-ms", "0"]);
+    assert_ne!(o.status.code(), Some(0));
+    assert!(stderr(&o).contains("--hop-ms 0: must be a finite positive number"), "{}", stderr(&o));
+}
+
 #[test]
 fn check_json_fields_on_the_example() {
     let o = run(&["check", example().to_str().unwrap(), "--json"]);

@@ -110,9 +110,20 @@ fn paper_example_realtime_converges_and_reports_latency() {
 /// (each tick had its own).
 #[test]
 fn paper_example_lockstep_pipelined_matches_reference() {
+    lockstep_ahead_matches_reference("pipelined", 17);
+}
+
+/// The same three ticks ahead (issue 21: a deeper pipeline for a longer sweep), the planner
+/// publishing three ticks ahead: still the reference to 1e-9.
+#[test]
+fn paper_example_lockstep_pipelined_3_matches_reference() {
+    lockstep_ahead_matches_reference("pipelined_3", 24);
+}
+
+fn lockstep_ahead_matches_reference(timing: &str, domain: u16) {
     let dir = tmp();
-    let (want, got, out) = lockstep_beside_reference(&dir, "pipelined", 17, &["--timing", "pipelined"]);
-    assert_eq!(got["timing"], "pipelined", "{got}");
+    let (want, got, out) = lockstep_beside_reference(&dir, timing, domain, &["--timing", timing]);
+    assert_eq!(got["timing"], timing, "{got}");
     let (w, g) = (num(&want, &["max_error_window"]).unwrap(), num(&got, &["max_error_window"]).unwrap());
     eprintln!("pipelined lockstep: max_error_window distributed {g:.12e}, centralized {w:.12e}");
     assert!(

@@ -26,7 +26,7 @@ mod pipeline;
 mod report;
 mod sweep_path;
 
-pub use sweep_path::{SweepPath, SweepQuantity};
+pub use sweep_path::{PipelineDepth, SweepPath, SweepQuantity, DEFAULT_HOP_S};
 
 pub use numerics::eig_dense;
 use numerics::*;

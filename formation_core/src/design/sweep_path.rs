@@ -110,3 +110,34 @@ impl Design {
         t
     }
 }
+
+/// The per-hop sense→act latency the pipeline depth is chosen with by default (s): p99 of one
+/// message hop of the loop on this project's reference machine, idle (tools/bench.sh, release:
+/// the paper example's p99 2.67 ms over its 10 hops; a 29-hop chain's 6.6–8.0 ms over 29).
+pub const DEFAULT_HOP_S: f64 = 0.27e-3;
+
+/// How many ticks ahead the loop should compute ([`Design::pipeline_depth`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PipelineDepth {
+    /// Ticks ahead, 2 (pipelined) to 4.
+    pub lookahead: u64,
+    /// Time the sweep needs: hops × per-hop latency × 2 (margin for load) (s).
+    pub needed_s: f64,
+    /// The control period (s).
+    pub period_s: f64,
+    /// `needed_s` ≤ `lookahead` periods; false: even four ticks ahead do not give the sweep the
+    /// time it needs at this rate (lower the rate).
+    pub fits: bool,
+}
+
+impl Design {
+    /// The pipeline depth for `rate` (Hz) and a per-hop latency `hop_s` (s): the fewest ticks
+    /// ahead (at least 2, at most 4) whose periods hold the sweep's critical path at twice the
+    /// per-hop latency.
+    pub fn pipeline_depth(&self, rate: f64, hop_s: f64) -> PipelineDepth {
+        let period_s = 1.0 / rate;
+        let needed_s = self.sweep_critical_path().hops as f64 * hop_s * 2.0;
+        let lookahead = ((needed_s / period_s).ceil() as u64).clamp(2, 4);
+        PipelineDepth { lookahead, needed_s, period_s, fits: needed_s <= lookahead as f64 * period_s }
+    }
+}
