@@ -190,3 +190,25 @@ pub fn write_outputs(
     );
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use formation_node::clock::{to_msg, ClockFilter, ClockVerdict};
+
+    /// The world's `/clock` preamble before tick 0 is enough for every node's clock filter to
+    /// follow a restarted world back to t = 0 before its first measurements (stamped 0) arrive:
+    /// the filter of a node that was at t = 40 s accepts 0 within the preamble.
+    #[test]
+    fn the_clock_preamble_takes_every_node_back_to_zero() {
+        let at = |s: f64| to_msg(ros2_client::ROSTime::from_nanos((s * 1e9) as i64));
+        let mut f = ClockFilter::new();
+        for k in 0..=4000 {
+            assert!(matches!(f.observe(&at(k as f64 * 0.01)), ClockVerdict::Accept(_)));
+        }
+        let taken = (0..CLOCK_PREAMBLE).position(|_| matches!(f.observe(&at(0.0)), ClockVerdict::Accept(_)));
+        assert!(taken.is_some(), "{CLOCK_PREAMBLE} preamble messages do not take the filter back to 0");
+        // and it is the filter's own rule that takes it (not a lenient filter): the first is refused
+        assert!(taken.unwrap() > 0);
+    }
+}
