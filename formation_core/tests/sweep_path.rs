@@ -96,14 +96,14 @@ fn designed_teams_agree_with_message_rounds() {
 fn pipeline_depth_from_the_critical_path() {
     let file =
         FormationFile::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_example.yaml")).unwrap();
-    let d = Design::new(&file).unwrap();
+    let path = Design::new(&file).unwrap().sweep_critical_path();
     // 10 hops × 0.27 ms × 2 = 5.4 ms
-    let at = |rate: f64| d.pipeline_depth(rate, formation_core::design::DEFAULT_HOP_S);
+    let at = |rate: f64| path.pipeline_depth(rate, formation_core::design::DEFAULT_HOP_S);
     assert!((at(100.0).needed_s - 5.4e-3).abs() < 1e-12);
     assert_eq!((at(100.0).lookahead, at(100.0).fits), (2, true));
     assert_eq!((at(400.0).lookahead, at(400.0).fits), (3, true)); // 2.5 ms periods: 5.4 ms needs 3
     assert_eq!((at(700.0).lookahead, at(700.0).fits), (4, true)); // 1.43 ms: 4 periods = 5.71 ms
     assert_eq!((at(800.0).lookahead, at(800.0).fits), (4, false)); // 1.25 ms: 5 ms < 5.4 ms
-    assert_eq!(d.pipeline_depth(100.0, 0.9e-3).lookahead, 2); // 18 ms in 2 periods
-    assert_eq!(d.pipeline_depth(100.0, 1.1e-3).lookahead, 3);
+    assert_eq!(path.pipeline_depth(100.0, 0.9e-3).lookahead, 2); // 18 ms in 2 periods
+    assert_eq!(path.pipeline_depth(100.0, 1.1e-3).lookahead, 3);
 }

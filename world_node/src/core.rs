@@ -191,6 +191,9 @@ pub struct WorldCore {
     /// every reconfiguration taken: (epoch, lost so far, the tick it was taken at, the apply tick,
     /// the stalled dependents, the fingerprint) — summary.json `reconfigurations`
     pub reconfigurations: Vec<serde_json::Value>,
+    /// The sweep's critical path of the design as launched (issue 21), set by the shell where it
+    /// logs it — summary.json `sweep_critical_path`
+    pub sweep_path: Option<formation_core::design::SweepPath>,
 }
 
 /// How the core is set up (from the node's settings).
@@ -229,6 +232,7 @@ impl WorldCore {
             stalled: Default::default(),
             switch: None,
             reconfigurations: Vec::new(),
+            sweep_path: None,
         }
     }
 
@@ -681,18 +685,6 @@ pub struct InboxCounts {
     pub read_errors: u64,
 }
 
-/// summary.json `sweep_critical_path` of the design as launched (issue 21): its sequential
-/// messages per step and the chain, as `formation check` prints them.
-fn sweep_path_json(file: &formation_core::config::FormationFile) -> serde_json::Value {
-    match formation_core::Design::new(file) {
-        Ok(d) => {
-            let p = d.sweep_critical_path();
-            serde_json::json!({"hops": p.hops, "chain": p.to_string()})
-        }
-        Err(_) => serde_json::Value::Null,
-    }
-}
-
 impl WorldCore {
     /// summary.json: the recorded figures and the run's settings and counters (None before the
     /// first recorded tick).
@@ -740,7 +732,7 @@ impl WorldCore {
             },
             "dead_agents": self.liveness.declared,
             "reconfigurations": self.reconfigurations,
-            "sweep_critical_path": sweep_path_json(&st.file),
+            "sweep_critical_path": self.sweep_path.as_ref().map(|p| serde_json::json!({"hops": p.hops, "chain": p.to_string()})),
             "latency_ms": lat.map(|(p50, p99, max)| serde_json::json!({"p50": p50, "p99": p99, "max": max, "samples": rec.latency.len()})),
         });
         if let serde_json::Value::Object(map) = extra {

@@ -405,13 +405,14 @@ pub async fn run(mut shell: NodeShell) -> Result<()> {
     let token = shell.shutdown_token();
     let started = Instant::now();
     let design = formation_core::Design::new(&st.file)?;
+    let path = design.sweep_critical_path();
     log::info!(
-        "world: sweep critical path {} (timing {}: the sweep of a step has {} period(s))",
-        design.sweep_critical_path(),
+        "world: sweep critical path {path} (timing {}: the sweep of a step has {} period(s))",
         st.timing,
         st.timing.lookahead().max(1)
     );
     let mut node = Node { shell, st, core, io, rx, token, design };
+    node.core.sweep_path = Some(path);
     if !node.startup().await? {
         log::info!("interrupted during startup");
         return node.finish(started, true).await;

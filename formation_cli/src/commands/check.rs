@@ -20,7 +20,8 @@ pub(crate) fn cmd_check(path: &Path, as_json: bool, rate: Option<f64>, hop_ms: O
     let design = if report.admissible { Design::new(&file).ok() } else { None };
     let path = design.as_ref().map(|d| d.sweep_critical_path());
     let hop_s = hop_ms.map_or(DEFAULT_HOP_S, |ms| ms * 1e-3);
-    let depth = design.as_ref().map(|d| d.pipeline_depth(rate.unwrap_or(d.control_rate), hop_s));
+    let depth =
+        path.as_ref().zip(design.as_ref()).map(|(p, d)| p.pipeline_depth(rate.unwrap_or(d.control_rate), hop_s));
     if as_json {
         let mut value = serde_json::to_value(&report).map_err(|e| fail(format!("report: {e}")))?;
         if let (Some(p), Some(q), Some(map)) = (&path, &depth, value.as_object_mut()) {

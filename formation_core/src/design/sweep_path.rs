@@ -116,7 +116,7 @@ impl Design {
 /// the paper example's p99 2.67 ms over its 10 hops; a 29-hop chain's 6.6–8.0 ms over 29).
 pub const DEFAULT_HOP_S: f64 = 0.27e-3;
 
-/// How many ticks ahead the loop should compute ([`Design::pipeline_depth`]).
+/// How many ticks ahead the loop should compute ([`SweepPath::pipeline_depth`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PipelineDepth {
     /// Ticks ahead, 2 (pipelined) to 4.
@@ -130,13 +130,12 @@ pub struct PipelineDepth {
     pub fits: bool,
 }
 
-impl Design {
+impl SweepPath {
     /// The pipeline depth for `rate` (Hz) and a per-hop latency `hop_s` (s): the fewest ticks
-    /// ahead (at least 2, at most 4) whose periods hold the sweep's critical path at twice the
-    /// per-hop latency.
+    /// ahead (at least 2, at most 4) whose periods hold this path at twice the per-hop latency.
     pub fn pipeline_depth(&self, rate: f64, hop_s: f64) -> PipelineDepth {
         let period_s = 1.0 / rate;
-        let needed_s = self.sweep_critical_path().hops as f64 * hop_s * 2.0;
+        let needed_s = self.hops as f64 * hop_s * 2.0;
         let lookahead = ((needed_s / period_s).ceil() as u64).clamp(2, 4);
         PipelineDepth { lookahead, needed_s, period_s, fits: needed_s <= lookahead as f64 * period_s }
     }
