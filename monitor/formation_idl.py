@@ -304,6 +304,7 @@ class FormationDesign(IdlStruct, typename="formation_msgs::msg::dds_::FormationD
     design_fingerprint: types.uint64 = 0
     leaders: types.array[types.uint32, 2] = field(default_factory=lambda: [0, 0])
     lost: types.sequence[types.uint32] = _seq()
+    lost_edges: types.sequence[types.uint32] = _seq()
     theta: types.float64 = 0.0
     theta_kept: bool = False
     members: types.sequence[types.uint32] = _seq()

@@ -391,6 +391,30 @@ pub struct ScenarioSpec {
     /// A goal the planner plans at start-up, when the table ends (e.g. through the obstacles).
     #[serde(default)]
     pub goal: Option<GoalSpec>,
+    /// What the simulated world's relative sensing can see (issue 19); off by default.
+    #[serde(default, skip_serializing_if = "WorldSensingSpec::is_default")]
+    pub sensing: WorldSensingSpec,
+}
+
+/// What the simulated world's relative sensing can see (issue 19). Off by default: every sensing
+/// edge is measured whatever the geometry. A sensing edge of the running design that is lost
+/// (longer than `range`, or its line of sight through an obstacle polygon with `occlusion`) is
+/// lost for good: the world no longer measures it, and the team re-forms without it.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorldSensingSpec {
+    /// m, between the agents' actual positions; unset: unlimited.
+    #[serde(default)]
+    pub range: Option<f64>,
+    /// A line of sight through a `scenario.obstacles` polygon is lost.
+    #[serde(default)]
+    pub occlusion: bool,
+}
+
+impl WorldSensingSpec {
+    pub fn is_default(&self) -> bool {
+        *self == WorldSensingSpec::default()
+    }
 }
 
 /// A static convex polygon obstacle: its vertices in order (either orientation).
@@ -717,6 +741,11 @@ fn validate_scenario(s: &ScenarioSpec, ids: &BTreeSet<AgentId>) -> Result<()> {
     }
     validate_initial(&s.initial, ids)?;
     validate_obstacles(&s.obstacles)?;
+    if let Some(r) = s.sensing.range {
+        if !(r.is_finite() && r > 0.0) {
+            return invalid("scenario.sensing.range".into(), format!("{r} must be a finite positive number"));
+        }
+    }
     if let Some(c) = &s.constraints {
         validate_constraints(c)?;
     }

@@ -121,6 +121,59 @@ mod tests {
     use super::*;
     use std::f64::consts::PI;
 
+    /// Independent: an endpoint inside, or the segment properly crossing an edge.
+    fn meets_by_crossings(a: [f64; 2], b: [f64; 2], poly: &[[f64; 2]]) -> bool {
+        let cross =
+            |o: [f64; 2], p: [f64; 2], q: [f64; 2]| (p[0] - o[0]) * (q[1] - o[1]) - (p[1] - o[1]) * (q[0] - o[0]);
+        let n = poly.len();
+        let inside = |x: [f64; 2]| {
+            let s: Vec<f64> = (0..n).map(|i| cross(poly[i], poly[(i + 1) % n], x)).collect();
+            s.iter().all(|&v| v >= 0.0) || s.iter().all(|&v| v <= 0.0)
+        };
+        inside(a)
+            || inside(b)
+            || (0..n).any(|i| {
+                let (p, q) = (poly[i], poly[(i + 1) % n]);
+                cross(a, b, p) * cross(a, b, q) < 0.0 && cross(p, q, a) * cross(p, q, b) < 0.0
+            })
+    }
+
+    #[test]
+    fn a_segment_meets_a_convex_polygon_as_crossings_say() {
+        let square = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+        let clockwise: Vec<[f64; 2]> = square.iter().rev().copied().collect();
+        for poly in [&square[..], &clockwise[..]] {
+            assert!(segment_meets_convex_polygon([-1.0, 0.5], [2.0, 0.5], poly), "through");
+            assert!(segment_meets_convex_polygon([0.2, 0.2], [0.3, 0.4], poly), "inside");
+            assert!(!segment_meets_convex_polygon([-1.0, 1.5], [2.0, 1.5], poly), "above");
+            assert!(!segment_meets_convex_polygon([-1.0, 0.5], [-0.1, 0.5], poly), "short of it");
+            assert!(!segment_meets_convex_polygon([1.5, -1.0], [2.5, 1.0], poly), "beside");
+            assert!(segment_meets_convex_polygon([-0.5, 0.5], [0.5, -0.5], poly), "cuts a corner");
+        }
+        // random segments against a hexagon, away from grazing cases
+        let hex: Vec<[f64; 2]> =
+            (0..6).map(|i| i as f64 * PI / 3.0 + 0.2).map(|a| [1.0 + 0.8 * a.cos(), -0.5 + 0.8 * a.sin()]).collect();
+        let mut x = 12345u64;
+        let mut rnd = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x % 10_000) as f64 / 10_000.0 * 4.0 - 1.5
+        };
+        let (mut hits, mut misses) = (0, 0);
+        for _ in 0..2000 {
+            let (a, b) = ([rnd(), rnd()], [rnd(), rnd()]);
+            let want = meets_by_crossings(a, b, &hex);
+            assert_eq!(segment_meets_convex_polygon(a, b, &hex), want, "{a:?} {b:?}");
+            if want {
+                hits += 1
+            } else {
+                misses += 1
+            }
+        }
+        assert!(hits > 200 && misses > 200, "{hits} {misses}");
+    }
+
     #[test]
     fn wrap() {
         assert_eq!(wrap_angle(PI), PI);
@@ -135,4 +188,41 @@ mod tests {
         assert!((t * t.transpose() - Matrix3::identity()).norm() < 1e-14);
         assert!((rot(0.7) - t.fixed_view::<2, 2>(0, 0)).norm() < 1e-15);
     }
+}
+
+/// Does the segment a–b meet the convex polygon `poly` (vertices in either order; interior or
+/// boundary)? Cyrus–Beck: the segment clipped by each edge's half-plane is non-empty.
+pub fn segment_meets_convex_polygon(a: [f64; 2], b: [f64; 2], poly: &[[f64; 2]]) -> bool {
+    let n = poly.len();
+    if n < 3 {
+        return false;
+    }
+    // orientation: +1 counter-clockwise
+    let area: f64 = (0..n).map(|i| poly[i][0] * poly[(i + 1) % n][1] - poly[(i + 1) % n][0] * poly[i][1]).sum();
+    let orient = area.signum();
+    let d = [b[0] - a[0], b[1] - a[1]];
+    let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
+    for i in 0..n {
+        let (p, q) = (poly[i], poly[(i + 1) % n]);
+        // inside: orient * cross(q - p, x - p) >= 0; along the segment x = a + t d
+        let e = [q[0] - p[0], q[1] - p[1]];
+        let f0 = orient * (e[0] * (a[1] - p[1]) - e[1] * (a[0] - p[0]));
+        let df = orient * (e[0] * d[1] - e[1] * d[0]);
+        if df == 0.0 {
+            if f0 < 0.0 {
+                return false; // parallel and outside
+            }
+            continue;
+        }
+        let t = -f0 / df;
+        if df > 0.0 {
+            t0 = t0.max(t);
+        } else {
+            t1 = t1.min(t);
+        }
+        if t0 > t1 {
+            return false;
+        }
+    }
+    true
 }

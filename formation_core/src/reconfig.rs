@@ -41,7 +41,8 @@ use crate::error::FormationError;
 use crate::geometry::wrap_angle;
 use crate::maneuver::Maneuver;
 use crate::params::{design_fingerprint, AgentParams};
-use crate::sensing_design::design_graph;
+use crate::sensing_design::design_graph_avoiding;
+pub use crate::sensing_design::{edge, Edge};
 use crate::sim::{Simulator, Trajectory, YawModel};
 
 /// Why no design exists for the survivors (the team stops safely and says this).
@@ -62,6 +63,8 @@ pub enum Refusal {
 pub struct Redesign {
     /// Every agent lost so far (not only the latest).
     pub lost: BTreeSet<AgentId>,
+    /// Every sensing pair lost so far between members: no member senses the other through it.
+    pub lost_edges: BTreeSet<Edge>,
     /// The survivors' formation file (what `formation check` accepts; the designer's graph).
     pub file: FormationFile,
     pub design: Design,
@@ -101,10 +104,23 @@ fn without(base: &FormationFile, lost: &BTreeSet<AgentId>) -> FormationFile {
 /// (the team as first designed). θ: `base`'s designed θ if admissible for the survivors, else
 /// re-chosen. See the module documentation.
 pub fn redesign(base: &FormationFile, lost: &BTreeSet<AgentId>) -> Result<Redesign, Refusal> {
+    redesign_avoiding(base, lost, &BTreeSet::new())
+}
+
+/// [`redesign`] where, besides the agents in `lost`, the sensing pairs in `lost_edges` are gone
+/// (a line of sight occluded, a pair out of sensing range): the designer builds a graph in which
+/// neither agent of such a pair senses the other. Pairs with a lost agent are dropped (moot).
+pub fn redesign_avoiding(
+    base: &FormationFile,
+    lost: &BTreeSet<AgentId>,
+    lost_edges: &BTreeSet<Edge>,
+) -> Result<Redesign, Refusal> {
     let ids = base.agent_ids();
-    if let Some(&k) = lost.iter().find(|k| !ids.contains(k)) {
+    if let Some(&k) = lost.iter().chain(lost_edges.iter().flatten()).find(|k| !ids.contains(k)) {
         return Err(Refusal::UnknownAgent(k));
     }
+    let lost_edges: BTreeSet<Edge> =
+        lost_edges.iter().filter(|e| !lost.contains(&e[0]) && !lost.contains(&e[1])).copied().collect();
     let survivors: Vec<AgentId> = ids.iter().copied().filter(|k| !lost.contains(k)).collect();
     if survivors.len() < 3 {
         return Err(Refusal::TooFew { left: survivors.len(), survivors });
@@ -141,7 +157,7 @@ pub fn redesign(base: &FormationFile, lost: &BTreeSet<AgentId>) -> Result<Redesi
             if a == b {
                 continue;
             }
-            match design_for(&rest, [a, b], theta0) {
+            match design_for(&rest, [a, b], theta0, &lost_edges) {
                 Ok((file, design, theta_kept)) => {
                     let all: Result<Vec<AgentParams>, _> = design.ids.iter().map(|&k| design.agent_params(k)).collect();
                     let all =
@@ -162,6 +178,7 @@ pub fn redesign(base: &FormationFile, lost: &BTreeSet<AgentId>) -> Result<Redesi
                     }
                     return Ok(Redesign {
                         lost: lost.clone(),
+                        lost_edges: lost_edges.clone(),
                         fingerprint: design_fingerprint(&all),
                         file,
                         design,
@@ -182,6 +199,7 @@ fn design_for(
     rest: &FormationFile,
     leaders: [AgentId; 2],
     theta0: f64,
+    avoid: &BTreeSet<Edge>,
 ) -> Result<(FormationFile, Design, bool), FormationError> {
     let f = &rest.formation;
     let shape = |theta: ThetaSpec| ShapeFile {
@@ -197,9 +215,9 @@ fn design_for(
         scenario: rest.scenario.clone(),
         platform: rest.platform.clone(),
     };
-    let (gd, kept) = match design_graph(&shape(ThetaSpec::Value(theta0))) {
+    let (gd, kept) = match design_graph_avoiding(&shape(ThetaSpec::Value(theta0)), avoid) {
         Ok(gd) => (gd, true),
-        Err(first) => match design_graph(&shape(ThetaSpec::Auto)) {
+        Err(first) => match design_graph_avoiding(&shape(ThetaSpec::Auto), avoid) {
             Ok(gd) => (gd, false),
             Err(second) => {
                 return Err(FormationError::NotAdmissible {
@@ -251,6 +269,27 @@ pub fn dependents(design: &Design, lost: &BTreeSet<AgentId>) -> BTreeSet<AgentId
     out
 }
 
+/// The followers of `design` that sense through a pair in `edges` (they lack that measurement):
+/// ascending.
+pub fn blind(design: &Design, edges: &BTreeSet<Edge>) -> BTreeSet<AgentId> {
+    design
+        .followers()
+        .into_iter()
+        .filter(|&k| design.row(k).is_some_and(|r| r.neighbors.iter().any(|&j| edges.contains(&edge(k, j)))))
+        .collect()
+}
+
+/// Who stands still on a degraded tick of `design` (module documentation): the agents in
+/// `gone` (lost), the followers blind through a pair in `edges`, and every follower whose command
+/// needs a message of either ([`dependents`]).
+pub fn held_still(design: &Design, gone: &BTreeSet<AgentId>, edges: &BTreeSet<Edge>) -> BTreeSet<AgentId> {
+    let mut stop: BTreeSet<AgentId> = gone.iter().copied().filter(|&k| design.index_of(k).is_some()).collect();
+    stop.extend(blind(design, edges));
+    let more = dependents(design, &stop);
+    stop.extend(more);
+    stop
+}
+
 // ---------------------------------------------------------------------------------------------
 // The announcement and what a node checks
 
@@ -266,6 +305,8 @@ pub struct Announcement {
     pub leaders: [AgentId; 2],
     /// Every agent lost so far.
     pub lost: Vec<AgentId>,
+    /// Every sensing pair lost so far (no member senses the other through it).
+    pub lost_edges: Vec<Edge>,
     /// θ of the new design, and whether it is the previous one.
     pub theta: f64,
     pub theta_kept: bool,
@@ -306,6 +347,7 @@ impl Announcement {
             fingerprint: r.fingerprint,
             leaders: r.design.leaders,
             lost: r.lost.iter().copied().collect(),
+            lost_edges: r.lost_edges.iter().copied().collect(),
             theta: r.design.theta,
             theta_kept: r.theta_kept,
             params: r.params()?,
@@ -346,6 +388,9 @@ impl Announcement {
                     let [i, j] = f.neighbors;
                     if i == j || i == k || j == k {
                         return graph(k, format!("senses {i} and {j}: two other agents needed"));
+                    }
+                    if let Some(e) = [i, j].into_iter().map(|n| edge(k, n)).find(|e| self.lost_edges.contains(e)) {
+                        return graph(k, format!("senses through the lost edge {}-{}", e[0], e[1]));
                     }
                     for (what, a) in [
                         ("neighbour", i),
@@ -390,6 +435,9 @@ pub enum Evidence {
     Silent { id: AgentId },
     /// Follower `reporter` says its input from `input` went stale.
     InputStale { reporter: AgentId, input: AgentId },
+    /// Follower `reporter` lacks its input from `input` while `input` runs (it said so since the
+    /// report): the pair's sensing link is lost (occluded, out of range), not the agent.
+    EdgeLost { reporter: AgentId, input: AgentId },
 }
 
 /// The supervisor's answer to one piece of evidence.
@@ -435,6 +483,7 @@ pub struct Supervisor {
     cfg: SupervisorConfig,
     epoch: u32,
     lost: BTreeSet<AgentId>,
+    lost_edges: BTreeSet<Edge>,
     current: Design,
     /// input → the followers that reported it stale (this epoch)
     stale: BTreeMap<AgentId, BTreeSet<AgentId>>,
@@ -445,7 +494,16 @@ impl Supervisor {
     /// The team as launched (epoch 0).
     pub fn new(base: FormationFile, cfg: SupervisorConfig) -> Result<Supervisor, FormationError> {
         let current = Design::new(&base)?;
-        Ok(Supervisor { base, cfg, epoch: 0, lost: BTreeSet::new(), current, stale: BTreeMap::new(), stopped: None })
+        Ok(Supervisor {
+            base,
+            cfg,
+            epoch: 0,
+            lost: BTreeSet::new(),
+            lost_edges: BTreeSet::new(),
+            current,
+            stale: BTreeMap::new(),
+            stopped: None,
+        })
     }
 
     pub fn epoch(&self) -> u32 {
@@ -461,6 +519,11 @@ impl Supervisor {
         &self.lost
     }
 
+    /// Every sensing pair declared lost so far.
+    pub fn lost_edges(&self) -> &BTreeSet<Edge> {
+        &self.lost_edges
+    }
+
     /// Why the team stopped, once it has.
     pub fn stopped(&self) -> Option<&Refusal> {
         self.stopped.as_ref()
@@ -472,7 +535,22 @@ impl Supervisor {
             return Decision::Ignored(format!("the team is stopped: {r}"));
         }
         let member = |k: AgentId| self.current.index_of(k).is_some();
+        let senses = |k: AgentId, j: AgentId| self.current.row(k).is_some_and(|r| r.neighbors.contains(&j));
         let lost_now = match ev {
+            Evidence::EdgeLost { reporter, input } => {
+                if !member(reporter) || !member(input) {
+                    return Decision::Ignored(format!(
+                        "follower {reporter} reporting the link to {input}: not both members of epoch {}",
+                        self.epoch
+                    ));
+                }
+                if !senses(reporter, input) {
+                    return Decision::Ignored(format!("follower {reporter} does not sense agent {input}"));
+                }
+                let mut edges = self.lost_edges.clone();
+                edges.insert(edge(reporter, input));
+                return self.decide(self.lost.clone(), edges, tick);
+            }
             Evidence::Silent { id } if !member(id) => {
                 return Decision::Ignored(format!("agent {id} is not a member of epoch {}", self.epoch));
             }
@@ -484,12 +562,8 @@ impl Supervisor {
                         self.epoch
                     ));
                 }
-                let observers: BTreeSet<AgentId> = self
-                    .current
-                    .followers()
-                    .into_iter()
-                    .filter(|&f| self.current.row(f).is_some_and(|r| r.neighbors.contains(&input)))
-                    .collect();
+                let observers: BTreeSet<AgentId> =
+                    self.current.followers().into_iter().filter(|&f| senses(f, input)).collect();
                 if !observers.contains(&reporter) {
                     return Decision::Ignored(format!("follower {reporter} does not sense agent {input}"));
                 }
@@ -507,13 +581,19 @@ impl Supervisor {
         };
         let mut lost = self.lost.clone();
         lost.insert(lost_now);
+        self.decide(lost, self.lost_edges.clone(), tick)
+    }
+
+    /// The next epoch without `lost` and `lost_edges` (everything lost so far).
+    fn decide(&mut self, lost: BTreeSet<AgentId>, lost_edges: BTreeSet<Edge>, tick: u64) -> Decision {
         let epoch = self.epoch + 1;
-        let out = redesign(&self.base, &lost).and_then(|r| {
+        let out = redesign_avoiding(&self.base, &lost, &lost_edges).and_then(|r| {
             Announcement::of(&r, epoch, tick + self.cfg.switch_margin_ticks)
                 .map(|a| (r, a))
                 .map_err(|e| Refusal::NoDesign { survivors: vec![], reason: e.to_string() })
         });
         self.epoch = epoch;
+        self.lost_edges = lost_edges.into_iter().filter(|e| !lost.contains(&e[0]) && !lost.contains(&e[1])).collect();
         self.lost = lost;
         self.stale.clear();
         match out {
@@ -533,11 +613,15 @@ impl Supervisor {
 // The centralized reference across switches
 
 /// Agents lost at one tick and the tick the survivors' design applies from.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Loss {
     /// The agents lost (their processes gone for good).
+    #[serde(default)]
     pub lose: Vec<AgentId>,
+    /// The sensing pairs lost (`[a, b]`: neither senses the other from `lost_at_tick` on).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub lose_edges: Vec<Edge>,
     /// First tick without them.
     pub lost_at_tick: u64,
     /// First tick of the new design (≥ `lost_at_tick`); default: `lost_at_tick`.
@@ -571,8 +655,17 @@ impl ReconfigSchedule {
         let mut prev_switch = None;
         for (n, l) in self.losses.iter().enumerate() {
             let item = format!("losses[{n}]");
-            if l.lose.is_empty() {
-                return Err(FormationError::Invalid { item, message: "`lose` lists no agent".into() });
+            if l.lose.is_empty() && l.lose_edges.is_empty() {
+                return Err(FormationError::Invalid {
+                    item,
+                    message: "`lose` lists no agent and `lose_edges` no pair".into(),
+                });
+            }
+            if let Some(e) = l.lose_edges.iter().find(|e| e[0] == e[1]) {
+                return Err(FormationError::Invalid {
+                    item,
+                    message: format!("lose_edges pair [{}, {}] names one agent twice", e[0], e[1]),
+                });
             }
             if l.switch_tick() < l.lost_at_tick {
                 return Err(FormationError::Invalid {
@@ -619,6 +712,8 @@ pub struct ReconfigRun {
     pub segments: Vec<Segment>,
     /// Agent → the first tick without it.
     pub lost_at: BTreeMap<AgentId, u64>,
+    /// Sensing pair → the first tick without it.
+    pub edges_lost_at: BTreeMap<Edge, u64>,
     /// `h` of the run (s).
     pub h: f64,
 }
@@ -647,13 +742,18 @@ impl ReconfigRun {
 /// A design of a reconfigured run: the tick it applies from, the design, its [`Segment`].
 type Scheduled = (u64, Design, Segment);
 
-/// The designs of a reconfigured run in order (from which tick each applies, the design, its
-/// [`Segment`]) and, per lost agent, the first tick without it.
-fn designs_of(
-    base: &FormationFile,
-    schedule: &ReconfigSchedule,
-    first: Design,
-) -> Result<(Vec<Scheduled>, BTreeMap<AgentId, u64>), FormationError> {
+/// What a reconfigured run does ([`designs_of`]).
+struct Plan {
+    /// The designs in order: from which tick each applies, the design, its [`Segment`].
+    designs: Vec<Scheduled>,
+    /// Per lost agent, the first tick without it.
+    lost_at: BTreeMap<AgentId, u64>,
+    /// Per lost sensing pair, the first tick without it.
+    edges_lost_at: BTreeMap<Edge, u64>,
+}
+
+/// The designs of a reconfigured run and when each agent and pair is lost ([`Plan`]).
+fn designs_of(base: &FormationFile, schedule: &ReconfigSchedule, first: Design) -> Result<Plan, FormationError> {
     let ids = first.ids.clone();
     let mut designs: Vec<Scheduled> = Vec::new();
     let seg0 = Segment {
@@ -667,8 +767,18 @@ fn designs_of(
     };
     designs.push((0, first, seg0));
     let mut lost_at: BTreeMap<AgentId, u64> = BTreeMap::new();
+    let mut edges_lost_at: BTreeMap<Edge, u64> = BTreeMap::new();
     let mut lost = BTreeSet::new();
     for (n, l) in schedule.losses.iter().enumerate() {
+        for &[a, b] in &l.lose_edges {
+            if !ids.contains(&a) || !ids.contains(&b) || lost.contains(&a) || lost.contains(&b) {
+                return Err(FormationError::Invalid {
+                    item: format!("losses[{n}] pair [{a}, {b}]"),
+                    message: "is not a pair of members at that time".into(),
+                });
+            }
+            edges_lost_at.entry(edge(a, b)).or_insert(l.lost_at_tick);
+        }
         for &k in &l.lose {
             if !ids.contains(&k) || lost.contains(&k) {
                 return Err(FormationError::Invalid {
@@ -679,7 +789,8 @@ fn designs_of(
             lost.insert(k);
             lost_at.insert(k, l.lost_at_tick);
         }
-        let r = redesign(base, &lost)
+        let edges: BTreeSet<Edge> = edges_lost_at.keys().copied().collect();
+        let r = redesign_avoiding(base, &lost, &edges)
             .map_err(|e| FormationError::Invalid { item: format!("losses[{n}]"), message: e.to_string() })?;
         let seg = Segment {
             from_tick: l.switch_tick(),
@@ -692,7 +803,7 @@ fn designs_of(
         };
         designs.push((l.switch_tick(), r.design, seg));
     }
-    Ok((designs, lost_at))
+    Ok(Plan { designs, lost_at, edges_lost_at })
 }
 
 /// The sampled law (zero-order hold at `design`'s control rate) from `g0` (by index in `base`'s
@@ -717,7 +828,7 @@ pub fn simulate_reconfig(
     }
     let ids = first.ids.clone();
     let h = 1.0 / first.control_rate;
-    let (designs, lost_at) = designs_of(base, schedule, first)?;
+    let Plan { designs, lost_at, edges_lost_at } = designs_of(base, schedule, first)?;
     let sims: Vec<Simulator> = designs
         .iter()
         .map(|(_, d, _)| Ok(Simulator::new(d, d.law)?.with_yaw(yaw)))
@@ -761,12 +872,14 @@ pub fn simulate_reconfig(
         }
         let local: Vec<Vector3<f64>> = map.iter().map(|&a| g[a]).collect();
         let mut u = sim.velocity(maneuver, t, &local);
-        // degraded tick: lost agents of this design and their dependents stand still
+        // degraded tick: lost agents of this design, the followers blind through a lost pair,
+        // and their dependents stand still
         let gone: BTreeSet<AgentId> = map.iter().filter(|&&a| is_lost(a)).map(|&a| ids[a]).collect();
-        if !gone.is_empty() {
-            let stop = dependents(d, &gone);
+        let cut: BTreeSet<Edge> = edges_lost_at.iter().filter(|(_, &l)| k >= l).map(|(&e, _)| e).collect();
+        if !gone.is_empty() || !cut.is_empty() {
+            let stop = held_still(d, &gone, &cut);
             for (j, id) in d.ids.iter().enumerate() {
-                if gone.contains(id) || stop.contains(id) {
+                if stop.contains(id) {
                     u[j] = Vector3::zeros();
                 }
             }
@@ -776,7 +889,7 @@ pub fn simulate_reconfig(
         }
     }
     let segments = designs.into_iter().map(|(_, _, s)| s).collect();
-    Ok(ReconfigRun { traj, segments, lost_at, h })
+    Ok(ReconfigRun { traj, segments, lost_at, edges_lost_at, h })
 }
 
 #[cfg(test)]
@@ -915,6 +1028,31 @@ mod tests {
     }
 
     #[test]
+    fn a_lost_edge_is_designed_around_and_announced() {
+        let mut s = Supervisor::new(paper(), SupervisorConfig::default()).unwrap();
+        // 4 senses [3, 5]; 3 senses [2, 4]
+        assert!(matches!(s.on_evidence(Evidence::EdgeLost { reporter: 9, input: 4 }, 100), Decision::Ignored(_)));
+        let Decision::Switch(a) = s.on_evidence(Evidence::EdgeLost { reporter: 4, input: 3 }, 100) else {
+            panic!("a lost pair is a new design")
+        };
+        assert_eq!((a.epoch, a.apply_tick, a.lost.clone(), a.lost_edges.clone()), (1, 110, vec![], vec![[3, 4]]));
+        assert_eq!(a.params.len(), 9, "every agent stays a member");
+        assert!(a.check().is_ok());
+        assert_eq!(s.lost_edges(), &BTreeSet::from([[3, 4]]));
+        // parameters that sense through the lost pair are rejected by name
+        let mut bad = a.clone();
+        bad.lost_edges.push(edge(8, 3));
+        assert_eq!(bad.check().unwrap_err().to_string(), "agent 8: senses through the lost edge 3-8");
+        // the next loss keeps the pair out: 5 silent → epoch 2 without 5 and without 3-4
+        let Decision::Switch(b) = s.on_evidence(Evidence::Silent { id: 5 }, 200) else { panic!() };
+        assert_eq!((b.epoch, b.lost.clone(), b.lost_edges.clone()), (2, vec![5], vec![[3, 4]]));
+        assert!(b.check().is_ok());
+        // a pair with a lost agent is moot
+        let Decision::Switch(c) = s.on_evidence(Evidence::Silent { id: 4 }, 300) else { panic!() };
+        assert!(c.lost_edges.is_empty(), "{:?}", c.lost_edges);
+    }
+
+    #[test]
     fn schedule_checks_its_order() {
         let bad = "losses:\n  - { lose: [5], lost_at_tick: 100, switch_at_tick: 90 }\n";
         assert!(ReconfigSchedule::from_yaml(bad, "s").unwrap_err().to_string().contains("before lost_at_tick"));
@@ -924,5 +1062,11 @@ mod tests {
             .to_string()
             .contains("one reconfiguration at a time"));
         assert!(ReconfigSchedule::from_yaml("losses: []\nextra: 1\n", "s").is_err(), "unknown fields refused");
+        let empty = "losses:\n  - { lost_at_tick: 100 }\n";
+        assert!(ReconfigSchedule::from_yaml(empty, "s").unwrap_err().to_string().contains("no pair"));
+        let twice = "losses:\n  - { lose_edges: [[3, 3]], lost_at_tick: 100 }\n";
+        assert!(ReconfigSchedule::from_yaml(twice, "s").unwrap_err().to_string().contains("one agent twice"));
+        let edges = "losses:\n  - { lose_edges: [[4, 3]], lost_at_tick: 100, switch_at_tick: 110 }\n";
+        assert_eq!(ReconfigSchedule::from_yaml(edges, "s").unwrap().losses[0].lose_edges, vec![[4, 3]]);
     }
 }

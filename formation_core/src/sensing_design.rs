@@ -41,7 +41,7 @@
 //! O(n K²) plus the ears; about log₂(n K) constructions.
 
 use std::cmp::Reverse;
-use std::collections::{BTreeMap, BinaryHeap};
+use std::collections::{BTreeMap, BTreeSet, BinaryHeap};
 
 use nalgebra::Vector3;
 use rstar::primitives::GeomWithData;
@@ -135,8 +135,10 @@ struct Problem {
     /// None: θ = auto (position conditions are met by the θ chosen afterwards).
     theta: Option<f64>,
     tol: [f64; 3],
-    /// Candidate partners, ascending distance, symmetric.
+    /// Candidate partners, ascending distance, symmetric (avoided pairs removed).
     nbr: Vec<Vec<(usize, f64)>>,
+    /// Pairs (lower index first) that must not be a sensing edge.
+    avoid: BTreeSet<(usize, usize)>,
 }
 
 fn not_admissible(reason: String) -> FormationError {
@@ -546,6 +548,7 @@ fn problem_of(shape: &ShapeFile) -> Problem {
         // a margin above the check's tolerance: nearly coincident coordinates make M̂ ill-conditioned
         tol: [SEP_MARGIN * scale_p, SEP_MARGIN * scale_p, SEP_MARGIN * scale_phi],
         nbr: Vec::new(),
+        avoid: BTreeSet::new(),
         g,
     }
 }
@@ -556,6 +559,7 @@ fn candidate_edges(p: &Problem, cap: f64, exact: bool) -> Vec<(f64, usize, usize
     let mut edges: Vec<(f64, usize, usize)> = if exact {
         (0..n)
             .flat_map(|a| (a + 1..n).map(move |b| (a, b)))
+            .filter(|ab| !p.avoid.contains(ab))
             .map(|(a, b)| (p.dist(a, b), a, b))
             .filter(|e| e.0 <= cap)
             .collect()
@@ -632,19 +636,52 @@ struct LowerBounds {
 
 /// Design the sensing graph for `shape` (see the module documentation).
 pub fn design_graph(shape: &ShapeFile) -> Result<GraphDesign> {
+    design_graph_avoiding(shape, &BTreeSet::new())
+}
+
+/// A sensing pair by agent id, the lower id first ([`edge`]).
+pub type Edge = [AgentId; 2];
+
+/// The pair {a, b} as an [`Edge`] (order-free).
+pub fn edge(a: AgentId, b: AgentId) -> Edge {
+    [a.min(b), a.max(b)]
+}
+
+/// [`design_graph`] with no sensing edge between the pairs in `avoid` (neither senses the other:
+/// a line of sight lost, a link out of range). Pairs naming an agent not in `shape` are an error.
+pub fn design_graph_avoiding(shape: &ShapeFile, avoid: &BTreeSet<Edge>) -> Result<GraphDesign> {
     shape.validate()?;
     let f = &shape.formation;
     let mut p = problem_of(shape);
     let n = p.ids.len();
+    let mut avoid_idx = BTreeSet::new();
+    for &[a, b] in avoid {
+        match (p.ids.binary_search(&a), p.ids.binary_search(&b)) {
+            (Ok(i), Ok(j)) if i != j => {
+                avoid_idx.insert((i.min(j), i.max(j)));
+            }
+            _ => {
+                return Err(FormationError::Invalid {
+                    item: format!("avoided edge {a}-{b}"),
+                    message: "names an agent that is not in the shape (or the same agent twice)".into(),
+                })
+            }
+        }
+    }
     precheck(&p)?;
     let cap = f.max_range.unwrap_or(f64::INFINITY);
     let exact = n <= EXACT_LIMIT;
     p.nbr = neighbours(&p.g, (n - 1).min(NEIGHBOURS));
+    for (a, l) in p.nbr.iter_mut().enumerate() {
+        l.retain(|&(b, _)| !avoid_idx.contains(&(a.min(b), a.max(b))));
+    }
+    p.avoid = avoid_idx;
     // Every follower senses two distinct agents: Σ (nearest + second nearest) bounds the total,
     // the largest second-nearest distance the longest edge.
     let followers: Vec<usize> = (0..n).filter(|a| !p.leaders.contains(a)).collect();
     let second = |a: usize| p.nbr[a].get(1).map(|x| x.1).unwrap_or(f64::INFINITY);
-    let lower_bound_total: f64 = followers.iter().map(|&a| p.nbr[a][0].1 + second(a)).sum();
+    let first = |a: usize| p.nbr[a].first().map(|x| x.1).unwrap_or(f64::INFINITY);
+    let lower_bound_total: f64 = followers.iter().map(|&a| first(a) + second(a)).sum();
     let second_nn = followers.iter().map(|&a| second(a)).fold(0.0, f64::max);
     let edges = candidate_edges(&p, cap, exact);
     let Some(r2c) = p.two_connected_threshold(&edges) else {

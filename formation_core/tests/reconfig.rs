@@ -55,8 +55,9 @@ fn a_switch_is_the_survivors_design_run_from_the_states_at_the_switch() {
     let man = ManeuverTrajectory::from_scenario(file.scenario.as_ref().unwrap()).unwrap();
     let g0 = initial_states(&d, file.scenario.as_ref().unwrap(), &man);
     let (t_switch, ticks) = (1500u64, 2500u64); // follower 5 lost at t = 15 s, as in issue 19
-    let schedule =
-        ReconfigSchedule { losses: vec![Loss { lose: vec![5], lost_at_tick: t_switch, switch_at_tick: None }] };
+    let schedule = ReconfigSchedule {
+        losses: vec![Loss { lose: vec![5], lose_edges: vec![], lost_at_tick: t_switch, switch_at_tick: None }],
+    };
     let run = simulate_reconfig(&file, &schedule, &man, &g0, ticks, YawModel::Linear).unwrap();
     // independent: the team to T, then the survivors' design from the states at T
     let before = Simulator::new(&d, d.law)
@@ -104,8 +105,9 @@ fn degraded_ticks_hold_the_dependents_and_let_the_rest_run() {
     let man = ManeuverTrajectory::from_scenario(file.scenario.as_ref().unwrap()).unwrap();
     let g0 = initial_states(&d, file.scenario.as_ref().unwrap(), &man);
     // 7 lost at tick 300, the survivors' design from tick 320: 20 degraded ticks
-    let schedule =
-        ReconfigSchedule { losses: vec![Loss { lose: vec![7], lost_at_tick: 300, switch_at_tick: Some(320) }] };
+    let schedule = ReconfigSchedule {
+        losses: vec![Loss { lose: vec![7], lose_edges: vec![], lost_at_tick: 300, switch_at_tick: Some(320) }],
+    };
     let run = simulate_reconfig(&file, &schedule, &man, &g0, 400, YawModel::Wrapped).unwrap();
     let plain = Simulator::new(&d, d.law).unwrap().run(&man, &g0, SimMode::Sampled { rate: 100.0 }, 4.0).unwrap();
     let idx = |k: u32| d.index_of(k).unwrap();
@@ -127,7 +129,9 @@ fn a_refused_redesign_is_an_error_naming_the_loss() {
     let d = Design::new(&file).unwrap();
     let man = ManeuverTrajectory::from_scenario(file.scenario.as_ref().unwrap()).unwrap();
     let g0 = initial_states(&d, file.scenario.as_ref().unwrap(), &man);
-    let schedule = ReconfigSchedule { losses: vec![Loss { lose: vec![1], lost_at_tick: 10, switch_at_tick: None }] };
+    let schedule = ReconfigSchedule {
+        losses: vec![Loss { lose: vec![1], lose_edges: vec![], lost_at_tick: 10, switch_at_tick: None }],
+    };
     let e = simulate_reconfig(&file, &schedule, &man, &g0, 20, YawModel::Wrapped).unwrap_err();
     assert!(e.to_string().contains("losses[0]") && e.to_string().contains("gps: true"), "{e}");
 }
@@ -154,7 +158,7 @@ fn a_generated_21_agent_team_loses_three_followers_one_after_another_and_keeps_g
             .enumerate()
             .map(|(n, &k)| {
                 let at = 1000 + 500 * n as u64;
-                Loss { lose: vec![k], lost_at_tick: at, switch_at_tick: Some(at + 10) }
+                Loss { lose: vec![k], lose_edges: vec![], lost_at_tick: at, switch_at_tick: Some(at + 10) }
             })
             .collect(),
     };
@@ -184,12 +188,81 @@ fn a_lost_leader_is_replaced_and_the_maneuver_goes_on() {
     let d = Design::new(&file).unwrap();
     let man = ManeuverTrajectory::from_scenario(file.scenario.as_ref().unwrap()).unwrap();
     let g0 = initial_states(&d, file.scenario.as_ref().unwrap(), &man);
-    let schedule =
-        ReconfigSchedule { losses: vec![Loss { lose: vec![1], lost_at_tick: 1500, switch_at_tick: Some(1510) }] };
+    let schedule = ReconfigSchedule {
+        losses: vec![Loss { lose: vec![1], lose_edges: vec![], lost_at_tick: 1500, switch_at_tick: Some(1510) }],
+    };
     let run = simulate_reconfig(&file, &schedule, &man, &g0, 4500, YawModel::Wrapped).unwrap();
     assert_eq!(run.segments[1].leaders, [6, 2]);
     assert!(run.segments[1].notes.iter().any(|n| n.contains("follower 6 (gps: true) promoted")));
     // the promoted leader tracks its own target under the same maneuver: the members re-form
     let e = members_max(&run, 4000, 4501);
     assert!(e < 1e-2, "members' error over 40-45 s after the leader's loss {e:e}");
+}
+
+/// A sensing pair lost (occluded, out of range) at tick 300, switched at 320: on the degraded
+/// ticks the followers blind through it and their sweep dependents stand still, the others run
+/// the plain law; from the switch the whole team runs the design that avoids the pair, from the
+/// states at the switch (an independent second Simulator), and re-forms.
+#[test]
+fn a_lost_edge_holds_the_blind_and_the_team_reforms_without_it() {
+    use formation_core::reconfig::{blind, edge, redesign_avoiding};
+    let file = paper();
+    let d = Design::new(&file).unwrap();
+    let man = ManeuverTrajectory::from_scenario(file.scenario.as_ref().unwrap()).unwrap();
+    let g0 = initial_states(&d, file.scenario.as_ref().unwrap(), &man);
+    // paper: 9 senses [8, 2], 8 senses [3, 9]: the pair 8-9 is sensed both ways (DEP 3: 3 -> 8 <-> 9 <- 2)
+    let cut = BTreeSet::from([edge(9, 8)]);
+    assert_eq!(blind(&d, &cut), BTreeSet::from([8, 9]));
+    let (lost_at, switch, ticks) = (300u64, 320u64, 1500u64);
+    let schedule = ReconfigSchedule {
+        losses: vec![Loss {
+            lose: vec![],
+            lose_edges: vec![[9, 8]],
+            lost_at_tick: lost_at,
+            switch_at_tick: Some(switch),
+        }],
+    };
+    let run = simulate_reconfig(&file, &schedule, &man, &g0, ticks, YawModel::Linear).unwrap();
+    let plain = Simulator::new(&d, d.law)
+        .unwrap()
+        .with_yaw(YawModel::Linear)
+        .run(&man, &g0, SimMode::Sampled { rate: 100.0 }, switch as f64 / 100.0)
+        .unwrap();
+    let idx = |k: u32| d.index_of(k).unwrap();
+    for tick in lost_at as usize..=switch as usize {
+        for k in [8, 9] {
+            assert_eq!(run.traj.g[tick][idx(k)], run.traj.g[lost_at as usize][idx(k)], "{k} blind at {tick}");
+        }
+        for k in [1, 2, 3, 4, 5, 6, 7] {
+            assert!(rel(&run.traj.g[tick][idx(k)], &plain.g[tick][idx(k)]) < 1e-12, "agent {k} at tick {tick}");
+        }
+    }
+    let r = redesign_avoiding(&file, &BTreeSet::new(), &cut).unwrap();
+    assert_eq!(r.design.ids, d.ids, "nobody is lost");
+    for k in r.design.followers() {
+        let n = r.design.row(k).unwrap().neighbors;
+        assert!(!n.iter().any(|&j| cut.contains(&edge(k, j))), "{k} senses {n:?} through the lost pair");
+    }
+    let at_switch = &run.traj.g[switch as usize];
+    let after = Simulator::new(&r.design, r.design.law)
+        .unwrap()
+        .with_yaw(YawModel::Linear)
+        .run(
+            &Shifted(&man, switch as f64 / 100.0),
+            at_switch,
+            SimMode::Sampled { rate: 100.0 },
+            (ticks - switch) as f64 / 100.0,
+        )
+        .unwrap();
+    let mut worst: f64 = 0.0;
+    for (i, g) in after.g.iter().enumerate() {
+        for (x, y) in run.traj.g[switch as usize + i].iter().zip(g) {
+            worst = worst.max(rel(x, y));
+        }
+    }
+    assert!(worst < 1e-9, "after the switch vs the avoiding design's plain run: {worst:e}");
+    assert_eq!(run.edges_lost_at, std::collections::BTreeMap::from([([8, 9], lost_at)]));
+    let errs = run.survivor_max_errors();
+    let tail = errs[(ticks - 100) as usize..].iter().fold(0.0f64, |a, &b| a.max(b));
+    assert!(tail < 1e-2, "the team's error over the last second {tail:e}");
 }

@@ -9,7 +9,7 @@
 
 use formation_core::config::AgentId;
 use formation_core::params::{parse_ros_params_yaml, AgentParams};
-use formation_core::reconfig::{Announcement, Refusal};
+use formation_core::reconfig::{edge, Announcement, Refusal};
 use formation_msgs::msg::FormationDesign;
 use formation_msgs::std_msgs::Header;
 
@@ -31,6 +31,8 @@ pub enum DesignMsgError {
     Lengths { members: usize, params: usize },
     #[error("members {0:?} are not ascending and distinct")]
     Members(Vec<AgentId>),
+    #[error("lost_edges {0:?}: not pairs of two different agents")]
+    LostEdges(Vec<AgentId>),
     #[error("params of member {member}: {reason}")]
     Params { member: AgentId, reason: String },
 }
@@ -46,6 +48,7 @@ pub fn switch_msg(a: &Announcement, header: Header) -> FormationDesign {
         design_fingerprint: a.fingerprint,
         leaders: a.leaders,
         lost: a.lost.clone(),
+        lost_edges: a.lost_edges.iter().flatten().copied().collect(),
         theta: a.theta,
         theta_kept: a.theta_kept,
         params: a.params.values().map(|p| p.to_ros_params_yaml_signed(a.fingerprint)).collect(),
@@ -82,6 +85,10 @@ pub fn received(m: &FormationDesign) -> Result<Received, DesignMsgError> {
     if m.members.windows(2).any(|w| w[0] >= w[1]) {
         return Err(DesignMsgError::Members(m.members.clone()));
     }
+    if m.lost_edges.len() % 2 != 0 || m.lost_edges.chunks(2).any(|p| p[0] == p[1]) {
+        return Err(DesignMsgError::LostEdges(m.lost_edges.clone()));
+    }
+    let lost_edges = m.lost_edges.chunks(2).map(|p| edge(p[0], p[1])).collect();
     let mut params = std::collections::BTreeMap::new();
     for (&member, text) in m.members.iter().zip(&m.params) {
         let bad = |reason: String| DesignMsgError::Params { member, reason };
@@ -95,6 +102,7 @@ pub fn received(m: &FormationDesign) -> Result<Received, DesignMsgError> {
         fingerprint: m.design_fingerprint,
         leaders: m.leaders,
         lost: m.lost.clone(),
+        lost_edges,
         theta: m.theta,
         theta_kept: m.theta_kept,
         params,

@@ -12,6 +12,7 @@ uint64 apply_tick               # the control tick from which the new design app
 uint64 design_fingerprint       # formation_core::params::design_fingerprint of `params`
 uint32[2] leaders
 uint32[] lost                   # every agent lost so far
+uint32[] lost_edges             # every sensing pair lost so far, flattened: [a0, b0, a1, b1, ...] (neither senses the other)
 float64 theta                   # θ of the new design (rad)
 bool theta_kept                 # false: θ was re-chosen (see notes)
 uint32[] members                # ascending; params[i] belongs to members[i]

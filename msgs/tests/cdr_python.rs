@@ -319,6 +319,7 @@ fn cases() -> Vec<Case> {
                 design_fingerprint: 4_821_506_346_664_654_572,
                 leaders: [6, 2],
                 lost: vec![1, 5],
+                lost_edges: vec![3, 4, 6, 8],
                 theta: -0.25,
                 theta_kept: false,
                 members: vec![2, 3, 4],

@@ -6,7 +6,9 @@
 //! supervisor's decisions. An agent is `Silent` when a heartbeat was seen from it and none for
 //! `silence` s (an agent never seen has not joined yet). A safe-stopped agent's `stale_inputs`
 //! are held for `silence / 2` s and become `InputStale` evidence only if the input has since been
-//! silent for that long, or has said since that it runs (not safe-stopped itself). A stall propagates down the sweep: when follower 5 dies, 4 and 6 wait for
+//! silent for that long (`InputStale`: evidence about the input agent), or has said since that it
+//! runs — or that it waits for the reporter in turn — (`EdgeLost`: the pair's link is lost, an
+//! occluded or out-of-range sensing edge; the agents are fine). A stall propagates down the sweep: when follower 5 dies, 4 and 6 wait for
 //! it, 3 waits for 4, 8 waits for 3, 9 waits for 8. Only the first link of that chain is evidence,
 //! and the others explain themselves by their own safe stop. Each (reporter, input) pair is given
 //! to the supervisor once per epoch. For `silence` s after each decision stale reports are not
@@ -37,6 +39,8 @@ pub struct SuperviseCore {
     reported: BTreeSet<(AgentId, AgentId)>,
     /// each member's newest heartbeat: safe-stopped?
     safe_stopped: BTreeMap<AgentId, bool>,
+    /// each member's newest heartbeat: the inputs it reports stale
+    stale_of: BTreeMap<AgentId, Vec<AgentId>>,
     /// stale reports waiting for confirmation: (reporter, input) → wall s of the first report
     pending: BTreeMap<(AgentId, AgentId), f64>,
     /// wall s until which stale reports are not evidence: `silence` s after each decision, while
@@ -53,6 +57,7 @@ impl SuperviseCore {
             last_seen: BTreeMap::new(),
             reported: BTreeSet::new(),
             safe_stopped: BTreeMap::new(),
+            stale_of: BTreeMap::new(),
             pending: BTreeMap::new(),
             grace_until: f64::NEG_INFINITY,
         })
@@ -95,6 +100,7 @@ impl SuperviseCore {
         }
         self.last_seen.insert(hb.agent_id, wall);
         self.safe_stopped.insert(hb.agent_id, hb.safe_stop);
+        self.stale_of.insert(hb.agent_id, if hb.safe_stop { hb.stale_inputs.clone() } else { vec![] });
         if hb.safe_stop && wall >= self.grace_until {
             for &input in &hb.stale_inputs {
                 if !self.reported.contains(&(hb.agent_id, input)) {
@@ -105,6 +111,15 @@ impl SuperviseCore {
             // running again: its reports are void
             self.pending.retain(|(r, _), _| *r != hb.agent_id);
         }
+    }
+
+    /// Does `k`'s newest report name an input that is silent (half the timeout) or lost?
+    fn waits_for_silent(&self, k: AgentId, wall: f64) -> bool {
+        self.stale_of.get(&k).is_some_and(|v| {
+            v.iter().any(|j| {
+                self.sup.lost().contains(j) || self.last_seen.get(j).is_none_or(|&t| wall - t >= self.silence / 2.0)
+            })
+        })
     }
 
     /// The periodic check at wall time `wall`: stale reports confirmed (held `silence / 2` s, the
@@ -123,12 +138,25 @@ impl SuperviseCore {
             // older than the report tells nothing; a safe stop explains the stall)
             let seen = self.last_seen.get(&input).copied();
             let silent = seen.is_none_or(|t| wall - t >= self.silence / 2.0);
-            let runs_since =
-                seen.is_some_and(|t| t > reported_at) && !self.safe_stopped.get(&input).copied().unwrap_or(false);
-            if !(silent || runs_since) || self.sup.lost().contains(&input) || !self.reported.insert((reporter, input)) {
+            let heard_since = seen.is_some_and(|t| t > reported_at);
+            let input_stopped = self.safe_stopped.get(&input).copied().unwrap_or(false);
+            let runs_since = heard_since && !input_stopped;
+            // two heard agents each waiting for the other, neither stall explained by a silent
+            // agent: their link is lost, not either agent
+            let mutual = heard_since
+                && input_stopped
+                && self.stale_of.get(&input).is_some_and(|v| v.contains(&reporter))
+                && !self.waits_for_silent(reporter, wall)
+                && !self.waits_for_silent(input, wall);
+            if !(silent || runs_since || mutual)
+                || self.sup.lost().contains(&input)
+                || !self.reported.insert((reporter, input))
+            {
                 continue;
             }
-            self.feed(Evidence::InputStale { reporter, input }, tick, wall, &mut out);
+            let ev =
+                if silent { Evidence::InputStale { reporter, input } } else { Evidence::EdgeLost { reporter, input } };
+            self.feed(ev, tick, wall, &mut out);
         }
         let silent: Vec<AgentId> =
             self.last_seen.iter().filter(|(_, &t)| wall - t > self.silence).map(|(&k, _)| k).collect();
@@ -205,14 +233,15 @@ mod tests {
     }
 
     #[test]
-    fn stale_reports_of_every_observer_declare_the_input_lost() {
-        // 6 senses [5, 7], 7 senses [6, 1]: the observers of 7 are {6}. 7 runs (its heartbeats
-        // say so) but 6 gets nothing from it: a link problem; the stale report is the evidence.
+    fn a_stale_report_about_a_running_input_is_a_lost_link() {
+        // 6 senses [5, 7], 7 senses [6, 1]. 7 runs (its heartbeats say so) but 6 gets nothing
+        // from it: the link 6-7 is lost, not agent 7; the team re-forms without that pair.
         let mut c = core();
         let d = beat(&mut c, 0.0, 1.0, |k, t| Some(if k == 6 && t > 0.1 { (true, vec![7]) } else { (false, vec![]) }));
         let s = switches(&d);
         assert_eq!(s.len(), 1, "{d:?}");
-        assert_eq!(s[0].lost, vec![7]);
+        assert_eq!((s[0].lost.clone(), s[0].lost_edges.clone()), (vec![], vec![[6, 7]]));
+        assert_eq!(s[0].params.len(), 9);
         // the same report again (the heartbeat repeats): nothing more
         let d = beat(&mut c, 1.0, 2.0, |k, _| (k != 7).then(|| (k == 6, if k == 6 { vec![7] } else { vec![] })));
         assert!(switches(&d).is_empty(), "{d:?}");
@@ -228,11 +257,46 @@ mod tests {
                 9 if t > 0.1 => (true, vec![8]),
                 8 if t > 0.1 => (true, vec![3]),
                 3 if t > 0.1 => (true, vec![4]),
-                4 if t > 0.1 => (true, vec![3]),
+                4 if t > 0.1 => (true, vec![]),
                 _ => (false, vec![]),
             })
         });
         assert!(switches(&d).is_empty(), "{d:?}");
+    }
+
+    #[test]
+    fn two_heard_agents_waiting_for_each_other_lost_their_link() {
+        // the sensing pair 3-4 occluded: 3 (senses [2, 4]) and 4 (senses [3, 5]) wait for each
+        // other, 5 waits for 4 and 8 for 3 (their own stops explained by those)
+        let mut c = core();
+        let d = beat(&mut c, 0.0, 2.0, |k, t| {
+            Some(match k {
+                3 if t > 0.1 => (true, vec![4]),
+                4 if t > 0.1 => (true, vec![3, 5]),
+                5 if t > 0.1 => (true, vec![4]),
+                8 if t > 0.1 => (true, vec![3]),
+                _ => (false, vec![]),
+            })
+        });
+        let s = switches(&d);
+        assert_eq!(s.len(), 1, "{d:?}");
+        assert_eq!((s[0].lost.clone(), s[0].lost_edges.clone()), (vec![], vec![[3, 4]]));
+        // the same mutual wait behind a silent leader is that leader's loss, not a lost link
+        let mut c = core();
+        let d = beat(&mut c, 0.0, 3.0, |k, t| {
+            if t < 0.1 {
+                return Some((false, vec![]));
+            }
+            Some(match k {
+                2 => return None,
+                3 => (true, vec![2, 4]),
+                4 => (true, vec![3]),
+                9 => (true, vec![2]),
+                _ => (false, vec![]),
+            })
+        });
+        assert!(switches(&d).is_empty(), "{d:?}");
+        assert!(d.iter().any(|d| matches!(d, Decision::Stop { .. })), "leader 2 lost, no GPS follower: {d:?}");
     }
 
     #[test]

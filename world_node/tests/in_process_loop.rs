@@ -509,7 +509,12 @@ fn a_lost_follower_and_the_switch_equal_the_reference_across_it() {
     let (lost_at, margin, duration) = (300u64, 10u64, 8.0);
     let steps = (duration * rate) as u64;
     let schedule = ReconfigSchedule {
-        losses: vec![Loss { lose: vec![5], lost_at_tick: lost_at, switch_at_tick: Some(lost_at + margin) }],
+        losses: vec![Loss {
+            lose: vec![5],
+            lose_edges: vec![],
+            lost_at_tick: lost_at,
+            switch_at_tick: Some(lost_at + margin),
+        }],
     };
     let reference = simulate_reconfig(&file, &schedule, &traj, &g0, steps, YawModel::Wrapped).unwrap();
     let mut supervisor = Supervisor::new(file, SupervisorConfig { switch_margin_ticks: margin }).unwrap();
