@@ -243,7 +243,7 @@ mod tests {
         assert_eq!((s[0].lost.clone(), s[0].lost_edges.clone()), (vec![], vec![[6, 7]]));
         assert_eq!(s[0].params.len(), 9);
         // the same report again (the heartbeat repeats): nothing more
-        let d = beat(&mut c, 1.0, 2.0, |k, _| (k != 7).then(|| (k == 6, if k == 6 { vec![7] } else { vec![] })));
+        let d = beat(&mut c, 1.0, 3.0, |k, _| Some((k == 6, if k == 6 { vec![7] } else { vec![] })));
         assert!(switches(&d).is_empty(), "{d:?}");
         assert_eq!(c.supervisor().epoch(), 1);
     }

@@ -25,6 +25,7 @@ use std::time::Instant;
 
 use formation_core::config::AgentId;
 use formation_core::platform::BaseCommand;
+use formation_core::reconfig::{edge, Edge};
 use formation_core::summary::SummaryBuilder;
 use formation_node::Timing;
 use nalgebra::Vector3;
@@ -194,6 +195,26 @@ pub struct WorldCore {
     /// The sweep's critical path of the design as launched (issue 21), set by the shell where it
     /// logs it — summary.json `sweep_critical_path`
     pub sweep_path: Option<formation_core::design::SweepPath>,
+    /// What the relative sensing can see (issue 19; [`WorldCore::with_sight`]): off by default
+    sight: Sight,
+}
+
+/// The world's line-of-sight and range limits on sensing edges (issue 19,
+/// `scenario.sensing`), and the edges lost so far.
+#[derive(Debug, Clone, Default)]
+pub struct Sight {
+    pub spec: formation_core::config::WorldSensingSpec,
+    /// the scenario's obstacle polygons (name, vertices)
+    pub obstacles: Vec<(String, Vec<[f64; 2]>)>,
+    /// the design the world senses for (the followers' sweep dependencies on a lost edge)
+    pub design: Option<formation_core::Design>,
+    /// every sensing edge lost so far → the tick it was lost at
+    cut: BTreeMap<Edge, u64>,
+    /// the running design's followers blind through a lost edge and their sweep dependents:
+    /// held still and not waited for until a design without the edge applies
+    blind: std::collections::BTreeSet<AgentId>,
+    /// summary.json `sensing_lost`: each edge lost, when and why
+    log: Vec<serde_json::Value>,
 }
 
 /// How the core is set up (from the node's settings).
@@ -233,6 +254,92 @@ impl WorldCore {
             switch: None,
             reconfigurations: Vec::new(),
             sweep_path: None,
+            sight: Sight::default(),
+        }
+    }
+
+    /// Sensing limits (`scenario.sensing`, with the scenario's obstacles) for the running
+    /// `design`: an edge out of range or occluded is lost for good (module `Sight`).
+    pub fn with_sight(
+        mut self,
+        spec: formation_core::config::WorldSensingSpec,
+        obstacles: Vec<(String, Vec<[f64; 2]>)>,
+        design: formation_core::Design,
+    ) -> Self {
+        self.sight = Sight { spec, obstacles, design: Some(design), ..Sight::default() };
+        self
+    }
+
+    /// The sensing edges lost so far and the tick each was lost at.
+    pub fn lost_edges(&self) -> &BTreeMap<Edge, u64> {
+        &self.sight.cut
+    }
+
+    /// Why the edge k–n is not seen at the current positions, if it is not.
+    fn out_of_sight(&self, k: AgentId, n: AgentId) -> Option<String> {
+        let (Some(a), Some(b)) = (self.world.state(k), self.world.state(n)) else { return None };
+        let d = (a.x - b.x).hypot(a.y - b.y);
+        if let Some(r) = self.sight.spec.range.filter(|&r| d > r) {
+            return Some(format!("{d:.3} m apart, beyond the sensing range {r} m"));
+        }
+        if self.sight.spec.occlusion {
+            for (name, poly) in &self.sight.obstacles {
+                if formation_core::geometry::segment_meets_convex_polygon([a.x, a.y], [b.x, b.y], poly) {
+                    return Some(format!("line of sight through obstacle {name:?}"));
+                }
+            }
+        }
+        None
+    }
+
+    /// At tick k (positions at t_k): sensing edges of the running design newly out of sight are
+    /// lost; the followers blind through a lost edge of the running design, and their sweep
+    /// dependents, are held still (formation_core::reconfig::held_still, as the reference).
+    fn check_sight(&mut self, k: u64, switched: bool) {
+        let spec = self.sight.spec;
+        if spec.range.is_none() && !spec.occlusion {
+            return;
+        }
+        let mut new = false;
+        let pairs: Vec<(AgentId, AgentId)> =
+            self.world.sensing().iter().flat_map(|(&f, ns)| ns.iter().map(move |&n| (f, n))).collect();
+        for (f, n) in pairs {
+            let e = edge(f, n);
+            if self.sight.cut.contains_key(&e) || self.lost.contains(&f) || self.lost.contains(&n) {
+                continue;
+            }
+            if let Some(why) = self.out_of_sight(f, n) {
+                log::warn!("world: tick {k}: sensing edge {}-{} lost: {why}", e[0], e[1]);
+                self.sight.cut.insert(e, k);
+                self.sight.log.push(serde_json::json!({"edge": e, "tick": k, "t": self.tick_t, "why": why}));
+                new = true;
+            }
+        }
+        if !(new || switched) {
+            return;
+        }
+        let Some(d) = self.sight.design.as_ref() else { return };
+        let cut: std::collections::BTreeSet<Edge> = self.sight.cut.keys().copied().collect();
+        let blind = formation_core::reconfig::held_still(d, &Default::default(), &cut);
+        let newly: Vec<AgentId> = blind.difference(&self.sight.blind).copied().collect();
+        if !newly.is_empty() {
+            log::warn!("world: tick {k}: held still until a design without the lost edge(s): {blind:?}");
+        }
+        self.sight.blind = blind;
+        self.hold_still(&newly);
+    }
+
+    /// Zero command for `ids` from now on (their held-back commands dropped).
+    fn hold_still(&mut self, ids: &[AgentId]) {
+        for &id in ids {
+            self.ahead.remove(&id);
+            let still = match self.world.platform(id).map(|p| p.kind) {
+                Some(formation_core::platform::PlatformKind::SingleIntegrator) | None => {
+                    Command::Velocity(Vector3::zeros())
+                }
+                Some(_) => Command::Base { command: BaseCommand::default(), scale: 1.0 },
+            };
+            let _ = self.world.hold(id, self.tick_t, still);
         }
     }
 
@@ -244,6 +351,7 @@ impl WorldCore {
     pub fn reconfigure(
         &mut self,
         lost: &[AgentId],
+        lost_edges: &[Edge],
         stalled: std::collections::BTreeSet<AgentId>,
         apply_tick: u64,
         design: formation_core::Design,
@@ -253,28 +361,23 @@ impl WorldCore {
         self.reconfigurations.push(serde_json::json!({
             "lost": self.lost.iter().collect::<Vec<_>>(),
             "lost_at_tick": k,
+            "lost_edges": lost_edges,
+            // the tick the world lost each (null: not lost by this world's sight)
+            "edges_lost_at_tick": lost_edges.iter().map(|e| self.sight.cut.get(e)).collect::<Vec<_>>(),
             "switch_at_tick": apply_tick.max(k + 1),
             "stalled": stalled.iter().collect::<Vec<_>>(),
             "members": design.ids,
             "sweep_critical_path_hops": design.sweep_critical_path().hops,
         }));
         self.stalled = stalled;
-        for id in self.lost.iter().chain(&self.stalled).copied().collect::<Vec<_>>() {
-            self.ahead.remove(&id);
-            let still = match self.world.platform(id).map(|p| p.kind) {
-                Some(formation_core::platform::PlatformKind::SingleIntegrator) | None => {
-                    Command::Velocity(Vector3::zeros())
-                }
-                Some(_) => Command::Base { command: BaseCommand::default(), scale: 1.0 },
-            };
-            let _ = self.world.hold(id, self.tick_t, still);
-        }
+        let still: Vec<AgentId> = self.lost.iter().chain(&self.stalled).copied().collect();
+        self.hold_still(&still);
         self.switch = Some((apply_tick, design));
     }
 
     /// Lost, or stalled until the switch: held still and not waited for.
     fn held_still(&self, id: AgentId) -> bool {
-        self.lost.contains(&id) || self.stalled.contains(&id)
+        self.lost.contains(&id) || self.stalled.contains(&id) || self.sight.blind.contains(&id)
     }
 
     /// The agents lost for good.
@@ -505,12 +608,18 @@ impl WorldCore {
         let t = k as f64 * self.h;
         self.world.t = t;
         self.tick_t = t;
+        let mut switched = false;
         if self.switch.as_ref().is_some_and(|(at, _)| *at <= k) {
             let (_, d) = self.switch.take().expect("checked");
             let sensing = d.followers().into_iter().filter_map(|f| d.row(f).map(|r| (f, r.neighbors))).collect();
             self.world.reconfigure(&d, sensing);
             self.stalled.clear();
+            if self.sight.design.is_some() {
+                self.sight.design = Some(d);
+            }
+            switched = true;
         }
+        self.check_sight(k, switched);
         self.promote();
         self.drop_future_maneuvers();
         t
@@ -521,7 +630,9 @@ impl WorldCore {
         let t = self.world.t;
         let gps = self.sensors.gps(self.world.gps());
         let mut relative: BTreeMap<AgentId, Vec<RelativeOut>> = BTreeMap::new();
-        for r in self.sensors.relatives(self.world.relatives()) {
+        let seen =
+            self.world.relatives().into_iter().filter(|r| !self.sight.cut.contains_key(&edge(r.observer, r.target)));
+        for r in self.sensors.relatives(seen.collect()) {
             relative.entry(r.observer).or_default().push(r);
         }
         self.sent_at[step as usize % SENT_RING] = Some((step, now));
@@ -732,6 +843,7 @@ impl WorldCore {
             },
             "dead_agents": self.liveness.declared,
             "reconfigurations": self.reconfigurations,
+            "sensing_lost": self.sight.log,
             "sweep_critical_path": self.sweep_path.as_ref().map(|p| serde_json::json!({"hops": p.hops, "chain": p.to_string()})),
             "latency_ms": lat.map(|(p50, p99, max)| serde_json::json!({"p50": p50, "p99": p99, "max": max, "samples": rec.latency.len()})),
         });
@@ -818,6 +930,51 @@ mod tests {
                 c.apply(cmd(id, t, 1.0));
             }
         }
+    }
+
+    /// An occluded sensing edge (issue 19): every agent moves at 1 m/s along x, a thin wall (1 m long)
+    /// stands 0.105 m to the +x side of the 8–9 line of sight's midpoint: the edge is lost on
+    /// the first tick whose segment reaches it, ceil(0.105 / 0.01) = 11; from then on nobody
+    /// measures it, 8 and 9 (each senses the other; no one depends on them) stand still and are
+    /// not waited for, and the others go on.
+    #[test]
+    fn an_occluded_edge_is_lost_and_its_blind_followers_held_still() {
+        let design = formation_core::Design::new(
+            &formation_core::config::FormationFile::load(std::path::Path::new(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../config/paper_example.yaml"
+            )))
+            .unwrap(),
+        )
+        .unwrap();
+        let mut c = core(Timing::Reactive, 30, 10.0);
+        let (a, b) = (c.world.state(8).unwrap(), c.world.state(9).unwrap());
+        let (xm, ym) = ((a.x + b.x) / 2.0, (a.y + b.y) / 2.0);
+        let x0 = xm + 0.105;
+        let wall = vec![[x0, ym - 1e-6], [x0 + 1.0, ym - 1e-6], [x0 + 1.0, ym + 1e-6], [x0, ym + 1e-6]];
+        let spec = formation_core::config::WorldSensingSpec { range: None, occlusion: true };
+        c = c.with_sight(spec, vec![("wall".into(), wall)], design);
+        c.start();
+        let x3 = c.world.state(3).unwrap().x;
+        let mut frozen = None;
+        for k in 0..=20u64 {
+            let t = k as f64 / RATE;
+            c.apply(sample(t));
+            let f = c.lockstep_begin(k, Instant::now());
+            let sees = |o: AgentId, x: AgentId| f.relative.get(&o).is_some_and(|v| v.iter().any(|r| r.target == x));
+            assert_eq!(sees(8, 9) && sees(9, 8), k < 11, "tick {k}");
+            assert!(sees(8, 3) && sees(9, 2), "the other edges of 8 and 9 stay measured (tick {k})");
+            if k == 11 {
+                frozen = Some((c.world.state(8).unwrap(), c.world.state(9).unwrap()));
+            }
+            answer_all_but(&mut c, t, if k >= 11 { &[8, 9] } else { &[] });
+            assert!(c.lockstep_ready(k), "8 and 9 are not waited for once blind (tick {k})");
+            c.lockstep_end(k);
+        }
+        assert_eq!(c.lost_edges(), &BTreeMap::from([([8, 9], 11)]), "only that edge, at that tick");
+        let (a8, a9) = frozen.unwrap();
+        assert_eq!((c.world.state(8).unwrap(), c.world.state(9).unwrap()), (a8, a9), "held still");
+        assert!((c.world.state(3).unwrap().x - x3 - 0.21).abs() < 1e-9, "3 moved on: 21 ticks at 1 m/s");
     }
 
     #[test]

@@ -186,30 +186,33 @@ impl Node {
             return log::warn!("world: /formation/design of epoch {} rejected: {e}", a.epoch);
         }
         let lost: std::collections::BTreeSet<AgentId> = a.lost.iter().copied().collect();
-        let r = match formation_core::reconfig::redesign(&self.st.file, &lost) {
+        let lost_edges = a.lost_edges.iter().copied().collect();
+        let r = match formation_core::reconfig::redesign_avoiding(&self.st.file, &lost, &lost_edges) {
             Ok(r) => r,
             Err(e) => return log::warn!("world: /formation/design of epoch {} rejected: no design here: {e}", a.epoch),
         };
         if r.fingerprint != a.fingerprint {
             return log::warn!(
-                "world: /formation/design of epoch {} rejected: fingerprint {} is not the design for lost {:?} ({})",
+                "world: /formation/design of epoch {} rejected: fingerprint {} is not the design for lost {:?}, lost edges {:?} ({})",
                 a.epoch,
                 a.fingerprint,
                 a.lost,
+                a.lost_edges,
                 r.fingerprint
             );
         }
         let newly: std::collections::BTreeSet<AgentId> = lost.difference(self.core.lost()).copied().collect();
         let stalled = formation_core::reconfig::dependents(&self.design, &newly);
         log::warn!(
-            "world: epoch {}: agents {:?} lost; held still with their dependents {:?} until tick {}, then the design for {:?}",
+            "world: epoch {}: agents {:?} and sensing edges {:?} lost; held still with their dependents {:?} until tick {}, then the design for {:?}",
             a.epoch,
             a.lost,
+            a.lost_edges,
             stalled,
             a.apply_tick,
             r.design.ids
         );
-        self.core.reconfigure(&a.lost, stalled, a.apply_tick, r.design.clone());
+        self.core.reconfigure(&a.lost, &a.lost_edges, stalled, a.apply_tick, r.design.clone());
         self.design = r.design;
     }
 

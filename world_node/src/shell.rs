@@ -146,7 +146,18 @@ pub fn setup(st: &Settings) -> Result<WorldCore> {
         crate::core::platform_json(world.ids(), world.platforms())
     );
     let summary = formation_core::summary::SummaryBuilder::new(st.window);
-    Ok(WorldCore::new(world, sensors, st.imperfect.latency, cfg).with_record(summary, csv))
+    let core = WorldCore::new(world, sensors, st.imperfect.latency, cfg).with_record(summary, csv);
+    if scenario.sensing.is_default() {
+        return Ok(core);
+    }
+    log::info!(
+        "world: sensing limits: range {:?} m, occlusion by {} obstacle(s) {}",
+        scenario.sensing.range,
+        scenario.obstacles.len(),
+        if scenario.sensing.occlusion { "on" } else { "off" }
+    );
+    let obstacles = scenario.obstacles.iter().map(|o| (o.name.clone(), o.vertices.clone())).collect();
+    Ok(core.with_sight(scenario.sensing, obstacles, design))
 }
 
 /// The log lines of a lockstep tick whose wait ran out.

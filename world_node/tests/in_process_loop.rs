@@ -533,7 +533,7 @@ fn a_lost_follower_and_the_switch_equal_the_reference_across_it() {
                 assert!(matches!(f.on_design(&a, k), Ok(Switch::Pending { epoch: 1, .. })));
             }
             let stalled = dependents(&design, &BTreeSet::from([5]));
-            core.reconfigure(&a.lost, stalled, a.apply_tick, supervisor.current().clone());
+            core.reconfigure(&a.lost, &a.lost_edges, stalled, a.apply_tick, supervisor.current().clone());
         }
         let frame = core.lockstep_begin(k, Instant::now());
         for (a, &id) in design.ids.iter().enumerate() {

@@ -101,6 +101,10 @@ pub(crate) fn cmd_simulate_reconfig(
         .with("source", "centralized")
         .with("errors_of", "members (lost agents excluded from their loss on)")
         .with("lost_at_tick", json!(run.lost_at))
+        .with(
+            "edges_lost_at_tick",
+            json!(run.edges_lost_at.iter().map(|(e, t)| [e[0] as u64, e[1] as u64, *t]).collect::<Vec<_>>()),
+        )
         .with("segments", json!(segments));
     summary.write_json(&out.join("summary.json"))?;
     let fmt = |v: Option<&f64>| v.map(|x| format!("{x:.3e}")).unwrap_or_else(|| "-".into());
