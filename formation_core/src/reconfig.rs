@@ -640,10 +640,25 @@ impl Loss {
 #[serde(deny_unknown_fields)]
 pub struct ReconfigSchedule {
     pub losses: Vec<Loss>,
+    /// Sensing edges the world lost (out of sight) and the tick of each, whether or not a design
+    /// avoided them yet: from that tick the followers blind through one (and their dependents)
+    /// stand still while the running design senses through it. A `lose_edges` pair not listed
+    /// here is lost at its loss's `lost_at_tick`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sensing_lost: Vec<EdgeLoss>,
+}
+
+/// A sensing edge lost at a tick ([`ReconfigSchedule::sensing_lost`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EdgeLoss {
+    pub edge: Edge,
+    pub tick: u64,
 }
 
 impl ReconfigSchedule {
-    /// Parse and check the order: losses in time, each switched before the next one is lost.
+    /// Parse and check the order: losses in time, each agent loss after the previous switch (a
+    /// lost edge may come before it), the switches in order.
     pub fn from_yaml(text: &str, origin: &str) -> Result<ReconfigSchedule, FormationError> {
         let s: ReconfigSchedule = serde_yaml::from_str(text)
             .map_err(|e| FormationError::Parse { path: origin.into(), message: e.to_string() })?;
@@ -674,7 +689,15 @@ impl ReconfigSchedule {
                 });
             }
             if let Some(p) = prev_switch {
-                if l.lost_at_tick < p {
+                if l.switch_tick() < p {
+                    return Err(FormationError::Invalid {
+                        item,
+                        message: format!("switch_at_tick {} is before the previous switch (tick {p})", l.switch_tick()),
+                    });
+                }
+                // an edge may be lost while the previous switch is pending (the world keeps
+                // sensing); an agent loss waits for it
+                if !l.lose.is_empty() && l.lost_at_tick < p {
                     return Err(FormationError::Invalid {
                         item,
                         message: format!(
@@ -768,6 +791,18 @@ fn designs_of(base: &FormationFile, schedule: &ReconfigSchedule, first: Design) 
     designs.push((0, first, seg0));
     let mut lost_at: BTreeMap<AgentId, u64> = BTreeMap::new();
     let mut edges_lost_at: BTreeMap<Edge, u64> = BTreeMap::new();
+    let mut avoided: BTreeSet<Edge> = BTreeSet::new();
+    for e in &schedule.sensing_lost {
+        let [a, b] = e.edge;
+        if !ids.contains(&a) || !ids.contains(&b) || a == b {
+            return Err(FormationError::Invalid {
+                item: format!("sensing_lost pair [{a}, {b}]"),
+                message: "is not a pair of two agents of the team".into(),
+            });
+        }
+        let t = edges_lost_at.entry(edge(a, b)).or_insert(e.tick);
+        *t = (*t).min(e.tick);
+    }
     let mut lost = BTreeSet::new();
     for (n, l) in schedule.losses.iter().enumerate() {
         for &[a, b] in &l.lose_edges {
@@ -778,6 +813,7 @@ fn designs_of(base: &FormationFile, schedule: &ReconfigSchedule, first: Design) 
                 });
             }
             edges_lost_at.entry(edge(a, b)).or_insert(l.lost_at_tick);
+            avoided.insert(edge(a, b));
         }
         for &k in &l.lose {
             if !ids.contains(&k) || lost.contains(&k) {
@@ -789,8 +825,7 @@ fn designs_of(base: &FormationFile, schedule: &ReconfigSchedule, first: Design) 
             lost.insert(k);
             lost_at.insert(k, l.lost_at_tick);
         }
-        let edges: BTreeSet<Edge> = edges_lost_at.keys().copied().collect();
-        let r = redesign_avoiding(base, &lost, &edges)
+        let r = redesign_avoiding(base, &lost, &avoided)
             .map_err(|e| FormationError::Invalid { item: format!("losses[{n}]"), message: e.to_string() })?;
         let seg = Segment {
             from_tick: l.switch_tick(),
@@ -1066,7 +1101,7 @@ mod tests {
         assert!(ReconfigSchedule::from_yaml(empty, "s").unwrap_err().to_string().contains("no pair"));
         let twice = "losses:\n  - { lose_edges: [[3, 3]], lost_at_tick: 100 }\n";
         assert!(ReconfigSchedule::from_yaml(twice, "s").unwrap_err().to_string().contains("one agent twice"));
-        let edges = "losses:\n  - { lose_edges: [[4, 3]], lost_at_tick: 100, switch_at_tick: 110 }\n";
+        let edges = "losses:\n  - { lose_edges: [[4, 3]], lost_at_tick: 100, switch_at_tick: 110 }\n  - { lose_edges: [[8, 9]], lost_at_tick: 105, switch_at_tick: 120 }\n";
         assert_eq!(ReconfigSchedule::from_yaml(edges, "s").unwrap().losses[0].lose_edges, vec![[4, 3]]);
     }
 }

@@ -56,6 +56,7 @@ fn a_switch_is_the_survivors_design_run_from_the_states_at_the_switch() {
     let g0 = initial_states(&d, file.scenario.as_ref().unwrap(), &man);
     let (t_switch, ticks) = (1500u64, 2500u64); // follower 5 lost at t = 15 s, as in issue 19
     let schedule = ReconfigSchedule {
+        sensing_lost: vec![],
         losses: vec![Loss { lose: vec![5], lose_edges: vec![], lost_at_tick: t_switch, switch_at_tick: None }],
     };
     let run = simulate_reconfig(&file, &schedule, &man, &g0, ticks, YawModel::Linear).unwrap();
@@ -106,6 +107,7 @@ fn degraded_ticks_hold_the_dependents_and_let_the_rest_run() {
     let g0 = initial_states(&d, file.scenario.as_ref().unwrap(), &man);
     // 7 lost at tick 300, the survivors' design from tick 320: 20 degraded ticks
     let schedule = ReconfigSchedule {
+        sensing_lost: vec![],
         losses: vec![Loss { lose: vec![7], lose_edges: vec![], lost_at_tick: 300, switch_at_tick: Some(320) }],
     };
     let run = simulate_reconfig(&file, &schedule, &man, &g0, 400, YawModel::Wrapped).unwrap();
@@ -130,6 +132,7 @@ fn a_refused_redesign_is_an_error_naming_the_loss() {
     let man = ManeuverTrajectory::from_scenario(file.scenario.as_ref().unwrap()).unwrap();
     let g0 = initial_states(&d, file.scenario.as_ref().unwrap(), &man);
     let schedule = ReconfigSchedule {
+        sensing_lost: vec![],
         losses: vec![Loss { lose: vec![1], lose_edges: vec![], lost_at_tick: 10, switch_at_tick: None }],
     };
     let e = simulate_reconfig(&file, &schedule, &man, &g0, 20, YawModel::Wrapped).unwrap_err();
@@ -153,6 +156,7 @@ fn a_generated_21_agent_team_loses_three_followers_one_after_another_and_keeps_g
     let followers = d.followers();
     let lose = [followers[0], followers[followers.len() / 2], followers[followers.len() - 1]];
     let schedule = ReconfigSchedule {
+        sensing_lost: vec![],
         losses: lose
             .iter()
             .enumerate()
@@ -189,6 +193,7 @@ fn a_lost_leader_is_replaced_and_the_maneuver_goes_on() {
     let man = ManeuverTrajectory::from_scenario(file.scenario.as_ref().unwrap()).unwrap();
     let g0 = initial_states(&d, file.scenario.as_ref().unwrap(), &man);
     let schedule = ReconfigSchedule {
+        sensing_lost: vec![],
         losses: vec![Loss { lose: vec![1], lose_edges: vec![], lost_at_tick: 1500, switch_at_tick: Some(1510) }],
     };
     let run = simulate_reconfig(&file, &schedule, &man, &g0, 4500, YawModel::Wrapped).unwrap();
@@ -215,6 +220,7 @@ fn a_lost_edge_holds_the_blind_and_the_team_reforms_without_it() {
     assert_eq!(blind(&d, &cut), BTreeSet::from([8, 9]));
     let (lost_at, switch, ticks) = (300u64, 320u64, 1500u64);
     let schedule = ReconfigSchedule {
+        sensing_lost: vec![],
         losses: vec![Loss {
             lose: vec![],
             lose_edges: vec![[9, 8]],

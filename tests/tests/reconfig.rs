@@ -63,19 +63,59 @@ fn lockstep_losses(
     let rc = summary["reconfigurations"].clone();
     let planner = std::fs::read_to_string(out.join("logs/planner.log")).unwrap_or_default();
     assert_eq!(rc.as_array().map(Vec::len), Some(kills.len()), "{rc}\nplanner: {:#?}", epoch_lines(&planner));
-    // the centralized reference with the schedule the world recorded
+    let lost: Vec<u32> = kills.iter().map(|k| k.1).collect();
+    let worst = against_reference(&dir, formation_file, duration, &summary, &lost);
+    (dir, rc, worst)
+}
+
+/// The run in `dir/run` against `formation simulate --reconfigure` with the schedule the world
+/// recorded in `rc` (summary.json `reconfigurations`: the agents lost at `lost_at_tick`, the
+/// sensing edges at the ticks the world lost them): the largest relative difference, every
+/// agent, every tick. Also asserts the members' error at the end is below 1e-2.
+fn against_reference(
+    dir: &KeptDir,
+    formation_file: &std::path::Path,
+    duration: u32,
+    summary: &serde_json::Value,
+    lost: &[u32],
+) -> f64 {
+    let rc = &summary["reconfigurations"];
+    let out = dir.path().join("run");
+    let (f, d) = (formation_file.to_str().unwrap(), duration.to_string());
     let mut sched = String::from("losses:\n");
-    let mut before: Vec<u64> = Vec::new();
+    let (mut before, mut edges_before): (Vec<u64>, Vec<serde_json::Value>) = (Vec::new(), Vec::new());
     for r in rc.as_array().unwrap() {
         let lost: Vec<u64> = r["lost"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).collect();
         let new: Vec<String> = lost.iter().filter(|k| !before.contains(k)).map(|k| k.to_string()).collect();
+        let edges = r["lost_edges"].as_array().cloned().unwrap_or_default();
+        let ticks = r["edges_lost_at_tick"].as_array().cloned().unwrap_or_default();
+        let new_edges: Vec<(String, u64)> = edges
+            .iter()
+            .zip(&ticks)
+            .filter(|(e, _)| !edges_before.contains(e))
+            .map(|(e, t)| (e.to_string(), t.as_u64().unwrap_or_else(|| panic!("edge {e} not lost by the world: {r}"))))
+            .collect();
+        // an agent loss is dated by the tick the world took it; an edge by the tick it was lost
+        let at = if new.is_empty() {
+            new_edges.iter().map(|e| e.1).min().expect("a loss")
+        } else {
+            r["lost_at_tick"].as_u64().unwrap()
+        };
+        let pairs: Vec<String> = new_edges.iter().map(|e| e.0.clone()).collect();
         sched += &format!(
-            "  - {{ lose: [{}], lost_at_tick: {}, switch_at_tick: {} }}\n",
+            "  - {{ lose: [{}], lose_edges: [{}], lost_at_tick: {at}, switch_at_tick: {} }}\n",
             new.join(", "),
-            r["lost_at_tick"],
+            pairs.join(", "),
             r["switch_at_tick"]
         );
         before = lost;
+        edges_before = edges;
+    }
+    if let Some(cut) = summary["sensing_lost"].as_array().filter(|v| !v.is_empty()) {
+        sched += "sensing_lost:\n";
+        for c in cut {
+            sched += &format!("  - {{ edge: {}, tick: {} }}\n", c["edge"], c["tick"]);
+        }
     }
     eprintln!("lockstep: the world recorded\n{sched}");
     let sched_path = dir.path().join("schedule.yaml");
@@ -109,11 +149,10 @@ fn lockstep_losses(
             worst = worst.max(dy.min(std::f64::consts::TAU - dy));
         }
     }
-    let lost: Vec<u32> = kills.iter().map(|k| k.1).collect();
-    let end = members_error(&got, got.t.len() - 1, &lost);
+    let end = members_error(&got, got.t.len() - 1, lost);
     eprintln!("lockstep across the switches: max relative difference from the reference {worst:.3e}; members' error at the end {end:.3e}");
     assert!(end < 1e-2, "members' error at the end {end:e}");
-    (dir, rc, worst)
+    worst
 }
 
 #[test]
@@ -128,6 +167,51 @@ fn lockstep_across_the_switch_equals_the_reference() {
         log4.contains("unsubscribed /agent_5/sweep/velocity") && log4.contains("subscribed /agent_6/sweep/velocity"),
         "{log4}"
     );
+}
+
+/// An obstacle occludes the sensing edge 8–9 (issue 19, `scenario.sensing.occlusion`): a 2 cm
+/// square placed where that line of sight passes at t = 12 s in the reference (no other edge
+/// meets it first: the first tick any edge does is 1199, edge 8–9 alone). The world loses
+/// the edge, 8 and 9 (each senses the other) stand still, their reports (each waits for the
+/// other, both heard) make the supervisor design around the pair, and the team re-forms with
+/// every agent: equal to the reference with the recorded ticks (1e-9). Passing the obstacle, the
+/// formation loses further edges and re-forms each time; by the end (45 s) it has passed.
+#[test]
+fn lockstep_an_occluded_sensing_edge_the_team_re_forms_without_it() {
+    assert_eq!(std::env::var("FORMATION_NETNS").as_deref(), Ok("1"), "run inside launch_scripts/netns.sh");
+    let dir = KeptDir::new("formation-reconfig-occl-");
+    let plain = dir.path().join("plain");
+    let paper = paper_example();
+    formation(&["simulate", paper.to_str().unwrap(), "--duration", "12", "--out", plain.to_str().unwrap()]).unwrap();
+    let tr = Trajectory::read(&plain.join("trajectory.csv")).unwrap();
+    let last = &tr.rows[tr.rows.len() - 1];
+    let (p8, p9) = (last[tr.index(8).unwrap()], last[tr.index(9).unwrap()]);
+    let (xm, ym, h) = ((p8[0] + p9[0]) / 2.0, (p8[1] + p9[1]) / 2.0, 0.01);
+    let mut text = std::fs::read_to_string(&paper).unwrap();
+    text += &format!(
+        "  sensing: {{ occlusion: true }}\n  obstacles:\n    - {{ name: blocker, vertices: [[{}, {}], [{}, {}], [{}, {}], [{}, {}]] }}\n",
+        xm - h, ym - h, xm + h, ym - h, xm + h, ym + h, xm - h, ym + h
+    );
+    let file = dir.path().join("occluded.yaml");
+    std::fs::write(&file, text).unwrap();
+    let out = dir.path().join("run");
+    let f = file.to_str().unwrap();
+    let mut run =
+        spawn_example(&out, 47, &["--mode", "lockstep", "--formation", f, "--duration", "45", "--supervise"]).unwrap();
+    let st = run.wait_until(Instant::now() + Duration::from_secs(400), "run_example.sh").unwrap();
+    assert!(st.success(), "{}", std::fs::read_to_string(out.with_extension("console.log")).unwrap_or_default());
+    let summary = read_json(&out.join("summary.json")).unwrap();
+    let planner = std::fs::read_to_string(out.join("logs/planner.log")).unwrap_or_default();
+    let lost = summary["sensing_lost"].clone();
+    eprintln!("occlusion: the world lost {lost}");
+    assert_eq!(lost[0]["edge"], serde_json::json!([8, 9]), "{lost}");
+    let rc = summary["reconfigurations"].clone();
+    eprintln!("occlusion: reconfigurations {rc}\nplanner: {:#?}", epoch_lines(&planner));
+    assert_eq!(rc[0]["lost"], serde_json::json!([]), "no agent lost: {rc}");
+    assert_eq!(rc[0]["lost_edges"], serde_json::json!([[8, 9]]), "{rc}");
+    assert_eq!(rc[0]["members"].as_array().map(Vec::len), Some(9));
+    let worst = against_reference(&dir, &file, 45, &summary, &[]);
+    assert!(worst < 1e-9, "the processes depart from the reference across the edge loss by {worst:.3e}");
 }
 
 #[test]

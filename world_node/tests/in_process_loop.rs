@@ -509,6 +509,7 @@ fn a_lost_follower_and_the_switch_equal_the_reference_across_it() {
     let (lost_at, margin, duration) = (300u64, 10u64, 8.0);
     let steps = (duration * rate) as u64;
     let schedule = ReconfigSchedule {
+        sensing_lost: vec![],
         losses: vec![Loss {
             lose: vec![5],
             lose_edges: vec![],
