@@ -116,6 +116,43 @@ pub fn wrap_angle(a: f64) -> f64 {
     }
 }
 
+/// Does the segment a–b meet the convex polygon `poly` (vertices in either order; interior or
+/// boundary)? Cyrus–Beck: the segment clipped by each edge's half-plane is non-empty.
+pub fn segment_meets_convex_polygon(a: [f64; 2], b: [f64; 2], poly: &[[f64; 2]]) -> bool {
+    let n = poly.len();
+    if n < 3 {
+        return false;
+    }
+    // orientation: +1 counter-clockwise
+    let area: f64 = (0..n).map(|i| poly[i][0] * poly[(i + 1) % n][1] - poly[(i + 1) % n][0] * poly[i][1]).sum();
+    let orient = area.signum();
+    let d = [b[0] - a[0], b[1] - a[1]];
+    let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
+    for i in 0..n {
+        let (p, q) = (poly[i], poly[(i + 1) % n]);
+        // inside: orient * cross(q - p, x - p) >= 0; along the segment x = a + t d
+        let e = [q[0] - p[0], q[1] - p[1]];
+        let f0 = orient * (e[0] * (a[1] - p[1]) - e[1] * (a[0] - p[0]));
+        let df = orient * (e[0] * d[1] - e[1] * d[0]);
+        if df == 0.0 {
+            if f0 < 0.0 {
+                return false; // parallel and outside
+            }
+            continue;
+        }
+        let t = -f0 / df;
+        if df > 0.0 {
+            t0 = t0.max(t);
+        } else {
+            t1 = t1.min(t);
+        }
+        if t0 > t1 {
+            return false;
+        }
+    }
+    true
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -188,41 +225,4 @@ mod tests {
         assert!((t * t.transpose() - Matrix3::identity()).norm() < 1e-14);
         assert!((rot(0.7) - t.fixed_view::<2, 2>(0, 0)).norm() < 1e-15);
     }
-}
-
-/// Does the segment a–b meet the convex polygon `poly` (vertices in either order; interior or
-/// boundary)? Cyrus–Beck: the segment clipped by each edge's half-plane is non-empty.
-pub fn segment_meets_convex_polygon(a: [f64; 2], b: [f64; 2], poly: &[[f64; 2]]) -> bool {
-    let n = poly.len();
-    if n < 3 {
-        return false;
-    }
-    // orientation: +1 counter-clockwise
-    let area: f64 = (0..n).map(|i| poly[i][0] * poly[(i + 1) % n][1] - poly[(i + 1) % n][0] * poly[i][1]).sum();
-    let orient = area.signum();
-    let d = [b[0] - a[0], b[1] - a[1]];
-    let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
-    for i in 0..n {
-        let (p, q) = (poly[i], poly[(i + 1) % n]);
-        // inside: orient * cross(q - p, x - p) >= 0; along the segment x = a + t d
-        let e = [q[0] - p[0], q[1] - p[1]];
-        let f0 = orient * (e[0] * (a[1] - p[1]) - e[1] * (a[0] - p[0]));
-        let df = orient * (e[0] * d[1] - e[1] * d[0]);
-        if df == 0.0 {
-            if f0 < 0.0 {
-                return false; // parallel and outside
-            }
-            continue;
-        }
-        let t = -f0 / df;
-        if df > 0.0 {
-            t0 = t0.max(t);
-        } else {
-            t1 = t1.min(t);
-        }
-        if t0 > t1 {
-            return false;
-        }
-    }
-    true
 }

@@ -85,7 +85,7 @@ pub fn received(m: &FormationDesign) -> Result<Received, DesignMsgError> {
     if m.members.windows(2).any(|w| w[0] >= w[1]) {
         return Err(DesignMsgError::Members(m.members.clone()));
     }
-    if m.lost_edges.len() % 2 != 0 || m.lost_edges.chunks(2).any(|p| p[0] == p[1]) {
+    if !m.lost_edges.len().is_multiple_of(2) || m.lost_edges.chunks(2).any(|p| p[0] == p[1]) {
         return Err(DesignMsgError::LostEdges(m.lost_edges.clone()));
     }
     let lost_edges = m.lost_edges.chunks(2).map(|p| edge(p[0], p[1])).collect();
