@@ -125,28 +125,7 @@ pub fn redesign_avoiding(
     if survivors.len() < 3 {
         return Err(Refusal::TooFew { left: survivors.len(), survivors });
     }
-    let nominal = |k: AgentId| base.formation.agents.iter().find(|a| a.id == k).map(|a| (a.x.0, a.y.0));
-    // The leaders: the surviving ones, each lost one replaced by a GPS follower (nearest first).
-    let mut choices: Vec<Vec<AgentId>> = Vec::new();
-    for &l in &base.formation.leaders {
-        if !lost.contains(&l) {
-            choices.push(vec![l]);
-            continue;
-        }
-        let (lx, ly) = nominal(l).expect("a leader is a listed agent");
-        let mut cands: Vec<(f64, AgentId)> = base
-            .formation
-            .agents
-            .iter()
-            .filter(|a| a.gps && !lost.contains(&a.id) && !base.formation.leaders.contains(&a.id))
-            .map(|a| ((a.x.0 - lx).hypot(a.y.0 - ly), a.id))
-            .collect();
-        cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        if cands.is_empty() {
-            return Err(Refusal::NoGpsFollower { leader: l });
-        }
-        choices.push(cands.into_iter().map(|c| c.1).collect());
-    }
+    let choices = leader_choices(base, lost)?;
     let theta0 = Design::new(base)
         .map_err(|e| Refusal::NoDesign { survivors: survivors.clone(), reason: format!("the team's own design: {e}") })?
         .theta;
@@ -192,6 +171,34 @@ pub fn redesign_avoiding(
         }
     }
     Err(Refusal::NoDesign { survivors, reason: last_reason })
+}
+
+/// The leaders' candidates: each surviving leader itself, each lost one the surviving `gps: true`
+/// followers, nearest first.
+fn leader_choices(base: &FormationFile, lost: &BTreeSet<AgentId>) -> Result<Vec<Vec<AgentId>>, Refusal> {
+    let nominal = |k: AgentId| base.formation.agents.iter().find(|a| a.id == k).map(|a| (a.x.0, a.y.0));
+    // The leaders: the surviving ones, each lost one replaced by a GPS follower (nearest first).
+    let mut choices: Vec<Vec<AgentId>> = Vec::new();
+    for &l in &base.formation.leaders {
+        if !lost.contains(&l) {
+            choices.push(vec![l]);
+            continue;
+        }
+        let (lx, ly) = nominal(l).expect("a leader is a listed agent");
+        let mut cands: Vec<(f64, AgentId)> = base
+            .formation
+            .agents
+            .iter()
+            .filter(|a| a.gps && !lost.contains(&a.id) && !base.formation.leaders.contains(&a.id))
+            .map(|a| ((a.x.0 - lx).hypot(a.y.0 - ly), a.id))
+            .collect();
+        cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        if cands.is_empty() {
+            return Err(Refusal::NoGpsFollower { leader: l });
+        }
+        choices.push(cands.into_iter().map(|c| c.1).collect());
+    }
+    Ok(choices)
 }
 
 /// Design `rest` (the survivors) with leaders `leaders`: at θ = `theta0` first, then `auto`.
@@ -689,12 +696,6 @@ impl ReconfigSchedule {
                 });
             }
             if let Some(p) = prev_switch {
-                if l.switch_tick() < p {
-                    return Err(FormationError::Invalid {
-                        item,
-                        message: format!("switch_at_tick {} is before the previous switch (tick {p})", l.switch_tick()),
-                    });
-                }
                 // an edge may be lost while the previous switch is pending (the world keeps
                 // sensing); an agent loss waits for it
                 if !l.lose.is_empty() && l.lost_at_tick < p {
@@ -704,6 +705,12 @@ impl ReconfigSchedule {
                             "lost_at_tick {} is before the previous loss's switch (tick {p}): one reconfiguration at a time",
                             l.lost_at_tick
                         ),
+                    });
+                }
+                if l.switch_tick() < p {
+                    return Err(FormationError::Invalid {
+                        item,
+                        message: format!("switch_at_tick {} is before the previous switch (tick {p})", l.switch_tick()),
                     });
                 }
             }
@@ -841,6 +848,21 @@ fn designs_of(base: &FormationFile, schedule: &ReconfigSchedule, first: Design) 
     Ok(Plan { designs, lost_at, edges_lost_at })
 }
 
+/// A degraded tick `k` of `d`: the lost agents `gone`, the followers blind through a pair lost by
+/// then, and their dependents stand still (their `u` zero).
+fn degrade(d: &Design, gone: &BTreeSet<AgentId>, edges_lost_at: &BTreeMap<Edge, u64>, k: u64, u: &mut [Vector3<f64>]) {
+    let cut: BTreeSet<Edge> = edges_lost_at.iter().filter(|(_, &l)| k >= l).map(|(&e, _)| e).collect();
+    if gone.is_empty() && cut.is_empty() {
+        return;
+    }
+    let stop = held_still(d, gone, &cut);
+    for (j, id) in d.ids.iter().enumerate() {
+        if stop.contains(id) {
+            u[j] = Vector3::zeros();
+        }
+    }
+}
+
 /// The sampled law (zero-order hold at `design`'s control rate) from `g0` (by index in `base`'s
 /// ids) over `ticks` control ticks, with the agents lost and the designs switched as `schedule`
 /// says (module documentation). Each switch's design is [`redesign`]'s for everyone lost so far;
@@ -907,18 +929,8 @@ pub fn simulate_reconfig(
         }
         let local: Vec<Vector3<f64>> = map.iter().map(|&a| g[a]).collect();
         let mut u = sim.velocity(maneuver, t, &local);
-        // degraded tick: lost agents of this design, the followers blind through a lost pair,
-        // and their dependents stand still
         let gone: BTreeSet<AgentId> = map.iter().filter(|&&a| is_lost(a)).map(|&a| ids[a]).collect();
-        let cut: BTreeSet<Edge> = edges_lost_at.iter().filter(|(_, &l)| k >= l).map(|(&e, _)| e).collect();
-        if !gone.is_empty() || !cut.is_empty() {
-            let stop = held_still(d, &gone, &cut);
-            for (j, id) in d.ids.iter().enumerate() {
-                if stop.contains(id) {
-                    u[j] = Vector3::zeros();
-                }
-            }
-        }
+        degrade(d, &gone, &edges_lost_at, k, &mut u);
         for (j, &a) in map.iter().enumerate() {
             g[a] += h * u[j];
         }
