@@ -11,7 +11,14 @@
 #          [--duration S] [--real-time-factor X] [--seed N] [--host-network] [--release|--debug]
 #          [--no-build] [--reverse-order] [--late ID:SECONDS] [--noise-pos M] [--noise-yaw RAD]
 #          [--loop-qos reliable|best_effort] [--quiet] [--hosts [--netem "delay 5ms"]] [--world-param NAME:=VALUE]... [--planner-param NAME:=VALUE]... [--installed]
-#          [--platform single_integrator|omni|diff_drive_payload] [--supervise]
+#          [--platform single_integrator|omni|diff_drive_payload] [--supervise] [--secure]
+# --secure: DDS Security (issue 20): builds the nodes with the cargo feature `security` (needs the
+#   openssl C library: libssl-dev and pkg-config), makes the formation's keystore in OUT/keystore
+#   (tools/make_keystore.sh: one identity per node, permissions from the formation's graph) and
+#   runs every node with ROS_SECURITY_ENABLE=true, ROS_SECURITY_STRATEGY=Enforce,
+#   ROS_SECURITY_KEYSTORE=OUT/keystore (each node's enclave is its node name). A node whose
+#   enclave is missing or wrong refuses to start. --keystore DIR (with --secure): use this keystore
+#   (made by tools/make_keystore.sh for the same formation) instead of making one.
 # --supervise: every agent publishes /agent_<k>/status heartbeats (status_period 0.2 s), the
 #   planner runs the supervisor (supervise:=true), and every agent and the world follow its
 #   /formation/design (follow_design:=true): an agent lost for good is detected, the survivors'
@@ -47,7 +54,7 @@ MODE=lockstep RATE=100 LAW="" OUT="$ROOT/out/example" SCENARIO="" FORMATION="$RO
 DURATION="" RTF=1 SEED="" HOSTNET=0 PROFILE="" BUILD=1 REVERSE=0 LATE="" QUIET=0 TIMING=""
 NOISE_POS=0 NOISE_YAW=0 LOOP_QOS=""
 STEP_TIMEOUT=5 STARTUP_TIMEOUT=90 HOSTS=0 NETEM="" WORLD_EXTRA=() PLANNER_EXTRA=() INSTALLED=0
-RECORD="" PLATFORM="" SUPERVISE=0
+RECORD="" PLATFORM="" SUPERVISE=0 SECURE=0 KEYSTORE=""
 
 die() { echo "run_example: $*" >&2; exit 2; }
 need() { [ $# -ge 2 ] || die "$1 needs a value"; }
@@ -81,6 +88,8 @@ while [ $# -gt 0 ]; do
     --planner-param) need "$@"; PLANNER_EXTRA+=(-p "$2"); shift 2 ;;
     --installed) INSTALLED=1 BUILD=0; shift ;;
     --record) need "$@"; RECORD=$2; shift 2 ;;
+    --secure) SECURE=1; shift ;;
+    --keystore) need "$@"; KEYSTORE=$2; shift 2 ;;
     --platform) need "$@"; PLATFORM=$2; shift 2 ;;
     --supervise) SUPERVISE=1; shift ;;
     -h|--help) sed -n '2,32p' "$0"; exit 0 ;;
@@ -98,6 +107,7 @@ case "$LOOP_QOS" in reliable|best_effort) ;; *) die "--loop-qos must be reliable
 [ -f "$FORMATION" ] || die "formation file '$FORMATION' not found"
 [ -z "$SCENARIO" ] || [ -f "$SCENARIO" ] || die "scenario file '$SCENARIO' not found"
 FORMATION=$(cd "$(dirname "$FORMATION")" && pwd)/$(basename "$FORMATION")
+[ -z "$KEYSTORE" ] || [ "$SECURE" = 1 ] || die "--keystore needs --secure"
 [ -z "$SCENARIO" ] || SCENARIO=$(cd "$(dirname "$SCENARIO")" && pwd)/$(basename "$SCENARIO")
 case "$PLATFORM" in ""|single_integrator|omni|diff_drive_payload) ;; *) die "--platform must be single_integrator, omni or diff_drive_payload, not '$PLATFORM'" ;; esac
 if [ -n "$PLATFORM" ] && grep -q '^platform:' "$FORMATION"; then
@@ -121,6 +131,7 @@ if [ "$BUILD" = 1 ]; then
   fi
   say "building (cargo, $PROFILE) ..."
   flags=(); [ "$PROFILE" = release ] && flags=(--release)
+  [ "$SECURE" = 1 ] && flags+=(--features world_node/security,planner_node/security,leader_node/security,agent_node/security)
   (cd "$ROOT" && cargo build -q "${offline[@]}" "${flags[@]}" -p world_node -p planner_node -p leader_node -p agent_node -p formation_cli)
 fi
 
@@ -180,6 +191,18 @@ if [ "$TIMING" = auto ]; then # the pipeline depth the sweep's critical path ask
   echo "run_example: --timing auto: $PIPE" >&2
 fi
 "${EXE[formation]}" params "$FORMATION" --all --out-dir "$OUT/params" > /dev/null
+
+if [ "$SECURE" = 1 ]; then # the formation's keystore; every node started below is secured (Enforce)
+  if [ -z "$KEYSTORE" ]; then
+    KEYSTORE="$OUT/keystore"
+    FORMATION_BIN="${EXE[formation]}" "$ROOT/tools/make_keystore.sh" "$FORMATION" "$KEYSTORE" > "$OUT/logs/keystore.log" 2>&1 \
+      || { cat "$OUT/logs/keystore.log" >&2; die "making the keystore failed"; }
+    say "$(tail -n 1 "$OUT/logs/keystore.log")"
+  fi
+  [ -d "$KEYSTORE/enclaves" ] || die "--keystore $KEYSTORE: no enclaves/ folder (make it with tools/make_keystore.sh)"
+  export ROS_SECURITY_KEYSTORE="$(cd "$KEYSTORE" && pwd)" ROS_SECURITY_ENABLE=true ROS_SECURITY_STRATEGY=Enforce
+  unset ROS_SECURITY_ENCLAVE_OVERRIDE
+fi
 
 LEADERS=() FOLLOWERS=()
 shopt -s nullglob

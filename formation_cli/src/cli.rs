@@ -119,6 +119,9 @@ pub(crate) enum Cmd {
         #[arg(long)]
         out_dir: Option<PathBuf>,
     },
+    /// The DDS Security enclaves of the formation (issue 20): per node its enclave and the DDS
+    /// topics it may publish and subscribe to (`tools/make_keystore.sh` makes the keystore).
+    Enclaves { file: PathBuf },
     /// Build the sensing graph for a SHAPE file (a formation file without `sensing:`, optional
     /// `max_range`) and write the complete formation file (stdout without --out).
     Design {

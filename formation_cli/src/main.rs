@@ -74,6 +74,7 @@ fn run(cli: Cli) -> Result<u8, Fail> {
         Cmd::Params { file, agent, all, out_dir } => {
             commands::params::cmd_params(&file, agent, all, out_dir.as_deref())
         }
+        Cmd::Enclaves { file } => commands::enclaves::cmd_enclaves(&file),
         Cmd::Redesign { file, lose, out } => commands::reconfig::cmd_redesign(&file, &lose, out.as_deref()),
         Cmd::Plot { dir, formation } => commands::plot::cmd_plot(&dir, formation.as_deref()),
         Cmd::Design { shape, out } => {

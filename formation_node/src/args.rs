@@ -6,8 +6,9 @@
 //! ready for `clap::Parser::parse_from`).
 //!
 //! Understood: `-p/--param name:=value`, `--params-file FILE`, `-r/--remap [node:]from:=to`
-//! (with `__ns`, `__node`/`__name`), `--log-level [logger:=]LEVEL`. Accepted and ignored with a
-//! warning: `-e/--enclave X`, `--log-config-file X`, `--log-file-name X`, `--enable-*`,
+//! (with `__ns`, `__node`/`__name`), `--log-level [logger:=]LEVEL`, `-e/--enclave X` (the DDS
+//! Security enclave, [`crate::security`]). Accepted and ignored with a
+//! warning: `--log-config-file X`, `--log-file-name X`, `--enable-*`,
 //! `--disable-*` (rosout/stdout/external-lib logs).
 
 use std::path::PathBuf;
@@ -78,6 +79,8 @@ pub struct RosArgs {
     param_overrides: Vec<(Option<String>, String, ParamValue)>,
     log_level: Option<LogLevel>,
     logger_levels: Vec<(String, LogLevel)>,
+    /// `-e/--enclave X` (the last one wins, as in rcl).
+    enclave: Option<String>,
     ignored: Vec<String>,
 }
 
@@ -142,7 +145,8 @@ impl RosArgs {
                     let v = value(a)?;
                     r.add_log_level(&v)?;
                 }
-                "-e" | "--enclave" | "--log-config-file" | "--log-file-name" => {
+                "-e" | "--enclave" => r.enclave = Some(value(a)?),
+                "--log-config-file" | "--log-file-name" => {
                     let v = value(a)?;
                     log::warn!("ignoring ROS argument '{a} {v}' (not supported by this node)");
                     r.ignored.push(format!("{a} {v}"));
@@ -272,6 +276,10 @@ impl RosArgs {
     /// The log level for a node's logger (`agent_3.agent_node`), else the global one.
     pub fn log_level_for(&self, logger: &str) -> Option<LogLevel> {
         self.logger_levels.iter().rev().find(|(l, _)| l == logger).map(|(_, l)| *l).or(self.log_level)
+    }
+    /// The DDS Security enclave given with `-e/--enclave` (see [`crate::security`]).
+    pub fn enclave(&self) -> Option<&str> {
+        self.enclave.as_deref()
     }
     /// ROS arguments that were accepted but ignored.
     pub fn ignored(&self) -> &[String] {

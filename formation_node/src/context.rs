@@ -6,6 +6,7 @@ use crate::{
     error::{Error, Result},
     names::NameResolver,
     params::Params,
+    security::{self, Enclave, SecurityEnv, SecurityError, SecurityPlan, Strategy},
 };
 
 /// Highest usable domain id (the RTPS port formula overflows above 232).
@@ -39,12 +40,75 @@ pub fn domain_id_from_env() -> Result<u16> {
     }
 }
 
-/// A Context on `domain`.
+/// A Context on `domain` (an open participant).
 pub fn create_context_on(domain: u16) -> Result<Context> {
-    let dp = rustdds::DomainParticipantBuilder::new(domain)
-        .build()
-        .map_err(|e| Error::dds(format!("create DDS participant on domain {domain}"), e))?;
+    create_secured_context_on(domain, None)
+}
+
+/// A Context on `domain`, secured from `enclave` (DDS Security, issue 20) when given. The
+/// enclave's files are checked first ([`security::check_enclave`]); a participant DDS refuses is
+/// [`SecurityError::Dds`] naming the enclave, never an open participant instead.
+pub fn create_secured_context_on(domain: u16, enclave: Option<(&Enclave, Option<u64>)>) -> Result<Context> {
+    let builder = rustdds::DomainParticipantBuilder::new(domain);
+    let dp = match enclave {
+        None => builder.build().map_err(|e| Error::dds(format!("create DDS participant on domain {domain}"), e))?,
+        Some((enclave, fingerprint)) => {
+            security::check_enclave(enclave, fingerprint)?;
+            secured(builder, enclave)?
+                .build()
+                .map_err(|e| SecurityError::Dds { dir: enclave.dir.clone(), reason: format!("{e:?}") })?
+        }
+    };
     Context::from_domain_participant(dp).map_err(|e| Error::dds("create ROS 2 context", e))
+}
+
+#[cfg(feature = "security")]
+fn secured(
+    builder: rustdds::DomainParticipantBuilder,
+    enclave: &Enclave,
+) -> std::result::Result<rustdds::DomainParticipantBuilder, SecurityError> {
+    // key.pem is unencrypted, as sros2 (and tools/make_keystore.sh) write it
+    let files = rustdds::DomainParticipantSecurityConfigFiles::with_ros_default_names(&enclave.dir, String::new());
+    Ok(builder.builtin_security(files))
+}
+
+#[cfg(not(feature = "security"))]
+fn secured(
+    _builder: rustdds::DomainParticipantBuilder,
+    _enclave: &Enclave,
+) -> std::result::Result<rustdds::DomainParticipantBuilder, SecurityError> {
+    Err(SecurityError::NotBuilt)
+}
+
+/// The Context a node gets: [`security::plan`] from the environment and `--enclave`; open when
+/// security is off, or permissive and impossible (logged); an error with `Enforce`.
+pub fn create_node_context(
+    domain: u16,
+    ros_enclave: Option<&str>,
+    node_fqn: &str,
+    fingerprint: Option<u64>,
+) -> Result<Context> {
+    match security::plan(&SecurityEnv::from_env(), ros_enclave, node_fqn, security::BUILT_WITH_SECURITY)? {
+        SecurityPlan::Open => create_context_on(domain),
+        SecurityPlan::OpenPermissive(why) => {
+            log::warn!("DDS Security not enabled (ROS_SECURITY_STRATEGY is not Enforce): {why}");
+            create_context_on(domain)
+        }
+        SecurityPlan::Secure(enclave) => {
+            let secured = create_secured_context_on(domain, Some((&enclave, fingerprint)));
+            match (secured, enclave.strategy) {
+                (Ok(ctx), _) => {
+                    log::info!("DDS Security: enclave {} ({})", enclave.name, enclave.dir.display());
+                    Ok(ctx)
+                }
+                (Err(e), Strategy::Permissive) => {
+                    log::warn!("DDS Security not enabled (ROS_SECURITY_STRATEGY is not Enforce): {e}");
+                    create_context_on(domain)
+                }
+                (Err(e), Strategy::Enforce) => Err(e),
+            }
+        }
+    }
 }
 
 /// A Context on the domain from `ROS_DOMAIN_ID` (0 if unset).

@@ -96,6 +96,11 @@ pub enum Error {
     #[error("{what}: {reason}")]
     Dds { what: String, reason: String },
 
+    /// DDS Security (issue 20) cannot be set up as `ROS_SECURITY_*` asks (the node refuses to
+    /// start: never an open participant with `Enforce`).
+    #[error("DDS Security: {0}")]
+    Security(#[from] crate::security::SecurityError),
+
     /// Called outside a tokio runtime.
     #[error("{0} must be called inside a tokio runtime")]
     NoRuntime(&'static str),

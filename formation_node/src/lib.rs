@@ -45,6 +45,7 @@ pub mod names;
 pub mod params;
 pub mod qos;
 pub mod reader;
+pub mod security;
 pub mod shell;
 pub mod shutdown;
 pub mod spinner;

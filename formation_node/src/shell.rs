@@ -107,7 +107,11 @@ impl NodeShell {
             Some(d) => d,
             None => context::domain_id_from_env()?,
         };
-        let ctx = context::create_context_on(domain)?;
+        let fingerprint = match params.get("design_fingerprint").and_then(|v| v.as_i64()) {
+            Some(f) if f != 0 => Some(f as u64),
+            _ => None,
+        };
+        let ctx = context::create_node_context(domain, args.enclave(), &fqn, fingerprint)?;
         let mut node = context::create_node(&ctx, &names, &params)?;
         let logger = NodeLogger::for_node(&node, level);
         if opts.install_logger {

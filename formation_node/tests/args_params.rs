@@ -226,7 +226,8 @@ fn node_specific_rules_and_sections() {
     assert_eq!(a.namespace("talker", "/"), "/t");
     assert_eq!(a.node_name("listener"), "listener");
     assert_eq!(a.app_args(), &["app_after"]);
-    assert_eq!(a.ignored().len(), 2);
+    assert_eq!(a.ignored(), ["--disable-rosout-logs"]);
+    assert_eq!(a.enclave(), Some("/e"));
     assert_eq!(a.log_level_for("t.renamed"), Some(LogLevel::Warn));
     assert_eq!(a.log_level_for("other"), None);
     let p = a.params_for("/talker").unwrap();

@@ -2,6 +2,7 @@
 
 pub(crate) mod check;
 pub(crate) mod design;
+pub(crate) mod enclaves;
 pub(crate) mod params;
 pub(crate) mod plot;
 pub(crate) mod reconfig;

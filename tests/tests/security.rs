@@ -1,0 +1,157 @@
+//! DDS Security (issue 20) as processes: the paper example secured (`run_example.sh --secure`,
+//! one identity per node from `tools/make_keystore.sh`, Enforce) equals the centralized reference
+//! as the open run does, while intruders try to read and steer it:
+//!
+//! - an unauthenticated participant (no `ROS_SECURITY_*`) receives nothing of the formation and
+//!   its collapsing goals are not executed;
+//! - agent 4's genuine identity may not publish `/agent_5/sweep/velocity` (refused);
+//! - a forged `/operator` (certificate of another identity CA) receives nothing and its goals are
+//!   not executed;
+//! - the genuine `/operator` identity does receive `/formation/state` (the intruder counts what
+//!   it gets: the zeros above are not a broken intruder).
+//!
+//! Needs the nodes built with the cargo feature `security` in `target/secure` (tools/test.sh does:
+//! `cargo build --target-dir target/secure --features formation_node/security,...`); set
+//! `FORMATION_SECURE_TARGET_DIR` for another place. Without them the test fails, saying so.
+//! Run inside the private network namespace, like every DDS test (tools/test.sh).
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use formation_tests::*;
+
+fn secure_target() -> PathBuf {
+    std::env::var_os("FORMATION_SECURE_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| root().join("target/secure"))
+}
+
+fn secure_bin(name: &str) -> PathBuf {
+    let p = secure_target().join("debug").join(name);
+    assert!(
+        p.exists(),
+        "{} is not built: cargo build --target-dir target/secure --features \
+         formation_node/security,world_node/security,planner_node/security,leader_node/security,agent_node/security \
+         -p formation_node -p world_node -p planner_node -p leader_node -p agent_node -p formation_cli",
+        p.display()
+    );
+    p
+}
+
+/// An intruder process with `env` (ROS_SECURITY_* or none) and `args`; stdout captured.
+fn intruder(domain: u16, env: &[(&str, &Path)], enclave: Option<&str>, args: &[&str]) -> Child {
+    let mut c = Command::new(secure_bin("intruder"));
+    c.args(args).env("ROS_DOMAIN_ID", domain.to_string()).stdin(Stdio::null()).stdout(Stdio::piped());
+    for v in ["ROS_SECURITY_ENABLE", "ROS_SECURITY_STRATEGY", "ROS_SECURITY_KEYSTORE", "ROS_SECURITY_ENCLAVE_OVERRIDE"]
+    {
+        c.env_remove(v);
+    }
+    if let Some(e) = enclave {
+        c.env("ROS_SECURITY_ENABLE", "true").env("ROS_SECURITY_STRATEGY", "Enforce");
+        c.env("ROS_SECURITY_ENCLAVE_OVERRIDE", e);
+    }
+    for (k, v) in env {
+        c.env(k, v);
+    }
+    c.spawn().expect("start intruder")
+}
+
+/// Exit status and the `intruder: ...` lines.
+fn finish(c: Child) -> (i32, String) {
+    let out = c.wait_with_output().expect("intruder output");
+    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into_owned())
+}
+
+/// The count `key=N` of the intruder's summary line.
+fn count(text: &str, key: &str) -> u64 {
+    let line = text.lines().find(|l| l.starts_with("intruder: state=")).unwrap_or_else(|| panic!("no summary: {text}"));
+    let field = line.split_whitespace().find_map(|w| w.strip_prefix(&format!("{key}="))).expect(key);
+    field.parse().expect("a count")
+}
+
+fn wait_for(path: &Path, text: &str, limit: Duration) {
+    let end = Instant::now() + limit;
+    while Instant::now() < end {
+        if std::fs::read_to_string(path).is_ok_and(|s| s.contains(text)) {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    panic!("{} never contained {text:?}", path.display());
+}
+
+#[test]
+fn secured_paper_example_matches_the_reference_and_refuses_intruders() {
+    let dir = tempfile::Builder::new().prefix("formation-security-").tempdir().unwrap();
+    let (domain, ks) = (31u16, dir.path().join("keystore"));
+    let st = Command::new("bash")
+        .arg(root().join("tools/make_keystore.sh"))
+        .arg(paper_example())
+        .arg(&ks)
+        .arg("--rogue")
+        .env("FORMATION_BIN", secure_bin("formation"))
+        .status()
+        .unwrap();
+    assert!(st.success(), "make_keystore.sh failed");
+    let reference = dir.path().join("reference");
+    let p = paper_example();
+    formation(&["simulate", p.to_str().unwrap(), "--rate", "100", "--seed", "7", "--out", reference.to_str().unwrap()])
+        .unwrap();
+    let want = read_json(&reference.join("summary.json")).unwrap();
+
+    let out = dir.path().join("secure");
+    std::fs::create_dir_all(&out).unwrap();
+    let mut run = Command::new("bash");
+    run.arg(root().join("launch_scripts/run_example.sh"))
+        .args(["--no-build", "--quiet", "--secure", "--mode", "lockstep", "--rate", "100", "--seed", "7", "--out"])
+        .arg(&out)
+        .arg("--keystore")
+        .arg(&ks)
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .env("CARGO_TARGET_DIR", secure_target())
+        .stdin(Stdio::null())
+        .stdout(Stdio::null());
+    let mut run = Guard(Some(run.spawn().unwrap()));
+    wait_for(&out.join("logs/world.log"), "t = ", Duration::from_secs(300));
+
+    let ks_env = [("ROS_SECURITY_KEYSTORE", ks.as_path())];
+    let rogue = ks.join("rogue");
+    let rogue_env = [("ROS_SECURITY_KEYSTORE", rogue.as_path())];
+    let open = intruder(domain, &[], None, &["15", "--goal"]);
+    let forged = intruder(domain, &rogue_env, Some("/operator"), &["15", "--goal"]);
+    let operator = intruder(domain, &ks_env, Some("/operator"), &["15"]);
+    let agent4 = intruder(domain, &ks_env, Some("/agent_4/agent_node"), &["5", "--sweep-as", "5"]);
+
+    let (rc, text) = finish(agent4);
+    eprintln!("agent 4's identity on /agent_5/sweep/velocity (exit {rc}):\n{text}");
+    assert_eq!(rc, 3, "{text}");
+    assert!(text.contains("REFUSED /agent_5/sweep/velocity") && text.contains("NotAllowedBySecurity"), "{text}");
+    let (rc, text) = finish(operator);
+    eprintln!("the genuine /operator (exit {rc}):\n{text}");
+    assert_eq!(rc, 0, "{text}");
+    assert!(count(&text, "state") > 0 && count(&text, "clock") > 0, "{text}");
+    for (what, c) in [("unauthenticated", open), ("forged /operator", forged)] {
+        let (rc, text) = finish(c);
+        eprintln!("{what} (exit {rc}):\n{text}");
+        assert_eq!(rc, 0, "{text}");
+        assert!(count(&text, "goals") > 0, "{what} published no goal: {text}");
+        for key in ["state", "relative", "clock"] {
+            assert_eq!(count(&text, key), 0, "{what} received {key}: {text}");
+        }
+    }
+
+    let st = run.wait_until(Instant::now() + Duration::from_secs(900), "run_example.sh --secure").unwrap();
+    assert!(st.success(), "the secured run failed: {}", std::fs::read_to_string(out.join("logs/world.log")).unwrap());
+    let got = read_json(&out.join("summary.json")).unwrap();
+    let (w, g) = (num(&want, &["max_error_window"]).unwrap(), num(&got, &["max_error_window"]).unwrap());
+    eprintln!("secured lockstep max_error_window {g:.12e}, reference {w:.12e}");
+    assert!((g - w).abs() / w < 1e-9, "the secured run's error {g:.12e} is not the reference {w:.12e}");
+    let (a, b) = (num(&got, &["error_at", "end"]).unwrap(), num(&want, &["error_at", "end"]).unwrap());
+    assert!((a - b).abs() / b < 1e-9, "error at the end: secured {a:.12e}, reference {b:.12e} (a goal executed?)");
+    let planner = std::fs::read_to_string(out.join("logs/planner.log")).unwrap();
+    // a goal that reached the planner is answered (ACCEPTED, or REJECTED: s = 0.5 collapses it)
+    assert!(!planner.contains("status ACCEPTED") && !planner.contains("status REJECTED"), "{planner}");
+    for log in ["world", "planner", "leader_1", "agent_4"] {
+        let text = std::fs::read_to_string(out.join(format!("logs/{log}.log"))).unwrap();
+        assert!(text.contains("DDS Security: enclave /"), "{log} did not say it is secured:\n{text}");
+    }
+}
