@@ -14,7 +14,8 @@
 #          [--platform single_integrator|omni|diff_drive_payload] [--supervise] [--secure]
 # --secure: DDS Security (issue 20): builds the nodes with the cargo feature `security` (needs the
 #   openssl C library: libssl-dev and pkg-config), makes the formation's keystore in OUT/keystore
-#   (tools/make_keystore.sh: one identity per node, permissions from the formation's graph) and
+#   (tools/make_keystore.sh: one identity per node, permissions from the formation's graph; the
+#   build goes to target/secure unless CARGO_TARGET_DIR is set) and
 #   runs every node with ROS_SECURITY_ENABLE=true, ROS_SECURITY_STRATEGY=Enforce,
 #   ROS_SECURITY_KEYSTORE=OUT/keystore (each node's enclave is its node name). A node whose
 #   enclave is missing or wrong refuses to start. --keystore DIR (with --secure): use this keystore
@@ -119,6 +120,9 @@ if [ -n "$RECORD" ]; then
 fi
 
 say() { [ "$QUIET" = 1 ] || echo "$*"; }
+# --secure: the nodes built with the feature `security` live in their own target dir, so the open
+# and the secured builds never replace each other's binaries
+[ "$SECURE" = 1 ] && export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$ROOT/target/secure}"
 
 # Build first, outside any network namespace: cargo may need the registry, and a private
 # namespace has no network.
@@ -244,6 +248,10 @@ start() { # name cmd...
   "${HOST[@]}" ${HOST:+"$name"} "${pin[@]}" "$@" > "$OUT/logs/$name.log" 2>&1 &
   PIDS+=($!) NAMES+=("$name")
   say "  started $name (pid $!)"
+  # --secure: one start at a time (rustdds 0.15.1 loses some handshakes of participants that
+  # start together: docs/DESIGN.md, "Security (issue 20)")
+  [ "$SECURE" = 1 ] && sleep "${FORMATION_SECURE_STAGGER:-1}"
+  return 0
 }
 
 SIM=(-p use_sim_time:=true)

@@ -15,7 +15,7 @@ use std::path::Path;
 
 use formation_core::config::FormationFile;
 use formation_core::design::Design;
-use formation_core::AgentId;
+use formation_core::config::AgentId;
 
 use super::emit;
 use crate::error::Fail;

@@ -18,7 +18,7 @@ use anyhow::{Context as _, Result};
 use formation_msgs::msg::{FormationState, ManeuverGoal, RelativeStates, SweepMessage};
 use formation_msgs::rosgraph_msgs::Clock as ClockMsg;
 use formation_node::{qos, NodeShell, Subscription};
-use futures::{stream::BoxStream, StreamExt};
+use futures::{stream::LocalBoxStream, StreamExt};
 
 struct Opts {
     seconds: f64,
@@ -57,10 +57,10 @@ where
 }
 
 /// The samples of `sub` (none when it was refused).
-fn stream<T: ros2_client::Message + 'static>(sub: &Option<Subscription<T>>) -> BoxStream<'_, ()> {
+fn stream<T: ros2_client::Message + 'static>(sub: &Option<Subscription<T>>) -> LocalBoxStream<'_, ()> {
     match sub {
-        Some(s) => s.async_stream().filter_map(|r| async move { r.ok().map(|_| ()) }).boxed(),
-        None => futures::stream::pending().boxed(),
+        Some(s) => s.async_stream().filter_map(|r| async move { r.ok().map(|_| ()) }).boxed_local(),
+        None => futures::stream::pending().boxed_local(),
     }
 }
 
