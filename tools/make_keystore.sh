@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # make_keystore.sh: the SROS2 keystore of a formation (DDS Security, issue 20), with plain openssl.
 #
-#   usage: tools/make_keystore.sh FORMATION.yaml KEYSTORE_DIR [--days N] [--rogue]
+#   usage: tools/make_keystore.sh FORMATION.yaml KEYSTORE_DIR [--days N] [--rogue] [--protect-discovery]
 #
 # One identity per node, its permissions derived from the formation's graph by
 # `formation enclaves FORMATION.yaml` (formation_cli; every node's DDS topics to publish and
@@ -16,26 +16,31 @@
 #   KEYSTORE/enclaves/governance.{xml,p7s}
 #   KEYSTORE/enclaves/<namespace>/<node>/{cert.pem,key.pem,identity_ca.cert.pem,
 #       permissions_ca.cert.pem,governance.p7s,permissions.xml,permissions.p7s}
-# Governance: no unauthenticated participants, join access control, discovery, liveliness and
-# data of every topic encrypted, read and write access control on.
+# Governance: no unauthenticated participants, join access control, read and write access
+# control on every topic, every topic's data encrypted (AES-GCM, per-writer keys). Discovery,
+# liveliness, metadata and whole RTPS messages are NOT protected by default: with them
+# (--protect-discovery: ENCRYPT, RTPS SIGN) rustdds 0.15.1 never completed the crypto-token
+# exchange of some endpoint pairs of the 11-process example (world -> planner), so the lockstep
+# run stalled at tick 1 (docs/DESIGN.md, "Security (issue 20)").
 #
 # What rustdds 0.15.1 accepts (docs/DESIGN.md, "Security (issue 20)"): ECDSA P-256 keys in
 # PKCS#8 PEM (`openssl genpkey`), signed documents as detached multipart S/MIME
 # (`openssl smime -sign -text`, no `-outform PEM`).
 #
 # --days N: validity of the certificates (default 3650). --rogue: also make `KEYSTORE/rogue/`,
-# a second identity CA and an enclave `/operator` signed by it and carrying it as its identity CA
+# a second identity CA and an enclave `/operator` (the genuine one's permissions) signed by it and carrying it as its identity CA
 # (a forged identity that starts; the formation's participants must refuse it, for the tests).
 # FORMATION_BIN: the `formation` executable (default: target/debug/formation, else cargo run).
 set -euo pipefail
 die() { echo "make_keystore: $*" >&2; exit 2; }
 [ $# -ge 2 ] || die "usage: make_keystore.sh FORMATION.yaml KEYSTORE_DIR [--days N] [--rogue]"
 FORMATION=$1 KS=$2; shift 2
-DAYS=3650 ROGUE=0
+DAYS=3650 ROGUE=0 PROTECT=NONE RTPS=NONE
 while [ $# -gt 0 ]; do
   case "$1" in
     --days) DAYS=${2:?--days needs N}; shift 2 ;;
     --rogue) ROGUE=1; shift ;;
+    --protect-discovery) PROTECT=ENCRYPT RTPS=SIGN; shift ;;
     *) die "unknown option '$1'" ;;
   esac
 done
@@ -78,7 +83,7 @@ rule() { # topic expression
           <enable_liveliness_protection>true</enable_liveliness_protection>
           <enable_read_access_control>true</enable_read_access_control>
           <enable_write_access_control>true</enable_write_access_control>
-          <metadata_protection_kind>ENCRYPT</metadata_protection_kind>
+          <metadata_protection_kind>$PROTECT</metadata_protection_kind>
           <data_protection_kind>ENCRYPT</data_protection_kind>
         </topic_rule>
 EOF
@@ -93,9 +98,9 @@ EOF
       <domains><id_range><min>0</min><max>232</max></id_range></domains>
       <allow_unauthenticated_participants>false</allow_unauthenticated_participants>
       <enable_join_access_control>true</enable_join_access_control>
-      <discovery_protection_kind>ENCRYPT</discovery_protection_kind>
-      <liveliness_protection_kind>ENCRYPT</liveliness_protection_kind>
-      <rtps_protection_kind>SIGN</rtps_protection_kind>
+      <discovery_protection_kind>$PROTECT</discovery_protection_kind>
+      <liveliness_protection_kind>$PROTECT</liveliness_protection_kind>
+      <rtps_protection_kind>$RTPS</rtps_protection_kind>
       <topic_access_rules>
 EOF
   rule 'rt/*'; rule '*'
@@ -158,7 +163,10 @@ make_enclave() { # enclave pubs subs [ca_cert ca_key dir]
 }
 
 n=0 name="" pubs="" subs=""
-flush() { if [ -n "$name" ]; then make_enclave "$name" "$pubs" "$subs"; n=$((n + 1)); fi; }
+declare -A PUBS SUBS
+flush() {
+  if [ -n "$name" ]; then make_enclave "$name" "$pubs" "$subs"; n=$((n + 1)); PUBS[$name]=$pubs SUBS[$name]=$subs; fi
+}
 while read -r kind value; do
   case "$kind" in
     enclave) flush; name=$value pubs="" subs="" ;;
@@ -172,7 +180,7 @@ printf '%s\n' "$FP" > design_fingerprint
 if [ "$ROGUE" = 1 ]; then # a forged /operator: same name and permissions, another identity CA
   mkdir -p rogue
   make_ca "/CN=formation identity CA" rogue/identity_ca.key.pem rogue/identity_ca.cert.pem
-  make_enclave /operator "rt/formation/maneuver_goal" "rt/formation/planner_status" \
+  make_enclave /operator "${PUBS[/operator]}" "${SUBS[/operator]}" \
     rogue/identity_ca.cert.pem rogue/identity_ca.key.pem rogue/enclaves/operator
 fi
 echo "make_keystore: $n enclaves in $KS (design fingerprint $FP, certificates valid $DAYS days)"

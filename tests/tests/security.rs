@@ -48,6 +48,10 @@ fn intruder(domain: u16, env: &[(&str, &Path)], enclave: Option<&str>, args: &[&
     if let Some(e) = enclave {
         c.env("ROS_SECURITY_ENABLE", "true").env("ROS_SECURITY_STRATEGY", "Enforce");
         c.env("ROS_SECURITY_ENCLAVE_OVERRIDE", e);
+        // it poses as the node of that identity (its parameter services are that node's)
+        let (ns, node) = e.rsplit_once('/').unwrap();
+        let ns = if ns.is_empty() { "/" } else { ns };
+        c.args(["--ros-args", "-r", &format!("__ns:={ns}"), "-r", &format!("__node:={node}")]);
     }
     for (k, v) in env {
         c.env(k, v);
@@ -124,7 +128,8 @@ fn secured_paper_example_matches_the_reference_and_refuses_intruders() {
     let (rc, text) = finish(agent4);
     eprintln!("agent 4's identity on /agent_5/sweep/velocity (exit {rc}):\n{text}");
     assert_eq!(rc, 3, "{text}");
-    assert!(text.contains("REFUSED /agent_5/sweep/velocity") && text.contains("NotAllowedBySecurity"), "{text}");
+    assert!(text.contains("REFUSED /agent_5/sweep/velocity"), "{text}");
+    assert!(text.contains("Not allowed to create a DataWriter to topic rt/agent_5/sweep/velocity"), "{text}");
     let (rc, text) = finish(operator);
     eprintln!("the genuine /operator (exit {rc}):\n{text}");
     assert_eq!(rc, 0, "{text}");

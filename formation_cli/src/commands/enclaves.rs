@@ -13,9 +13,9 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
+use formation_core::config::AgentId;
 use formation_core::config::FormationFile;
 use formation_core::design::Design;
-use formation_core::config::AgentId;
 
 use super::emit;
 use crate::error::Fail;
