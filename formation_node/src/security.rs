@@ -345,7 +345,7 @@ fn certificate_subject(dir: &Path) -> Result<String, SecurityError> {
                 Nid::COUNTRYNAME => "C".to_string(),
                 n => n.short_name().unwrap_or("?").to_string(),
             };
-            format!("{key}={}", e.data().as_utf8().map(|s| s.to_string()).unwrap_or_default())
+            format!("{key}={}", String::from_utf8_lossy(e.data().as_slice()))
         })
         .collect();
     Ok(parts.join(","))
