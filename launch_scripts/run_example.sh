@@ -12,8 +12,8 @@
 #          [--no-build] [--reverse-order] [--late ID:SECONDS] [--noise-pos M] [--noise-yaw RAD]
 #          [--loop-qos reliable|best_effort] [--quiet] [--hosts [--netem "delay 5ms"]] [--world-param NAME:=VALUE]... [--planner-param NAME:=VALUE]... [--installed]
 #          [--platform single_integrator|omni|diff_drive_payload] [--supervise] [--secure]
-# --secure: DDS Security (issue 20): builds the nodes with the cargo feature `security` (needs the
-#   openssl C library: libssl-dev and pkg-config), makes the formation's keystore in OUT/keystore
+# --secure: DDS Security (issue 20): builds the nodes with the cargo feature `security` (OpenSSL
+#   compiled from source by openssl-src: a C compiler, make, perl), makes the formation's keystore in OUT/keystore
 #   (tools/make_keystore.sh: one identity per node, permissions from the formation's graph; the
 #   build goes to target/secure unless CARGO_TARGET_DIR is set) and
 #   runs every node with ROS_SECURITY_ENABLE=true, ROS_SECURITY_STRATEGY=Enforce,

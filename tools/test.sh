@@ -36,7 +36,7 @@ echo "== real ROS 2 Jazzy: the planner's action /formation/execute_maneuver from
 echo "== MCAP recording: run_example.sh --record, read back with PyPI mcap-ros2-support"; launch_scripts/netns.sh python -m unittest -v tests/python/test_mcap_record.py
 echo "== real ROS 2 Jazzy: colcon build of the node packages (tools/setup_colcon.sh, outside the namespace); ros2 run's ament lookup, the launch file from share/, the paper example from install/"
 bash tools/setup_colcon.sh; launch_scripts/netns.sh bash -c '. tools/ros_env.sh && exec python -m unittest -v tests/python/test_colcon_nodes.py'
-echo "== DDS Security (issue 20): the nodes with the cargo feature security into target/secure (needs libssl-dev, pkg-config)"
+echo "== DDS Security (issue 20): the nodes with the cargo feature security into target/secure (OpenSSL from source: openssl-src)"
 SECURE_FEATURES=formation_node/security,world_node/security,planner_node/security,leader_node/security,agent_node/security
 cargo build --target-dir target/secure --features "$SECURE_FEATURES" \
   -p formation_node -p world_node -p planner_node -p leader_node -p agent_node -p formation_cli
