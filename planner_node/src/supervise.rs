@@ -113,12 +113,17 @@ impl SuperviseCore {
         }
     }
 
-    /// Does `k`'s newest report name an input that is silent (half the timeout) or lost?
-    fn waits_for_silent(&self, k: AgentId, wall: f64) -> bool {
-        self.stale_of.get(&k).is_some_and(|v| {
-            v.iter().any(|j| {
-                self.sup.lost().contains(j) || self.last_seen.get(j).is_none_or(|&t| wall - t >= self.silence / 2.0)
-            })
+    /// Is the wait of `a` and `b` explained by another agent: one that either of them names and
+    /// that is lost, silent (half the timeout), or safe-stopped waiting for someone outside the
+    /// pair?
+    fn explained_elsewhere(&self, a: AgentId, b: AgentId, wall: f64) -> bool {
+        let pair = [a, b];
+        let named = |k: AgentId| self.stale_of.get(&k).cloned().unwrap_or_default();
+        pair.iter().flat_map(|&k| named(k)).filter(|x| !pair.contains(x)).any(|x| {
+            let silent =
+                self.sup.lost().contains(&x) || self.last_seen.get(&x).is_none_or(|&t| wall - t >= self.silence / 2.0);
+            let stopped = self.safe_stopped.get(&x).copied().unwrap_or(false);
+            silent || (stopped && named(x).iter().any(|y| !pair.contains(y)))
         })
     }
 
@@ -140,14 +145,13 @@ impl SuperviseCore {
             let silent = seen.is_none_or(|t| wall - t >= self.silence / 2.0);
             let heard_since = seen.is_some_and(|t| t > reported_at);
             let input_stopped = self.safe_stopped.get(&input).copied().unwrap_or(false);
-            let runs_since = heard_since && !input_stopped;
-            // two heard agents each waiting for the other, neither stall explained by a silent
-            // agent: their link is lost, not either agent
-            let mutual = heard_since
-                && input_stopped
-                && self.stale_of.get(&input).is_some_and(|v| v.contains(&reporter))
-                && !self.waits_for_silent(reporter, wall)
-                && !self.waits_for_silent(input, wall);
+            // the stall of the pair is its own (no other agent either waits for is silent or
+            // stopped for a reason outside the pair: a stall down the sweep is no lost link)
+            let own = !self.explained_elsewhere(reporter, input, wall);
+            let runs_since = heard_since && !input_stopped && own;
+            // two heard agents each waiting for the other: their link is lost, not either agent
+            let mutual =
+                heard_since && input_stopped && own && self.stale_of.get(&input).is_some_and(|v| v.contains(&reporter));
             if !(silent || runs_since || mutual)
                 || self.sup.lost().contains(&input)
                 || !self.reported.insert((reporter, input))
@@ -297,6 +301,31 @@ mod tests {
         });
         assert!(switches(&d).is_empty(), "{d:?}");
         assert!(d.iter().any(|d| matches!(d, Decision::Stop { .. })), "leader 2 lost, no GPS follower: {d:?}");
+    }
+
+    /// As CI saw it (pipelined, realtime): with 5 dead, 8 and 9 of DEP 3 wait for each other, but
+    /// 8 also waits for its entry 3, stopped itself for 4: a stall down the sweep, no lost link.
+    #[test]
+    fn a_mutual_wait_inside_a_stalled_dep_is_no_lost_link() {
+        let mut c = core();
+        let d = beat(&mut c, 0.0, 3.0, |k, t| {
+            if t < 0.1 {
+                return Some((false, vec![]));
+            }
+            Some(match k {
+                5 => return None,
+                4 => (true, vec![3, 5]),
+                6 => (true, vec![5, 7]),
+                3 => (true, vec![4]),
+                8 => (true, vec![3, 9]),
+                9 => (true, vec![8]),
+                7 => (true, vec![6]),
+                _ => (false, vec![]),
+            })
+        });
+        let s = switches(&d);
+        assert_eq!(s.len(), 1, "only 5 is lost: {d:?}");
+        assert_eq!((s[0].lost.clone(), s[0].lost_edges.clone()), (vec![5], vec![]));
     }
 
     #[test]
