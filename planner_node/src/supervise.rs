@@ -113,18 +113,27 @@ impl SuperviseCore {
         }
     }
 
-    /// Is the wait of `a` and `b` explained by another agent: one that either of them names and
-    /// that is lost, silent (half the timeout), or safe-stopped waiting for someone outside the
-    /// pair?
+    /// Is the wait of `a` and `b` explained by another agent? Following the waits (each stopped
+    /// agent's stale inputs) from the pair: one that is lost or silent (half the timeout) — a stall
+    /// down the sweep — or one that runs — a lost link elsewhere, its own evidence.
     fn explained_elsewhere(&self, a: AgentId, b: AgentId, wall: f64) -> bool {
-        let pair = [a, b];
-        let named = |k: AgentId| self.stale_of.get(&k).cloned().unwrap_or_default();
-        pair.iter().flat_map(|&k| named(k)).filter(|x| !pair.contains(x)).any(|x| {
-            let silent =
-                self.sup.lost().contains(&x) || self.last_seen.get(&x).is_none_or(|&t| wall - t >= self.silence / 2.0);
-            let stopped = self.safe_stopped.get(&x).copied().unwrap_or(false);
-            silent || (stopped && named(x).iter().any(|y| !pair.contains(y)))
-        })
+        let mut seen: BTreeSet<AgentId> = BTreeSet::from([a, b]);
+        let mut stack = vec![a, b];
+        while let Some(k) = stack.pop() {
+            for &x in self.stale_of.get(&k).map(Vec::as_slice).unwrap_or_default() {
+                if seen.contains(&x) {
+                    continue;
+                }
+                let silent = self.sup.lost().contains(&x)
+                    || self.last_seen.get(&x).is_none_or(|&t| wall - t >= self.silence / 2.0);
+                if silent || !self.safe_stopped.get(&x).copied().unwrap_or(false) {
+                    return true;
+                }
+                seen.insert(x);
+                stack.push(x);
+            }
+        }
+        false
     }
 
     /// The periodic check at wall time `wall`: stale reports confirmed (held `silence / 2` s, the
@@ -145,13 +154,13 @@ impl SuperviseCore {
             let silent = seen.is_none_or(|t| wall - t >= self.silence / 2.0);
             let heard_since = seen.is_some_and(|t| t > reported_at);
             let input_stopped = self.safe_stopped.get(&input).copied().unwrap_or(false);
-            // the stall of the pair is its own (no other agent either waits for is silent or
-            // stopped for a reason outside the pair: a stall down the sweep is no lost link)
-            let own = !self.explained_elsewhere(reporter, input, wall);
-            let runs_since = heard_since && !input_stopped && own;
-            // two heard agents each waiting for the other: their link is lost, not either agent
-            let mutual =
-                heard_since && input_stopped && own && self.stale_of.get(&input).is_some_and(|v| v.contains(&reporter));
+            let runs_since = heard_since && !input_stopped;
+            // two heard agents each waiting for the other, their stall their own (no chain of
+            // waits from them ends at a silent agent or at a running one): their link is lost
+            let mutual = heard_since
+                && input_stopped
+                && self.stale_of.get(&input).is_some_and(|v| v.contains(&reporter))
+                && !self.explained_elsewhere(reporter, input, wall);
             if !(silent || runs_since || mutual)
                 || self.sup.lost().contains(&input)
                 || !self.reported.insert((reporter, input))

@@ -173,8 +173,9 @@ fn lockstep_across_the_switch_equals_the_reference() {
 /// square placed where that line of sight passes at t = 12 s in the reference (no other edge
 /// meets it first: the first tick any edge does is 1199, edge 8–9 alone). The world loses
 /// the edge, 8 and 9 (each senses the other) stand still, their reports (each waits for the
-/// other, both heard) make the supervisor design around the pair, and the team re-forms with
-/// every agent: equal to the reference with the recorded ticks (1e-9). Passing the obstacle, the
+/// other, both heard) make the supervisor design around the pair — or first around another
+/// edge the formation loses meanwhile — and the team re-forms with every agent: equal to the
+/// reference with the recorded ticks (1e-9). Passing the obstacle, the
 /// formation loses further edges and re-forms each time; by the end (45 s) it has passed.
 #[test]
 fn lockstep_an_occluded_sensing_edge_the_team_re_forms_without_it() {
@@ -207,9 +208,14 @@ fn lockstep_an_occluded_sensing_edge_the_team_re_forms_without_it() {
     assert_eq!(lost[0]["edge"], serde_json::json!([8, 9]), "{lost}");
     let rc = summary["reconfigurations"].clone();
     eprintln!("occlusion: reconfigurations {rc}\nplanner: {:#?}", epoch_lines(&planner));
-    assert_eq!(rc[0]["lost"], serde_json::json!([]), "no agent lost: {rc}");
-    assert_eq!(rc[0]["lost_edges"], serde_json::json!([[8, 9]]), "{rc}");
-    assert_eq!(rc[0]["members"].as_array().map(Vec::len), Some(9));
+    // every decision avoids edges the world lost (against_reference refuses any other) and keeps
+    // every agent; which lost edge is designed around first depends on when the reports ripen
+    for r in rc.as_array().unwrap() {
+        assert_eq!(r["lost"], serde_json::json!([]), "no agent lost: {rc}");
+        assert_eq!(r["members"].as_array().map(Vec::len), Some(9), "{rc}");
+    }
+    let last = &rc[rc.as_array().unwrap().len() - 1];
+    assert!(last["lost_edges"].as_array().unwrap().contains(&serde_json::json!([8, 9])), "8-9 designed around: {rc}");
     let worst = against_reference(&dir, &file, 45, &summary, &[]);
     assert!(worst < 1e-9, "the processes depart from the reference across the edge loss by {worst:.3e}");
 }
