@@ -83,6 +83,35 @@ fn wait_for(path: &Path, text: &str, limit: Duration) {
     panic!("{} never contained {text:?}", path.display());
 }
 
+/// What a failed run tells: the world's timeouts and declared-dead agents (summary.json and
+/// world.log), and the tail of every log that warned.
+fn diagnosis(out: &Path, summary: &serde_json::Value) -> String {
+    let mut d = String::new();
+    for key in ["step_timeouts", "missed", "missed_by_agent", "dead_agents"] {
+        d += &format!("summary {key}: {}\n", summary.get(key).map(|v| v.to_string()).unwrap_or_default());
+    }
+    let mut logs: Vec<_> =
+        std::fs::read_dir(out.join("logs")).map(|r| r.flatten().map(|e| e.path()).collect()).unwrap_or_default();
+    logs.sort();
+    for log in logs {
+        let text = std::fs::read_to_string(&log).unwrap_or_default();
+        let warned: Vec<&str> = text
+            .lines()
+            .filter(|l| ["WARN", "ERROR", "timeout", "panicked", "exited", "dead"].iter().any(|w| l.contains(w)))
+            .collect();
+        if !warned.is_empty() {
+            let from = warned.len().saturating_sub(12);
+            d += &format!(
+                "{} ({} warnings), the last:\n  {}\n",
+                log.display(),
+                warned.len(),
+                warned[from..].join("\n  ")
+            );
+        }
+    }
+    d
+}
+
 #[test]
 fn secured_paper_example_matches_the_reference_and_refuses_intruders() {
     let dir = tempfile::Builder::new().prefix("formation-security-").tempdir().unwrap();
@@ -149,7 +178,11 @@ fn secured_paper_example_matches_the_reference_and_refuses_intruders() {
     let got = read_json(&out.join("summary.json")).unwrap();
     let (w, g) = (num(&want, &["max_error_window"]).unwrap(), num(&got, &["max_error_window"]).unwrap());
     eprintln!("secured lockstep max_error_window {g:.12e}, reference {w:.12e}");
-    assert!((g - w).abs() / w < 1e-9, "the secured run's error {g:.12e} is not the reference {w:.12e}");
+    assert!(
+        (g - w).abs() / w < 1e-9,
+        "the secured run's error {g:.12e} is not the reference {w:.12e}\n{}",
+        diagnosis(&out, &got)
+    );
     let (a, b) = (num(&got, &["error_at", "end"]).unwrap(), num(&want, &["error_at", "end"]).unwrap());
     assert!((a - b).abs() / b < 1e-9, "error at the end: secured {a:.12e}, reference {b:.12e} (a goal executed?)");
     let planner = std::fs::read_to_string(out.join("logs/planner.log")).unwrap();
