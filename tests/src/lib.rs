@@ -102,6 +102,30 @@ pub fn spawn_example(out: &Path, domain: u16, args: &[&str]) -> Result<Guard> {
     Ok(Guard(Some(child)))
 }
 
+/// The last `n` lines of the console log and of every node log of the run in `out` (what a test
+/// that failed on a run prints: the world's timeouts, a node that exited).
+pub fn logs_tail(out: &Path, n: usize) -> String {
+    let mut files = vec![out.with_extension("console.log")];
+    let mut logs: Vec<PathBuf> =
+        std::fs::read_dir(out.join("logs")).map(|r| r.flatten().map(|e| e.path()).collect()).unwrap_or_default();
+    logs.sort();
+    files.extend(logs);
+    let mut text = String::new();
+    for f in files {
+        let body = std::fs::read_to_string(&f).unwrap_or_default();
+        let lines: Vec<&str> = body.lines().collect();
+        let from = lines.len().saturating_sub(n);
+        text += &format!(
+            "== {} (last {} of {} lines)\n{}\n",
+            f.display(),
+            lines.len() - from,
+            lines.len(),
+            lines[from..].join("\n")
+        );
+    }
+    text
+}
+
 /// Run `run_example.sh` to completion (deadline `limit`) and return its summary.json.
 pub fn run_example(out: &Path, domain: u16, args: &[&str], limit: Duration) -> Result<Value> {
     let mut g = spawn_example(out, domain, args)?;

@@ -53,7 +53,9 @@ fn paper_example_on_11_hosts_equals_the_reference() {
         nets.insert(ns);
     }
     assert_eq!(nets.len(), 11, "11 processes on 11 hosts: {nets:?}");
-    let st = run.wait_until(Instant::now() + Duration::from_secs(600), "run_example.sh --hosts").unwrap();
+    let st = run
+        .wait_until(Instant::now() + Duration::from_secs(600), "run_example.sh --hosts")
+        .unwrap_or_else(|e| panic!("{e}\n{}", logs_tail(&out, 15)));
     assert!(st.success(), "{}", std::fs::read_to_string(out.with_extension("console.log")).unwrap_or_default());
     let wall = started.elapsed().as_secs_f64();
     let got = read_json(&out.join("summary.json")).unwrap();
