@@ -87,7 +87,7 @@ fn wait_for(path: &Path, text: &str, limit: Duration) {
 /// world.log), and the tail of every log that warned.
 fn diagnosis(out: &Path, summary: &serde_json::Value) -> String {
     let mut d = String::new();
-    for key in ["step_timeouts", "missed", "missed_by_agent", "dead_agents"] {
+    for key in ["step_timeouts", "missed_deadlines", "missed_by_agent", "dead_agents"] {
         d += &format!("summary {key}: {}\n", summary.get(key).map(|v| v.to_string()).unwrap_or_default());
     }
     let mut logs: Vec<_> =
@@ -97,8 +97,13 @@ fn diagnosis(out: &Path, summary: &serde_json::Value) -> String {
         let text = std::fs::read_to_string(&log).unwrap_or_default();
         let warned: Vec<&str> = text
             .lines()
+            .filter(|l| !l.contains("[rustdds::"))
             .filter(|l| ["WARN", "ERROR", "timeout", "panicked", "exited", "dead"].iter().any(|w| l.contains(w)))
             .collect();
+        let dds = text.lines().filter(|l| l.contains("[ERROR]") && l.contains("[rustdds::")).count();
+        if dds > 0 {
+            d += &format!("{}: {dds} rustdds errors\n", log.display());
+        }
         if !warned.is_empty() {
             let from = warned.len().saturating_sub(12);
             d += &format!(
