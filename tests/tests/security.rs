@@ -3,7 +3,9 @@
 //! as the open run does, while intruders try to read and steer it:
 //!
 //! - an unauthenticated participant (no `ROS_SECURITY_*`) receives nothing of the formation and
-//!   its collapsing goals are not executed;
+//!   its collapsing goals are not executed; the same for one of another DDS (Cyclone DDS Python,
+//!   tests/python/open_intruder.py), which does discover the formation's participants (the
+//!   control: it is on the network) but none of their publications of the formation's topics;
 //! - agent 4's genuine identity may not publish `/agent_5/sweep/velocity` (refused);
 //! - a forged `/operator` (certificate of another identity CA) receives nothing and its goals are
 //!   not executed;
@@ -57,6 +59,21 @@ fn intruder(domain: u16, env: &[(&str, &Path)], enclave: Option<&str>, args: &[&
         c.env(k, v);
     }
     c.spawn().expect("start intruder")
+}
+
+/// An unauthenticated participant of another DDS: tests/python/open_intruder.py (Cyclone DDS
+/// Python, from the venv of tools/setup_python.sh) for 15 s, collapsing goals every 0.5 s.
+fn open_intruder(domain: u16) -> Child {
+    let python = root().join(".venv/bin/python");
+    assert!(python.exists(), "no Python venv: run `bash tools/setup_python.sh`");
+    Command::new(python)
+        .arg(root().join("tests/python/open_intruder.py"))
+        .args(["--seconds", "15"])
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("start tests/python/open_intruder.py")
 }
 
 /// Exit status and the `intruder: ...` lines.
@@ -158,6 +175,7 @@ fn secured_paper_example_matches_the_reference_and_refuses_intruders() {
     let forged = intruder(domain, &rogue_env, Some("/operator"), &["15", "--goal"]);
     let operator = intruder(domain, &ks_env, Some("/operator"), &["15"]);
     let agent4 = intruder(domain, &ks_env, Some("/agent_4/agent_node"), &["5", "--sweep-as", "5"]);
+    let cyclone = open_intruder(domain);
 
     let (rc, text) = finish(agent4);
     eprintln!("agent 4's identity on /agent_5/sweep/velocity (exit {rc}):\n{text}");
@@ -168,6 +186,15 @@ fn secured_paper_example_matches_the_reference_and_refuses_intruders() {
     eprintln!("the genuine /operator (exit {rc}):\n{text}");
     assert_eq!(rc, 0, "{text}");
     assert!(count(&text, "state") > 0 && count(&text, "clock") > 0, "{text}");
+    let (rc, text) = finish(cyclone);
+    eprintln!("unauthenticated Cyclone DDS (exit {rc}):\n{text}");
+    assert_eq!(rc, 0, "{text}");
+    // the control: it is on the formation's network and discovers the formation's participants
+    // (SPDP is open); their publications of the formation's topics it does not see (in the open
+    // run it sees them: the same script, tests/python/open_intruder.py)
+    assert!(count(&text, "participants") >= 11, "{text}");
+    assert_eq!(count(&text, "formation_publications"), 0, "{text}");
+    let cyclone_text = text;
     for (what, c) in [("unauthenticated", open), ("forged /operator", forged)] {
         let (rc, text) = finish(c);
         eprintln!("{what} (exit {rc}):\n{text}");
@@ -176,6 +203,10 @@ fn secured_paper_example_matches_the_reference_and_refuses_intruders() {
         for key in ["state", "relative", "clock"] {
             assert_eq!(count(&text, key), 0, "{what} received {key}: {text}");
         }
+    }
+    assert!(count(&cyclone_text, "goals") > 0, "{cyclone_text}");
+    for key in ["state", "relative", "clock"] {
+        assert_eq!(count(&cyclone_text, key), 0, "unauthenticated Cyclone DDS received {key}: {cyclone_text}");
     }
 
     let st = run.wait_until(Instant::now() + Duration::from_secs(900), "run_example.sh --secure").unwrap();
@@ -192,7 +223,12 @@ fn secured_paper_example_matches_the_reference_and_refuses_intruders() {
     assert!((a - b).abs() / b < 1e-9, "error at the end: secured {a:.12e}, reference {b:.12e} (a goal executed?)");
     let planner = std::fs::read_to_string(out.join("logs/planner.log")).unwrap();
     // a goal that reached the planner is answered (ACCEPTED, or REJECTED: s = 0.5 collapses it)
-    assert!(!planner.contains("status ACCEPTED") && !planner.contains("status REJECTED"), "{planner}");
+    assert!(
+        !planner.contains("goal received")
+            && !planner.contains("status ACCEPTED")
+            && !planner.contains("status REJECTED"),
+        "{planner}"
+    );
     for log in ["world", "planner", "leader_1", "agent_4"] {
         let text = std::fs::read_to_string(out.join(format!("logs/{log}.log"))).unwrap();
         assert!(text.contains("DDS Security: enclave /"), "{log} did not say it is secured:\n{text}");
