@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """The benchmark behind tools/bench.sh (runs inside the private network namespace).
 
-Every run is `launch_scripts/run_example.sh --no-build --release` with its summary.json; while it
+Every run is `launch_scripts/run_example.sh --no-build --release` (`--debug` for a --bin of a debug
+build) with its summary.json; while it
 runs, a sampler reads /proc for every process started from the binary folder (CPU seconds, RSS).
 CPU % of a process = its CPU seconds over the run's steady window / the window's length (100 % =
 one core); the window is the world's simulated run minus its first 5 s and last 1 s (realtime:
@@ -103,7 +104,8 @@ class Sampler(threading.Thread):
 
 
 def run_example(args, bindir, out, formation, mode, rate, timing, duration=None, extra=(), target_dir=None, env_extra=None):
-    cmd = ["bash", os.path.join(ROOT, "launch_scripts/run_example.sh"), "--no-build", "--release", "--quiet",
+    profile = ["--release"] if os.path.basename(bindir.rstrip("/")) == "release" else ["--debug"]
+    cmd = ["bash", os.path.join(ROOT, "launch_scripts/run_example.sh"), "--no-build", *profile, "--quiet",
            "--formation", formation, "--mode", mode, "--rate", str(rate), "--out", out, "--seed", "7"]
     if timing:
         cmd += ["--timing", timing]
@@ -292,6 +294,8 @@ def main():
                     help="runs of every realtime row (their median and worst are reported; lockstep rows run once)")
     ap.add_argument("--sweep", action="store_true", help="run the rate sweep even with --only")
     ap.add_argument("--no-floors", action="store_true", help="skip the ping-pong and ddsperf floors")
+    ap.add_argument("--secure-bin", help="the nodes built with the cargo feature security (e.g. target/secure/debug, "
+                    "with --bin target/debug for the open rows of the same profile): adds the secured rows (--secure)")
     ap.add_argument("--only", help="'|'-separated row labels: run only those rows (no rate sweep)")
     args = ap.parse_args()
     out = os.path.abspath(args.out)
@@ -344,6 +348,9 @@ def main():
     go("paper rt 100 Hz pipelined, noise", "paper", "realtime", 100, "pipelined", extra=noise)
     go("paper rt 100 Hz predictive, noise", "paper", "realtime", 100, "predictive", extra=noise)
     go("paper rt 100 Hz reactive, noise", "paper", "realtime", 100, "reactive", extra=noise)
+    if args.secure_bin:  # DDS Security (issue 20): the cost of authentication and encryption
+        go("paper rt 100 Hz pipelined, secured (--secure)", "paper", "realtime", 100, "pipelined", extra=("--secure",),
+           bindir=args.secure_bin, target_dir=os.path.dirname(os.path.abspath(args.secure_bin)))
     go("paper lockstep pipelined", "paper", "lockstep", 100, "pipelined")
     go("paper lockstep predictive", "paper", "lockstep", 100, "predictive")
     go("paper lockstep reactive", "paper", "lockstep", 100, "reactive")

@@ -157,7 +157,10 @@ fn secured_paper_example_matches_the_reference_and_refuses_intruders() {
     std::fs::create_dir_all(&out).unwrap();
     let mut run = Command::new("bash");
     run.arg(root().join("launch_scripts/run_example.sh"))
-        .args(["--no-build", "--quiet", "--secure", "--mode", "lockstep", "--rate", "100", "--seed", "7", "--out"])
+        .args(["--no-build", "--quiet", "--secure", "--mode", "lockstep", "--rate", "100", "--seed", "7"])
+        // lockstep waits as long as it takes: a secured debug build on a loaded machine (the
+        // intruders' handshakes) must not turn a slow tick into a dead agent (5 s / 10 s by default)
+        .args(["--step-timeout", "30", "--world-param", "dead_agent_timeout:=300", "--out"])
         .arg(&out)
         .arg("--keystore")
         .arg(&ks)
@@ -213,7 +216,10 @@ fn secured_paper_example_matches_the_reference_and_refuses_intruders() {
     assert!(st.success(), "the secured run failed: {}", std::fs::read_to_string(out.join("logs/world.log")).unwrap());
     let got = read_json(&out.join("summary.json")).unwrap();
     let (w, g) = (num(&want, &["max_error_window"]).unwrap(), num(&got, &["max_error_window"]).unwrap());
-    eprintln!("secured lockstep max_error_window {g:.12e}, reference {w:.12e}");
+    eprintln!(
+        "secured lockstep max_error_window {g:.12e}, reference {w:.12e}; step timeouts {}, lockstep latency {}, wall {} s",
+        got["step_timeouts"], got["latency_ms"], got["wall_time_s"]
+    );
     assert!(
         (g - w).abs() / w < 1e-9,
         "the secured run's error {g:.12e} is not the reference {w:.12e}\n{}",
