@@ -212,7 +212,9 @@ fn secured_paper_example_matches_the_reference_and_refuses_intruders() {
         assert_eq!(count(&cyclone_text, key), 0, "unauthenticated Cyclone DDS received {key}: {cyclone_text}");
     }
 
-    let st = run.wait_until(Instant::now() + Duration::from_secs(900), "run_example.sh --secure").unwrap();
+    let st = run
+        .wait_until(Instant::now() + Duration::from_secs(900), "run_example.sh --secure")
+        .unwrap_or_else(|e| panic!("{e}\n{}", diagnosis(&out, &serde_json::Value::Null)));
     assert!(st.success(), "the secured run failed: {}", std::fs::read_to_string(out.join("logs/world.log")).unwrap());
     let got = read_json(&out.join("summary.json")).unwrap();
     let (w, g) = (num(&want, &["max_error_window"]).unwrap(), num(&got, &["max_error_window"]).unwrap());
