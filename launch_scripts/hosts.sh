@@ -75,7 +75,17 @@ case "${1:-}" in
     mkdir -p "${TMPDIR:-/tmp}/formation-hosts.$$"
     export FORMATION_NETNS=1 FORMATION_HOSTS_DIR="${TMPDIR:-/tmp}/formation-hosts.$$"
     trap 'rm -rf "$FORMATION_HOSTS_DIR"' EXIT
-    "$@"
+    # The command runs as a child; a SIGTERM or SIGINT to this process (a test stopping the run,
+    # Ctrl-C) is passed on to it as SIGTERM, so that it stops its nodes. Otherwise this shell would
+    # die alone and leave the command and its nodes running.
+    "$@" &
+    child=$!
+    trap 'kill -TERM "$child" 2>/dev/null || true' TERM INT
+    set +e
+    wait "$child"; rc=$?
+    # a trapped signal ends `wait` early: wait again until the child has exited
+    while kill -0 "$child" 2>/dev/null; do wait "$child"; rc=$?; done
+    exit "$rc"
     ;;
   host)
     shift
