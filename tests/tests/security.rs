@@ -10,7 +10,8 @@
 //! - a forged `/operator` (certificate of another identity CA) receives nothing and its goals are
 //!   not executed;
 //! - the genuine `/operator` identity does receive `/formation/state` (the intruder counts what
-//!   it gets: the zeros above are not a broken intruder).
+//!   it gets: the zeros above are not a broken intruder); in up to 3 tries, since rustdds 0.15.1
+//!   sometimes never delivers to a participant that joins a secured run (docs/upstream).
 //!
 //! Needs the nodes built with the cargo feature `security` in `target/secure` (tools/test.sh does:
 //! `cargo build --target-dir target/secure --features formation_node/security,...`); set
@@ -185,10 +186,22 @@ fn secured_paper_example_matches_the_reference_and_refuses_intruders() {
     assert_eq!(rc, 3, "{text}");
     assert!(text.contains("REFUSED /agent_5/sweep/velocity"), "{text}");
     assert!(text.contains("Not allowed to create a DataWriter to topic rt/agent_5/sweep/velocity"), "{text}");
-    let (rc, text) = finish(operator);
-    eprintln!("the genuine /operator (exit {rc}):\n{text}");
-    assert_eq!(rc, 0, "{text}");
-    assert!(count(&text, "state") > 0 && count(&text, "clock") > 0, "{text}");
+    // The control. rustdds 0.15.1 sometimes never delivers to a participant that joins a secured
+    // run (docs/upstream/rustdds-protected-discovery.md: a fresh-clone run here had this
+    // operator receive 0 and 0). So a genuine operator that got nothing is started again, at most
+    // twice, while the run goes on; every try is printed.
+    let mut operator = operator;
+    for attempt in 1..=3 {
+        let (rc, text) = finish(operator);
+        eprintln!("the genuine /operator, try {attempt} of 3 (exit {rc}):\n{text}");
+        assert_eq!(rc, 0, "{text}");
+        if count(&text, "state") > 0 && count(&text, "clock") > 0 {
+            break;
+        }
+        assert!(attempt < 3, "the genuine /operator received nothing in 3 tries: {text}");
+        eprintln!("RETRY: the genuine /operator received nothing (a rustdds start-up loss); starting it again");
+        operator = intruder(domain, &ks_env, Some("/operator"), &["15"]);
+    }
     let (rc, text) = finish(cyclone);
     eprintln!("unauthenticated Cyclone DDS (exit {rc}):\n{text}");
     assert_eq!(rc, 0, "{text}");
