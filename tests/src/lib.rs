@@ -102,14 +102,19 @@ pub fn spawn_example(out: &Path, domain: u16, args: &[&str]) -> Result<Guard> {
     Ok(Guard(Some(child)))
 }
 
+/// The node logs of the run in `out` (`out/logs/*`), sorted by name; none when there are none.
+pub fn run_logs(out: &Path) -> Vec<PathBuf> {
+    let mut logs: Vec<PathBuf> =
+        std::fs::read_dir(out.join("logs")).map(|r| r.flatten().map(|e| e.path()).collect()).unwrap_or_default();
+    logs.sort();
+    logs
+}
+
 /// The last `n` lines of the console log and of every node log of the run in `out` (what a test
 /// that failed on a run prints: the world's timeouts, a node that exited).
 pub fn logs_tail(out: &Path, n: usize) -> String {
     let mut files = vec![out.with_extension("console.log")];
-    let mut logs: Vec<PathBuf> =
-        std::fs::read_dir(out.join("logs")).map(|r| r.flatten().map(|e| e.path()).collect()).unwrap_or_default();
-    logs.sort();
-    files.extend(logs);
+    files.extend(run_logs(out));
     let mut text = String::new();
     for f in files {
         let body = std::fs::read_to_string(&f).unwrap_or_default();

@@ -108,10 +108,7 @@ fn diagnosis(out: &Path, summary: &serde_json::Value) -> String {
     for key in ["step_timeouts", "missed_deadlines", "missed_by_agent", "dead_agents"] {
         d += &format!("summary {key}: {}\n", summary.get(key).map(|v| v.to_string()).unwrap_or_default());
     }
-    let mut logs: Vec<_> =
-        std::fs::read_dir(out.join("logs")).map(|r| r.flatten().map(|e| e.path()).collect()).unwrap_or_default();
-    logs.sort();
-    for log in logs {
+    for log in run_logs(out) {
         let text = std::fs::read_to_string(&log).unwrap_or_default();
         let warned: Vec<&str> = text
             .lines()
