@@ -131,6 +131,33 @@ pub fn logs_tail(out: &Path, n: usize) -> String {
     text
 }
 
+/// The other processes in this process's network namespace: neither this process nor one of its
+/// ancestors (the cargo and netns.sh that started it). At the start of a test that has started
+/// nothing, they are what an earlier test left running: `pid comm: cmdline` lines.
+pub fn netns_others() -> Vec<String> {
+    let Ok(me) = std::fs::read_link("/proc/self/ns/net") else { return Vec::new() };
+    let mut mine = vec![std::process::id()];
+    let parent = |pid: u32| -> Option<u32> {
+        let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+        status.lines().find_map(|l| l.strip_prefix("PPid:")).and_then(|v| v.trim().parse().ok())
+    };
+    while let Some(pp) = parent(*mine.last().unwrap()).filter(|&p| p > 1) {
+        mine.push(pp);
+    }
+    let mut others = Vec::new();
+    for e in std::fs::read_dir("/proc").into_iter().flatten().flatten() {
+        let Some(pid) = e.file_name().to_str().and_then(|n| n.parse::<u32>().ok()) else { continue };
+        if mine.contains(&pid) || std::fs::read_link(e.path().join("ns/net")).ok().as_ref() != Some(&me) {
+            continue;
+        }
+        let comm = std::fs::read_to_string(e.path().join("comm")).unwrap_or_default();
+        let cmd = std::fs::read(e.path().join("cmdline")).unwrap_or_default();
+        let cmd: String = String::from_utf8_lossy(&cmd).replace('\0', " ").chars().take(160).collect();
+        others.push(format!("{pid} {}: {}", comm.trim(), cmd.trim()));
+    }
+    others
+}
+
 /// Run `run_example.sh` to completion (deadline `limit`) and return its summary.json.
 pub fn run_example(out: &Path, domain: u16, args: &[&str], limit: Duration) -> Result<Value> {
     let mut g = spawn_example(out, domain, args)?;

@@ -10,7 +10,7 @@
 //! - a forged `/operator` (certificate of another identity CA) receives nothing and its goals are
 //!   not executed;
 //! - the genuine `/operator` identity does receive `/formation/state` (the intruder counts what
-//!   it gets: the zeros above are not a broken intruder); in up to 3 tries, since rustdds 0.15.1
+//!   it gets: the zeros above are not a broken intruder); in up to 4 tries, since rustdds 0.15.1
 //!   sometimes never delivers to a participant that joins a secured run (docs/upstream).
 //!
 //! Needs the nodes built with the cargo feature `security` in `target/secure` (tools/test.sh does:
@@ -23,6 +23,9 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use formation_tests::*;
+
+/// The genuine operator: up to 40 s, done once it has 5 states and 5 clocks.
+const OPERATOR: &[&str] = &["40", "--until", "5"];
 
 fn secure_target() -> PathBuf {
     std::env::var_os("FORMATION_SECURE_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| root().join("target/secure"))
@@ -40,8 +43,9 @@ fn secure_bin(name: &str) -> PathBuf {
     p
 }
 
-/// An intruder process with `env` (ROS_SECURITY_* or none) and `args`; stdout captured.
-fn intruder(domain: u16, env: &[(&str, &Path)], enclave: Option<&str>, args: &[&str]) -> Child {
+/// An intruder process with `env` (ROS_SECURITY_* or none) and `args`; stdout captured; stderr
+/// to `log` (with rustdds's debug lines: the handshakes) or inherited.
+fn intruder(domain: u16, env: &[(&str, &Path)], enclave: Option<&str>, args: &[&str], log: Option<&Path>) -> Child {
     let mut c = Command::new(secure_bin("intruder"));
     c.args(args).env("ROS_DOMAIN_ID", domain.to_string()).stdin(Stdio::null()).stdout(Stdio::piped());
     for v in ["ROS_SECURITY_ENABLE", "ROS_SECURITY_STRATEGY", "ROS_SECURITY_KEYSTORE", "ROS_SECURITY_ENCLAVE_OVERRIDE"]
@@ -59,7 +63,35 @@ fn intruder(domain: u16, env: &[(&str, &Path)], enclave: Option<&str>, args: &[&
     for (k, v) in env {
         c.env(k, v);
     }
+    if let Some(log) = log {
+        c.env("FORMATION_DDS_LOG", "debug").stderr(std::fs::File::create(log).expect("intruder log"));
+    }
     c.spawn().expect("start intruder")
+}
+
+/// A participant's handshakes, from its rustdds debug log: per remote participant (GUID prefix)
+/// the last step and how many steps; and how many remotes authenticated.
+fn handshakes(log: &Path) -> String {
+    let text = std::fs::read_to_string(log).unwrap_or_default();
+    let mut last: std::collections::BTreeMap<String, (usize, String)> = Default::default();
+    for line in text.lines().filter(|l| l.contains("secure_discovery") && !l.contains("Access control check")) {
+        let lower = line.to_ascii_lowercase();
+        let Some(at) = lower.find("participant ") else { continue };
+        let id: String = line[at + 12..].chars().take_while(|c| c.is_ascii_hexdigit()).collect();
+        if id.len() != 24 {
+            continue;
+        }
+        let msg = line.split("]: ").nth(1).unwrap_or(line).replace(&id, "P");
+        let e = last.entry(id).or_default();
+        *e = (e.0 + 1, msg.chars().take(140).collect());
+    }
+    let ok = text.matches("Authenticated successfully").count();
+    let mut d =
+        format!("{} remote participants seen, {ok} authenticated successfully ({})\n", last.len(), log.display());
+    for (id, (n, msg)) in last {
+        d += &format!("  {id}: {n} steps, the last: {msg}\n");
+    }
+    d
 }
 
 /// An unauthenticated participant of another DDS: tests/python/open_intruder.py (Cyclone DDS
@@ -135,7 +167,17 @@ fn diagnosis(out: &Path, summary: &serde_json::Value) -> String {
 #[test]
 fn secured_paper_example_matches_the_reference_and_refuses_intruders() {
     let dir = tempfile::Builder::new().prefix("formation-security-").tempdir().unwrap();
-    let (domain, ks) = (31u16, dir.path().join("keystore"));
+    let t0 = Instant::now();
+    // a domain no other test uses
+    let (domain, ks) = (71u16, dir.path().join("keystore"));
+    let others = netns_others();
+    if !others.is_empty() {
+        eprintln!(
+            "LEFTOVER: {} processes of earlier tests share this network namespace:\n  {}",
+            others.len(),
+            others.join("\n  ")
+        );
+    }
     let st = Command::new("bash")
         .arg(root().join("tools/make_keystore.sh"))
         .arg(paper_example())
@@ -168,14 +210,16 @@ fn secured_paper_example_matches_the_reference_and_refuses_intruders() {
         .stdout(Stdio::null());
     let mut run = Guard(Some(run.spawn().unwrap()));
     wait_for(&out.join("logs/world.log"), "t = ", Duration::from_secs(300));
+    eprintln!("the secured run's world stepped at {:.1} s", t0.elapsed().as_secs_f64());
 
     let ks_env = [("ROS_SECURITY_KEYSTORE", ks.as_path())];
     let rogue = ks.join("rogue");
     let rogue_env = [("ROS_SECURITY_KEYSTORE", rogue.as_path())];
-    let open = intruder(domain, &[], None, &["15", "--goal"]);
-    let forged = intruder(domain, &rogue_env, Some("/operator"), &["15", "--goal"]);
-    let operator = intruder(domain, &ks_env, Some("/operator"), &["15"]);
-    let agent4 = intruder(domain, &ks_env, Some("/agent_4/agent_node"), &["5", "--sweep-as", "5"]);
+    let open = intruder(domain, &[], None, &["15", "--goal"], None);
+    let forged = intruder(domain, &rogue_env, Some("/operator"), &["15", "--goal"], None);
+    let op_log = |n: u32| dir.path().join(format!("operator_{n}.log"));
+    let operator = intruder(domain, &ks_env, Some("/operator"), OPERATOR, Some(&op_log(1)));
+    let agent4 = intruder(domain, &ks_env, Some("/agent_4/agent_node"), &["5", "--sweep-as", "5"], None);
     let cyclone = open_intruder(domain);
 
     let (rc, text) = finish(agent4);
@@ -184,20 +228,31 @@ fn secured_paper_example_matches_the_reference_and_refuses_intruders() {
     assert!(text.contains("REFUSED /agent_5/sweep/velocity"), "{text}");
     assert!(text.contains("Not allowed to create a DataWriter to topic rt/agent_5/sweep/velocity"), "{text}");
     // The control. rustdds 0.15.1 sometimes never delivers to a participant that joins a secured
-    // run (docs/upstream/rustdds-protected-discovery.md: a fresh-clone run here had this
-    // operator receive 0 and 0). So a genuine operator that got nothing is started again, at most
-    // twice, while the run goes on; every try is printed.
+    // run (docs/upstream/rustdds-protected-discovery.md: CI runs had this operator receive 0 and
+    // 0). So a genuine operator that got nothing is started again, at most 4 times in all, while
+    // the run goes on; every try is printed, a failed one with its handshakes.
     let mut operator = operator;
-    for attempt in 1..=3 {
+    for attempt in 1..=4 {
         let (rc, text) = finish(operator);
-        eprintln!("the genuine /operator, try {attempt} of 3 (exit {rc}):\n{text}");
+        eprintln!(
+            "the genuine /operator, try {attempt} of 4 at {:.1} s (exit {rc}):\n{text}",
+            t0.elapsed().as_secs_f64()
+        );
         assert_eq!(rc, 0, "{text}");
         if count(&text, "state") > 0 && count(&text, "clock") > 0 {
             break;
         }
-        assert!(attempt < 3, "the genuine /operator received nothing in 3 tries: {text}");
+        let hs = handshakes(&op_log(attempt));
+        eprintln!("its handshakes: {hs}");
+        let running = run.0.as_mut().is_some_and(|c| c.try_wait().ok().flatten().is_none());
+        assert!(
+            attempt < 4 && running,
+            "the genuine /operator received nothing in {attempt} tries (the run {}): {text}\n{hs}\n{}",
+            if running { "still running" } else { "ended" },
+            diagnosis(&out, &serde_json::Value::Null)
+        );
         eprintln!("RETRY: the genuine /operator received nothing (a rustdds start-up loss); starting it again");
-        operator = intruder(domain, &ks_env, Some("/operator"), &["15"]);
+        operator = intruder(domain, &ks_env, Some("/operator"), OPERATOR, Some(&op_log(attempt + 1)));
     }
     let (rc, text) = finish(cyclone);
     eprintln!("unauthenticated Cyclone DDS (exit {rc}):\n{text}");

@@ -5,8 +5,9 @@
 //! (`ROS_SECURITY_ENCLAVE_OVERRIDE=/agent_4/agent_node`), a genuine identity without the
 //! permission.
 //!
-//! `intruder SECONDS [--goal] [--sweep-as K]`: for SECONDS s it counts what it receives on
-//! `/formation/state`, `/agent_3/relative` and `/clock`; `--goal` publishes a collapsing
+//! `intruder SECONDS [--goal] [--sweep-as K] [--until N]`: for SECONDS s it counts what it
+//! receives on `/formation/state`, `/agent_3/relative` and `/clock` (`--until N`: it stops as soon
+//! as it has N states and N clocks, the genuine operator's control); `--goal` publishes a collapsing
 //! ManeuverGoal (s = 0.5, 0.5, 1) every 0.5 s; `--sweep-as K` publishes a SweepMessage on
 //! `/agent_K/sweep/velocity` every 0.1 s. Prints one line
 //! `intruder: state=N relative=N clock=N goals=N sweeps=N`; a publisher its permissions refuse is
@@ -24,11 +25,12 @@ struct Opts {
     seconds: f64,
     goal: bool,
     sweep_as: Option<u32>,
+    until: Option<u64>,
 }
 
 fn opts(args: &[String]) -> Result<Opts> {
-    let seconds = args.get(1).context("usage: intruder SECONDS [--goal] [--sweep-as K]")?.parse()?;
-    let mut o = Opts { seconds, goal: false, sweep_as: None };
+    let seconds = args.get(1).context("usage: intruder SECONDS [--goal] [--sweep-as K] [--until N]")?.parse()?;
+    let mut o = Opts { seconds, goal: false, sweep_as: None, until: None };
     let mut i = 2;
     while i < args.len() {
         match args[i].as_str() {
@@ -36,6 +38,10 @@ fn opts(args: &[String]) -> Result<Opts> {
             "--sweep-as" => {
                 i += 1;
                 o.sweep_as = Some(args.get(i).context("--sweep-as needs K")?.parse()?);
+            }
+            "--until" => {
+                i += 1;
+                o.until = Some(args.get(i).context("--until needs N")?.parse()?);
             }
             a => anyhow::bail!("unknown argument {a}"),
         }
@@ -109,6 +115,9 @@ async fn run(mut shell: NodeShell, o: Opts) -> Result<()> {
                 if p.publish(m).is_ok() { n_sweep += 1 }
             },
             _ = &mut end => break,
+        }
+        if o.until.is_some_and(|n| n_state >= n && n_clock >= n) {
+            break;
         }
     }
     println!("intruder: state={n_state} relative={n_rel} clock={n_clock} goals={n_goal} sweeps={n_sweep}");
