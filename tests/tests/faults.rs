@@ -274,3 +274,47 @@ fn world_killed_and_restarted() {
         "the restarted world waited for tick 0's answers:\n{world}"
     );
 }
+
+/// Lockstep with the planner killed for good at t = 5 s: the world waits for its samples
+/// `dead_agent_timeout` s in total (3 s here), declares it lost (summary `planner_lost`) and no
+/// longer waits for it. The leaders, which in lockstep wait for the planner's sample of every
+/// fix, are declared dead the same way (and the followers, which wait for the leaders' sweep
+/// messages), and the run ends. Before, every remaining tick cost one
+/// step timeout: 1500 ticks × 1 s here, 25 minutes.
+#[test]
+fn lockstep_planner_lost_for_good_the_run_ends() {
+    let dir = KeptDir::new("formation-faults-");
+    let out = dir.path().join("run");
+    let args = ["--mode", "lockstep", "--rate", "100", "--seed", "7", "--duration", "20", "--step-timeout", "1"];
+    let mut run = spawn_example(&out, 36, &[&args[..], &["--world-param", "dead_agent_timeout:=3"]].concat()).unwrap();
+    wait_for_line(&out.join("logs/world.log"), &progress(5), Duration::from_secs(120)).unwrap();
+    let planner = wait_node(run.pid(), "planner", Duration::from_secs(5)).unwrap();
+    kill9(&planner).unwrap();
+    eprintln!("planner (pid {}) killed at world t = 5 s", planner.pid);
+    let started = Instant::now();
+    let st = run.wait_until(Instant::now() + Duration::from_secs(300), "run_example.sh").unwrap_or_else(|e| {
+        panic!("{e}\n{}", logs_tail(&out, 15));
+    });
+    let console = std::fs::read_to_string(out.with_extension("console.log")).unwrap_or_default();
+    let s = read_json(&out.join("summary.json")).unwrap_or_else(|e| panic!("{e}: {st}\n{console}"));
+    eprintln!(
+        "ended {:.1} s after the kill ({st}); planner_lost {}, dead_agents {}, step_timeouts {}",
+        started.elapsed().as_secs_f64(),
+        s["planner_lost"],
+        s["dead_agents"],
+        s["step_timeouts"]
+    );
+    let lost = s["planner_lost"].as_array().expect("summary planner_lost");
+    assert_eq!(lost.len(), 1, "{s}");
+    let (t, waited) = (lost[0]["t"].as_f64().unwrap(), lost[0]["waited_s"].as_f64().unwrap());
+    assert!((5.0..=5.5).contains(&t), "declared lost at t = {t}, killed at 5 s");
+    assert!((3.0..4.0).contains(&waited), "waited {waited} s for it (dead_agent_timeout 3 s, timeouts of 1 s)");
+    let dead: Vec<u64> = s["dead_agents"].as_array().unwrap().iter().filter_map(|d| d["agent"].as_u64()).collect();
+    // the leaders wait for the planner's samples in lockstep, the followers for the leaders' sweep
+    assert!(dead.contains(&1) && dead.contains(&2), "the leaders were not declared dead: {s}");
+    // every wait is bounded: the planner's 3 s and each leader's 3 s, in timeouts of 1 s
+    let timeouts = s["step_timeouts"].as_u64().unwrap();
+    assert!(timeouts <= 12, "{timeouts} step timeouts: the lost planner is still waited for");
+    let world = std::fs::read_to_string(out.join("logs/world.log")).unwrap();
+    assert!(world.contains("the planner declared lost at t = "), "{world}");
+}

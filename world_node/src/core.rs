@@ -69,6 +69,9 @@ pub struct StateFrame {
     pub missed: u64,
 }
 
+/// The key of the planner's one entry in [`WorldCore::planner_liveness`] (agent ids start at 1).
+pub const PLANNER: AgentId = 0;
+
 /// A lockstep tick whose wait ran out.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Timeout {
@@ -78,6 +81,8 @@ pub struct Timeout {
     pub declared_dead: Vec<(AgentId, f64)>,
     /// the planner's sample for the tick is missing too
     pub planner_missing: bool,
+    /// the planner declared lost now, after this total wait (s)
+    pub planner_lost: Option<f64>,
 }
 
 /// What one realtime substep produced.
@@ -171,6 +176,11 @@ pub struct WorldCore {
     /// added sense → act latency (s)
     latency: f64,
     pub liveness: Liveness,
+    /// The planner's liveness in lockstep (one entry, [`PLANNER`]): past the same dead-agent
+    /// timeout of waiting in total it is no longer waited for, and the world holds its last
+    /// s, τ; a current sample makes it waited for again. Without it, a planner gone for good
+    /// would cost the run one step timeout a tick.
+    pub planner_liveness: Liveness,
     /// the newest stamp each agent sent (latency: commands are held back longer than their stamp)
     sent: BTreeMap<AgentId, f64>,
     /// the world has started ticking (before: a planner sample of any stamp is accepted)
@@ -243,6 +253,7 @@ impl WorldCore {
             sensors,
             latency,
             liveness: Liveness::new(cfg.dead_after),
+            planner_liveness: Liveness::new(cfg.dead_after),
             sent: BTreeMap::new(),
             running: false,
             substeps: cfg.substeps.max(1),
@@ -508,6 +519,11 @@ impl WorldCore {
         if !m.is_finite() {
             return self.reject(format_args!("a non-finite maneuver sample"));
         }
+        if self.planner_liveness.is_dead(PLANNER) && m.stamp + EPS >= self.tick_t {
+            if let Some(Change::Alive { .. }) = self.planner_liveness.answered(PLANNER) {
+                log::warn!("the planner publishes again (t = {:.3} s): waited for again", self.tick_t);
+            }
+        }
         insert_by_stamp(&mut self.maneuvers, m, |m| m.stamp);
         while self.maneuvers.len() > MANEUVER_QUEUE {
             self.maneuvers.pop_front();
@@ -693,7 +709,7 @@ impl WorldCore {
     /// Lockstep tick k: every live agent answered and the planner's sample is in.
     pub fn lockstep_ready(&self, k: u64) -> bool {
         let t = self.tick_t;
-        self.all_answered(t, k == self.steps) && self.maneuver_ready(t)
+        self.all_answered(t, k == self.steps) && (self.maneuver_ready(t) || self.planner_liveness.is_dead(PLANNER))
     }
 
     /// Lockstep tick k waited `waited` s in vain: the missing agents are counted (and declared
@@ -716,7 +732,15 @@ impl WorldCore {
                 declared_dead.push((id, waited));
             }
         }
-        Timeout { missing, declared_dead, planner_missing: !self.maneuver_ready(t) }
+        let planner_missing = !self.maneuver_ready(t) && !self.planner_liveness.is_dead(PLANNER);
+        let planner_lost = match planner_missing {
+            true => match self.planner_liveness.waited_for(PLANNER, waited, t) {
+                Some(Change::Dead { waited, .. }) => Some(waited),
+                _ => None,
+            },
+            false => None,
+        };
+        Timeout { missing, declared_dead, planner_missing, planner_lost }
     }
 
     /// Lockstep tick k is done: record it, then integrate to t_{k+1} (not after the last tick).
@@ -842,6 +866,7 @@ impl WorldCore {
                 "seed": st.imperfect.seed, "counters": self.sensors.model.counters,
             },
             "dead_agents": self.liveness.declared,
+            "planner_lost": self.planner_liveness.declared.iter().map(|d| serde_json::json!({"t": d.t, "waited_s": d.waited_s})).collect::<Vec<_>>(),
             "reconfigurations": self.reconfigurations,
             "sensing_lost": self.sight.log,
             "sweep_critical_path": self.sweep_path.as_ref().map(|p| serde_json::json!({"hops": p.hops, "chain": p.to_string()})),
@@ -1042,6 +1067,48 @@ mod tests {
         answer_all_but(&mut c, 0.03, &[]);
         assert!(!c.liveness.is_dead(5), "a current command brings it back");
         assert!(c.lockstep_ready(3));
+    }
+
+    /// A planner gone for good in lockstep: waited for until the dead-agent timeout (in total),
+    /// then the world goes on with its last s, τ, no longer waiting (not one step timeout a tick,
+    /// the hang this fixes); a current sample makes it waited for again.
+    #[test]
+    fn a_lost_planner_is_no_longer_waited_for_until_it_publishes_again() {
+        let mut c = core(Timing::Reactive, 10, 1.0);
+        c.start();
+        c.apply(sample(0.0));
+        for k in 0..5u64 {
+            let t = k as f64 / RATE;
+            c.lockstep_begin(k, Instant::now());
+            answer_all_but(&mut c, t, &[]);
+            assert_eq!(c.lockstep_ready(k), k == 0 || k >= 3, "tick {k}");
+            if !c.lockstep_ready(k) {
+                let out = c.lockstep_timeout(k, 0.5);
+                assert!(out.planner_missing && out.missing.is_empty(), "{out:?}");
+                assert_eq!(
+                    out.planner_lost,
+                    if k == 2 { Some(1.0) } else { None },
+                    "tick {k}: lost after 1 s in total"
+                );
+            }
+            c.lockstep_end(k);
+        }
+        assert_eq!(c.record.step_timeouts, 2, "two timeouts, then no more waiting");
+        assert_eq!(c.planner_liveness.declared.len(), 1);
+        assert!((c.planner_liveness.declared[0].t - 0.02).abs() < 1e-12);
+        c.lockstep_begin(5, Instant::now());
+        answer_all_but(&mut c, 0.05, &[]);
+        c.apply(sample(0.05));
+        assert!(!c.planner_liveness.is_dead(PLANNER), "a current sample: waited for again");
+        assert!(c.lockstep_ready(5));
+        c.lockstep_end(5);
+        c.lockstep_begin(6, Instant::now());
+        answer_all_but(&mut c, 0.06, &[]);
+        assert!(!c.lockstep_ready(6), "waited for again");
+        let out = c.lockstep_timeout(6, 0.5);
+        // the budget is for the whole run (as an agent's): spent, so lost again at the next wait
+        assert!(out.planner_missing);
+        assert_eq!(out.planner_lost, Some(1.5));
     }
 
     #[test]

@@ -91,7 +91,7 @@ pub struct WorldParams {
     pub max_speed: f64,
     #[serde(deserialize_with = "double")]
     pub max_turn_rate: f64,
-    /// lockstep: total wait (s) for one agent before it is declared dead
+    /// lockstep: total wait (s) for one agent, or for the planner, before it is declared dead (lost)
     #[serde(deserialize_with = "double")]
     pub dead_agent_timeout: f64,
     /// `wrapped` (default) or `linear`

@@ -165,6 +165,9 @@ pub fn log_timeout(k: u64, t: f64, timeout: Duration, dead_after: f64, out: &Tim
     for (id, waited) in &out.declared_dead {
         log::warn!("agent {id} declared dead at t = {t:.3} s after {waited:.1} s of waiting in total (dead_agent_timeout {dead_after} s): no longer waited for, its last command held");
     }
+    if let Some(waited) = out.planner_lost {
+        log::warn!("the planner declared lost at t = {t:.3} s after {waited:.1} s of waiting in total (dead_agent_timeout {dead_after} s): no longer waited for, its last s, τ held");
+    }
     log::warn!(
         "step {k} (t = {t:.3} s): timeout after {:.1} s waiting for agents {:?}{}",
         timeout.as_secs_f64(),
