@@ -50,6 +50,10 @@ pub enum ParamSetError {
 /// Every error this crate reports.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
+    /// The participant's DDS threads ended while the node ran ([`crate::dds_watch`]).
+    #[error("{0}")]
+    DdsStopped(String),
+
     /// Malformed `--ros-args` section.
     #[error("bad --ros-args: {0}")]
     Args(String),

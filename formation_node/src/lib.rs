@@ -38,6 +38,7 @@ pub mod context;
 pub mod control;
 pub mod convert;
 pub mod core_params;
+pub mod dds_watch;
 pub mod design_msg;
 pub mod error;
 pub mod logging;

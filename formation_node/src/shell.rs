@@ -3,7 +3,7 @@
 
 use std::{
     future::Future,
-    sync::{Arc, RwLock, RwLockReadGuard, RwLockWriteGuard},
+    sync::{Arc, Mutex, RwLock, RwLockReadGuard, RwLockWriteGuard},
     time::Duration,
 };
 
@@ -15,6 +15,7 @@ use crate::{
     args::{LogLevel, RosArgs},
     clock::{self, Clock},
     context,
+    dds_watch::{self, DdsThreads},
     error::{Error, Result},
     logging::{self, AsLogger, NodeLogger},
     names::NameResolver,
@@ -62,6 +63,9 @@ pub struct NodeShell {
     // Teardown order: clock task, spinner, node, context.
     clock_task: Option<JoinHandle<()>>,
     signal_task: Option<JoinHandle<()>>,
+    /// [`crate::dds_watch`]: the participant's threads, checked once a second
+    dds_task: Option<JoinHandle<()>>,
+    dds_failure: Arc<Mutex<Option<String>>>,
     spinner: Option<Spinner>,
     matches: Arc<MatchTracker>,
     node: Option<Arc<RwLock<Node>>>,
@@ -111,7 +115,9 @@ impl NodeShell {
             Some(f) if f != 0 => Some(f as u64),
             _ => None,
         };
+        let dds_before = DdsThreads::of_this_process();
         let ctx = context::create_node_context(domain, args.enclave(), &fqn, fingerprint)?;
+        let dds_own = DdsThreads::of_this_process().since(&dds_before);
         let mut node = context::create_node(&ctx, &names, &params)?;
         let logger = NodeLogger::for_node(&node, level);
         if opts.install_logger {
@@ -133,6 +139,12 @@ impl NodeShell {
 
         let token = ShutdownToken::new();
         let signal_task = if opts.signal_handlers { Some(shutdown::install_signal_handlers(&token)?) } else { None };
+        let dds_failure = Arc::new(Mutex::new(None));
+        let dds_task = match dds_own.is_empty() {
+            // no /proc, or other thread names (another rustdds): nothing to watch
+            true => None,
+            false => Some(dds_watch::spawn_watch(dds_own, token.clone(), dds_failure.clone(), Duration::from_secs(1))),
+        };
 
         log::debug!("node {fqn} on domain {domain}, use_sim_time={use_sim_time}, {} parameters", params.len());
         Ok(NodeShell {
@@ -145,6 +157,8 @@ impl NodeShell {
             stop_timeout: opts.stop_timeout,
             clock_task,
             signal_task,
+            dds_task,
+            dds_failure,
             spinner: Some(spinner),
             matches,
             node: Some(node),
@@ -297,11 +311,19 @@ impl NodeShell {
         if let Some(t) = self.signal_task.take() {
             t.abort();
         }
+        if let Some(t) = self.dds_task.take() {
+            t.abort();
+        }
         let node = self.node.take();
         let ctx = self.context.take();
-        match (node, ctx) {
+        let stopped = match (node, ctx) {
             (Some(node), Some(ctx)) => shutdown::stop_node(node, self.spinner.take(), ctx, self.stop_timeout).await,
             _ => Ok(()),
+        };
+        // a node whose DDS stopped ends with that error (its teardown errors are its consequence)
+        match self.dds_failure.lock().unwrap_or_else(|e| e.into_inner()).take() {
+            Some(why) => Err(Error::DdsStopped(why)),
+            None => stopped,
         }
     }
 }
