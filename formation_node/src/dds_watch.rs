@@ -49,9 +49,35 @@ impl DdsThreads {
         Self::from_names(v.iter().map(|(t, c)| (*t, c.as_str())))
     }
 
+    /// This process's threads that `before` did not have, once one of each known kind is there
+    /// or `wait` has passed (a new thread names itself when it starts, a moment after it exists).
+    pub fn new_since(before: &DdsThreads, wait: Duration) -> DdsThreads {
+        let end = std::time::Instant::now() + wait;
+        loop {
+            let own = DdsThreads::of_this_process().since(before);
+            let all = KNOWN.iter().all(|(_, what)| own.0.values().any(|k| k == what));
+            if all || std::time::Instant::now() >= end {
+                return own;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+
     /// The threads of `self` that `before` did not have (a participant's own, created between).
     pub fn since(&self, before: &DdsThreads) -> DdsThreads {
         DdsThreads(self.0.iter().filter(|(t, _)| !before.0.contains_key(t)).map(|(t, k)| (*t, *k)).collect())
+    }
+
+    /// These threads if they are one participant's (at most one of each kind), else none: a
+    /// participant created meanwhile elsewhere in the process makes them ambiguous, and a watch
+    /// of another participant's threads would stop this node when that one ends.
+    pub fn one_participant(self) -> DdsThreads {
+        let one = KNOWN.iter().all(|(_, what)| self.0.values().filter(|k| *k == what).count() <= 1);
+        if one {
+            self
+        } else {
+            DdsThreads::default()
+        }
     }
 
     pub fn is_empty(&self) -> bool {
@@ -116,8 +142,11 @@ mod tests {
         ]);
         let own = after.since(&before);
         assert_eq!(own.0.into_iter().collect::<Vec<_>>(), vec![(21, "event loop"), (22, "discovery")]);
-        let own = after.since(&before);
+        let own = after.since(&before).one_participant();
+        assert_eq!(own.0.len(), 2, "one participant's");
         assert_eq!(own.lost_in(&after), None, "all there");
+        // two participants' threads together are ambiguous: not watched
+        assert!(after.since(&DdsThreads::default()).one_participant().is_empty());
         // another participant of the process ending is not ours
         let other_gone = DdsThreads::from_names([(21, "RustDDS Partici"), (22, "RustDDS discove")]);
         assert_eq!(own.lost_in(&other_gone), None);
@@ -137,7 +166,14 @@ mod tests {
             let _ = rx.recv();
         });
         let t = t.unwrap();
-        let own = DdsThreads::of_this_process().since(&before);
+        let mut own = DdsThreads::of_this_process().since(&before);
+        for _ in 0..200 {
+            if own.0.values().any(|k| *k == "event loop") {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(5)); // it names itself once it runs
+            own = DdsThreads::of_this_process().since(&before);
+        }
         // (other tests of this process may start participants meanwhile: at least ours)
         assert!(own.0.values().any(|k| *k == "event loop"), "{own:?}");
         drop(tx);
