@@ -75,6 +75,21 @@ pub struct NodeShell {
 /// One participant created at a time by [`NodeShell::start_with`] (see [`DdsThreads::since`]).
 static DDS_CREATE: Mutex<()> = Mutex::new(());
 
+/// The node's context and its participant's own rustdds threads: those that appear while it is
+/// created (one participant at a time in this process, so that two nodes started together do not
+/// take each other's).
+fn create_context_watched(
+    domain: u16,
+    enclave: Option<&str>,
+    fqn: &str,
+    fingerprint: Option<u64>,
+) -> Result<(Context, DdsThreads)> {
+    let _one = DDS_CREATE.lock().unwrap_or_else(|e| e.into_inner());
+    let before = DdsThreads::of_this_process();
+    let ctx = context::create_node_context(domain, enclave, fqn, fingerprint)?;
+    Ok((ctx, DdsThreads::new_since(&before, Duration::from_millis(500)).one_participant()))
+}
+
 impl NodeShell {
     /// Start a node called `default_name` in `default_ns` (both overridable with
     /// `-r __node:=` / `-r __ns:=`), from the full command line `argv` (e.g. `std::env::args()`).
@@ -118,14 +133,7 @@ impl NodeShell {
             Some(f) if f != 0 => Some(f as u64),
             _ => None,
         };
-        // the participant's own threads: those that appear while it is created (one participant
-        // at a time in this process, so that two nodes started together do not take each other's)
-        let (ctx, dds_own) = {
-            let _one = DDS_CREATE.lock().unwrap_or_else(|e| e.into_inner());
-            let before = DdsThreads::of_this_process();
-            let ctx = context::create_node_context(domain, args.enclave(), &fqn, fingerprint)?;
-            (ctx, DdsThreads::new_since(&before, Duration::from_millis(500)).one_participant())
-        };
+        let (ctx, dds_own) = create_context_watched(domain, args.enclave(), &fqn, fingerprint)?;
         let mut node = context::create_node(&ctx, &names, &params)?;
         let logger = NodeLogger::for_node(&node, level);
         if opts.install_logger {
