@@ -364,6 +364,9 @@ impl Drop for NodeShell {
         if let Some(t) = self.signal_task.take() {
             t.abort();
         }
+        if let Some(t) = self.dds_task.take() {
+            t.abort(); // the participant's threads end with it: no loss to report
+        }
         // Dropping the spinner stops its task at its next poll; the task and the context may
         // outlive this.
         self.spinner.take();
