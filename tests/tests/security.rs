@@ -122,15 +122,57 @@ fn count(text: &str, key: &str) -> u64 {
     field.parse().expect("a count")
 }
 
-fn wait_for(path: &Path, text: &str, limit: Duration) {
+/// `run_example.sh --secure` in lockstep, the paper example, into `out`.
+fn secured_run(out: &Path, ks: &Path, domain: u16) -> Command {
+    let mut run = Command::new("bash");
+    run.arg(root().join("launch_scripts/run_example.sh"))
+        .args(["--no-build", "--quiet", "--secure", "--mode", "lockstep", "--rate", "100", "--seed", "7"])
+        // lockstep waits as long as it takes: a secured debug build on a loaded machine (the
+        // intruders' handshakes) must not turn a slow tick into a dead agent (5 s / 10 s by default)
+        .args([
+            "--step-timeout",
+            "30",
+            "--world-param",
+            "dead_agent_timeout:=300",
+            "--world-param",
+            "startup_timeout:=60",
+            "--out",
+        ])
+        .arg(out)
+        .arg("--keystore")
+        .arg(ks)
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .env("CARGO_TARGET_DIR", secure_target())
+        .stdin(Stdio::null())
+        .stdout(Stdio::null());
+    run
+}
+
+/// Until the secured formation runs (the world's progress line for t = 5 s, with no step
+/// timeout before it), or why not: a step timeout (a follower that never answers: a handshake
+/// that never completed), the run exited (the world's start-up timeout), or `limit` passed.
+fn started(out: &Path, run: &mut Guard, limit: Duration) -> Result<(), String> {
+    let log = out.join("logs/world.log");
     let end = Instant::now() + limit;
-    while Instant::now() < end {
-        if std::fs::read_to_string(path).is_ok_and(|s| s.contains(text)) {
-            return;
+    loop {
+        let text = std::fs::read_to_string(&log).unwrap_or_default();
+        let timeout = text.lines().find(|l| l.contains("timeout after") && !l.contains("[rustdds::"));
+        if text.contains(&progress(5)) && timeout.is_none() {
+            return Ok(());
+        }
+        let exited = run.0.as_mut().and_then(|c| c.try_wait().ok().flatten());
+        if timeout.is_some() || exited.is_some() || Instant::now() > end {
+            let tail: Vec<&str> = text.lines().filter(|l| !l.contains("[rustdds::")).collect();
+            let tail = tail[tail.len().saturating_sub(5)..].join("\n  ");
+            let what = match (exited, timeout) {
+                (Some(st), _) => format!("the run exited ({st})"),
+                (None, Some(l)) => format!("a step timed out: {l}"),
+                (None, None) => format!("not at t = 5 s in {limit:?}"),
+            };
+            return Err(format!("{what}; world.log:\n  {tail}"));
         }
         std::thread::sleep(Duration::from_millis(200));
     }
-    panic!("{} never contained {text:?}", path.display());
 }
 
 /// What a failed run tells: the world's timeouts and declared-dead agents (summary.json and
@@ -195,22 +237,31 @@ fn secured_paper_example_matches_the_reference_and_refuses_intruders() {
 
     let out = dir.path().join("secure");
     std::fs::create_dir_all(&out).unwrap();
-    let mut run = Command::new("bash");
-    run.arg(root().join("launch_scripts/run_example.sh"))
-        .args(["--no-build", "--quiet", "--secure", "--mode", "lockstep", "--rate", "100", "--seed", "7"])
-        // lockstep waits as long as it takes: a secured debug build on a loaded machine (the
-        // intruders' handshakes) must not turn a slow tick into a dead agent (5 s / 10 s by default)
-        .args(["--step-timeout", "30", "--world-param", "dead_agent_timeout:=300", "--out"])
-        .arg(&out)
-        .arg("--keystore")
-        .arg(&ks)
-        .env("ROS_DOMAIN_ID", domain.to_string())
-        .env("CARGO_TARGET_DIR", secure_target())
-        .stdin(Stdio::null())
-        .stdout(Stdio::null());
-    let mut run = Guard(Some(run.spawn().unwrap()));
-    wait_for(&out.join("logs/world.log"), "t = ", Duration::from_secs(300));
-    eprintln!("the secured run's world stepped at {:.1} s", t0.elapsed().as_secs_f64());
+    // The secured run, started again (new participants, new handshakes) if its start-up fails:
+    // rustdds 0.15.1 sometimes never completes a handshake (docs/upstream/rustdds-handshake-
+    // resend-expiry.md; a CI run had the world time out waiting for follower 6's subscription,
+    // a run here had every follower wait for its neighbours' sweep at tick 0 for ever).
+    let mut run = None;
+    for attempt in 1..=3 {
+        let _ = std::fs::remove_dir_all(&out);
+        std::fs::create_dir_all(&out).unwrap();
+        let mut g = Guard(Some(secured_run(&out, &ks, domain).spawn().unwrap()));
+        match started(&out, &mut g, Duration::from_secs(300)) {
+            Ok(()) => {
+                run = Some(g);
+                break;
+            }
+            Err(why) if attempt < 3 => {
+                eprintln!("RETRY: the secured run did not start ({why}); starting it again");
+                g.stop();
+            }
+            Err(why) => {
+                panic!("the secured run did not start in 2 tries: {why}\n{}", diagnosis(&out, &serde_json::Value::Null))
+            }
+        }
+    }
+    let mut run = run.expect("started");
+    eprintln!("the secured run reached t = 5 s at {:.1} s", t0.elapsed().as_secs_f64());
 
     let ks_env = [("ROS_SECURITY_KEYSTORE", ks.as_path())];
     let rogue = ks.join("rogue");
