@@ -733,12 +733,9 @@ impl WorldCore {
             }
         }
         let planner_missing = !self.maneuver_ready(t) && !self.planner_liveness.is_dead(PLANNER);
-        let planner_lost = match planner_missing {
-            true => match self.planner_liveness.waited_for(PLANNER, waited, t) {
-                Some(Change::Dead { waited, .. }) => Some(waited),
-                _ => None,
-            },
-            false => None,
+        let planner_lost = match planner_missing.then(|| self.planner_liveness.waited_for(PLANNER, waited, t)) {
+            Some(Some(Change::Dead { waited, .. })) => Some(waited),
+            _ => None,
         };
         Timeout { missing, declared_dead, planner_missing, planner_lost }
     }
