@@ -128,20 +128,30 @@ class ActionAgainstTheExample(unittest.TestCase):
         answered += 1
         log.append(("canceled", at, r["s"]))
 
-        # a running goal preempted by a newer one
-        a = subprocess.Popen([PY, SEND, "--json", "--action", "on", "--action-wait", "20", "--timeout", "20",
-                              "--s", "1", "1.5", "1", "--tau", "0", "0", "0", "--duration", "8", "--follow"],
+        # a running goal preempted by a newer one. B is sent once A is accepted and has feedback, and
+        # A lasts 30 s: a fresh rclpy process can take several seconds to discover the action server
+        # (CI once saw an 8 s A succeed before B, sent 3 s after A's start, arrived)
+        a = subprocess.Popen([PY, SEND, "--json", "--action", "on", "--action-wait", "20", "--timeout", "60",
+                              "--s", "1", "1.5", "1", "--tau", "0", "0", "0", "--duration", "30", "--follow"],
                              stdout=subprocess.PIPE, text=True, cwd=ROOT)
-        time.sleep(3.0)
+        ev_a = []
+        for line in a.stdout:
+            if line.startswith("{"):
+                ev_a.append(json.loads(line))
+                if ev_a[-1]["event"] in ("feedback", "result", "rejected", "error"):
+                    break
+        self.assertIsNotNone(first(ev_a, "feedback"), f"goal A has no feedback before B: {ev_a}")
+        t_b = time.monotonic()
         rc_b, ev_b, err_b = send("--s", "1", "1", "1", "--tau", "0.5", "0", "0", "--duration", "1", "--follow")
-        out_a, _ = a.communicate(timeout=60)
-        ev_a = [json.loads(x) for x in out_a.splitlines() if x.startswith("{")]
+        t_b = time.monotonic() - t_b
+        out_a, _ = a.communicate(timeout=90)
+        ev_a += [json.loads(x) for x in out_a.splitlines() if x.startswith("{")]
         r_a = check_followed(a.returncode, ev_a, "", "preempted goal")
-        self.assertEqual(r_a["outcome"], "PREEMPTED", r_a)
+        self.assertEqual(r_a["outcome"], "PREEMPTED", f"{r_a}\nB took {t_b:.1f} s: {ev_b}\n{err_b}")
         r_b = check_followed(rc_b, ev_b, err_b, "preempting goal")
         self.assertEqual(r_b["outcome"], "SUCCEEDED", r_b)
         answered += 2
-        log.append(("preempted", r_a["reason"]))
+        log.append(("preempted", r_a["reason"], f"B answered in {t_b:.1f} s"))
         self.assertEqual(answered, 20, "goals lost")
         print(f"\n20 of 20 answered: {json.dumps(log)}", file=sys.stderr)
 
