@@ -11,7 +11,7 @@
 #          [--duration S] [--real-time-factor X] [--seed N] [--host-network] [--release|--debug]
 #          [--no-build] [--reverse-order] [--late ID:SECONDS] [--noise-pos M] [--noise-yaw RAD]
 #          [--loop-qos reliable|best_effort] [--quiet] [--hosts [--netem "delay 5ms"]] [--world-param NAME:=VALUE]... [--planner-param NAME:=VALUE]... [--installed]
-#          [--platform single_integrator|omni|diff_drive_payload] [--supervise] [--secure]
+#          [--platform single_integrator|omni|diff_drive_payload] [--supervise] [--secure] [--max-input-age S|auto|off]
 # --secure: DDS Security (issue 20): builds the nodes with the cargo feature `security` (OpenSSL
 #   compiled from source by openssl-src: a C compiler, make, perl), makes the formation's keystore in OUT/keystore
 #   (tools/make_keystore.sh: one identity per node, permissions from the formation's graph; the
@@ -40,6 +40,10 @@
 # --loop-qos: reliability of the in-loop readers (measurements, sweep, cmd_vel_stamped); default
 #   reliable; best_effort saves the ACKNACK traffic (about 20 % of an agent's CPU, measured) but
 #   loses samples under overload (see docs/BENCHMARKS.md).
+# --max-input-age S|auto|off: every agent sheds, unprocessed, an input stamped more than S s before the
+#   world's clock (issue 21: a node that fell behind skips to the present instead of working
+#   through a backlog; counted as `shed` in its closing line); default in realtime (ticks ahead +
+#   3) periods (auto), in lockstep off (the agents' own default, 64 periods: only a replayed history).
 # Build profile: realtime uses the release build unless --debug; lockstep the debug build unless
 #   --release.
 # Leaves in the output folder: logs/*.log, params/*.yaml, trajectory.csv, summary.json, *.png.
@@ -54,6 +58,7 @@ ROOT=$(dirname "$HERE")
 MODE=lockstep RATE=100 LAW="" OUT="$ROOT/out/example" SCENARIO="" FORMATION="$ROOT/config/paper_example.yaml"
 DURATION="" RTF=1 SEED="" HOSTNET=0 PROFILE="" BUILD=1 REVERSE=0 LATE="" QUIET=0 TIMING=""
 NOISE_POS=0 NOISE_YAW=0 LOOP_QOS=""
+MAX_AGE=""
 STEP_TIMEOUT=5 STARTUP_TIMEOUT=90 HOSTS=0 NETEM="" WORLD_EXTRA=() PLANNER_EXTRA=() INSTALLED=0
 RECORD="" PLATFORM="" SUPERVISE=0 SECURE=0 KEYSTORE=""
 
@@ -68,6 +73,7 @@ while [ $# -gt 0 ]; do
     --timing) need "$@"; TIMING=$2; shift 2 ;;
     --noise-pos) need "$@"; NOISE_POS=$2; shift 2 ;;
     --loop-qos) need "$@"; LOOP_QOS=$2; shift 2 ;;
+    --max-input-age) need "$@"; MAX_AGE=$2; shift 2 ;;
     --noise-yaw) need "$@"; NOISE_YAW=$2; shift 2 ;;
     --out) need "$@"; OUT=$2; shift 2 ;;
     --scenario) need "$@"; SCENARIO=$2; shift 2 ;;
@@ -221,9 +227,7 @@ mapfile -t LEADERS < <(printf '%s\n' "${LEADERS[@]}" | sort -n)
 mapfile -t FOLLOWERS < <(printf '%s\n' "${FOLLOWERS[@]}" | sort -n)
 
 PIDS=() NAMES=()
-cleanup() {
-  local rc=$?
-  trap - EXIT INT TERM
+stop_all() { # SIGTERM to every process started, up to 5 s to say their closing lines, then SIGKILL
   for pid in "${PIDS[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
   for _ in $(seq 50); do
     local alive=0
@@ -233,6 +237,11 @@ cleanup() {
   done
   for pid in "${PIDS[@]}"; do kill -KILL "$pid" 2>/dev/null || true; done
   wait 2>/dev/null || true
+}
+cleanup() {
+  local rc=$?
+  trap - EXIT INT TERM
+  stop_all
   exit "$rc"
 }
 trap cleanup EXIT
@@ -277,6 +286,18 @@ if [ "$TIMING" != reactive ]; then
 fi
 # every agent runs at the world's rate (T = 1 / rate for the prediction)
 AGENT=(-p "timing:=$TIMING" -p "control_rate:=$RATE" -p "loop_qos:=$LOOP_QOS")
+# bounded input age (issue 21): realtime (ticks ahead + 3) periods
+[ "$MAX_AGE" = auto ] && { [ "$MODE" = realtime ] && MAX_AGE="" || MAX_AGE=off; }
+if [ -z "$MAX_AGE" ] && [ "$MODE" = realtime ]; then
+  AHEAD=0
+  case "$TIMING" in predictive) AHEAD=1 ;; pipelined) AHEAD=2 ;; pipelined_3) AHEAD=3 ;; pipelined_4) AHEAD=4 ;; esac
+  MAX_AGE=$(awk -v a="$AHEAD" -v r="$RATE" 'BEGIN { printf "%.6f", (a + 3) / r }')
+fi
+case "$MAX_AGE" in
+  ""|off) ;;
+  *) awk -v x="$MAX_AGE" 'BEGIN { exit !(x + 0 > 0) }' || die "--max-input-age must be a positive number of seconds, auto or off, not '$MAX_AGE'"
+     AGENT+=(-p "max_input_age:=$MAX_AGE") ;;
+esac
 if [ "$SUPERVISE" = 1 ]; then
   AGENT+=(-p "status_period:=0.2" -p "follow_design:=true")
   PLANNER_EXTRA+=(-p "supervise:=true")
@@ -352,6 +373,9 @@ if [ -n "$RECORD_PID" ]; then # SIGINT: formation_record finishes the file (summ
 fi
 [ "$WORLD_RC" = 0 ] || { echo "run_example: world_node failed (exit $WORLD_RC); last lines:" >&2; tail -n 30 "$OUT/logs/world.log" >&2; exit 1; }
 [ -f "$OUT/summary.json" ] || die "world_node wrote no summary.json"
+# the agents' closing counters (what each shed, issue 21) into summary.json, once they stopped
+stop_all
+"${EXE[formation]}" collect "$OUT" > "$OUT/logs/collect.log" 2>&1 || echo "run_example: collecting the agents' counters failed (see $OUT/logs/collect.log)" >&2
 "${EXE[formation]}" plot "$OUT" --formation "$FORMATION" > "$OUT/logs/plot.log" 2>&1 || echo "run_example: plotting failed (see $OUT/logs/plot.log)" >&2
 say "summary ($OUT/summary.json):"
 [ "$QUIET" = 1 ] || cat "$OUT/summary.json"

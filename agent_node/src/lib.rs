@@ -80,11 +80,13 @@ pub enum Rejected {
         step: u64,
         newest: u64,
     },
-    /// Stamped more than [`STEP_WINDOW`] periods before the world's present (its `/clock`): old
-    /// history replayed by DDS to a follower that (re)joined.
+    /// Stamped more than the input age bound (`periods`, [`FollowerStep::set_max_input_age`];
+    /// default [`STEP_WINDOW`]) before the world's present (its `/clock`): old history replayed
+    /// by DDS to a follower that (re)joined, or a backlog shed (issue 21).
     Old {
         stamp: f64,
         now: f64,
+        periods: u64,
     },
 }
 
@@ -95,7 +97,7 @@ impl std::fmt::Display for Rejected {
             Rejected::NotFinite { sender } => write!(f, "non-finite value in a message about agent {sender}"),
             Rejected::Stale { step, newest } => write!(f, "message for step {step}, older than the window ending at step {newest}"),
             Rejected::Future { step, newest } => write!(f, "message for step {step}, more than {FUTURE_LIMIT} steps after the world's newest step {newest}"),
-            Rejected::Old { stamp, now } => write!(f, "message stamped {stamp:.3} s, more than {STEP_WINDOW} periods before the world's clock {now:.3} s (old history)"),
+            Rejected::Old { stamp, now, periods } => write!(f, "message stamped {stamp:.3} s, more than {periods} periods before the world's clock {now:.3} s (old history, or a backlog shed)"),
         }
     }
 }
@@ -146,6 +148,10 @@ pub struct Counters {
     /// Inputs held until the world's clock was known ([`FollowerStep::follow_clock`]) and
     /// dropped because too many were waiting.
     pub held_dropped: u64,
+    /// Inputs shed unprocessed as [`Rejected::Old`]: stamped more than the input age bound
+    /// before the world's clock (issue 21: a node that fell behind skips to the present instead of
+    /// working through a backlog; also counted in `rejected`).
+    pub shed: u64,
 }
 
 /// At most this many inputs wait for the first `/clock` (the newest are kept).
@@ -177,6 +183,8 @@ pub struct FollowerStep {
     /// Follow the world's clock (sim time): inputs wait for its first value, inputs stamped
     /// before its present minus the window are old history, a backward jump is a world restart.
     clock: ClockState,
+    /// The input age bound, in control periods ([`Self::set_max_input_age`]).
+    max_age: u64,
     pub counters: Counters,
 }
 
@@ -215,8 +223,24 @@ impl FollowerStep {
             last_command_step: None,
             session: Default::default(),
             clock: ClockState::Off,
+            max_age: STEP_WINDOW,
             counters: Counters::default(),
         }
+    }
+
+    /// Shed inputs stamped more than `periods` control periods before the world's clock
+    /// (with [`Self::follow_clock`]; at least 1, at most [`STEP_WINDOW`], the default). Such an
+    /// input can no longer make a command on time: a realtime follower that fell behind skips to
+    /// the present instead of working through its backlog (issue 21), and what it would have sent
+    /// its sweep partners for that step is not sent (they would shed it too). In lockstep the
+    /// clock waits for every tick's answers, so nothing is ever that old but a replayed history.
+    pub fn set_max_input_age(&mut self, periods: u64) {
+        self.max_age = periods.clamp(1, STEP_WINDOW);
+    }
+
+    /// The input age bound in control periods ([`Self::set_max_input_age`]).
+    pub fn max_input_age(&self) -> u64 {
+        self.max_age
     }
 
     /// The agents whose messages the oldest step in progress still waits for (ascending): a
@@ -269,7 +293,7 @@ impl FollowerStep {
     /// inputs are held (a follower that (re)joins a running team is first replayed the history
     /// of its topics, older than the present: a reliable transient-local writer keeps every
     /// sample a dead reader never acknowledged, and replays them all); then inputs stamped more
-    /// than [`STEP_WINDOW`] periods before the clock are rejected as [`Rejected::Old`], and the
+    /// than the input age bound ([`Self::set_max_input_age`]) before the clock are rejected as [`Rejected::Old`], and the
     /// clock jumping back (the world restarted: ROS's convention for a backward time jump) starts
     /// a new session.
     pub fn follow_clock(&mut self) {
@@ -377,13 +401,15 @@ impl FollowerStep {
             }
             ClockState::At(now, old) => {
                 let now = *now;
-                if stamp < now - STEP_WINDOW as f64 * self.h {
+                let periods = self.max_age;
+                if stamp < now - periods as f64 * self.h {
                     old.push_back(input);
                     if old.len() > OLD_KEPT {
                         old.pop_front();
                     }
                     self.counters.rejected += 1;
-                    return Err(Rejected::Old { stamp, now });
+                    self.counters.shed += 1;
+                    return Err(Rejected::Old { stamp, now, periods });
                 }
             }
         }

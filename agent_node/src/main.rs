@@ -72,7 +72,9 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let Setup { p, fingerprint, base, own, watchdog_timeout } = setup(&shell)?;
     let (id, timing, loop_qos) = (p.agent_id, own.timing, own.loop_qos);
     let tracking = p.law == formation_core::config::LawKind::Tracking;
+    let max_age = formation_node::control::max_input_age_periods("agent_node", own.max_input_age, p.control_rate)?;
     let mut step = FollowerStep::with_timing(p, timing);
+    step.set_max_input_age(max_age);
     let driver = base.driver(timing);
     if driver.needs_odometry() {
         log::info!("follower {id}: {}", base.describe());
@@ -87,6 +89,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     // rejected, a backward jump of the clock is a world restart; agent_node::FollowerStep::follow_clock)
     if clock.is_sim() {
         step.follow_clock();
+        log::info!("follower {id}: inputs older than {max_age} periods before the world's clock are shed");
     }
     let sweep_inputs = step.sweep_inputs();
     let follower = Follower::new(step, timing, clock.is_sim(), fingerprint);

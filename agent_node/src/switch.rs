@@ -101,6 +101,7 @@ impl FollowerSwitch {
             Role::Member(AgentParams::Follower(p)) => {
                 let neighbours = p.neighbors;
                 let mut step = FollowerStep::with_timing(p, self.timing);
+                step.set_max_input_age(self.current.max_input_age());
                 if self.follow_clock {
                     step.follow_clock();
                 }

@@ -299,3 +299,69 @@ fn held_inputs_released_without_a_clock() {
         Err(agent_node::Rejected::Old { .. })
     ));
 }
+
+/// Follower `id`, stopped (SIGSTOP) from tick `from` while the team runs on, resumes at the
+/// world's tick `now_k`: it first sees the world's present clock (a keep-last-1 topic), then its
+/// whole backlog in order, as a reliable writer replays every unacknowledged sample. Returns the
+/// stamps of the backlog's inputs and the steps it commanded while working through it.
+fn resume_after_stop(t: &mut Team, id: AgentId, mut n: FollowerStep, from: u64, now_k: u64) -> (Vec<f64>, Vec<u64>) {
+    let mut outs = n.clock(now_k as f64 * H);
+    let mut stamps = Vec::new();
+    for i in n.neighbours() {
+        for &(step, stamp, g_rel) in t.rels.get(&(id, i)).into_iter().flatten().filter(|r| r.0 >= from) {
+            stamps.push(stamp);
+            outs.extend(n.handle(Input::Relative { step, stamp, target: i, g_rel }).unwrap_or_default());
+        }
+        for &(step, stamp, kind, value) in t.sweeps.get(&i).into_iter().flatten().filter(|m| m.0 >= from) {
+            stamps.push(stamp);
+            outs.extend(n.handle(Input::Sweep { step, stamp, sender: i, kind, value }).unwrap_or_default());
+        }
+    }
+    let commanded =
+        outs.iter().filter_map(|o| if let Output::Command { step, .. } = o { Some(*step) } else { None }).collect();
+    t.nodes.insert(id, n);
+    let mut queue: VecDeque<(AgentId, Output)> = outs.into_iter().map(|o| (id, o)).collect();
+    t.drain(&mut queue);
+    (stamps, commanded)
+}
+
+/// Issue 21, bounded latency: a follower stopped for 30 ticks and resumed with its backlog sheds,
+/// unprocessed, every input stamped more than its age bound (5 periods) before the world's clock —
+/// exactly those (counted from the replayed stamps) — commands no step that is already past, and
+/// the whole team commands every step again from the next tick on. With the default bound (64
+/// periods) the same backlog is worked through: commands for steps long past.
+#[test]
+fn a_follower_behind_sheds_its_backlog_and_keeps_up() {
+    for (bound, sheds) in [(5u64, true), (agent_node::STEP_WINDOW, false)] {
+        let mut t = Team::new(Timing::Pipelined, 1000, true);
+        for n in t.nodes.values_mut() {
+            n.set_max_input_age(bound);
+        }
+        for k in 0..50 {
+            t.tick(k);
+        }
+        let stopped = t.nodes.remove(&5).unwrap();
+        for k in 50..80 {
+            t.tick(k);
+        }
+        let before = stopped.counters.shed;
+        let (stamps, commanded) = resume_after_stop(&mut t, 5, stopped, 50, 80);
+        let now = 80.0 * H;
+        let n = &t.nodes[&5];
+        let expected = stamps.iter().filter(|&&s| s < now - bound as f64 * H).count() as u64;
+        assert_eq!(n.counters.shed - before, expected, "bound {bound}: shed");
+        assert_eq!(expected > 0, sheds, "bound {bound}: {} inputs replayed", stamps.len());
+        let past = commanded.iter().filter(|&&k| k + 5 < 80).count(); // more than 5 ticks past
+        if sheds {
+            assert_eq!(past, 0, "bound {bound}: commanded steps long past: {commanded:?}");
+        } else {
+            assert!(past > 0, "bound {bound}: the backlog was not worked through: {commanded:?}");
+        }
+        for k in 80..120 {
+            t.tick(k);
+        }
+        for k in 82..120 {
+            assert!(t.all_commanded(k).is_empty(), "bound {bound}: step {k} not commanded by {:?}", t.all_commanded(k));
+        }
+    }
+}

@@ -140,6 +140,10 @@ pub(crate) enum Cmd {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Add the agents' closing counters (DIR/logs/agent_*.log, leader_*.log: what each shed,
+    /// its inbox's drops and rejections) to DIR/summary.json as `agents_closing`
+    /// (`run_example.sh` does it once the agents have stopped).
+    Collect { dir: PathBuf },
     /// Plot DIR/trajectory.csv (from `simulate` or the world node) into DIR/paths.png and
     /// DIR/errors.png.
     Plot {

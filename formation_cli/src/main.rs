@@ -76,6 +76,7 @@ fn run(cli: Cli) -> Result<u8, Fail> {
         }
         Cmd::Enclaves { file } => commands::enclaves::cmd_enclaves(&file),
         Cmd::Redesign { file, lose, out } => commands::reconfig::cmd_redesign(&file, &lose, out.as_deref()),
+        Cmd::Collect { dir } => commands::collect::cmd_collect(&dir),
         Cmd::Plot { dir, formation } => commands::plot::cmd_plot(&dir, formation.as_deref()),
         Cmd::Design { shape, out } => {
             let file = ShapeFile::load(&shape)?;

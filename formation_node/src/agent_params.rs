@@ -47,6 +47,11 @@ pub struct AgentNodeParams {
     pub status_period: f64,
     /// take the supervisor's `/formation/design` (issue 19): switch at its apply tick
     pub follow_design: bool,
+    /// s (sim time): inputs stamped longer than this before the world's clock are shed
+    /// unprocessed (issue 21, bounded latency); default 64 control periods (only a replayed
+    /// history is that old). `run_example.sh --mode realtime` gives (ticks ahead + 3) periods.
+    #[serde(deserialize_with = "opt_double")]
+    pub max_input_age: Option<f64>,
 }
 
 impl Default for AgentNodeParams {
@@ -66,6 +71,7 @@ impl Default for AgentNodeParams {
             maneuver_rejoin: None,
             status_period: 0.0,
             follow_design: false,
+            max_input_age: None,
         }
     }
 }

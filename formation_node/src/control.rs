@@ -160,6 +160,26 @@ pub fn watchdog_timeout(node: &str, set: Option<f64>, control_rate: f64) -> crat
     Ok(t)
 }
 
+/// The input age bound when `max_input_age` is not given, in control periods: only a history
+/// replayed to a (re)joining node is that old.
+pub const DEFAULT_INPUT_AGE_PERIODS: u64 = 64;
+
+/// The `max_input_age` parameter (s, positive) in whole control periods (rounded up, at least
+/// 1, at most [`DEFAULT_INPUT_AGE_PERIODS`]); the default when it is not given.
+pub fn max_input_age_periods(node: &str, set: Option<f64>, control_rate: f64) -> crate::Result<u64> {
+    let Some(t) = set else { return Ok(DEFAULT_INPUT_AGE_PERIODS) };
+    if !(t.is_finite() && t > 0.0) {
+        return Err(crate::Error::ParamStruct {
+            node: node.into(),
+            name: "max_input_age".into(),
+            source_desc: None,
+            reason: format!("{t} must be a positive number of seconds"),
+        });
+    }
+    let periods = (t * control_rate - 1e-9).ceil().max(1.0);
+    Ok((periods as u64).min(DEFAULT_INPUT_AGE_PERIODS))
+}
+
 /// The first `n` of a kind are said, then every `every`-th.
 fn say(n: u64, every: u64) -> bool {
     n <= 10 || n.is_multiple_of(every)
@@ -393,6 +413,20 @@ impl<S: ControlStep> AgentCore<S> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_input_age_is_whole_periods_rounded_up_within_the_window() {
+        // 0.05 s at 100 Hz: 5 periods (not 6 from 5.000000000000001)
+        assert_eq!(max_input_age_periods("n", Some(0.05), 100.0).unwrap(), 5);
+        assert_eq!(max_input_age_periods("n", Some(0.051), 100.0).unwrap(), 6);
+        assert_eq!(max_input_age_periods("n", Some(1e-6), 100.0).unwrap(), 1);
+        assert_eq!(max_input_age_periods("n", Some(100.0), 100.0).unwrap(), DEFAULT_INPUT_AGE_PERIODS);
+        assert_eq!(max_input_age_periods("n", None, 100.0).unwrap(), DEFAULT_INPUT_AGE_PERIODS);
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            let e = max_input_age_periods("agent_node", Some(bad), 100.0).unwrap_err().to_string();
+            assert!(e.contains("max_input_age") && e.contains("agent_node"), "{e}");
+        }
+    }
     use formation_core::platform::{Platform, PlatformKind};
 
     /// A law that answers input `x` with a sweep message and the command (x, 0, 0) for the

@@ -63,8 +63,13 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let mut inbox: Inbox<AgentEvent<Input>> = Inbox::new(reader::DEFAULT_CAPACITY);
     let clock = shell.clock().clone();
     let c = clock.clone();
-    // sim time: a fix stamped more than the step window before the world's clock is old
-    let max_age = clock.is_sim().then_some(leader_node::STEP_WINDOW as f64 / rate);
+    // sim time: a fix stamped more than `max_input_age` (default the step window) before the
+    // world's clock is old: shed (issue 21), counted with the inbox's rejections
+    let periods = formation_node::control::max_input_age_periods("leader_node", own.max_input_age, rate)?;
+    let max_age = clock.is_sim().then_some(periods.min(leader_node::STEP_WINDOW) as f64 / rate);
+    if clock.is_sim() {
+        log::info!("leader {id}: GPS fixes older than {periods} periods before the world's clock are shed");
+    }
     inbox.forward(
         shell.subscription::<AgentPose>("gps", qos::control_reader(loop_qos))?,
         &format!("/agent_{id}/gps"),

@@ -1,6 +1,7 @@
 //! One module per subcommand, and what several of them share.
 
 pub(crate) mod check;
+pub(crate) mod collect;
 pub(crate) mod design;
 pub(crate) mod enclaves;
 pub(crate) mod params;
