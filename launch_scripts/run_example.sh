@@ -41,9 +41,11 @@
 #   reliable; best_effort saves the ACKNACK traffic (about 20 % of an agent's CPU, measured) but
 #   loses samples under overload (see docs/BENCHMARKS.md).
 # --max-input-age S|auto|off: every agent sheds, unprocessed, an input stamped more than S s before the
-#   world's clock (issue 21: a node that fell behind skips to the present instead of working
-#   through a backlog; counted as `shed` in its closing line); default in realtime (ticks ahead +
-#   3) periods (auto), in lockstep off (the agents' own default, 64 periods: only a replayed history).
+#   world's clock (issue 21, an experiment: a node that fell behind skips to the present instead
+#   of working through a backlog; counted as `shed` in summary.json's agents_closing); auto:
+#   (ticks ahead + 3) periods; default off (the agents' own bound, 64 periods: only a replayed
+#   history is that old). Measured in docs/DESIGN.md ("Shedding old inputs"): it does not keep a
+#   team above its capacity from the all-missed state, and a tight bound cuts the prediction chain.
 # Build profile: realtime uses the release build unless --debug; lockstep the debug build unless
 #   --release.
 # Leaves in the output folder: logs/*.log, params/*.yaml, trajectory.csv, summary.json, *.png.
@@ -286,15 +288,15 @@ if [ "$TIMING" != reactive ]; then
 fi
 # every agent runs at the world's rate (T = 1 / rate for the prediction)
 AGENT=(-p "timing:=$TIMING" -p "control_rate:=$RATE" -p "loop_qos:=$LOOP_QOS")
-# bounded input age (issue 21): realtime (ticks ahead + 3) periods
-[ "$MAX_AGE" = auto ] && { [ "$MODE" = realtime ] && MAX_AGE="" || MAX_AGE=off; }
-if [ -z "$MAX_AGE" ] && [ "$MODE" = realtime ]; then
+# bounded input age (issue 21, --max-input-age): auto = (ticks ahead + 3) periods
+[ -n "$MAX_AGE" ] || MAX_AGE=off
+if [ "$MAX_AGE" = auto ]; then
   AHEAD=0
   case "$TIMING" in predictive) AHEAD=1 ;; pipelined) AHEAD=2 ;; pipelined_3) AHEAD=3 ;; pipelined_4) AHEAD=4 ;; esac
   MAX_AGE=$(awk -v a="$AHEAD" -v r="$RATE" 'BEGIN { printf "%.6f", (a + 3) / r }')
 fi
 case "$MAX_AGE" in
-  ""|off) ;;
+  off) ;;
   *) awk -v x="$MAX_AGE" 'BEGIN { exit !(x + 0 > 0) }' || die "--max-input-age must be a positive number of seconds, auto or off, not '$MAX_AGE'"
      AGENT+=(-p "max_input_age:=$MAX_AGE") ;;
 esac

@@ -49,7 +49,7 @@ pub struct AgentNodeParams {
     pub follow_design: bool,
     /// s (sim time): inputs stamped longer than this before the world's clock are shed
     /// unprocessed (issue 21, bounded latency); default 64 control periods (only a replayed
-    /// history is that old). `run_example.sh --mode realtime` gives (ticks ahead + 3) periods.
+    /// history is that old). `run_example.sh --max-input-age auto` gives (ticks ahead + 3) periods.
     #[serde(deserialize_with = "opt_double")]
     pub max_input_age: Option<f64>,
 }
