@@ -56,6 +56,8 @@ fn check_prints_the_critical_path_and_the_pipeline_depth() {
     assert_eq!(v["sweep_critical_path"]["hops"], 10);
     assert_eq!((v["pipeline"]["lookahead"].as_u64(), v["pipeline"]["fits"].as_bool()), (Some(4), Some(false)));
     assert_eq!(v["pipeline"]["timing"], "pipelined_4");
+    assert_eq!(v["attitude_wraps"], serde_json::json!([]), "the paper example has no attitude past ±π");
+    assert!(!out.contains("warning:"), "{out}");
     let o = run(&["check", e.to_str().unwrap(), "--hop-ms", "0"]);
     assert_ne!(o.status.code(), Some(0));
     assert!(stderr(&o).contains("--hop-ms 0: must be a finite positive number"), "{}", stderr(&o));
@@ -540,4 +542,29 @@ fn redesign_and_simulate_across_a_loss() {
         2,
         "lost_at",
     );
+}
+
+/// The attitude warning (formation_core::attitude): a chain whose target relative attitudes pass
+/// ±π is still admissible (exit 0) and is warned about, each edge once, in text and JSON.
+#[test]
+fn check_warns_about_relative_attitudes_past_pi() {
+    let f = Path::new(env!("CARGO_MANIFEST_DIR")).join("../formation_core/tests/data/gen_chain_21_seed1.yaml");
+    let o = run(&["check", f.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let out = stdout(&o);
+    let warnings: Vec<&str> = out.lines().filter(|l| l.starts_with("warning: agent")).collect();
+    assert_eq!(warnings.len(), 3, "{out}");
+    assert!(
+        out.contains("warning: agent 13 senses 14: their target relative attitude reaches 3.279 rad at t = 39.23 s"),
+        "{out}"
+    );
+    let o = run(&["check", f.to_str().unwrap(), "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let edges: Vec<(u64, u64)> = v["attitude_wraps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| (w["observer"].as_u64().unwrap(), w["target"].as_u64().unwrap()))
+        .collect();
+    assert_eq!(edges, vec![(6, 7), (13, 14), (20, 21)]);
 }

@@ -5,6 +5,7 @@
 //! No ROS, no DDS: every node is a thin shell around these functions, and every law can be
 //! tested here without a network.
 
+pub mod attitude;
 pub mod config;
 pub mod error;
 

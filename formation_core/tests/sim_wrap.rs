@@ -151,3 +151,45 @@ fn wrapped_converges_modulo_2pi_per_agent() {
         eprintln!("{l}");
     }
 }
+
+/// `formation check`'s attitude warning (formation_core::attitude): none for the paper example
+/// (whose wrapped and linear runs are equal, above); for a `tools/gen_chain.py 21 --seed 1` chain,
+/// the edges whose target relative attitude passes π (6–7, 13–14, 20–21 at t ≈ 39.2 s, read
+/// independently off the reference's φ* columns with a script: 3.323, 3.279, 3.280 rad), and the
+/// wrapped reference of that chain does turn an agent away from the linear one by about π.
+#[test]
+fn the_attitude_warning_names_the_edges_that_spin_the_chain() {
+    use formation_core::attitude::attitude_wraps;
+    let file = paper();
+    assert_eq!(attitude_wraps(&file, &Design::new(&file).unwrap()).unwrap(), vec![]);
+
+    let chain =
+        FormationFile::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/gen_chain_21_seed1.yaml")).unwrap();
+    let design = Design::new(&chain).unwrap();
+    let wraps = attitude_wraps(&chain, &design).unwrap();
+    let pairs: Vec<(u32, u32)> = wraps.iter().map(|w| (w.observer.min(w.target), w.observer.max(w.target))).collect();
+    for (pair, want) in [((6, 7), 3.323), ((13, 14), 3.279), ((20, 21), 3.280)] {
+        let w = wraps.iter().find(|w| (w.observer.min(w.target), w.observer.max(w.target)) == pair);
+        let w = w.unwrap_or_else(|| panic!("edge {pair:?} not reported: {pairs:?}"));
+        assert!((w.max_abs - want).abs() < 5e-3 && (w.at - 39.2).abs() < 0.15, "{w:?}");
+    }
+    assert!(wraps.iter().all(|w| w.max_abs > PI));
+    let sc = chain.scenario.clone().unwrap();
+    let man = ManeuverTrajectory::from_scenario(&sc).unwrap();
+    let g0 = initial_states(&design, &sc, &man);
+    let run = |yaw| {
+        Simulator::new(&design, design.law)
+            .unwrap()
+            .with_yaw(yaw)
+            .run(&man, &g0, SimMode::Sampled { rate: 100.0 }, 45.0)
+            .unwrap()
+    };
+    let (w, l) = (run(YawModel::Wrapped), run(YawModel::Linear));
+    let turn =
+        w.g.iter()
+            .zip(&l.g)
+            .flat_map(|(x, y)| x.iter().zip(y).map(|(u, v)| wrap_angle(u[2] - v[2]).abs()))
+            .fold(0.0, f64::max);
+    eprintln!("edges past ±π: {wraps:?}; wrapped vs linear attitude, at most {turn:.3} rad apart");
+    assert!(turn > 2.5, "the wrapped chain did not turn an agent away from the linear one: {turn}");
+}

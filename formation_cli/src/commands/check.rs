@@ -22,8 +22,19 @@ pub(crate) fn cmd_check(path: &Path, as_json: bool, rate: Option<f64>, hop_ms: O
     let hop_s = hop_ms.map_or(DEFAULT_HOP_S, |ms| ms * 1e-3);
     let depth =
         path.as_ref().zip(design.as_ref()).map(|(p, d)| p.pipeline_depth(rate.unwrap_or(d.control_rate), hop_s));
+    // edges whose target relative attitude passes ±π (the wrapped yaw measurement flips there)
+    let wraps = match &design {
+        Some(d) => formation_core::attitude::attitude_wraps(&file, d)?,
+        None => vec![],
+    };
     if as_json {
         let mut value = serde_json::to_value(&report).map_err(|e| fail(format!("report: {e}")))?;
+        if let (Some(_), Some(map)) = (&design, value.as_object_mut()) {
+            map.insert(
+                "attitude_wraps".into(),
+                serde_json::to_value(&wraps).map_err(|e| fail(format!("report: {e}")))?,
+            );
+        }
         if let (Some(p), Some(q), Some(map)) = (&path, &depth, value.as_object_mut()) {
             map.insert("sweep_critical_path".into(), serde_json::json!({"hops": p.hops, "chain": p.to_string()}));
             map.insert(
@@ -48,6 +59,12 @@ pub(crate) fn cmd_check(path: &Path, as_json: bool, rate: Option<f64>, hop_ms: O
                 hop_s * 1e3,
                 q.lookahead as f64 * q.period_s * 1e3,
                 if q.fits { "" } else { ": does not fit even four ticks ahead, lower the rate" }
+            ));
+        }
+        for w in &wraps {
+            emit(&format!(
+                "warning: agent {} senses {}: their target relative attitude reaches {:.3} rad at t = {:.2} s, past ±π: the wrapped relative-yaw measurement flips there and an agent may turn a full revolution (docs/DESIGN.md, \"Relative attitudes past ±π\")\n",
+                w.observer, w.target, w.max_abs, w.at
             ));
         }
     }
