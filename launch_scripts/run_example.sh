@@ -300,9 +300,12 @@ case "$MAX_AGE" in
   *) awk -v x="$MAX_AGE" 'BEGIN { exit !(x + 0 > 0) }' || die "--max-input-age must be a positive number of seconds, auto or off, not '$MAX_AGE'"
      AGENT+=(-p "max_input_age:=$MAX_AGE") ;;
 esac
+FOLLOWER_EXTRA=()
 if [ "$SUPERVISE" = 1 ]; then
   AGENT+=(-p "status_period:=0.2" -p "follow_design:=true")
   PLANNER_EXTRA+=(-p "supervise:=true")
+  # a follower marked gps: true may be promoted to leader (issue 19): it runs with the leaders' knobs then
+  FOLLOWER_EXTRA=(-p "sync_maneuver:=$SYNC" -p "maneuver_timeout:=$MTIMEOUT")
 fi
 
 start_agent() { # id
@@ -312,7 +315,7 @@ start_agent() { # id
       --params-file "$OUT/params/agent_$id.yaml" "${SIM[@]}" "${AGENT[@]}" -p "sync_maneuver:=$SYNC" -p "maneuver_timeout:=$MTIMEOUT"
   else
     start "agent_$id" "${EXE[agent_node]}" --ros-args -r __node:=agent_node -r "__ns:=/agent_$id" \
-      --params-file "$OUT/params/agent_$id.yaml" "${SIM[@]}" "${AGENT[@]}" "${LAWP[@]}"
+      --params-file "$OUT/params/agent_$id.yaml" "${SIM[@]}" "${AGENT[@]}" "${LAWP[@]}" "${FOLLOWER_EXTRA[@]}"
   fi
 }
 

@@ -25,6 +25,8 @@
 //! `main.rs` only moves messages.
 
 pub mod node;
+pub mod promote;
+pub mod subscribe;
 pub mod switch;
 pub mod wire;
 

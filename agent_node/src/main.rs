@@ -14,15 +14,19 @@
 //! frames); an unknown name is an error. The loop is formation_node's one agent loop
 //! (`formation_node::control::AgentCore` around `FollowerStep`, run by
 //! `formation_node::agent_shell::run_agent`). On shutdown it publishes a zero `cmd_vel`.
+//! With `follow_design` it switches at each design's apply tick, and a design that makes it a
+//! leader (it is marked `gps: true`, a leader was lost) promotes it: from then it reads its own
+//! `gps` and `/formation/maneuver` and runs the leader's law (agent_node::promote).
 
-use agent_node::node::{Accept, Follower};
+use agent_node::node::Follower;
+use agent_node::promote::{AgentInput, LeaderKnobs, Promotable};
 use agent_node::FollowerStep;
 use anyhow::{Context as _, Result};
 use formation_core::params::FollowerParams;
-use formation_msgs::msg::{FormationDesign, RelativeStates, SweepMessage};
+use formation_msgs::msg::{FormationDesign, RelativeStates};
 use formation_node::agent_io::{AgentOutputs, BaseSetup};
 use formation_node::agent_params::AgentNodeParams;
-use formation_node::agent_shell::{known_now, node_main, run_agent, AgentEvent, Resubscribe, RunOptions};
+use formation_node::agent_shell::{known_now, node_main, run_agent, AgentEvent, RunOptions};
 use formation_node::control::{watchdog_timeout, AgentCore};
 use formation_node::core_params::ParamAudit;
 use formation_node::reader::{self, Inbox, Verdict};
@@ -70,7 +74,7 @@ fn setup(shell: &NodeShell) -> Result<Setup> {
 
 async fn run(mut shell: NodeShell) -> Result<()> {
     let Setup { p, fingerprint, base, own, watchdog_timeout } = setup(&shell)?;
-    let (id, timing, loop_qos) = (p.agent_id, own.timing, own.loop_qos);
+    let (id, timing, loop_qos, rate) = (p.agent_id, own.timing, own.loop_qos, p.control_rate);
     let tracking = p.law == formation_core::config::LawKind::Tracking;
     let max_age = formation_node::control::max_input_age_periods("agent_node", own.max_input_age, p.control_rate)?;
     let mut step = FollowerStep::with_timing(p, timing);
@@ -83,7 +87,7 @@ async fn run(mut shell: NodeShell) -> Result<()> {
         AgentOutputs::with_platform(&mut shell, id, tracking, base.platform.kind)?.with_fingerprint(fingerprint);
 
     // Every input through the one bounded inbox; every field checked first (agent_node::wire).
-    let mut inbox: Inbox<AgentEvent<agent_node::Input>> = Inbox::new(reader::DEFAULT_CAPACITY);
+    let mut inbox: Inbox<AgentEvent<AgentInput>> = Inbox::new(reader::DEFAULT_CAPACITY);
     let clock = shell.clock().clone();
     // sim time: follow the world's /clock (old history replayed to a restarted follower is
     // rejected, a backward jump of the clock is a world restart; agent_node::FollowerStep::follow_clock)
@@ -105,14 +109,16 @@ async fn run(mut shell: NodeShell) -> Result<()> {
             parts
                 .into_iter()
                 .map(|r| match r {
-                    Ok(input) => Verdict::Forward(AgentEvent::Input(input)),
+                    Ok(input) => Verdict::Forward(AgentEvent::Input(AgentInput::Follower(input))),
                     Err(why) => Verdict::Reject(why.to_string()),
                 })
                 .collect(),
         )
     });
     // only the sweep messages this follower uses, each kind on its own topic
-    let mut sweeps = sweep_subscriber(clock.clone(), accept.clone(), loop_qos);
+    // a promoted follower's GPS fixes: shed past the same age bound as a leader's (issue 21)
+    let fix_age = clock.is_sim().then_some(max_age.min(leader_node::STEP_WINDOW) as f64 / rate);
+    let mut sweeps = agent_node::subscribe::sweep_subscriber(clock.clone(), accept.clone(), loop_qos, (id, fix_age));
     let codes: Vec<(u32, u8)> = sweep_inputs.iter().map(|&(i, k)| (i, agent_node::wire::kind_code(k))).collect();
     for line in sweeps(&mut shell, &mut inbox, &codes) {
         log::debug!("{line}");
@@ -128,62 +134,18 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     } else {
         inbox.close();
     }
+    // a follower that follows the designs may be promoted to leader (issue 19)
+    let knobs = LeaderKnobs {
+        sync: own.sync_maneuver.unwrap_or(false),
+        maneuver_timeout: own.maneuver_timeout.unwrap_or(1.0),
+        hold: own.maneuver_hold.unwrap_or(leader_node::DEFAULT_HOLD_S),
+        rejoin: own.maneuver_rejoin.unwrap_or(leader_node::DEFAULT_REJOIN_S),
+    };
+    let law = Promotable::new(follower, knobs, timing);
     // Watchdog: no command from fresh inputs for `watchdog_timeout` s → zero command.
-    let core = AgentCore::new(follower, driver, timing, watchdog_timeout);
+    let core = AgentCore::new(law, driver, timing, watchdog_timeout);
     run_agent(shell, core, outputs, inbox, opts).await?;
     Ok(())
-}
-
-/// Read exactly these sweep topics: (sender, kind code); the others this follower read are
-/// dropped (the isolation audit holds at every moment). Each message is checked on the wire
-/// against the fingerprints of [`Accept`].
-fn sweep_subscriber(
-    clock: formation_node::Clock,
-    accept: std::sync::Arc<std::sync::Mutex<Accept>>,
-    loop_qos: formation_node::qos::LoopQos,
-) -> Resubscribe<agent_node::Input> {
-    Box::new(move |shell: &mut NodeShell, inbox: &mut Inbox<AgentEvent<agent_node::Input>>, topics: &[(u32, u8)]| {
-        let mut lines = Vec::new();
-        let want: Vec<String> = topics.iter().map(|&(i, k)| formation_node::agent_io::sweep_topic(i, k)).collect();
-        for key in inbox.keys() {
-            if key.starts_with("/agent_") && !want.contains(&key) {
-                inbox.unforward(&key);
-                lines.push(format!("unsubscribed {key}"));
-            }
-        }
-        let have = inbox.keys();
-        for &(i, code) in topics {
-            let topic = formation_node::agent_io::sweep_topic(i, code);
-            if have.contains(&topic) {
-                continue;
-            }
-            let kind = if code == SweepMessage::KIND_BETA {
-                agent_node::SweepKind::Beta
-            } else {
-                agent_node::SweepKind::Velocity
-            };
-            match shell.subscription::<SweepMessage>(&topic, qos::control_reader(loop_qos)) {
-                Ok(sw) => {
-                    let (c, acc) = (clock.clone(), accept.clone());
-                    inbox.forward_keyed(&topic, sw, &topic, move |m: SweepMessage| {
-                        let fps = acc.lock().unwrap_or_else(|e| e.into_inner()).fingerprints.clone();
-                        let fp = if fps.contains(&m.design_fingerprint) || fps.contains(&0) {
-                            m.design_fingerprint
-                        } else {
-                            fps.last().copied().unwrap_or(0)
-                        };
-                        match agent_node::wire::sweep_input(&m, i, kind, fp, known_now(&c)) {
-                            Ok(input) => Verdict::Forward(AgentEvent::Input(input)),
-                            Err(why) => Verdict::Reject(why.to_string()),
-                        }
-                    });
-                    lines.push(format!("subscribed {topic}"));
-                }
-                Err(e) => lines.push(format!("subscribing {topic} failed: {e}")),
-            }
-        }
-        lines
-    })
 }
 
 fn main() -> Result<()> {

@@ -21,7 +21,7 @@ pub enum SwitchError {
     #[error(transparent)]
     Rejected(#[from] Rejection),
     #[error(
-        "the new design makes follower {0} a leader: a follower process cannot be promoted (start leader_node for it)"
+        "the new design makes follower {0} a leader: a FollowerSwitch runs followers only (agent_node::promote::Promotable carries a promotion)"
     )]
     Promoted(AgentId),
 }

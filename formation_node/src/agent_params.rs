@@ -86,8 +86,13 @@ impl AgentNodeParams {
         }
     }
 
-    /// A follower reads none of the leader's knobs: one set is an error naming it.
+    /// A follower reads none of the leader's knobs: one set is an error naming it — unless it
+    /// follows `/formation/design`: then it may be promoted to leader (issue 19: a follower
+    /// marked `gps: true` replaces a lost leader) and reads them for that.
     pub fn follower(self, node: &str) -> crate::Result<Self> {
+        if self.follow_design {
+            return Ok(self);
+        }
         let leader_only = [
             ("sync_maneuver", self.sync_maneuver.is_some()),
             ("maneuver_timeout", self.maneuver_timeout.is_some()),
@@ -137,6 +142,12 @@ mod tests {
         let p: AgentNodeParams = params(&[("sync_maneuver", ParamValue::Bool(true))]).typed("agent_node").unwrap();
         let e = p.follower("agent_node").unwrap_err().to_string();
         assert!(e.contains("sync_maneuver") && e.contains("leader"), "{e}");
+        // one that follows the designs may be promoted: it reads them
+        let p: AgentNodeParams =
+            params(&[("sync_maneuver", ParamValue::Bool(true)), ("follow_design", ParamValue::Bool(true))])
+                .typed("agent_node")
+                .unwrap();
+        assert_eq!(p.follower("agent_node").unwrap().sync_maneuver, Some(true));
         let e =
             params(&[("timing", ParamValue::Str("fast".into()))]).typed::<AgentNodeParams>("agent_node").unwrap_err();
         assert!(e.to_string().contains("timing"), "{e}");

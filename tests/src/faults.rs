@@ -274,7 +274,8 @@ impl Trajectory {
     }
 
     /// First time ≥ `from` at which agent `id`'s velocity stops changing (its command frozen: the
-    /// process behind it died and the world holds its last command) for at least `hold` s.
+    /// process behind it died and the world holds its last command, until its base's
+    /// `cmd_vel_timeout` stops it) for at least `hold` s.
     pub fn frozen_from(&self, id: u32, from: f64, hold: f64) -> Result<Option<f64>> {
         let a = self.index(id)?;
         let mut start: Option<usize> = None;

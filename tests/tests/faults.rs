@@ -120,8 +120,10 @@ const WATCHDOG_S: f64 = 0.05;
 /// `stopped` went to zero, when the victim moved again, when the error settled under 1e-2.
 fn measure_stop_and_recovery(o: &Outcome, victim: u32, stopped: &[u32], kill_at: f64, restart_at: f64) -> (f64, f64) {
     let tr = &o.traj;
+    // the world holds a dead agent's last command until its base's cmd_vel_timeout (0.5 s)
+    // stops it: a freeze is a constant velocity for 0.3 s
     let frozen = tr
-        .frozen_from(victim, kill_at - 1.0, 1.0)
+        .frozen_from(victim, kill_at - 1.0, 0.3)
         .unwrap()
         .unwrap_or_else(|| panic!("agent {victim}'s command never froze after {kill_at} s"));
     let mut worst_stop: f64 = 0.0;
@@ -191,6 +193,17 @@ fn follower_killed_and_restarted() {
     // 45 s then): the run now lasts 60 s, and recovery must come within 37 s of the re-join
     assert!(recover < 37.0, "recovery took {recover:.1} s");
     nothing_else_crashed(&o, "agent_5");
+    // its base's cmd_vel_timeout (world_node, 0.5 s) stopped the dead follower: it stands still
+    // from then until its restart, and it is the one base stopped so (the others stood still)
+    let frozen = o.traj.frozen_from(5, 14.0, 0.3).unwrap().unwrap();
+    let still = o.traj.stopped_from(5, frozen, 1.0, 1e-9).unwrap().expect("the dead follower 5 never stopped");
+    eprintln!("  agent 5: its last command held from {frozen:.2} s, its base stopped at {still:.2} s");
+    assert!((still - frozen - 0.5).abs() <= 0.05, "stopped {:.3} s after its last command", still - frozen);
+    let stops = o.summary["cmd_timeouts"].as_array().cloned().unwrap_or_default();
+    assert!(
+        stops.len() == 1 && stops[0]["agent"] == 5 && stops[0]["resumed_t"].as_f64().is_some_and(|t| t > 20.0),
+        "summary.json cmd_timeouts: {stops:?}"
+    );
     assert!(log_of(&o, "agent_4").contains("safe stop"), "agent 4 did not say it stopped");
     assert!(log_of(&o, "agent_4").contains("resumed"), "agent 4 did not say it resumed");
     let restarted = log_of(&o, "agent_5.restarted");

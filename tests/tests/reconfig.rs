@@ -28,8 +28,8 @@ fn members_error(tr: &Trajectory, r: usize, lost: &[u32]) -> f64 {
     tr.ids.iter().enumerate().filter(|(_, k)| !lost.contains(k)).map(|(a, _)| tr.error(r, a)).fold(0.0, f64::max)
 }
 
-/// A lockstep `--supervise` run of `formation` for `duration` s; each (t, id) of `kills`: follower
-/// `id` killed when the world reaches t. Returns the run's folder, the world's recorded
+/// A lockstep `--supervise` run of `formation` for `duration` s; each (t, id) of `kills`: agent
+/// `id` (follower or leader) killed when the world reaches t. Returns the run's folder, the world's recorded
 /// reconfigurations, and the largest relative difference from `formation simulate --reconfigure`
 /// with those recorded ticks (every agent, every tick).
 fn lockstep_losses(
@@ -48,12 +48,15 @@ fn lockstep_losses(
     let world_log = out.join("logs/world.log");
     for (n, &(t, id)) in kills.iter().enumerate() {
         wait_for_line(&world_log, &progress(t), Duration::from_secs(300)).unwrap();
-        let victim = wait_node(run.pid(), &format!("agent_{id}"), Duration::from_secs(5)).unwrap();
+        // a follower's process is agent_<id>, a leader's leader_<id>
+        let victim = wait_node(run.pid(), &format!("agent_{id}"), Duration::from_secs(2))
+            .or_else(|_| wait_node(run.pid(), &format!("leader_{id}"), Duration::from_secs(3)))
+            .unwrap();
         kill9(&victim).unwrap();
         let killed = Instant::now();
         let switched = wait_for_line(&world_log, &format!("world: epoch {}:", n + 1), Duration::from_secs(30)).unwrap();
         eprintln!(
-            "lockstep: follower {id} killed at t = {t} s; the world took the new design {:.2} s (wall) later",
+            "lockstep: agent {id} killed at t = {t} s; the world took the new design {:.2} s (wall) later",
             (switched - killed).as_secs_f64()
         );
     }
@@ -166,6 +169,92 @@ fn lockstep_across_the_switch_equals_the_reference() {
     assert!(
         log4.contains("unsubscribed /agent_5/sweep/velocity") && log4.contains("subscribed /agent_6/sweep/velocity"),
         "{log4}"
+    );
+}
+
+/// Leader 1 `kill -9` and never restarted, follower 6 marked `gps: true` (issue 19): the
+/// supervisor promotes 6 (the nearest gps follower), its agent_node process runs the leader's law
+/// from the apply tick on GPS the world gives it from then, and the maneuver goes on: equal to
+/// `formation simulate --reconfigure` with the recorded ticks (1e-9), the members back in
+/// formation by the end.
+#[test]
+fn lockstep_a_lost_leader_is_replaced_by_a_gps_follower() {
+    assert_eq!(std::env::var("FORMATION_NETNS").as_deref(), Ok("1"), "run inside launch_scripts/netns.sh");
+    let files = KeptDir::new("formation-reconfig-gps-");
+    let file = paper_with_gps6(&files);
+    let (dir, rc, worst) = lockstep_losses(46, &file, 20, &[(10, 1)]);
+    assert_eq!(rc[0]["lost"], serde_json::json!([1]));
+    assert!(worst < 1e-9, "the processes depart from the reference across the promotion by {worst:.3e}");
+    let log6 = std::fs::read_to_string(dir.path().join("run/logs/agent_6.log")).unwrap();
+    assert!(
+        log6.contains("promoted to leader from tick") && log6.contains("subscribed /agent_6/gps"),
+        "agent 6 did not say it was promoted:\n{log6}"
+    );
+    let planner = std::fs::read_to_string(dir.path().join("run/logs/planner.log")).unwrap();
+    assert!(planner.contains("follower 6 (gps: true) promoted"), "{:#?}", epoch_lines(&planner));
+}
+
+/// The paper's example with follower 6 marked `gps: true`, in `dir`.
+fn paper_with_gps6(dir: &KeptDir) -> std::path::PathBuf {
+    let text = std::fs::read_to_string(paper_example()).unwrap();
+    let six = r#"{ id: 6, x: -2, y: -3, phi: "3*pi/16" }"#;
+    assert!(text.contains(six), "the paper example's agent 6 line changed");
+    let file = dir.path().join("paper_gps6.yaml");
+    std::fs::write(&file, text.replace(six, r#"{ id: 6, x: -2, y: -3, phi: "3*pi/16", gps: true }"#)).unwrap();
+    file
+}
+
+/// Realtime (pipelined, 100 Hz): leader 1 `kill -9` at 15 s with follower 6 marked `gps: true`:
+/// 6 is promoted, the maneuver goes on, and the members are back in formation (error < 1e-2)
+/// before the end. Times printed: kill → design, → switch, → error < 1e-2.
+#[test]
+fn realtime_a_lost_leader_is_replaced_by_a_gps_follower() {
+    assert_eq!(std::env::var("FORMATION_NETNS").as_deref(), Ok("1"), "run inside launch_scripts/netns.sh");
+    let dir = KeptDir::new("formation-reconfig-gps-rt-");
+    let file = paper_with_gps6(&dir);
+    let out = dir.path().join("run");
+    let f = file.to_str().unwrap();
+    let args = ["--mode", "realtime", "--debug", "--rate", "100", "--seed", "7", "--duration", "35", "--supervise"];
+    let mut run = spawn_example(&out, 47, &[&args[..], &["--formation", f]].concat()).unwrap();
+    let (world_log, planner_log) = (out.join("logs/world.log"), out.join("logs/planner.log"));
+    wait_for_line(&world_log, &progress(15), Duration::from_secs(180)).unwrap();
+    let victim = wait_node(run.pid(), "leader_1", Duration::from_secs(5)).unwrap();
+    kill9(&victim).unwrap();
+    let killed = Instant::now();
+    let seen = wait_for_line(&planner_log, "supervisor: epoch 1:", Duration::from_secs(30)).unwrap();
+    eprintln!(
+        "realtime: leader 1 killed at t = 15 s; the new design announced {:.2} s (wall) later",
+        (seen - killed).as_secs_f64()
+    );
+    let st = run.wait_until(Instant::now() + Duration::from_secs(180), "run_example.sh").unwrap();
+    let console = std::fs::read_to_string(out.with_extension("console.log")).unwrap_or_default();
+    assert!(st.success(), "{console}");
+    let planner = std::fs::read_to_string(&planner_log).unwrap();
+    let lines = epoch_lines(&planner);
+    assert_eq!(lines.len(), 1, "one decision for one loss: {lines:#?}");
+    assert!(planner.contains("follower 6 (gps: true) promoted"), "{lines:#?}");
+    let log6 = std::fs::read_to_string(out.join("logs/agent_6.log")).unwrap();
+    assert!(log6.contains("promoted to leader from tick"), "{log6}");
+    let summary = read_json(&out.join("summary.json")).unwrap();
+    let rc = &summary["reconfigurations"][0];
+    assert_eq!(rc["lost"], serde_json::json!([1]), "{rc}");
+    let (lost_t, switch_t) =
+        (rc["lost_at_tick"].as_f64().unwrap() / 100.0, rc["switch_at_tick"].as_f64().unwrap() / 100.0);
+    let tr = Trajectory::read(&out.join("trajectory.csv")).unwrap();
+    let peak = (0..tr.t.len()).filter(|&r| tr.t[r] >= 15.0).map(|r| members_error(&tr, r, &[1])).fold(0.0, f64::max);
+    let settled =
+        tr.t.iter()
+            .position(|&t| t >= switch_t)
+            .and_then(|s| (s..tr.t.len()).find(|&r| (r..tr.t.len()).all(|q| members_error(&tr, q, &[1]) < 1e-2)))
+            .map(|r| tr.t[r]);
+    eprintln!(
+        "realtime: leader 1 lost from t = {lost_t:.2} s, 6 leads from t = {switch_t:.2} s; members' peak error {peak:.3e}; below 1e-2 from t = {settled:?} s; missed {}",
+        summary["missed_deadlines"]
+    );
+    assert!(
+        settled.is_some(),
+        "the members did not re-form by the end (peak {peak:e}, end {:e})",
+        members_error(&tr, tr.t.len() - 1, &[1])
     );
 }
 

@@ -207,6 +207,23 @@ pub struct WorldCore {
     pub sweep_path: Option<formation_core::design::SweepPath>,
     /// What the relative sensing can see (issue 19; [`WorldCore::with_sight`]): off by default
     sight: Sight,
+    /// A base's command timeout ([`WorldCore::with_cmd_timeout`]): off by default
+    cmd_timeout: CmdTimeout,
+}
+
+/// A base's command timeout (`cmd_vel_timeout`, as ros2_control's diff_drive_controller and
+/// most robot bases have it): an agent whose newest command acts more than `limit` s before the
+/// world's time — its process died or stalls — is stopped (zero command) until it commands again.
+/// Without it the world would integrate a dead controller's last command for ever.
+#[derive(Debug, Clone, Default)]
+struct CmdTimeout {
+    limit: Option<f64>,
+    /// agents stopped by it now (until their next command), with their entry in `log` (none for
+    /// a base that was still already)
+    stopped: BTreeMap<AgentId, Option<usize>>,
+    /// summary.json `cmd_timeouts`: each stop (agent, t, the time its last command acted from)
+    /// and when it commanded again
+    log: Vec<serde_json::Value>,
 }
 
 /// The world's line-of-sight and range limits on sensing edges (issue 19,
@@ -266,6 +283,56 @@ impl WorldCore {
             reconfigurations: Vec::new(),
             sweep_path: None,
             sight: Sight::default(),
+            cmd_timeout: CmdTimeout::default(),
+        }
+    }
+
+    /// Stop an agent whose newest command acts more than `limit` s before the world's time
+    /// (module `CmdTimeout`); `None`: never.
+    pub fn with_cmd_timeout(mut self, limit: Option<f64>) -> Self {
+        self.cmd_timeout.limit = limit;
+        self
+    }
+
+    /// summary.json `cmd_timeouts` so far.
+    pub fn cmd_timeouts(&self) -> &[serde_json::Value] {
+        &self.cmd_timeout.log
+    }
+
+    /// At tick time `t`: stop every agent whose command timed out.
+    fn check_cmd_timeouts(&mut self, t: f64) {
+        let Some(limit) = self.cmd_timeout.limit else { return };
+        let late: Vec<(AgentId, f64)> = self
+            .sent
+            .iter()
+            .map(|(&id, &s)| (id, s + self.latency))
+            .filter(|&(id, acts)| {
+                t - acts > limit + EPS && !self.cmd_timeout.stopped.contains_key(&id) && !self.held_still(id)
+            })
+            .collect();
+        // a base already still (an agent in its safe stop sends one zero command) only stays so
+        let (still, late): (Vec<_>, Vec<_>) = late.into_iter().partition(|&(id, _)| self.world.is_still(id));
+        self.cmd_timeout.stopped.extend(still.into_iter().map(|(id, _)| (id, None)));
+        for (id, acts) in late {
+            log::warn!(
+                "world: agent {id} sent no command for {:.3} s (cmd_vel_timeout {limit} s): its base stops (zero command) until it commands again",
+                t - acts
+            );
+            self.hold_still(&[id]);
+            self.cmd_timeout.stopped.insert(id, Some(self.cmd_timeout.log.len()));
+            self.cmd_timeout
+                .log
+                .push(serde_json::json!({"agent": id, "t": t, "last_command": acts, "resumed_t": null}));
+        }
+    }
+
+    /// Agent `id`'s command was taken at the world's tick time: a base stopped by the timeout
+    /// runs again.
+    fn cmd_resumed(&mut self, id: AgentId) {
+        if let Some(Some(n)) = self.cmd_timeout.stopped.remove(&id) {
+            let t = self.tick_t;
+            log::warn!("world: agent {id} commands again at t = {t:.3} s: its base runs again");
+            self.cmd_timeout.log[n]["resumed_t"] = serde_json::json!(t);
         }
     }
 
@@ -485,8 +552,10 @@ impl WorldCore {
         }
         // the added latency: the command acts `latency` s after its stamp
         let stamp = stamp + self.latency;
-        // never go back to an older command
-        if self.world.command_stamp(id).is_some_and(|s| s > stamp + 1e-9) {
+        // never go back to an older command, nor take one its base would have timed out on
+        if self.world.command_stamp(id).is_some_and(|s| s > stamp + 1e-9)
+            || self.cmd_timeout.limit.is_some_and(|l| stamp < self.tick_t - l - EPS)
+        {
             self.record.late += 1;
             return;
         }
@@ -497,6 +566,7 @@ impl WorldCore {
         } else {
             insert_by_stamp(self.ahead.entry(id).or_default(), (stamp, cmd), |c| c.0);
         }
+        self.cmd_resumed(id);
         // sense → act: from the sensor data the command was computed from
         let step = (stamp / self.h).round() - self.timing.lookahead() as f64;
         if step >= 0.0 {
@@ -637,6 +707,7 @@ impl WorldCore {
         }
         self.check_sight(k, switched);
         self.promote();
+        self.check_cmd_timeouts(t);
         self.drop_future_maneuvers();
         t
     }
@@ -866,6 +937,7 @@ impl WorldCore {
             "planner_lost": self.planner_liveness.declared.iter().map(|d| serde_json::json!({"t": d.t, "waited_s": d.waited_s})).collect::<Vec<_>>(),
             "reconfigurations": self.reconfigurations,
             "sensing_lost": self.sight.log,
+            "cmd_timeouts": self.cmd_timeout.log,
             "sweep_critical_path": self.sweep_path.as_ref().map(|p| serde_json::json!({"hops": p.hops, "chain": p.to_string()})),
             "latency_ms": lat.map(|(p50, p99, max)| serde_json::json!({"p50": p50, "p99": p99, "max": max, "samples": rec.latency.len()})),
         });
@@ -1064,6 +1136,59 @@ mod tests {
         answer_all_but(&mut c, 0.03, &[]);
         assert!(!c.liveness.is_dead(5), "a current command brings it back");
         assert!(c.lockstep_ready(3));
+    }
+
+    /// A base's command timeout (`cmd_vel_timeout`): agent 5 answers ticks 0–2 (1 m/s along x)
+    /// and then dies; declared dead, it is no longer waited for, and its last command (stamped
+    /// 0.02 s) is held until the first tick more than 0.05 s after it, t_8 = 0.08 s: it moved
+    /// over the 8 intervals [t_0, t_8), 0.08 m, and no further. It answers again at tick 12 and
+    /// moves from there: 0.08 + 4 · 0.01 m at t_16. A command of its backlog stamped before the
+    /// stop is never applied. Agent 4, silent after one zero command (a safe stop), is still
+    /// already: no stop to log; a command of its backlog older than the timeout is not applied.
+    #[test]
+    fn a_base_whose_commands_stop_is_stopped_after_its_timeout_and_runs_again() {
+        let mut c = core(Timing::Reactive, 20, 0.05).with_cmd_timeout(Some(0.05));
+        c.start();
+        c.apply(sample(0.0));
+        let x0 = c.world.state(5).unwrap()[0];
+        let x3 = c.world.state(3).unwrap()[0];
+        let x4 = c.world.state(4).unwrap()[0];
+        for k in 0..16u64 {
+            let t = k as f64 / RATE;
+            c.lockstep_begin(k, Instant::now());
+            c.apply(sample(t));
+            let silent = (3..12).contains(&k);
+            answer_all_but(&mut c, t, if silent || k == 2 { &[4, 5] } else { &[] });
+            if k == 2 {
+                // agent 4 stops (a safe stop: one zero command) and then falls silent too
+                c.apply(cmd(4, t, 0.0));
+                c.apply(cmd(5, t, 1.0));
+            }
+            if k == 10 {
+                // a backlog replayed after the stop: never applied
+                let late = c.record.late;
+                c.apply(cmd(5, 0.03, 1.0));
+                assert_eq!(c.record.late, late + 1, "a command from before the stop is late");
+                // newer than agent 4's zero command, but its base would have timed out on it
+                c.apply(cmd(4, 0.04, 1.0));
+                assert_eq!(c.record.late, late + 2, "a command older than the timeout is late");
+            }
+            if !c.lockstep_ready(k) {
+                c.lockstep_timeout(k, 0.6);
+            }
+            assert!(c.lockstep_ready(k), "tick {k}: a dead agent is not waited for");
+            c.lockstep_end(k);
+            let moved = c.world.state(5).unwrap()[0] - x0;
+            let want = 0.01 * ((k + 1).min(8) + (k + 1).saturating_sub(12)) as f64;
+            assert!((moved - want).abs() < 1e-12, "tick {k}: agent 5 moved {moved}, want {want}");
+        }
+        assert!((c.world.state(3).unwrap()[0] - x3 - 0.16).abs() < 1e-12, "agent 3 answered every tick: never stopped");
+        assert!((c.world.state(4).unwrap()[0] - x4 - 0.06).abs() < 1e-12, "agent 4: ticks 0, 1 and 12–15");
+        let log = c.cmd_timeouts();
+        assert_eq!(log.len(), 1, "only agent 5's base was stopped (agent 4's stood still): {log:?}");
+        assert_eq!((log[0]["agent"].as_u64(), log[0]["last_command"].as_f64()), (Some(5), Some(0.02)));
+        assert!((log[0]["t"].as_f64().unwrap() - 0.08).abs() < 1e-12, "{log:?}");
+        assert!((log[0]["resumed_t"].as_f64().unwrap() - 0.12).abs() < 1e-12, "{log:?}");
     }
 
     /// A planner gone for good in lockstep: waited for until the dead-agent timeout (in total),

@@ -363,6 +363,14 @@ impl World {
         self.index_of(id).and_then(|i| self.u_stamp[i])
     }
 
+    /// Is agent `id`'s held command zero (it stands still)?
+    pub fn is_still(&self, id: AgentId) -> bool {
+        self.index_of(id).is_some_and(|i| {
+            let c = &self.base[i];
+            [c.linear_x, c.linear_y, c.angular_z, c.payload_rate].iter().all(|&v| v == 0.0)
+        })
+    }
+
     /// Integrate every platform over `dt` with the held commands: a single integrator by
     /// g += u·dt, a base by its exact arc (`formation_core::platform::integrate`; arcs of one
     /// held command compose, so substeps give the arc of the whole period).

@@ -51,7 +51,9 @@ struct Io {
 }
 
 impl Io {
-    fn new(shell: &mut NodeShell, core: &WorldCore) -> Result<Io> {
+    /// `gps_too`: followers that may be promoted to leader (issue 19: `gps: true`, with
+    /// `follow_design`): their `gps` topic exists from the start, so it has matched when they are.
+    fn new(shell: &mut NodeShell, core: &WorldCore, gps_too: &[AgentId]) -> Result<Io> {
         let sensing = core.world.sensing();
         let topic = |k: AgentId, name: &str| format!("/agent_{k}/{name}");
         Ok(Io {
@@ -63,6 +65,7 @@ impl Io {
                 .world
                 .leaders()
                 .iter()
+                .chain(gps_too)
                 .map(|&l| Ok((l, shell.publisher(&topic(l, "gps"), qos::control())?)))
                 .collect::<Result<_>>()?,
             relative: sensing
@@ -116,11 +119,12 @@ impl Io {
     }
 
     /// Every sensor topic has its subscriber (the agent behind it is up); else who is missing.
-    fn unmatched(&self, shell: &NodeShell) -> Vec<String> {
+    /// A follower's `gps` (it may be promoted) has none until it is.
+    fn unmatched(&self, shell: &NodeShell, leaders: [AgentId; 2]) -> Vec<String> {
         let gps = self
             .gps
             .iter()
-            .filter(|(_, p)| shell.subscription_count(p) == 0)
+            .filter(|(id, p)| leaders.contains(id) && shell.subscription_count(p) == 0)
             .map(|(id, _)| format!("leader {id} (gps)"));
         let rel = self
             .relative
@@ -236,7 +240,7 @@ impl Node {
     async fn startup(&mut self) -> Result<bool> {
         let deadline = tokio::time::Instant::now() + self.st.startup_timeout;
         loop {
-            let missing = self.io.unmatched(&self.shell);
+            let missing = self.io.unmatched(&self.shell, self.core.world.leaders());
             if missing.is_empty() {
                 break;
             }
@@ -374,7 +378,12 @@ impl Node {
 pub async fn run(mut shell: NodeShell) -> Result<()> {
     let st = Settings::new(shell.params().typed::<WorldParams>("world_node")?)?;
     let core = setup(&st)?;
-    let io = Io::new(&mut shell, &core)?;
+    let gps_too: Vec<AgentId> = if st.follow_design {
+        st.file.formation.agents.iter().filter(|a| a.gps && !core.world.is_leader(a.id)).map(|a| a.id).collect()
+    } else {
+        Vec::new()
+    };
+    let io = Io::new(&mut shell, &core, &gps_too)?;
     // every input through one bounded inbox (drops and rejections counted)
     let mut rx: Inbox<Input> = Inbox::new(formation_node::reader::DEFAULT_CAPACITY);
     for (&id, p) in core.world.ids().iter().zip(core.world.platforms()) {

@@ -94,6 +94,10 @@ pub struct WorldParams {
     /// lockstep: total wait (s) for one agent, or for the planner, before it is declared dead (lost)
     #[serde(deserialize_with = "double")]
     pub dead_agent_timeout: f64,
+    /// s of sim time a base keeps its last command without a new one before it stops (zero
+    /// command), as a robot base's `cmd_vel_timeout`; 0 = never
+    #[serde(deserialize_with = "double")]
+    pub cmd_vel_timeout: f64,
     /// `wrapped` (default) or `linear`
     pub yaw_measurement: String,
     /// the standard ROS parameter (the world is the clock: it has no effect here)
@@ -132,6 +136,7 @@ impl Default for WorldParams {
             max_speed: f64::INFINITY,
             max_turn_rate: f64::INFINITY,
             dead_agent_timeout: 10.0,
+            cmd_vel_timeout: DEFAULT_CMD_VEL_TIMEOUT,
             yaw_measurement: "wrapped".into(),
             use_sim_time: false,
             follow_design: false,
@@ -181,9 +186,31 @@ pub struct Settings {
     pub imperfect: Imperfections,
     /// lockstep: total wait for one agent before it is declared dead (crate::liveness)
     pub dead_after: f64,
+    /// a base's command timeout (s of sim time; `None`: never)
+    pub cmd_timeout: Option<f64>,
     pub yaw: YawModel,
     /// take `/formation/design` (issue 19)
     pub follow_design: bool,
+}
+
+/// `cmd_vel_timeout`'s default (s): ros2_control's diff_drive_controller's.
+pub const DEFAULT_CMD_VEL_TIMEOUT: f64 = 0.5;
+
+/// `cmd_vel_timeout`: 0 is off; else at least two control periods (a reactive agent's newest
+/// command is one period old when the next tick begins).
+fn cmd_timeout(value: f64, rate: f64) -> Result<Option<f64>, SettingsError> {
+    if value == 0.0 {
+        return Ok(None);
+    }
+    if value.is_finite() && value >= 2.0 / rate {
+        Ok(Some(value))
+    } else {
+        Err(SettingsError::Value {
+            name: "cmd_vel_timeout",
+            value,
+            why: "must be 0 (never) or at least two control periods (2 / rate s)",
+        })
+    }
 }
 
 fn positive(name: &'static str, value: f64) -> Result<f64, SettingsError> {
@@ -258,6 +285,7 @@ impl Settings {
             loop_qos: p.loop_qos,
             imperfect,
             dead_after: positive("dead_agent_timeout", p.dead_agent_timeout)?,
+            cmd_timeout: cmd_timeout(p.cmd_vel_timeout, rate)?,
             yaw,
             file,
             follow_design: p.follow_design,
@@ -309,6 +337,9 @@ mod tests {
         assert_eq!(st.substeps, 4);
         assert_eq!(st.law, "tracking");
         assert!(st.out_dir.is_none());
+        assert_eq!(st.cmd_timeout, Some(DEFAULT_CMD_VEL_TIMEOUT), "a base stops by default");
+        let off = params(&[("formation_file", ParamValue::Str(paper())), ("cmd_vel_timeout", ParamValue::Double(0.0))]);
+        assert_eq!(Settings::new(off.typed::<WorldParams>("/world_node").unwrap()).unwrap().cmd_timeout, None);
     }
 
     #[test]
@@ -333,6 +364,9 @@ mod tests {
             ("law", ParamValue::Str("fast".into()), "parameter law: `fast`"),
             ("yaw_measurement", ParamValue::Str("x".into()), "parameter yaw_measurement: `x`"),
             ("dead_agent_timeout", ParamValue::Double(0.0), "parameter dead_agent_timeout: 0"),
+            // the paper example runs at 100 Hz: two periods are 0.02 s
+            ("cmd_vel_timeout", ParamValue::Double(0.015), "parameter cmd_vel_timeout: 0.015 must be 0 (never)"),
+            ("cmd_vel_timeout", ParamValue::Double(-1.0), "parameter cmd_vel_timeout: -1"),
         ] {
             let p = params(&[("formation_file", ParamValue::Str(paper())), (name, v)]);
             let e = Settings::new(p.typed::<WorldParams>("/world_node").unwrap()).unwrap_err().to_string();

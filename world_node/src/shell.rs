@@ -146,7 +146,9 @@ pub fn setup(st: &Settings) -> Result<WorldCore> {
         crate::core::platform_json(world.ids(), world.platforms())
     );
     let summary = formation_core::summary::SummaryBuilder::new(st.window);
-    let core = WorldCore::new(world, sensors, st.imperfect.latency, cfg).with_record(summary, csv);
+    let core = WorldCore::new(world, sensors, st.imperfect.latency, cfg)
+        .with_record(summary, csv)
+        .with_cmd_timeout(st.cmd_timeout);
     if scenario.sensing.is_default() {
         return Ok(core);
     }
@@ -163,7 +165,7 @@ pub fn setup(st: &Settings) -> Result<WorldCore> {
 /// The log lines of a lockstep tick whose wait ran out.
 pub fn log_timeout(k: u64, t: f64, timeout: Duration, dead_after: f64, out: &Timeout) {
     for (id, waited) in &out.declared_dead {
-        log::warn!("agent {id} declared dead at t = {t:.3} s after {waited:.1} s of waiting in total (dead_agent_timeout {dead_after} s): no longer waited for, its last command held");
+        log::warn!("agent {id} declared dead at t = {t:.3} s after {waited:.1} s of waiting in total (dead_agent_timeout {dead_after} s): no longer waited for, its last command held (until cmd_vel_timeout stops its base)");
     }
     if let Some(waited) = out.planner_lost {
         log::warn!("the planner declared lost at t = {t:.3} s after {waited:.1} s of waiting in total (dead_agent_timeout {dead_after} s): no longer waited for, its last s, τ held");
