@@ -270,6 +270,51 @@ fn realtime_a_lost_leader_is_replaced_by_a_gps_follower() {
 fn lockstep_an_occluded_sensing_edge_the_team_re_forms_without_it() {
     assert_eq!(std::env::var("FORMATION_NETNS").as_deref(), Ok("1"), "run inside launch_scripts/netns.sh");
     let dir = KeptDir::new("formation-reconfig-occl-");
+    let file = occluded_paper(&dir);
+    let out = dir.path().join("run");
+    let f = file.to_str().unwrap();
+    let mut run =
+        spawn_example(&out, 47, &["--mode", "lockstep", "--formation", f, "--duration", "45", "--supervise"]).unwrap();
+    let st = run.wait_until(Instant::now() + Duration::from_secs(400), "run_example.sh").unwrap();
+    assert!(st.success(), "{}", std::fs::read_to_string(out.with_extension("console.log")).unwrap_or_default());
+    let summary = read_json(&out.join("summary.json")).unwrap();
+    edge_decisions(&out, &summary);
+    let worst = against_reference(&dir, &file, 45, &summary, &[]);
+    assert!(worst < 1e-9, "the processes depart from the reference across the edge loss by {worst:.3e}");
+}
+
+/// The same obstacle in realtime (pipelined, 100 Hz): the same protocol without exactness —
+/// the world loses 8–9 first, every decision keeps the 9 agents and avoids only edges the world
+/// lost, and the team has passed the obstacle in formation by the end (error < 1e-2).
+#[test]
+fn realtime_an_occluded_sensing_edge_the_team_re_forms_without_it() {
+    assert_eq!(std::env::var("FORMATION_NETNS").as_deref(), Ok("1"), "run inside launch_scripts/netns.sh");
+    let dir = KeptDir::new("formation-reconfig-occl-rt-");
+    let file = occluded_paper(&dir);
+    let out = dir.path().join("run");
+    let f = file.to_str().unwrap();
+    let args = ["--mode", "realtime", "--debug", "--rate", "100", "--seed", "7", "--duration", "45", "--supervise"];
+    let mut run = spawn_example(&out, 48, &[&args[..], &["--formation", f]].concat()).unwrap();
+    let st = run.wait_until(Instant::now() + Duration::from_secs(300), "run_example.sh").unwrap();
+    assert!(st.success(), "{}", std::fs::read_to_string(out.with_extension("console.log")).unwrap_or_default());
+    let summary = read_json(&out.join("summary.json")).unwrap();
+    let rc = edge_decisions(&out, &summary);
+    let tr = Trajectory::read(&out.join("trajectory.csv")).unwrap();
+    let lost: Vec<f64> = summary["sensing_lost"].as_array().unwrap().iter().map(|c| c["t"].as_f64().unwrap()).collect();
+    let switches: Vec<f64> =
+        rc.as_array().unwrap().iter().map(|r| r["switch_at_tick"].as_f64().unwrap() / 100.0).collect();
+    let peak = (0..tr.t.len()).map(|r| members_error(&tr, r, &[])).fold(0.0, f64::max);
+    let end = members_error(&tr, tr.t.len() - 1, &[]);
+    eprintln!(
+        "realtime occlusion: edges lost at t = {lost:?} s, designs from t = {switches:?} s; peak error {peak:.3e}, at the end {end:.3e}; missed {}",
+        summary["missed_deadlines"]
+    );
+    assert!(end < 1e-2, "the team did not re-form after the obstacle: error at the end {end:e}");
+}
+
+/// The paper's example with a 2 cm square obstacle (occlusion on) where the 8–9 line of sight
+/// passes at t = 12 s in the reference, in `dir`.
+fn occluded_paper(dir: &KeptDir) -> std::path::PathBuf {
     let plain = dir.path().join("plain");
     let paper = paper_example();
     formation(&["simulate", paper.to_str().unwrap(), "--duration", "12", "--out", plain.to_str().unwrap()]).unwrap();
@@ -284,13 +329,12 @@ fn lockstep_an_occluded_sensing_edge_the_team_re_forms_without_it() {
     );
     let file = dir.path().join("occluded.yaml");
     std::fs::write(&file, text).unwrap();
-    let out = dir.path().join("run");
-    let f = file.to_str().unwrap();
-    let mut run =
-        spawn_example(&out, 47, &["--mode", "lockstep", "--formation", f, "--duration", "45", "--supervise"]).unwrap();
-    let st = run.wait_until(Instant::now() + Duration::from_secs(400), "run_example.sh").unwrap();
-    assert!(st.success(), "{}", std::fs::read_to_string(out.with_extension("console.log")).unwrap_or_default());
-    let summary = read_json(&out.join("summary.json")).unwrap();
+    file
+}
+
+/// The edge decisions of the run in `out`: 8–9 lost first, no agent lost, 9 members each time,
+/// 8–9 designed around by the last. Returns summary.json `reconfigurations`.
+fn edge_decisions(out: &std::path::Path, summary: &serde_json::Value) -> serde_json::Value {
     let planner = std::fs::read_to_string(out.join("logs/planner.log")).unwrap_or_default();
     let lost = summary["sensing_lost"].clone();
     eprintln!("occlusion: the world lost {lost}");
@@ -305,8 +349,7 @@ fn lockstep_an_occluded_sensing_edge_the_team_re_forms_without_it() {
     }
     let last = &rc[rc.as_array().unwrap().len() - 1];
     assert!(last["lost_edges"].as_array().unwrap().contains(&serde_json::json!([8, 9])), "8-9 designed around: {rc}");
-    let worst = against_reference(&dir, &file, 45, &summary, &[]);
-    assert!(worst < 1e-9, "the processes depart from the reference across the edge loss by {worst:.3e}");
+    rc
 }
 
 #[test]
