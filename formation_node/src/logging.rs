@@ -4,7 +4,8 @@
 //!   `[INFO] [1712345678.123456789] [agent_3.agent_node]: text` on stderr and, once a node is
 //!   attached ([`attach_rosout`], done by `NodeShell`), publishes it on `/rosout`.
 //!   Records from the DDS stack (`rustdds`, `ros2_client`, `mio`, …) go to stderr only, at
-//!   `warn` and above (`FORMATION_DDS_LOG=info|debug|…` changes that).
+//!   `warn` and above (`FORMATION_DDS_LOG=info|debug|…` changes that), each kind repeated at
+//!   most 10 times and then once in 10 000 ([`Repeats`]; with `FORMATION_DDS_LOG` set, all).
 //! * The level is `--log-level` (default `info`).
 //! * Macros [`ros_info!`](crate::ros_info) etc. log through a specific [`NodeLogger`].
 
@@ -181,7 +182,38 @@ macro_rules! ros_fatal {
 // ------------------------------------------------------------------------------------------
 // `log` crate backend
 
+/// DDS-stack records of one kind (target and the message's first [`REPEAT_KEY`] characters)
+/// that repeat: the first [`REPEAT_SHOWN`] are written, then one in [`REPEAT_EVERY`] with the
+/// count (unless `FORMATION_DDS_LOG` is set: then every record is written). RustDDS 0.15.1 with security logs an error for every sample of an endpoint pair whose
+/// crypto tokens never came (`Could not find a remote EndpointCryptoHandle ...`), about 2300 a
+/// second in the secured world: writing them cost it most of its CPU (perf: 78 % in the kernel's
+/// file write path) and the secured realtime run its 100 Hz (docs/upstream/rustdds-crypto-handle-flood.md).
+#[derive(Debug, Default)]
+pub struct Repeats {
+    counts: std::collections::HashMap<String, u64>,
+}
+
+pub const REPEAT_SHOWN: u64 = 10;
+pub const REPEAT_EVERY: u64 = 10_000;
+pub const REPEAT_KEY: usize = 64;
+/// At most this many kinds are counted (then every further kind is written).
+const REPEAT_KINDS: usize = 4096;
+
+impl Repeats {
+    /// Is this record written? Some(n): yes, the n-th of its kind; None: dropped.
+    pub fn admit(&mut self, target: &str, msg: &str) -> Option<u64> {
+        let key: String = target.chars().chain(" ".chars()).chain(msg.chars().take(REPEAT_KEY)).collect();
+        if self.counts.len() >= REPEAT_KINDS && !self.counts.contains_key(&key) {
+            return Some(1);
+        }
+        let n = self.counts.entry(key).or_default();
+        *n += 1;
+        (*n <= REPEAT_SHOWN || n.is_multiple_of(REPEAT_EVERY)).then_some(*n)
+    }
+}
+
 struct Backend {
+    repeats: Mutex<Repeats>,
     node: Mutex<Option<NodeLogger>>,
     default_name: Mutex<String>,
     app_level: Mutex<log::LevelFilter>,
@@ -234,7 +266,26 @@ impl log::Log for Facade {
         }
         let Some(b) = BACKEND.get() else { return };
         if is_dds_target(r.target()) {
-            write_stderr(level_tag(r.level(), false), r.target(), r.args());
+            if b.dds_level_explicit {
+                // FORMATION_DDS_LOG asks for the DDS stack's records: all of them
+                return write_stderr(level_tag(r.level(), false), r.target(), r.args());
+            }
+            let text = r.args().to_string();
+            let n = b.repeats.lock().unwrap_or_else(|e| e.into_inner()).admit(r.target(), &text);
+            match n {
+                Some(n) if n == REPEAT_SHOWN => write_stderr(
+                    level_tag(r.level(), false),
+                    r.target(),
+                    &format_args!("{text} [{n} like this: from now on 1 in {REPEAT_EVERY} is shown]"),
+                ),
+                Some(n) if n > REPEAT_SHOWN => write_stderr(
+                    level_tag(r.level(), false),
+                    r.target(),
+                    &format_args!("{text} [{n} like this so far]"),
+                ),
+                Some(_) => write_stderr(level_tag(r.level(), false), r.target(), r.args()),
+                None => {}
+            }
             return;
         }
         let node = b.node.lock().unwrap_or_else(|e| e.into_inner()).clone();
@@ -269,6 +320,7 @@ pub fn init(name: &str, level: LogLevel) -> bool {
     let b = BACKEND.get_or_init(|| {
         fresh = true;
         Backend {
+            repeats: Mutex::new(Repeats::default()),
             node: Mutex::new(None),
             default_name: Mutex::new(name.to_string()),
             app_level: Mutex::new(level.to_filter()),
@@ -299,5 +351,26 @@ pub fn attach_rosout(logger: &NodeLogger) {
 pub fn detach_rosout() {
     if let Some(b) = BACKEND.get() {
         *b.node.lock().unwrap_or_else(|e| e.into_inner()) = None;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// RustDDS's flood: one kind (the GUIDs after the first 64 characters differ) is written 10
+    /// times, then once in 10 000; another kind and another target are counted apart.
+    #[test]
+    fn a_repeated_dds_record_is_written_ten_times_then_once_in_ten_thousand() {
+        let mut r = Repeats::default();
+        let flood = |i: u64| {
+            format!("Could not find a remote EndpointCryptoHandle for the (local_endpoint_guid, proxy_guid) pair ({i})")
+        };
+        let t = "rustdds::security::security_plugins";
+        let written: Vec<u64> = (1..=30_000).filter_map(|i| r.admit(t, &flood(i))).collect();
+        let want: Vec<u64> = (1..=10).chain([10_000, 20_000, 30_000]).collect();
+        assert_eq!(written, want);
+        assert_eq!(r.admit(t, "Submessage decoding failed"), Some(1), "another kind");
+        assert_eq!(r.admit("rustdds::rtps::message_receiver", &flood(1)), Some(1), "another target");
     }
 }
