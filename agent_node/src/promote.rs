@@ -131,14 +131,13 @@ impl Promotable {
     /// A design that makes this follower a leader: its [`LeaderNode`] takes the announcement
     /// (the same parameters: it accepts it, its epoch and its sweep fingerprint from the apply
     /// tick) and waits for the apply tick.
-    fn promote(&mut self, m: &formation_msgs::msg::FormationDesign, now: f64, apply_tick: u64) -> DesignAnswer {
-        let p = match formation_node::design_msg::received(m) {
-            Ok(formation_node::design_msg::Received::Switch(a)) => match a.params.get(&self.id()) {
-                Some(AgentParams::Leader(p)) => p.clone(),
-                _ => unreachable!("checked by the caller"),
-            },
-            _ => unreachable!("checked by the caller"),
-        };
+    fn promote(
+        &mut self,
+        m: &formation_msgs::msg::FormationDesign,
+        now: f64,
+        apply_tick: u64,
+        p: formation_core::params::LeaderParams,
+    ) -> DesignAnswer {
         let mut step = LeaderStep::with_timing(p, self.knobs.sync, self.timing);
         step.set_hold(self.knobs.hold, self.knobs.rejoin);
         let mut leader = LeaderNode::new(step, self.knobs.maneuver_timeout);
@@ -283,8 +282,8 @@ impl ControlStep for Promotable {
         // a design that makes this follower a leader (checked as every node checks it)
         if let Ok(formation_node::design_msg::Received::Switch(a)) = formation_node::design_msg::received(m) {
             let tick = (now.max(0.0) * self.rate).round() as u64;
-            if let Ok(Role::Member(AgentParams::Leader(_))) = a.accept_for(self.id(), self.follower.epoch(), tick) {
-                return self.promote(m, now, a.apply_tick);
+            if let Ok(Role::Member(AgentParams::Leader(p))) = a.accept_for(self.id(), self.follower.epoch(), tick) {
+                return self.promote(m, now, a.apply_tick, p);
             }
         }
         self.follower.on_design(m, now)

@@ -194,6 +194,21 @@ fn lockstep_a_lost_leader_is_replaced_by_a_gps_follower() {
     assert!(planner.contains("follower 6 (gps: true) promoted"), "{:#?}", epoch_lines(&planner));
 }
 
+/// A realtime (debug build, 100 Hz, seed 7) `--supervise` run of `formation` for `duration` s on
+/// `domain`, in `dir/run`.
+fn spawn_supervised_realtime(
+    dir: &KeptDir,
+    formation: &std::path::Path,
+    domain: u16,
+    duration: &str,
+) -> (std::path::PathBuf, Guard) {
+    let out = dir.path().join("run");
+    let f = formation.to_str().unwrap();
+    let args = ["--mode", "realtime", "--debug", "--rate", "100", "--seed", "7", "--duration", duration, "--supervise"];
+    let run = spawn_example(&out, domain, &[&args[..], &["--formation", f]].concat()).unwrap();
+    (out, run)
+}
+
 /// The paper's example with follower 6 marked `gps: true`, in `dir`.
 fn paper_with_gps6(dir: &KeptDir) -> std::path::PathBuf {
     let text = std::fs::read_to_string(paper_example()).unwrap();
@@ -212,10 +227,7 @@ fn realtime_a_lost_leader_is_replaced_by_a_gps_follower() {
     assert_eq!(std::env::var("FORMATION_NETNS").as_deref(), Ok("1"), "run inside launch_scripts/netns.sh");
     let dir = KeptDir::new("formation-reconfig-gps-rt-");
     let file = paper_with_gps6(&dir);
-    let out = dir.path().join("run");
-    let f = file.to_str().unwrap();
-    let args = ["--mode", "realtime", "--debug", "--rate", "100", "--seed", "7", "--duration", "35", "--supervise"];
-    let mut run = spawn_example(&out, 47, &[&args[..], &["--formation", f]].concat()).unwrap();
+    let (out, mut run) = spawn_supervised_realtime(&dir, &file, 49, "35");
     let (world_log, planner_log) = (out.join("logs/world.log"), out.join("logs/planner.log"));
     wait_for_line(&world_log, &progress(15), Duration::from_secs(180)).unwrap();
     let victim = wait_node(run.pid(), "leader_1", Duration::from_secs(5)).unwrap();
@@ -291,10 +303,7 @@ fn realtime_an_occluded_sensing_edge_the_team_re_forms_without_it() {
     assert_eq!(std::env::var("FORMATION_NETNS").as_deref(), Ok("1"), "run inside launch_scripts/netns.sh");
     let dir = KeptDir::new("formation-reconfig-occl-rt-");
     let file = occluded_paper(&dir);
-    let out = dir.path().join("run");
-    let f = file.to_str().unwrap();
-    let args = ["--mode", "realtime", "--debug", "--rate", "100", "--seed", "7", "--duration", "45", "--supervise"];
-    let mut run = spawn_example(&out, 48, &[&args[..], &["--formation", f]].concat()).unwrap();
+    let (out, mut run) = spawn_supervised_realtime(&dir, &file, 48, "45");
     let st = run.wait_until(Instant::now() + Duration::from_secs(300), "run_example.sh").unwrap();
     assert!(st.success(), "{}", std::fs::read_to_string(out.with_extension("console.log")).unwrap_or_default());
     let summary = read_json(&out.join("summary.json")).unwrap();
