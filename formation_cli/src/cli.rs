@@ -91,21 +91,25 @@ pub(crate) enum Cmd {
         #[arg(long)]
         no_plots: bool,
         /// A reconfiguration schedule (YAML `losses: [{ lose: [5], lost_at_tick: 1500,
-        /// switch_at_tick: 1500 }]`): agents lost for good and the tick each survivors' design
+        /// switch_at_tick: 1500 }]`, and `joins: [{ join: [10], switch_at_tick: 1500 }]` for the
+        /// file's spares): agents lost for good, spares joining, and the tick each new design
         /// (`formation redesign`) applies from. Sampled law at the design's rate, single
         /// integrators; summary.json has the members' errors and every design.
         #[arg(long, conflicts_with_all = ["continuous", "rate", "platform"])]
         reconfigure: Option<PathBuf>,
     },
-    /// The survivors' design when agents are lost for good (issue 19): nominal poses unchanged,
+    /// The survivors' design when agents are lost for good, or spares join (issue 19): nominal poses unchanged,
     /// the sensing graph designed anew, θ kept when still admissible, a lost leader replaced by
     /// the nearest `gps: true` follower. Writes the formation file (stdout without --out); exit 1
     /// with the reason when no admissible design exists.
     Redesign {
         file: PathBuf,
         /// The agents lost (comma-separated ids).
-        #[arg(long, value_delimiter = ',', required = true)]
+        #[arg(long, value_delimiter = ',', required_unless_present = "join")]
         lose: Vec<u32>,
+        /// Spares of the file (`formation.spares`) that join (comma-separated ids).
+        #[arg(long, value_delimiter = ',')]
+        join: Vec<u32>,
         #[arg(long)]
         out: Option<PathBuf>,
     },

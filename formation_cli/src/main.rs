@@ -75,7 +75,9 @@ fn run(cli: Cli) -> Result<u8, Fail> {
             commands::params::cmd_params(&file, agent, all, out_dir.as_deref())
         }
         Cmd::Enclaves { file } => commands::enclaves::cmd_enclaves(&file),
-        Cmd::Redesign { file, lose, out } => commands::reconfig::cmd_redesign(&file, &lose, out.as_deref()),
+        Cmd::Redesign { file, lose, join, out } => {
+            commands::reconfig::cmd_redesign(&file, &lose, &join, out.as_deref())
+        }
         Cmd::Collect { dir } => commands::collect::cmd_collect(&dir),
         Cmd::Plot { dir, formation } => commands::plot::cmd_plot(&dir, formation.as_deref()),
         Cmd::Design { shape, out } => {

@@ -544,6 +544,40 @@ fn redesign_and_simulate_across_a_loss() {
     );
 }
 
+/// A spare joins (issue 19): `check` names it and leaves it out, `redesign --join` writes the
+/// ten's admissible file, `simulate --reconfigure` with `joins:` switches at the join and the
+/// ten settle (the spare's error among the members' from its join on).
+#[test]
+fn redesign_and_simulate_a_joining_spare() {
+    let dir = tempfile::tempdir().unwrap();
+    let ex = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_with_spare.yaml");
+    let ex = ex.to_str().unwrap();
+    let o = run(&["check", ex, "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!((v["n"].as_u64(), v["spares"][0].as_u64()), (Some(9), Some(10)));
+    let out = dir.path().join("ten.yaml");
+    let o = run(&["redesign", ex, "--join", "10", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let o = run(&["check", out.to_str().unwrap(), "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!((v["n"].as_u64(), v["admissible"].as_bool(), v["spares"].as_array()), (Some(10), Some(true), None));
+    assert_clean_error(&run(&["redesign", ex, "--join", "7"]), 1, "agent 7 is not a spare");
+    let sched = dir.path().join("join10.yaml");
+    std::fs::write(&sched, "joins:\n  - { join: [10], switch_at_tick: 1500 }\n").unwrap();
+    let c = dir.path().join("c");
+    let o = run(&["simulate", ex, "--reconfigure", sched.to_str().unwrap(), "--out", c.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let sc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(c.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(sc["segments"].as_array().unwrap().len(), 2);
+    assert_eq!(sc["segments"][1]["ids"].as_array().unwrap().len(), 10);
+    assert_eq!(sc["joined_at_tick"]["10"], 1500);
+    assert!(sc["max_error_window"].as_f64().unwrap() < 1e-2, "{}", sc["max_error_window"]);
+    let header = std::fs::read_to_string(c.join("trajectory.csv")).unwrap().lines().next().unwrap().to_string();
+    assert!(header.contains(",x10,"), "{header}");
+}
+
 /// The attitude warning (formation_core::attitude): a chain whose target relative attitudes pass
 /// ±π is still admissible (exit 0) and is warned about, each edge once, in text and JSON.
 #[test]

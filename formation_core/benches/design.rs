@@ -83,6 +83,7 @@ pub fn chain(n: usize, seed: u64) -> FormationFile {
             gains: Gains::default(),
             law: LawKind::Tracking,
             control_rate: 100.0,
+            spares: vec![],
         },
         scenario: None,
         platform: Default::default(),

@@ -199,6 +199,42 @@ pub struct FormationSpec {
     pub law: LawKind,
     #[serde(default = "default_rate")]
     pub control_rate: f64,
+    /// Spares (issue 19, joining): agents not in the team as launched, each parked at its
+    /// `start`, that join when their process announces itself ([`crate::reconfig`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub spares: Vec<SpareSpec>,
+}
+
+/// A spare ([`FormationSpec::spares`]): its nominal pose g̃_k (used by the design that adds it)
+/// and where it waits until then.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpareSpec {
+    pub id: AgentId,
+    pub x: Real,
+    pub y: Real,
+    pub phi: Real,
+    /// It has GPS (can be promoted to leader once it is a member).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub gps: bool,
+    /// Where it waits, [x, y, φ] in the world frame; default: its nominal pose.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<[Real; 3]>,
+}
+
+impl SpareSpec {
+    /// The spare as a member: its nominal pose.
+    pub fn agent(&self) -> AgentSpec {
+        AgentSpec { id: self.id, x: self.x, y: self.y, phi: self.phi, gps: self.gps }
+    }
+
+    /// Where it waits.
+    pub fn start_state(&self) -> [f64; 3] {
+        match self.start {
+            Some([x, y, phi]) => [x.0, y.0, phi.0],
+            None => [self.x.0, self.y.0, self.phi.0],
+        }
+    }
 }
 
 /// The `formation:` section of a SHAPE file for `formation design`: a formation without
@@ -270,6 +306,7 @@ impl ShapeFile {
                 gains: f.gains,
                 law: f.law,
                 control_rate: f.control_rate,
+                spares: vec![],
             },
             scenario: self.scenario.clone(),
             platform: self.platform.clone(),
@@ -552,6 +589,7 @@ impl FormationFile {
     pub fn validate(&self) -> Result<()> {
         let f = &self.formation;
         let ids = validate_agents(&f.agents)?;
+        validate_spares(&f.spares, &ids)?;
         let leaders = validate_leaders(&f.leaders, &ids)?;
         validate_sensing(&f.sensing, &ids, &leaders)?;
         validate_numbers(f)?;
@@ -617,6 +655,39 @@ fn validate_agents(agents: &[AgentSpec]) -> Result<BTreeSet<AgentId>> {
         }
     }
     Ok(ids)
+}
+
+/// `formation.spares`: ids from 1, distinct from each other and from the team's, finite poses.
+/// (A spare named in `sensing:`, `leaders:`, `deps:`, `platform:` or `scenario:` is an error
+/// there: it is not a listed agent.)
+fn validate_spares(spares: &[SpareSpec], ids: &BTreeSet<AgentId>) -> Result<()> {
+    let mut seen = BTreeSet::new();
+    for s in spares {
+        let item = format!("formation.spares agent {}", s.id);
+        if s.id == 0 {
+            return invalid(item, "ids start at 1".into());
+        }
+        if ids.contains(&s.id) {
+            return invalid(item, "is also a member of the team as launched".into());
+        }
+        if !seen.insert(s.id) {
+            return invalid(item, "duplicate id".into());
+        }
+        let start = s.start.map(|a| a.map(|r| r.0)).unwrap_or([s.x.0, s.y.0, s.phi.0]);
+        for (name, v) in [
+            ("x", s.x.0),
+            ("y", s.y.0),
+            ("phi", s.phi.0),
+            ("start x", start[0]),
+            ("start y", start[1]),
+            ("start phi", start[2]),
+        ] {
+            if !v.is_finite() {
+                return invalid(item, format!("{name} = {v} is not finite"));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// `formation.leaders`: exactly two distinct listed agents. Returns them.
@@ -848,6 +919,17 @@ fn write_formation_yaml(s: &mut String, f: &FormationSpec) {
     for a in &f.agents {
         let gps = if a.gps { ", gps: true" } else { "" };
         let _ = writeln!(s, "    - {{ id: {}, x: {}, y: {}, phi: {}{gps} }}", a.id, a.x.0, a.y.0, a.phi.0);
+    }
+    if !f.spares.is_empty() {
+        *s += "  spares:\n";
+        for a in &f.spares {
+            let gps = if a.gps { ", gps: true" } else { "" };
+            let start = match a.start {
+                Some([x, y, p]) => format!(", start: [{}, {}, {}]", x.0, y.0, p.0),
+                None => String::new(),
+            };
+            let _ = writeln!(s, "    - {{ id: {}, x: {}, y: {}, phi: {}{gps}{start} }}", a.id, a.x.0, a.y.0, a.phi.0);
+        }
     }
     let _ = writeln!(s, "  leaders: [{}]", id_list(&f.leaders));
     *s += "  sensing:\n";

@@ -50,6 +50,10 @@ use crate::sim::{Simulator, Trajectory, YawModel};
 pub enum Refusal {
     #[error("agent {0} is not a member of the team")]
     UnknownAgent(AgentId),
+    #[error("agent {0} is not a spare of this formation (`formation.spares`)")]
+    NotASpare(AgentId),
+    #[error("the new team breaks a constraint: {0}")]
+    Constraint(String),
     #[error("{left} agent(s) would be left ({survivors:?}): a formation needs two leaders and at least one follower")]
     TooFew { left: usize, survivors: Vec<AgentId> },
     #[error("leader {leader} is lost and no surviving follower is marked `gps: true` to take its place")]
@@ -65,6 +69,8 @@ pub struct Redesign {
     pub lost: BTreeSet<AgentId>,
     /// Every sensing pair lost so far between members: no member senses the other through it.
     pub lost_edges: BTreeSet<Edge>,
+    /// Every spare that joined so far (a member unless also lost).
+    pub joined: BTreeSet<AgentId>,
     /// The survivors' formation file (what `formation check` accepts; the designer's graph).
     pub file: FormationFile,
     pub design: Design,
@@ -100,6 +106,23 @@ fn without(base: &FormationFile, lost: &BTreeSet<AgentId>) -> FormationFile {
     f
 }
 
+/// `base` with the spares in `joined` as members (their nominal poses; with an explicit
+/// `scenario.initial`, their `start` as their initial state) and no longer spares.
+pub fn with_joined(base: &FormationFile, joined: &BTreeSet<AgentId>) -> Result<FormationFile, Refusal> {
+    let mut f = base.clone();
+    for &k in joined {
+        let Some(i) = f.formation.spares.iter().position(|s| s.id == k) else {
+            return Err(Refusal::NotASpare(k));
+        };
+        let spare = f.formation.spares.remove(i);
+        f.formation.agents.push(spare.agent());
+        if let Some(InitialSpec::Explicit(m)) = f.scenario.as_mut().map(|sc| &mut sc.initial) {
+            m.insert(k, spare.start_state().map(crate::config::Real));
+        }
+    }
+    Ok(f)
+}
+
 /// The survivors' design when the agents in `lost` (every one lost so far) are gone from `base`
 /// (the team as first designed). θ: `base`'s designed θ if admissible for the survivors, else
 /// re-chosen. See the module documentation.
@@ -115,6 +138,19 @@ pub fn redesign_avoiding(
     lost: &BTreeSet<AgentId>,
     lost_edges: &BTreeSet<Edge>,
 ) -> Result<Redesign, Refusal> {
+    redesign_team(base, lost, lost_edges, &BTreeSet::new())
+}
+
+/// [`redesign_avoiding`] where the spares in `joined` (every one joined so far) are members too
+/// (issue 19, joining): the designer builds the graph for the team as launched plus them, minus
+/// `lost`. θ: `base`'s designed θ if admissible for that team, else re-chosen.
+pub fn redesign_team(
+    base_launched: &FormationFile,
+    lost: &BTreeSet<AgentId>,
+    lost_edges: &BTreeSet<Edge>,
+    joined: &BTreeSet<AgentId>,
+) -> Result<Redesign, Refusal> {
+    let base = &with_joined(base_launched, joined)?;
     let ids = base.agent_ids();
     if let Some(&k) = lost.iter().chain(lost_edges.iter().flatten()).find(|k| !ids.contains(k)) {
         return Err(Refusal::UnknownAgent(k));
@@ -126,7 +162,7 @@ pub fn redesign_avoiding(
         return Err(Refusal::TooFew { left: survivors.len(), survivors });
     }
     let choices = leader_choices(base, lost)?;
-    let theta0 = Design::new(base)
+    let theta0 = Design::new(base_launched)
         .map_err(|e| Refusal::NoDesign { survivors: survivors.clone(), reason: format!("the team's own design: {e}") })?
         .theta;
     let rest = without(base, lost);
@@ -149,6 +185,9 @@ pub fn redesign_avoiding(
                             notes.push(format!("leader {old} lost: follower {new} (gps: true) promoted to leader"));
                         }
                     }
+                    for &k in joined.iter().filter(|k| !lost.contains(k)) {
+                        notes.push(format!("spare {k} joined"));
+                    }
                     if !theta_kept {
                         notes.push(format!(
                             "theta {theta0} is not admissible for the survivors: re-chosen as {}",
@@ -158,6 +197,7 @@ pub fn redesign_avoiding(
                     return Ok(Redesign {
                         lost: lost.clone(),
                         lost_edges: lost_edges.clone(),
+                        joined: joined.clone(),
                         fingerprint: design_fingerprint(&all),
                         file,
                         design,
@@ -456,6 +496,9 @@ pub enum Decision {
     Stop { epoch: u32, reason: Refusal },
     /// Recorded; not enough for a decision yet (why).
     Noted(String),
+    /// A spare's join refused (no admissible design with it, or its announced nominal pose is
+    /// not the file's): the team runs on as it is; the reason goes on the status topic.
+    Declined { id: AgentId, reason: String },
     /// Not evidence about the current team (why).
     Ignored(String),
 }
@@ -491,6 +534,8 @@ pub struct Supervisor {
     epoch: u32,
     lost: BTreeSet<AgentId>,
     lost_edges: BTreeSet<Edge>,
+    /// spares that joined
+    joined: BTreeSet<AgentId>,
     current: Design,
     /// input → the followers that reported it stale (this epoch)
     stale: BTreeMap<AgentId, BTreeSet<AgentId>>,
@@ -507,6 +552,7 @@ impl Supervisor {
             epoch: 0,
             lost: BTreeSet::new(),
             lost_edges: BTreeSet::new(),
+            joined: BTreeSet::new(),
             current,
             stale: BTreeMap::new(),
             stopped: None,
@@ -529,6 +575,79 @@ impl Supervisor {
     /// Every sensing pair declared lost so far.
     pub fn lost_edges(&self) -> &BTreeSet<Edge> {
         &self.lost_edges
+    }
+
+    /// Every spare that joined so far.
+    pub fn joined(&self) -> &BTreeSet<AgentId> {
+        &self.joined
+    }
+
+    /// Spare `id` announced itself at control tick `tick`, with the nominal pose it was started
+    /// with (`None`: it takes the file's). A new design with it, or why not: not a spare, already
+    /// a member, lost before, a pose that is not the file's (each component within 1e-9), a
+    /// nominal position that is a member's (their targets coincide for every s and τ), or no
+    /// admissible design for the team with it ([`Decision::Declined`]: the team runs on as it
+    /// is, unlike a refusal after a loss).
+    pub fn on_join(&mut self, id: AgentId, nominal: Option<[f64; 3]>, tick: u64) -> Decision {
+        self.on_join_vetted(id, nominal, tick, &|_| Ok(()))
+    }
+
+    /// [`Supervisor::on_join`] where `vet` has the last word on the new team's design (the
+    /// planner's constraints for the maneuver it runs: collision, range); its `Err` declines.
+    pub fn on_join_vetted(
+        &mut self,
+        id: AgentId,
+        nominal: Option<[f64; 3]>,
+        tick: u64,
+        vet: &dyn Fn(&Redesign) -> Result<(), Refusal>,
+    ) -> Decision {
+        if let Some(r) = &self.stopped {
+            return Decision::Ignored(format!("the team is stopped: {r}"));
+        }
+        if self.current.index_of(id).is_some() {
+            return Decision::Ignored(format!("agent {id} is already a member of epoch {}", self.epoch));
+        }
+        if self.lost.contains(&id) {
+            return Decision::Ignored(format!("agent {id} was lost for good; it does not join again"));
+        }
+        let Some(spare) = self.base.formation.spares.iter().find(|s| s.id == id) else {
+            return Decision::Declined { id, reason: Refusal::NotASpare(id).to_string() };
+        };
+        if let Some(p) = nominal {
+            let file = [spare.x.0, spare.y.0, spare.phi.0];
+            if p.iter().zip(&file).any(|(a, b)| !((a - b).abs() <= 1e-9)) {
+                return Decision::Declined {
+                    id,
+                    reason: format!("announced nominal pose {p:?} is not the file's {file:?}"),
+                };
+            }
+        }
+        let same_place = self
+            .current
+            .ids
+            .iter()
+            .zip(&self.current.nominal)
+            .find(|(_, p)| (p[0] - spare.x.0).hypot(p[1] - spare.y.0) < 1e-6);
+        if let Some((k, _)) = same_place {
+            return Decision::Declined {
+                id,
+                reason: format!(
+                    "its nominal position ({}, {}) is agent {k}'s: their targets coincide for every s and tau (a collision)",
+                    spare.x.0, spare.y.0
+                ),
+            };
+        }
+        let mut joined = self.joined.clone();
+        joined.insert(id);
+        let proposal = self.propose(&self.lost, &self.lost_edges, &joined, tick);
+        match proposal.and_then(|(r, a)| vet(&r).map(|()| (r, a))) {
+            Ok((r, a)) => {
+                self.commit(self.lost.clone(), self.lost_edges.clone(), joined);
+                self.current = r.design;
+                Decision::Switch(Box::new(a))
+            }
+            Err(reason) => Decision::Declined { id, reason: reason.to_string() },
+        }
     }
 
     /// Why the team stopped, once it has.
@@ -591,18 +710,35 @@ impl Supervisor {
         self.decide(lost, self.lost_edges.clone(), tick)
     }
 
-    /// The next epoch without `lost` and `lost_edges` (everything lost so far).
-    fn decide(&mut self, lost: BTreeSet<AgentId>, lost_edges: BTreeSet<Edge>, tick: u64) -> Decision {
+    /// The next epoch's design and announcement for this team (nothing changed yet).
+    fn propose(
+        &self,
+        lost: &BTreeSet<AgentId>,
+        lost_edges: &BTreeSet<Edge>,
+        joined: &BTreeSet<AgentId>,
+        tick: u64,
+    ) -> Result<(Redesign, Announcement), Refusal> {
         let epoch = self.epoch + 1;
-        let out = redesign_avoiding(&self.base, &lost, &lost_edges).and_then(|r| {
+        redesign_team(&self.base, lost, lost_edges, joined).and_then(|r| {
             Announcement::of(&r, epoch, tick + self.cfg.switch_margin_ticks)
                 .map(|a| (r, a))
                 .map_err(|e| Refusal::NoDesign { survivors: vec![], reason: e.to_string() })
-        });
-        self.epoch = epoch;
+        })
+    }
+
+    /// Enter the next epoch with this team.
+    fn commit(&mut self, lost: BTreeSet<AgentId>, lost_edges: BTreeSet<Edge>, joined: BTreeSet<AgentId>) {
+        self.epoch += 1;
         self.lost_edges = lost_edges.into_iter().filter(|e| !lost.contains(&e[0]) && !lost.contains(&e[1])).collect();
         self.lost = lost;
+        self.joined = joined;
         self.stale.clear();
+    }
+
+    /// The next epoch without `lost` and `lost_edges` (everything lost so far).
+    fn decide(&mut self, lost: BTreeSet<AgentId>, lost_edges: BTreeSet<Edge>, tick: u64) -> Decision {
+        let out = self.propose(&lost, &lost_edges, &self.joined, tick);
+        self.commit(lost, lost_edges, self.joined.clone());
         match out {
             Ok((r, a)) => {
                 self.current = r.design;
@@ -610,7 +746,7 @@ impl Supervisor {
             }
             Err(reason) => {
                 self.stopped = Some(reason.clone());
-                Decision::Stop { epoch, reason }
+                Decision::Stop { epoch: self.epoch, reason }
             }
         }
     }
@@ -646,6 +782,7 @@ impl Loss {
 #[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ReconfigSchedule {
+    #[serde(default)]
     pub losses: Vec<Loss>,
     /// Sensing edges the world lost (out of sight) and the tick of each, whether or not a design
     /// avoided them yet: from that tick the followers blind through one (and their dependents)
@@ -653,6 +790,18 @@ pub struct ReconfigSchedule {
     /// here is lost at its loss's `lost_at_tick`.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub sensing_lost: Vec<EdgeLoss>,
+    /// Spares joining (`formation.spares`), in time; each switch at a tick of its own.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub joins: Vec<Join>,
+}
+
+/// Spares that join at one tick: until `switch_at_tick` they wait still at their `start`, from
+/// it they are members of the design that adds them ([`redesign_team`]).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Join {
+    pub join: Vec<AgentId>,
+    pub switch_at_tick: u64,
 }
 
 /// A sensing edge lost at a tick ([`ReconfigSchedule::sensing_lost`]).
@@ -716,6 +865,35 @@ impl ReconfigSchedule {
             }
             prev_switch = Some(l.switch_tick());
         }
+        self.validate_joins()
+    }
+
+    /// Joins: each lists a spare, in time, none while a loss is pending (between its
+    /// `lost_at_tick` and its switch) or at another switch's tick.
+    fn validate_joins(&self) -> Result<(), FormationError> {
+        let mut prev = None;
+        for (n, j) in self.joins.iter().enumerate() {
+            let bad = |message: String| Err(FormationError::Invalid { item: format!("joins[{n}]"), message });
+            if j.join.is_empty() {
+                return bad("`join` lists no agent".into());
+            }
+            if prev.is_some_and(|p| j.switch_at_tick <= p) {
+                return bad(format!("switch_at_tick {} is not after the previous join's", j.switch_at_tick));
+            }
+            prev = Some(j.switch_at_tick);
+            for (m, l) in self.losses.iter().enumerate() {
+                let pending = (!l.lose.is_empty() && (l.lost_at_tick..l.switch_tick()).contains(&j.switch_at_tick))
+                    || l.switch_tick() == j.switch_at_tick;
+                if pending {
+                    return bad(format!(
+                        "switch_at_tick {} meets losses[{m}] (lost at {}, switched at {}): one reconfiguration at a time",
+                        j.switch_at_tick,
+                        l.lost_at_tick,
+                        l.switch_tick()
+                    ));
+                }
+            }
+        }
         Ok(())
     }
 }
@@ -736,7 +914,7 @@ pub struct Segment {
 /// A reconfigured run ([`simulate_reconfig`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReconfigRun {
-    /// Every agent of the team as launched (`traj.ids`); a lost agent's pose stays where it
+    /// Every agent of the team as launched and every spare (`traj.ids`); a lost agent's pose stays where it
     /// stopped, its target is that of the design it last belonged to.
     pub traj: Trajectory,
     pub segments: Vec<Segment>,
@@ -744,12 +922,23 @@ pub struct ReconfigRun {
     pub lost_at: BTreeMap<AgentId, u64>,
     /// Sensing pair → the first tick without it.
     pub edges_lost_at: BTreeMap<Edge, u64>,
+    /// The formation's spares (in `traj.ids` too: still at their starts until they join).
+    pub spares: BTreeSet<AgentId>,
+    /// Spare → its first tick as a member.
+    pub joined_at: BTreeMap<AgentId, u64>,
     /// `h` of the run (s).
     pub h: f64,
 }
 
 impl ReconfigRun {
-    /// Per recorded time, max ‖g_k − g*_k‖ over the agents still members at that time.
+    /// Whether agent `k` is a member at control tick `tick`: launched or joined by then, and not
+    /// lost by then.
+    pub fn is_member(&self, k: AgentId, tick: u64) -> bool {
+        let joined = !self.spares.contains(&k) || self.joined_at.get(&k).is_some_and(|&j| tick >= j);
+        joined && self.lost_at.get(&k).is_none_or(|&l| tick < l)
+    }
+
+    /// Per recorded time, max ‖g_k − g*_k‖ over the agents members at that time.
     pub fn survivor_max_errors(&self) -> Vec<f64> {
         self.traj
             .t
@@ -761,7 +950,7 @@ impl ReconfigRun {
                     .ids
                     .iter()
                     .enumerate()
-                    .filter(|(_, k)| self.lost_at.get(k).is_none_or(|&l| tick < l))
+                    .filter(|(_, &k)| self.is_member(k, tick))
                     .map(|(a, _)| (self.traj.g[i][a] - self.traj.g_star[i][a]).norm())
                     .fold(0.0, f64::max)
             })
@@ -780,11 +969,87 @@ struct Plan {
     lost_at: BTreeMap<AgentId, u64>,
     /// Per lost sensing pair, the first tick without it.
     edges_lost_at: BTreeMap<Edge, u64>,
+    /// Per joined spare, its first tick as a member.
+    joined_at: BTreeMap<AgentId, u64>,
 }
 
-/// The designs of a reconfigured run and when each agent and pair is lost ([`Plan`]).
+/// One change of a reconfigured run, in the order of the switches.
+enum Change<'a> {
+    Loss(usize, &'a Loss),
+    Join(usize, &'a Join),
+}
+
+impl Change<'_> {
+    fn switch_tick(&self) -> u64 {
+        match self {
+            Change::Loss(_, l) => l.switch_tick(),
+            Change::Join(_, j) => j.switch_at_tick,
+        }
+    }
+}
+
+/// Who is in the team while [`designs_of`] walks the changes.
+#[derive(Default)]
+struct Team {
+    members: BTreeSet<AgentId>,
+    spares: BTreeSet<AgentId>,
+    lost: BTreeSet<AgentId>,
+    joined: BTreeSet<AgentId>,
+    /// pairs the designs avoid
+    avoided: BTreeSet<Edge>,
+}
+
+impl Team {
+    /// Apply one change (checked against who is a member then), recording its ticks in `plan`;
+    /// returns its name in the schedule.
+    fn apply(&mut self, c: &Change, plan: &mut Plan) -> Result<String, FormationError> {
+        match c {
+            Change::Loss(n, l) => {
+                for &[a, b] in &l.lose_edges {
+                    if !self.members.contains(&a) || !self.members.contains(&b) {
+                        return Err(FormationError::Invalid {
+                            item: format!("losses[{n}] pair [{a}, {b}]"),
+                            message: "is not a pair of members at that time".into(),
+                        });
+                    }
+                    plan.edges_lost_at.entry(edge(a, b)).or_insert(l.lost_at_tick);
+                    self.avoided.insert(edge(a, b));
+                }
+                for &k in &l.lose {
+                    if !self.members.remove(&k) {
+                        return Err(FormationError::Invalid {
+                            item: format!("losses[{n}] agent {k}"),
+                            message: "is not a member at that time".into(),
+                        });
+                    }
+                    self.lost.insert(k);
+                    plan.lost_at.insert(k, l.lost_at_tick);
+                }
+                Ok(format!("losses[{n}]"))
+            }
+            Change::Join(n, j) => {
+                for &k in &j.join {
+                    if !self.spares.contains(&k) || self.joined.contains(&k) {
+                        return Err(FormationError::Invalid {
+                            item: format!("joins[{n}] agent {k}"),
+                            message: "is not a spare waiting at that time".into(),
+                        });
+                    }
+                    self.joined.insert(k);
+                    self.members.insert(k);
+                    plan.joined_at.insert(k, j.switch_at_tick);
+                }
+                Ok(format!("joins[{n}]"))
+            }
+        }
+    }
+}
+
+/// The designs of a reconfigured run and when each agent and pair is lost and each spare joins
+/// ([`Plan`]).
 fn designs_of(base: &FormationFile, schedule: &ReconfigSchedule, first: Design) -> Result<Plan, FormationError> {
-    let ids = first.ids.clone();
+    let spares: BTreeSet<AgentId> = base.formation.spares.iter().map(|s| s.id).collect();
+    let ids: BTreeSet<AgentId> = first.ids.iter().copied().chain(spares.iter().copied()).collect();
     let mut designs: Vec<Scheduled> = Vec::new();
     let seg0 = Segment {
         from_tick: 0,
@@ -795,10 +1060,10 @@ fn designs_of(base: &FormationFile, schedule: &ReconfigSchedule, first: Design) 
         fingerprint: crate::params::fingerprint_of(&first)?,
         notes: vec![],
     };
+    let members: BTreeSet<AgentId> = first.ids.iter().copied().collect();
     designs.push((0, first, seg0));
-    let mut lost_at: BTreeMap<AgentId, u64> = BTreeMap::new();
-    let mut edges_lost_at: BTreeMap<Edge, u64> = BTreeMap::new();
-    let mut avoided: BTreeSet<Edge> = BTreeSet::new();
+    let mut plan =
+        Plan { designs: vec![], lost_at: BTreeMap::new(), edges_lost_at: BTreeMap::new(), joined_at: BTreeMap::new() };
     for e in &schedule.sensing_lost {
         let [a, b] = e.edge;
         if !ids.contains(&a) || !ids.contains(&b) || a == b {
@@ -807,45 +1072,30 @@ fn designs_of(base: &FormationFile, schedule: &ReconfigSchedule, first: Design) 
                 message: "is not a pair of two agents of the team".into(),
             });
         }
-        let t = edges_lost_at.entry(edge(a, b)).or_insert(e.tick);
+        let t = plan.edges_lost_at.entry(edge(a, b)).or_insert(e.tick);
         *t = (*t).min(e.tick);
     }
-    let mut lost = BTreeSet::new();
-    for (n, l) in schedule.losses.iter().enumerate() {
-        for &[a, b] in &l.lose_edges {
-            if !ids.contains(&a) || !ids.contains(&b) || lost.contains(&a) || lost.contains(&b) {
-                return Err(FormationError::Invalid {
-                    item: format!("losses[{n}] pair [{a}, {b}]"),
-                    message: "is not a pair of members at that time".into(),
-                });
-            }
-            edges_lost_at.entry(edge(a, b)).or_insert(l.lost_at_tick);
-            avoided.insert(edge(a, b));
-        }
-        for &k in &l.lose {
-            if !ids.contains(&k) || lost.contains(&k) {
-                return Err(FormationError::Invalid {
-                    item: format!("losses[{n}] agent {k}"),
-                    message: "is not a member at that time".into(),
-                });
-            }
-            lost.insert(k);
-            lost_at.insert(k, l.lost_at_tick);
-        }
-        let r = redesign_avoiding(base, &lost, &avoided)
-            .map_err(|e| FormationError::Invalid { item: format!("losses[{n}]"), message: e.to_string() })?;
+    let mut changes: Vec<Change> = schedule.losses.iter().enumerate().map(|(n, l)| Change::Loss(n, l)).collect();
+    changes.extend(schedule.joins.iter().enumerate().map(|(n, j)| Change::Join(n, j)));
+    changes.sort_by_key(|c| c.switch_tick());
+    let mut team = Team { members, spares, ..Team::default() };
+    for (epoch, c) in changes.iter().enumerate() {
+        let item = team.apply(c, &mut plan)?;
+        let r = redesign_team(base, &team.lost, &team.avoided, &team.joined)
+            .map_err(|e| FormationError::Invalid { item, message: e.to_string() })?;
         let seg = Segment {
-            from_tick: l.switch_tick(),
-            epoch: n as u32 + 1,
+            from_tick: c.switch_tick(),
+            epoch: epoch as u32 + 1,
             ids: r.design.ids.clone(),
             leaders: r.design.leaders,
             theta: r.design.theta,
             fingerprint: r.fingerprint,
             notes: r.notes.clone(),
         };
-        designs.push((l.switch_tick(), r.design, seg));
+        designs.push((c.switch_tick(), r.design, seg));
     }
-    Ok(Plan { designs, lost_at, edges_lost_at })
+    plan.designs = designs;
+    Ok(plan)
 }
 
 /// A degraded tick `k` of `d`: the lost agents `gone`, the followers blind through a pair lost by
@@ -883,9 +1133,15 @@ pub fn simulate_reconfig(
             message: format!("{} initial states for {} agents", g0.len(), first.ids.len()),
         });
     }
-    let ids = first.ids.clone();
     let h = 1.0 / first.control_rate;
-    let Plan { designs, lost_at, edges_lost_at } = designs_of(base, schedule, first)?;
+    // the team as launched, then the spares waiting at their starts (by id)
+    let mut start: BTreeMap<AgentId, Vector3<f64>> = first.ids.iter().copied().zip(g0.iter().copied()).collect();
+    for sp in &base.formation.spares {
+        start.insert(sp.id, Vector3::from(sp.start_state()));
+    }
+    let ids: Vec<AgentId> = start.keys().copied().collect();
+    let spares: BTreeSet<AgentId> = base.formation.spares.iter().map(|s| s.id).collect();
+    let Plan { designs, lost_at, edges_lost_at, joined_at } = designs_of(base, schedule, first)?;
     let sims: Vec<Simulator> = designs
         .iter()
         .map(|(_, d, _)| Ok(Simulator::new(d, d.law)?.with_yaw(yaw)))
@@ -896,8 +1152,10 @@ pub fn simulate_reconfig(
         .map(|(_, d, _)| d.ids.iter().map(|k| ids.binary_search(k).expect("a member")).collect())
         .collect();
     let mut traj = Trajectory { ids: ids.clone(), ..Default::default() };
-    let mut g = g0.to_vec();
-    let mut last_target: Vec<Vector3<f64>> = vec![Vector3::zeros(); ids.len()];
+    let mut g: Vec<Vector3<f64>> = start.values().copied().collect();
+    // a spare's target is where it waits until it joins
+    let mut last_target: Vec<Vector3<f64>> =
+        ids.iter().map(|k| if spares.contains(k) { start[k] } else { Vector3::zeros() }).collect();
     let mut seg = 0;
     for k in 0..=ticks {
         while seg + 1 < designs.len() && designs[seg + 1].0 <= k {
@@ -936,7 +1194,7 @@ pub fn simulate_reconfig(
         }
     }
     let segments = designs.into_iter().map(|(_, _, s)| s).collect();
-    Ok(ReconfigRun { traj, segments, lost_at, edges_lost_at, h })
+    Ok(ReconfigRun { traj, segments, lost_at, edges_lost_at, spares, joined_at, h })
 }
 
 #[cfg(test)]
@@ -1097,6 +1355,89 @@ mod tests {
         // a pair with a lost agent is moot
         let Decision::Switch(c) = s.on_evidence(Evidence::Silent { id: 4 }, 300) else { panic!() };
         assert!(c.lost_edges.is_empty(), "{:?}", c.lost_edges);
+    }
+
+    /// The paper's team with spare 10 at nominal pose `(x, y, 0)`.
+    fn paper_spare(x: f64, y: f64) -> FormationFile {
+        let mut f = paper();
+        f.formation.spares.push(crate::config::SpareSpec {
+            id: 10,
+            x: crate::config::Real(x),
+            y: crate::config::Real(y),
+            phi: crate::config::Real(0.0),
+            gps: false,
+            start: None,
+        });
+        f.validate().unwrap();
+        f
+    }
+
+    #[test]
+    fn a_spare_joins_once_with_its_own_pose_and_a_design_that_exists() {
+        let mut s = Supervisor::new(paper_spare(2.0, -2.5), SupervisorConfig::default()).unwrap();
+        assert_eq!(s.current().ids.len(), 9, "a spare is not a member as launched");
+        // not a spare, a wrong pose: declined by name, the team runs on at epoch 0
+        match s.on_join(11, None, 50) {
+            Decision::Declined { id: 11, reason } => assert!(reason.contains("not a spare"), "{reason}"),
+            d => panic!("{d:?}"),
+        }
+        match s.on_join(10, Some([2.0, -2.4, 0.0]), 50) {
+            Decision::Declined { id: 10, reason } => assert!(reason.contains("is not the file's"), "{reason}"),
+            d => panic!("{d:?}"),
+        }
+        assert!(matches!(s.on_join(5, None, 50), Decision::Ignored(_)), "a member does not join");
+        assert_eq!(s.epoch(), 0);
+        let Decision::Switch(a) = s.on_join(10, Some([2.0, -2.5, 0.0]), 100) else { panic!("the spare joins") };
+        assert_eq!((a.epoch, a.apply_tick, a.lost.clone()), (1, 110, vec![]));
+        assert_eq!(a.params.keys().copied().collect::<Vec<_>>(), (1..=10).collect::<Vec<_>>());
+        assert!(a.check().is_ok());
+        assert!(matches!(a.accept_for(10, 0, 105), Ok(Role::Member(AgentParams::Follower(_)))));
+        assert!(a.notes.iter().any(|n| n == "spare 10 joined"), "{:?}", a.notes);
+        // the joined file is admissible as written (formation check), the spare a listed agent
+        let r = redesign_team(&s.base, &BTreeSet::new(), &BTreeSet::new(), s.joined()).unwrap();
+        let back = FormationFile::from_yaml(&r.file.to_yaml(&[]), "joined").unwrap();
+        assert!(crate::design::check(&back).admissible && back.formation.spares.is_empty());
+        assert!(matches!(s.on_join(10, None, 120), Decision::Ignored(_)), "already a member");
+        // a joined spare can be lost like any member, and does not join again
+        let Decision::Switch(b) = s.on_evidence(Evidence::Silent { id: 10 }, 200) else { panic!() };
+        assert_eq!((b.epoch, b.lost.clone(), b.params.len()), (2, vec![10], 9));
+        assert!(matches!(s.on_join(10, None, 300), Decision::Ignored(m) if m.contains("lost for good")));
+    }
+
+    #[test]
+    fn a_spare_that_would_collide_is_declined_and_the_team_runs_on() {
+        // at agent 3's nominal position (0, 1): the designer admits it, the targets coincide
+        let mut s = Supervisor::new(paper_spare(0.0, 1.0), SupervisorConfig::default()).unwrap();
+        assert!(redesign_team(&s.base, &BTreeSet::new(), &BTreeSet::new(), &BTreeSet::from([10])).is_ok());
+        match s.on_join(10, None, 100) {
+            Decision::Declined { id: 10, reason } => assert!(reason.contains("is agent 3's"), "{reason}"),
+            d => panic!("{d:?}"),
+        }
+        assert_eq!((s.epoch(), s.current().ids.len(), s.stopped()), (0, 9, None));
+        // 0.5 m from agent 3: a vetting rule (here: nominal positions 1 m apart, computed from the
+        // new team's own file) declines it by its reason
+        let mut s = Supervisor::new(paper_spare(0.5, 1.0), SupervisorConfig::default()).unwrap();
+        let apart = |r: &Redesign| {
+            let a = &r.file.formation.agents;
+            for (i, p) in a.iter().enumerate() {
+                for q in &a[i + 1..] {
+                    let d = (p.x.0 - q.x.0).hypot(p.y.0 - q.y.0);
+                    if d < 1.0 {
+                        return Err(Refusal::Constraint(format!("agents {} and {} are {d} m apart", p.id, q.id)));
+                    }
+                }
+            }
+            Ok(())
+        };
+        match s.on_join_vetted(10, None, 100, &apart) {
+            Decision::Declined { id: 10, reason } => {
+                assert_eq!(reason, "the new team breaks a constraint: agents 3 and 10 are 0.5 m apart")
+            }
+            d => panic!("{d:?}"),
+        }
+        assert_eq!(s.epoch(), 0);
+        // and the team still re-forms after a loss
+        assert!(matches!(s.on_evidence(Evidence::Silent { id: 5 }, 200), Decision::Switch(_)));
     }
 
     #[test]

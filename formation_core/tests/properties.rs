@@ -67,6 +67,7 @@ fn build(s: &Spec) -> FormationFile {
             gains: Gains { k_l: 3.0, k_f: 2.0 },
             law: LawKind::Tracking,
             control_rate: 100.0,
+            spares: vec![],
         },
         scenario: None,
         platform: Default::default(),
@@ -295,7 +296,7 @@ proptest! {
         let f = FormationFile { formation: FormationSpec {
             agents, leaders: vec![1, 2], sensing, deps: None,
             theta: if theta_auto { ThetaSpec::Auto } else { ThetaSpec::Value(0.0) },
-            gains: Gains::default(), law: LawKind::Gain, control_rate: 50.0 }, scenario: None, platform: Default::default() };
+            gains: Gains::default(), law: LawKind::Gain, control_rate: 50.0, spares: vec![] }, scenario: None, platform: Default::default() };
         let r = check(&f);
         prop_assert_eq!(r.admissible, Design::new(&f).is_ok());
         if !r.admissible { prop_assert!(!r.failures.is_empty()); }

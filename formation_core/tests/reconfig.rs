@@ -57,6 +57,7 @@ fn a_switch_is_the_survivors_design_run_from_the_states_at_the_switch() {
     let (t_switch, ticks) = (1500u64, 2500u64); // follower 5 lost at t = 15 s, as in issue 19
     let schedule = ReconfigSchedule {
         sensing_lost: vec![],
+        joins: vec![],
         losses: vec![Loss { lose: vec![5], lose_edges: vec![], lost_at_tick: t_switch, switch_at_tick: None }],
     };
     let run = simulate_reconfig(&file, &schedule, &man, &g0, ticks, YawModel::Linear).unwrap();
@@ -108,6 +109,7 @@ fn degraded_ticks_hold_the_dependents_and_let_the_rest_run() {
     // 7 lost at tick 300, the survivors' design from tick 320: 20 degraded ticks
     let schedule = ReconfigSchedule {
         sensing_lost: vec![],
+        joins: vec![],
         losses: vec![Loss { lose: vec![7], lose_edges: vec![], lost_at_tick: 300, switch_at_tick: Some(320) }],
     };
     let run = simulate_reconfig(&file, &schedule, &man, &g0, 400, YawModel::Wrapped).unwrap();
@@ -133,6 +135,7 @@ fn a_refused_redesign_is_an_error_naming_the_loss() {
     let g0 = initial_states(&d, file.scenario.as_ref().unwrap(), &man);
     let schedule = ReconfigSchedule {
         sensing_lost: vec![],
+        joins: vec![],
         losses: vec![Loss { lose: vec![1], lose_edges: vec![], lost_at_tick: 10, switch_at_tick: None }],
     };
     let e = simulate_reconfig(&file, &schedule, &man, &g0, 20, YawModel::Wrapped).unwrap_err();
@@ -157,6 +160,7 @@ fn a_generated_21_agent_team_loses_three_followers_one_after_another_and_keeps_g
     let lose = [followers[0], followers[followers.len() / 2], followers[followers.len() - 1]];
     let schedule = ReconfigSchedule {
         sensing_lost: vec![],
+        joins: vec![],
         losses: lose
             .iter()
             .enumerate()
@@ -194,6 +198,7 @@ fn a_lost_leader_is_replaced_and_the_maneuver_goes_on() {
     let g0 = initial_states(&d, file.scenario.as_ref().unwrap(), &man);
     let schedule = ReconfigSchedule {
         sensing_lost: vec![],
+        joins: vec![],
         losses: vec![Loss { lose: vec![1], lose_edges: vec![], lost_at_tick: 1500, switch_at_tick: Some(1510) }],
     };
     let run = simulate_reconfig(&file, &schedule, &man, &g0, 4500, YawModel::Wrapped).unwrap();
@@ -221,6 +226,7 @@ fn a_lost_edge_holds_the_blind_and_the_team_reforms_without_it() {
     let (lost_at, switch, ticks) = (300u64, 320u64, 1500u64);
     let schedule = ReconfigSchedule {
         sensing_lost: vec![],
+        joins: vec![],
         losses: vec![Loss {
             lose: vec![],
             lose_edges: vec![[9, 8]],
@@ -271,4 +277,115 @@ fn a_lost_edge_holds_the_blind_and_the_team_reforms_without_it() {
     let errs = run.survivor_max_errors();
     let tail = errs[(ticks - 100) as usize..].iter().fold(0.0f64, |a, &b| a.max(b));
     assert!(tail < 1e-2, "the team's error over the last second {tail:e}");
+}
+
+/// The paper's team with one spare, agent 10: nominal pose (2, −2.5, π/8), waiting at
+/// (−12, −6, 0) (near where the formation is at t = 15 s).
+fn paper_with_spare() -> FormationFile {
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_example.yaml"))
+        .unwrap()
+        .replace(
+            "  leaders: [1, 2]\n",
+            "  spares:\n    - { id: 10, x: 2, y: -2.5, phi: \"pi/8\", start: [-12, -6, 0] }\n  leaders: [1, 2]\n",
+        );
+    let f = FormationFile::from_yaml(&text, "paper + spare 10").unwrap();
+    assert_eq!(f.formation.spares.len(), 1);
+    assert_eq!(FormationFile::from_yaml(&f.to_yaml(&[]), "written back").unwrap(), f, "spares round-trip");
+    f
+}
+
+#[test]
+fn a_joining_spare_is_the_new_teams_design_run_from_the_states_at_the_switch() {
+    use formation_core::reconfig::{redesign_team, Join};
+    let file = paper_with_spare();
+    let d = Design::new(&file).unwrap();
+    assert_eq!(d.ids, (1..=9).collect::<Vec<_>>(), "a spare is not in the team as launched");
+    let man = ManeuverTrajectory::from_scenario(file.scenario.as_ref().unwrap()).unwrap();
+    let g0 = initial_states(&d, file.scenario.as_ref().unwrap(), &man);
+    let (t_join, ticks) = (1500u64, 3000u64);
+    let schedule =
+        ReconfigSchedule { joins: vec![Join { join: vec![10], switch_at_tick: t_join }], ..Default::default() };
+    let run = simulate_reconfig(&file, &schedule, &man, &g0, ticks, YawModel::Linear).unwrap();
+    assert_eq!(run.traj.ids, (1..=10).collect::<Vec<_>>());
+    // independent: the team of nine to T (the spare waits), then the ten's design from the states at T
+    let before = Simulator::new(&d, d.law)
+        .unwrap()
+        .with_yaw(YawModel::Linear)
+        .run(&man, &g0, SimMode::Sampled { rate: 100.0 }, t_join as f64 / 100.0)
+        .unwrap();
+    let start = Vector3::new(-12.0, -6.0, 0.0);
+    let mut worst: f64 = 0.0;
+    for (i, g) in before.g.iter().enumerate() {
+        for (x, y) in run.traj.g[i].iter().zip(g) {
+            worst = worst.max(rel(x, y));
+        }
+        assert_eq!(run.traj.g[i][9], start, "the spare waits where it was parked (tick {i})");
+    }
+    let r = redesign_team(&file, &BTreeSet::new(), &BTreeSet::new(), &BTreeSet::from([10])).unwrap();
+    assert_eq!(r.design.ids, (1..=10).collect::<Vec<_>>());
+    assert!(r.notes.iter().any(|n| n == "spare 10 joined"), "{:?}", r.notes);
+    assert!(r.file.formation.spares.is_empty() && r.file.formation.sensing.contains_key(&10));
+    let mut g_t: Vec<Vector3<f64>> = before.g.last().unwrap().clone();
+    g_t.push(start);
+    let after = Simulator::new(&r.design, r.design.law)
+        .unwrap()
+        .with_yaw(YawModel::Linear)
+        .run(
+            &Shifted(&man, t_join as f64 / 100.0),
+            &g_t,
+            SimMode::Sampled { rate: 100.0 },
+            (ticks - t_join) as f64 / 100.0,
+        )
+        .unwrap();
+    for (i, g) in after.g.iter().enumerate() {
+        for (x, y) in run.traj.g[t_join as usize + i].iter().zip(g) {
+            worst = worst.max(rel(x, y));
+        }
+    }
+    assert!(worst < 1e-9, "reference across the join vs two plain runs: {worst:e}");
+    assert!(run.traj.g[t_join as usize + 1][9] != start, "the spare moves once it is a member");
+    assert_eq!(run.segments.len(), 2);
+    assert_eq!(run.segments[1].ids, (1..=10).collect::<Vec<_>>());
+    assert!(!run.is_member(10, t_join - 1) && run.is_member(10, t_join));
+    // the ten re-form: every member, the spare too, is on its target over the last second
+    let errs = run.survivor_max_errors();
+    let tail = errs[(ticks - 100) as usize..].iter().fold(0.0f64, |a, &b| a.max(b));
+    assert!(tail < 1e-2, "members' error over the last second {tail:e}");
+    let a10 = (run.traj.g[ticks as usize][9] - run.traj.g_star[ticks as usize][9]).norm();
+    assert!(a10 < 1e-2, "the spare's own error at the end {a10:e}");
+}
+
+#[test]
+fn a_join_schedule_names_what_is_wrong() {
+    use formation_core::reconfig::Join;
+    let file = paper_with_spare();
+    let d = Design::new(&file).unwrap();
+    let man = ManeuverTrajectory::from_scenario(file.scenario.as_ref().unwrap()).unwrap();
+    let g0 = initial_states(&d, file.scenario.as_ref().unwrap(), &man);
+    let sim =
+        |s: ReconfigSchedule| simulate_reconfig(&file, &s, &man, &g0, 50, YawModel::Wrapped).unwrap_err().to_string();
+    let not_spare =
+        sim(ReconfigSchedule { joins: vec![Join { join: vec![3], switch_at_tick: 20 }], ..Default::default() });
+    assert!(not_spare.contains("joins[0] agent 3") && not_spare.contains("not a spare"), "{not_spare}");
+    let twice = sim(ReconfigSchedule {
+        joins: vec![Join { join: vec![10], switch_at_tick: 20 }, Join { join: vec![10], switch_at_tick: 30 }],
+        ..Default::default()
+    });
+    assert!(twice.contains("joins[1] agent 10"), "{twice}");
+    let pending = sim(ReconfigSchedule {
+        losses: vec![Loss { lose: vec![5], lose_edges: vec![], lost_at_tick: 10, switch_at_tick: Some(30) }],
+        joins: vec![Join { join: vec![10], switch_at_tick: 20 }],
+        ..Default::default()
+    });
+    assert!(pending.contains("joins[0]") && pending.contains("one reconfiguration at a time"), "{pending}");
+    // a spare lost after it joined: the team of nine again, the spare held where it stopped
+    let s = ReconfigSchedule {
+        losses: vec![Loss { lose: vec![10], lose_edges: vec![], lost_at_tick: 40, switch_at_tick: None }],
+        joins: vec![Join { join: vec![10], switch_at_tick: 20 }],
+        ..Default::default()
+    };
+    let run = simulate_reconfig(&file, &s, &man, &g0, 50, YawModel::Wrapped).unwrap();
+    assert_eq!(run.segments.iter().map(|s| s.ids.len()).collect::<Vec<_>>(), vec![9, 10, 9]);
+    assert_eq!(run.traj.g[50][9], run.traj.g[40][9]);
+    assert!(run.is_member(10, 39) && !run.is_member(10, 40));
 }

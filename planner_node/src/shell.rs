@@ -109,6 +109,10 @@ impl Supervise {
                     log::info!("supervisor: {why}");
                     continue;
                 }
+                Decision::Declined { id, reason } => {
+                    log::warn!("supervisor: spare {id} does not join: {reason}");
+                    continue;
+                }
                 Decision::Ignored(why) => {
                     log::debug!("supervisor: ignored: {why}");
                     continue;

@@ -510,6 +510,7 @@ fn a_lost_follower_and_the_switch_equal_the_reference_across_it() {
     let steps = (duration * rate) as u64;
     let schedule = ReconfigSchedule {
         sensing_lost: vec![],
+        joins: vec![],
         losses: vec![Loss {
             lose: vec![5],
             lose_edges: vec![],

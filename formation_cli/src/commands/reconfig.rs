@@ -1,4 +1,4 @@
-//! `formation redesign` (the survivors' design when agents are lost) and `formation simulate
+//! `formation redesign` (the new design when agents are lost or spares join) and `formation simulate
 //! --reconfigure SCHEDULE` (the centralized reference across switches), both from
 //! formation_core::reconfig.
 
@@ -9,7 +9,7 @@ use formation_core::config::FormationFile;
 use formation_core::design::Design;
 use formation_core::initial::initial_states;
 use formation_core::maneuver::ManeuverTrajectory;
-use formation_core::reconfig::{redesign, simulate_reconfig, ReconfigSchedule};
+use formation_core::reconfig::{redesign_team, simulate_reconfig, ReconfigSchedule};
 use formation_core::sim::YawModel;
 use formation_core::summary::{summarize, write_trajectory_csv};
 use serde_json::json;
@@ -19,12 +19,14 @@ use crate::error::{fail, Fail};
 
 /// The survivors' formation file (stdout without --out); exit 1 with the refusal's reason when no
 /// admissible design exists.
-pub(crate) fn cmd_redesign(path: &Path, lose: &[u32], out: Option<&Path>) -> Result<u8, Fail> {
+pub(crate) fn cmd_redesign(path: &Path, lose: &[u32], join: &[u32], out: Option<&Path>) -> Result<u8, Fail> {
     let file = FormationFile::load(path)?;
     let lost: BTreeSet<u32> = lose.iter().copied().collect();
-    let r = redesign(&file, &lost).map_err(|e| Fail { code: 1, message: format!("no design: {e}") })?;
+    let joined: BTreeSet<u32> = join.iter().copied().collect();
+    let r = redesign_team(&file, &lost, &BTreeSet::new(), &joined)
+        .map_err(|e| Fail { code: 1, message: format!("no design: {e}") })?;
     let mut header = vec![
-        format!("formation redesign {} --lose {}", path.display(), ids(&lost)),
+        format!("formation redesign {} --lose {} --join {}", path.display(), ids(&lost), ids(&joined)),
         format!(
             "survivors {}; leaders {:?}; design fingerprint {}",
             ids(&r.design.ids),
@@ -99,8 +101,10 @@ pub(crate) fn cmd_simulate_reconfig(
         .with("duration", duration)
         .with("n", design.ids.len())
         .with("source", "centralized")
-        .with("errors_of", "members (lost agents excluded from their loss on)")
+        .with("errors_of", "members (lost agents excluded from their loss on, spares until they join)")
         .with("lost_at_tick", json!(run.lost_at))
+        .with("spares", json!(run.spares))
+        .with("joined_at_tick", json!(run.joined_at))
         .with(
             "edges_lost_at_tick",
             json!(run.edges_lost_at.iter().map(|(e, t)| [e[0] as u64, e[1] as u64, *t]).collect::<Vec<_>>()),

@@ -44,6 +44,7 @@ pub(super) fn analyze(file: &FormationFile) -> (CheckReport, Option<Design>) {
         leaders: f.leaders.clone(),
         theta: if let ThetaSpec::Value(t) = f.theta { t } else { 0.0 },
         theta_auto: matches!(f.theta, ThetaSpec::Auto),
+        spares: f.spares.iter().map(|s| s.id).collect(),
         ..Default::default()
     };
     check_two_neighbours(f, &mut rep);

@@ -52,6 +52,9 @@ pub struct CheckReport {
     /// The θ used (chosen when `theta: auto`).
     pub theta: f64,
     pub theta_auto: bool,
+    /// `formation.spares`: not in this design (they join later, issue 19).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub spares: Vec<AgentId>,
     pub admissible: bool,
     pub deps: Vec<DepReport>,
     /// rank M (dense SVD for n < DENSE_LIMIT, else from the per-DEP determinants).
@@ -77,6 +80,9 @@ impl CheckReport {
             self.theta,
             if self.theta_auto { " (auto)" } else { "" }
         );
+        if !self.spares.is_empty() {
+            s += &format!("spares {:?}: not in this design (`formation redesign --join`)\n", self.spares);
+        }
         for (h, d) in self.deps.iter().enumerate() {
             s += &format!("DEP {}: entries {:?}, inner {:?}\n", h + 1, d.entries, d.inner);
         }
