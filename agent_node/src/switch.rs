@@ -24,6 +24,8 @@ pub enum SwitchError {
         "the new design makes follower {0} a leader: a FollowerSwitch runs followers only (agent_node::promote::Promotable carries a promotion)"
     )]
     Promoted(AgentId),
+    #[error("spare {agent} is not a member of the design of epoch {epoch}: it waits for one that adds it")]
+    NotAdded { agent: AgentId, epoch: u32 },
 }
 
 /// What an accepted announcement did.
@@ -49,6 +51,8 @@ pub struct FollowerSwitch {
     stopped: Option<String>,
     /// Inputs ignored: while stopped, and a new neighbour's messages of steps before the switch.
     pub ignored: u64,
+    /// A joined spare's first step: inputs of earlier ones are ignored (0 for a launched member).
+    from_step: u64,
 }
 
 impl FollowerSwitch {
@@ -63,6 +67,33 @@ impl FollowerSwitch {
             pending: None,
             stopped: None,
             ignored: 0,
+            from_step: 0,
+        }
+    }
+
+    /// A spare joining (issue 19): its first design is `a`'s, checked as every member checks it
+    /// ([`Announcement::accept_for`]), which must make it a follower; it runs from the apply tick
+    /// on (inputs of earlier steps are ignored).
+    pub fn join(
+        a: &Announcement,
+        own: AgentId,
+        now: u64,
+        timing: Timing,
+        follow_clock: bool,
+    ) -> Result<FollowerSwitch, SwitchError> {
+        match a.accept_for(own, 0, now)? {
+            Role::Dropped => Err(SwitchError::NotAdded { agent: own, epoch: a.epoch }),
+            Role::Member(AgentParams::Leader(_)) => Err(SwitchError::Promoted(own)),
+            Role::Member(AgentParams::Follower(p)) => {
+                let mut step = FollowerStep::with_timing(p, timing);
+                if follow_clock {
+                    step.follow_clock();
+                }
+                let mut f = FollowerSwitch::new(step, timing, follow_clock);
+                f.epoch = a.epoch;
+                f.from_step = a.apply_tick;
+                Ok(f)
+            }
         }
     }
 
@@ -136,6 +167,10 @@ impl FollowerSwitch {
         let step = match &input {
             Input::Relative { step, .. } | Input::Sweep { step, .. } => *step,
         };
+        if step < self.from_step {
+            self.ignored += 1;
+            return Ok(vec![]);
+        }
         self.maybe_switch(step);
         match &mut self.previous {
             Some((at, prev)) if step < *at => {
@@ -246,6 +281,36 @@ mod tests {
         assert_eq!(f.ignored, 1);
         // the same announcement again: stale epoch
         assert!(matches!(f.on_design(&a, 101), Err(SwitchError::Rejected(Rejection::StaleEpoch { got: 1, have: 1 }))));
+    }
+
+    #[test]
+    fn a_spare_joins_from_the_apply_tick_only_when_the_design_adds_it() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_with_spare.yaml");
+        let mut s = Supervisor::new(FormationFile::load(&path).unwrap(), SupervisorConfig::default()).unwrap();
+        let Decision::Switch(a) = s.on_join(10, None, 200) else { panic!("spare 10 joins") };
+        let mut f = FollowerSwitch::join(&a, 10, 200, Timing::Reactive, false).unwrap();
+        let AgentParams::Follower(p) = &a.params[&10] else { panic!("10 joins as a follower") };
+        assert_eq!((f.id(), f.epoch(), f.current().neighbours()), (10, 1, p.neighbors));
+        let n = p.neighbors[0];
+        let rel = |step: u64| Input::Relative { step, stamp: step as f64 * 0.01, target: n, g_rel: Vector3::zeros() };
+        // a neighbour's history from before the apply tick (210): ignored, not rejected
+        assert_eq!(f.handle(rel(209)), Ok(vec![]));
+        assert_eq!(f.ignored, 1);
+        assert!(f.handle(rel(210)).is_ok());
+        assert_eq!(f.ignored, 1, "the apply tick's input is taken");
+        // an announcement that does not add it (spare 10 lost again: epoch 2 of nine), and a
+        // forged one: refused by name
+        let Decision::Switch(b) = s.on_evidence(Evidence::Silent { id: 10 }, 300) else { panic!() };
+        assert_eq!(
+            FollowerSwitch::join(&b, 10, 300, Timing::Reactive, false).err(),
+            Some(SwitchError::NotAdded { agent: 10, epoch: 2 })
+        );
+        let mut forged = (*a).clone();
+        forged.fingerprint ^= 1;
+        assert!(matches!(
+            FollowerSwitch::join(&forged, 10, 200, Timing::Reactive, false),
+            Err(SwitchError::Rejected(Rejection::WrongFingerprint { .. }))
+        ));
     }
 
     #[test]

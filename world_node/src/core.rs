@@ -197,6 +197,9 @@ pub struct WorldCore {
     lost: std::collections::BTreeSet<AgentId>,
     /// until the switch: the lost agents' sweep dependents, held still and not waited for
     stalled: std::collections::BTreeSet<AgentId>,
+    /// spares not yet members (issue 19, joining): held still, not waited for, their commands
+    /// ignored, not in the recorded error, until a design with them applies
+    waiting: std::collections::BTreeSet<AgentId>,
     /// the announced design and the tick it applies from
     switch: Option<(u64, formation_core::Design)>,
     /// every reconfiguration taken: (epoch, lost so far, the tick it was taken at, the apply tick,
@@ -278,6 +281,7 @@ impl WorldCore {
             steps: cfg.steps,
             state_every: cfg.state_every.max(1),
             lost: Default::default(),
+            waiting: Default::default(),
             stalled: Default::default(),
             switch: None,
             reconfigurations: Vec::new(),
@@ -453,9 +457,27 @@ impl WorldCore {
         self.switch = Some((apply_tick, design));
     }
 
-    /// Lost, or stalled until the switch: held still and not waited for.
+    /// Lost, stalled until the switch, or a spare waiting: held still and not waited for.
     fn held_still(&self, id: AgentId) -> bool {
-        self.lost.contains(&id) || self.stalled.contains(&id) || self.sight.blind.contains(&id)
+        self.lost.contains(&id)
+            || self.stalled.contains(&id)
+            || self.sight.blind.contains(&id)
+            || self.waiting.contains(&id)
+    }
+
+    /// The world's spares (bodies of [`World::with_spare`]): waiting until a design with them
+    /// applies.
+    pub fn with_spares(mut self, spares: impl IntoIterator<Item = AgentId>) -> Self {
+        self.waiting = spares.into_iter().collect();
+        for &id in &self.waiting {
+            assert!(self.world.index_of(id).is_some(), "spare {id} is a body of the world");
+        }
+        self
+    }
+
+    /// The spares still waiting.
+    pub fn waiting(&self) -> &std::collections::BTreeSet<AgentId> {
+        &self.waiting
     }
 
     /// The agents lost for good.
@@ -700,6 +722,7 @@ impl WorldCore {
             let sensing = d.followers().into_iter().filter_map(|f| d.row(f).map(|r| (f, r.neighbors))).collect();
             self.world.reconfigure(&d, sensing);
             self.stalled.clear();
+            self.waiting.retain(|k| d.index_of(*k).is_none());
             if self.sight.design.is_some() {
                 self.sight.design = Some(d);
             }
@@ -737,7 +760,8 @@ impl WorldCore {
         let m = m.at(t);
         let rows = self.world.rows(&m.s, &m.tau);
         let targets: Vec<Vector3<f64>> = rows.iter().map(|r| r.target).collect();
-        let max_error = rows.iter().filter(|r| !self.lost.contains(&r.id)).map(|r| r.error).fold(0.0, f64::max);
+        let member = |id: AgentId| !self.lost.contains(&id) && !self.waiting.contains(&id);
+        let max_error = rows.iter().filter(|r| member(r.id)).map(|r| r.error).fold(0.0, f64::max);
         self.record.summary.push(t, max_error);
         if let Some(csv) = self.record.csv.as_mut() {
             let g = self.world.recorded_states(&targets);

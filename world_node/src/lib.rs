@@ -257,6 +257,25 @@ impl World {
         self.x.iter().map(|x| [x.psi, x.phi]).collect()
     }
 
+    /// The same world with a spare (issue 19, `formation.spares`): a body at `start`, a single
+    /// integrator holding still, sensed by nobody until a design with it applies
+    /// ([`World::reconfigure`]); its target is its nominal pose `nominal` at the running θ.
+    pub fn with_spare(mut self, id: AgentId, nominal: Vector3<f64>, start: Vector3<f64>) -> Self {
+        let Err(i) = self.ids.binary_search(&id) else {
+            panic!("spare {id} is already an agent of the world");
+        };
+        self.ids.insert(i, id);
+        self.nominal.insert(i, nominal);
+        self.g.insert(i, start);
+        self.u.insert(i, Vector3::zeros());
+        self.u_stamp.insert(i, None);
+        self.platforms.insert(i, Platform::default());
+        self.x.insert(i, integrator_state(&start));
+        self.base.insert(i, BaseCommand::default());
+        self.saturated.insert(i, false);
+        self
+    }
+
     /// The same world measuring relative yaw per `yaw` (default wrapped).
     pub fn with_yaw(mut self, yaw: YawModel) -> Self {
         self.yaw = yaw;

@@ -573,3 +573,82 @@ fn a_lost_follower_and_the_switch_equal_the_reference_across_it() {
     let end = reference.survivor_max_errors()[steps as usize - 1]; // the last tick the loop recorded
     assert!(core.last_error() < 1e-2 && (core.last_error() - end).abs() < 1e-8, "{} vs {end}", core.last_error());
 }
+
+/// Spare 10 of config/paper_with_spare.yaml joins at tick 300 (3 s), the ten's design from tick
+/// 310: the spare's body waits still at its start in the world (not waited for, not in the
+/// error), its follower is made from the supervisor's announcement
+/// (`agent_node::switch::FollowerSwitch::join`), every member takes the same announcement, the
+/// world's core switches at the announced tick. It equals the centralized reference across the
+/// join (`formation_core::reconfig::simulate_reconfig` with `joins:`) at every tick, for every
+/// agent, the spare included.
+#[test]
+fn a_joining_spare_and_the_switch_equal_the_reference_across_it() {
+    use agent_node::switch::{FollowerSwitch, Switch};
+    use formation_core::reconfig::{simulate_reconfig, Decision, Join, ReconfigSchedule, Supervisor, SupervisorConfig};
+    use formation_core::sim::YawModel;
+
+    let PaperLoop { design, traj, world, mut leaders, followers, rate, h, g0, .. } = paper_loop(Timing::Reactive);
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_with_spare.yaml");
+    let file = FormationFile::load(&path).unwrap();
+    assert_eq!(Design::new(&file).unwrap().ids, design.ids, "the spare is not in the team as launched");
+    let spare = file.formation.spares[0].clone();
+    let nominal = Vector3::new(spare.x.0, spare.y.0, spare.phi.0);
+    let start = Vector3::from(spare.start_state());
+    let (join_at, margin, duration) = (300u64, 10u64, 8.0);
+    let steps = (duration * rate) as u64;
+    let schedule = ReconfigSchedule {
+        joins: vec![Join { join: vec![10], switch_at_tick: join_at + margin }],
+        ..Default::default()
+    };
+    let reference = simulate_reconfig(&file, &schedule, &traj, &g0, steps, YawModel::Wrapped).unwrap();
+    assert_eq!(reference.traj.ids, (1..=10).collect::<Vec<_>>());
+    let mut supervisor = Supervisor::new(file, SupervisorConfig { switch_margin_ticks: margin }).unwrap();
+    let mut followers: BTreeMap<AgentId, FollowerSwitch> =
+        followers.into_iter().map(|(k, f)| (k, FollowerSwitch::new(f, Timing::Reactive, false))).collect();
+    let mut core =
+        lockstep_core(world.with_spare(10, nominal, start), rate, duration, Timing::Reactive).with_spares([10]);
+    let mut worst: f64 = 0.0;
+    for k in 0..=steps {
+        let t = k as f64 * h;
+        if k == join_at {
+            // the spare's process announces itself: the supervisor decides, everyone takes it
+            let Decision::Switch(a) = supervisor.on_join(10, Some([spare.x.0, spare.y.0, spare.phi.0]), k) else {
+                panic!("the spare joins")
+            };
+            assert_eq!((a.epoch, a.apply_tick, a.params.len()), (1, join_at + margin, 10));
+            for f in followers.values_mut() {
+                assert!(matches!(f.on_design(&a, k), Ok(Switch::Pending { epoch: 1, .. })));
+            }
+            followers.insert(10, FollowerSwitch::join(&a, 10, k, Timing::Reactive, false).unwrap());
+            core.reconfigure(&a.lost, &a.lost_edges, Default::default(), a.apply_tick, supervisor.current().clone());
+        }
+        let frame = core.lockstep_begin(k, Instant::now());
+        for (a, &id) in reference.traj.ids.iter().enumerate() {
+            let d = (core.world.state(id).unwrap() - reference.traj.g[k as usize][a]).norm();
+            worst = worst.max(d);
+        }
+        assert_eq!(core.waiting().contains(&10), k < join_at + margin, "tick {k}");
+        if k == steps {
+            break;
+        }
+        let m = traj.eval(t);
+        let sample = Maneuver { stamp: t, s: m.s, tau: m.tau, s_dot: m.s_dot, tau_dot: m.tau_dot };
+        core.apply(Event::Maneuver(sample));
+        let commands = step_commands(&frame, k, t, sample, &mut leaders, &mut followers);
+        let expected = if k < join_at + margin { 9 } else { 10 };
+        assert_eq!(commands.len(), expected, "tick {k}: {:?}", commands.keys().collect::<Vec<_>>());
+        for (&id, v) in &commands {
+            core.apply(command(id, t, *v));
+        }
+        assert!(core.lockstep_ready(k), "tick {k}: every command the world waits for is in");
+        core.lockstep_end(k).expect("recorded");
+    }
+    assert!(core.world.state(10).unwrap() != start, "the spare moved");
+    for f in followers.values() {
+        assert_eq!(f.epoch(), 1, "follower {} switched", f.id());
+    }
+    eprintln!("max |g_distributed - g_reference| over {steps} ticks across the join: {worst:.3e}");
+    assert!(worst < 1e-8, "the distributed loop departs from the reference across the join by {worst:.3e}");
+    let end = reference.survivor_max_errors()[steps as usize - 1];
+    assert!((core.last_error() - end).abs() < 1e-8, "members' error {} vs the reference's {end}", core.last_error());
+}
