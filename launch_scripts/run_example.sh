@@ -11,7 +11,7 @@
 #          [--duration S] [--real-time-factor X] [--seed N] [--host-network] [--release|--debug]
 #          [--no-build] [--reverse-order] [--late ID:SECONDS] [--noise-pos M] [--noise-yaw RAD]
 #          [--loop-qos reliable|best_effort] [--quiet] [--hosts [--netem "delay 5ms"]] [--world-param NAME:=VALUE]... [--planner-param NAME:=VALUE]... [--installed]
-#          [--platform single_integrator|omni|diff_drive_payload] [--supervise] [--secure] [--max-input-age S|auto|off]
+#          [--platform single_integrator|omni|diff_drive_payload] [--supervise [--join ID:T]] [--secure] [--max-input-age S|auto|off]
 # --secure: DDS Security (issue 20): builds the nodes with the cargo feature `security` (OpenSSL
 #   compiled from source by openssl-src: a C compiler, make, perl), makes the formation's keystore in OUT/keystore
 #   (tools/make_keystore.sh: one identity per node, permissions from the formation's graph; the
@@ -24,6 +24,9 @@
 #   planner runs the supervisor (supervise:=true), and every agent and the world follow its
 #   /formation/design (follow_design:=true): an agent lost for good is detected, the survivors'
 #   design announced, and the team switches to it at the announced tick (issue 19).
+#   --join ID:T: spare ID of the formation file (formation.spares) is started (agent_node
+#   join:=true, no parameter file) once the world reaches t = T s; it asks to join, and the team
+#   switches to the supervisor's design with it.
 # --platform: every agent on this robot base model (README, "Driving real bases"): the formation file
 #   plus `platform: KIND`, written to OUT/formation.yaml and used by every process.
 # --installed: the executables of the colcon-built packages, each where `ros2 run PKG EXE` finds it:
@@ -62,7 +65,7 @@ DURATION="" RTF=1 SEED="" HOSTNET=0 PROFILE="" BUILD=1 REVERSE=0 LATE="" QUIET=0
 NOISE_POS=0 NOISE_YAW=0 LOOP_QOS=""
 MAX_AGE=""
 STEP_TIMEOUT=5 STARTUP_TIMEOUT=90 HOSTS=0 NETEM="" WORLD_EXTRA=() PLANNER_EXTRA=() INSTALLED=0
-RECORD="" PLATFORM="" SUPERVISE=0 SECURE=0 KEYSTORE=""
+RECORD="" PLATFORM="" SUPERVISE=0 SECURE=0 KEYSTORE="" JOIN=""
 
 die() { echo "run_example: $*" >&2; exit 2; }
 need() { [ $# -ge 2 ] || die "$1 needs a value"; }
@@ -101,7 +104,8 @@ while [ $# -gt 0 ]; do
     --keystore) need "$@"; KEYSTORE=$2; shift 2 ;;
     --platform) need "$@"; PLATFORM=$2; shift 2 ;;
     --supervise) SUPERVISE=1; shift ;;
-    -h|--help) sed -n '2,32p' "$0"; exit 0 ;;
+    --join) need "$@"; JOIN=$2; shift 2 ;;
+    -h|--help) awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$0"; exit 0 ;;
     *) die "unknown option '$1' (see --help)" ;;
   esac
 done
@@ -117,6 +121,11 @@ case "$LOOP_QOS" in reliable|best_effort) ;; *) die "--loop-qos must be reliable
 [ -z "$SCENARIO" ] || [ -f "$SCENARIO" ] || die "scenario file '$SCENARIO' not found"
 FORMATION=$(cd "$(dirname "$FORMATION")" && pwd)/$(basename "$FORMATION")
 [ -z "$KEYSTORE" ] || [ "$SECURE" = 1 ] || die "--keystore needs --secure"
+if [ -n "$JOIN" ]; then
+  [ "$SUPERVISE" = 1 ] || die "--join needs --supervise (the supervisor adds the spare)"
+  [[ "$JOIN" =~ ^[0-9]+:[0-9]+(\.[0-9]+)?$ ]] || die "--join must be ID:T (a spare's id and a time in s), not '$JOIN'"
+  grep -qE "^  spares:" "$FORMATION" || die "--join $JOIN: $FORMATION lists no spares (formation.spares)"
+fi
 [ -z "$SCENARIO" ] || SCENARIO=$(cd "$(dirname "$SCENARIO")" && pwd)/$(basename "$SCENARIO")
 case "$PLATFORM" in ""|single_integrator|omni|diff_drive_payload) ;; *) die "--platform must be single_integrator, omni or diff_drive_payload, not '$PLATFORM'" ;; esac
 if [ -n "$PLATFORM" ] && grep -q '^platform:' "$FORMATION"; then
@@ -354,6 +363,17 @@ if [ -n "$LATE" ]; then
 fi
 WORLD_PID=""
 for i in "${!NAMES[@]}"; do [ "${NAMES[$i]}" = world ] && WORLD_PID=${PIDS[$i]}; done
+if [ -n "$JOIN" ]; then # a spare joins once the world reaches t = T s
+  JOIN_ID=${JOIN%%:*} JOIN_T=${JOIN#*:}
+  JOIN_AT=$(printf 't = %5.1f s' "$JOIN_T")
+  say "  spare $JOIN_ID starts when the world reaches t = $JOIN_T s"
+  until grep -qF "$JOIN_AT" "$OUT/logs/world.log" 2>/dev/null; do
+    kill -0 "$WORLD_PID" 2>/dev/null || break
+    sleep 0.05
+  done
+  start "agent_$JOIN_ID" "${EXE[agent_node]}" --ros-args -r __node:=agent_node -r "__ns:=/agent_$JOIN_ID" \
+    -p "agent_id:=$JOIN_ID" -p join:=true "${SIM[@]}" "${AGENT[@]}" "${LAWP[@]}" "${FOLLOWER_EXTRA[@]}"
+fi
 say "running ${#PIDS[@]} processes; progress (world log):"
 
 # Progress: the world's periodic lines, until it exits.

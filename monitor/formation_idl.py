@@ -273,6 +273,7 @@ class AgentPose(IdlStruct, typename="formation_msgs::msg::dds_::AgentPose_"):
 class AgentStatus(IdlStruct, typename="formation_msgs::msg::dds_::AgentStatus_"):
     STATE_RUNNING = 0
     STATE_SAFE_STOP = 1
+    STATE_JOINING = 2
 
     header: Header = _n(Header)
     agent_id: types.uint32 = 0

@@ -24,6 +24,7 @@
 //! [`FollowerStep::handle`] is a pure state machine: inputs in, outputs out. The ROS shell in
 //! `main.rs` only moves messages.
 
+pub mod join;
 pub mod node;
 pub mod promote;
 pub mod subscribe;

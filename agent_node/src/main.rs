@@ -37,19 +37,34 @@ use formation_node::{qos, NodeShell};
 struct Setup {
     p: FollowerParams,
     fingerprint: u64,
+    /// a spare that joined (join:=true): the epoch and the first tick of the design that added it
+    joined: Option<(u32, u64)>,
     base: BaseSetup,
     own: AgentNodeParams,
     watchdog_timeout: f64,
 }
 
-fn setup(shell: &NodeShell) -> Result<Setup> {
-    let audit = ParamAudit::new(shell.params());
-    let lookup = audit.lookup();
-    let p = FollowerParams::from_lookup(&lookup).context("agent parameters (see `formation params FILE --agent K`)")?;
-    let fingerprint = formation_core::params::fingerprint_param(&lookup).context("agent parameters")?;
-    let platform = formation_core::params::platform_from_lookup(&lookup, p.agent_id).context("agent parameters")?;
-    drop(lookup);
-    let own = audit.rest::<AgentNodeParams>("agent_node")?.follower("agent_node")?;
+async fn setup(shell: &mut NodeShell) -> Result<Setup> {
+    let (p, fingerprint, platform, own, joined) = if let Some(id) = joining(shell)? {
+        let audit = ParamAudit::new(shell.params());
+        // a rate or law given to a spare must be the design's (checked once it joined)
+        let given: Vec<(&str, Option<formation_node::ParamValue>)> =
+            ["agent_id", "control_rate", "law"].into_iter().map(|k| (k, audit.lookup()(k))).collect();
+        let own = audit.rest::<AgentNodeParams>("agent_node")?.follower("agent_node")?;
+        drop(audit);
+        let j = agent_node::join::wait_to_join(shell, id, own.status_period, own.timing).await?;
+        agent_node::join::check_given(&j, &given)?;
+        (j.params, j.fingerprint, Default::default(), own, Some((j.epoch, j.apply_tick)))
+    } else {
+        let audit = ParamAudit::new(shell.params());
+        let lookup = audit.lookup();
+        let p =
+            FollowerParams::from_lookup(&lookup).context("agent parameters (see `formation params FILE --agent K`)")?;
+        let fingerprint = formation_core::params::fingerprint_param(&lookup).context("agent parameters")?;
+        let platform = formation_core::params::platform_from_lookup(&lookup, p.agent_id).context("agent parameters")?;
+        drop(lookup);
+        (p, fingerprint, platform, audit.rest::<AgentNodeParams>("agent_node")?.follower("agent_node")?, None)
+    };
     let base = BaseSetup::new(platform, p.agent_id, p.control_rate, own.base_knobs())?;
     let watchdog_timeout = watchdog_timeout("agent_node", own.watchdog_timeout, p.control_rate)?;
     let id = p.agent_id;
@@ -69,11 +84,23 @@ fn setup(shell: &NodeShell) -> Result<Setup> {
     if fingerprint == 0 {
         log::warn!("follower {id}: no design_fingerprint in the parameters: sweep messages of another design cannot be told apart");
     }
-    Ok(Setup { p, fingerprint, base, own, watchdog_timeout })
+    Ok(Setup { p, fingerprint, joined, base, own, watchdog_timeout })
+}
+
+/// `join:=true` (a spare, agent_node::join): its `agent_id`, the only formation parameter it has.
+fn joining(shell: &mut NodeShell) -> Result<Option<u32>> {
+    use formation_node::ParamValue;
+    if !matches!(shell.params().get("join"), Some(ParamValue::Bool(true))) {
+        return Ok(None);
+    }
+    match shell.params().get("agent_id") {
+        Some(ParamValue::Int(i)) if *i >= 1 && *i <= u32::MAX as i64 => Ok(Some(*i as u32)),
+        other => anyhow::bail!("agent_node: join:=true needs agent_id:=K (an integer >= 1), got {other:?}"),
+    }
 }
 
 async fn run(mut shell: NodeShell) -> Result<()> {
-    let Setup { p, fingerprint, base, own, watchdog_timeout } = setup(&shell)?;
+    let Setup { p, fingerprint, joined, base, own, watchdog_timeout } = setup(&mut shell).await?;
     let (id, timing, loop_qos, rate) = (p.agent_id, own.timing, own.loop_qos, p.control_rate);
     let tracking = p.law == formation_core::config::LawKind::Tracking;
     let max_age = formation_node::control::max_input_age_periods("agent_node", own.max_input_age, p.control_rate)?;
@@ -83,8 +110,9 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     if driver.needs_odometry() {
         log::info!("follower {id}: {}", base.describe());
     }
-    let outputs =
-        AgentOutputs::with_platform(&mut shell, id, tracking, base.platform.kind)?.with_fingerprint(fingerprint);
+    let outputs = AgentOutputs::with_platform(&mut shell, id, tracking, base.platform.kind)?
+        .with_fingerprint(fingerprint)
+        .with_epoch(joined.map_or(0, |j| j.0));
 
     // Every input through the one bounded inbox; every field checked first (agent_node::wire).
     let mut inbox: Inbox<AgentEvent<AgentInput>> = Inbox::new(reader::DEFAULT_CAPACITY);
@@ -96,7 +124,10 @@ async fn run(mut shell: NodeShell) -> Result<()> {
         log::info!("follower {id}: inputs older than {max_age} periods before the world's clock are shed");
     }
     let sweep_inputs = step.sweep_inputs();
-    let follower = Follower::new(step, timing, clock.is_sim(), fingerprint);
+    let mut follower = Follower::new(step, timing, clock.is_sim(), fingerprint);
+    if let Some((epoch, from)) = joined {
+        follower = follower.joined_at(epoch, from);
+    }
     let accept = follower.accept.clone();
     // both neighbours' relative measurements of a tick in one message (one DDS event, issue 7),
     // of the running design's neighbours (or, around a switch, the other design's)

@@ -113,6 +113,13 @@ impl Follower {
         }
     }
 
+    /// A spare that joined (agent_node::join): the design of `epoch` from step `from_step` on.
+    pub fn joined_at(mut self, epoch: u32, from_step: u64) -> Self {
+        self.sw = self.sw.joined_at(epoch, from_step);
+        self.epoch_seen = epoch;
+        self
+    }
+
     fn accept(&self) -> std::sync::MutexGuard<'_, Accept> {
         self.accept.lock().unwrap_or_else(|e| e.into_inner())
     }

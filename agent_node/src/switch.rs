@@ -89,12 +89,17 @@ impl FollowerSwitch {
                 if follow_clock {
                     step.follow_clock();
                 }
-                let mut f = FollowerSwitch::new(step, timing, follow_clock);
-                f.epoch = a.epoch;
-                f.from_step = a.apply_tick;
-                Ok(f)
+                Ok(FollowerSwitch::new(step, timing, follow_clock).joined_at(a.epoch, a.apply_tick))
             }
         }
+    }
+
+    /// A spare that joined: running the design of `epoch` from step `from_step` on (inputs of
+    /// earlier steps ignored).
+    pub fn joined_at(mut self, epoch: u32, from_step: u64) -> FollowerSwitch {
+        self.epoch = epoch;
+        self.from_step = from_step;
+        self
     }
 
     pub fn id(&self) -> AgentId {

@@ -577,6 +577,11 @@ impl Supervisor {
         &self.lost_edges
     }
 
+    /// The formation's spares (`formation.spares`), joined or not.
+    pub fn spares(&self) -> Vec<AgentId> {
+        self.base.formation.spares.iter().map(|s| s.id).collect()
+    }
+
     /// Every spare that joined so far.
     pub fn joined(&self) -> &BTreeSet<AgentId> {
         &self.joined

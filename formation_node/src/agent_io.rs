@@ -139,6 +139,12 @@ impl AgentOutputs {
         self
     }
 
+    /// A spare that joined (issue 19): its status carries the epoch of the design that added it.
+    pub fn with_epoch(self, epoch: u32) -> Self {
+        self.epoch.store(epoch, std::sync::atomic::Ordering::Relaxed);
+        self
+    }
+
     /// A design switch: sweep messages of steps from `step` on carry `fingerprint`.
     pub fn fingerprint_from(&self, step: u64, fingerprint: u64) {
         let mut f = self.fingerprints.lock().unwrap_or_else(|e| e.into_inner());

@@ -52,6 +52,10 @@ pub struct AgentNodeParams {
     /// history is that old). `run_example.sh --max-input-age auto` gives (ticks ahead + 3) periods.
     #[serde(deserialize_with = "opt_double")]
     pub max_input_age: Option<f64>,
+    /// a spare (issue 19, joining; `formation.spares`): started with `agent_id` and no design's
+    /// parameters, it announces itself on `/agent_<k>/status` (STATE_JOINING) until a
+    /// `/formation/design` adds it, then runs from that design's apply tick; needs `follow_design`
+    pub join: bool,
 }
 
 impl Default for AgentNodeParams {
@@ -72,6 +76,7 @@ impl Default for AgentNodeParams {
             status_period: 0.0,
             follow_design: false,
             max_input_age: None,
+            join: false,
         }
     }
 }
@@ -90,6 +95,14 @@ impl AgentNodeParams {
     /// follows `/formation/design`: then it may be promoted to leader (issue 19: a follower
     /// marked `gps: true` replaces a lost leader) and reads them for that.
     pub fn follower(self, node: &str) -> crate::Result<Self> {
+        if self.join && !self.follow_design {
+            return Err(crate::Error::ParamStruct {
+                node: node.into(),
+                name: "join".into(),
+                source_desc: None,
+                reason: "a spare joins through the supervisor's /formation/design: set follow_design:=true too".into(),
+            });
+        }
         if self.follow_design {
             return Ok(self);
         }

@@ -3,6 +3,7 @@
 # wall-clock rate (reliable, volatile, keep-last 1).
 uint8 STATE_RUNNING=0
 uint8 STATE_SAFE_STOP=1         # the watchdog commands zero: inputs stale
+uint8 STATE_JOINING=2           # a spare (join:=true) asking to join: no design yet, commanding nothing
 std_msgs/Header header          # stamp: the node's clock
 uint32 agent_id
 uint32 epoch                    # the design epoch the node runs (0: as launched)

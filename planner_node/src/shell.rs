@@ -64,8 +64,9 @@ impl Supervise {
         let cfg = SupervisorConfig { switch_margin_ticks: s.switch_margin_ticks };
         let core = SuperviseCore::new(file, cfg, s.silence).map_err(ShellError::Supervisor)?;
         log::info!(
-            "supervisor: watching /agent_<k>/status of agents {:?} (silence {} s, switch margin {} ticks); designs on /formation/design",
+            "supervisor: watching /agent_<k>/status of agents {:?} and spares {:?} (silence {} s, switch margin {} ticks); designs on /formation/design",
             core.supervisor().current().ids,
+            core.supervisor().spares(),
             s.silence,
             s.switch_margin_ticks
         );
@@ -128,6 +129,7 @@ impl Supervise {
         let hb = Heartbeat {
             agent_id: m.agent_id,
             safe_stop: m.state == AgentStatus::STATE_SAFE_STOP,
+            joining: m.state == AgentStatus::STATE_JOINING,
             stale_inputs: m.stale_inputs.clone(),
         };
         let wall = self.wall();
@@ -757,7 +759,14 @@ pub async fn run(mut shell: NodeShell) -> Result<(), ShellError> {
         Some(s) => Some(Supervise::start(&mut shell, &st, s)?),
         None => None,
     };
-    let statuses: Vec<u32> = supervise.as_ref().map(|s| s.core.supervisor().current().ids.clone()).unwrap_or_default();
+    // the members' heartbeats and the spares' (a spare asks to join on its status topic)
+    let statuses: Vec<u32> = supervise
+        .as_ref()
+        .map(|s| {
+            let sup = s.core.supervisor();
+            sup.current().ids.iter().copied().chain(sup.spares()).collect()
+        })
+        .unwrap_or_default();
     subscribe(&mut shell, &mut inbox, sim, &statuses)?;
     // Planning off the control path: a worker thread, its outcomes back into the inbox.
     let worker_tx = inbox.sender().expect("the inbox is open");

@@ -25,6 +25,8 @@ use formation_core::FormationError;
 pub struct Heartbeat {
     pub agent_id: AgentId,
     pub safe_stop: bool,
+    /// a spare asking to join (`AgentStatus::STATE_JOINING`)
+    pub joining: bool,
     pub stale_inputs: Vec<AgentId>,
 }
 
@@ -46,6 +48,10 @@ pub struct SuperviseCore {
     /// wall s until which stale reports are not evidence: `silence` s after each decision, while
     /// the team switches and its new subscriptions match
     grace_until: f64,
+    /// spares that asked to join, not yet decided
+    joining: BTreeSet<AgentId>,
+    /// spares whose join was declined (not tried again)
+    declined: BTreeSet<AgentId>,
 }
 
 impl SuperviseCore {
@@ -60,6 +66,8 @@ impl SuperviseCore {
             stale_of: BTreeMap::new(),
             pending: BTreeMap::new(),
             grace_until: f64::NEG_INFINITY,
+            joining: BTreeSet::new(),
+            declined: BTreeSet::new(),
         })
     }
 
@@ -95,6 +103,10 @@ impl SuperviseCore {
     /// A heartbeat from `hb.agent_id`, arrived at wall time `wall` (decisions come from
     /// [`SuperviseCore::on_check`]).
     pub fn on_heartbeat(&mut self, hb: &Heartbeat, wall: f64) {
+        if hb.joining && !self.member(hb.agent_id) && !self.declined.contains(&hb.agent_id) {
+            self.joining.insert(hb.agent_id);
+            return;
+        }
         if !self.member(hb.agent_id) || self.sup.lost().contains(&hb.agent_id) {
             return;
         }
@@ -140,6 +152,20 @@ impl SuperviseCore {
     /// input not safe-stopped itself), then members silent for longer than `silence`.
     pub fn on_check(&mut self, wall: f64, tick: u64) -> Vec<Decision> {
         let mut out = Vec::new();
+        // a spare asking to join: one decision each (a new design, or declined for good)
+        for id in std::mem::take(&mut self.joining) {
+            let epoch = self.sup.epoch();
+            let d = self.sup.on_join(id, None, tick);
+            if matches!(d, Decision::Declined { .. }) {
+                self.declined.insert(id);
+            }
+            if self.sup.epoch() != epoch {
+                self.grace_until = wall + self.silence;
+                self.reported.clear();
+                self.pending.clear();
+            }
+            out.push(d);
+        }
         let ripe: Vec<(AgentId, AgentId)> =
             self.pending.iter().filter(|(_, &t)| wall - t >= self.silence / 2.0).map(|(&k, _)| k).collect();
         let epoch = self.sup.epoch();
@@ -197,7 +223,7 @@ mod tests {
 
     fn alive(c: &mut SuperviseCore, ids: &[AgentId], wall: f64) {
         for &k in ids {
-            c.on_heartbeat(&Heartbeat { agent_id: k, safe_stop: false, stale_inputs: vec![] }, wall);
+            c.on_heartbeat(&Heartbeat { agent_id: k, safe_stop: false, joining: false, stale_inputs: vec![] }, wall);
         }
     }
 
@@ -230,7 +256,7 @@ mod tests {
             if t + 1e-9 >= next_beat {
                 for k in 1..=9 {
                     if let Some((safe_stop, stale_inputs)) = states(k, t) {
-                        c.on_heartbeat(&Heartbeat { agent_id: k, safe_stop, stale_inputs }, t);
+                        c.on_heartbeat(&Heartbeat { agent_id: k, safe_stop, joining: false, stale_inputs }, t);
                     }
                 }
                 next_beat += 0.2;

@@ -85,7 +85,8 @@ fn against_reference(
     let rc = &summary["reconfigurations"];
     let out = dir.path().join("run");
     let (f, d) = (formation_file.to_str().unwrap(), duration.to_string());
-    let mut sched = String::from("losses:\n");
+    let mut sched = String::new();
+    let mut joins = String::new();
     let (mut before, mut edges_before): (Vec<u64>, Vec<serde_json::Value>) = (Vec::new(), Vec::new());
     for r in rc.as_array().unwrap() {
         let lost: Vec<u64> = r["lost"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).collect();
@@ -98,6 +99,13 @@ fn against_reference(
             .filter(|(e, _)| !edges_before.contains(e))
             .map(|(e, t)| (e.to_string(), t.as_u64().unwrap_or_else(|| panic!("edge {e} not lost by the world: {r}"))))
             .collect();
+        let joined: Vec<String> =
+            r["joined"].as_array().cloned().unwrap_or_default().iter().map(|v| v.to_string()).collect();
+        if !joined.is_empty() && new.is_empty() && new_edges.is_empty() {
+            // a spare joined (issue 19): it waits still until the switch
+            joins += &format!("  - {{ join: [{}], switch_at_tick: {} }}\n", joined.join(", "), r["switch_at_tick"]);
+            continue;
+        }
         // an agent loss is dated by the tick the world took it; an edge by the tick it was lost
         let at = if new.is_empty() {
             new_edges.iter().map(|e| e.1).min().expect("a loss")
@@ -105,6 +113,9 @@ fn against_reference(
             r["lost_at_tick"].as_u64().unwrap()
         };
         let pairs: Vec<String> = new_edges.iter().map(|e| e.0.clone()).collect();
+        if sched.is_empty() {
+            sched += "losses:\n";
+        }
         sched += &format!(
             "  - {{ lose: [{}], lose_edges: [{}], lost_at_tick: {at}, switch_at_tick: {} }}\n",
             new.join(", "),
@@ -113,6 +124,10 @@ fn against_reference(
         );
         before = lost;
         edges_before = edges;
+    }
+    if !joins.is_empty() {
+        sched += "joins:\n";
+        sched += &joins;
     }
     if let Some(cut) = summary["sensing_lost"].as_array().filter(|v| !v.is_empty()) {
         sched += "sensing_lost:\n";
@@ -192,6 +207,54 @@ fn lockstep_a_lost_leader_is_replaced_by_a_gps_follower() {
     );
     let planner = std::fs::read_to_string(dir.path().join("run/logs/planner.log")).unwrap();
     assert!(planner.contains("follower 6 (gps: true) promoted"), "{:#?}", epoch_lines(&planner));
+}
+
+/// The sensed pair of agent `k` in a formation file's `sensing:` (`    k: [a, b]`).
+fn sensed_pair(yaml: &str, k: u32) -> Vec<u32> {
+    let line = yaml.lines().find(|l| l.trim_start().starts_with(&format!("{k}: ["))).expect("a sensing line");
+    let inner = line.split('[').nth(1).unwrap().trim_end_matches(']');
+    inner.split(',').map(|x| x.trim().parse().unwrap()).collect()
+}
+
+/// Spare 10 of config/paper_with_spare.yaml joins a running lockstep team (issue 19): its
+/// agent_node process (`join:=true`, no parameter file) starts when the world reaches t = 10 s,
+/// asks to join on its status topic, the supervisor announces the ten's design, every node
+/// switches at its apply tick. The run equals `formation simulate --reconfigure` with the
+/// recorded join (1e-9), the ten are in formation at the end, and the spare's process reads only
+/// its two neighbours' sweep topics, those `formation redesign --join 10` gives it.
+#[test]
+fn lockstep_a_spare_joins_and_the_run_equals_the_reference() {
+    assert_eq!(std::env::var("FORMATION_NETNS").as_deref(), Ok("1"), "run inside launch_scripts/netns.sh");
+    let file = root().join("config/paper_with_spare.yaml");
+    let dir = KeptDir::new("formation-reconfig-join-");
+    let out = dir.path().join("run");
+    let f = file.to_str().unwrap();
+    let args = ["--mode", "lockstep", "--formation", f, "--duration", "20", "--supervise", "--join", "10:10"];
+    let mut run = spawn_example(&out, 52, &args).unwrap();
+    let st = run.wait_until(Instant::now() + Duration::from_secs(300), "run_example.sh").unwrap();
+    assert!(st.success(), "{}", std::fs::read_to_string(out.with_extension("console.log")).unwrap_or_default());
+    let summary = read_json(&out.join("summary.json")).unwrap();
+    let rc = &summary["reconfigurations"];
+    let planner = std::fs::read_to_string(out.join("logs/planner.log")).unwrap_or_default();
+    assert_eq!(rc.as_array().map(Vec::len), Some(1), "{rc}\nplanner: {:#?}", epoch_lines(&planner));
+    assert_eq!((rc[0]["joined"].clone(), rc[0]["lost"].clone()), (serde_json::json!([10]), serde_json::json!([])));
+    assert!(planner.contains("spare 10 joined"), "{:#?}", epoch_lines(&planner));
+    let switch = rc[0]["switch_at_tick"].as_u64().unwrap();
+    assert!(switch > 1000, "the spare started at t = 10 s, the design applies from tick {switch}");
+    let worst = against_reference(&dir, &file, 20, &summary, &[]);
+    eprintln!("lockstep: spare 10 joined from tick {switch}; max relative difference from the reference {worst:.3e}");
+    assert!(worst < 1e-9, "the processes depart from the reference across the join by {worst:.3e}");
+    // isolation: the spare reads the sweep topics of exactly the pair the ten's design gives it
+    let ten = formation(&["redesign", f, "--join", "10"]).unwrap();
+    let pair = sensed_pair(&ten, 10);
+    let log10 = std::fs::read_to_string(out.join("logs/agent_10.log")).unwrap();
+    assert!(log10.contains(&format!("senses {pair:?}")), "agent 10 does not sense {pair:?}:\n{log10}");
+    let read: std::collections::BTreeSet<u32> = log10
+        .lines()
+        .filter_map(|l| l.split("reader of /agent_").nth(1))
+        .map(|r| r.split('/').next().unwrap().parse().unwrap())
+        .collect();
+    assert!(!read.is_empty() && read.iter().all(|k| pair.contains(k)), "agent 10 read {read:?}, senses {pair:?}");
 }
 
 /// A realtime (debug build, 100 Hz, seed 7) `--supervise` run of `formation` for `duration` s on

@@ -449,6 +449,8 @@ impl WorldCore {
             "switch_at_tick": apply_tick.max(k + 1),
             "stalled": stalled.iter().collect::<Vec<_>>(),
             "members": design.ids,
+            // the spares this design adds (issue 19, joining)
+            "joined": design.ids.iter().filter(|k| self.waiting.contains(k)).collect::<Vec<_>>(),
             "sweep_critical_path_hops": design.sweep_critical_path().hops,
         }));
         self.stalled = stalled;

@@ -68,8 +68,10 @@ impl Io {
                 .chain(gps_too)
                 .map(|&l| Ok((l, shell.publisher(&topic(l, "gps"), qos::control())?)))
                 .collect::<Result<_>>()?,
+            // the followers' and the spares' (a spare senses once a design adds it)
             relative: sensing
                 .keys()
+                .chain(core.waiting())
                 .map(|&k| Ok((k, shell.publisher(&topic(k, "relative"), qos::control())?)))
                 .collect::<Result<_>>()?,
             odom: core
@@ -120,7 +122,13 @@ impl Io {
 
     /// Every sensor topic has its subscriber (the agent behind it is up); else who is missing.
     /// A follower's `gps` (it may be promoted) has none until it is.
-    fn unmatched(&self, shell: &NodeShell, leaders: [AgentId; 2]) -> Vec<String> {
+    /// A spare waiting to join (`waiting`) has no reader yet either.
+    fn unmatched(
+        &self,
+        shell: &NodeShell,
+        leaders: [AgentId; 2],
+        waiting: &std::collections::BTreeSet<AgentId>,
+    ) -> Vec<String> {
         let gps = self
             .gps
             .iter()
@@ -129,7 +137,7 @@ impl Io {
         let rel = self
             .relative
             .iter()
-            .filter(|(_, p)| shell.subscription_count(p) == 0)
+            .filter(|(k, p)| !waiting.contains(k) && shell.subscription_count(p) == 0)
             .map(|(k, _)| format!("follower {k} (relative)"));
         // a base's odometry reader is volatile: it must be matched before tick 0's odometry goes out
         let odom =
@@ -191,7 +199,17 @@ impl Node {
         }
         let lost: std::collections::BTreeSet<AgentId> = a.lost.iter().copied().collect();
         let lost_edges = a.lost_edges.iter().copied().collect();
-        let r = match formation_core::reconfig::redesign_avoiding(&self.st.file, &lost, &lost_edges) {
+        // the spares in it (members now, or lost after they joined)
+        let joined: std::collections::BTreeSet<AgentId> = self
+            .st
+            .file
+            .formation
+            .spares
+            .iter()
+            .map(|s| s.id)
+            .filter(|k| a.params.contains_key(k) || lost.contains(k))
+            .collect();
+        let r = match formation_core::reconfig::redesign_team(&self.st.file, &lost, &lost_edges, &joined) {
             Ok(r) => r,
             Err(e) => return log::warn!("world: /formation/design of epoch {} rejected: no design here: {e}", a.epoch),
         };
@@ -240,7 +258,7 @@ impl Node {
     async fn startup(&mut self) -> Result<bool> {
         let deadline = tokio::time::Instant::now() + self.st.startup_timeout;
         loop {
-            let missing = self.io.unmatched(&self.shell, self.core.world.leaders());
+            let missing = self.io.unmatched(&self.shell, self.core.world.leaders(), self.core.waiting());
             if missing.is_empty() {
                 break;
             }

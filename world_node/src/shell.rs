@@ -110,14 +110,19 @@ pub fn setup(st: &Settings) -> Result<WorldCore> {
         st.file.formation.sensing.iter().map(|(&k, v)| (k, [v[0], v[1]])).collect();
     // every agent's platform and its start, exactly as `formation simulate` starts them
     let (platforms, states) = initial_platforms(&st.file.platform, &design.ids, &initial, &scenario)?;
-    let world = World::new(&design, sensing, initial).with_yaw(st.yaw).with_platforms(platforms, states);
+    let mut world = World::new(&design, sensing, initial).with_yaw(st.yaw).with_platforms(platforms, states);
+    // the spares (issue 19, joining): bodies waiting still at their starts
+    for sp in &st.file.formation.spares {
+        let nominal = nalgebra::Vector3::new(sp.x.0, sp.y.0, sp.phi.0);
+        world = world.with_spare(sp.id, nominal, nalgebra::Vector3::from(sp.start_state()));
+    }
     let csv = match &st.out_dir {
         None => None,
         Some(dir) => {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
             let path = dir.join("trajectory.csv");
             Some(
-                TrajectoryCsv::create_with_platform(&path, &design.ids, world.has_bases())
+                TrajectoryCsv::create_with_platform(&path, world.ids(), world.has_bases())
                     .with_context(|| format!("creating {}", path.display()))?,
             )
         }
@@ -148,7 +153,8 @@ pub fn setup(st: &Settings) -> Result<WorldCore> {
     let summary = formation_core::summary::SummaryBuilder::new(st.window);
     let core = WorldCore::new(world, sensors, st.imperfect.latency, cfg)
         .with_record(summary, csv)
-        .with_cmd_timeout(st.cmd_timeout);
+        .with_cmd_timeout(st.cmd_timeout)
+        .with_spares(st.file.formation.spares.iter().map(|s| s.id));
     if scenario.sensing.is_default() {
         return Ok(core);
     }

@@ -1,0 +1,155 @@
+//! A spare joining a running team (issue 19; docs/DESIGN.md "Joining"): `agent_node` started with
+//! `join:=true`, `follow_design:=true` and only its `agent_id` of the formation's parameters. Until
+//! a `/formation/design` adds it, it commands nothing and says so on `/agent_<k>/status`
+//! (`STATE_JOINING`, the supervisor's evidence: `Supervisor::on_join`). The first announcement
+//! that makes it a member, checked as every member checks one
+//! ([`FollowerSwitch::join`](crate::switch::FollowerSwitch::join)), gives it its parameters, the
+//! fingerprint and the tick it runs from; the node then starts as any follower does.
+
+use std::time::Duration;
+
+use formation_core::config::AgentId;
+use formation_core::params::{AgentParams, FollowerParams};
+use formation_msgs::msg::{AgentStatus, FormationDesign};
+use formation_node::design_msg::{received, Received};
+use formation_node::reader::{Inbox, Verdict};
+use formation_node::{qos, NodeShell, Timing};
+
+use crate::switch::{FollowerSwitch, SwitchError};
+
+/// Why a spare did not join.
+#[derive(Debug, thiserror::Error)]
+pub enum JoinError {
+    #[error("spare {agent}: the team stopped (epoch {epoch}) before adding it: {reason}")]
+    TeamStopped { agent: AgentId, epoch: u32, reason: String },
+    #[error("spare {agent}: shut down before a design added it")]
+    Shutdown { agent: AgentId },
+    #[error("spare {agent}: parameter '{name}' is {given}, the design that added it has {design}")]
+    Given { agent: AgentId, name: String, given: String, design: String },
+    #[error(transparent)]
+    Ros(#[from] formation_node::Error),
+}
+
+/// The design that added the spare.
+#[derive(Debug, Clone)]
+pub struct Joined {
+    pub params: FollowerParams,
+    pub fingerprint: u64,
+    pub epoch: u32,
+    /// The first tick it commands.
+    pub apply_tick: u64,
+}
+
+/// One `/formation/design` message for spare `id` at the node's time `now` (s): the design that
+/// adds it, or what to log (and whether the spare must give up: the team stopped).
+pub fn consider(m: &FormationDesign, id: AgentId, now: f64, timing: Timing) -> Result<Joined, (bool, String)> {
+    match received(m) {
+        Err(e) => Err((false, format!("spare {id}: /formation/design rejected: {e}"))),
+        Ok(Received::Stop { epoch, reason, .. }) => Err((true, format!("epoch {epoch}: {reason}"))),
+        Ok(Received::Switch(a)) => {
+            let rate = match a.params.get(&id) {
+                Some(AgentParams::Follower(p)) => p.control_rate,
+                Some(AgentParams::Leader(p)) => p.control_rate,
+                None => 1.0,
+            };
+            let tick = (now.max(0.0) * rate).round() as u64;
+            match FollowerSwitch::join(&a, id, tick, timing, false) {
+                Ok(_) => match &a.params[&id] {
+                    AgentParams::Follower(p) => Ok(Joined {
+                        params: p.clone(),
+                        fingerprint: a.fingerprint,
+                        epoch: a.epoch,
+                        apply_tick: a.apply_tick,
+                    }),
+                    AgentParams::Leader(_) => Err((false, SwitchError::Promoted(id).to_string())),
+                },
+                Err(e @ SwitchError::NotAdded { .. }) => Err((false, format!("{e} (waiting)"))),
+                Err(e) => Err((false, format!("spare {id}: /formation/design of epoch {} rejected: {e}", a.epoch))),
+            }
+        }
+    }
+}
+
+/// The formation parameters a spare was started with besides `agent_id` (`control_rate`, `law`:
+/// launch scripts pass them to every follower) must be those of the design that added it.
+pub fn check_given(j: &Joined, given: &[(&str, Option<formation_node::ParamValue>)]) -> Result<(), JoinError> {
+    use formation_node::ParamValue;
+    for (name, v) in given {
+        let ok = match (*name, v) {
+            (_, None) | ("agent_id", _) => true,
+            ("control_rate", Some(ParamValue::Double(r))) => (r - j.params.control_rate).abs() <= 1e-9,
+            ("control_rate", Some(ParamValue::Int(r))) => (*r as f64 - j.params.control_rate).abs() <= 1e-9,
+            ("law", Some(ParamValue::Str(l))) => *l == j.params.law.to_string(),
+            _ => false,
+        };
+        if !ok {
+            return Err(JoinError::Given {
+                agent: j.params.agent_id,
+                name: name.to_string(),
+                given: format!("{v:?}"),
+                design: match *name {
+                    "law" => j.params.law.to_string(),
+                    _ => j.params.control_rate.to_string(),
+                },
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Announce spare `id` every `heartbeat` s (wall) until a design adds it.
+pub async fn wait_to_join(
+    shell: &mut NodeShell,
+    id: AgentId,
+    heartbeat: f64,
+    timing: Timing,
+) -> Result<Joined, JoinError> {
+    let status = shell.publisher::<AgentStatus>("status", qos::commands())?;
+    let sub = shell.subscription::<FormationDesign>("/formation/design", qos::latched())?;
+    let mut inbox: Inbox<Box<FormationDesign>> = Inbox::new(16);
+    inbox.forward(sub, "/formation/design", |m: FormationDesign| Verdict::Forward(Box::new(m)));
+    let stop = shell.shutdown_token();
+    let period = Duration::from_secs_f64(if heartbeat > 0.0 { heartbeat } else { 0.2 });
+    let mut beat = tokio::time::interval(period);
+    log::info!("spare {id}: joining: announcing itself on /agent_{id}/status until a /formation/design adds it");
+    let out = loop {
+        tokio::select! {
+            _ = beat.tick() => {
+                let msg = AgentStatus {
+                    header: formation_node::convert::world_header(shell.clock().now_secs()),
+                    agent_id: id,
+                    epoch: 0,
+                    design_fingerprint: 0,
+                    state: AgentStatus::STATE_JOINING,
+                    stale_inputs: vec![],
+                };
+                if let Err(e) = status.publish(msg) {
+                    log::warn!("spare {id}: status: {e:?}");
+                }
+            }
+            m = inbox.recv() => {
+                let Some(m) = m else { break Err(JoinError::Shutdown { agent: id }) };
+                match consider(&m, id, shell.clock().now_secs(), timing) {
+                    Ok(j) => break Ok(j),
+                    Err((true, why)) => {
+                        let (epoch, reason) = (m.epoch, why);
+                        break Err(JoinError::TeamStopped { agent: id, epoch, reason });
+                    }
+                    Err((false, why)) => log::warn!("{why}"),
+                }
+            }
+            _ = stop.wait() => break Err(JoinError::Shutdown { agent: id }),
+        }
+    };
+    inbox.stop().await;
+    if let Ok(j) = &out {
+        log::warn!(
+            "spare {id}: joined: design of epoch {} (fingerprint {}) from tick {}: senses {:?}",
+            j.epoch,
+            j.fingerprint,
+            j.apply_tick,
+            j.params.neighbors
+        );
+    }
+    out
+}
