@@ -265,11 +265,65 @@ fn spawn_supervised_realtime(
     domain: u16,
     duration: &str,
 ) -> (std::path::PathBuf, Guard) {
+    spawn_supervised_realtime_with(dir, formation, domain, duration, &[])
+}
+
+/// [`spawn_supervised_realtime`] with `extra` options of run_example.sh.
+fn spawn_supervised_realtime_with(
+    dir: &KeptDir,
+    formation: &std::path::Path,
+    domain: u16,
+    duration: &str,
+    extra: &[&str],
+) -> (std::path::PathBuf, Guard) {
     let out = dir.path().join("run");
     let f = formation.to_str().unwrap();
     let args = ["--mode", "realtime", "--debug", "--rate", "100", "--seed", "7", "--duration", duration, "--supervise"];
-    let run = spawn_example(&out, domain, &[&args[..], &["--formation", f]].concat()).unwrap();
+    let run = spawn_example(&out, domain, &[&args[..], &["--formation", f], extra].concat()).unwrap();
     (out, run)
+}
+
+/// Realtime (pipelined, 100 Hz): spare 10 of config/paper_with_spare.yaml started at t = 10 s
+/// joins the running team: one decision, the spare's follower runs from its apply tick, and the
+/// ten are in formation (error < 1e-2, the spare included) before the end. Times printed: the
+/// spare's start → the design, → its switch, → error < 1e-2.
+#[test]
+fn realtime_a_spare_joins_the_running_team() {
+    assert_eq!(std::env::var("FORMATION_NETNS").as_deref(), Ok("1"), "run inside launch_scripts/netns.sh");
+    let dir = KeptDir::new("formation-reconfig-join-rt-");
+    let file = root().join("config/paper_with_spare.yaml");
+    let (out, mut run) = spawn_supervised_realtime_with(&dir, &file, 53, "30", &["--join", "10:10"]);
+    let (log10, planner_log) = (out.join("logs/agent_10.log"), out.join("logs/planner.log"));
+    let asked = wait_for_line(&log10, "spare 10: joining", Duration::from_secs(180)).unwrap();
+    let decided = wait_for_line(&planner_log, "supervisor: epoch 1:", Duration::from_secs(30)).unwrap();
+    let joined = wait_for_line(&log10, "spare 10: joined", Duration::from_secs(30)).unwrap();
+    eprintln!(
+        "realtime: spare 10 asked to join; the design announced {:.2} s and taken by the spare {:.2} s (wall) later",
+        (decided - asked).as_secs_f64(),
+        (joined - asked).as_secs_f64()
+    );
+    let st = run.wait_until(Instant::now() + Duration::from_secs(180), "run_example.sh").unwrap();
+    let console = std::fs::read_to_string(out.with_extension("console.log")).unwrap_or_default();
+    assert!(st.success(), "{console}");
+    let planner = std::fs::read_to_string(&planner_log).unwrap();
+    let lines = epoch_lines(&planner);
+    assert_eq!(lines.len(), 1, "one decision for one join: {lines:#?}");
+    assert!(planner.contains("spare 10 joined"), "{lines:#?}");
+    let summary = read_json(&out.join("summary.json")).unwrap();
+    let rc = &summary["reconfigurations"][0];
+    assert_eq!((rc["joined"].clone(), rc["lost"].clone()), (serde_json::json!([10]), serde_json::json!([])), "{rc}");
+    let switch_t = rc["switch_at_tick"].as_f64().unwrap() / 100.0;
+    let tr = Trajectory::read(&out.join("trajectory.csv")).unwrap();
+    assert!(tr.ids.contains(&10), "the spare's columns are in trajectory.csv");
+    let from = tr.t.iter().position(|&t| t >= switch_t).unwrap();
+    let peak = (from..tr.t.len()).map(|r| members_error(&tr, r, &[])).fold(0.0, f64::max);
+    let settled =
+        (from..tr.t.len()).find(|&r| (r..tr.t.len()).all(|q| members_error(&tr, q, &[]) < 1e-2)).map(|r| tr.t[r]);
+    eprintln!(
+        "realtime: spare 10 a member from t = {switch_t:.2} s; members' peak error {peak:.3e}; below 1e-2 from t = {settled:?} s; missed {}",
+        summary["missed_deadlines"]
+    );
+    assert!(settled.is_some(), "the ten never settled below 1e-2 after the join (peak {peak:e})");
 }
 
 /// The paper's example with follower 6 marked `gps: true`, in `dir`.
