@@ -17,6 +17,8 @@
 //! With `follow_design` it switches at each design's apply tick, and a design that makes it a
 //! leader (it is marked `gps: true`, a leader was lost) promotes it: from then it reads its own
 //! `gps` and `/formation/maneuver` and runs the leader's law (agent_node::promote).
+//! With `join:=true` (a spare of the formation file, started with only `agent_id`) it first asks to
+//! join on its status topic and waits for a design that adds it (agent_node::join).
 
 use agent_node::node::Follower;
 use agent_node::promote::{AgentInput, LeaderKnobs, Promotable};

@@ -371,12 +371,33 @@ impl Planner {
     /// Problems of the current plan against every constraint over [from, its end] (for a
     /// start-up warning about the initial scenario; the plan is kept either way).
     pub fn plan_warnings(&self, from: f64) -> Vec<String> {
+        self.plan_warnings_for(&self.nominal, from)
+    }
+
+    /// The problems of the current plan from `from` for another team (issue 19, a spare joins:
+    /// the new team's formation file at θ `theta`) that the team it runs does not have. The
+    /// supervisor declines a join for any.
+    pub fn new_team_problems(
+        &self,
+        file: &formation_core::config::FormationFile,
+        theta: f64,
+        from: f64,
+    ) -> Vec<String> {
+        let nominal = match Nominal::from_file(file, Some(theta)) {
+            Ok(n) => n,
+            Err(e) => return vec![format!("the new team's nominal poses: {e}")],
+        };
+        let have = self.plan_warnings(from);
+        self.plan_warnings_for(&nominal, from).into_iter().filter(|w| !have.contains(w)).collect()
+    }
+
+    fn plan_warnings_for(&self, nominal: &Nominal, from: f64) -> Vec<String> {
+        let checker = Checker { nominal, constraints: &self.config.constraints };
         let seg = &self.plan.segment;
         let Some((a, b)) = seg.span() else {
             // a hold: check its one state
             let k = seg.eval(from);
-            return self
-                .checker()
+            return checker
                 .check_geometry(&Segment::Hold { s: k.s, tau: k.tau }, from, from, 1, from)
                 .err()
                 .map(|v| v.message)
@@ -388,7 +409,7 @@ impl Planner {
             return vec![];
         }
         let (n_geo, n) = self.samples_for(seg);
-        let ch = self.checker();
+        let ch = checker;
         [ch.check_geometry(seg, a, b, n_geo, a), ch.check_limits(seg, a, b, n, a, "")]
             .into_iter()
             .filter_map(|r| r.err().map(|v| v.message))

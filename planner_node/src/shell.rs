@@ -136,9 +136,20 @@ impl Supervise {
         self.core.on_heartbeat(&hb, wall);
     }
 
-    fn on_check(&mut self, now: Time) {
+    /// `planner` at its time `t`: a join is declined when the new team breaks a constraint of
+    /// the running plan that the team as it is does not.
+    fn on_check(&mut self, now: Time, planner: &Planner, t: f64) {
+        use formation_core::reconfig::Refusal;
         let tick = self.core.tick_at(now.to_secs_f64());
-        let d = self.core.on_check(self.wall(), tick);
+        let vet = |r: &formation_core::reconfig::Redesign| {
+            let p = planner.new_team_problems(&r.file, r.design.theta, t);
+            if p.is_empty() {
+                Ok(())
+            } else {
+                Err(Refusal::Constraint(p.join("; ")))
+            }
+        };
+        let d = self.core.on_check_vetted(self.wall(), tick, &vet);
         self.decide(d, now);
     }
 }
@@ -827,7 +838,8 @@ impl Node {
                 _ = supervise_timer.tick(), if supervising => {
                     let now = self.now(shell);
                     if let Some(s) = &mut self.supervise {
-                        s.on_check(now);
+                        let t = self.core.t(&now);
+                        s.on_check(now, &self.core.planner, t);
                     }
                 }
                 _ = timer.tick(), if !self.sim => self.on_timer(formation_node::clock::to_msg(shell.now())),

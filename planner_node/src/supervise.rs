@@ -151,11 +151,22 @@ impl SuperviseCore {
     /// The periodic check at wall time `wall`: stale reports confirmed (held `silence / 2` s, the
     /// input not safe-stopped itself), then members silent for longer than `silence`.
     pub fn on_check(&mut self, wall: f64, tick: u64) -> Vec<Decision> {
+        self.on_check_vetted(wall, tick, &|_| Ok(()))
+    }
+
+    /// [`SuperviseCore::on_check`] where `vet` checks a join's new team (the planner's
+    /// constraints: `Supervisor::on_join_vetted`).
+    pub fn on_check_vetted(
+        &mut self,
+        wall: f64,
+        tick: u64,
+        vet: &dyn Fn(&formation_core::reconfig::Redesign) -> Result<(), formation_core::reconfig::Refusal>,
+    ) -> Vec<Decision> {
         let mut out = Vec::new();
         // a spare asking to join: one decision each (a new design, or declined for good)
         for id in std::mem::take(&mut self.joining) {
             let epoch = self.sup.epoch();
-            let d = self.sup.on_join(id, None, tick);
+            let d = self.sup.on_join_vetted(id, None, tick, vet);
             if matches!(d, Decision::Declined { .. }) {
                 self.declined.insert(id);
             }
@@ -239,6 +250,41 @@ mod tests {
         assert_eq!((a.epoch, a.apply_tick, a.lost.clone()), (1, 1510, vec![5]));
         assert!(c.on_check(5.0, 1600).len() == 8, "the others, now silent too, are lost one by one");
         assert!(c.supervisor().stopped().is_some(), "down to nothing: stopped");
+    }
+
+    #[test]
+    fn a_spare_asking_to_join_is_decided_once() {
+        let f = FormationFile::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_with_spare.yaml"))
+            .unwrap();
+        let mut c = SuperviseCore::new(f, SupervisorConfig::default(), 1.0).unwrap();
+        let ask = |c: &mut SuperviseCore, k: AgentId, wall: f64| {
+            c.on_heartbeat(&Heartbeat { agent_id: k, safe_stop: false, joining: true, stale_inputs: vec![] }, wall)
+        };
+        let all = [1, 2, 3, 4, 5, 6, 7, 8, 9];
+        alive(&mut c, &all, 0.0);
+        // a member saying it is joining is not a join; an unknown agent is declined once
+        ask(&mut c, 4, 0.1);
+        ask(&mut c, 12, 0.1);
+        let d = c.on_check(0.2, 20);
+        assert!(matches!(d.as_slice(), [Decision::Declined { id: 12, .. }]), "{d:?}");
+        ask(&mut c, 12, 0.3);
+        assert!(c.on_check(0.4, 40).is_empty(), "declined once, not asked again");
+        // spare 10: asked twice before the check, one design with it
+        ask(&mut c, 10, 0.5);
+        ask(&mut c, 10, 0.55);
+        alive(&mut c, &all, 0.6);
+        let d = c.on_check(0.6, 60);
+        let [Decision::Switch(a)] = d.as_slice() else { panic!("{d:?}") };
+        assert_eq!((a.epoch, a.apply_tick, a.params.len()), (1, 70, 10));
+        // a joining heartbeat after it joined (it is a member now) changes nothing; its running
+        // heartbeats make it a member whose silence is a loss like any other's
+        ask(&mut c, 10, 0.7);
+        alive(&mut c, &[1, 2, 3, 4, 5, 6, 7, 8, 9, 10], 0.8);
+        assert!(c.on_check(0.9, 90).is_empty());
+        alive(&mut c, &all, 1.9);
+        let d = c.on_check(1.95, 195);
+        let [Decision::Switch(b)] = d.as_slice() else { panic!("{d:?}") };
+        assert_eq!((b.epoch, b.lost.clone()), (2, vec![10]));
     }
 
     /// Heartbeats every 0.2 s over [from, to): `states(k, t)` is agent k's (safe stop, stale

@@ -617,3 +617,39 @@ fn a_rejected_hold_aborts_the_goal_and_the_plan_goes_on() {
         "{ev:?}"
     );
 }
+
+/// Issue 19, a spare joins: the supervisor's vet. With a safety radius, a spare whose nominal
+/// position is 0.5 m from agent 3's collides with it under the running plan (the targets of two
+/// agents are S(s)·(p_i − p_j) apart: 0.5·s_x here, below 2r for every s_x ≤ 1), a spare far from
+/// everyone does not; a problem the team already has is not the spare's.
+#[test]
+fn a_joining_spare_that_would_collide_is_a_new_team_problem() {
+    use formation_core::reconfig::redesign_team;
+    use std::collections::BTreeSet;
+    let with_spare = |x: f64, y: f64| {
+        let mut f = paper_file();
+        f.formation.spares.push(formation_core::config::SpareSpec {
+            id: 10,
+            x: formation_core::config::Real(x),
+            y: formation_core::config::Real(y),
+            phi: formation_core::config::Real(0.0),
+            gps: false,
+            start: None,
+        });
+        redesign_team(&f, &BTreeSet::new(), &BTreeSet::new(), &BTreeSet::from([10])).unwrap()
+    };
+    let constraints = Constraints { safety_radius: Some(0.3), ..Default::default() };
+    let p = Planner::new(
+        nominal(),
+        PlannerConfig { constraints, ..Default::default() },
+        InitialPlan::Hold { s: [1.0, 1.0, 1.0], tau: [0.0; 3] },
+    )
+    .unwrap();
+    assert!(p.plan_warnings(0.0).is_empty(), "the nine keep 2r = 0.6 m at s = 1");
+    let near = with_spare(0.5, 1.0);
+    let problems = p.new_team_problems(&near.file, near.design.theta, 0.0);
+    assert_eq!(problems.len(), 1, "{problems:?}");
+    assert!(problems[0].contains("3") && problems[0].contains("10"), "names the pair: {problems:?}");
+    let far = with_spare(2.0, -2.5);
+    assert!(p.new_team_problems(&far.file, far.design.theta, 0.0).is_empty());
+}
