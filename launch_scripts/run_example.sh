@@ -123,6 +123,7 @@ FORMATION=$(cd "$(dirname "$FORMATION")" && pwd)/$(basename "$FORMATION")
 [ -z "$KEYSTORE" ] || [ "$SECURE" = 1 ] || die "--keystore needs --secure"
 if [ -n "$JOIN" ]; then
   [ "$SUPERVISE" = 1 ] || die "--join needs --supervise (the supervisor adds the spare)"
+  [ "$SECURE" = 0 ] || die "--join with --secure: the keystore (tools/make_keystore.sh) has no identity for a spare yet"
   [[ "$JOIN" =~ ^[0-9]+:[0-9]+(\.[0-9]+)?$ ]] || die "--join must be ID:T (a spare's id and a time in s), not '$JOIN'"
   grep -qE "^  spares:" "$FORMATION" || die "--join $JOIN: $FORMATION lists no spares (formation.spares)"
 fi
