@@ -13,6 +13,9 @@ survivors' formation file) and `formation params` of that file. rclpy checks thr
   new neighbours' sweep topics. An old neighbour's topic is still listed only because rclpy keeps
   showing a dropped reader (docs/upstream/reader-removal.md); the follower's log shows the reader
   stopped at the switch.
+A second test audits a join the same way: spare 10 of config/paper_with_spare.yaml joins at
+t = 10 s (`--join 10:10`); the design is the ten's of `formation redesign --join 10`, and the
+spare reads nothing but its new neighbours' topics.
 The run is recorded (`--record`, with `--supervise` the supervision topics too) and the MCAP file
 is read back with the mcap library's own ROS 2 decoder: the design message there equals the one
 rclpy received, every agent's status heartbeats are there, the survivors' reach epoch 1 and the
@@ -139,6 +142,89 @@ class Reconfiguration(unittest.TestCase):
             rclpy.shutdown()
             system.stop()
         self.check_recording(mcap_file, m, before, after)
+
+    def test_rclpy_audits_a_joining_spare(self):
+        """Spare 10 of config/paper_with_spare.yaml joins at t = 10 s (`--join 10:10`): rclpy reads
+        the supervisor's design (epoch 1, nobody lost, the ten of `formation redesign --join 10`,
+        each member's parameters text for text `formation params` of that file) and audits the
+        graph after the switch: the spare's agent_node reads /clock, its relative, /formation/design
+        and the sweep topics of its two neighbours in that file, and nothing else; every other
+        follower reads nothing outside its old and new neighbours' (a dropped reader's topic stays
+        listed only with the reader stopped in its log, as for a loss)."""
+        import rclpy
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        tmp = tempfile.mkdtemp(prefix="ros2_join_")
+        spare_file = os.path.join(ROOT, "config", "paper_with_spare.yaml")
+        ten = os.path.join(tmp, "ten.yaml")
+        subprocess.run([FORMATION_CLI, "redesign", spare_file, "--join", "10", "--out", ten], check=True)
+        before, after = rs.Formation(spare_file), rs.Formation(ten)
+        self.assertNotIn(10, before.ids)
+        self.assertIn(10, after.followers)
+        system = rs.System(tmp, duration=60, extra=["--supervise", "--formation", spare_file, "--join", "10:10"])
+        rclpy.init()
+        node = None
+        try:
+            self.assertTrue(system.wait_started(), system.tail())
+            # rclpy starts once the spare has joined: an rclpy participant running while a node
+            # starts can miss it for good (System.wait_started)
+            log10 = os.path.join(tmp, "logs", "agent_10.log")
+            end = time.monotonic() + 120.0
+            while time.monotonic() < end and system.alive():
+                if os.path.exists(log10) and "spare 10: joined" in open(log10, encoding="utf-8", errors="replace").read():
+                    break
+                time.sleep(0.2)
+            else:
+                self.fail(f"spare 10 never joined: {system.tail('planner.log')}")
+            time.sleep(2.0)
+            node = rclpy.create_node("ros2_join_test")
+            designs = []
+            qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+            node.create_subscription(FormationDesign, "/formation/design", designs.append, qos)
+            self.assertTrue(rs.spin_for(node, 30.0, until=lambda: len(designs) > 0), system.tail("planner.log"))
+            m = designs[-1]
+            self.assertEqual((m.decision, m.epoch, list(m.lost)), (FormationDesign.DECISION_SWITCH, 1, []))
+            self.assertEqual(list(m.members), sorted(after.ids))
+            for k, text in zip(m.members, m.params):
+                want = subprocess.run([FORMATION_CLI, "params", ten, "--agent", str(k)], check=True,
+                                      capture_output=True, text=True).stdout
+                self.assertEqual(text, want, f"parameters of member {k}")
+
+            def audit():
+                bad, stale = {}, {}
+                for k in after.followers:
+                    try:
+                        subs = set(dict(node.get_subscriber_names_and_types_by_node("agent_node", f"/agent_{k}")))
+                    except Exception as e:  # not discovered yet
+                        bad[k] = f"not in rclpy's graph yet: {e}"
+                        continue
+                    new_allowed = {"/clock", f"/agent_{k}/relative", "/formation/design"}
+                    for i in after.sensing[k]:
+                        new_allowed |= {f"/agent_{i}/sweep/beta", f"/agent_{i}/sweep/velocity"}
+                    old_allowed = {f"/agent_{i}/sweep/{kind}" for i in before.sensing.get(k, []) for kind in ("beta", "velocity")}
+                    extra = subs - new_allowed - old_allowed
+                    lacking = [i for i in after.sensing[k] if not any(t.startswith(f"/agent_{i}/sweep/") for t in subs)]
+                    if extra or lacking or f"/agent_{k}/relative" not in subs:
+                        bad[k] = {"not a neighbour's (either design)": sorted(extra), "no sweep topic of": lacking}
+                    if subs - new_allowed:
+                        stale[k] = sorted(subs - new_allowed)
+                return bad, stale
+            ok = rs.spin_for(node, 30.0, until=lambda: not audit()[0])
+            bad, stale = audit()
+            self.assertTrue(ok, f"isolation after the join: {bad}")
+            self.assertNotIn(10, stale, "the spare reads only its neighbours' topics of the ten's design")
+            for k, topics in stale.items():
+                with open(os.path.join(tmp, "logs", f"agent_{k}.log"), encoding="utf-8", errors="replace") as f:
+                    log = f.read()
+                for t in topics:
+                    self.assertIn(f"reader of {t} stopped (subscription dropped)", log,
+                                  f"follower {k} still lists {t} and its log does not say the reader stopped")
+            print(f"isolation audit after the join: the spare senses {after.sensing[10]}; "
+                  f"dropped readers still listed by rclpy: {stale}", file=sys.stderr)
+        finally:
+            if node is not None:
+                node.destroy_node()
+            rclpy.shutdown()
+            system.stop()
 
     def check_recording(self, mcap_file, m, before, after):
         from mcap.reader import make_reader
