@@ -402,8 +402,12 @@ fn lockstep_an_occluded_sensing_edge_the_team_re_forms_without_it() {
     let file = occluded_paper(&dir);
     let out = dir.path().join("run");
     let f = file.to_str().unwrap();
+    // 2 s of silence (default 1): after a switch, a pair whose new topics match late under load
+    // waits for each other longer than 1.5 s, which the supervisor once took for a lost link (CI,
+    // 2026-12-24: edge 3-4, never lost by the world)
+    let args = ["--mode", "lockstep", "--formation", f, "--duration", "45", "--supervise"];
     let mut run =
-        spawn_example(&out, 47, &["--mode", "lockstep", "--formation", f, "--duration", "45", "--supervise"]).unwrap();
+        spawn_example(&out, 47, &[&args[..], &["--planner-param", "agent_silence_timeout:=2"]].concat()).unwrap();
     let st = run.wait_until(Instant::now() + Duration::from_secs(400), "run_example.sh").unwrap();
     assert!(st.success(), "{}", std::fs::read_to_string(out.with_extension("console.log")).unwrap_or_default());
     let summary = read_json(&out.join("summary.json")).unwrap();
