@@ -13,9 +13,11 @@ use formation_core::params::{AgentParams, FollowerParams};
 use formation_msgs::msg::{AgentStatus, FormationDesign};
 use formation_node::design_msg::{received, Received};
 use formation_node::reader::{Inbox, Verdict};
-use formation_node::{qos, NodeShell, Timing};
+use formation_node::{qos, NodeShell};
 
-use crate::switch::{FollowerSwitch, SwitchError};
+use formation_core::reconfig::Role;
+
+use crate::switch::SwitchError;
 
 /// Why a spare did not join.
 #[derive(Debug, thiserror::Error)]
@@ -42,7 +44,7 @@ pub struct Joined {
 
 /// One `/formation/design` message for spare `id` at the node's time `now` (s): the design that
 /// adds it, or what to log (and whether the spare must give up: the team stopped).
-pub fn consider(m: &FormationDesign, id: AgentId, now: f64, timing: Timing) -> Result<Joined, (bool, String)> {
+pub fn consider(m: &FormationDesign, id: AgentId, now: f64) -> Result<Joined, (bool, String)> {
     match received(m) {
         Err(e) => Err((false, format!("spare {id}: /formation/design rejected: {e}"))),
         Ok(Received::Stop { epoch, reason, .. }) => Err((true, format!("epoch {epoch}: {reason}"))),
@@ -53,17 +55,15 @@ pub fn consider(m: &FormationDesign, id: AgentId, now: f64, timing: Timing) -> R
                 None => 1.0,
             };
             let tick = (now.max(0.0) * rate).round() as u64;
-            match FollowerSwitch::join(&a, id, tick, timing, false) {
-                Ok(_) => match &a.params[&id] {
-                    AgentParams::Follower(p) => Ok(Joined {
-                        params: p.clone(),
-                        fingerprint: a.fingerprint,
-                        epoch: a.epoch,
-                        apply_tick: a.apply_tick,
-                    }),
-                    AgentParams::Leader(_) => Err((false, SwitchError::Promoted(id).to_string())),
-                },
-                Err(e @ SwitchError::NotAdded { .. }) => Err((false, format!("{e} (waiting)"))),
+            // checked as every member checks an announcement (Announcement::accept_for)
+            match a.accept_for(id, 0, tick) {
+                Ok(Role::Member(AgentParams::Follower(p))) => {
+                    Ok(Joined { params: p, fingerprint: a.fingerprint, epoch: a.epoch, apply_tick: a.apply_tick })
+                }
+                Ok(Role::Member(AgentParams::Leader(_))) => Err((false, SwitchError::Promoted(id).to_string())),
+                Ok(Role::Dropped) => {
+                    Err((false, format!("{} (waiting)", SwitchError::NotAdded { agent: id, epoch: a.epoch })))
+                }
                 Err(e) => Err((false, format!("spare {id}: /formation/design of epoch {} rejected: {e}", a.epoch))),
             }
         }
@@ -98,12 +98,7 @@ pub fn check_given(j: &Joined, given: &[(&str, Option<formation_node::ParamValue
 }
 
 /// Announce spare `id` every `heartbeat` s (wall) until a design adds it.
-pub async fn wait_to_join(
-    shell: &mut NodeShell,
-    id: AgentId,
-    heartbeat: f64,
-    timing: Timing,
-) -> Result<Joined, JoinError> {
+pub async fn wait_to_join(shell: &mut NodeShell, id: AgentId, heartbeat: f64) -> Result<Joined, JoinError> {
     let status = shell.publisher::<AgentStatus>("status", qos::commands())?;
     let sub = shell.subscription::<FormationDesign>("/formation/design", qos::latched())?;
     let mut inbox: Inbox<Box<FormationDesign>> = Inbox::new(16);
@@ -129,7 +124,7 @@ pub async fn wait_to_join(
             }
             m = inbox.recv() => {
                 let Some(m) = m else { break Err(JoinError::Shutdown { agent: id }) };
-                match consider(&m, id, shell.clock().now_secs(), timing) {
+                match consider(&m, id, shell.clock().now_secs()) {
                     Ok(j) => break Ok(j),
                     Err((true, why)) => {
                         let (epoch, reason) = (m.epoch, why);

@@ -54,7 +54,7 @@ async fn setup(shell: &mut NodeShell) -> Result<Setup> {
             ["agent_id", "control_rate", "law"].into_iter().map(|k| (k, audit.lookup()(k))).collect();
         let own = audit.rest::<AgentNodeParams>("agent_node")?.follower("agent_node")?;
         drop(audit);
-        let j = agent_node::join::wait_to_join(shell, id, own.status_period, own.timing).await?;
+        let j = agent_node::join::wait_to_join(shell, id, own.status_period).await?;
         agent_node::join::check_given(&j, &given)?;
         (j.params, j.fingerprint, Default::default(), own, Some((j.epoch, j.apply_tick)))
     } else {

@@ -673,7 +673,7 @@ fn validate_spares(spares: &[SpareSpec], ids: &BTreeSet<AgentId>) -> Result<()> 
         if !seen.insert(s.id) {
             return invalid(item, "duplicate id".into());
         }
-        let start = s.start.map(|a| a.map(|r| r.0)).unwrap_or([s.x.0, s.y.0, s.phi.0]);
+        let start = s.start_state();
         for (name, v) in [
             ("x", s.x.0),
             ("y", s.y.0),
