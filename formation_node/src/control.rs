@@ -196,6 +196,10 @@ pub struct AgentCore<S> {
     /// wall s of the pending wake-up
     wake_at: Option<f64>,
     rejected: u64,
+    /// The newest sim-time clock ([`AgentCore::on_clock`]; None: no sim clock).
+    clock_now: Option<f64>,
+    /// Commands held back in a safe stop: for a tick too far behind the clock.
+    pub held_back: u64,
 }
 
 impl<S: ControlStep> AgentCore<S> {
@@ -212,6 +216,8 @@ impl<S: ControlStep> AgentCore<S> {
             last_stamp: None,
             wake_at: None,
             rejected: 0,
+            clock_now: None,
+            held_back: 0,
         }
     }
 
@@ -280,6 +286,7 @@ impl<S: ControlStep> AgentCore<S> {
     /// The sim-time clock moved to `now`.
     pub fn on_clock(&mut self, now: f64, watch_now: f64) -> Vec<Action> {
         self.wake_at = None;
+        self.clock_now = Some(now);
         let sessions = self.step.sessions();
         let r = self.step.on_clock(now);
         self.finish(sessions, r, watch_now)
@@ -372,8 +379,26 @@ impl<S: ControlStep> AgentCore<S> {
     /// What the base driver released: out now (reactive) or stamped now and `cmd_vel` at its
     /// stamp; a zero command for want of odometry is said (rate-limited); a command that went out
     /// marks the inputs fresh (a follower).
+    ///
+    /// In a safe stop, a command for a tick more than the watchdog's timeout behind the sim
+    /// clock is held back: a robot that stopped resumes on a current command, never on one
+    /// computed from a backlog (the pipeline catching up after a neighbour's restart), which
+    /// its base would take for the current one and then time out on.
     fn deliver(&mut self, outs: &[BaseOutput], watch_now: f64, acts: &mut Vec<Action>) {
         for o in outs {
+            if let Some(behind) = self.behind_in_safe_stop(o) {
+                self.held_back += 1;
+                if say(self.held_back, 100) {
+                    acts.push(Action::Warn(format!(
+                        "{}: in safe stop: held back the command for t = {:.3}, {behind:.3} s behind the clock (more than watchdog_timeout {} s): a stopped robot resumes on a current command ({} so far)",
+                        self.step.label(),
+                        o.stamp,
+                        self.watchdog.timeout(),
+                        self.held_back
+                    )));
+                }
+                continue;
+            }
             match self.timing {
                 Timing::Reactive => acts.push(Action::Command(*o)),
                 _ => {
@@ -397,6 +422,13 @@ impl<S: ControlStep> AgentCore<S> {
                 }
             }
         }
+    }
+
+    /// How far (s) a command of a tripped watchdog lies behind the sim clock, if more than the
+    /// timeout.
+    fn behind_in_safe_stop(&self, o: &BaseOutput) -> Option<f64> {
+        let behind = self.clock_now? - o.stamp;
+        (self.watchdog.is_tripped() && o.stale.is_none() && behind > self.watchdog.timeout() + 1e-9).then_some(behind)
     }
 
     fn fresh(&mut self, watch_now: f64, acts: &mut Vec<Action>) {
@@ -554,6 +586,33 @@ mod tests {
             "{acts:?}"
         );
         assert_eq!(c.watchdog.trips, 1);
+    }
+
+    /// A neighbour restarted: the pipeline catches up through a backlog. In a safe stop the
+    /// commands for ticks more than the timeout (0.1 s) behind the clock are held back (not
+    /// sent, no resume); the first within it resumes; once running, a late command goes out.
+    #[test]
+    fn a_safe_stop_resumes_on_a_current_command_not_a_backlog() {
+        let mut c = core(Timing::Pipelined);
+        c.on_clock(0.05, 0.05);
+        c.on_input(5.0, 0.05, 0.05);
+        assert!(matches!(c.on_watchdog(0.2)[0], Action::SafeStop { .. }));
+        c.on_clock(1.0, 1.0);
+        for x in [50.0, 80.0, 89.0] {
+            let acts = c.on_input(x, 1.0, 1.0);
+            assert!(commands(&acts).is_empty(), "t = {}: held back: {acts:?}", x / 100.0);
+            assert!(c.watchdog.is_tripped(), "no resume on a backlog");
+        }
+        let acts = c.on_input(50.0, 1.0, 1.0);
+        let said = acts.iter().find_map(|a| if let Action::Warn(w) = a { Some(w.clone()) } else { None });
+        assert!(said.is_some_and(|w| w.contains("held back the command for t = 0.500, 0.500 s behind the clock")));
+        assert_eq!(c.held_back, 4);
+        let acts = c.on_input(90.0, 1.0, 1.0);
+        assert_eq!(commands(&acts), vec![(0.9, 90.0)], "0.1 s behind: current enough");
+        assert!(!c.watchdog.is_tripped(), "resumed");
+        c.on_clock(2.0, 2.0);
+        assert_eq!(commands(&c.on_input(150.0, 2.0, 2.0)), vec![(1.5, 150.0)], "running: a late command goes out");
+        assert_eq!(c.held_back, 4);
     }
 
     #[test]

@@ -11,8 +11,10 @@
 //! occluded or out-of-range sensing edge; the agents are fine). A stall propagates down the sweep: when follower 5 dies, 4 and 6 wait for
 //! it, 3 waits for 4, 8 waits for 3, 9 waits for 8. Only the first link of that chain is evidence,
 //! and the others explain themselves by their own safe stop. Each (reporter, input) pair is given
-//! to the supervisor once per epoch. For `silence` s after each decision stale reports are not
-//! evidence: the team is switching, and its new subscriptions take a moment to match.
+//! to the supervisor once per epoch. Stale reports are not evidence from each decision until
+//! `silence` s after the planner's tick reached the new design's apply tick: the team is
+//! switching, and its new subscriptions take a moment to match (in lockstep under load, the
+//! apply tick itself may come seconds of wall time after the decision).
 
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -45,9 +47,11 @@ pub struct SuperviseCore {
     stale_of: BTreeMap<AgentId, Vec<AgentId>>,
     /// stale reports waiting for confirmation: (reporter, input) → wall s of the first report
     pending: BTreeMap<(AgentId, AgentId), f64>,
-    /// wall s until which stale reports are not evidence: `silence` s after each decision, while
-    /// the team switches and its new subscriptions match
+    /// wall s until which stale reports are not evidence: `silence` s after the tick reached the
+    /// newest design's apply tick, while the team switches and its new subscriptions match
     grace_until: f64,
+    /// the newest design's apply tick: until the planner's tick reaches it, the grace goes on
+    grace_tick: u64,
     /// spares that asked to join, not yet decided
     joining: BTreeSet<AgentId>,
     /// spares whose join was declined (not tried again)
@@ -66,6 +70,7 @@ impl SuperviseCore {
             stale_of: BTreeMap::new(),
             pending: BTreeMap::new(),
             grace_until: f64::NEG_INFINITY,
+            grace_tick: 0,
             joining: BTreeSet::new(),
             declined: BTreeSet::new(),
         })
@@ -88,9 +93,7 @@ impl SuperviseCore {
         let epoch = self.sup.epoch();
         let d = self.sup.on_evidence(ev, tick);
         if self.sup.epoch() != epoch {
-            self.grace_until = wall + self.silence;
-        }
-        if self.sup.epoch() != epoch {
+            self.switching(&d, wall);
             // a new design (or the stop): liveness of the members only, stale reports afresh
             let members: BTreeSet<AgentId> = self.sup.current().ids.iter().copied().collect();
             self.last_seen.retain(|k, _| members.contains(k) && !self.sup.lost().contains(k));
@@ -98,6 +101,15 @@ impl SuperviseCore {
             self.pending.clear();
         }
         out.push(d);
+    }
+
+    /// A decision changed the epoch: stale reports are not evidence until `silence` s after the
+    /// tick reached its apply tick.
+    fn switching(&mut self, d: &Decision, wall: f64) {
+        self.grace_until = wall + self.silence;
+        if let Decision::Switch(a) = d {
+            self.grace_tick = a.apply_tick;
+        }
     }
 
     /// A heartbeat from `hb.agent_id`, arrived at wall time `wall` (decisions come from
@@ -171,11 +183,16 @@ impl SuperviseCore {
                 self.declined.insert(id);
             }
             if self.sup.epoch() != epoch {
-                self.grace_until = wall + self.silence;
+                self.switching(&d, wall);
                 self.reported.clear();
                 self.pending.clear();
             }
             out.push(d);
+        }
+        if tick < self.grace_tick {
+            // the switch has not happened yet: the grace runs from when it does
+            self.grace_until = self.grace_until.max(wall + self.silence);
+            self.pending.clear();
         }
         let ripe: Vec<(AgentId, AgentId)> =
             self.pending.iter().filter(|(_, &t)| wall - t >= self.silence / 2.0).map(|(&k, _)| k).collect();
@@ -382,6 +399,50 @@ mod tests {
         });
         assert!(switches(&d).is_empty(), "{d:?}");
         assert!(d.iter().any(|d| matches!(d, Decision::Stop { .. })), "leader 2 lost, no GPS follower: {d:?}");
+    }
+
+    /// After a switch the grace runs from when the planner's tick reaches the apply tick: in
+    /// lockstep under load the tick may stand still for seconds after the decision, while the
+    /// new pairs wait for each other (their subscriptions matching). Such a wait is no lost link
+    /// until it outlasts the grace plus the confirmation (`silence / 2`) after the apply tick.
+    #[test]
+    fn a_wait_while_the_switch_is_still_to_come_is_no_lost_link() {
+        let mut c = core();
+        let all = [1, 2, 3, 4, 5, 6, 7, 8, 9];
+        alive(&mut c, &all, 0.0);
+        alive(&mut c, &[1, 2, 3, 4, 6, 7, 8, 9], 0.9);
+        let d = c.on_check(1.05, 1000);
+        let [Decision::Switch(a)] = d.as_slice() else { panic!("{d:?}") };
+        let apply = a.apply_tick;
+        assert_eq!(apply, 1010);
+        // 3 and 4 (neighbours before and after) wait for each other; the others run
+        let run = |c: &mut SuperviseCore, from: f64, to: f64, tick: &dyn Fn(f64) -> u64| {
+            let mut decisions = vec![];
+            let mut t = from;
+            while t < to {
+                for k in [1, 2, 3, 4, 6, 7, 8, 9] {
+                    let (stop, stale) = match k {
+                        3 => (true, vec![4]),
+                        4 => (true, vec![3]),
+                        _ => (false, vec![]),
+                    };
+                    c.on_heartbeat(&Heartbeat { agent_id: k, safe_stop: stop, joining: false, stale_inputs: stale }, t);
+                }
+                decisions.extend(c.on_check(t + 0.1, tick(t)));
+                t += 0.2;
+            }
+            decisions
+        };
+        // the tick stands still short of the apply tick for 3 s of wall time
+        let mut decisions = run(&mut c, 1.1, 4.1, &|_| apply - 5);
+        // then the team runs on: the switch happens at 4.1 s; 1.3 s later still within the grace
+        decisions.extend(run(&mut c, 4.1, 5.4, &|t| apply + ((t - 4.1) * 100.0) as u64));
+        assert!(decisions.is_empty(), "a wait before the switch, or within the grace after it: {decisions:?}");
+        // the wait outlasts the grace (1 s) and its confirmation (0.5 s) after the switch
+        let decisions = run(&mut c, 5.4, 7.0, &|t| apply + ((t - 4.1) * 100.0) as u64);
+        let s = switches(&decisions);
+        assert_eq!(s.len(), 1, "{decisions:?}");
+        assert_eq!((s[0].epoch, s[0].lost_edges.clone()), (2, vec![[3, 4]]));
     }
 
     /// As CI saw it (pipelined, realtime): with 5 dead, 8 and 9 of DEP 3 wait for each other, but
