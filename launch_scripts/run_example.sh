@@ -11,7 +11,7 @@
 #          [--duration S] [--real-time-factor X] [--seed N] [--host-network] [--release|--debug]
 #          [--no-build] [--reverse-order] [--late ID:SECONDS] [--noise-pos M] [--noise-yaw RAD]
 #          [--loop-qos reliable|best_effort] [--quiet] [--hosts [--netem "delay 5ms"]] [--world-param NAME:=VALUE]... [--planner-param NAME:=VALUE]... [--installed]
-#          [--platform single_integrator|omni|diff_drive_payload] [--supervise [--join ID:T]] [--secure] [--max-input-age S|auto|off]
+#          [--platform single_integrator|omni|diff_drive_payload] [--supervise [--join ID:T[:X,Y,PHI]]] [--secure] [--max-input-age S|auto|off]
 # --secure: DDS Security (issue 20): builds the nodes with the cargo feature `security` (OpenSSL
 #   compiled from source by openssl-src: a C compiler, make, perl), makes the formation's keystore in OUT/keystore
 #   (tools/make_keystore.sh: one identity per node, permissions from the formation's graph; the
@@ -25,8 +25,10 @@
 #   /formation/design (follow_design:=true): an agent lost for good is detected, the survivors'
 #   design announced, and the team switches to it at the announced tick (issue 19).
 #   --join ID:T: spare ID of the formation file (formation.spares) is started (agent_node
-#   join:=true, no parameter file) once the world reaches t = T s; it asks to join, and the team
-#   switches to the supervisor's design with it.
+#   join:=true, no parameter file) once the world reaches t = T s (the first of its progress lines,
+#   every 5 s, at or after T); it asks to join, and the team
+#   switches to the supervisor's design with it. ID:T:X,Y,PHI: the spare announces that nominal
+#   pose (nominal_pose:=[X, Y, PHI]); the supervisor declines one that is not the file's.
 # --platform: every agent on this robot base model (README, "Driving real bases"): the formation file
 #   plus `platform: KIND`, written to OUT/formation.yaml and used by every process.
 # --installed: the executables of the colcon-built packages, each where `ros2 run PKG EXE` finds it:
@@ -124,7 +126,9 @@ FORMATION=$(cd "$(dirname "$FORMATION")" && pwd)/$(basename "$FORMATION")
 if [ -n "$JOIN" ]; then
   [ "$SUPERVISE" = 1 ] || die "--join needs --supervise (the supervisor adds the spare)"
   [ "$SECURE" = 0 ] || die "--join with --secure: the keystore (tools/make_keystore.sh) has no identity for a spare yet"
-  [[ "$JOIN" =~ ^[0-9]+:[0-9]+(\.[0-9]+)?$ ]] || die "--join must be ID:T (a spare's id and a time in s), not '$JOIN'"
+  NUM='-?[0-9]+(\.[0-9]+)?'
+  [[ "$JOIN" =~ ^[0-9]+:[0-9]+(\.[0-9]+)?(:$NUM,$NUM,$NUM)?$ ]] ||
+    die "--join must be ID:T or ID:T:X,Y,PHI (a spare's id, a time in s, its nominal pose), not '$JOIN'"
   grep -qE "^  spares:" "$FORMATION" || die "--join $JOIN: $FORMATION lists no spares (formation.spares)"
 fi
 [ -z "$SCENARIO" ] || SCENARIO=$(cd "$(dirname "$SCENARIO")" && pwd)/$(basename "$SCENARIO")
@@ -365,15 +369,20 @@ fi
 WORLD_PID=""
 for i in "${!NAMES[@]}"; do [ "${NAMES[$i]}" = world ] && WORLD_PID=${PIDS[$i]}; done
 if [ -n "$JOIN" ]; then # a spare joins once the world reaches t = T s
-  JOIN_ID=${JOIN%%:*} JOIN_T=${JOIN#*:}
-  JOIN_AT=$(printf 't = %5.1f s' "$JOIN_T")
-  say "  spare $JOIN_ID starts when the world reaches t = $JOIN_T s"
-  until grep -qF "$JOIN_AT" "$OUT/logs/world.log" 2>/dev/null; do
+  JOIN_ID=${JOIN%%:*} JOIN_T=${JOIN#*:} JOIN_POSE=()
+  if [[ "$JOIN_T" == *:* ]]; then
+    P=${JOIN_T#*:} JOIN_T=${JOIN_T%%:*}
+    JOIN_POSE=(-p "nominal_pose:=[${P//,/, }]")
+  fi
+  say "  spare $JOIN_ID starts when the world reaches t = $JOIN_T s (its first progress line at or after it)"
+  # the world's progress lines ("t =   5.0 s ...") come every 5 s of world time
+  until awk -v T="$JOIN_T" '/ t = *[0-9.]+ s/ { sub(/.* t = */, ""); if ($1 + 0 >= T + 0) f = 1 } END { exit !f }' \
+    "$OUT/logs/world.log" 2>/dev/null; do
     kill -0 "$WORLD_PID" 2>/dev/null || break
     sleep 0.05
   done
   start "agent_$JOIN_ID" "${EXE[agent_node]}" --ros-args -r __node:=agent_node -r "__ns:=/agent_$JOIN_ID" \
-    -p "agent_id:=$JOIN_ID" -p join:=true "${SIM[@]}" "${AGENT[@]}" "${LAWP[@]}" "${FOLLOWER_EXTRA[@]}"
+    -p "agent_id:=$JOIN_ID" -p join:=true "${JOIN_POSE[@]}" "${SIM[@]}" "${AGENT[@]}" "${LAWP[@]}" "${FOLLOWER_EXTRA[@]}"
 fi
 say "running ${#PIDS[@]} processes; progress (world log):"
 

@@ -97,8 +97,14 @@ pub fn check_given(j: &Joined, given: &[(&str, Option<formation_node::ParamValue
     Ok(())
 }
 
-/// Announce spare `id` every `heartbeat` s (wall) until a design adds it.
-pub async fn wait_to_join(shell: &mut NodeShell, id: AgentId, heartbeat: f64) -> Result<Joined, JoinError> {
+/// Announce spare `id` every `heartbeat` s (wall), with the nominal pose it was given (`[]`: none,
+/// the file's is taken), until a design adds it.
+pub async fn wait_to_join(
+    shell: &mut NodeShell,
+    id: AgentId,
+    heartbeat: f64,
+    nominal: &[f64],
+) -> Result<Joined, JoinError> {
     let status = shell.publisher::<AgentStatus>("status", qos::commands())?;
     let sub = shell.subscription::<FormationDesign>("/formation/design", qos::latched())?;
     let mut inbox: Inbox<Box<FormationDesign>> = Inbox::new(16);
@@ -106,7 +112,11 @@ pub async fn wait_to_join(shell: &mut NodeShell, id: AgentId, heartbeat: f64) ->
     let stop = shell.shutdown_token();
     let period = Duration::from_secs_f64(if heartbeat > 0.0 { heartbeat } else { 0.2 });
     let mut beat = tokio::time::interval(period);
-    log::info!("spare {id}: joining: announcing itself on /agent_{id}/status until a /formation/design adds it");
+    let pose =
+        if nominal.is_empty() { "the file's nominal pose".to_string() } else { format!("nominal pose {nominal:?}") };
+    log::info!(
+        "spare {id}: joining ({pose}): announcing itself on /agent_{id}/status until a /formation/design adds it"
+    );
     let out = loop {
         tokio::select! {
             _ = beat.tick() => {
@@ -117,6 +127,7 @@ pub async fn wait_to_join(shell: &mut NodeShell, id: AgentId, heartbeat: f64) ->
                     design_fingerprint: 0,
                     state: AgentStatus::STATE_JOINING,
                     stale_inputs: vec![],
+                    nominal_pose: nominal.to_vec(),
                 };
                 if let Err(e) = status.publish(msg) {
                     log::warn!("spare {id}: status: {e:?}");

@@ -46,7 +46,8 @@ struct Setup {
     watchdog_timeout: f64,
 }
 
-async fn setup(shell: &mut NodeShell) -> Result<Setup> {
+/// None: a spare shut down while it waited to join (a normal end).
+async fn setup(shell: &mut NodeShell) -> Result<Option<Setup>> {
     let (p, fingerprint, platform, own, joined) = if let Some(id) = joining(shell)? {
         let audit = ParamAudit::new(shell.params());
         // a rate or law given to a spare must be the design's (checked once it joined)
@@ -54,7 +55,14 @@ async fn setup(shell: &mut NodeShell) -> Result<Setup> {
             ["agent_id", "control_rate", "law"].into_iter().map(|k| (k, audit.lookup()(k))).collect();
         let own = audit.rest::<AgentNodeParams>("agent_node")?.follower("agent_node")?;
         drop(audit);
-        let j = agent_node::join::wait_to_join(shell, id, own.status_period).await?;
+        let nominal = own.nominal_pose.clone().unwrap_or_default();
+        let j = match agent_node::join::wait_to_join(shell, id, own.status_period, &nominal).await {
+            Err(agent_node::join::JoinError::Shutdown { .. }) => {
+                log::info!("spare {id}: shut down before a design added it");
+                return Ok(None);
+            }
+            j => j?,
+        };
         agent_node::join::check_given(&j, &given)?;
         (j.params, j.fingerprint, Default::default(), own, Some((j.epoch, j.apply_tick)))
     } else {
@@ -86,7 +94,7 @@ async fn setup(shell: &mut NodeShell) -> Result<Setup> {
     if fingerprint == 0 {
         log::warn!("follower {id}: no design_fingerprint in the parameters: sweep messages of another design cannot be told apart");
     }
-    Ok(Setup { p, fingerprint, joined, base, own, watchdog_timeout })
+    Ok(Some(Setup { p, fingerprint, joined, base, own, watchdog_timeout }))
 }
 
 /// `join:=true` (a spare, agent_node::join): its `agent_id`, the only formation parameter it has.
@@ -102,7 +110,9 @@ fn joining(shell: &mut NodeShell) -> Result<Option<u32>> {
 }
 
 async fn run(mut shell: NodeShell) -> Result<()> {
-    let Setup { p, fingerprint, joined, base, own, watchdog_timeout } = setup(&mut shell).await?;
+    let Some(Setup { p, fingerprint, joined, base, own, watchdog_timeout }) = setup(&mut shell).await? else {
+        return Ok(());
+    };
     let (id, timing, loop_qos, rate) = (p.agent_id, own.timing, own.loop_qos, p.control_rate);
     let tracking = p.law == formation_core::config::LawKind::Tracking;
     let max_age = formation_node::control::max_input_age_periods("agent_node", own.max_input_age, p.control_rate)?;

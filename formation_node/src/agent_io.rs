@@ -118,6 +118,7 @@ impl AgentOutputs {
                 .unwrap_or(0),
             state: if safe_stop { AgentStatus::STATE_SAFE_STOP } else { AgentStatus::STATE_RUNNING },
             stale_inputs: stale,
+            nominal_pose: vec![],
         };
         if let Err(e) = p.publish(msg) {
             log::warn!("agent {}: status: {e:?}", self.id);

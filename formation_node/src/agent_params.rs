@@ -56,6 +56,11 @@ pub struct AgentNodeParams {
     /// parameters, it announces itself on `/agent_<k>/status` (STATE_JOINING) until a
     /// `/formation/design` adds it, then runs from that design's apply tick; needs `follow_design`
     pub join: bool,
+    /// a spare's nominal pose [x, y, phi] (m, m, rad) in the formation, announced with its join
+    /// request; the supervisor declines a pose that is not the formation file's (default: none
+    /// announced, the file's is taken); only with `join`
+    #[serde(deserialize_with = "crate::params::opt_doubles")]
+    pub nominal_pose: Option<Vec<f64>>,
 }
 
 impl Default for AgentNodeParams {
@@ -77,6 +82,7 @@ impl Default for AgentNodeParams {
             follow_design: false,
             max_input_age: None,
             join: false,
+            nominal_pose: None,
         }
     }
 }
@@ -102,6 +108,20 @@ impl AgentNodeParams {
                 source_desc: None,
                 reason: "a spare joins through the supervisor's /formation/design: set follow_design:=true too".into(),
             });
+        }
+        if let Some(v) = &self.nominal_pose {
+            let bad = |reason: String| crate::Error::ParamStruct {
+                node: node.into(),
+                name: "nominal_pose".into(),
+                source_desc: None,
+                reason,
+            };
+            if !self.join {
+                return Err(bad("a spare's announced pose: only with join:=true".into()));
+            }
+            if v.len() != 3 || v.iter().any(|x| !x.is_finite()) {
+                return Err(bad(format!("{v:?}: must be 3 finite numbers [x, y, phi] (m, m, rad)")));
+            }
         }
         if self.follow_design {
             return Ok(self);
@@ -164,5 +184,29 @@ mod tests {
         let e =
             params(&[("timing", ParamValue::Str("fast".into()))]).typed::<AgentNodeParams>("agent_node").unwrap_err();
         assert!(e.to_string().contains("timing"), "{e}");
+    }
+
+    #[test]
+    fn a_spares_nominal_pose_is_three_finite_numbers_given_with_join() {
+        let spare = |pose: Vec<f64>, join: bool| {
+            params(&[
+                ("join", ParamValue::Bool(join)),
+                ("follow_design", ParamValue::Bool(true)),
+                ("nominal_pose", ParamValue::DoubleArray(pose)),
+            ])
+            .typed::<AgentNodeParams>("agent_node")
+            .unwrap()
+            .follower("agent_node")
+        };
+        let p = spare(vec![2.0, -2.5, 0.5], true).unwrap();
+        assert_eq!(p.nominal_pose, Some(vec![2.0, -2.5, 0.5]));
+        for (pose, join, says) in [
+            (vec![2.0, -2.5], true, "must be 3 finite numbers"),
+            (vec![2.0, f64::NAN, 0.0], true, "must be 3 finite numbers"),
+            (vec![2.0, -2.5, 0.0], false, "only with join:=true"),
+        ] {
+            let e = spare(pose.clone(), join).unwrap_err().to_string();
+            assert!(e.contains("nominal_pose") && e.contains(says), "{pose:?}: {e}");
+        }
     }
 }

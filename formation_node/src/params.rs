@@ -212,6 +212,15 @@ pub fn opt_double<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result
     double(d).map(Some)
 }
 
+/// [`double`] for each element of an `Option<Vec<f64>>` field (a double array: `.nan`, `.inf`
+/// as the YAML reader gives them; absent = `None`; use with `#[serde(default)]`).
+pub fn opt_doubles<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Option<Vec<f64>>, D::Error> {
+    #[derive(serde::Deserialize)]
+    struct Elem(#[serde(deserialize_with = "double")] f64);
+    let v: Vec<Elem> = serde::Deserialize::deserialize(d)?;
+    Ok(Some(v.into_iter().map(|e| e.0).collect()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -36,7 +36,10 @@ async fn run(mut shell: NodeShell) -> Result<()> {
     let platform = formation_core::params::platform_from_lookup(&lookup, id).context("leader parameters")?;
     drop(lookup);
     let own: AgentNodeParams = audit.rest("leader_node")?;
-    anyhow::ensure!(!own.join, "leader_node {id}: join:=true is for a spare, which joins as a follower (agent_node)");
+    anyhow::ensure!(
+        !own.join && own.nominal_pose.is_none(),
+        "leader_node {id}: join:=true and nominal_pose are for a spare, which joins as a follower (agent_node)"
+    );
     let base = BaseSetup::new(platform, id, p.control_rate, own.base_knobs())?;
     let (timing, loop_qos, sync) = (own.timing, own.loop_qos, own.sync_maneuver.unwrap_or(false));
     log::info!(

@@ -10,3 +10,6 @@ uint32 epoch                    # the design epoch the node runs (0: as launched
 uint64 design_fingerprint
 uint8 state
 uint32[] stale_inputs           # agents whose messages the node waits for in vain (ascending)
+float64[] nominal_pose          # STATE_JOINING: the nominal pose (x, y, phi) the spare was started with,
+                                # 3 values, checked against the formation file's; empty: none given (the
+                                # file's is taken), and in every other state

@@ -338,6 +338,7 @@ fn cases() -> Vec<Case> {
                 design_fingerprint: u64::MAX >> 1,
                 state: AgentStatus::STATE_SAFE_STOP,
                 stale_inputs: vec![5, 7],
+                nominal_pose: vec![2.0, -2.5, std::f64::consts::FRAC_PI_8],
             },
         ),
         defaults::<AgentStatus>(),

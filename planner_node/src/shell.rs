@@ -54,6 +54,8 @@ struct Supervise {
     design: Publisher<FormationDesign>,
     started: std::time::Instant,
     frame_id: String,
+    /// status messages that were no heartbeat (rejected, said)
+    bad_status: u64,
 }
 
 impl Supervise {
@@ -75,6 +77,7 @@ impl Supervise {
             design: shell.publisher::<FormationDesign>("/formation/design", qos::latched())?,
             started: std::time::Instant::now(),
             frame_id: st.frame_id.clone(),
+            bad_status: 0,
         })
     }
 
@@ -126,14 +129,19 @@ impl Supervise {
     }
 
     fn on_status(&mut self, m: &AgentStatus) {
-        let hb = Heartbeat {
-            agent_id: m.agent_id,
-            safe_stop: m.state == AgentStatus::STATE_SAFE_STOP,
-            joining: m.state == AgentStatus::STATE_JOINING,
-            stale_inputs: m.stale_inputs.clone(),
-        };
-        let wall = self.wall();
-        self.core.on_heartbeat(&hb, wall);
+        match Heartbeat::from_status(m) {
+            Ok(hb) => {
+                let wall = self.wall();
+                self.core.on_heartbeat(&hb, wall);
+            }
+            // rejected, said (rate-limited), the supervisor goes on
+            Err(e) => {
+                self.bad_status += 1;
+                if self.bad_status <= 10 || self.bad_status.is_multiple_of(100) {
+                    log::warn!("supervisor: ignored a status message ({} so far): {e}", self.bad_status);
+                }
+            }
+        }
     }
 
     /// `planner` at its time `t`: a join is declined when the new team breaks a constraint of

@@ -23,13 +23,49 @@ use formation_core::reconfig::{Decision, Evidence, Supervisor, SupervisorConfig}
 use formation_core::FormationError;
 
 /// One heartbeat, as the shell reads it off `/agent_<k>/status`.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Heartbeat {
     pub agent_id: AgentId,
     pub safe_stop: bool,
     /// a spare asking to join (`AgentStatus::STATE_JOINING`)
     pub joining: bool,
     pub stale_inputs: Vec<AgentId>,
+    /// a joining spare's announced nominal pose [x, y, phi] (None: none announced)
+    pub nominal: Option<[f64; 3]>,
+}
+
+/// Why a status message is no heartbeat.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum HeartbeatError {
+    #[error("agent {agent}: status state {state} is none of running (0), safe stop (1), joining (2)")]
+    State { agent: AgentId, state: u8 },
+    #[error("agent {agent}: status nominal_pose {values:?}: must be empty or 3 finite numbers [x, y, phi], and only while joining")]
+    NominalPose { agent: AgentId, values: Vec<f64> },
+}
+
+impl Heartbeat {
+    /// `/agent_<k>/status` as the supervisor reads it: an unknown state, or a nominal pose that
+    /// is not 3 finite numbers given while joining, is an error naming the agent and the field.
+    pub fn from_status(m: &formation_msgs::msg::AgentStatus) -> Result<Heartbeat, HeartbeatError> {
+        use formation_msgs::msg::AgentStatus as S;
+        let agent = m.agent_id;
+        if ![S::STATE_RUNNING, S::STATE_SAFE_STOP, S::STATE_JOINING].contains(&m.state) {
+            return Err(HeartbeatError::State { agent, state: m.state });
+        }
+        let joining = m.state == S::STATE_JOINING;
+        let nominal = match m.nominal_pose.as_slice() {
+            [] => None,
+            &[x, y, phi] if joining && [x, y, phi].iter().all(|v| v.is_finite()) => Some([x, y, phi]),
+            v => return Err(HeartbeatError::NominalPose { agent, values: v.to_vec() }),
+        };
+        Ok(Heartbeat {
+            agent_id: agent,
+            safe_stop: m.state == S::STATE_SAFE_STOP,
+            joining,
+            stale_inputs: m.stale_inputs.clone(),
+            nominal,
+        })
+    }
 }
 
 /// The supervisor and the liveness of the team's heartbeats.
@@ -52,8 +88,8 @@ pub struct SuperviseCore {
     grace_until: f64,
     /// the newest design's apply tick: until the planner's tick reaches it, the grace goes on
     grace_tick: u64,
-    /// spares that asked to join, not yet decided
-    joining: BTreeSet<AgentId>,
+    /// spares that asked to join, not yet decided, with the nominal pose each announced
+    joining: BTreeMap<AgentId, Option<[f64; 3]>>,
     /// spares whose join was declined (not tried again)
     declined: BTreeSet<AgentId>,
 }
@@ -71,7 +107,7 @@ impl SuperviseCore {
             pending: BTreeMap::new(),
             grace_until: f64::NEG_INFINITY,
             grace_tick: 0,
-            joining: BTreeSet::new(),
+            joining: BTreeMap::new(),
             declined: BTreeSet::new(),
         })
     }
@@ -116,7 +152,7 @@ impl SuperviseCore {
     /// [`SuperviseCore::on_check`]).
     pub fn on_heartbeat(&mut self, hb: &Heartbeat, wall: f64) {
         if hb.joining && !self.member(hb.agent_id) && !self.declined.contains(&hb.agent_id) {
-            self.joining.insert(hb.agent_id);
+            self.joining.insert(hb.agent_id, hb.nominal);
             return;
         }
         if !self.member(hb.agent_id) || self.sup.lost().contains(&hb.agent_id) {
@@ -176,9 +212,9 @@ impl SuperviseCore {
     ) -> Vec<Decision> {
         let mut out = Vec::new();
         // a spare asking to join: one decision each (a new design, or declined for good)
-        for id in std::mem::take(&mut self.joining) {
+        for (id, nominal) in std::mem::take(&mut self.joining) {
             let epoch = self.sup.epoch();
-            let d = self.sup.on_join_vetted(id, None, tick, vet);
+            let d = self.sup.on_join_vetted(id, nominal, tick, vet);
             if matches!(d, Decision::Declined { .. }) {
                 self.declined.insert(id);
             }
@@ -251,7 +287,10 @@ mod tests {
 
     fn alive(c: &mut SuperviseCore, ids: &[AgentId], wall: f64) {
         for &k in ids {
-            c.on_heartbeat(&Heartbeat { agent_id: k, safe_stop: false, joining: false, stale_inputs: vec![] }, wall);
+            c.on_heartbeat(
+                &Heartbeat { agent_id: k, safe_stop: false, joining: false, stale_inputs: vec![], nominal: None },
+                wall,
+            );
         }
     }
 
@@ -275,7 +314,10 @@ mod tests {
             .unwrap();
         let mut c = SuperviseCore::new(f, SupervisorConfig::default(), 1.0).unwrap();
         let ask = |c: &mut SuperviseCore, k: AgentId, wall: f64| {
-            c.on_heartbeat(&Heartbeat { agent_id: k, safe_stop: false, joining: true, stale_inputs: vec![] }, wall)
+            c.on_heartbeat(
+                &Heartbeat { agent_id: k, safe_stop: false, joining: true, stale_inputs: vec![], nominal: None },
+                wall,
+            )
         };
         let all = [1, 2, 3, 4, 5, 6, 7, 8, 9];
         alive(&mut c, &all, 0.0);
@@ -304,6 +346,59 @@ mod tests {
         assert_eq!((b.epoch, b.lost.clone()), (2, vec![10]));
     }
 
+    #[test]
+    fn a_status_message_is_read_as_a_heartbeat_or_rejected_naming_what_is_wrong() {
+        use formation_msgs::msg::AgentStatus as S;
+        let status = |state: u8, nominal: Vec<f64>| S { agent_id: 10, state, nominal_pose: nominal, ..S::default() };
+        let hb = Heartbeat::from_status(&status(S::STATE_JOINING, vec![2.0, -2.5, 0.39])).unwrap();
+        assert!(hb.joining && !hb.safe_stop && hb.nominal == Some([2.0, -2.5, 0.39]), "{hb:?}");
+        let hb = Heartbeat::from_status(&status(S::STATE_JOINING, vec![])).unwrap();
+        assert_eq!(hb.nominal, None);
+        assert!(Heartbeat::from_status(&status(S::STATE_SAFE_STOP, vec![])).unwrap().safe_stop);
+        for (state, nominal) in [
+            (S::STATE_JOINING, vec![2.0, -2.5]),
+            (S::STATE_JOINING, vec![2.0, f64::INFINITY, 0.0]),
+            (0, vec![1.0, 2.0, 3.0]),
+        ] {
+            let e = Heartbeat::from_status(&status(state, nominal.clone())).unwrap_err().to_string();
+            assert!(e.contains("agent 10") && e.contains("nominal_pose"), "{nominal:?}: {e}");
+        }
+        let e = Heartbeat::from_status(&status(7, vec![])).unwrap_err().to_string();
+        assert!(e.contains("agent 10") && e.contains("state 7"), "{e}");
+    }
+
+    /// A spare that announces a nominal pose other than the file's is declined, naming both,
+    /// and the team runs on; the file's pose, announced, joins.
+    #[test]
+    fn a_spare_announcing_another_nominal_pose_is_declined() {
+        let f = FormationFile::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_with_spare.yaml"))
+            .unwrap();
+        let spare = f.formation.spares[0].clone();
+        let file_pose = [spare.x.0, spare.y.0, spare.phi.0];
+        let ask = |c: &mut SuperviseCore, nominal: [f64; 3], wall: f64| {
+            let hb = Heartbeat {
+                agent_id: 10,
+                safe_stop: false,
+                joining: true,
+                stale_inputs: vec![],
+                nominal: Some(nominal),
+            };
+            c.on_heartbeat(&hb, wall)
+        };
+        let mut c = SuperviseCore::new(f.clone(), SupervisorConfig::default(), 1.0).unwrap();
+        alive(&mut c, &[1, 2, 3, 4, 5, 6, 7, 8, 9], 0.0);
+        ask(&mut c, [file_pose[0] + 0.5, file_pose[1], file_pose[2]], 0.1);
+        let d = c.on_check(0.2, 20);
+        let [Decision::Declined { id: 10, reason }] = d.as_slice() else { panic!("{d:?}") };
+        assert!(reason.contains("not the file's"), "{reason}");
+        assert_eq!(c.supervisor().epoch(), 0, "the team runs on as it is");
+        let mut c = SuperviseCore::new(f, SupervisorConfig::default(), 1.0).unwrap();
+        alive(&mut c, &[1, 2, 3, 4, 5, 6, 7, 8, 9], 0.0);
+        ask(&mut c, file_pose, 0.1);
+        let d = c.on_check(0.2, 20);
+        assert!(matches!(d.as_slice(), [Decision::Switch(a)] if a.params.len() == 10), "{d:?}");
+    }
+
     /// Heartbeats every 0.2 s over [from, to): `states(k, t)` is agent k's (safe stop, stale
     /// inputs) at t, None for no heartbeat; a check every 0.05 s; every decision returned.
     fn beat(
@@ -319,7 +414,10 @@ mod tests {
             if t + 1e-9 >= next_beat {
                 for k in 1..=9 {
                     if let Some((safe_stop, stale_inputs)) = states(k, t) {
-                        c.on_heartbeat(&Heartbeat { agent_id: k, safe_stop, joining: false, stale_inputs }, t);
+                        c.on_heartbeat(
+                            &Heartbeat { agent_id: k, safe_stop, joining: false, stale_inputs, nominal: None },
+                            t,
+                        );
                     }
                 }
                 next_beat += 0.2;
@@ -426,7 +524,10 @@ mod tests {
                         4 => (true, vec![3]),
                         _ => (false, vec![]),
                     };
-                    c.on_heartbeat(&Heartbeat { agent_id: k, safe_stop: stop, joining: false, stale_inputs: stale }, t);
+                    c.on_heartbeat(
+                        &Heartbeat { agent_id: k, safe_stop: stop, joining: false, stale_inputs: stale, nominal: None },
+                        t,
+                    );
                 }
                 decisions.extend(c.on_check(t + 0.1, tick(t)));
                 t += 0.2;

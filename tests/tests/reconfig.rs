@@ -135,6 +135,9 @@ fn against_reference(
             sched += &format!("  - {{ edge: {}, tick: {} }}\n", c["edge"], c["tick"]);
         }
     }
+    if sched.is_empty() {
+        sched = "joins: []\n".into(); // no change: the reference is the plain run
+    }
     eprintln!("lockstep: the world recorded\n{sched}");
     let sched_path = dir.path().join("schedule.yaml");
     std::fs::write(&sched_path, sched).unwrap();
@@ -229,7 +232,9 @@ fn lockstep_a_spare_joins_and_the_run_equals_the_reference() {
     let dir = KeptDir::new("formation-reconfig-join-");
     let out = dir.path().join("run");
     let f = file.to_str().unwrap();
-    let args = ["--mode", "lockstep", "--formation", f, "--duration", "20", "--supervise", "--join", "10:10"];
+    // it announces the file's nominal pose (the realtime test's spare announces none)
+    let join = format!("10:10:2,-2.5,{}", std::f64::consts::FRAC_PI_8);
+    let args = ["--mode", "lockstep", "--formation", f, "--duration", "20", "--supervise", "--join", &join];
     let mut run = spawn_example(&out, 52, &args).unwrap();
     let st = run.wait_until(Instant::now() + Duration::from_secs(300), "run_example.sh").unwrap();
     assert!(st.success(), "{}", std::fs::read_to_string(out.with_extension("console.log")).unwrap_or_default());
@@ -255,6 +260,46 @@ fn lockstep_a_spare_joins_and_the_run_equals_the_reference() {
         .map(|r| r.split('/').next().unwrap().parse().unwrap())
         .collect();
     assert!(!read.is_empty() && read.iter().all(|k| pair.contains(k)), "agent 10 read {read:?}, senses {pair:?}");
+}
+
+/// Lockstep: spare 10 announces a nominal pose (`nominal_pose:=[2.5, -2.5, π/8]`, on its status
+/// topic) that is not the formation file's (2, -2.5, π/8). The supervisor declines it, naming
+/// both, and the team runs on as launched: no reconfiguration, and the nine equal the plain
+/// reference (the spare waiting at its start) to 1e-9.
+#[test]
+fn lockstep_a_spare_announcing_another_pose_is_declined_and_the_team_runs_on() {
+    assert_eq!(std::env::var("FORMATION_NETNS").as_deref(), Ok("1"), "run inside launch_scripts/netns.sh");
+    let file = root().join("config/paper_with_spare.yaml");
+    let dir = KeptDir::new("formation-reconfig-decline-");
+    let out = dir.path().join("run");
+    let join = format!("10:5:2.5,-2.5,{}", std::f64::consts::FRAC_PI_8);
+    let args = [
+        "--mode",
+        "lockstep",
+        "--formation",
+        file.to_str().unwrap(),
+        "--duration",
+        "20",
+        "--supervise",
+        "--join",
+        &join,
+    ];
+    let mut run = spawn_example(&out, 55, &args).unwrap();
+    let st = run.wait_until(Instant::now() + Duration::from_secs(300), "run_example.sh").unwrap();
+    assert!(st.success(), "{}", std::fs::read_to_string(out.with_extension("console.log")).unwrap_or_default());
+    let summary = read_json(&out.join("summary.json")).unwrap();
+    let planner = std::fs::read_to_string(out.join("logs/planner.log")).unwrap_or_default();
+    let declined: Vec<&str> = planner.lines().filter(|l| l.contains("spare 10 does not join")).collect();
+    assert_eq!(declined.len(), 1, "one decision:\n{:#?}", epoch_lines(&planner));
+    assert!(declined[0].contains("not the file's") && declined[0].contains("2.5, -2.5"), "{}", declined[0]);
+    assert_eq!(summary["reconfigurations"].as_array().map(Vec::len), Some(0), "{}", summary["reconfigurations"]);
+    let log10 = std::fs::read_to_string(out.join("logs/agent_10.log")).unwrap();
+    assert!(log10.contains("nominal pose [2.5, -2.5, 0.392"), "the spare did not announce its pose:\n{log10}");
+    assert!(log10.contains("shut down before a design added it"), "the spare did not end cleanly:\n{log10}");
+    // the spare never joined: not a member, its error not the team's
+    let worst = against_reference(&dir, &file, 20, &summary, &[10]);
+    eprintln!("lockstep: spare 10 declined ({}); max relative difference from the plain run {worst:.3e}", declined[0]);
+    assert!(worst < 1e-9, "the team departs from its plain run by {worst:.3e}");
 }
 
 /// A realtime (debug build, 100 Hz, seed 7) `--supervise` run of `formation` for `duration` s on
