@@ -160,7 +160,10 @@ def reference(bindir, formation, rate, out):
         subprocess.run([os.path.join(bindir, "formation"), "simulate", formation, "--rate", str(rate), "--seed", "7", "--no-plots", "--out", out],
                        check=True, stdout=subprocess.DEVNULL)
     with open(sj) as f:
-        return json.load(f)["max_error_window"]
+        j = json.load(f)
+    # the max error over the window, and at the end (a reference whose own window error is large,
+    # as the gen_chain chain's attitude wrap at 39.2 s, is compared at the end: docs/DESIGN.md)
+    return {"window": j["max_error_window"], "end": (j.get("error_at") or {}).get("end")}
 
 
 def agents_of(formation):
@@ -176,6 +179,8 @@ def row(label, s, n, ref, rate):
     steps = max(s.get("steps_recorded", 1), 1)
     lat = s.get("latency_ms") or {}
     err = s.get("max_error_window")
+    end = (s.get("error_at") or {}).get("end")
+    ref, ref_end = ref["window"], ref["end"]
     return {
         "run": label,
         "agents": n,
@@ -184,6 +189,8 @@ def row(label, s, n, ref, rate):
         "err": err,
         "ref": ref,
         "ratio": (err / ref) if (err is not None and ref) else None,
+        "err_end": end,
+        "ratio_end": (end / ref_end) if (end is not None and ref_end) else None,
         "missed": s.get("missed_deadlines", 0),
         "missed_pct": 100.0 * s.get("missed_deadlines", 0) / (steps * n),
         "p50": lat.get("p50"),
@@ -207,7 +214,7 @@ def steal_pct(a, b):
 
 
 # the figures of a repeated row that are reported as median and worst (the largest)
-SPREAD = ("missed_pct", "ratio", "p99", "err")
+SPREAD = ("missed_pct", "ratio", "p99", "err", "ratio_end")
 
 
 def combine(runs):
@@ -227,7 +234,7 @@ def combine(runs):
     out["runs"] = len(runs)
     out["failed_runs"] = len(runs) - len(ok)
     out["steal_max"] = max(r.get("steal", 0.0) for r in runs)
-    out["per_run"] = [{k: r.get(k) for k in SPREAD + ("missed", "steal")} for r in runs]
+    out["per_run"] = [{k: r.get(k) for k in SPREAD + ("missed", "steal", "timing", "err_end")} for r in runs]
     return out
 
 
@@ -311,6 +318,8 @@ def main():
             if gen.returncode != 0:  # until `formation generate` exists
                 subprocess.run([sys.executable, os.path.join(ROOT, "tools/gen_chain.py"), str(n), "--seed", "1", "--out", f], check=True)
             forms[f"chain{n}"] = f
+        # long dual-entry paths (issue 21): the sweep's critical path is 29 hops
+        forms["gen_chain21"] = os.path.join(ROOT, "formation_core/tests/data/gen_chain_21_seed1.yaml")
     rows = []
     results = {}
 
@@ -364,6 +373,7 @@ def main():
         if args.baseline_bin:
             go(f"21 agents rt 100 Hz, before ({args.baseline_rev})", "chain21", "realtime", 100, args.baseline_timing,
                bindir=args.baseline_bin, target_dir=os.path.dirname(args.baseline_bin))
+        go("21 agents (gen_chain) rt 100 Hz auto", "gen_chain21", "realtime", 100, "auto")
         go("51 agents rt 100 Hz pipelined", "chain51", "realtime", 100, "pipelined")
         go("21 agents lockstep pipelined", "chain21", "lockstep", 100, "pipelined", duration=20)
         go("51 agents lockstep pipelined", "chain51", "lockstep", 100, "pipelined", duration=20)
@@ -407,7 +417,7 @@ def main():
         failed = f", {r['failed_runs']} failed" if r.get("failed_runs") else ""
         lines.append(
             f"| {r['run']} | {r['agents']} | {r['rate']} | {r['timing']} | {r.get('runs', 1)}{failed} | {fmt(r['err'])} | {fmt(r['ref'])} | "
-            f"{fmt(r['ratio'], '{:.3f}')}{worst(r, 'ratio', '{:.3f}')} | "
+            f"{fmt(r['ratio'], '{:.3f}')}{worst(r, 'ratio', '{:.3f}')}; at the end {fmt(r.get('ratio_end'), '{:.3f}')}{worst(r, 'ratio_end', '{:.3f}')} | "
             f"{r['missed']:.0f} ({r['missed_pct']:.2f} %){worst(r, 'missed_pct', '{:.2f} %')} | "
             f"{fmt(r['p50'], '{:.2f}')} / {fmt(r['p99'], '{:.2f}')}{worst(r, 'p99', '{:.2f}')} | {fmt(r['cpu_agent'], '{:.1f}')} | "
             f"{fmt(r['cpu_world'], '{:.1f}')} | {fmt(r['cpu_total'], '{:.0f}')} | {fmt(r['rss_agent'], '{:.1f}')} | "
