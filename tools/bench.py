@@ -318,8 +318,13 @@ def main():
             if gen.returncode != 0:  # until `formation generate` exists
                 subprocess.run([sys.executable, os.path.join(ROOT, "tools/gen_chain.py"), str(n), "--seed", "1", "--out", f], check=True)
             forms[f"chain{n}"] = f
-        # long dual-entry paths (issue 21): the sweep's critical path is 29 hops
-        forms["gen_chain21"] = os.path.join(ROOT, "formation_core/tests/data/gen_chain_21_seed1.yaml")
+        # long dual-entry paths (issue 21): the sweep's critical path is 29 hops; nominal yaws 0.1 rad
+        # apart, so no edge's target relative attitude passes +-pi (with the default 0.4 three do,
+        # and the wrapped measurement spins agents at random times: docs/DESIGN.md)
+        f = os.path.join(out, "formations", "gen_chain21.yaml")
+        subprocess.run([sys.executable, os.path.join(ROOT, "tools/gen_chain.py"), "21", "--seed", "1", "--yaw-step", "0.1",
+                        "--out", f], check=True)
+        forms["gen_chain21"] = f
     rows = []
     results = {}
 
