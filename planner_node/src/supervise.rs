@@ -229,6 +229,9 @@ impl SuperviseCore {
             // the switch has not happened yet: the grace runs from when it does
             self.grace_until = self.grace_until.max(wall + self.silence);
             self.pending.clear();
+        } else {
+            // reached once (a world restarted later, its clock from 0, does not extend it)
+            self.grace_tick = 0;
         }
         let ripe: Vec<(AgentId, AgentId)> =
             self.pending.iter().filter(|(_, &t)| wall - t >= self.silence / 2.0).map(|(&k, _)| k).collect();
