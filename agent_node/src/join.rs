@@ -28,8 +28,22 @@ pub enum JoinError {
     Shutdown { agent: AgentId },
     #[error("spare {agent}: parameter '{name}' is {given}, the design that added it has {design}")]
     Given { agent: AgentId, name: String, given: String, design: String },
+    #[error("agent_node: join:=true needs agent_id:=K (an integer >= 1), got {got}")]
+    AgentId { got: String },
     #[error(transparent)]
     Ros(#[from] formation_node::Error),
+}
+
+/// `join:=true` (a spare): its `agent_id`, the only formation parameter it has (None: not a spare).
+pub fn joining(params: &formation_node::Params) -> Result<Option<AgentId>, JoinError> {
+    use formation_node::ParamValue;
+    if !matches!(params.get("join"), Some(ParamValue::Bool(true))) {
+        return Ok(None);
+    }
+    match params.get("agent_id") {
+        Some(ParamValue::Int(i)) if *i >= 1 && *i <= u32::MAX as i64 => Ok(Some(*i as u32)),
+        other => Err(JoinError::AgentId { got: format!("{other:?}") }),
+    }
 }
 
 /// The design that added the spare.
@@ -158,4 +172,26 @@ pub async fn wait_to_join(
         );
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use formation_node::{ParamValue, Params};
+
+    fn params(kv: &[(&str, ParamValue)]) -> Params {
+        let kv: Vec<(String, ParamValue)> = kv.iter().map(|(k, v)| (k.to_string(), v.clone())).collect();
+        Params::resolve("/agent_10/agent_node", &[], &kv).unwrap()
+    }
+
+    #[test]
+    fn a_spare_is_join_true_with_a_positive_agent_id() {
+        let yes = ParamValue::Bool(true);
+        assert_eq!(joining(&params(&[("join", yes.clone()), ("agent_id", ParamValue::Int(10))])).unwrap(), Some(10));
+        assert_eq!(joining(&params(&[("agent_id", ParamValue::Int(10))])).unwrap(), None, "not a spare");
+        for bad in [vec![("join", yes.clone())], vec![("join", yes.clone()), ("agent_id", ParamValue::Int(0))]] {
+            let e = joining(&params(&bad)).unwrap_err().to_string();
+            assert!(e.contains("join:=true needs agent_id:=K"), "{bad:?}: {e}");
+        }
+    }
 }

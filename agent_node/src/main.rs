@@ -48,7 +48,7 @@ struct Setup {
 
 /// None: a spare shut down while it waited to join (a normal end).
 async fn setup(shell: &mut NodeShell) -> Result<Option<Setup>> {
-    let (p, fingerprint, platform, own, joined) = if let Some(id) = joining(shell)? {
+    let (p, fingerprint, platform, own, joined) = if let Some(id) = agent_node::join::joining(shell.params())? {
         let audit = ParamAudit::new(shell.params());
         // a rate or law given to a spare must be the design's (checked once it joined)
         let given: Vec<(&str, Option<formation_node::ParamValue>)> =
@@ -97,22 +97,15 @@ async fn setup(shell: &mut NodeShell) -> Result<Option<Setup>> {
     Ok(Some(Setup { p, fingerprint, joined, base, own, watchdog_timeout }))
 }
 
-/// `join:=true` (a spare, agent_node::join): its `agent_id`, the only formation parameter it has.
-fn joining(shell: &mut NodeShell) -> Result<Option<u32>> {
-    use formation_node::ParamValue;
-    if !matches!(shell.params().get("join"), Some(ParamValue::Bool(true))) {
-        return Ok(None);
-    }
-    match shell.params().get("agent_id") {
-        Some(ParamValue::Int(i)) if *i >= 1 && *i <= u32::MAX as i64 => Ok(Some(*i as u32)),
-        other => anyhow::bail!("agent_node: join:=true needs agent_id:=K (an integer >= 1), got {other:?}"),
+async fn run(mut shell: NodeShell) -> Result<()> {
+    match setup(&mut shell).await? {
+        Some(s) => follow(shell, s).await,
+        None => Ok(()),
     }
 }
 
-async fn run(mut shell: NodeShell) -> Result<()> {
-    let Some(Setup { p, fingerprint, joined, base, own, watchdog_timeout }) = setup(&mut shell).await? else {
-        return Ok(());
-    };
+async fn follow(mut shell: NodeShell, s: Setup) -> Result<()> {
+    let Setup { p, fingerprint, joined, base, own, watchdog_timeout } = s;
     let (id, timing, loop_qos, rate) = (p.agent_id, own.timing, own.loop_qos, p.control_rate);
     let tracking = p.law == formation_core::config::LawKind::Tracking;
     let max_age = formation_node::control::max_input_age_periods("agent_node", own.max_input_age, p.control_rate)?;
