@@ -41,6 +41,8 @@ SECURE_FEATURES=formation_node/security,world_node/security,planner_node/securit
 cargo build --target-dir target/secure --features "$SECURE_FEATURES" \
   -p formation_node -p world_node -p planner_node -p leader_node -p agent_node -p formation_cli
 cargo test --target-dir target/secure --features formation_node/security -p formation_node --lib security
+echo "== release build of the nodes (tests/tests/recovery.rs runs the realtime transients on it: formation_tests::RELEASE_BUILD)"
+cargo build --release -p world_node -p planner_node -p leader_node -p agent_node -p formation_cli
 echo "== multi-process system tests (one at a time; tests/tests/security.rs runs the secured example from target/secure)"
 launch_scripts/netns.sh cargo test -p formation_tests "$@" -- --test-threads=1 --nocapture
 echo "== all tests passed"

@@ -15,6 +15,7 @@ use formation_core::platform::BaseCommand;
 use nalgebra::Vector3;
 
 use crate::base::{BaseDriver, BaseOutput, OdomFix};
+use crate::logging::said;
 use crate::stamped::TwistSchedule;
 use crate::watchdog::{Transition, Watchdog};
 use crate::Timing;
@@ -178,11 +179,6 @@ pub fn max_input_age_periods(node: &str, set: Option<f64>, control_rate: f64) ->
     }
     let periods = (t * control_rate - 1e-9).ceil().max(1.0);
     Ok((periods as u64).min(DEFAULT_INPUT_AGE_PERIODS))
-}
-
-/// The first `n` of a kind are said, then every `every`-th.
-fn say(n: u64, every: u64) -> bool {
-    n <= 10 || n.is_multiple_of(every)
 }
 
 /// An agent's loop around its law `S` (module docs).
@@ -364,7 +360,7 @@ impl<S: ControlStep> AgentCore<S> {
             Err(why) => {
                 // say why, without flooding the log: the first few, then every 100th
                 self.rejected += 1;
-                if say(self.rejected, 100) {
+                if said(self.rejected, 100) {
                     acts.push(Action::Warn(format!(
                         "{}: ignored input ({} so far): {why}",
                         self.step.label(),
@@ -388,7 +384,7 @@ impl<S: ControlStep> AgentCore<S> {
         for o in outs {
             if let Some(behind) = self.behind_in_safe_stop(o) {
                 self.held_back += 1;
-                if say(self.held_back, 100) {
+                if said(self.held_back, 100) {
                     acts.push(Action::Warn(format!(
                         "{}: in safe stop: held back the command for t = {:.3}, {behind:.3} s behind the clock (more than watchdog_timeout {} s): a stopped robot resumes on a current command ({} so far)",
                         self.step.label(),
@@ -408,7 +404,7 @@ impl<S: ControlStep> AgentCore<S> {
             }
             let n = self.driver.counters.stale;
             match o.stale {
-                Some(why) if say(n, 100) => acts.push(Action::Warn(format!(
+                Some(why) if said(n, 100) => acts.push(Action::Warn(format!(
                     "{}: zero command for t = {:.3}: {why} ({n} so far)",
                     self.step.label(),
                     o.stamp

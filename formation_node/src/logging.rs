@@ -199,6 +199,12 @@ pub const REPEAT_KEY: usize = 64;
 /// At most this many kinds are counted (then every further kind is written).
 const REPEAT_KINDS: usize = 4096;
 
+/// Is the `n`-th occurrence of a repeating message said? The first [`REPEAT_SHOWN`] are, then
+/// every `every`-th (the nodes' rate limit for bad input and faults that repeat every tick).
+pub fn said(n: u64, every: u64) -> bool {
+    n <= REPEAT_SHOWN || n.is_multiple_of(every)
+}
+
 impl Repeats {
     /// Is this record written? Some(n): yes, the n-th of its kind; None: dropped.
     pub fn admit(&mut self, target: &str, msg: &str) -> Option<u64> {
@@ -208,7 +214,7 @@ impl Repeats {
         }
         let n = self.counts.entry(key).or_default();
         *n += 1;
-        (*n <= REPEAT_SHOWN || n.is_multiple_of(REPEAT_EVERY)).then_some(*n)
+        said(*n, REPEAT_EVERY).then_some(*n)
     }
 }
 

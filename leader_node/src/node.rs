@@ -6,6 +6,7 @@
 
 use formation_msgs::msg::SweepMessage;
 use formation_node::control::{ControlStep, DesignAnswer, Emit};
+use formation_node::logging::said;
 
 use crate::{Command, Fix, LeaderError, LeaderStep, Maneuver};
 
@@ -153,7 +154,7 @@ impl ControlStep for LeaderNode {
         let mut notes = vec![];
         if let Some(c) = cs.last() {
             self.flushes += 1;
-            if self.flushes <= 10 || self.flushes.is_multiple_of(1000) {
+            if said(self.flushes, 1000) {
                 notes.push(format!(
                     "leader {}: no maneuver sample for t = {:.3} s after {:.3} s; extrapolated {:.3} s ({} so far)",
                     self.id(),

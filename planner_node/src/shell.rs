@@ -14,6 +14,7 @@ use formation_msgs::msg::{
 use formation_msgs::rosgraph_msgs::Clock as ClockMsg;
 use formation_msgs::std_msgs::Header;
 use formation_node::clock::{ClockFilter, ClockVerdict};
+use formation_node::logging::said;
 use formation_node::reader::{self, Inbox, Verdict};
 use formation_node::{qos, NodeShell, Publisher};
 
@@ -137,7 +138,7 @@ impl Supervise {
             // rejected, said (rate-limited), the supervisor goes on
             Err(e) => {
                 self.bad_status += 1;
-                if self.bad_status <= 10 || self.bad_status.is_multiple_of(100) {
+                if said(self.bad_status, 100) {
                     log::warn!("supervisor: ignored a status message ({} so far): {e}", self.bad_status);
                 }
             }
@@ -180,7 +181,7 @@ impl Io {
 
     fn note_error(&mut self, what: &str, e: impl std::fmt::Debug) {
         self.errors += 1;
-        if self.errors <= 10 || self.errors.is_multiple_of(1000) {
+        if said(self.errors, 1000) {
             log::warn!("publish {what} failed ({} so far): {e:?}", self.errors);
         }
     }
@@ -644,7 +645,7 @@ impl Node {
     fn on_tick(&mut self, stamp: Time) {
         if let ClockVerdict::Reject(why) = self.clock_filter.observe(&stamp) {
             self.clock_rejected += 1;
-            if self.clock_rejected <= 10 || self.clock_rejected.is_multiple_of(100) {
+            if said(self.clock_rejected, 100) {
                 log::warn!("{why} (rejected /clock messages: {})", self.clock_rejected);
             }
             return;

@@ -6,6 +6,7 @@
 //! `run_example.sh` enters one unless the tests already run inside `launch_scripts/netns.sh`.
 
 pub mod faults;
+pub mod load;
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
@@ -21,8 +22,13 @@ pub fn root() -> PathBuf {
 
 /// Directory of the built binaries (debug profile).
 pub fn bin_dir() -> PathBuf {
+    profile_dir("debug")
+}
+
+/// Directory of the built binaries of a cargo profile (`debug`, `release`).
+fn profile_dir(profile: &str) -> PathBuf {
     let target = std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| root().join("target"));
-    target.join("debug")
+    target.join(profile)
 }
 
 /// Path of a built binary, or an error saying how to build it.
@@ -33,6 +39,20 @@ pub fn binary(name: &str) -> Result<PathBuf> {
     }
     Ok(p)
 }
+
+/// Path of a release-built node binary, or an error saying how to build it.
+pub fn release_binary(name: &str) -> Result<PathBuf> {
+    let p = profile_dir("release").join(name);
+    if !p.exists() {
+        bail!("{} is not built: run `{RELEASE_BUILD}` first (tools/test.sh does)", p.display());
+    }
+    Ok(p)
+}
+
+/// The release build of the nodes that tools/test.sh makes for the realtime tests run with
+/// `--release` (tests/tests/recovery.rs).
+pub const RELEASE_BUILD: &str =
+    "cargo build --release -p world_node -p planner_node -p leader_node -p agent_node -p formation_cli";
 
 /// A child killed (SIGTERM, then SIGKILL) when dropped: tests never leave processes behind.
 pub struct Guard(pub Option<Child>);
@@ -83,8 +103,13 @@ impl Drop for Guard {
 
 /// Start `run_example.sh` with `args` (plus `--no-build --quiet --out out`) in the background.
 pub fn spawn_example(out: &Path, domain: u16, args: &[&str]) -> Result<Guard> {
+    let release = args.contains(&"--release");
     for b in ["world_node", "planner_node", "leader_node", "agent_node", "formation"] {
-        binary(b)?;
+        if release {
+            release_binary(b)?;
+        } else {
+            binary(b)?;
+        }
     }
     let script = root().join("launch_scripts/run_example.sh");
     let log = std::fs::File::create(out.with_extension("console.log"))?;

@@ -1,9 +1,20 @@
 //! Recovery from a transient overload in realtime (issue 21), as processes: the paper example at
-//! 100 Hz (debug build, pipelined) with a stall of one follower (`kill -STOP` for 1.5 s), or with
+//! 100 Hz (release build, pipelined) with a stall of one follower (`kill -STOP` for 1.5 s), or with
 //! a CPU hog on the machine (busy threads on every core for 5 s), both at t = 15 s. Each run must
 //! end within 1.5× the error of the centralized reference over 40–45 s: the transient is survived,
 //! not turned into a backlog the formation never leaves. What the runs shed and missed is printed
-//! (not asserted: timings are the machine's). Run inside launch_scripts/netns.sh, one at a time.
+//! (not asserted: timings are the machine's). Run inside launch_scripts/netns.sh, one at a time,
+//! after the release build of the nodes (`formation_tests::RELEASE_BUILD`; tools/test.sh makes it).
+//!
+//! Why release: the debug build's nine agents, world and planner take 1.2–1.35 cores of this
+//! 2-core machine at 100 Hz, the release build 0.55. A load the test does not control (another
+//! tenant on the host) then adds a sustained overload of its own, which is not the transient under
+//! test: with one busy core of someone else's and no fault at all, the debug run ended at 1.87×
+//! the reference (640 agent-ticks missed), the release run at 1.000× (26 missed). A CI run of the
+//! debug test failed so (2.5×, 16 % of agent-ticks missed through the whole run) while it passed
+//! here at 1.00× in 8 of 8 runs. The load of others is measured during every run
+//! ([`formation_tests::load::LoadWatch`]) and printed; a run that misses its bound while others
+//! took more than [`OTHERS_MAX`] cores is run once more (said so), a second miss fails.
 
 use std::path::Path;
 use std::process::Command;
@@ -12,6 +23,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use formation_tests::faults::*;
+use formation_tests::load::{Load, LoadWatch};
 use formation_tests::*;
 
 /// The reference's max error over 40–45 s (`formation simulate --rate 100 --seed 7`).
@@ -25,31 +37,63 @@ fn reference(dir: &KeptDir) -> f64 {
 
 /// A realtime run of the paper example; `at15` is called once the world reaches t = 15 s with
 /// the run's pid and folder (what it returns, e.g. a restarted node, lives until the run ends).
-fn realtime_with<T>(domain: u16, prefix: &str, at15: impl FnOnce(u32, &Path) -> T) -> (f64, serde_json::Value) {
+/// Returns the error ratio to the reference and the load on the machine during the run.
+fn realtime_with<T>(domain: u16, prefix: &str, at15: &impl Fn(u32, &Path) -> T) -> (f64, Option<Load>) {
     let dir = KeptDir::new(prefix);
     let want = reference(&dir);
     let out = dir.path().join("run");
+    let watch = LoadWatch::start();
     let mut run =
-        spawn_example(&out, domain, &["--mode", "realtime", "--debug", "--rate", "100", "--seed", "7"]).unwrap();
+        spawn_example(&out, domain, &["--mode", "realtime", "--release", "--rate", "100", "--seed", "7"]).unwrap();
     wait_for_line(&out.join("logs/world.log"), &progress(15), Duration::from_secs(180)).unwrap();
-    let _kept = at15(run.pid(), &out);
+    let kept = at15(run.pid(), &out);
     let st = run
         .wait_until(Instant::now() + Duration::from_secs(300), "run_example.sh")
         .unwrap_or_else(|e| panic!("{e}\n{}", logs_tail(&out, 15)));
+    drop(kept);
+    let load = watch.stop();
     assert!(st.success(), "the run failed ({st}):\n{}", logs_tail(&out, 15));
     let got = read_json(&out.join("summary.json")).unwrap();
     let g = num(&got, &["max_error_window"]).unwrap();
-    let per_s = got["missed_per_second"].as_array().map(|a| a.len()).unwrap_or(0);
+    let per_s: Vec<u64> =
+        got["missed_per_second"].as_array().map(|a| a.iter().filter_map(|v| v.as_u64()).collect()).unwrap_or_default();
+    let before: u64 = per_s.iter().take(15).sum();
     eprintln!(
-        "max error 40–45 s {g:.4e} = {:.3}× the reference {want:.4e}; missed {} agent-ticks (in {per_s} seconds), \
-         late commands {}, inbox {}, latency {}",
+        "max error 40–45 s {g:.4e} = {:.3}× the reference {want:.4e}; missed {} agent-ticks ({before} before t = 15 s, \
+         in {} seconds of {}), late commands {}, inbox {}, latency {}; load {}",
         g / want,
         got["missed_deadlines"],
+        per_s.iter().filter(|&&n| n > 0).count(),
+        per_s.len(),
         got["late_commands"],
         got["inbox"],
-        got["latency_ms"]
+        got["latency_ms"],
+        load.map_or("not measured (/proc unreadable)".to_string(), |l| l.to_string())
     );
-    (g / want, got)
+    (g / want, load)
+}
+
+/// Above this load of other tenants (cores: other processes plus the hypervisor's steal) a run
+/// that misses its bound is run once more: it cannot tell recovery from that load.
+const OTHERS_MAX: f64 = 0.25;
+
+/// `at15`'s transient is survived: the run ends within 1.5× the reference. A run that misses
+/// the bound while others loaded the machine (more than [`OTHERS_MAX`]) is said and run once
+/// more; a second miss fails, naming the load. A miss on a machine that was ours fails at once.
+fn recovers<T>(domain: u16, prefix: &str, what: &str, at15: impl Fn(u32, &Path) -> T) {
+    for attempt in 1..=2 {
+        let (ratio, load) = realtime_with(domain, prefix, &at15);
+        if ratio <= 1.5 {
+            return;
+        }
+        let loaded = load.is_some_and(|l| l.others() > OTHERS_MAX);
+        let said = load.map_or("load not measured".to_string(), |l| l.to_string());
+        assert!(attempt == 1 && loaded, "after {what} the error is {ratio:.3}× the reference (bound 1.5×); {said}");
+        eprintln!(
+            "after {what} the error is {ratio:.3}× the reference, but other tenants loaded the machine ({said}; \
+             more than {OTHERS_MAX} cores): the run cannot tell recovery from that load, running it again"
+        );
+    }
 }
 
 /// A follower stopped for 1.5 s (`kill -STOP`, then `-CONT`). rustdds 0.15.1 may end the
@@ -59,7 +103,7 @@ fn realtime_with<T>(domain: u16, prefix: &str, at15: impl FnOnce(u32, &Path) -> 
 #[test]
 fn a_follower_stalled_for_1_5_s_recovers() {
     assert_eq!(std::env::var("FORMATION_NETNS").as_deref(), Ok("1"), "run inside launch_scripts/netns.sh");
-    let (ratio, _) = realtime_with(37, "formation-recovery-stop-", |run, out| {
+    recovers(37, "formation-recovery-stop-", "a 1.5 s stall of follower 4", |run, out| {
         let victim = wait_node(run, "agent_4", Duration::from_secs(5)).unwrap();
         let signal = |s: &str| {
             let st = Command::new("kill").arg(format!("-{s}")).arg(victim.pid.to_string()).status().unwrap();
@@ -88,13 +132,12 @@ fn a_follower_stalled_for_1_5_s_recovers() {
         eprintln!("follower 4 restarted (pid {})", restarted.pid());
         Some(restarted)
     });
-    assert!(ratio <= 1.5, "after a 1.5 s stall of follower 4 the error is {ratio:.3}× the reference");
 }
 
 #[test]
 fn a_cpu_hog_for_5_s_is_survived() {
     assert_eq!(std::env::var("FORMATION_NETNS").as_deref(), Ok("1"), "run inside launch_scripts/netns.sh");
-    let (ratio, _) = realtime_with(38, "formation-recovery-hog-", |_, _| {
+    recovers(38, "formation-recovery-hog-", "5 s of a CPU hog on every core", |_, _| {
         // one busy thread per core, for 5 s: bounded, this test's own
         let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(2);
         let stop = Arc::new(AtomicBool::new(false));
@@ -116,5 +159,4 @@ fn a_cpu_hog_for_5_s_is_survived() {
         }
         eprintln!("{cores} busy threads for 5 s from world t = 15 s");
     });
-    assert!(ratio <= 1.5, "after 5 s of a CPU hog on every core the error is {ratio:.3}× the reference");
 }

@@ -27,6 +27,7 @@ use formation_core::config::AgentId;
 use formation_core::platform::BaseCommand;
 use formation_core::reconfig::{edge, Edge};
 use formation_core::summary::SummaryBuilder;
+use formation_node::logging::said;
 use formation_node::Timing;
 use nalgebra::Vector3;
 
@@ -528,7 +529,7 @@ impl WorldCore {
     fn reject(&mut self, why: std::fmt::Arguments<'_>) {
         self.record.rejected += 1;
         let n = self.record.rejected;
-        if n <= 10 || n.is_multiple_of(100) {
+        if said(n, 100) {
             log::warn!("rejected {why}");
         }
     }
