@@ -282,6 +282,7 @@ class AgentStatus(IdlStruct, typename="formation_msgs::msg::dds_::AgentStatus_")
     state: types.uint8 = 0
     stale_inputs: types.sequence[types.uint32] = _seq()
     nominal_pose: types.sequence[types.float64] = _seq()
+    late_commands: types.uint64 = 0
 
 
 @dataclass

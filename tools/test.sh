@@ -24,6 +24,8 @@ echo "== unit and component tests"
 launch_scripts/netns.sh cargo test --workspace --exclude formation_tests "$@"
 echo "== monitor scripts (Cyclone DDS peers)"
 launch_scripts/netns.sh bash -c '. tools/ros_env.sh && exec python -m unittest discover -s monitor/tests'
+echo "== the Python system tests' temp folders: removed when their tests pass, kept when one fails (no DDS)"
+python -m unittest -v tests/python/test_kept_output.py
 echo "== real ROS 2 Jazzy: colcon build of formation_msgs from msgs/ (no DDS: outside the namespace)"
 bash -c '. tools/ros_env.sh && exec python -m unittest -v tests/python/test_ros2_build.py'
 echo "== real ROS 2 Jazzy: rclpy on Fast DDS and colcon-built formation_msgs against the running example"

@@ -142,6 +142,7 @@ pub async fn wait_to_join(
                     state: AgentStatus::STATE_JOINING,
                     stale_inputs: vec![],
                     nominal_pose: nominal.to_vec(),
+                    late_commands: 0,
                 };
                 if let Err(e) = status.publish(msg) {
                     log::warn!("spare {id}: status: {e:?}");

@@ -19,6 +19,7 @@ pub mod names;
 pub mod param_file;
 pub mod params;
 pub mod platform;
+pub mod rate;
 pub mod reconfig;
 
 pub use design::{check, CheckReport, Design};

@@ -102,8 +102,9 @@ impl AgentOutputs {
         Ok(self)
     }
 
-    /// One heartbeat: safe-stopped or running, and the inputs that went stale.
-    pub fn status(&self, stamp: f64, safe_stop: bool, stale: Vec<u32>) {
+    /// One heartbeat: safe-stopped or running, the inputs that went stale, and the node's count
+    /// of late commands.
+    pub fn status(&self, stamp: f64, safe_stop: bool, stale: Vec<u32>, late_commands: u64) {
         let Some(p) = &self.status else { return };
         let msg = AgentStatus {
             header: world_header(stamp),
@@ -119,6 +120,7 @@ impl AgentOutputs {
             state: if safe_stop { AgentStatus::STATE_SAFE_STOP } else { AgentStatus::STATE_RUNNING },
             stale_inputs: stale,
             nominal_pose: vec![],
+            late_commands,
         };
         if let Err(e) = p.publish(msg) {
             log::warn!("agent {}: status: {e:?}", self.id);

@@ -97,7 +97,7 @@ where
             _ = poll.tick(), if wants_poll => core.on_poll(),
             _ = heartbeat.tick(), if status_period > 0.0 => {
                 let (stopped, stale) = core.health();
-                outputs.status(clock.now_secs(), stopped, stale);
+                outputs.status(clock.now_secs(), stopped, stale, core.late);
                 vec![]
             }
             _ = report.tick() => {

@@ -196,6 +196,9 @@ pub struct AgentCore<S> {
     clock_now: Option<f64>,
     /// Commands held back in a safe stop: for a tick too far behind the clock.
     pub held_back: u64,
+    /// Commands that went out for a tick whose time had passed on the sim clock (not reactive
+    /// timing): `AgentStatus.late_commands`, the supervisor's evidence of an overload.
+    pub late: u64,
 }
 
 impl<S: ControlStep> AgentCore<S> {
@@ -214,6 +217,7 @@ impl<S: ControlStep> AgentCore<S> {
             rejected: 0,
             clock_now: None,
             held_back: 0,
+            late: 0,
         }
     }
 
@@ -394,6 +398,9 @@ impl<S: ControlStep> AgentCore<S> {
                     )));
                 }
                 continue;
+            }
+            if self.timing != Timing::Reactive && self.clock_now.is_some_and(|now| now >= o.stamp - 1e-9) {
+                self.late += 1;
             }
             match self.timing {
                 Timing::Reactive => acts.push(Action::Command(*o)),
@@ -609,6 +616,30 @@ mod tests {
         c.on_clock(2.0, 2.0);
         assert_eq!(commands(&c.on_input(150.0, 2.0, 2.0)), vec![(1.5, 150.0)], "running: a late command goes out");
         assert_eq!(c.held_back, 4);
+    }
+
+    /// A command that goes out for a tick the sim clock has reached or passed is counted late
+    /// (pipelined and predictive timing: `AgentStatus.late_commands`); one ahead of the clock is
+    /// not; reactive timing, and a node without a sim clock, count none.
+    #[test]
+    fn a_command_for_a_tick_the_clock_has_reached_is_counted_late() {
+        for timing in [Timing::Pipelined, Timing::Predictive] {
+            let mut c = core(timing);
+            for x in [12.0, 10.0, 9.0] {
+                c.on_input(x, 0.1, 0.1);
+            }
+            assert_eq!(c.late, 0, "{timing:?}: no sim clock yet");
+            c.on_clock(0.10, 0.1);
+            assert_eq!(commands(&c.on_input(12.0, 0.1, 0.1)), vec![(0.12, 12.0)]);
+            assert_eq!(c.late, 0, "{timing:?}: t = 0.12 is ahead of the clock");
+            c.on_input(10.0, 0.1, 0.1);
+            c.on_input(9.0, 0.1, 0.1);
+            assert_eq!(c.late, 2, "{timing:?}: t = 0.10 (now) and 0.09 (past)");
+        }
+        let mut r = core(Timing::Reactive);
+        r.on_clock(0.10, 0.1);
+        r.on_input(9.0, 0.1, 0.1);
+        assert_eq!(r.late, 0, "reactive: every command follows its tick by design");
     }
 
     #[test]

@@ -13,3 +13,7 @@ uint32[] stale_inputs           # agents whose messages the node waits for in va
 float64[] nominal_pose          # STATE_JOINING: the nominal pose (x, y, phi) the spare was started with,
                                 # 3 values, checked against the formation file's; empty: none given (the
                                 # file's is taken), and in every other state
+uint64 late_commands            # commands computed for a tick whose time had passed on the node's clock
+                                # when they went out, since the node started (pipelined and predictive
+                                # timing; 0 when reactive, or with no sim clock): the supervisor's
+                                # evidence of an overload (issue 21), where there is no world to count

@@ -339,6 +339,7 @@ fn cases() -> Vec<Case> {
                 state: AgentStatus::STATE_SAFE_STOP,
                 stale_inputs: vec![5, 7],
                 nominal_pose: vec![2.0, -2.5, std::f64::consts::FRAC_PI_8],
+                late_commands: u64::MAX - 7,
             },
         ),
         defaults::<AgentStatus>(),

@@ -57,6 +57,8 @@ struct Supervise {
     frame_id: String,
     /// status messages that were no heartbeat (rejected, said)
     bad_status: u64,
+    /// the rate rule's advice so far (said rate-limited)
+    rate_advice: u64,
 }
 
 impl Supervise {
@@ -79,6 +81,7 @@ impl Supervise {
             started: std::time::Instant::now(),
             frame_id: st.frame_id.clone(),
             bad_status: 0,
+            rate_advice: 0,
         })
     }
 
@@ -133,7 +136,18 @@ impl Supervise {
         match Heartbeat::from_status(m) {
             Ok(hb) => {
                 let wall = self.wall();
-                self.core.on_heartbeat(&hb, wall);
+                if let Some(a) = self.core.on_heartbeat(&hb, wall) {
+                    // advice only: the step itself is not built yet (docs/DESIGN.md, "The rate step-down")
+                    self.rate_advice += 1;
+                    if said(self.rate_advice, 10) {
+                        log::warn!(
+                            "supervisor: rate: {} (advice only: the step-down is not built yet, the team runs on at {} Hz; {} so far)",
+                            a.why,
+                            a.from_rate,
+                            self.rate_advice
+                        );
+                    }
+                }
             }
             // rejected, said (rate-limited), the supervisor goes on
             Err(e) => {

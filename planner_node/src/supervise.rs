@@ -19,6 +19,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 
 use formation_core::config::{AgentId, FormationFile};
+use formation_core::rate::{RateAdvice, RateGovernor, RateRule};
 use formation_core::reconfig::{Decision, Evidence, Supervisor, SupervisorConfig};
 use formation_core::FormationError;
 
@@ -32,6 +33,8 @@ pub struct Heartbeat {
     pub stale_inputs: Vec<AgentId>,
     /// a joining spare's announced nominal pose [x, y, phi] (None: none announced)
     pub nominal: Option<[f64; 3]>,
+    /// the node's count of late commands since it started (`AgentStatus.late_commands`)
+    pub late_commands: u64,
 }
 
 /// Why a status message is no heartbeat.
@@ -64,6 +67,7 @@ impl Heartbeat {
             joining,
             stale_inputs: m.stale_inputs.clone(),
             nominal,
+            late_commands: m.late_commands,
         })
     }
 }
@@ -92,13 +96,18 @@ pub struct SuperviseCore {
     joining: BTreeMap<AgentId, Option<[f64; 3]>>,
     /// spares whose join was declined (not tried again)
     declined: BTreeSet<AgentId>,
+    /// the rate step-down's rule over the members' late commands (None: the design's rate is
+    /// below the rule's floor)
+    rate: Option<RateGovernor>,
 }
 
 impl SuperviseCore {
     /// `silence`: s (wall) without a heartbeat before a member is declared silent.
     pub fn new(file: FormationFile, cfg: SupervisorConfig, silence: f64) -> Result<SuperviseCore, FormationError> {
+        let sup = Supervisor::new(file, cfg)?;
+        let rate = RateGovernor::new(RateRule::default(), sup.current().control_rate).ok();
         Ok(SuperviseCore {
-            sup: Supervisor::new(file, cfg)?,
+            sup,
             silence,
             last_seen: BTreeMap::new(),
             reported: BTreeSet::new(),
@@ -109,6 +118,7 @@ impl SuperviseCore {
             grace_tick: 0,
             joining: BTreeMap::new(),
             declined: BTreeSet::new(),
+            rate,
         })
     }
 
@@ -150,13 +160,17 @@ impl SuperviseCore {
 
     /// A heartbeat from `hb.agent_id`, arrived at wall time `wall` (decisions come from
     /// [`SuperviseCore::on_check`]).
-    pub fn on_heartbeat(&mut self, hb: &Heartbeat, wall: f64) {
+    ///
+    /// A member's count of late commands goes to the rate step-down's rule
+    /// ([`formation_core::rate`]); its advice comes back (the shell says it: the step itself is
+    /// not built yet, so none is adopted).
+    pub fn on_heartbeat(&mut self, hb: &Heartbeat, wall: f64) -> Option<RateAdvice> {
         if hb.joining && !self.member(hb.agent_id) && !self.declined.contains(&hb.agent_id) {
             self.joining.insert(hb.agent_id, hb.nominal);
-            return;
+            return None;
         }
         if !self.member(hb.agent_id) || self.sup.lost().contains(&hb.agent_id) {
-            return;
+            return None;
         }
         self.last_seen.insert(hb.agent_id, wall);
         self.safe_stopped.insert(hb.agent_id, hb.safe_stop);
@@ -171,6 +185,8 @@ impl SuperviseCore {
             // running again: its reports are void
             self.pending.retain(|(r, _), _| *r != hb.agent_id);
         }
+        let team = self.sup.current().ids.iter().filter(|k| !self.sup.lost().contains(k)).count();
+        self.rate.as_mut()?.on_report(wall, hb.agent_id, hb.late_commands, team)
     }
 
     /// Is the wait of `a` and `b` explained by another agent? Following the waits (each stopped
@@ -291,7 +307,14 @@ mod tests {
     fn alive(c: &mut SuperviseCore, ids: &[AgentId], wall: f64) {
         for &k in ids {
             c.on_heartbeat(
-                &Heartbeat { agent_id: k, safe_stop: false, joining: false, stale_inputs: vec![], nominal: None },
+                &Heartbeat {
+                    agent_id: k,
+                    safe_stop: false,
+                    joining: false,
+                    stale_inputs: vec![],
+                    nominal: None,
+                    late_commands: 0,
+                },
                 wall,
             );
         }
@@ -311,6 +334,44 @@ mod tests {
         assert!(c.supervisor().stopped().is_some(), "down to nothing: stopped");
     }
 
+    /// The members' late-command counts feed the rate rule (formation_core::rate): the paper
+    /// example's 9 members at 100 Hz each 10 late a second (10 % of their ticks) are told to step
+    /// down to 50 Hz after one window (1 s), once a window while nothing is adopted; counts of an
+    /// agent that is no member, or of a joining spare, are no evidence.
+    #[test]
+    fn the_members_late_commands_advise_a_rate_step_down() {
+        let hb = |k, late, joining| Heartbeat {
+            agent_id: k,
+            safe_stop: false,
+            joining,
+            stale_inputs: vec![],
+            nominal: None,
+            late_commands: late,
+        };
+        let run = |c: &mut SuperviseCore, ids: &[AgentId], joining: bool| {
+            let mut advice = vec![];
+            for i in 0..=25u64 {
+                let wall = i as f64 * 0.1;
+                for &k in ids {
+                    if let Some(a) = c.on_heartbeat(&hb(k, i, joining), wall) {
+                        advice.push((wall, a));
+                    }
+                }
+            }
+            advice
+        };
+        let mut c = core();
+        let advice = run(&mut c, &[1, 2, 3, 4, 5, 6, 7, 8, 9], false);
+        assert_eq!(advice.len(), 2, "at 1.0 s and 2.0 s: {advice:?}");
+        let (wall, a) = &advice[0];
+        assert!((wall - 1.0).abs() < 1e-9, "{wall}");
+        assert_eq!((a.from_rate, a.to_rate, a.to_divisor), (100.0, 50.0, 2));
+        assert!(a.late_fraction > 0.05 && a.why.contains("step down to 50 Hz"), "{a:?}");
+        let mut c = core();
+        assert!(run(&mut c, &[10, 11], false).is_empty(), "no members");
+        assert!(run(&mut c, &[10], true).is_empty(), "a joining spare");
+    }
+
     #[test]
     fn a_spare_asking_to_join_is_decided_once() {
         let f = FormationFile::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_with_spare.yaml"))
@@ -318,7 +379,14 @@ mod tests {
         let mut c = SuperviseCore::new(f, SupervisorConfig::default(), 1.0).unwrap();
         let ask = |c: &mut SuperviseCore, k: AgentId, wall: f64| {
             c.on_heartbeat(
-                &Heartbeat { agent_id: k, safe_stop: false, joining: true, stale_inputs: vec![], nominal: None },
+                &Heartbeat {
+                    agent_id: k,
+                    safe_stop: false,
+                    joining: true,
+                    stale_inputs: vec![],
+                    nominal: None,
+                    late_commands: 0,
+                },
                 wall,
             )
         };
@@ -385,6 +453,7 @@ mod tests {
                 joining: true,
                 stale_inputs: vec![],
                 nominal: Some(nominal),
+                late_commands: 0,
             };
             c.on_heartbeat(&hb, wall)
         };
@@ -418,7 +487,14 @@ mod tests {
                 for k in 1..=9 {
                     if let Some((safe_stop, stale_inputs)) = states(k, t) {
                         c.on_heartbeat(
-                            &Heartbeat { agent_id: k, safe_stop, joining: false, stale_inputs, nominal: None },
+                            &Heartbeat {
+                                agent_id: k,
+                                safe_stop,
+                                joining: false,
+                                stale_inputs,
+                                nominal: None,
+                                late_commands: 0,
+                            },
                             t,
                         );
                     }
@@ -528,7 +604,14 @@ mod tests {
                         _ => (false, vec![]),
                     };
                     c.on_heartbeat(
-                        &Heartbeat { agent_id: k, safe_stop: stop, joining: false, stale_inputs: stale, nominal: None },
+                        &Heartbeat {
+                            agent_id: k,
+                            safe_stop: stop,
+                            joining: false,
+                            stale_inputs: stale,
+                            nominal: None,
+                            late_commands: 0,
+                        },
                         t,
                     );
                 }

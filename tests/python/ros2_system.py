@@ -18,6 +18,7 @@ ROOT = os.path.dirname(os.path.dirname(HERE))
 sys.path.insert(0, os.path.join(ROOT, "monitor"))
 
 import yaml  # noqa: E402
+from kept_output import KeptOutput, scratch_dir  # noqa: E402,F401
 from ros_io import QOS_LATCHED_READER, RclpyBackend, _ros_to_dict, parse_real  # noqa: E402
 
 FORMATION = os.path.join(ROOT, "config", "paper_example.yaml")

@@ -20,10 +20,13 @@ import math
 import os
 import re
 import subprocess
-import tempfile
+import sys
 import unittest
 
 import yaml
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import kept_output  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 FORMATION = os.path.join(ROOT, "config", "paper_example.yaml")
@@ -85,10 +88,10 @@ def wrap(a):
 
 
 @unittest.skipUnless(HAVE_MCAP and IN_NETNS, "needs mcap + mcap-ros2-support, inside launch_scripts/netns.sh")
-class McapRecord(unittest.TestCase):
+class McapRecord(kept_output.KeptOutput, unittest.TestCase):
     @classmethod
     def setUpClass(cls):
-        cls.out = tempfile.mkdtemp(prefix="mcap_record_")
+        cls.out = kept_output.scratch_dir(cls, "mcap_record_")
         cls.mcap = os.path.join(cls.out, "run.mcap")
         script = os.path.join(ROOT, "launch_scripts", "run_example.sh")
         with open(os.path.join(cls.out, "run_example.out"), "w") as log:

@@ -16,7 +16,6 @@ the offset of config (0.2 m, formation_core::platform::DEFAULT_OFFSET, also in t
 import math
 import os
 import sys
-import tempfile
 import time
 import unittest
 
@@ -73,10 +72,10 @@ def wrap(a):
 
 
 @needs_ros
-class DiffDriveTopics(unittest.TestCase):
+class DiffDriveTopics(rs.KeptOutput, unittest.TestCase):
     @classmethod
     def setUpClass(cls):
-        cls.tmp = tempfile.mkdtemp(prefix="platform_topics_")
+        cls.tmp = rs.scratch_dir(cls, "platform_topics_")
         with open(os.path.join(ROOT, "config", "paper_example.yaml"), encoding="utf-8") as f:
             text = f.read()
         cls.file = os.path.join(cls.tmp, "formation.yaml")

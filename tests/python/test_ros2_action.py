@@ -16,7 +16,6 @@ import math
 import os
 import subprocess
 import sys
-import tempfile
 import time
 import unittest
 
@@ -63,10 +62,10 @@ def goal_args(g):
 
 
 @unittest.skipUnless(HAVE_ROS and rs.in_netns(), "needs rclpy + formation_msgs.action inside launch_scripts/netns.sh")
-class ActionAgainstTheExample(unittest.TestCase):
+class ActionAgainstTheExample(rs.KeptOutput, unittest.TestCase):
     @classmethod
     def setUpClass(cls):
-        cls.tmp = tempfile.mkdtemp(prefix="ros2_action_")
+        cls.tmp = rs.scratch_dir(cls, "ros2_action_")
         cls.system = rs.System(cls.tmp)
         if not cls.system.wait_started():
             cls.system.stop()

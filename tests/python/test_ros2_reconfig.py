@@ -24,7 +24,6 @@ lost follower's never do.
 import os
 import subprocess
 import sys
-import tempfile
 import time
 import unittest
 
@@ -65,11 +64,11 @@ def pid_of(namespace, executable):
 
 
 @unittest.skipUnless(HAVE_ROS and rs.in_netns(), "needs rclpy + formation_msgs (. tools/ros_env.sh) inside launch_scripts/netns.sh")
-class Reconfiguration(unittest.TestCase):
+class Reconfiguration(rs.KeptOutput, unittest.TestCase):
     def test_rclpy_reads_the_design_and_audits_the_graph_after_the_switch(self):
         import rclpy
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-        tmp = tempfile.mkdtemp(prefix="ros2_reconfig_")
+        tmp = rs.scratch_dir(self, "ros2_reconfig_")
         without5 = os.path.join(tmp, "without5.yaml")
         subprocess.run([FORMATION_CLI, "redesign", rs.FORMATION, "--lose", "5", "--out", without5], check=True)
         after = rs.Formation(without5)
@@ -153,7 +152,7 @@ class Reconfiguration(unittest.TestCase):
         listed only with the reader stopped in its log, as for a loss)."""
         import rclpy
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-        tmp = tempfile.mkdtemp(prefix="ros2_join_")
+        tmp = rs.scratch_dir(self, "ros2_join_")
         spare_file = os.path.join(ROOT, "config", "paper_with_spare.yaml")
         ten = os.path.join(tmp, "ten.yaml")
         subprocess.run([FORMATION_CLI, "redesign", spare_file, "--join", "10", "--out", ten], check=True)

@@ -42,13 +42,13 @@ needs_ros = unittest.skipUnless(HAVE_ROS and rs.in_netns(),
 
 
 @needs_ros
-class RealSystem(unittest.TestCase):
+class RealSystem(rs.KeptOutput, unittest.TestCase):
     """One run of the paper example (11 processes, realtime) for every test of the class."""
 
     @classmethod
     def setUpClass(cls):
         import rclpy
-        cls.tmp = tempfile.mkdtemp(prefix="ros2_system_")
+        cls.tmp = rs.scratch_dir(cls, "ros2_system_")
         cls.formation = rs.Formation()
         cls.system = rs.System(cls.tmp)
         if not cls.system.wait_started():
