@@ -63,9 +63,20 @@ struct Supervise {
 
 impl Supervise {
     fn start(shell: &mut NodeShell, st: &Settings, s: SuperviseSettings) -> Result<Supervise, ShellError> {
-        let file =
+        let mut file =
             formation_core::config::FormationFile::load_with_scenario(&st.formation_file, st.scenario_file.as_deref())
                 .map_err(|source| SettingsError::Load { path: st.formation_file.display().to_string(), source })?;
+        // the team runs at the planner's rate (run_example.sh --rate sets it for every node): the
+        // designs, their apply ticks and the rate rule use it, not the file's default
+        if (file.formation.control_rate - st.publish_rate).abs() > 1e-9 {
+            log::info!(
+                "supervisor: the team runs at publish_rate {} Hz, not the file's control_rate {} Hz: designs carry {} Hz",
+                st.publish_rate,
+                file.formation.control_rate,
+                st.publish_rate
+            );
+            file.formation.control_rate = st.publish_rate;
+        }
         let cfg = SupervisorConfig { switch_margin_ticks: s.switch_margin_ticks };
         let core = SuperviseCore::new(file, cfg, s.silence).map_err(ShellError::Supervisor)?;
         log::info!(
