@@ -241,6 +241,71 @@ impl RateGovernor {
     }
 }
 
+/// The control ticks a team runs at (issue 21): the numbering stays nominal (tick k is at
+/// t = k / nominal rate), and from `origin` on only every `stride`-th tick is a control tick
+/// (the rate is nominal / stride). A rate step is a new grid from its apply tick, which is a tick
+/// of the grid before it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TickGrid {
+    pub origin: u64,
+    pub stride: u64,
+}
+
+impl Default for TickGrid {
+    fn default() -> Self {
+        TickGrid { origin: 0, stride: 1 }
+    }
+}
+
+impl TickGrid {
+    /// From `origin` on, every `stride`-th tick (a stride of 0 is taken as 1).
+    pub fn new(origin: u64, stride: u64) -> TickGrid {
+        TickGrid { origin, stride: stride.max(1) }
+    }
+
+    /// Is tick `k` (at or after `origin`) a control tick of this grid?
+    pub fn contains(&self, k: u64) -> bool {
+        k >= self.origin && (k - self.origin).is_multiple_of(self.stride)
+    }
+
+    /// The first control tick at or after `k` (the origin for a `k` before it).
+    pub fn at_or_after(&self, k: u64) -> u64 {
+        if k <= self.origin {
+            return self.origin;
+        }
+        self.origin + (k - self.origin).div_ceil(self.stride) * self.stride
+    }
+
+    /// The next control tick after control tick `k`.
+    pub fn next(&self, k: u64) -> u64 {
+        self.at_or_after(k.saturating_add(1))
+    }
+
+    /// A control tick's number in a grid of stride 1 with the same origin (what a step machine
+    /// with unit-step arithmetic works in); `None` off the grid.
+    pub fn to_local(&self, k: u64) -> Option<u64> {
+        self.contains(k).then(|| self.origin + (k - self.origin) / self.stride)
+    }
+
+    /// [`Self::to_local`] back: the world's tick of local step `l` (`l` before the origin is
+    /// left as it is).
+    pub fn to_world(&self, l: u64) -> u64 {
+        if l < self.origin {
+            return l;
+        }
+        self.origin.saturating_add((l - self.origin).saturating_mul(self.stride))
+    }
+}
+
+/// The stride of `rate` under `nominal` (a whole divisor, within 1e-6), or `None`.
+pub fn stride_of(nominal: f64, rate: f64) -> Option<u64> {
+    if !(nominal.is_finite() && rate.is_finite() && nominal > 0.0 && rate > 0.0 && rate <= nominal * (1.0 + 1e-9)) {
+        return None;
+    }
+    let m = (nominal / rate).round();
+    ((nominal / rate - m).abs() < 1e-6 && m >= 1.0).then_some(m as u64)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -342,5 +407,25 @@ mod tests {
             .contains("up_fraction = 0.1: must be below down_fraction"));
         assert!(bad(RateRule { window_s: f64::NAN, ..RateRule::default() }).contains("window_s = NaN"));
         assert!(RateGovernor::new(RateRule::default(), 5.0).unwrap_err().to_string().contains("nominal rate 5 Hz"));
+    }
+
+    #[test]
+    fn a_tick_grid_keeps_the_nominal_numbering_and_maps_to_unit_steps() {
+        let g = TickGrid::new(1000, 4);
+        assert!(g.contains(1000) && g.contains(1004) && !g.contains(1002) && !g.contains(996));
+        assert_eq!(
+            (g.at_or_after(10), g.at_or_after(1001), g.at_or_after(1004), g.next(1004)),
+            (1000, 1004, 1004, 1008)
+        );
+        assert_eq!((g.to_local(1008), g.to_local(1006), g.to_world(1002)), (Some(1002), None, 1008));
+        for k in (1000..1100).step_by(4) {
+            assert_eq!(g.to_world(g.to_local(k).unwrap()), k);
+        }
+        assert_eq!(TickGrid::default().next(7), 8);
+        assert_eq!(
+            (stride_of(100.0, 50.0), stride_of(100.0, 25.0), stride_of(100.0, 100.0)),
+            (Some(2), Some(4), Some(1))
+        );
+        assert_eq!((stride_of(100.0, 30.0), stride_of(100.0, 200.0), stride_of(100.0, f64::NAN)), (None, None, None));
     }
 }

@@ -85,10 +85,50 @@ pub struct Redesign {
 }
 
 impl Redesign {
+    /// The same team at control rate `rate` (a rate step, issue 21): the design rebuilt from the
+    /// file at that rate (its sampled laws checked at h = 1 / `rate`), the fingerprint with it.
+    pub fn at_rate(mut self, rate: f64) -> Result<Redesign, FormationError> {
+        if (self.design.control_rate - rate).abs() <= 1e-12 * rate.abs().max(1.0) {
+            return Ok(self);
+        }
+        self.file.formation.control_rate = rate;
+        self.design = Design::new(&self.file)?;
+        self.fingerprint = crate::params::fingerprint_of(&self.design)?;
+        Ok(self)
+    }
+
     /// Every member's parameters, by id.
     pub fn params(&self) -> Result<BTreeMap<AgentId, AgentParams>, FormationError> {
         self.design.ids.iter().map(|&k| Ok((k, self.design.agent_params(k)?))).collect()
     }
+}
+
+/// The running team's design at control rate `rate` (a rate step, issue 21): `file` (the
+/// running design's own file, its sensing graph as it is) at that rate, its sampled laws checked
+/// at h = 1 / `rate`. The same members, graph and θ; only `control_rate` and so the fingerprint
+/// change.
+pub fn rate_step(
+    file: &FormationFile,
+    lost: &BTreeSet<AgentId>,
+    lost_edges: &BTreeSet<Edge>,
+    joined: &BTreeSet<AgentId>,
+    rate: f64,
+) -> Result<Redesign, FormationError> {
+    let mut file = file.clone();
+    let from = file.formation.control_rate;
+    file.formation.control_rate = rate;
+    let design = Design::new(&file)?;
+    Ok(Redesign {
+        lost: lost.clone(),
+        lost_edges: lost_edges.clone(),
+        joined: joined.clone(),
+        fingerprint: crate::params::fingerprint_of(&design)?,
+        file,
+        design,
+        theta_kept: true,
+        promoted: vec![],
+        notes: vec![format!("control rate {from} Hz -> {rate} Hz (the same design)")],
+    })
 }
 
 /// `base` without the agents in `lost`: every per-agent entry (initial state, heading, platform)
@@ -540,6 +580,10 @@ pub struct Supervisor {
     /// input → the followers that reported it stale (this epoch)
     stale: BTreeMap<AgentId, BTreeSet<AgentId>>,
     stopped: Option<Refusal>,
+    /// The control ticks of the running epoch (issue 21: the rate is nominal / stride).
+    grid: crate::rate::TickGrid,
+    /// The running design's own file (a rate step keeps its graph).
+    current_file: FormationFile,
 }
 
 impl Supervisor {
@@ -547,7 +591,7 @@ impl Supervisor {
     pub fn new(base: FormationFile, cfg: SupervisorConfig) -> Result<Supervisor, FormationError> {
         let current = Design::new(&base)?;
         Ok(Supervisor {
-            base,
+            base: base.clone(),
             cfg,
             epoch: 0,
             lost: BTreeSet::new(),
@@ -556,7 +600,53 @@ impl Supervisor {
             current,
             stale: BTreeMap::new(),
             stopped: None,
+            grid: crate::rate::TickGrid::default(),
+            current_file: base,
         })
+    }
+
+    /// The control ticks of the running epoch (the apply tick of the pending one, once decided).
+    pub fn grid(&self) -> crate::rate::TickGrid {
+        self.grid
+    }
+
+    /// The team's nominal control rate (the file's).
+    pub fn nominal_rate(&self) -> f64 {
+        self.base.formation.control_rate
+    }
+
+    /// The team steps its control rate to nominal / `divisor` (issue 21: [`crate::rate`]'s advice
+    /// adopted, or a user's command), seen at tick `tick`: the same team's design at that rate,
+    /// applying from a tick of the running grid at least the margin (in the running rate's
+    /// ticks) ahead. Declined, the team running on as it is, when the divisor is the running
+    /// one or the sampled laws are unstable at that rate.
+    pub fn on_rate(&mut self, divisor: u64, tick: u64) -> Decision {
+        if let Some(r) = &self.stopped {
+            return Decision::Ignored(format!("the team is stopped: {r}"));
+        }
+        let divisor = divisor.max(1);
+        if divisor == self.grid.stride {
+            return Decision::Ignored(format!("the team already runs at 1/{divisor} of its nominal rate"));
+        }
+        let epoch = self.epoch + 1;
+        let apply = self.grid.at_or_after(tick + self.cfg.switch_margin_ticks * self.grid.stride);
+        let rate = self.nominal_rate() / divisor as f64;
+        let proposal = rate_step(&self.current_file, &self.lost, &self.lost_edges, &self.joined, rate)
+            .and_then(|r| Announcement::of(&r, epoch, apply).map(|a| (r, a)));
+        match proposal {
+            Ok((r, a)) => {
+                self.current_file = r.file;
+                self.commit(self.lost.clone(), self.lost_edges.clone(), self.joined.clone());
+                self.grid = crate::rate::TickGrid::new(a.apply_tick, divisor);
+                self.current = r.design;
+                Decision::Switch(Box::new(a))
+            }
+            Err(reason) => Decision::Ignored(format!(
+                "no step to {} Hz (1/{divisor} of {} Hz): {reason}",
+                self.nominal_rate() / divisor as f64,
+                self.nominal_rate()
+            )),
+        }
     }
 
     pub fn epoch(&self) -> u32 {
@@ -648,6 +738,8 @@ impl Supervisor {
         match proposal.and_then(|(r, a)| vet(&r).map(|()| (r, a))) {
             Ok((r, a)) => {
                 self.commit(self.lost.clone(), self.lost_edges.clone(), joined);
+                self.grid = crate::rate::TickGrid::new(a.apply_tick, self.grid.stride);
+                self.current_file = r.file;
                 self.current = r.design;
                 Decision::Switch(Box::new(a))
             }
@@ -723,11 +815,26 @@ impl Supervisor {
         joined: &BTreeSet<AgentId>,
         tick: u64,
     ) -> Result<(Redesign, Announcement), Refusal> {
+        self.propose_at(lost, lost_edges, joined, self.grid.stride, tick)
+    }
+
+    /// [`Self::propose`] at nominal rate / `divisor`. The apply tick is a tick of the running
+    /// grid, `switch_margin_ticks` of the running rate after `tick`.
+    fn propose_at(
+        &self,
+        lost: &BTreeSet<AgentId>,
+        lost_edges: &BTreeSet<Edge>,
+        joined: &BTreeSet<AgentId>,
+        divisor: u64,
+        tick: u64,
+    ) -> Result<(Redesign, Announcement), Refusal> {
         let epoch = self.epoch + 1;
+        let apply = self.grid.at_or_after(tick + self.cfg.switch_margin_ticks * self.grid.stride);
+        let rate = self.nominal_rate() / divisor as f64;
+        let no = |e: FormationError| Refusal::NoDesign { survivors: vec![], reason: e.to_string() };
         redesign_team(&self.base, lost, lost_edges, joined).and_then(|r| {
-            Announcement::of(&r, epoch, tick + self.cfg.switch_margin_ticks)
-                .map(|a| (r, a))
-                .map_err(|e| Refusal::NoDesign { survivors: vec![], reason: e.to_string() })
+            let r = r.at_rate(rate).map_err(no)?;
+            Announcement::of(&r, epoch, apply).map(|a| (r, a)).map_err(no)
         })
     }
 
@@ -746,6 +853,8 @@ impl Supervisor {
         self.commit(lost, lost_edges, self.joined.clone());
         match out {
             Ok((r, a)) => {
+                self.grid = crate::rate::TickGrid::new(a.apply_tick, self.grid.stride);
+                self.current_file = r.file;
                 self.current = r.design;
                 Decision::Switch(Box::new(a))
             }
@@ -798,6 +907,18 @@ pub struct ReconfigSchedule {
     /// Spares joining (`formation.spares`), in time; each switch at a tick of its own.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub joins: Vec<Join>,
+    /// Control rate steps (issue 21), in time: from `switch_at_tick` the team runs at the
+    /// nominal rate / `divisor` (every `divisor`-th tick; the numbering stays nominal).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub rates: Vec<RateStep>,
+}
+
+/// A control rate step ([`ReconfigSchedule::rates`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RateStep {
+    pub divisor: u64,
+    pub switch_at_tick: u64,
 }
 
 /// Spares that join at one tick: until `switch_at_tick` they wait still at their `start`, from
@@ -870,7 +991,36 @@ impl ReconfigSchedule {
             }
             prev_switch = Some(l.switch_tick());
         }
-        self.validate_joins()
+        self.validate_joins()?;
+        self.validate_rates()
+    }
+
+    /// Rate steps: divisors of at least 1, in time, none at another switch's tick, each apply
+    /// tick a tick of the grid before it.
+    fn validate_rates(&self) -> Result<(), FormationError> {
+        let mut grid = crate::rate::TickGrid::default();
+        let others: Vec<u64> =
+            self.losses.iter().map(Loss::switch_tick).chain(self.joins.iter().map(|j| j.switch_at_tick)).collect();
+        for (n, r) in self.rates.iter().enumerate() {
+            let bad = |message: String| Err(FormationError::Invalid { item: format!("rates[{n}]"), message });
+            if r.divisor == 0 {
+                return bad("divisor 0: at least 1 (the nominal rate)".into());
+            }
+            if r.switch_at_tick < grid.origin || (n > 0 && r.switch_at_tick == grid.origin) {
+                return bad(format!("switch_at_tick {} is not after the previous step's", r.switch_at_tick));
+            }
+            if !grid.contains(r.switch_at_tick) {
+                return bad(format!(
+                    "switch_at_tick {} is not a control tick of the grid before it (from {}, every {})",
+                    r.switch_at_tick, grid.origin, grid.stride
+                ));
+            }
+            if others.contains(&r.switch_at_tick) {
+                return bad(format!("switch_at_tick {} is another switch's: one change at a time", r.switch_at_tick));
+            }
+            grid = crate::rate::TickGrid::new(r.switch_at_tick, r.divisor);
+        }
+        Ok(())
     }
 
     /// Joins: each lists a spare, in time, none while a loss is pending (between its
@@ -982,6 +1132,7 @@ struct Plan {
 enum Change<'a> {
     Loss(usize, &'a Loss),
     Join(usize, &'a Join),
+    Rate(usize, &'a RateStep),
 }
 
 impl Change<'_> {
@@ -989,6 +1140,7 @@ impl Change<'_> {
         match self {
             Change::Loss(_, l) => l.switch_tick(),
             Change::Join(_, j) => j.switch_at_tick,
+            Change::Rate(_, r) => r.switch_at_tick,
         }
     }
 }
@@ -1002,6 +1154,8 @@ struct Team {
     joined: BTreeSet<AgentId>,
     /// pairs the designs avoid
     avoided: BTreeSet<Edge>,
+    /// the control rate is the nominal one / this (0 before the first change: 1)
+    divisor: u64,
 }
 
 impl Team {
@@ -1046,6 +1200,10 @@ impl Team {
                 }
                 Ok(format!("joins[{n}]"))
             }
+            Change::Rate(n, r) => {
+                self.divisor = r.divisor;
+                Ok(format!("rates[{n}]"))
+            }
         }
     }
 }
@@ -1082,12 +1240,21 @@ fn designs_of(base: &FormationFile, schedule: &ReconfigSchedule, first: Design) 
     }
     let mut changes: Vec<Change> = schedule.losses.iter().enumerate().map(|(n, l)| Change::Loss(n, l)).collect();
     changes.extend(schedule.joins.iter().enumerate().map(|(n, j)| Change::Join(n, j)));
+    changes.extend(schedule.rates.iter().enumerate().map(|(n, r)| Change::Rate(n, r)));
     changes.sort_by_key(|c| c.switch_tick());
-    let mut team = Team { members, spares, ..Team::default() };
+    let mut team = Team { members, spares, divisor: 1, ..Team::default() };
+    let mut file = base.clone();
     for (epoch, c) in changes.iter().enumerate() {
         let item = team.apply(c, &mut plan)?;
-        let r = redesign_team(base, &team.lost, &team.avoided, &team.joined)
-            .map_err(|e| FormationError::Invalid { item, message: e.to_string() })?;
+        let rate = base.formation.control_rate / team.divisor as f64;
+        let r = match c {
+            Change::Rate(..) => rate_step(&file, &team.lost, &team.avoided, &team.joined, rate),
+            _ => redesign_team(base, &team.lost, &team.avoided, &team.joined)
+                .map_err(|e| FormationError::Invalid { item: item.clone(), message: e.to_string() })
+                .and_then(|r| r.at_rate(rate)),
+        }
+        .map_err(|e| FormationError::Invalid { item, message: e.to_string() })?;
+        file = r.file.clone();
         let seg = Segment {
             from_tick: c.switch_tick(),
             epoch: epoch as u32 + 1,
@@ -1139,6 +1306,7 @@ pub fn simulate_reconfig(
         });
     }
     let h = 1.0 / first.control_rate;
+    let nominal_rate = first.control_rate;
     // the team as launched, then the spares waiting at their starts (by id)
     let mut start: BTreeMap<AgentId, Vector3<f64>> = first.ids.iter().copied().zip(g0.iter().copied()).collect();
     for sp in &base.formation.spares {
@@ -1162,9 +1330,24 @@ pub fn simulate_reconfig(
     let mut last_target: Vec<Vector3<f64>> =
         ids.iter().map(|k| if spares.contains(k) { start[k] } else { Vector3::zeros() }).collect();
     let mut seg = 0;
+    // the control ticks (issue 21: a rate step keeps the numbering; the hold lasts `stride` ticks)
+    let mut grid = crate::rate::TickGrid::default();
     for k in 0..=ticks {
         while seg + 1 < designs.len() && designs[seg + 1].0 <= k {
             seg += 1;
+            let stride = crate::rate::stride_of(nominal_rate, designs[seg].1.control_rate).ok_or_else(|| {
+                FormationError::Invalid {
+                    item: "simulation".into(),
+                    message: format!(
+                        "rate {} Hz is not the nominal {} Hz divided by a whole number",
+                        designs[seg].1.control_rate, nominal_rate
+                    ),
+                }
+            })?;
+            grid = crate::rate::TickGrid::new(designs[seg].0, stride);
+        }
+        if !grid.contains(k) {
+            continue;
         }
         let t = k as f64 * h;
         let (d, sim, map) = (&designs[seg].1, &sims[seg], &maps[seg]);
@@ -1194,8 +1377,9 @@ pub fn simulate_reconfig(
         let mut u = sim.velocity(maneuver, t, &local);
         let gone: BTreeSet<AgentId> = map.iter().filter(|&&a| is_lost(a)).map(|&a| ids[a]).collect();
         degrade(d, &gone, &edges_lost_at, k, &mut u);
+        let hold = h * (grid.next(k).min(ticks) - k) as f64;
         for (j, &a) in map.iter().enumerate() {
-            g[a] += h * u[j];
+            g[a] += hold * u[j];
         }
     }
     let segments = designs.into_iter().map(|(_, _, s)| s).collect();
@@ -1461,5 +1645,72 @@ mod tests {
         assert!(ReconfigSchedule::from_yaml(twice, "s").unwrap_err().to_string().contains("one agent twice"));
         let edges = "losses:\n  - { lose_edges: [[4, 3]], lost_at_tick: 100, switch_at_tick: 110 }\n  - { lose_edges: [[8, 9]], lost_at_tick: 105, switch_at_tick: 120 }\n";
         assert_eq!(ReconfigSchedule::from_yaml(edges, "s").unwrap().losses[0].lose_edges, vec![[4, 3]]);
+    }
+
+    #[test]
+    fn a_rate_step_keeps_the_graph_applies_on_the_grid_and_later_designs_keep_the_rate() {
+        use crate::params::AgentParams;
+        let rate_of = |a: &Announcement| {
+            let r: BTreeSet<u64> = a
+                .params
+                .values()
+                .map(|p| match p {
+                    AgentParams::Leader(l) => l.control_rate,
+                    AgentParams::Follower(f) => f.control_rate,
+                })
+                .map(|r| r.to_bits())
+                .collect();
+            assert_eq!(r.len(), 1, "one rate for every member");
+            f64::from_bits(*r.first().unwrap())
+        };
+        let base = paper();
+        let launched = Design::new(&base).unwrap();
+        let mut s = Supervisor::new(base, SupervisorConfig::default()).unwrap();
+        let a = match s.on_rate(2, 1003) {
+            Decision::Switch(a) => *a,
+            d => panic!("{d:?}"),
+        };
+        assert_eq!((a.epoch, a.apply_tick, rate_of(&a)), (1, 1013, 50.0));
+        assert!(a.lost.is_empty() && a.notes[0].contains("100 Hz -> 50 Hz"), "{:?}", a.notes);
+        for k in launched.followers() {
+            let (AgentParams::Follower(now), AgentParams::Follower(then)) =
+                (&a.params[&k], launched.agent_params(k).unwrap())
+            else {
+                panic!()
+            };
+            assert_eq!(
+                (now.neighbors, now.w_jk, now.d),
+                (then.neighbors, then.w_jk, then.d),
+                "follower {k}: the same law"
+            );
+        }
+        assert_eq!(s.grid(), crate::rate::TickGrid::new(1013, 2));
+        assert!(matches!(s.on_rate(2, 1100), Decision::Ignored(_)), "already there");
+        // a loss at 50 Hz: the margin is 10 ticks of the running rate, on its grid, and the
+        // survivors' design runs at 50 Hz too
+        let b = match s.on_evidence(Evidence::Silent { id: 5 }, 1500) {
+            Decision::Switch(b) => *b,
+            d => panic!("{d:?}"),
+        };
+        assert_eq!((b.epoch, b.apply_tick, rate_of(&b)), (2, 1521, 50.0));
+        assert!(!b.params.contains_key(&5));
+        let c = match s.on_rate(1, 2000) {
+            Decision::Switch(c) => *c,
+            d => panic!("{d:?}"),
+        };
+        assert_eq!((c.epoch, c.apply_tick, rate_of(&c)), (3, 2021, 100.0));
+        assert_eq!(s.grid(), crate::rate::TickGrid::new(2021, 1));
+        assert_eq!(c.params.keys().collect::<Vec<_>>(), b.params.keys().collect::<Vec<_>>());
+        // unstable sampled laws at the lower rate: declined, the team runs on
+        let mut fast = paper();
+        fast.formation.gains.k_f = 60.0;
+        fast.formation.control_rate = 100.0;
+        Design::new(&fast).expect("stable at 100 Hz");
+        let mut s = Supervisor::new(fast, SupervisorConfig::default()).unwrap();
+        match s.on_rate(8, 100) {
+            Decision::Ignored(why) => assert!(why.contains("12.5 Hz") && why.contains("diverges"), "{why}"),
+            d => panic!("{d:?}"),
+        }
+        assert_eq!((s.epoch(), s.grid()), (0, crate::rate::TickGrid::default()));
     }
 }

@@ -58,6 +58,7 @@ fn a_switch_is_the_survivors_design_run_from_the_states_at_the_switch() {
     let schedule = ReconfigSchedule {
         sensing_lost: vec![],
         joins: vec![],
+        rates: vec![],
         losses: vec![Loss { lose: vec![5], lose_edges: vec![], lost_at_tick: t_switch, switch_at_tick: None }],
     };
     let run = simulate_reconfig(&file, &schedule, &man, &g0, ticks, YawModel::Linear).unwrap();
@@ -110,6 +111,7 @@ fn degraded_ticks_hold_the_dependents_and_let_the_rest_run() {
     let schedule = ReconfigSchedule {
         sensing_lost: vec![],
         joins: vec![],
+        rates: vec![],
         losses: vec![Loss { lose: vec![7], lose_edges: vec![], lost_at_tick: 300, switch_at_tick: Some(320) }],
     };
     let run = simulate_reconfig(&file, &schedule, &man, &g0, 400, YawModel::Wrapped).unwrap();
@@ -136,6 +138,7 @@ fn a_refused_redesign_is_an_error_naming_the_loss() {
     let schedule = ReconfigSchedule {
         sensing_lost: vec![],
         joins: vec![],
+        rates: vec![],
         losses: vec![Loss { lose: vec![1], lose_edges: vec![], lost_at_tick: 10, switch_at_tick: None }],
     };
     let e = simulate_reconfig(&file, &schedule, &man, &g0, 20, YawModel::Wrapped).unwrap_err();
@@ -161,6 +164,7 @@ fn a_generated_21_agent_team_loses_three_followers_one_after_another_and_keeps_g
     let schedule = ReconfigSchedule {
         sensing_lost: vec![],
         joins: vec![],
+        rates: vec![],
         losses: lose
             .iter()
             .enumerate()
@@ -199,6 +203,7 @@ fn a_lost_leader_is_replaced_and_the_maneuver_goes_on() {
     let schedule = ReconfigSchedule {
         sensing_lost: vec![],
         joins: vec![],
+        rates: vec![],
         losses: vec![Loss { lose: vec![1], lose_edges: vec![], lost_at_tick: 1500, switch_at_tick: Some(1510) }],
     };
     let run = simulate_reconfig(&file, &schedule, &man, &g0, 4500, YawModel::Wrapped).unwrap();
@@ -227,6 +232,7 @@ fn a_lost_edge_holds_the_blind_and_the_team_reforms_without_it() {
     let schedule = ReconfigSchedule {
         sensing_lost: vec![],
         joins: vec![],
+        rates: vec![],
         losses: vec![Loss {
             lose: vec![],
             lose_edges: vec![[9, 8]],
@@ -388,4 +394,68 @@ fn a_join_schedule_names_what_is_wrong() {
     assert_eq!(run.segments.iter().map(|s| s.ids.len()).collect::<Vec<_>>(), vec![9, 10, 9]);
     assert_eq!(run.traj.g[50][9], run.traj.g[40][9]);
     assert!(run.is_member(10, 39) && !run.is_member(10, 40));
+}
+
+/// A rate step (issue 21) keeps the tick numbering and holds each command over the stride: the
+/// reference stepping the paper's team down to 50 Hz at t = 10 s and back up to 100 Hz at 20 s is
+/// three independent plain sampled runs (100 Hz to 10 s, then 50 Hz from the states at 10 s, then
+/// 100 Hz from those at 20 s), row for row at the ticks it ran; between the steps only every
+/// second tick is a row.
+#[test]
+fn a_rate_step_is_the_plain_run_at_the_lower_rate_from_the_states_at_the_step() {
+    use formation_core::reconfig::RateStep;
+    let file = paper();
+    let d = Design::new(&file).unwrap();
+    let man = ManeuverTrajectory::from_scenario(file.scenario.as_ref().unwrap()).unwrap();
+    // off the formation, so that the sensing graph matters for the trajectory
+    let g0: Vec<Vector3<f64>> = initial_states(&d, file.scenario.as_ref().unwrap(), &man)
+        .iter()
+        .enumerate()
+        .map(|(i, g)| g + Vector3::new(0.3, -0.2, 0.1) * (i as f64 + 1.0))
+        .collect();
+    let schedule = ReconfigSchedule {
+        rates: vec![RateStep { divisor: 2, switch_at_tick: 1000 }, RateStep { divisor: 1, switch_at_tick: 2000 }],
+        ..Default::default()
+    };
+    let run = simulate_reconfig(&file, &schedule, &man, &g0, 3000, YawModel::Linear).unwrap();
+    assert_eq!(run.traj.t.len(), 1000 + 500 + 1001, "every tick to 10 s, every second to 20 s, every tick to 30 s");
+    let mut slow_file = file.clone();
+    slow_file.formation.control_rate = 50.0;
+    let slow = Design::new(&slow_file).unwrap();
+    let plain = |d: &Design, m: &dyn Maneuver, g: &[Vector3<f64>], rate: f64, secs: f64| {
+        Simulator::new(d, d.law).unwrap().with_yaw(YawModel::Linear).run(m, g, SimMode::Sampled { rate }, secs).unwrap()
+    };
+    let a = plain(&d, &man, &g0, 100.0, 10.0);
+    let b = plain(&slow, &Shifted(&man, 10.0), a.g.last().unwrap(), 50.0, 10.0);
+    let c = plain(&d, &Shifted(&man, 20.0), b.g.last().unwrap(), 100.0, 10.0);
+    let expected: Vec<(f64, &Vec<Vector3<f64>>)> = a.g[..1000]
+        .iter()
+        .enumerate()
+        .map(|(i, g)| (i as f64 / 100.0, g))
+        .chain(b.g[..500].iter().enumerate().map(|(i, g)| (10.0 + i as f64 / 50.0, g)))
+        .chain(c.g.iter().enumerate().map(|(i, g)| (20.0 + i as f64 / 100.0, g)))
+        .collect();
+    assert_eq!(expected.len(), run.traj.t.len());
+    let mut worst: f64 = 0.0;
+    for (r, (t, g)) in expected.iter().enumerate() {
+        assert!((run.traj.t[r] - t).abs() < 1e-9, "row {r}: t {} vs {t}", run.traj.t[r]);
+        for (x, y) in run.traj.g[r].iter().zip(g.iter()) {
+            worst = worst.max(rel(x, y));
+        }
+    }
+    assert!(worst < 1e-9, "reference across two rate steps vs three plain runs: {worst:e}");
+    let moved = (b.g.last().unwrap()[4] - b.g[0][4]).norm();
+    assert!(moved > 0.1, "the 50 Hz segment is a real motion ({moved})");
+    assert_eq!(run.segments.len(), 3);
+    assert_ne!(run.segments[1].fingerprint, run.segments[0].fingerprint, "the rate is in the parameters");
+    assert_eq!(run.segments[2].fingerprint, run.segments[0].fingerprint, "back to the design as launched");
+    // a step off the grid before it, or a divisor 0, is named
+    let bad = ReconfigSchedule {
+        rates: vec![RateStep { divisor: 4, switch_at_tick: 1000 }, RateStep { divisor: 1, switch_at_tick: 1002 }],
+        ..Default::default()
+    };
+    let e = bad.validate().unwrap_err().to_string();
+    assert!(e.contains("rates[1]") && e.contains("1002") && e.contains("every 4"), "{e}");
+    let zero = ReconfigSchedule { rates: vec![RateStep { divisor: 0, switch_at_tick: 10 }], ..Default::default() };
+    assert!(zero.validate().unwrap_err().to_string().contains("divisor 0"));
 }
