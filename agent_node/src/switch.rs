@@ -10,6 +10,7 @@
 
 use formation_core::config::AgentId;
 use formation_core::params::AgentParams;
+use formation_core::rate::TickGrid;
 use formation_core::reconfig::{Announcement, Rejection, Role};
 use formation_node::Timing;
 
@@ -26,6 +27,8 @@ pub enum SwitchError {
     Promoted(AgentId),
     #[error("spare {agent} is not a member of the design of epoch {epoch}: it waits for one that adds it")]
     NotAdded { agent: AgentId, epoch: u32 },
+    #[error("the design of epoch {epoch} runs at {rate} Hz, which is not this follower's nominal {nominal} Hz divided by a whole number")]
+    Rate { epoch: u32, rate: f64, nominal: f64 },
 }
 
 /// What an accepted announcement did.
@@ -43,10 +46,15 @@ pub struct FollowerSwitch {
     follow_clock: bool,
     epoch: u32,
     current: FollowerStep,
-    /// The previous design's step and the apply tick: it takes the steps before it.
-    previous: Option<(u64, FollowerStep)>,
-    /// The accepted design's step, from its apply tick on.
-    pending: Option<(u64, u32, FollowerStep)>,
+    /// The current step's control ticks (issue 21, the rate step): a step keeps its unit-step
+    /// arithmetic in its own numbering, mapped to the world's ticks by its grid.
+    grid: TickGrid,
+    /// The previous design's step, its grid and the apply tick: it takes the steps before it.
+    previous: Option<(u64, FollowerStep, TickGrid)>,
+    /// The accepted design's step and its grid, from its apply tick on.
+    pending: Option<(u64, u32, FollowerStep, TickGrid)>,
+    /// The rate the world numbers its ticks at (the design as launched: its `control_rate`).
+    nominal_rate: f64,
     /// Why it stopped for good (dropped from the design, or the team stopped).
     stopped: Option<String>,
     /// Inputs ignored: while stopped, and a new neighbour's messages of steps before the switch.
@@ -62,7 +70,9 @@ impl FollowerSwitch {
             timing,
             follow_clock,
             epoch: 0,
+            nominal_rate: step.params().control_rate,
             current: step,
+            grid: TickGrid::default(),
             previous: None,
             pending: None,
             stopped: None,
@@ -127,6 +137,7 @@ impl FollowerSwitch {
     /// An announcement at tick `now`: checked, then the new step pending (or dropped).
     pub fn on_design(&mut self, a: &Announcement, now: u64) -> Result<Switch, SwitchError> {
         let have = self.pending.as_ref().map(|p| p.1).unwrap_or(self.epoch);
+        let nominal = self.nominal_rate;
         match a.accept_for(self.id(), have, now)? {
             Role::Dropped => {
                 self.stopped = Some(format!("not a member of the design of epoch {}", a.epoch));
@@ -136,12 +147,18 @@ impl FollowerSwitch {
             Role::Member(AgentParams::Leader(_)) => Err(SwitchError::Promoted(self.id())),
             Role::Member(AgentParams::Follower(p)) => {
                 let neighbours = p.neighbors;
+                let stride = formation_core::rate::stride_of(nominal, p.control_rate).ok_or(SwitchError::Rate {
+                    epoch: a.epoch,
+                    rate: p.control_rate,
+                    nominal,
+                })?;
+                let grid = TickGrid::new(a.apply_tick, stride);
                 let mut step = FollowerStep::with_timing(p, self.timing);
                 step.set_max_input_age(self.current.max_input_age());
                 if self.follow_clock {
                     step.follow_clock();
                 }
-                self.pending = Some((a.apply_tick, a.epoch, step));
+                self.pending = Some((a.apply_tick, a.epoch, step, grid));
                 Ok(Switch::Pending { epoch: a.epoch, apply_tick: a.apply_tick, neighbours })
             }
         }
@@ -156,9 +173,10 @@ impl FollowerSwitch {
     /// Switch when `step` reaches the pending design's apply tick.
     fn maybe_switch(&mut self, step: u64) {
         if self.pending.as_ref().is_some_and(|p| step >= p.0) {
-            let (at, epoch, new) = self.pending.take().expect("checked");
+            let (at, epoch, new, grid) = self.pending.take().expect("checked");
             let old = std::mem::replace(&mut self.current, new);
-            self.previous = Some((at, old));
+            let old_grid = std::mem::replace(&mut self.grid, grid);
+            self.previous = Some((at, old, old_grid));
             self.epoch = epoch;
         }
     }
@@ -178,7 +196,7 @@ impl FollowerSwitch {
         }
         self.maybe_switch(step);
         match &mut self.previous {
-            Some((at, prev)) if step < *at => {
+            Some((at, prev, grid)) if step < *at => {
                 // a new neighbour's history from before the switch (a late-joining reader is
                 // replayed it): nothing the previous design uses
                 let used = match &input {
@@ -189,10 +207,29 @@ impl FollowerSwitch {
                     self.ignored += 1;
                     return Ok(vec![]);
                 }
-                prev.handle(input)
+                let grid = *grid;
+                let Some(input) = local(input, &grid) else {
+                    self.ignored += 1;
+                    return Ok(vec![]);
+                };
+                prev.handle(input).map(|o| world(o, &grid))
             }
-            _ => self.current.handle(input),
+            _ => {
+                let grid = self.grid;
+                let Some(input) = local(input, &grid) else {
+                    // not a control tick of the running rate (a message of the old rate's
+                    // ticks after the step): nothing this step machine has
+                    self.ignored += 1;
+                    return Ok(vec![]);
+                };
+                self.current.handle(input).map(|o| world(o, &grid))
+            }
         }
+    }
+
+    /// The current step's control ticks (issue 21).
+    pub fn grid(&self) -> TickGrid {
+        self.grid
     }
 
     /// The node's clock moved (sim time): both designs' steps follow it.
@@ -200,9 +237,9 @@ impl FollowerSwitch {
         if self.stopped.is_some() {
             return vec![];
         }
-        let mut out = self.current.clock(now);
-        if let Some((_, prev)) = &mut self.previous {
-            out.extend(prev.clock(now));
+        let mut out = world(self.current.clock(now), &self.grid);
+        if let Some((_, prev, grid)) = &mut self.previous {
+            out.extend(world(prev.clock(now), grid));
         }
         out
     }
@@ -212,7 +249,7 @@ impl FollowerSwitch {
     /// switch comes).
     pub fn sweep_inputs_with_pending(&self) -> Vec<(AgentId, SweepKind)> {
         let mut v = self.sweep_inputs();
-        if let Some((_, _, p)) = &self.pending {
+        if let Some((_, _, p, _)) = &self.pending {
             v.extend(p.sweep_inputs());
         }
         v.sort_by_key(|&(n, k)| (n, k == SweepKind::Velocity));
@@ -227,6 +264,31 @@ impl FollowerSwitch {
         }
         self.current.sweep_inputs()
     }
+}
+
+/// An input in the step machine's own numbering (`None`: not a control tick of `grid`).
+fn local(input: Input, grid: &TickGrid) -> Option<Input> {
+    Some(match input {
+        Input::Relative { step, stamp, target, g_rel } => {
+            Input::Relative { step: grid.to_local(step)?, stamp, target, g_rel }
+        }
+        Input::Sweep { step, stamp, sender, kind, value } => {
+            Input::Sweep { step: grid.to_local(step)?, stamp, sender, kind, value }
+        }
+    })
+}
+
+/// Outputs back in the world's numbering.
+fn world(outputs: Vec<Output>, grid: &TickGrid) -> Vec<Output> {
+    outputs
+        .into_iter()
+        .map(|o| match o {
+            Output::Sweep { step, stamp, kind, value } => {
+                Output::Sweep { step: grid.to_world(step), stamp, kind, value }
+            }
+            Output::Command { step, stamp, velocity } => Output::Command { step: grid.to_world(step), stamp, velocity },
+        })
+        .collect()
 }
 
 #[cfg(test)]

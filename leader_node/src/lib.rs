@@ -100,6 +100,9 @@ pub struct LeaderStep {
     /// The world's steps: a fix far from the newest step is taken only as a consistent new
     /// session (a lone stray step, e.g. u64::MAX, is rejected).
     session: formation_node::wire::SessionWatch,
+    /// The control ticks (issue 21, the rate step), by origin: the newest at or before a tick is
+    /// its grid. The numbering stays nominal; a prediction holds a command to the next tick.
+    grids: Vec<formation_core::rate::TickGrid>,
     pub counters: Counters,
 }
 
@@ -141,8 +144,23 @@ impl LeaderStep {
             rejoin: None,
             newest_fix: None,
             session: Default::default(),
+            grids: vec![Default::default()],
             counters: Counters::default(),
         }
+    }
+
+    /// From tick `grid.origin` on, the control ticks are `grid`'s (a rate step, issue 21;
+    /// `grid.origin` a control tick of the grid before it). Grids from that origin on are
+    /// replaced.
+    pub fn set_grid(&mut self, grid: formation_core::rate::TickGrid) {
+        self.grids.retain(|g| g.origin < grid.origin);
+        self.grids.push(grid);
+    }
+
+    /// The control tick after tick `k`.
+    pub fn next_tick(&self, k: u64) -> u64 {
+        let g = self.grids.iter().rev().find(|g| g.origin <= k).copied().unwrap_or_default();
+        g.next(k)
     }
 
     /// Hold a planner sample after `hold` s without a newer one; blend back over `rejoin` s.
@@ -248,11 +266,13 @@ impl LeaderStep {
         !self.pending.is_empty()
     }
 
-    /// The pose at t_{k+1} = g(t_k) + T·u(k) (exact under the zero-order hold).
+    /// The pose at the next control tick, g(t_k) + (t_next − t_k)·u(k) (exact under the
+    /// zero-order hold; t_next − t_k = T but across and after a rate step).
     fn advance(&self, t: &Target, u: Vector3<f64>) -> Option<Target> {
-        let step = t.fix.step.checked_add(1)?;
+        let step = t.fix.step.checked_add(1).map(|_| self.next_tick(t.fix.step))?;
+        let hold = (step - t.fix.step) as f64 * self.h;
         Some(Target {
-            fix: Fix { step, stamp: next_stamp(t.fix.stamp, self.h), pose: t.fix.pose + u * self.h },
+            fix: Fix { step, stamp: next_stamp(t.fix.stamp, hold), pose: t.fix.pose + u * hold },
             ahead: t.ahead + 1,
         })
     }

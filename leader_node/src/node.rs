@@ -73,7 +73,7 @@ impl ControlStep for LeaderNode {
     /// survivors' design keeps θ): only its sweep messages' fingerprint changes at the apply tick.
     /// A changed θ is not carried yet (said); not a member, or a stopped team: nothing more.
     fn on_design(&mut self, m: &formation_msgs::msg::FormationDesign, now: f64) -> DesignAnswer {
-        use formation_core::params::AgentParams;
+        use formation_core::params::{AgentParams, LeaderParams};
         use formation_core::reconfig::Role;
         use formation_node::design_msg::{received, Received};
         let me = self.label();
@@ -93,12 +93,25 @@ impl ControlStep for LeaderNode {
                 self.stopped = Some(format!("not a member of the design of epoch {}", a.epoch));
                 warn(format!("{me}: not a member of the design of epoch {}: commanding nothing more", a.epoch))
             }
-            Ok(Role::Member(AgentParams::Leader(p))) if p == *self.step.params() => {
+            // the same law, maybe at another rate (issue 21: a rate step keeps the numbering;
+            // the step predicts to the next control tick of the new grid from the apply tick)
+            Ok(Role::Member(AgentParams::Leader(p)))
+                if LeaderParams { control_rate: self.step.params().control_rate, ..p.clone() } == *self.step.params() =>
+            {
+                let nominal = self.step.params().control_rate;
+                let Some(stride) = formation_core::rate::stride_of(nominal, p.control_rate) else {
+                    return warn(format!(
+                        "{me}: /formation/design of epoch {} rejected: {} Hz is not the nominal {nominal} Hz divided by a whole number",
+                        a.epoch, p.control_rate
+                    ));
+                };
+                self.step.set_grid(formation_core::rate::TickGrid::new(a.apply_tick, stride));
                 self.epoch = a.epoch;
+                let rate = if stride == 1 { String::new() } else { format!(" at {} Hz (every {stride} ticks)", p.control_rate) };
                 DesignAnswer {
                     lines: vec![(
                         false,
-                        format!("{me}: design of epoch {} (fingerprint {}) from tick {}: same law", a.epoch, a.fingerprint, a.apply_tick),
+                        format!("{me}: design of epoch {} (fingerprint {}) from tick {}: same law{rate}", a.epoch, a.fingerprint, a.apply_tick),
                     )],
                     fingerprint_from: Some((a.apply_tick, a.fingerprint)),
                 }

@@ -218,3 +218,40 @@ fn far_steps_are_rejected_unless_consistent() {
     assert_eq!(answered, [vec![false; n - 1], vec![true; 2]].concat());
     assert_eq!(step.counters.sessions, 1);
 }
+
+/// A rate step (issue 21): from tick 4 on every second tick is a control tick. Pipelined, the fix
+/// of t_3 and the commands u(3), u(4) give the pose at t_6 = t_3 + 0.01 + 0.02 (u(3) held one
+/// tick, u(4) two): the commands go out for ticks 4 and 6, each from the pose a hand-held
+/// zero-order hold gives.
+#[test]
+fn pipelined_across_a_rate_step_predicts_to_the_next_tick_of_the_new_grid() {
+    let mut l = LeaderStep::with_timing(params(), false, leader_node::Timing::Pipelined);
+    l.set_grid(formation_core::rate::TickGrid::new(4, 2));
+    assert_eq!((l.next_tick(2), l.next_tick(3), l.next_tick(4), l.next_tick(6)), (3, 4, 6, 8));
+    let m = maneuver(0.0);
+    l.on_maneuver(m).unwrap();
+    let law = |t: f64, pose: Vector3<f64>| {
+        let (g_star, g_star_dot) = by_hand(t, &m);
+        -3.0 * (pose - g_star) + g_star_dot
+    };
+    let g2 = Vector3::new(3.0, 1.0, 0.5);
+    let mut got: Vec<(u64, f64, Vector3<f64>)> = vec![];
+    for c in l.on_fix(Fix { step: 2, stamp: 0.02, pose: g2 }).unwrap() {
+        got.push((c.step, c.stamp, c.velocity));
+    }
+    // the ZOH by hand: 2 → 3 → 4 one tick each
+    let u2 = law(0.02, g2);
+    let g3 = g2 + 0.01 * u2;
+    let u3 = law(0.03, g3);
+    let g4 = g3 + 0.01 * u3;
+    let u4 = law(0.04, g4);
+    assert_eq!(got.iter().map(|c| c.0).collect::<Vec<_>>(), vec![2, 3, 4]);
+    assert!((got[2].2 - u4).norm() < 1e-12);
+    // the fix of t_3 (as predicted): the next prediction holds u(4) over two ticks, to t_6
+    let out = l.on_fix(Fix { step: 3, stamp: 0.03, pose: g3 }).unwrap();
+    let c = out.last().expect("a command for tick 6");
+    let g6 = g4 + 0.02 * u4;
+    assert_eq!(c.step, 6);
+    assert!((c.stamp - 0.06).abs() < 1e-12, "stamped t_6: {}", c.stamp);
+    assert!((c.velocity - law(0.06, g6)).norm() < 1e-12, "{:?} vs {:?}", c.velocity, law(0.06, g6));
+}

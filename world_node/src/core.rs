@@ -213,6 +213,13 @@ pub struct WorldCore {
     sight: Sight,
     /// A base's command timeout ([`WorldCore::with_cmd_timeout`]): off by default
     cmd_timeout: CmdTimeout,
+    /// The control ticks (issue 21, the rate step): every tick of the nominal rate until a
+    /// design at a lower rate applies; the numbering stays nominal (t_k = k·h)
+    grid: formation_core::rate::TickGrid,
+    /// the time of the previous control tick (reactive misses are judged against it)
+    prev_tick_t: f64,
+    /// summary.json `rate_changes`: each rate step taken (epoch, tick, from and to Hz)
+    pub rate_changes: Vec<serde_json::Value>,
 }
 
 /// A base's command timeout (`cmd_vel_timeout`, as ros2_control's diff_drive_controller and
@@ -289,7 +296,62 @@ impl WorldCore {
             sweep_path: None,
             sight: Sight::default(),
             cmd_timeout: CmdTimeout::default(),
+            grid: Default::default(),
+            prev_tick_t: 0.0,
+            rate_changes: Vec::new(),
         }
+    }
+
+    /// The control ticks now (issue 21).
+    pub fn grid(&self) -> formation_core::rate::TickGrid {
+        self.grid
+    }
+
+    /// Is tick `k` a control tick (of the running grid, or of the pending design's from its
+    /// apply tick on)? The world senses, waits and records only at control ticks.
+    pub fn is_tick(&self, k: u64) -> bool {
+        match &self.switch {
+            Some((at, d)) if k >= *at => {
+                formation_core::rate::TickGrid::new(*at, self.stride_of(d.control_rate)).contains(k)
+            }
+            _ => self.grid.contains(k),
+        }
+    }
+
+    /// The stride of a design's control rate (the nominal one's whole divisor; a rate that is
+    /// none was rejected with its announcement, see the shell).
+    fn stride_of(&self, rate: f64) -> u64 {
+        formation_core::rate::stride_of(1.0 / self.h, rate).unwrap_or(1)
+    }
+
+    /// The control period now: h · stride.
+    fn period(&self) -> f64 {
+        self.h * self.grid.stride as f64
+    }
+
+    /// How far ahead of the tick commands are computed (s): lookahead · the control period.
+    fn ahead_s(&self) -> f64 {
+        self.timing.lookahead() as f64 * self.period()
+    }
+
+    /// The control tick after `k`, across a pending rate step.
+    fn next_tick(&self, k: u64) -> u64 {
+        match &self.switch {
+            Some((at, d)) if k >= *at => {
+                formation_core::rate::TickGrid::new(*at, self.stride_of(d.control_rate)).next(k)
+            }
+            _ => self.grid.next(k),
+        }
+    }
+
+    /// The latest stamp a command or planner sample may carry now (s): the lookahead-th control
+    /// tick after the current one, across a pending rate step (a leader predicts over it).
+    fn horizon(&self) -> f64 {
+        let mut n = (self.tick_t / self.h).round() as u64;
+        for _ in 0..self.timing.lookahead() {
+            n = self.next_tick(n);
+        }
+        (n as f64 * self.h).max(self.tick_t + self.ahead_s())
     }
 
     /// Stop an agent whose newest command acts more than `limit` s before the world's time
@@ -453,6 +515,7 @@ impl WorldCore {
             // the spares this design adds (issue 19, joining)
             "joined": design.ids.iter().filter(|k| self.waiting.contains(k)).collect::<Vec<_>>(),
             "sweep_critical_path_hops": design.sweep_critical_path().hops,
+            "control_rate": design.control_rate,
         }));
         self.stalled = stalled;
         let still: Vec<AgentId> = self.lost.iter().chain(&self.stalled).copied().collect();
@@ -558,7 +621,7 @@ impl WorldCore {
                 return self.reject(format_args!("a non-finite command from agent {id}: {:?}", velocity.as_slice()));
             }
         }
-        let horizon = self.tick_t + self.timing.lookahead() as f64 * self.h;
+        let horizon = self.horizon();
         if !stamp.is_finite() || stamp > horizon + EPS {
             let tick = self.tick_t;
             return self.reject(format_args!(
@@ -593,7 +656,7 @@ impl WorldCore {
         }
         self.cmd_resumed(id);
         // sense → act: from the sensor data the command was computed from
-        let step = (stamp / self.h).round() - self.timing.lookahead() as f64;
+        let step = ((stamp - self.ahead_s()) / self.h).round();
         if step >= 0.0 {
             if let Some(Some((k, sent))) = self.sent_at.get(step as usize % SENT_RING) {
                 if *k == step as u64 {
@@ -604,7 +667,7 @@ impl WorldCore {
     }
 
     fn on_maneuver(&mut self, m: Maneuver) {
-        let horizon = self.tick_t + self.timing.lookahead() as f64 * self.h + formation_node::wire::MAX_AHEAD_S;
+        let horizon = self.horizon() + formation_node::wire::MAX_AHEAD_S;
         if self.running && m.stamp > horizon {
             let (stamp, tick) = (m.stamp, self.tick_t);
             return self.reject(format_args!(
@@ -693,7 +756,7 @@ impl WorldCore {
     /// Planner samples stamped far after the world's time belong to an old session (a world
     /// restarted while the planner kept its clock): dropped once the world runs.
     fn drop_future_maneuvers(&mut self) {
-        let horizon = self.tick_t + self.timing.lookahead() as f64 * self.h + formation_node::wire::MAX_AHEAD_S;
+        let horizon = self.horizon() + formation_node::wire::MAX_AHEAD_S;
         while self.maneuvers.len() > 1 && self.maneuvers.back().is_some_and(|m| m.stamp > horizon) {
             self.maneuvers.pop_back();
         }
@@ -721,7 +784,19 @@ impl WorldCore {
         self.tick_t = t;
         let mut switched = false;
         if self.switch.as_ref().is_some_and(|(at, _)| *at <= k) {
-            let (_, d) = self.switch.take().expect("checked");
+            let (at, d) = self.switch.take().expect("checked");
+            let stride = self.stride_of(d.control_rate);
+            if stride != self.grid.stride {
+                let (from, to) = (1.0 / self.period(), d.control_rate);
+                log::warn!(
+                    "world: control rate {from} Hz -> {to} Hz from tick {at} (t = {:.3} s): every {stride} ticks",
+                    at as f64 * self.h
+                );
+                self.rate_changes.push(serde_json::json!({
+                    "epoch": self.reconfigurations.len(), "tick": at, "t": at as f64 * self.h, "from_hz": from, "to_hz": to,
+                }));
+            }
+            self.grid = formation_core::rate::TickGrid::new(at, stride);
             let sensing = d.followers().into_iter().filter_map(|f| d.row(f).map(|r| (f, r.neighbors))).collect();
             self.world.reconfigure(&d, sensing);
             self.stalled.clear();
@@ -780,7 +855,7 @@ impl WorldCore {
     /// Lockstep: may the world integrate from tick `t`? Reactive: every live agent's command for
     /// t is held. Ahead timing: also the command for t + lookahead is in (unless `last`).
     fn all_answered(&self, t: f64, last: bool) -> bool {
-        let ahead = self.timing.lookahead() as f64 * self.h;
+        let ahead = self.ahead_s();
         self.world.ids().iter().filter(|&&id| !self.liveness.is_dead(id) && !self.held_still(id)).all(|&id| {
             if self.latency > 0.0 {
                 let want = if last { t } else { t + ahead };
@@ -814,7 +889,7 @@ impl WorldCore {
     /// dead once their total wait passes the dead-agent timeout); the world goes on.
     pub fn lockstep_timeout(&mut self, k: u64, waited: f64) -> Timeout {
         let t = self.tick_t;
-        let lookahead = if k < self.steps { self.timing.lookahead() as f64 * self.h } else { 0.0 };
+        let lookahead = if k < self.steps { self.ahead_s() } else { 0.0 };
         self.record.step_timeouts += 1;
         let missing: Vec<AgentId> = self
             .world
@@ -843,10 +918,11 @@ impl WorldCore {
         let frame = self.record_tick(k, k.is_multiple_of(self.state_every));
         if k < self.steps {
             self.record.control_ticks += 1;
+            let dt = self.period();
             if self.latency > 0.0 {
-                self.integrate_promoting(self.h)
+                self.integrate_promoting(dt)
             } else {
-                self.integrate_world(self.h)
+                self.integrate_world(dt)
             }
         }
         frame
@@ -873,11 +949,17 @@ impl WorldCore {
     pub fn realtime_substep(&mut self, j: u64, now: Instant) -> Substep {
         let dt = self.h / self.substeps as f64;
         let mut out = Substep::default();
-        if j.is_multiple_of(self.substeps as u64) {
+        // a control tick, or the run's end (recorded wherever it falls)
+        let at_tick = j.is_multiple_of(self.substeps as u64) && {
+            let k = j / self.substeps as u64;
+            self.is_tick(k) || k >= self.steps
+        };
+        if at_tick {
             let k = j / self.substeps as u64;
             let t = self.enter_tick(k);
+            let prev = std::mem::replace(&mut self.prev_tick_t, t);
             if k > 0 {
-                let due = if self.timing.is_ahead() { t } else { t - self.h };
+                let due = if self.timing.is_ahead() { t } else { prev };
                 for id in self.world.ids().to_vec() {
                     if !self.held_still(id) && !self.world.command_stamp(id).is_some_and(|s| s + EPS >= due) {
                         self.record.miss(id, Some(t));
@@ -963,6 +1045,7 @@ impl WorldCore {
             "dead_agents": self.liveness.declared,
             "planner_lost": self.planner_liveness.declared.iter().map(|d| serde_json::json!({"t": d.t, "waited_s": d.waited_s})).collect::<Vec<_>>(),
             "reconfigurations": self.reconfigurations,
+            "rate_changes": self.rate_changes,
             "sensing_lost": self.sight.log,
             "cmd_timeouts": self.cmd_timeout.log,
             "sweep_critical_path": self.sweep_path.as_ref().map(|p| serde_json::json!({"hops": p.hops, "chain": p.to_string()})),
@@ -1096,6 +1179,45 @@ mod tests {
         let (a8, a9) = frozen.unwrap();
         assert_eq!((c.world.state(8).unwrap(), c.world.state(9).unwrap()), (a8, a9), "held still");
         assert!((c.world.state(3).unwrap().x - x3 - 0.21).abs() < 1e-9, "3 moved on: 21 ticks at 1 m/s");
+    }
+
+    /// A rate step (issue 21): a design at 50 Hz applying from tick 4 makes only every second
+    /// tick from 4 on a control tick; each holds its command over two ticks (u = 1 m/s moves an
+    /// agent 0.02 m), the numbering and t_k = k·h stay, and the step is in `rate_changes`.
+    #[test]
+    fn a_design_at_half_the_rate_makes_every_second_tick_a_control_tick() {
+        let mut file = formation_core::config::FormationFile::load(std::path::Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../config/paper_example.yaml"
+        )))
+        .unwrap();
+        file.formation.control_rate = RATE / 2.0;
+        let slow = formation_core::Design::new(&file).unwrap();
+        let mut c = core(Timing::Reactive, 12, 10.0);
+        c.start();
+        c.reconfigure(&[], &[], Default::default(), 4, slow);
+        let x0 = c.world.state(3).unwrap().x;
+        let mut ticks = vec![];
+        for k in 0..=12u64 {
+            if !c.is_tick(k) {
+                continue;
+            }
+            ticks.push(k);
+            let t = k as f64 / RATE;
+            c.apply(sample(t));
+            c.lockstep_begin(k, Instant::now());
+            assert!((c.world.t - t).abs() < 1e-12, "t_k = k·h at tick {k}");
+            answer_all_but(&mut c, t, &[]);
+            assert!(c.lockstep_ready(k));
+            c.lockstep_end(k);
+        }
+        assert_eq!(ticks, vec![0, 1, 2, 3, 4, 6, 8, 10, 12]);
+        assert_eq!(c.grid(), formation_core::rate::TickGrid::new(4, 2));
+        // 4 ticks of 0.01 s, then 4 of 0.02 s (the last tick, 12, is not integrated past)
+        let moved = c.world.state(3).unwrap().x - x0;
+        assert!((moved - (4.0 * 0.01 + 4.0 * 0.02)).abs() < 1e-9, "moved {moved}");
+        assert_eq!(c.rate_changes.len(), 1);
+        assert_eq!((c.rate_changes[0]["tick"].as_u64(), c.rate_changes[0]["to_hz"].as_f64()), (Some(4), Some(50.0)));
     }
 
     #[test]

@@ -11,6 +11,7 @@
 //! Parameters: [`crate::settings::WorldParams`] (unknown names are rejected).
 
 use std::collections::BTreeMap;
+use std::collections::BTreeSet;
 use std::time::{Duration, Instant};
 
 use crate::core::{Event, InboxCounts, SensorFrame, StateFrame, WorldCore};
@@ -171,6 +172,30 @@ struct Node {
     token: formation_node::shutdown::ShutdownToken,
     /// the design the world senses for (issue 19: the supervisor's, once switched)
     design: formation_core::Design,
+    /// that design's own file (a rate step keeps its graph) and the team it was designed for:
+    /// (lost, lost sensing pairs, spares joined)
+    design_file: formation_core::config::FormationFile,
+    team: (BTreeSet<AgentId>, BTreeSet<formation_core::reconfig::Edge>, BTreeSet<AgentId>),
+}
+
+/// The one control rate of an announcement's members (issue 21), or what is wrong with it.
+fn announced_rate(a: &formation_core::reconfig::Announcement, nominal: f64) -> Result<f64, String> {
+    use formation_core::params::AgentParams;
+    let rates: Vec<f64> = a
+        .params
+        .values()
+        .map(|p| match p {
+            AgentParams::Leader(l) => l.control_rate,
+            AgentParams::Follower(f) => f.control_rate,
+        })
+        .collect();
+    let first = *rates.first().ok_or("no members")?;
+    if let Some(r) = rates.iter().find(|r| (**r - first).abs() > 1e-9) {
+        return Err(format!("members at different control rates ({first} and {r} Hz)"));
+    }
+    formation_core::rate::stride_of(nominal, first)
+        .map(|_| first)
+        .ok_or_else(|| format!("control_rate {first} Hz is not the world's {nominal} Hz divided by a whole number"))
 }
 
 impl Node {
@@ -209,7 +234,23 @@ impl Node {
             .map(|s| s.id)
             .filter(|k| a.params.contains_key(k) || lost.contains(k))
             .collect();
-        let r = match formation_core::reconfig::redesign_team(&self.st.file, &lost, &lost_edges, &joined) {
+        let nominal = 1.0 / self.core.h();
+        let rate = match announced_rate(&a, nominal) {
+            Ok(r) => r,
+            Err(e) => return log::warn!("world: /formation/design of epoch {} rejected: {e}", a.epoch),
+        };
+        let lost_edges_set: BTreeSet<formation_core::reconfig::Edge> = a.lost_edges.iter().copied().collect();
+        let rate_step = (lost.clone(), lost_edges_set.clone(), joined.clone()) == self.team
+            && (rate - self.design.control_rate).abs() > 1e-9;
+        let designed = if rate_step {
+            formation_core::reconfig::rate_step(&self.design_file, &lost, &lost_edges_set, &joined, rate)
+                .map_err(|e| e.to_string())
+        } else {
+            formation_core::reconfig::redesign_team(&self.st.file, &lost, &lost_edges, &joined)
+                .map_err(|e| e.to_string())
+                .and_then(|r| r.at_rate(rate).map_err(|e| e.to_string()))
+        };
+        let r = match designed {
             Ok(r) => r,
             Err(e) => return log::warn!("world: /formation/design of epoch {} rejected: no design here: {e}", a.epoch),
         };
@@ -225,7 +266,16 @@ impl Node {
         }
         let newly: std::collections::BTreeSet<AgentId> = lost.difference(self.core.lost()).copied().collect();
         let stalled = formation_core::reconfig::dependents(&self.design, &newly);
-        log::warn!(
+        if rate_step {
+            log::warn!(
+                "world: epoch {}: control rate {} Hz -> {rate} Hz from tick {} (the same design; {})",
+                a.epoch,
+                self.design.control_rate,
+                a.apply_tick,
+                a.notes.join("; ")
+            );
+        } else {
+            log::warn!(
             "world: epoch {}: agents {:?} and sensing edges {:?} lost; held still with their dependents {:?} until tick {}, then the design for {:?}",
             a.epoch,
             a.lost,
@@ -233,9 +283,12 @@ impl Node {
             stalled,
             a.apply_tick,
             r.design.ids
-        );
+            );
+        }
         self.core.reconfigure(&a.lost, &a.lost_edges, stalled, a.apply_tick, r.design.clone());
         self.design = r.design;
+        self.design_file = r.file;
+        self.team = (lost, lost_edges_set, joined);
     }
 
     /// Handle events until `ready(core)`, the deadline, the end of the inputs or an interrupt.
@@ -281,7 +334,13 @@ impl Node {
     /// Lockstep: tick k waits for every agent's command for tick k (a timeout is reported).
     async fn lockstep(&mut self) -> bool {
         self.io.clock_preamble().await;
+        let every = (self.st.rate as u64 * 5).max(1);
+        let mut next_log = 0;
         for k in 0..=self.core.steps() {
+            // a rate step (issue 21): only the control ticks of the running grid
+            if !self.core.is_tick(k) {
+                continue;
+            }
             let frame = self.core.lockstep_begin(k, Instant::now());
             let t = frame.t;
             self.io.sensors(frame);
@@ -299,8 +358,14 @@ impl Node {
                 Woke::Interrupted => return true,
             }
             self.io.state(self.core.lockstep_end(k));
-            if k % (self.st.rate as u64 * 5).max(1) == 0 {
-                log::info!("t = {t:5.1} s  max error {:.3e}", self.core.last_error());
+            // every 5 s: the first control tick at or after each multiple
+            if k >= next_log {
+                next_log = (k / every + 1) * every;
+                log::info!(
+                    "t = {:5.1} s  max error {:.3e}",
+                    (k / every * every) as f64 * self.core.h(),
+                    self.core.last_error()
+                );
             }
         }
         false
@@ -332,14 +397,17 @@ impl Node {
         interval.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Burst);
         interval.reset();
         let mut j = 0u64;
+        let every = (self.st.rate as u64 * 5).max(1);
+        let mut next_log = 0;
         loop {
             tokio::select! {
                 _ = interval.tick() => {
                     let out = self.core.realtime_substep(j, Instant::now());
                     j += 1;
                     self.io.state(out.state);
-                    if let Some(k) = out.tick.filter(|k| k % (self.st.rate as u64 * 5).max(1) == 0) {
-                        log::info!("t = {:5.1} s  max error {:.3e}  missed {}", k as f64 * self.core.h(), self.core.last_error(), self.core.record.missed);
+                    if let Some(k) = out.tick.filter(|&k| k >= next_log) {
+                        next_log = (k / every + 1) * every;
+                        log::info!("t = {:5.1} s  max error {:.3e}  missed {}", (k / every * every) as f64 * self.core.h(), self.core.last_error(), self.core.record.missed);
                     }
                     if out.done { return false; }
                     if let Some(f) = out.sensors { self.io.sensors(f); }
@@ -441,7 +509,9 @@ pub async fn run(mut shell: NodeShell) -> Result<()> {
         st.timing,
         st.timing.lookahead().max(1)
     );
-    let mut node = Node { shell, st, core, io, rx, token, design };
+    let mut design_file = st.file.clone();
+    design_file.formation.control_rate = st.rate;
+    let mut node = Node { shell, st, core, io, rx, token, design, design_file, team: Default::default() };
     node.core.sweep_path = Some(path);
     if !node.startup().await? {
         log::info!("interrupted during startup");

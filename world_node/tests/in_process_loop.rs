@@ -511,6 +511,7 @@ fn a_lost_follower_and_the_switch_equal_the_reference_across_it() {
     let schedule = ReconfigSchedule {
         sensing_lost: vec![],
         joins: vec![],
+        rates: vec![],
         losses: vec![Loss {
             lose: vec![5],
             lose_edges: vec![],
@@ -651,4 +652,98 @@ fn a_joining_spare_and_the_switch_equal_the_reference_across_it() {
     assert!(worst < 1e-8, "the distributed loop departs from the reference across the join by {worst:.3e}");
     let end = reference.survivor_max_errors()[steps as usize - 1];
     assert!((core.last_error() - end).abs() < 1e-8, "members' error {} vs the reference's {end}", core.last_error());
+}
+
+/// A rate step down and back up (issue 21): at tick 300 the supervisor steps the paper's team to
+/// 50 Hz (from tick 310), at tick 500 back to 100 Hz (from tick 520, a tick of the 50 Hz grid).
+/// The whole distributed loop in process, every follower an `agent_node::switch::FollowerSwitch`
+/// taking the announcements (its step machine in its own unit steps, mapped to the world's ticks),
+/// the leaders' steps their grids, the world's core ticking only at the control ticks. It equals
+/// the centralized reference with the same rate steps (`simulate_reconfig` with `rates:`) at
+/// every tick it ran, for every agent, and between the steps it ran every second tick.
+#[test]
+fn a_rate_step_down_and_back_up_equals_the_reference_across_it() {
+    use agent_node::switch::{FollowerSwitch, Switch};
+    use formation_core::rate::TickGrid;
+    use formation_core::reconfig::{
+        simulate_reconfig, Decision, RateStep, ReconfigSchedule, Supervisor, SupervisorConfig,
+    };
+    use formation_core::sim::YawModel;
+
+    let PaperLoop { design, traj, world, mut leaders, followers, rate, h, g0, .. } = paper_loop(Timing::Reactive);
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/paper_example.yaml");
+    let file = FormationFile::load(&path).unwrap();
+    let (margin, duration) = (10u64, 8.0);
+    let steps = (duration * rate) as u64;
+    let schedule = ReconfigSchedule {
+        rates: vec![RateStep { divisor: 2, switch_at_tick: 310 }, RateStep { divisor: 1, switch_at_tick: 520 }],
+        ..Default::default()
+    };
+    let reference = simulate_reconfig(&file, &schedule, &traj, &g0, steps, YawModel::Wrapped).unwrap();
+    let mut supervisor = Supervisor::new(file, SupervisorConfig { switch_margin_ticks: margin }).unwrap();
+    let mut followers: BTreeMap<AgentId, FollowerSwitch> =
+        followers.into_iter().map(|(k, f)| (k, FollowerSwitch::new(f, Timing::Reactive, false))).collect();
+    let mut core = lockstep_core(world, rate, duration, Timing::Reactive);
+    let mut worst: f64 = 0.0;
+    let mut ran = vec![];
+    for k in 0..=steps {
+        for (at, divisor) in [(300, 2), (500, 1)] {
+            if k == at {
+                let Decision::Switch(a) = supervisor.on_rate(divisor, k) else { panic!() };
+                for f in followers.values_mut() {
+                    assert!(matches!(f.on_design(&a, k), Ok(Switch::Pending { .. })));
+                }
+                for l in leaders.values_mut() {
+                    l.set_grid(TickGrid::new(a.apply_tick, divisor));
+                }
+                core.reconfigure(
+                    &a.lost,
+                    &a.lost_edges,
+                    Default::default(),
+                    a.apply_tick,
+                    supervisor.current().clone(),
+                );
+            }
+        }
+        if !core.is_tick(k) {
+            continue;
+        }
+        let row = ran.len();
+        ran.push(k);
+        let t = k as f64 * h;
+        let frame = core.lockstep_begin(k, Instant::now());
+        assert!((reference.traj.t[row] - t).abs() < 1e-9, "row {row}: the reference ran tick {k} too");
+        for (a, &id) in design.ids.iter().enumerate() {
+            let d = (core.world.state(id).unwrap() - reference.traj.g[row][a]).norm();
+            worst = worst.max(d);
+        }
+        if k == steps {
+            break;
+        }
+        let m = traj.eval(t);
+        let sample = Maneuver { stamp: t, s: m.s, tau: m.tau, s_dot: m.s_dot, tau_dot: m.tau_dot };
+        core.apply(Event::Maneuver(sample));
+        let commands = step_commands(&frame, k, t, sample, &mut leaders, &mut followers);
+        assert_eq!(commands.len(), 9, "tick {k}: {:?}", commands.keys().collect::<Vec<_>>());
+        for (&id, v) in &commands {
+            core.apply(command(id, t, *v));
+        }
+        assert!(core.lockstep_ready(k), "tick {k}: every command the world waits for is in");
+        core.lockstep_end(k).expect("recorded");
+    }
+    assert_eq!(ran.len(), reference.traj.t.len());
+    assert!(
+        ran.contains(&310) && !ran.contains(&311) && ran.contains(&312) && ran.contains(&520) && ran.contains(&521)
+    );
+    assert_eq!(
+        ran.len() as u64,
+        310 + 105 + (steps - 520 + 1),
+        "every tick, every second tick from 310 to 520, every tick"
+    );
+    for f in followers.values() {
+        assert_eq!((f.epoch(), f.grid()), (2, TickGrid::new(520, 1)), "follower {} back at 100 Hz", f.id());
+    }
+    eprintln!("max |g_distributed - g_reference| over {} control ticks across two rate steps: {worst:.3e}", ran.len());
+    assert!(worst < 1e-9, "the distributed loop departs from the reference across the rate steps by {worst:.3e}");
+    assert_eq!(core.rate_changes.len(), 2);
 }
