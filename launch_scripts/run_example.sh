@@ -11,7 +11,7 @@
 #          [--duration S] [--real-time-factor X] [--seed N] [--host-network] [--release|--debug]
 #          [--no-build] [--reverse-order] [--late ID:SECONDS] [--noise-pos M] [--noise-yaw RAD]
 #          [--loop-qos reliable|best_effort] [--quiet] [--hosts [--netem "delay 5ms"]] [--world-param NAME:=VALUE]... [--planner-param NAME:=VALUE]... [--installed]
-#          [--platform single_integrator|omni|diff_drive_payload] [--supervise [--join ID:T[:X,Y,PHI]]] [--secure] [--max-input-age S|auto|off]
+#          [--platform single_integrator|omni|diff_drive_payload] [--supervise [--join ID:T[:X,Y,PHI]] [--rate-steps "T:M,..."] [--rate-adapt]] [--secure] [--max-input-age S|auto|off]
 # --secure: DDS Security (issue 20): builds the nodes with the cargo feature `security` (OpenSSL
 #   compiled from source by openssl-src: a C compiler, make, perl), makes the formation's keystore in OUT/keystore
 #   (tools/make_keystore.sh: one identity per node, permissions from the formation's graph; the
@@ -29,6 +29,11 @@
 #   every 5 s, at or after T); it asks to join, and the team
 #   switches to the supervisor's design with it. ID:T:X,Y,PHI: the spare announces that nominal
 #   pose (nominal_pose:=[X, Y, PHI]); the supervisor declines one that is not the file's.
+#   --rate-steps "T:M,...": the supervisor steps the team's control rate to the nominal one / M
+#   from the first control tick at or after T s (announced 2 s ahead; the tick numbering stays
+#   nominal; M = 1: back to the nominal rate) (issue 21). --rate-adapt: it adopts its rate rule's
+#   advice (down when more than 5 % of the agent-ticks are late over 1 s, back up after 10 s
+#   below 0.5 %); without it the advice is only said.
 # --platform: every agent on this robot base model (README, "Driving real bases"): the formation file
 #   plus `platform: KIND`, written to OUT/formation.yaml and used by every process.
 # --installed: the executables of the colcon-built packages, each where `ros2 run PKG EXE` finds it:
@@ -67,7 +72,7 @@ DURATION="" RTF=1 SEED="" HOSTNET=0 PROFILE="" BUILD=1 REVERSE=0 LATE="" QUIET=0
 NOISE_POS=0 NOISE_YAW=0 LOOP_QOS=""
 MAX_AGE=""
 STEP_TIMEOUT=5 STARTUP_TIMEOUT=90 HOSTS=0 NETEM="" WORLD_EXTRA=() PLANNER_EXTRA=() INSTALLED=0
-RECORD="" PLATFORM="" SUPERVISE=0 SECURE=0 KEYSTORE="" JOIN=""
+RECORD="" PLATFORM="" SUPERVISE=0 SECURE=0 KEYSTORE="" JOIN="" RATE_STEPS="" RATE_ADAPT=0
 
 die() { echo "run_example: $*" >&2; exit 2; }
 need() { [ $# -ge 2 ] || die "$1 needs a value"; }
@@ -107,6 +112,8 @@ while [ $# -gt 0 ]; do
     --platform) need "$@"; PLATFORM=$2; shift 2 ;;
     --supervise) SUPERVISE=1; shift ;;
     --join) need "$@"; JOIN=$2; shift 2 ;;
+    --rate-steps) need "$@"; RATE_STEPS=$2; shift 2 ;;
+    --rate-adapt) RATE_ADAPT=1; shift ;;
     -h|--help) awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$0"; exit 0 ;;
     *) die "unknown option '$1' (see --help)" ;;
   esac
@@ -123,6 +130,9 @@ case "$LOOP_QOS" in reliable|best_effort) ;; *) die "--loop-qos must be reliable
 [ -z "$SCENARIO" ] || [ -f "$SCENARIO" ] || die "scenario file '$SCENARIO' not found"
 FORMATION=$(cd "$(dirname "$FORMATION")" && pwd)/$(basename "$FORMATION")
 [ -z "$KEYSTORE" ] || [ "$SECURE" = 1 ] || die "--keystore needs --secure"
+if [ -n "$RATE_STEPS" ] || [ "$RATE_ADAPT" = 1 ]; then
+  [ "$SUPERVISE" = 1 ] || die "--rate-steps and --rate-adapt need --supervise (the supervisor announces a rate step)"
+fi
 if [ -n "$JOIN" ]; then
   [ "$SUPERVISE" = 1 ] || die "--join needs --supervise (the supervisor adds the spare)"
   [ "$SECURE" = 0 ] || die "--join with --secure: the keystore (tools/make_keystore.sh) has no identity for a spare yet"
@@ -318,6 +328,8 @@ FOLLOWER_EXTRA=()
 if [ "$SUPERVISE" = 1 ]; then
   AGENT+=(-p "status_period:=0.2" -p "follow_design:=true")
   PLANNER_EXTRA+=(-p "supervise:=true")
+  [ -z "$RATE_STEPS" ] || PLANNER_EXTRA+=(-p "rate_steps:=$RATE_STEPS")
+  [ "$RATE_ADAPT" = 0 ] || PLANNER_EXTRA+=(-p "rate_adapt:=true")
   # a follower marked gps: true may be promoted to leader (issue 19): it runs with the leaders' knobs then
   FOLLOWER_EXTRA=(-p "sync_maneuver:=$SYNC" -p "maneuver_timeout:=$MTIMEOUT")
 fi

@@ -207,12 +207,19 @@ impl FollowerSwitch {
                     self.ignored += 1;
                     return Ok(vec![]);
                 }
-                let grid = *grid;
+                let (at, grid) = (*at, *grid);
                 let Some(input) = local(input, &grid) else {
                     self.ignored += 1;
                     return Ok(vec![]);
                 };
-                prev.handle(input).map(|o| world(o, &grid))
+                let out = prev.handle(input).map(|o| world(o, &grid))?;
+                if grid.stride == self.grid.stride {
+                    return Ok(out);
+                }
+                // a rate step: the previous design's predictions past the apply tick assume its
+                // own period; the new design computes those ticks (the apply tick's own is the
+                // same under either, the hold before it being the previous one's)
+                Ok(out.into_iter().filter(|o| step_of(o) <= at).collect())
             }
             _ => {
                 let grid = self.grid;
@@ -276,6 +283,12 @@ fn local(input: Input, grid: &TickGrid) -> Option<Input> {
             Input::Sweep { step: grid.to_local(step)?, stamp, sender, kind, value }
         }
     })
+}
+
+fn step_of(o: &Output) -> u64 {
+    match o {
+        Output::Sweep { step, .. } | Output::Command { step, .. } => *step,
+    }
 }
 
 /// Outputs back in the world's numbering.

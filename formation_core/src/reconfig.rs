@@ -621,6 +621,12 @@ impl Supervisor {
     /// ticks) ahead. Declined, the team running on as it is, when the divisor is the running
     /// one or the sampled laws are unstable at that rate.
     pub fn on_rate(&mut self, divisor: u64, tick: u64) -> Decision {
+        self.on_rate_at(divisor, tick, 0)
+    }
+
+    /// [`Self::on_rate`] applying from tick `at` (a planned step: a user's schedule, announced
+    /// ahead), or the first tick of the running grid the margin allows after it.
+    pub fn on_rate_at(&mut self, divisor: u64, tick: u64, at: u64) -> Decision {
         if let Some(r) = &self.stopped {
             return Decision::Ignored(format!("the team is stopped: {r}"));
         }
@@ -629,7 +635,7 @@ impl Supervisor {
             return Decision::Ignored(format!("the team already runs at 1/{divisor} of its nominal rate"));
         }
         let epoch = self.epoch + 1;
-        let apply = self.grid.at_or_after(tick + self.cfg.switch_margin_ticks * self.grid.stride);
+        let apply = self.grid.at_or_after((tick + self.cfg.switch_margin_ticks * self.grid.stride).max(at));
         let rate = self.nominal_rate() / divisor as f64;
         let proposal = rate_step(&self.current_file, &self.lost, &self.lost_edges, &self.joined, rate)
             .and_then(|r| Announcement::of(&r, epoch, apply).map(|a| (r, a)));

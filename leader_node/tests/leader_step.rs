@@ -255,3 +255,29 @@ fn pipelined_across_a_rate_step_predicts_to_the_next_tick_of_the_new_grid() {
     assert!((c.stamp - 0.06).abs() < 1e-12, "stamped t_6: {}", c.stamp);
     assert!((c.velocity - law(0.06, g6)).norm() < 1e-12, "{:?} vs {:?}", c.velocity, law(0.06, g6));
 }
+
+/// Issue 21, back up: 50 Hz from tick 1000, 100 Hz again from 2000, in lockstep (sync) with
+/// the planner's samples published up to the lookahead-th control tick (planner_node's
+/// PublishSchedule): every fix gets its commands, up to two control ticks ahead.
+#[test]
+fn pipelined_sync_across_a_step_back_up_commands_two_control_ticks_ahead() {
+    use formation_core::rate::TickGrid;
+    let mut l = LeaderStep::with_timing(params(), true, leader_node::Timing::Pipelined);
+    l.set_grid(TickGrid::new(1000, 2));
+    l.set_grid(TickGrid::new(2000, 1));
+    let mut published = 0u64;
+    let mut newest = 0u64;
+    let pose = Vector3::new(3.0, 1.0, 0.5);
+    for k in (1990..2000).step_by(2).chain(2000..2006) {
+        // the planner at clock k: samples up to the 2nd control tick after k
+        let horizon = l.next_tick(l.next_tick(k));
+        let mut out = vec![];
+        while published < horizon {
+            published = if published == 0 { k } else { published + 1 };
+            out.extend(l.on_maneuver(maneuver(published as f64 / 100.0)).unwrap());
+        }
+        out.extend(l.on_fix(Fix { step: k, stamp: k as f64 / 100.0, pose }).unwrap());
+        newest = newest.max(out.iter().map(|c| c.step).max().unwrap_or(0));
+        assert!(newest >= l.next_tick(l.next_tick(k)).min(k + 4) || k == 1990, "at tick {k}: newest command {newest}");
+    }
+}

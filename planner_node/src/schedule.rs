@@ -18,6 +18,8 @@ pub struct PublishSchedule {
     next_ns: i64,
     /// stamp (ns) of the furthest sample published
     ahead_until: Option<i64>,
+    /// the team's control ticks (issue 21, the rate step; ticks of `period_ns`), by origin
+    grids: Vec<formation_core::rate::TickGrid>,
 }
 
 /// What one tick asks for.
@@ -38,7 +40,34 @@ impl PublishSchedule {
             last_tick: None,
             next_ns: i64::MIN,
             ahead_until: None,
+            grids: vec![Default::default()],
         }
+    }
+
+    /// From tick `grid.origin` on the team's control ticks are `grid`'s (the supervisor's rate
+    /// step): the horizon is the `lookahead_ticks`-th control tick after a tick, so that a
+    /// leader predicting over a longer period still has its samples.
+    pub fn set_grid(&mut self, grid: formation_core::rate::TickGrid) {
+        if self.grids.last() == Some(&grid) {
+            return;
+        }
+        self.grids.retain(|g| g.origin < grid.origin);
+        self.grids.push(grid);
+    }
+
+    /// The `lookahead_ticks`-th control tick after the tick at `ns` (ns).
+    fn horizon(&self, ns: i64) -> i64 {
+        let p = self.period_ns;
+        let plain = ns.saturating_add(self.lookahead_ticks.saturating_mul(p));
+        if ns < 0 || self.grids.len() == 1 && self.grids[0] == Default::default() {
+            return plain;
+        }
+        let mut k = (ns.div_euclid(p)) as u64;
+        for _ in 0..self.lookahead_ticks {
+            let g = self.grids.iter().rev().find(|g| g.origin <= k).copied().unwrap_or_default();
+            k = g.next(k);
+        }
+        plain.max((k as i64).saturating_mul(p))
     }
 
     /// The newest tick seen (ns).
@@ -59,7 +88,7 @@ impl PublishSchedule {
             return plan;
         }
         let p = self.period_ns;
-        let horizon = ns.saturating_add(self.lookahead_ticks.saturating_mul(p));
+        let horizon = self.horizon(ns);
         let first = match self.ahead_until {
             Some(a) if a > ns => a.saturating_add(p),
             _ if self.lookahead_ticks == 0 => ns,
@@ -101,6 +130,21 @@ mod tests {
         // every stamp up to the horizon published exactly once
         let all: Vec<i64> = got.concat();
         assert_eq!(all, (1..=4).map(|k| k * MS10).collect::<Vec<_>>());
+    }
+
+    /// A rate step to every second tick from tick 4 (issue 21): the clock comes at 0..=4, 6, 8;
+    /// with a lookahead of 2 the horizon at tick 3 is tick 6 (4, then 6 on the new grid) and at 4
+    /// it is 8: every sample up to it, once each.
+    #[test]
+    fn across_a_rate_step_the_horizon_is_the_lookahead_th_control_tick() {
+        let mut s = PublishSchedule::new(MS10, 2);
+        s.set_grid(formation_core::rate::TickGrid::new(4, 2));
+        let got: Vec<Vec<i64>> = [0, 1, 2, 3, 4, 6, 8].iter().map(|&k| s.on_tick(k * MS10).publish).collect();
+        let k = |v: &[i64]| v.iter().map(|ns| ns / MS10).collect::<Vec<_>>();
+        assert_eq!(
+            got.iter().map(|v| k(v)).collect::<Vec<_>>(),
+            vec![vec![1, 2], vec![3], vec![4], vec![5, 6], vec![7, 8], vec![9, 10], vec![11, 12]]
+        );
     }
 
     #[test]

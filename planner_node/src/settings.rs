@@ -63,6 +63,12 @@ pub struct PlannerParams {
     pub agent_silence_timeout: f64,
     /// supervisor: ticks between the evidence and the new design's first tick
     pub switch_margin_ticks: i64,
+    /// supervisor: planned control rate steps (issue 21), "T:DIVISOR,…" (s of sim/clock time,
+    /// the nominal rate divided by a whole number from the first control tick at or after T)
+    pub rate_steps: String,
+    /// supervisor: adopt the rate rule's advice (issue 21: step the team's rate down when its
+    /// late commands persist, back up when they stop); false: the advice is only said
+    pub rate_adapt: bool,
 }
 
 impl Default for PlannerParams {
@@ -89,6 +95,8 @@ impl Default for PlannerParams {
             supervise: false,
             agent_silence_timeout: 1.0,
             switch_margin_ticks: 10,
+            rate_steps: String::new(),
+            rate_adapt: false,
         }
     }
 }
@@ -117,10 +125,35 @@ pub struct Settings {
 }
 
 /// `supervise:=true`: the supervisor's knobs, checked.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct SuperviseSettings {
     pub silence: f64,
     pub switch_margin_ticks: u64,
+    /// planned rate steps: (s, divisor), in time
+    pub rate_steps: Vec<(f64, u64)>,
+    pub rate_adapt: bool,
+}
+
+/// `rate_steps` ("T:DIVISOR,…"): each T a finite time ≥ 0 after the previous one, each divisor
+/// a whole number ≥ 1; what is wrong named.
+pub fn parse_rate_steps(text: &str) -> Result<Vec<(f64, u64)>, String> {
+    let mut out: Vec<(f64, u64)> = Vec::new();
+    for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let (t, d) = item.split_once(':').ok_or_else(|| format!("`{item}` is not T:DIVISOR"))?;
+        let t: f64 = t.trim().parse().map_err(|_| format!("`{item}`: time `{t}` is not a number"))?;
+        let d: u64 = d.trim().parse().map_err(|_| format!("`{item}`: divisor `{d}` is not a whole number"))?;
+        if !(t.is_finite() && t >= 0.0) {
+            return Err(format!("`{item}`: the time must be a finite number of seconds >= 0"));
+        }
+        if d == 0 {
+            return Err(format!("`{item}`: the divisor must be at least 1 (1: the nominal rate)"));
+        }
+        if out.last().is_some_and(|&(p, _)| t <= p) {
+            return Err(format!("`{item}`: the steps must be in time, each after the previous"));
+        }
+        out.push((t, d));
+    }
+    Ok(out)
 }
 
 /// A parameter the planner cannot run with, or a formation it cannot plan for.
@@ -130,12 +163,18 @@ pub enum SettingsError {
     NoFormationFile,
     #[error("parameter {name} = {value}: {why}")]
     Bad { name: &'static str, value: String, why: &'static str },
+    #[error("parameter {name} = {value:?}: {why}")]
+    BadText { name: &'static str, value: String, why: String },
     #[error("loading {path}: {source}")]
     Load { path: String, source: formation_core::FormationError },
     #[error("resolving theta: auto (design): {0}")]
     Design(formation_core::FormationError),
     #[error("{what}: {source}")]
     Planner { what: &'static str, source: crate::PlannerError },
+}
+
+fn bad_text(name: &'static str, value: &str, why: &str) -> SettingsError {
+    SettingsError::BadText { name, value: value.to_string(), why: why.to_string() }
 }
 
 fn bad(name: &'static str, value: impl std::fmt::Display, why: &'static str) -> SettingsError {
@@ -173,9 +212,19 @@ impl Settings {
         if !(0..=1_000_000).contains(&p.switch_margin_ticks) {
             return Err(bad("switch_margin_ticks", p.switch_margin_ticks, "must be 0 ..= 1000000"));
         }
+        let rate_steps = parse_rate_steps(&p.rate_steps).map_err(|why| bad_text("rate_steps", &p.rate_steps, &why))?;
+        if !p.supervise && (!rate_steps.is_empty() || p.rate_adapt) {
+            return Err(bad_text(
+                if p.rate_adapt { "rate_adapt" } else { "rate_steps" },
+                if p.rate_adapt { "true" } else { &p.rate_steps },
+                "needs supervise:=true (the supervisor announces a rate step)",
+            ));
+        }
         let supervise = p.supervise.then_some(SuperviseSettings {
             silence: p.agent_silence_timeout,
             switch_margin_ticks: p.switch_margin_ticks as u64,
+            rate_steps,
+            rate_adapt: p.rate_adapt,
         });
         Ok(Settings {
             formation_file: PathBuf::from(p.formation_file),

@@ -78,7 +78,16 @@ impl Supervise {
             file.formation.control_rate = st.publish_rate;
         }
         let cfg = SupervisorConfig { switch_margin_ticks: s.switch_margin_ticks };
-        let core = SuperviseCore::new(file, cfg, s.silence).map_err(ShellError::Supervisor)?;
+        let core = SuperviseCore::new(file, cfg, s.silence)
+            .map_err(ShellError::Supervisor)?
+            .with_rate_steps(&s.rate_steps, s.rate_adapt);
+        if !s.rate_steps.is_empty() || s.rate_adapt {
+            log::info!(
+                "supervisor: rate steps planned {:?} (s, divisor); the rate rule's advice {}",
+                s.rate_steps,
+                if s.rate_adapt { "adopted (rate_adapt:=true)" } else { "only said (rate_adapt:=false)" }
+            );
+        }
         log::info!(
             "supervisor: watching /agent_<k>/status of agents {:?} and spares {:?} (silence {} s, switch margin {} ticks); designs on /formation/design",
             core.supervisor().current().ids,
@@ -104,6 +113,16 @@ impl Supervise {
         let header = Header { stamp: now, frame_id: self.frame_id.clone() };
         for d in decisions {
             let msg = match d {
+                Decision::Switch(a) if a.notes.iter().any(|n| n.starts_with("control rate")) => {
+                    log::warn!(
+                        "supervisor: epoch {}: {}, fingerprint {}, from tick {}",
+                        a.epoch,
+                        a.notes.join("; "),
+                        a.fingerprint,
+                        a.apply_tick
+                    );
+                    formation_node::design_msg::switch_msg(&a, header.clone())
+                }
                 Decision::Switch(a) => {
                     log::warn!(
                         "supervisor: epoch {}: agents {:?} lost; new design for {:?} (leaders {:?}, theta {}{}), fingerprint {}, from tick {}{}",
@@ -148,15 +167,15 @@ impl Supervise {
             Ok(hb) => {
                 let wall = self.wall();
                 if let Some(a) = self.core.on_heartbeat(&hb, wall) {
-                    // advice only: the step itself is not built yet (docs/DESIGN.md, "The rate step-down")
+                    // adopted at the next check (rate_adapt:=true), else only said
                     self.rate_advice += 1;
                     if said(self.rate_advice, 10) {
-                        log::warn!(
-                            "supervisor: rate: {} (advice only: the step-down is not built yet, the team runs on at {} Hz; {} so far)",
-                            a.why,
-                            a.from_rate,
-                            self.rate_advice
-                        );
+                        let what = if self.core.adapts() {
+                            "adopting it".to_string()
+                        } else {
+                            format!("advice only (rate_adapt:=false): the team runs on at {} Hz", a.from_rate)
+                        };
+                        log::warn!("supervisor: rate: {} ({what}; {} so far)", a.why, self.rate_advice);
                     }
                 }
             }
@@ -801,7 +820,7 @@ pub async fn run(mut shell: NodeShell) -> Result<(), ShellError> {
     let glue = ActionGlue::new(&mut shell)?;
     let mut inbox: Inbox<Event> = Inbox::new(reader::DEFAULT_CAPACITY);
     let supervise = match st.supervise {
-        Some(s) => Some(Supervise::start(&mut shell, &st, s)?),
+        Some(ref s) => Some(Supervise::start(&mut shell, &st, s.clone())?),
         None => None,
     };
     // the members' heartbeats and the spares' (a spare asks to join on its status topic)
@@ -874,6 +893,8 @@ impl Node {
                     if let Some(s) = &mut self.supervise {
                         let t = self.core.t(&now);
                         s.on_check(now, &self.core.planner, t);
+                        // a rate step: the samples go out as far ahead as the leaders predict
+                        self.schedule.set_grid(s.core.supervisor().grid());
                     }
                 }
                 _ = timer.tick(), if !self.sim => self.on_timer(formation_node::clock::to_msg(shell.now())),

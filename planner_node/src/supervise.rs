@@ -99,7 +99,17 @@ pub struct SuperviseCore {
     /// the rate step-down's rule over the members' late commands (None: the design's rate is
     /// below the rule's floor)
     rate: Option<RateGovernor>,
+    /// planned rate steps still to come: (the tick they apply from, divisor), in time
+    rate_plan: std::collections::VecDeque<(u64, u64)>,
+    /// adopt the rule's advice (`rate_adapt`)
+    adapt: bool,
+    /// advice to adopt at the next check (the divisor)
+    advised: Option<u32>,
 }
+
+/// A planned rate step is announced this long (s of the team's clock) before its tick, so that
+/// every node has it in time however fast a lockstep world runs.
+pub const RATE_STEP_LEAD_S: f64 = 2.0;
 
 impl SuperviseCore {
     /// `silence`: s (wall) without a heartbeat before a member is declared silent.
@@ -119,16 +129,47 @@ impl SuperviseCore {
             joining: BTreeMap::new(),
             declined: BTreeSet::new(),
             rate,
+            rate_plan: Default::default(),
+            adapt: false,
+            advised: None,
         })
+    }
+
+    /// Planned rate steps (`steps`: (s, divisor), in time) and whether the rate rule's advice is
+    /// adopted (issue 21).
+    pub fn with_rate_steps(mut self, steps: &[(f64, u64)], adapt: bool) -> SuperviseCore {
+        let nominal = self.sup.nominal_rate();
+        self.rate_plan = steps.iter().map(|&(t, d)| ((t * nominal - 1e-9).ceil().max(0.0) as u64, d)).collect();
+        self.adapt = adapt;
+        self
+    }
+
+    /// Does the supervisor adopt the rate rule's advice?
+    pub fn adapts(&self) -> bool {
+        self.adapt
+    }
+
+    /// A rate step decided at `wall`: the grace of a switch, the rule judging at the new rate.
+    fn rate_stepped(&mut self, d: Decision, divisor: u64, epoch: u32, wall: f64, out: &mut Vec<Decision>) {
+        if self.sup.epoch() != epoch {
+            self.switching(&d, wall);
+            self.reported.clear();
+            self.pending.clear();
+            if let Some(r) = self.rate.as_mut() {
+                r.adopt(divisor as u32, wall);
+            }
+        }
+        out.push(d);
     }
 
     pub fn supervisor(&self) -> &Supervisor {
         &self.sup
     }
 
-    /// The control tick at clock time `t` (s) of the design the team runs.
+    /// The control tick at clock time `t` (s): the numbering is the nominal rate's, whatever
+    /// rate the team runs at (issue 21).
     pub fn tick_at(&self, t: f64) -> u64 {
-        (t.max(0.0) * self.sup.current().control_rate).round() as u64
+        (t.max(0.0) * self.sup.nominal_rate()).round() as u64
     }
 
     fn member(&self, k: AgentId) -> bool {
@@ -186,7 +227,11 @@ impl SuperviseCore {
             self.pending.retain(|(r, _), _| *r != hb.agent_id);
         }
         let team = self.sup.current().ids.iter().filter(|k| !self.sup.lost().contains(k)).count();
-        self.rate.as_mut()?.on_report(wall, hb.agent_id, hb.late_commands, team)
+        let advice = self.rate.as_mut()?.on_report(wall, hb.agent_id, hb.late_commands, team)?;
+        if self.adapt {
+            self.advised = Some(advice.to_divisor);
+        }
+        Some(advice)
     }
 
     /// Is the wait of `a` and `b` explained by another agent? Following the waits (each stopped
@@ -227,6 +272,22 @@ impl SuperviseCore {
         vet: &dyn Fn(&formation_core::reconfig::Redesign) -> Result<(), formation_core::reconfig::Refusal>,
     ) -> Vec<Decision> {
         let mut out = Vec::new();
+        // planned rate steps, announced ahead of their tick; then the rule's advice (adapt)
+        let lead = (RATE_STEP_LEAD_S * self.sup.nominal_rate()) as u64;
+        while let Some(&(at, divisor)) = self.rate_plan.front() {
+            if tick + lead < at {
+                break;
+            }
+            self.rate_plan.pop_front();
+            let epoch = self.sup.epoch();
+            let d = self.sup.on_rate_at(divisor, tick, at);
+            self.rate_stepped(d, divisor, epoch, wall, &mut out);
+        }
+        if let Some(divisor) = self.advised.take() {
+            let epoch = self.sup.epoch();
+            let d = self.sup.on_rate(divisor as u64, tick);
+            self.rate_stepped(d, divisor as u64, epoch, wall, &mut out);
+        }
         // a spare asking to join: one decision each (a new design, or declined for good)
         for (id, nominal) in std::mem::take(&mut self.joining) {
             let epoch = self.sup.epoch();
@@ -370,6 +431,55 @@ mod tests {
         let mut c = core();
         assert!(run(&mut c, &[10, 11], false).is_empty(), "no members");
         assert!(run(&mut c, &[10], true).is_empty(), "a joining spare");
+    }
+
+    /// Issue 21: a planned step (5 s: divisor 2) is announced `RATE_STEP_LEAD_S` ahead and
+    /// applies at its tick; with `rate_adapt` the rule's advice is adopted at the next check (a
+    /// step down at the advised divisor, on the running grid), and without it nothing changes.
+    #[test]
+    fn planned_rate_steps_and_adopted_advice_are_announced_on_the_grid() {
+        use formation_core::rate::TickGrid;
+        let switch = |d: &[Decision]| match d {
+            [Decision::Switch(a)] => (**a).clone(),
+            d => panic!("{d:?}"),
+        };
+        let mut c = core().with_rate_steps(&[(5.0, 2), (9.0, 1)], false);
+        assert!(c.on_check(0.1, 299).is_empty(), "2 s ahead of tick 500, not before");
+        let a = switch(&c.on_check(0.2, 300));
+        assert_eq!((a.epoch, a.apply_tick), (1, 500));
+        assert_eq!(c.supervisor().grid(), TickGrid::new(500, 2));
+        assert!(c.on_check(0.3, 301).is_empty());
+        let b = switch(&c.on_check(0.4, 700));
+        assert_eq!((b.epoch, b.apply_tick, c.supervisor().grid()), (2, 900, TickGrid::new(900, 1)));
+        assert_eq!(c.tick_at(9.0), 900, "the numbering stays the nominal rate's");
+        // advice adopted
+        let hb = |k, late| Heartbeat {
+            agent_id: k,
+            safe_stop: false,
+            joining: false,
+            stale_inputs: vec![],
+            nominal: None,
+            late_commands: late,
+        };
+        for adapt in [false, true] {
+            let mut c = core().with_rate_steps(&[], adapt);
+            let mut decided = vec![];
+            for i in 0..=12u64 {
+                let wall = i as f64 * 0.1;
+                for k in 1..=9 {
+                    c.on_heartbeat(&hb(k, i), wall);
+                }
+                decided.extend(c.on_check(wall, 100 + i));
+            }
+            if adapt {
+                let a = switch(&decided);
+                assert_eq!((a.epoch, a.apply_tick), (1, 120), "advised at 1.0 s (tick 110) + the margin");
+                assert_eq!(c.supervisor().grid(), TickGrid::new(120, 2));
+            } else {
+                assert!(decided.is_empty(), "{decided:?}");
+                assert_eq!(c.supervisor().epoch(), 0);
+            }
+        }
     }
 
     #[test]

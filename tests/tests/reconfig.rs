@@ -88,7 +88,25 @@ fn against_reference(
     let mut sched = String::new();
     let mut joins = String::new();
     let (mut before, mut edges_before): (Vec<u64>, Vec<serde_json::Value>) = (Vec::new(), Vec::new());
+    // issue 21: a rate step is an epoch of its own (the same team at another control rate)
+    let nominal = summary["rate"].as_f64().unwrap();
+    let mut rate = nominal;
+    let mut rates = String::new();
     for r in rc.as_array().unwrap() {
+        let r_rate = r["control_rate"].as_f64().unwrap_or(rate);
+        if (r_rate - rate).abs() > 1e-9 {
+            let same_team = r["lost"].as_array().unwrap().len() == before.len()
+                && r["lost_edges"].as_array().map_or(0, Vec::len) == edges_before.len()
+                && r["joined"].as_array().is_none_or(Vec::is_empty);
+            assert!(same_team, "a rate step changes nothing else: {r}");
+            rates += &format!(
+                "  - {{ divisor: {}, switch_at_tick: {} }}\n",
+                (nominal / r_rate).round(),
+                r["switch_at_tick"]
+            );
+            rate = r_rate;
+            continue;
+        }
         let lost: Vec<u64> = r["lost"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).collect();
         let new: Vec<String> = lost.iter().filter(|k| !before.contains(k)).map(|k| k.to_string()).collect();
         let edges = r["lost_edges"].as_array().cloned().unwrap_or_default();
@@ -135,6 +153,10 @@ fn against_reference(
             sched += &format!("  - {{ edge: {}, tick: {} }}\n", c["edge"], c["tick"]);
         }
     }
+    if !rates.is_empty() {
+        sched += "rates:\n";
+        sched += &rates;
+    }
     if sched.is_empty() {
         sched = "joins: []\n".into(); // no change: the reference is the plain run
     }
@@ -174,6 +196,36 @@ fn against_reference(
     eprintln!("lockstep across the switches: max relative difference from the reference {worst:.3e}; members' error at the end {end:.3e}");
     assert!(end < 1e-2, "members' error at the end {end:e}");
     worst
+}
+
+/// Issue 21, the rate step: the supervisor steps the paper's team down to 50 Hz at t = 10 s and
+/// back up to 100 Hz at 20 s (`--rate-steps 10:2,20:1`), pipelined lockstep processes: the world
+/// ticks every second tick in between (1000 + 500 + 1001 rows), each node switches at the
+/// announced ticks, and the run equals `formation simulate --reconfigure` with the recorded rate
+/// steps (`rates:`) to 1e-9, with no step timeout.
+#[test]
+fn lockstep_a_rate_step_down_and_back_up_equals_the_reference() {
+    let dir = KeptDir::new("formation-reconfig-rate-");
+    let out = dir.path().join("run");
+    let args =
+        ["--mode", "lockstep", "--timing", "pipelined", "--duration", "30", "--supervise", "--rate-steps", "10:2,20:1"];
+    let mut run = spawn_example(&out, 58, &args).unwrap();
+    let st = run.wait_until(Instant::now() + Duration::from_secs(600), "run_example.sh").unwrap();
+    assert!(st.success(), "{}", std::fs::read_to_string(out.with_extension("console.log")).unwrap_or_default());
+    let summary = read_json(&out.join("summary.json")).unwrap();
+    let changes: Vec<(u64, f64)> = summary["rate_changes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| (c["tick"].as_u64().unwrap(), c["to_hz"].as_f64().unwrap()))
+        .collect();
+    assert_eq!(changes, vec![(1000, 50.0), (2000, 100.0)], "{}", summary["rate_changes"]);
+    assert_eq!(summary["steps_recorded"].as_u64(), Some(1000 + 500 + 1001));
+    assert_eq!(summary["step_timeouts"].as_u64(), Some(0), "no node left the world waiting at a step");
+    let worst = against_reference(&dir, &paper_example(), 30, &summary, &[]);
+    assert!(worst < 1e-9, "the processes depart from the reference across the rate steps by {worst:.3e}");
+    let planner = std::fs::read_to_string(out.join("logs/planner.log")).unwrap();
+    assert!(planner.contains("control rate 100 Hz -> 50 Hz") && planner.contains("control rate 50 Hz -> 100 Hz"));
 }
 
 #[test]

@@ -84,6 +84,9 @@ pub struct Timeout {
     pub planner_missing: bool,
     /// the planner declared lost now, after this total wait (s)
     pub planner_lost: Option<f64>,
+    /// the command stamp waited for (s), and each missing agent's newest (None: none yet)
+    pub wanted: f64,
+    pub newest: Vec<Option<f64>>,
 }
 
 /// What one realtime substep produced.
@@ -852,10 +855,27 @@ impl WorldCore {
         publish.then_some(StateFrame { t, step, s: m.s, tau: m.tau, rows, max_error, missed: self.record.missed })
     }
 
-    /// Lockstep: may the world integrate from tick `t`? Reactive: every live agent's command for
-    /// t is held. Ahead timing: also the command for t + lookahead is in (unless `last`).
-    fn all_answered(&self, t: f64, last: bool) -> bool {
+    /// How far ahead of tick time `t` the world waits for commands (s): the lookahead, but not
+    /// past the last control tick before a pending switch's apply tick — the running design's
+    /// steps cannot compute that tick's command (its sweep messages belong to the new design),
+    /// and the new design's steps start from its apply tick's measurements.
+    fn wait_ahead(&self, t: f64) -> f64 {
         let ahead = self.ahead_s();
+        let k = (t / self.h).round() as u64;
+        match &self.switch {
+            Some((at, _)) if k < *at => {
+                let before = at.saturating_sub(self.grid.stride).max(k);
+                ahead.min((before - k) as f64 * self.h)
+            }
+            _ => ahead,
+        }
+    }
+
+    /// Lockstep: may the world integrate from tick `t`? Reactive: every live agent's command for
+    /// t is held. Ahead timing: also the command for t + lookahead is in (unless `last`; not past
+    /// a pending switch, [`Self::wait_ahead`]).
+    fn all_answered(&self, t: f64, last: bool) -> bool {
+        let ahead = self.wait_ahead(t);
         self.world.ids().iter().filter(|&&id| !self.liveness.is_dead(id) && !self.held_still(id)).all(|&id| {
             if self.latency > 0.0 {
                 let want = if last { t } else { t + ahead };
@@ -889,7 +909,7 @@ impl WorldCore {
     /// dead once their total wait passes the dead-agent timeout); the world goes on.
     pub fn lockstep_timeout(&mut self, k: u64, waited: f64) -> Timeout {
         let t = self.tick_t;
-        let lookahead = if k < self.steps { self.ahead_s() } else { 0.0 };
+        let lookahead = if k < self.steps { self.wait_ahead(t) } else { 0.0 };
         self.record.step_timeouts += 1;
         let missing: Vec<AgentId> = self
             .world
@@ -910,7 +930,8 @@ impl WorldCore {
             Some(Some(Change::Dead { waited, .. })) => Some(waited),
             _ => None,
         };
-        Timeout { missing, declared_dead, planner_missing, planner_lost }
+        let newest = missing.iter().map(|&id| self.newest_command(id)).collect();
+        Timeout { missing, declared_dead, planner_missing, planner_lost, wanted: t + lookahead, newest }
     }
 
     /// Lockstep tick k is done: record it, then integrate to t_{k+1} (not after the last tick).

@@ -176,11 +176,14 @@ pub fn log_timeout(k: u64, t: f64, timeout: Duration, dead_after: f64, out: &Tim
     if let Some(waited) = out.planner_lost {
         log::warn!("the planner declared lost at t = {t:.3} s after {waited:.1} s of waiting in total (dead_agent_timeout {dead_after} s): no longer waited for, its last s, τ held");
     }
+    let newest: Vec<String> = out.newest.iter().map(|s| s.map_or("none".into(), |s| format!("{s:.3}"))).collect();
     log::warn!(
-        "step {k} (t = {t:.3} s): timeout after {:.1} s waiting for agents {:?}{}",
+        "step {k} (t = {t:.3} s): timeout after {:.1} s waiting for agents {:?}{} (commands up to t = {:.3} s wanted; their newest: {})",
         timeout.as_secs_f64(),
         out.missing,
-        if out.planner_missing { " and the planner" } else { "" }
+        if out.planner_missing { " and the planner" } else { "" },
+        out.wanted,
+        newest.join(", ")
     );
 }
 
