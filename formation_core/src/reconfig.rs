@@ -1291,6 +1291,31 @@ fn degrade(d: &Design, gone: &BTreeSet<AgentId>, edges_lost_at: &BTreeMap<Edge, 
     }
 }
 
+/// One row of a reconfigured run: the states (yaw on the branch of each target when wrapped)
+/// and the targets at `t`.
+fn record_row(traj: &mut Trajectory, t: f64, g: &[Vector3<f64>], target: &[Vector3<f64>], yaw: YawModel) {
+    traj.t.push(t);
+    traj.g.push(
+        g.iter()
+            .zip(target)
+            .map(|(x, gs)| match yaw {
+                YawModel::Linear => *x,
+                YawModel::Wrapped => Vector3::new(x[0], x[1], gs[2] + wrap_angle(x[2] - gs[2])),
+            })
+            .collect(),
+    );
+    traj.g_star.push(target.to_vec());
+}
+
+/// The control ticks of `design` from tick `from` (its rate a whole divisor of `nominal`).
+fn grid_of(nominal: f64, from: u64, design: &Design) -> Result<crate::rate::TickGrid, FormationError> {
+    let stride = crate::rate::stride_of(nominal, design.control_rate).ok_or_else(|| FormationError::Invalid {
+        item: "simulation".into(),
+        message: format!("rate {} Hz is not the nominal {nominal} Hz divided by a whole number", design.control_rate),
+    })?;
+    Ok(crate::rate::TickGrid::new(from, stride))
+}
+
 /// The sampled law (zero-order hold at `design`'s control rate) from `g0` (by index in `base`'s
 /// ids) over `ticks` control ticks, with the agents lost and the designs switched as `schedule`
 /// says (module documentation). Each switch's design is [`redesign`]'s for everyone lost so far;
@@ -1341,16 +1366,7 @@ pub fn simulate_reconfig(
     for k in 0..=ticks {
         while seg + 1 < designs.len() && designs[seg + 1].0 <= k {
             seg += 1;
-            let stride = crate::rate::stride_of(nominal_rate, designs[seg].1.control_rate).ok_or_else(|| {
-                FormationError::Invalid {
-                    item: "simulation".into(),
-                    message: format!(
-                        "rate {} Hz is not the nominal {} Hz divided by a whole number",
-                        designs[seg].1.control_rate, nominal_rate
-                    ),
-                }
-            })?;
-            grid = crate::rate::TickGrid::new(designs[seg].0, stride);
+            grid = grid_of(nominal_rate, designs[seg].0, &designs[seg].1)?;
         }
         if !grid.contains(k) {
             continue;
@@ -1365,17 +1381,7 @@ pub fn simulate_reconfig(
                 last_target[a] = crate::geometry::target(&d.nominal[j], d.theta, &m.s, &m.tau);
             }
         }
-        traj.t.push(t);
-        traj.g.push(
-            g.iter()
-                .zip(&last_target)
-                .map(|(x, gs)| match yaw {
-                    YawModel::Linear => *x,
-                    YawModel::Wrapped => Vector3::new(x[0], x[1], gs[2] + wrap_angle(x[2] - gs[2])),
-                })
-                .collect(),
-        );
-        traj.g_star.push(last_target.clone());
+        record_row(&mut traj, t, &g, &last_target, yaw);
         if k == ticks {
             break;
         }

@@ -134,22 +134,31 @@ pub struct SuperviseSettings {
     pub rate_adapt: bool,
 }
 
+/// What is wrong with one item of `rate_steps`.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("`{item}`: {why}")]
+pub struct RateStepsError {
+    pub item: String,
+    pub why: String,
+}
+
 /// `rate_steps` ("T:DIVISOR,…"): each T a finite time ≥ 0 after the previous one, each divisor
 /// a whole number ≥ 1; what is wrong named.
-pub fn parse_rate_steps(text: &str) -> Result<Vec<(f64, u64)>, String> {
+pub fn parse_rate_steps(text: &str) -> Result<Vec<(f64, u64)>, RateStepsError> {
     let mut out: Vec<(f64, u64)> = Vec::new();
     for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-        let (t, d) = item.split_once(':').ok_or_else(|| format!("`{item}` is not T:DIVISOR"))?;
-        let t: f64 = t.trim().parse().map_err(|_| format!("`{item}`: time `{t}` is not a number"))?;
-        let d: u64 = d.trim().parse().map_err(|_| format!("`{item}`: divisor `{d}` is not a whole number"))?;
+        let bad = |why: String| RateStepsError { item: item.to_string(), why };
+        let (t, d) = item.split_once(':').ok_or_else(|| bad("is not T:DIVISOR".into()))?;
+        let t: f64 = t.trim().parse().map_err(|_| bad(format!("time `{t}` is not a number")))?;
+        let d: u64 = d.trim().parse().map_err(|_| bad(format!("divisor `{d}` is not a whole number")))?;
         if !(t.is_finite() && t >= 0.0) {
-            return Err(format!("`{item}`: the time must be a finite number of seconds >= 0"));
+            return Err(bad("the time must be a finite number of seconds >= 0".into()));
         }
         if d == 0 {
-            return Err(format!("`{item}`: the divisor must be at least 1 (1: the nominal rate)"));
+            return Err(bad("the divisor must be at least 1 (1: the nominal rate)".into()));
         }
         if out.last().is_some_and(|&(p, _)| t <= p) {
-            return Err(format!("`{item}`: the steps must be in time, each after the previous"));
+            return Err(bad("the steps must be in time, each after the previous".into()));
         }
         out.push((t, d));
     }
@@ -212,7 +221,8 @@ impl Settings {
         if !(0..=1_000_000).contains(&p.switch_margin_ticks) {
             return Err(bad("switch_margin_ticks", p.switch_margin_ticks, "must be 0 ..= 1000000"));
         }
-        let rate_steps = parse_rate_steps(&p.rate_steps).map_err(|why| bad_text("rate_steps", &p.rate_steps, &why))?;
+        let rate_steps =
+            parse_rate_steps(&p.rate_steps).map_err(|e| bad_text("rate_steps", &p.rate_steps, &e.to_string()))?;
         if !p.supervise && (!rate_steps.is_empty() || p.rate_adapt) {
             return Err(bad_text(
                 if p.rate_adapt { "rate_adapt" } else { "rate_steps" },

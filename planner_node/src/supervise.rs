@@ -149,6 +149,26 @@ impl SuperviseCore {
         self.adapt
     }
 
+    /// Planned rate steps, announced `RATE_STEP_LEAD_S` ahead of their tick; then the rule's
+    /// advice (with `rate_adapt`).
+    fn rate_checks(&mut self, wall: f64, tick: u64, out: &mut Vec<Decision>) {
+        let lead = (RATE_STEP_LEAD_S * self.sup.nominal_rate()) as u64;
+        while let Some(&(at, divisor)) = self.rate_plan.front() {
+            if tick + lead < at {
+                break;
+            }
+            self.rate_plan.pop_front();
+            let epoch = self.sup.epoch();
+            let d = self.sup.on_rate_at(divisor, tick, at);
+            self.rate_stepped(d, divisor, epoch, wall, out);
+        }
+        if let Some(divisor) = self.advised.take() {
+            let epoch = self.sup.epoch();
+            let d = self.sup.on_rate(divisor as u64, tick);
+            self.rate_stepped(d, divisor as u64, epoch, wall, out);
+        }
+    }
+
     /// A rate step decided at `wall`: the grace of a switch, the rule judging at the new rate.
     fn rate_stepped(&mut self, d: Decision, divisor: u64, epoch: u32, wall: f64, out: &mut Vec<Decision>) {
         if self.sup.epoch() != epoch {
@@ -272,22 +292,7 @@ impl SuperviseCore {
         vet: &dyn Fn(&formation_core::reconfig::Redesign) -> Result<(), formation_core::reconfig::Refusal>,
     ) -> Vec<Decision> {
         let mut out = Vec::new();
-        // planned rate steps, announced ahead of their tick; then the rule's advice (adapt)
-        let lead = (RATE_STEP_LEAD_S * self.sup.nominal_rate()) as u64;
-        while let Some(&(at, divisor)) = self.rate_plan.front() {
-            if tick + lead < at {
-                break;
-            }
-            self.rate_plan.pop_front();
-            let epoch = self.sup.epoch();
-            let d = self.sup.on_rate_at(divisor, tick, at);
-            self.rate_stepped(d, divisor, epoch, wall, &mut out);
-        }
-        if let Some(divisor) = self.advised.take() {
-            let epoch = self.sup.epoch();
-            let d = self.sup.on_rate(divisor as u64, tick);
-            self.rate_stepped(d, divisor as u64, epoch, wall, &mut out);
-        }
+        self.rate_checks(wall, tick, &mut out);
         // a spare asking to join: one decision each (a new design, or declined for good)
         for (id, nominal) in std::mem::take(&mut self.joining) {
             let epoch = self.sup.epoch();

@@ -178,8 +178,13 @@ struct Node {
     team: (BTreeSet<AgentId>, BTreeSet<formation_core::reconfig::Edge>, BTreeSet<AgentId>),
 }
 
+/// Why the world does not take an announced design (its control rate, or no such design here).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+struct DesignRejected(String);
+
 /// The one control rate of an announcement's members (issue 21), or what is wrong with it.
-fn announced_rate(a: &formation_core::reconfig::Announcement, nominal: f64) -> Result<f64, String> {
+fn announced_rate(a: &formation_core::reconfig::Announcement, nominal: f64) -> Result<f64, DesignRejected> {
     use formation_core::params::AgentParams;
     let rates: Vec<f64> = a
         .params
@@ -189,13 +194,13 @@ fn announced_rate(a: &formation_core::reconfig::Announcement, nominal: f64) -> R
             AgentParams::Follower(f) => f.control_rate,
         })
         .collect();
-    let first = *rates.first().ok_or("no members")?;
+    let first = *rates.first().ok_or_else(|| DesignRejected("no members".into()))?;
     if let Some(r) = rates.iter().find(|r| (**r - first).abs() > 1e-9) {
-        return Err(format!("members at different control rates ({first} and {r} Hz)"));
+        return Err(DesignRejected(format!("members at different control rates ({first} and {r} Hz)")));
     }
-    formation_core::rate::stride_of(nominal, first)
-        .map(|_| first)
-        .ok_or_else(|| format!("control_rate {first} Hz is not the world's {nominal} Hz divided by a whole number"))
+    formation_core::rate::stride_of(nominal, first).map(|_| first).ok_or_else(|| {
+        DesignRejected(format!("control_rate {first} Hz is not the world's {nominal} Hz divided by a whole number"))
+    })
 }
 
 impl Node {
@@ -223,7 +228,6 @@ impl Node {
             return log::warn!("world: /formation/design of epoch {} rejected: {e}", a.epoch);
         }
         let lost: std::collections::BTreeSet<AgentId> = a.lost.iter().copied().collect();
-        let lost_edges = a.lost_edges.iter().copied().collect();
         // the spares in it (members now, or lost after they joined)
         let joined: std::collections::BTreeSet<AgentId> = self
             .st
@@ -234,36 +238,12 @@ impl Node {
             .map(|s| s.id)
             .filter(|k| a.params.contains_key(k) || lost.contains(k))
             .collect();
-        let nominal = 1.0 / self.core.h();
-        let rate = match announced_rate(&a, nominal) {
-            Ok(r) => r,
+        let lost_edges_set: BTreeSet<formation_core::reconfig::Edge> = a.lost_edges.iter().copied().collect();
+        let (r, rate_step) = match self.world_design(&a, &lost, &lost_edges_set, &joined) {
+            Ok(x) => x,
             Err(e) => return log::warn!("world: /formation/design of epoch {} rejected: {e}", a.epoch),
         };
-        let lost_edges_set: BTreeSet<formation_core::reconfig::Edge> = a.lost_edges.iter().copied().collect();
-        let rate_step = (lost.clone(), lost_edges_set.clone(), joined.clone()) == self.team
-            && (rate - self.design.control_rate).abs() > 1e-9;
-        let designed = if rate_step {
-            formation_core::reconfig::rate_step(&self.design_file, &lost, &lost_edges_set, &joined, rate)
-                .map_err(|e| e.to_string())
-        } else {
-            formation_core::reconfig::redesign_team(&self.st.file, &lost, &lost_edges, &joined)
-                .map_err(|e| e.to_string())
-                .and_then(|r| r.at_rate(rate).map_err(|e| e.to_string()))
-        };
-        let r = match designed {
-            Ok(r) => r,
-            Err(e) => return log::warn!("world: /formation/design of epoch {} rejected: no design here: {e}", a.epoch),
-        };
-        if r.fingerprint != a.fingerprint {
-            return log::warn!(
-                "world: /formation/design of epoch {} rejected: fingerprint {} is not the design for lost {:?}, lost edges {:?} ({})",
-                a.epoch,
-                a.fingerprint,
-                a.lost,
-                a.lost_edges,
-                r.fingerprint
-            );
-        }
+        let rate = r.design.control_rate;
         let newly: std::collections::BTreeSet<AgentId> = lost.difference(self.core.lost()).copied().collect();
         let stalled = formation_core::reconfig::dependents(&self.design, &newly);
         if rate_step {
@@ -289,6 +269,39 @@ impl Node {
         self.design = r.design;
         self.design_file = r.file;
         self.team = (lost, lost_edges_set, joined);
+    }
+
+    /// The design the world computes for announcement `a` (the team it names): a rate step of
+    /// the running design when only the control rate changes (issue 21), else the survivors'
+    /// design at the announced rate; its fingerprint must be the announced one. Whether it is a
+    /// rate step.
+    fn world_design(
+        &self,
+        a: &formation_core::reconfig::Announcement,
+        lost: &BTreeSet<AgentId>,
+        lost_edges: &BTreeSet<formation_core::reconfig::Edge>,
+        joined: &BTreeSet<AgentId>,
+    ) -> Result<(formation_core::reconfig::Redesign, bool), DesignRejected> {
+        let rate = announced_rate(a, 1.0 / self.core.h())?;
+        let rate_step = (lost.clone(), lost_edges.clone(), joined.clone()) == self.team
+            && (rate - self.design.control_rate).abs() > 1e-9;
+        let no = |e: &dyn std::fmt::Display| DesignRejected(format!("no design here: {e}"));
+        let r = if rate_step {
+            formation_core::reconfig::rate_step(&self.design_file, lost, lost_edges, joined, rate)
+                .map_err(|e| no(&e))?
+        } else {
+            formation_core::reconfig::redesign_team(&self.st.file, lost, lost_edges, joined)
+                .map_err(|e| no(&e))?
+                .at_rate(rate)
+                .map_err(|e| no(&e))?
+        };
+        if r.fingerprint != a.fingerprint {
+            return Err(DesignRejected(format!(
+                "fingerprint {} is not the design for lost {:?}, lost edges {:?} ({})",
+                a.fingerprint, a.lost, a.lost_edges, r.fingerprint
+            )));
+        }
+        Ok((r, rate_step))
     }
 
     /// Handle events until `ready(core)`, the deadline, the end of the inputs or an interrupt.
