@@ -216,7 +216,7 @@ impl ControlStep for Follower {
                 Ok(Switch::Dropped { epoch }) => {
                     warn(format!("{me}: not a member of the design of epoch {epoch}: commanding nothing more"))
                 }
-                Ok(Switch::Pending { epoch, apply_tick, neighbours }) => {
+                Ok(Switch::Pending { epoch, apply_tick, neighbours, stride }) => {
                     let mut acc = self.accept();
                     acc.neighbours.push(neighbours);
                     acc.fingerprints.retain(|&f| f != a.fingerprint);
@@ -239,6 +239,7 @@ impl ControlStep for Follower {
                             format!("{me}: design of epoch {epoch} (fingerprint {}) from tick {apply_tick}: senses {neighbours:?}", a.fingerprint),
                         )],
                         fingerprint_from: Some((apply_tick, a.fingerprint)),
+                        stride_from: Some((apply_tick as f64 / self.rate, stride)),
                     }
                 }
             },

@@ -34,8 +34,8 @@ pub enum SwitchError {
 /// What an accepted announcement did.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Switch {
-    /// The new step runs from `apply_tick` on, sensing `neighbours`.
-    Pending { epoch: u32, apply_tick: u64, neighbours: [AgentId; 2] },
+    /// The new step runs from `apply_tick` on, sensing `neighbours`, every `stride`-th tick.
+    Pending { epoch: u32, apply_tick: u64, neighbours: [AgentId; 2], stride: u64 },
     /// Not a member of the new design: stopped for good.
     Dropped { epoch: u32 },
 }
@@ -159,7 +159,7 @@ impl FollowerSwitch {
                     step.follow_clock();
                 }
                 self.pending = Some((a.apply_tick, a.epoch, step, grid));
-                Ok(Switch::Pending { epoch: a.epoch, apply_tick: a.apply_tick, neighbours })
+                Ok(Switch::Pending { epoch: a.epoch, apply_tick: a.apply_tick, neighbours, stride })
             }
         }
     }
@@ -338,7 +338,10 @@ mod tests {
         let mut f = follower(4);
         assert_eq!(f.current().neighbours(), [3, 5]);
         let a = lose5(100);
-        assert_eq!(f.on_design(&a, 90).unwrap(), Switch::Pending { epoch: 1, apply_tick: 100, neighbours: [3, 6] });
+        assert_eq!(
+            f.on_design(&a, 90).unwrap(),
+            Switch::Pending { epoch: 1, apply_tick: 100, neighbours: [3, 6], stride: 1 }
+        );
         let rel = |step, target| Input::Relative {
             step,
             stamp: step as f64 * 0.01,

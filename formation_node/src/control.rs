@@ -113,6 +113,9 @@ pub struct DesignAnswer {
     pub lines: Vec<(bool, String)>,
     /// From this tick on, the law's sweep messages carry this fingerprint: (apply tick, fingerprint).
     pub fingerprint_from: Option<(u64, u64)>,
+    /// From this clock time (s) on, the control period is this many nominal periods (a rate step,
+    /// issue 21): the watchdog's timeout scales with it.
+    pub stride_from: Option<(f64, u64)>,
 }
 
 /// What the shell does for the core, in order.
@@ -199,6 +202,10 @@ pub struct AgentCore<S> {
     /// Commands that went out for a tick whose time had passed on the sim clock (not reactive
     /// timing): `AgentStatus.late_commands`, the supervisor's evidence of an overload.
     pub late: u64,
+    /// The watchdog's timeout at the nominal rate, and a rate step's pending one: (from clock
+    /// time, timeout)
+    base_timeout: f64,
+    timeout_from: Option<(f64, f64)>,
 }
 
 impl<S: ControlStep> AgentCore<S> {
@@ -218,6 +225,8 @@ impl<S: ControlStep> AgentCore<S> {
             clock_now: None,
             held_back: 0,
             late: 0,
+            base_timeout: watchdog_timeout,
+            timeout_from: None,
         }
     }
 
@@ -257,6 +266,14 @@ impl<S: ControlStep> AgentCore<S> {
         if let Some((step, fingerprint)) = a.fingerprint_from {
             acts.push(Action::FingerprintFrom { step, fingerprint });
         }
+        if let Some((at, stride)) = a.stride_from {
+            // the longer of the two until the step (a step down: at once; up: at its tick)
+            let timeout = self.base_timeout * stride.max(1) as f64;
+            if timeout > self.watchdog.timeout() {
+                self.watchdog.set_timeout(timeout);
+            }
+            self.timeout_from = Some((at, timeout));
+        }
         if let Some(topics) = self.step.take_resubscribe() {
             acts.push(Action::Resubscribe(topics));
         }
@@ -287,6 +304,10 @@ impl<S: ControlStep> AgentCore<S> {
     pub fn on_clock(&mut self, now: f64, watch_now: f64) -> Vec<Action> {
         self.wake_at = None;
         self.clock_now = Some(now);
+        if let Some((_, timeout)) = self.timeout_from.filter(|&(at, _)| now + 1e-9 >= at) {
+            self.watchdog.set_timeout(timeout);
+            self.timeout_from = None;
+        }
         let sessions = self.step.sessions();
         let r = self.step.on_clock(now);
         self.finish(sessions, r, watch_now)
@@ -474,6 +495,8 @@ mod tests {
         fresh_on_command: bool,
         woken: u32,
         clocks: Vec<f64>,
+        /// what `on_design` answers: a rate step (from s, stride)
+        stride_from: Option<(f64, u64)>,
     }
 
     impl ControlStep for Toy {
@@ -521,6 +544,9 @@ mod tests {
             self.clocks.push(now);
             Ok(vec![])
         }
+        fn on_design(&mut self, _m: &formation_msgs::msg::FormationDesign, _now: f64) -> DesignAnswer {
+            DesignAnswer { stride_from: self.stride_from, ..Default::default() }
+        }
         fn wake_after(&self) -> Option<f64> {
             self.waiting.then_some(0.5)
         }
@@ -543,6 +569,24 @@ mod tests {
                 _ => None,
             })
             .collect()
+    }
+
+    /// Issue 21: a rate step scales the watchdog's timeout with the control period — a step down
+    /// at once (the longer timeout is the safe side until the step), a step back up only from its
+    /// tick (before it the commands still come at the lower rate).
+    #[test]
+    fn a_rate_step_scales_the_watchdog_timeout_from_its_tick() {
+        let mut c = core(Timing::Predictive);
+        let m = formation_msgs::msg::FormationDesign::default();
+        c.step.stride_from = Some((10.0, 4));
+        c.on_design(&m, 9.0);
+        assert!((c.watchdog.timeout() - 0.4).abs() < 1e-12, "at once: {}", c.watchdog.timeout());
+        c.step.stride_from = Some((20.0, 1));
+        c.on_design(&m, 18.0);
+        c.on_clock(19.99, 0.0);
+        assert!((c.watchdog.timeout() - 0.4).abs() < 1e-12, "still 4 periods before the step up");
+        c.on_clock(20.0, 0.0);
+        assert!((c.watchdog.timeout() - 0.1).abs() < 1e-12, "the nominal timeout from its tick");
     }
 
     #[test]

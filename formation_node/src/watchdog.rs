@@ -38,6 +38,11 @@ impl Watchdog {
         self.timeout
     }
 
+    /// A new timeout (a rate step scales it with the control period, issue 21).
+    pub fn set_timeout(&mut self, timeout: f64) {
+        self.timeout = timeout;
+    }
+
     pub fn is_tripped(&self) -> bool {
         self.tripped_at.is_some()
     }

@@ -114,6 +114,7 @@ impl ControlStep for LeaderNode {
                         format!("{me}: design of epoch {} (fingerprint {}) from tick {}: same law{rate}", a.epoch, a.fingerprint, a.apply_tick),
                     )],
                     fingerprint_from: Some((a.apply_tick, a.fingerprint)),
+                    stride_from: Some((a.apply_tick as f64 / nominal, stride)),
                 }
             }
             Ok(Role::Member(_)) => warn(format!(
