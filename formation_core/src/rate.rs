@@ -19,7 +19,7 @@ use crate::config::AgentId;
 #[serde(deny_unknown_fields)]
 pub struct RateRule {
     /// Step down when more than this fraction of the team's agent-ticks were late over
-    /// `window_s` (0.05: 5 %).
+    /// `window_s` (0.02: 2 %).
     #[serde(default = "RateRule::default_down_fraction")]
     pub down_fraction: f64,
     /// The window of evidence (s of the supervisor's clock).
@@ -38,13 +38,13 @@ pub struct RateRule {
 
 impl RateRule {
     fn default_down_fraction() -> f64 {
-        0.05
+        0.02
     }
     fn default_window_s() -> f64 {
         1.0
     }
     fn default_up_fraction() -> f64 {
-        0.005
+        0.002
     }
     fn default_hold_s() -> f64 {
         10.0
@@ -133,6 +133,9 @@ pub struct RateGovernor {
     window: VecDeque<(f64, u64)>,
     /// since when every full window was below `up_fraction`
     quiet_since: Option<f64>,
+    /// divisor → how often the team stepped down from it: the hold before stepping back up to
+    /// it doubles each time (a rate that failed is tried again later, not every `hold_s`)
+    fails: BTreeMap<u32, u32>,
 }
 
 impl RateGovernor {
@@ -149,6 +152,7 @@ impl RateGovernor {
             total: 0,
             window: VecDeque::new(),
             quiet_since: None,
+            fails: BTreeMap::new(),
         })
     }
 
@@ -184,17 +188,28 @@ impl RateGovernor {
         let fraction = (self.total - total0) as f64 / (team as f64 * self.rate() * span);
         if fraction > self.rule.down_fraction {
             self.quiet_since = None;
-            return self.advise(self.divisor * 2, fraction, t);
+            let advice = self.advise(self.divisor * 2, fraction, t);
+            if advice.is_some() {
+                *self.fails.entry(self.divisor).or_default() += 1;
+            }
+            return advice;
         }
         if fraction >= self.rule.up_fraction {
             self.quiet_since = None;
             return None;
         }
         let since = *self.quiet_since.get_or_insert(t0);
-        if self.divisor > 1 && t - since >= self.rule.hold_s {
+        if self.divisor > 1 && t - since >= self.hold_before(self.divisor / 2) {
             return self.advise(self.divisor / 2, fraction, t);
         }
         None
+    }
+
+    /// How long the team must stay quiet before stepping up to `divisor`: `hold_s`, doubled for
+    /// each time it stepped down from that divisor (at most 64×).
+    pub fn hold_before(&self, divisor: u32) -> f64 {
+        let n = self.fails.get(&divisor).copied().unwrap_or(0).min(6);
+        self.rule.hold_s * (1u32 << n) as f64
     }
 
     fn advise(&mut self, to: u32, fraction: f64, t: f64) -> Option<RateAdvice> {
@@ -213,7 +228,7 @@ impl RateGovernor {
             format!(
                 "fewer than {:.1} % of the agent-ticks late for {:.1} s (now {pct:.2} %): step back up to {to_rate} Hz",
                 100.0 * self.rule.up_fraction,
-                self.rule.hold_s
+                self.hold_before(to)
             )
         };
         let advice = RateAdvice {
@@ -337,28 +352,30 @@ mod tests {
     }
 
     /// 20 late commands a second per agent from t = 5 to 7 s, none before (1 a second) or after:
-    /// the rate steps down within the first window (5 % of 1 s is reached after 0.3 s at 20 %),
+    /// the rate steps down within the first window (2 % of 1 s is reached after 0.1 s at 20 %),
     /// down again while the evidence at the lower rate says so, never below min_rate, and back
-    /// up one divisor per quiet hold (10 s) to the nominal 100 Hz.
+    /// up one divisor per quiet hold to the nominal 100 Hz: 20 s each, the hold of 10 s doubled
+    /// because the team stepped down from each of those rates once.
     #[test]
     fn persistent_misses_step_down_and_a_quiet_team_steps_back_up_one_hold_at_a_time() {
         let mut g = RateGovernor::new(RateRule::default(), 100.0).unwrap();
         let mut counts = [0.0; 9];
-        assert!(drive(&mut g, (0.0, 5.0), 1.0, &mut counts, true).is_empty(), "1 % late: below 5 %");
+        assert!(drive(&mut g, (0.0, 5.0), 1.0, &mut counts, true).is_empty(), "1 % late: below 2 %");
         let down = drive(&mut g, (5.0, 7.0), 20.0, &mut counts, true);
         let (t1, a1) = &down[0];
         assert!(*t1 > 5.0 && *t1 <= 5.5, "within the first window: {t1}");
         assert_eq!((a1.from_divisor, a1.to_divisor, a1.to_rate), (1, 2, 50.0));
-        assert!(a1.late_fraction > 0.05 && a1.why.contains("step down to 50 Hz"), "{a1:?}");
+        assert!(a1.late_fraction > 0.02 && a1.why.contains("step down to 50 Hz"), "{a1:?}");
         assert!(down.iter().all(|(_, a)| a.to_divisor == 2 * a.from_divisor && a.to_rate >= 10.0), "{down:?}");
-        let up = drive(&mut g, (7.0, 80.0), 0.0, &mut counts, true);
+        let up = drive(&mut g, (7.0, 120.0), 0.0, &mut counts, true);
         let downs_after: Vec<_> = up.iter().filter(|(_, a)| a.to_divisor > a.from_divisor).collect();
         assert!(downs_after.iter().all(|(t, _)| *t < 8.5), "only the lagging window of misses: {downs_after:?}");
         let ups: Vec<_> = up.iter().filter(|(_, a)| a.to_divisor < a.from_divisor).collect();
         assert!(!ups.is_empty() && ups.iter().all(|(_, a)| a.to_divisor * 2 == a.from_divisor), "{ups:?}");
         let mut last = up.iter().filter(|(_, a)| a.to_divisor > a.from_divisor).map(|(t, _)| *t).fold(*t1, f64::max);
         for (t, a) in &ups {
-            assert!(*t - last >= 10.0 - 1e-9, "a step up {:.1} s after the previous advice: {a:?}", t - last);
+            assert_eq!(g.hold_before(a.to_divisor), 20.0, "{a:?}");
+            assert!(*t - last >= 20.0 - 1e-9, "a step up {:.1} s after the previous advice: {a:?}", t - last);
             assert!(a.why.contains("step back up"), "{}", a.why);
             last = *t;
         }

@@ -11,14 +11,17 @@
 /// The publish schedule of one run (module docs).
 #[derive(Debug, Clone)]
 pub struct PublishSchedule {
-    period_ns: i64,
+    /// 1 / publish_rate in ns, exact: tick n is at round(n · period) ns, as the world stamps it
+    /// (a period rounded to whole ns would drift from the world's ticks by a fraction of a ns a
+    /// tick, and a leader predicting several ticks ahead would miss its samples)
+    period: f64,
     lookahead_ticks: i64,
     last_tick: Option<i64>,
     /// the next tick (ns) at which samples go out
     next_ns: i64,
-    /// stamp (ns) of the furthest sample published
+    /// the furthest tick whose sample was published
     ahead_until: Option<i64>,
-    /// the team's control ticks (issue 21, the rate step; ticks of `period_ns`), by origin
+    /// the team's control ticks (issue 21, the rate step; ticks of `period`), by origin
     grids: Vec<formation_core::rate::TickGrid>,
 }
 
@@ -34,8 +37,17 @@ pub struct TickPlan {
 impl PublishSchedule {
     /// `period_ns` (≥ 1): 1 / publish_rate; `lookahead_ticks` ≥ 0.
     pub fn new(period_ns: i64, lookahead_ticks: i64) -> Self {
+        Self::with_period(period_ns.max(1) as f64, lookahead_ticks)
+    }
+
+    /// At `rate` Hz (the period exact, not rounded to ns).
+    pub fn at_rate(rate: f64, lookahead_ticks: i64) -> Self {
+        Self::with_period((1e9 / rate).max(1.0), lookahead_ticks)
+    }
+
+    fn with_period(period: f64, lookahead_ticks: i64) -> Self {
         PublishSchedule {
-            period_ns: period_ns.max(1),
+            period,
             lookahead_ticks: lookahead_ticks.max(0),
             last_tick: None,
             next_ns: i64::MIN,
@@ -55,19 +67,28 @@ impl PublishSchedule {
         self.grids.push(grid);
     }
 
-    /// The `lookahead_ticks`-th control tick after the tick at `ns` (ns).
-    fn horizon(&self, ns: i64) -> i64 {
-        let p = self.period_ns;
-        let plain = ns.saturating_add(self.lookahead_ticks.saturating_mul(p));
-        if ns < 0 || self.grids.len() == 1 && self.grids[0] == Default::default() {
+    /// The time (ns) of tick `n`.
+    fn stamp(&self, n: i64) -> i64 {
+        (n as f64 * self.period).round() as i64
+    }
+
+    /// The tick at or before `ns` (a clock within 1 µs of a tick is at it).
+    fn tick_of(&self, ns: i64) -> i64 {
+        ((ns as f64 + 1e3) / self.period).floor() as i64
+    }
+
+    /// The `lookahead_ticks`-th control tick after tick `k`.
+    fn horizon(&self, k: i64) -> i64 {
+        let plain = k.saturating_add(self.lookahead_ticks);
+        if k < 0 || self.grids.len() == 1 && self.grids[0] == Default::default() {
             return plain;
         }
-        let mut k = (ns.div_euclid(p)) as u64;
+        let mut n = k as u64;
         for _ in 0..self.lookahead_ticks {
-            let g = self.grids.iter().rev().find(|g| g.origin <= k).copied().unwrap_or_default();
-            k = g.next(k);
+            let g = self.grids.iter().rev().find(|g| g.origin <= n).copied().unwrap_or_default();
+            n = g.next(n);
         }
-        plain.max((k as i64).saturating_mul(p))
+        plain.max(n as i64)
     }
 
     /// The newest tick seen (ns).
@@ -87,20 +108,16 @@ impl PublishSchedule {
         if ns < self.next_ns {
             return plan;
         }
-        let p = self.period_ns;
-        let horizon = self.horizon(ns);
+        let k = self.tick_of(ns);
+        let horizon = self.horizon(k);
         let first = match self.ahead_until {
-            Some(a) if a > ns => a.saturating_add(p),
-            _ if self.lookahead_ticks == 0 => ns,
-            _ => ns.saturating_add(p),
+            Some(a) if a > k => a.saturating_add(1),
+            _ if self.lookahead_ticks == 0 => k,
+            _ => k.saturating_add(1),
         };
-        let mut at = first;
-        while at <= horizon {
-            plan.publish.push(at);
-            at = at.saturating_add(p);
-        }
+        plan.publish = (first..=horizon).map(|n| self.stamp(n)).collect();
         self.ahead_until = Some(horizon);
-        self.next_ns = (ns.div_euclid(p) + 1).saturating_mul(p);
+        self.next_ns = self.stamp(k.saturating_add(1)).saturating_sub(1_000);
         plan
     }
 }
@@ -185,5 +202,21 @@ mod tests {
         ticks(&mut s, 0, MS10, MS10); // published up to 3
                                       // a jump forward past the horizon: the samples ahead of the new tick, none in the past
         assert_eq!(s.on_tick(10 * MS10).publish, vec![11 * MS10, 12 * MS10]);
+    }
+
+    /// At 150 Hz the period is 6 666 666.67 ns: tick n's sample is stamped round(n · period), as
+    /// the world stamps the tick, however far ahead (issue 21: a leader at a lower rate predicts
+    /// four ticks ahead; a rounded period drifted 1.3 ns there, past the leaders' tolerance).
+    #[test]
+    fn stamps_are_the_worlds_tick_times_at_a_rate_with_no_whole_ns_period() {
+        let mut s = PublishSchedule::at_rate(150.0, 4);
+        s.set_grid(formation_core::rate::TickGrid::new(0, 2));
+        let clock = |n: i64| (n as f64 * 1e9 / 150.0).round() as i64;
+        let mut all = vec![];
+        for n in (0..3000).step_by(2) {
+            all.extend(s.on_tick(clock(n)).publish);
+        }
+        let want: Vec<i64> = (1..=2998 + 8).map(clock).collect();
+        assert_eq!(all, want, "every tick's sample once, at the world's stamp of that tick");
     }
 }

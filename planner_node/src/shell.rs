@@ -839,7 +839,7 @@ pub async fn run(mut shell: NodeShell) -> Result<(), ShellError> {
     })
     .map_err(ShellError::Worker)?;
     inbox.close();
-    let schedule = PublishSchedule::new(st.period_ns(), st.lookahead_ticks);
+    let schedule = PublishSchedule::at_rate(st.publish_rate, st.lookahead_ticks);
     let dispatcher = Dispatcher::new(st.plan_lookahead);
     log_start(&shell, &st, sim, &core.planner);
     let mut node = Node {

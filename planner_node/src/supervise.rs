@@ -247,7 +247,17 @@ impl SuperviseCore {
             self.pending.retain(|(r, _), _| *r != hb.agent_id);
         }
         let team = self.sup.current().ids.iter().filter(|k| !self.sup.lost().contains(k)).count();
-        let advice = self.rate.as_mut()?.on_report(wall, hb.agent_id, hb.late_commands, team)?;
+        let in_grace = wall < self.grace_until || self.grace_tick > 0;
+        let governor = self.rate.as_mut()?;
+        let advice = governor.on_report(wall, hb.agent_id, hb.late_commands, team);
+        if in_grace {
+            // a switch's own transient (each new design starts its steps from measurements,
+            // late) is no evidence about the rate: the window starts again after the grace
+            let divisor = governor.divisor();
+            governor.adopt(divisor, wall);
+            return None;
+        }
+        let advice = advice?;
         if self.adapt {
             self.advised = Some(advice.to_divisor);
         }
