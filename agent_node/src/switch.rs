@@ -217,9 +217,17 @@ impl FollowerSwitch {
                     return Ok(out);
                 }
                 // a rate step: the previous design's predictions past the apply tick assume its
-                // own period; the new design computes those ticks (the apply tick's own is the
-                // same under either, the hold before it being the previous one's)
-                Ok(out.into_iter().filter(|o| step_of(o) <= at).collect())
+                // own period; the new design computes those ticks. The apply tick's command is
+                // kept (on time; the new design's replaces it), its sweep messages are not: the
+                // new design's sweep of that tick starts from the tick's measurements, and a
+                // neighbour's predicted β mixed with a measured one is no consistent sweep
+                Ok(out
+                    .into_iter()
+                    .filter(|o| match o {
+                        Output::Command { step, .. } => *step <= at,
+                        Output::Sweep { step, .. } => *step < at,
+                    })
+                    .collect())
             }
             _ => {
                 let grid = self.grid;
@@ -283,12 +291,6 @@ fn local(input: Input, grid: &TickGrid) -> Option<Input> {
             Input::Sweep { step: grid.to_local(step)?, stamp, sender, kind, value }
         }
     })
-}
-
-fn step_of(o: &Output) -> u64 {
-    match o {
-        Output::Sweep { step, .. } | Output::Command { step, .. } => *step,
-    }
 }
 
 /// Outputs back in the world's numbering.

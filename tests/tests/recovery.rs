@@ -160,3 +160,100 @@ fn a_cpu_hog_for_5_s_is_survived() {
         eprintln!("{cores} busy threads for 5 s from world t = 15 s");
     });
 }
+
+/// Issue 21, above capacity: `formation generate 21 --seed 1` at 150 Hz, more than this machine's
+/// two cores sustain (without the rate step 65 % of the agent-ticks were missed, docs/DESIGN.md),
+/// with `--supervise --rate-adapt`. The supervisor's rule must step the rate down (an announced
+/// switch, summary.json `rate_changes`), the run must stay bounded — sense→act p99 within 10
+/// periods of the slowest rate it ran at — and end within 1.5× the error of the centralized
+/// reference with the same rate steps (`formation simulate --reconfigure` with `rates:`) over
+/// 40–45 s. A miss under others' load is run once more, as [`recovers`] does.
+#[test]
+fn a_team_started_above_its_capacity_steps_its_rate_down_and_keeps_its_formation() {
+    for attempt in 1..=2 {
+        let dir = KeptDir::new("formation-recovery-rate-");
+        let f = dir.path().join("gen21.yaml");
+        formation(&["generate", "21", "--seed", "1", "--out", f.to_str().unwrap()]).unwrap();
+        let out = dir.path().join("run");
+        let watch = LoadWatch::start();
+        let args = [
+            "--mode",
+            "realtime",
+            "--release",
+            "--formation",
+            f.to_str().unwrap(),
+            "--rate",
+            "150",
+            "--seed",
+            "7",
+            "--duration",
+            "45",
+            "--supervise",
+            "--rate-adapt",
+        ];
+        let mut run = spawn_example(&out, 61, &args).unwrap();
+        let st = run
+            .wait_until(Instant::now() + Duration::from_secs(300), "run_example.sh")
+            .unwrap_or_else(|e| panic!("{e}\n{}", logs_tail(&out, 15)));
+        let load = watch.stop();
+        assert!(st.success(), "the run failed ({st}):\n{}", logs_tail(&out, 15));
+        let got = read_json(&out.join("summary.json")).unwrap();
+        let changes = got["rate_changes"].as_array().cloned().unwrap_or_default();
+        assert!(!changes.is_empty(), "no rate step at 150 Hz: {}", logs_tail(&out, 15));
+        let first = &changes[0];
+        assert!(first["to_hz"].as_f64().unwrap() < 150.0, "the first step is down: {first}");
+        let slowest = changes.iter().filter_map(|c| c["to_hz"].as_f64()).fold(150.0, f64::min);
+        let p99 = num(&got, &["latency_ms", "p99"]).unwrap();
+        assert!(p99 <= 10.0 * 1e3 / slowest, "sense→act p99 {p99} ms: more than 10 periods of {slowest} Hz");
+        // the reference at the rates the team ran at: the same file at 150 Hz from the same
+        // initial seed, with the recorded steps
+        let text = std::fs::read_to_string(&f).unwrap();
+        assert!(text.contains("control_rate: 100") && text.contains("random: { seed: 1,"), "{text}");
+        let f150 = dir.path().join("gen21_150.yaml");
+        std::fs::write(
+            &f150,
+            text.replace("control_rate: 100", "control_rate: 150").replace("random: { seed: 1,", "random: { seed: 7,"),
+        )
+        .unwrap();
+        let mut sched = String::from("rates:\n");
+        for c in &changes {
+            let divisor = (150.0 / c["to_hz"].as_f64().unwrap()).round();
+            sched += &format!("  - {{ divisor: {divisor}, switch_at_tick: {} }}\n", c["tick"]);
+        }
+        let sched_path = dir.path().join("schedule.yaml");
+        std::fs::write(&sched_path, &sched).unwrap();
+        let refdir = dir.path().join("reference");
+        formation(&[
+            "simulate",
+            f150.to_str().unwrap(),
+            "--reconfigure",
+            sched_path.to_str().unwrap(),
+            "--duration",
+            "45",
+            "--out",
+            refdir.to_str().unwrap(),
+        ])
+        .unwrap();
+        let want = num(&read_json(&refdir.join("summary.json")).unwrap(), &["max_error_window"]).unwrap();
+        let g = num(&got, &["max_error_window"]).unwrap();
+        let said = load.map_or("load not measured".to_string(), |l| l.to_string());
+        eprintln!(
+            "above capacity: {sched}max error 40–45 s {g:.4e} = {:.3}× the reference at those rates {want:.4e}; \
+             missed {} agent-ticks, per second {}; latency {}; load {said}",
+            g / want,
+            got["missed_deadlines"],
+            got["missed_per_second"],
+            got["latency_ms"]
+        );
+        if g / want <= 1.5 {
+            return;
+        }
+        let loaded = load.is_some_and(|l| l.others() > OTHERS_MAX);
+        assert!(
+            attempt == 1 && loaded,
+            "above capacity the error is {:.3}× the reference (bound 1.5×); {said}",
+            g / want
+        );
+        eprintln!("other tenants loaded the machine ({said}): running it again");
+    }
+}
