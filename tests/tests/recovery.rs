@@ -166,8 +166,9 @@ fn a_cpu_hog_for_5_s_is_survived() {
 /// with `--supervise --rate-adapt`. The supervisor's rule must step the rate down (an announced
 /// switch, summary.json `rate_changes`), the run must stay bounded — sense→act p99 within 10
 /// periods of the slowest rate it ran at — and end within 1.5× the error of the centralized
-/// reference with the same rate steps (`formation simulate --reconfigure` with `rates:`) over
-/// 40–45 s. A miss under others' load is run once more, as [`recovers`] does.
+/// reference with the same rate steps (`formation simulate --reconfigure` with `rates:`) at
+/// t = 45 s (the 40–45 s window is printed). A miss under others' load is run once more, as
+/// [`recovers`] does.
 #[test]
 fn a_team_started_above_its_capacity_steps_its_rate_down_and_keeps_its_formation() {
     for attempt in 1..=2 {
@@ -234,25 +235,30 @@ fn a_team_started_above_its_capacity_steps_its_rate_down_and_keeps_its_formation
             refdir.to_str().unwrap(),
         ])
         .unwrap();
-        let want = num(&read_json(&refdir.join("summary.json")).unwrap(), &["max_error_window"]).unwrap();
-        let g = num(&got, &["max_error_window"]).unwrap();
+        let reference = read_json(&refdir.join("summary.json")).unwrap();
+        let (want, want_end) =
+            (num(&reference, &["max_error_window"]).unwrap(), num(&reference, &["error_at", "end"]).unwrap());
+        let (g, g_end) = (num(&got, &["max_error_window"]).unwrap(), num(&got, &["error_at", "end"]).unwrap());
         let said = load.map_or("load not measured".to_string(), |l| l.to_string());
         eprintln!(
-            "above capacity: {sched}max error 40–45 s {g:.4e} = {:.3}× the reference at those rates {want:.4e}; \
-             missed {} agent-ticks, per second {}; latency {}; load {said}",
+            "above capacity: {sched}error at the end {g_end:.4e} = {:.3}x the reference at those rates {want_end:.4e}; \
+             max over 40-45 s {:.3}x ({g:.4e}, {want:.4e}); missed {} agent-ticks, per second {}; latency {}; load {said}",
+            g_end / want_end,
             g / want,
             got["missed_deadlines"],
             got["missed_per_second"],
             got["latency_ms"]
         );
-        if g / want <= 1.5 {
+        // the run *ends* within 1.5x (issue 21): a step late in the run leaves its transient in
+        // the 40-45 s window, which says when the rule acted, not whether the team recovered
+        if g_end / want_end <= 1.5 {
             return;
         }
         let loaded = load.is_some_and(|l| l.others() > OTHERS_MAX);
         assert!(
             attempt == 1 && loaded,
-            "above capacity the error is {:.3}× the reference (bound 1.5×); {said}",
-            g / want
+            "above capacity the error at the end is {:.3}x the reference (bound 1.5x); {said}",
+            g_end / want_end
         );
         eprintln!("other tenants loaded the machine ({said}): running it again");
     }

@@ -515,15 +515,16 @@ pub async fn run(mut shell: NodeShell) -> Result<()> {
     rx.close();
     let token = shell.shutdown_token();
     let started = Instant::now();
-    let design = formation_core::Design::new(&st.file)?;
+    let mut design_file = st.file.clone();
+    design_file.formation.control_rate = st.rate;
+    // the design at the rate the world runs (run_example.sh --rate may differ from the file's)
+    let design = formation_core::Design::new(&design_file)?;
     let path = design.sweep_critical_path();
     log::info!(
         "world: sweep critical path {path} (timing {}: the sweep of a step has {} period(s))",
         st.timing,
         st.timing.lookahead().max(1)
     );
-    let mut design_file = st.file.clone();
-    design_file.formation.control_rate = st.rate;
     let mut node = Node { shell, st, core, io, rx, token, design, design_file, team: Default::default() };
     node.core.sweep_path = Some(path);
     if !node.startup().await? {
