@@ -70,6 +70,13 @@ impl AgentParams {
         }
     }
 
+    pub fn control_rate(&self) -> f64 {
+        match self {
+            AgentParams::Follower(p) => p.control_rate,
+            AgentParams::Leader(p) => p.control_rate,
+        }
+    }
+
     /// The ROS 2 parameter file of docs/DESIGN.md (`/**: ros__parameters: ...`).
     pub fn to_ros_params_yaml(&self) -> String {
         let mut s = String::from("/**:\n  ros__parameters:\n");

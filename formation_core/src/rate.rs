@@ -312,6 +312,43 @@ impl TickGrid {
     }
 }
 
+/// The grids of a run by origin: each applies from its origin until the next one's (a node that
+/// predicts across an announced rate step needs both).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TickGrids(Vec<TickGrid>);
+
+impl Default for TickGrids {
+    fn default() -> Self {
+        TickGrids(vec![TickGrid::default()])
+    }
+}
+
+impl TickGrids {
+    /// From `grid.origin` on, `grid` (grids from that origin on are replaced).
+    pub fn set(&mut self, grid: TickGrid) {
+        if self.0.last() == Some(&grid) {
+            return;
+        }
+        self.0.retain(|g| g.origin < grid.origin);
+        self.0.push(grid);
+    }
+
+    /// The grid of tick `k`.
+    pub fn at(&self, k: u64) -> TickGrid {
+        self.0.iter().rev().find(|g| g.origin <= k).copied().unwrap_or_default()
+    }
+
+    /// The control tick after tick `k`.
+    pub fn next(&self, k: u64) -> u64 {
+        self.at(k).next(k)
+    }
+
+    /// Every tick a control tick (no step announced).
+    pub fn is_nominal(&self) -> bool {
+        self.0 == [TickGrid::default()]
+    }
+}
+
 /// The stride of `rate` under `nominal` (a whole divisor, within 1e-6), or `None`.
 pub fn stride_of(nominal: f64, rate: f64) -> Option<u64> {
     if !(nominal.is_finite() && rate.is_finite() && nominal > 0.0 && rate > 0.0 && rate <= nominal * (1.0 + 1e-9)) {

@@ -635,7 +635,7 @@ impl Supervisor {
             return Decision::Ignored(format!("the team already runs at 1/{divisor} of its nominal rate"));
         }
         let epoch = self.epoch + 1;
-        let apply = self.grid.at_or_after((tick + self.cfg.switch_margin_ticks * self.grid.stride).max(at));
+        let apply = self.apply_tick(tick, at);
         let rate = self.nominal_rate() / divisor as f64;
         let proposal = rate_step(&self.current_file, &self.lost, &self.lost_edges, &self.joined, rate)
             .and_then(|r| Announcement::of(&r, epoch, apply).map(|a| (r, a)));
@@ -824,6 +824,12 @@ impl Supervisor {
         self.propose_at(lost, lost_edges, joined, self.grid.stride, tick)
     }
 
+    /// The apply tick of a decision at `tick`: a tick of the running grid, `switch_margin_ticks`
+    /// of the running rate later, and not before `at`.
+    fn apply_tick(&self, tick: u64, at: u64) -> u64 {
+        self.grid.at_or_after((tick + self.cfg.switch_margin_ticks * self.grid.stride).max(at))
+    }
+
     /// [`Self::propose`] at nominal rate / `divisor`. The apply tick is a tick of the running
     /// grid, `switch_margin_ticks` of the running rate after `tick`.
     fn propose_at(
@@ -835,7 +841,7 @@ impl Supervisor {
         tick: u64,
     ) -> Result<(Redesign, Announcement), Refusal> {
         let epoch = self.epoch + 1;
-        let apply = self.grid.at_or_after(tick + self.cfg.switch_margin_ticks * self.grid.stride);
+        let apply = self.apply_tick(tick, 0);
         let rate = self.nominal_rate() / divisor as f64;
         let no = |e: FormationError| Refusal::NoDesign { survivors: vec![], reason: e.to_string() };
         redesign_team(&self.base, lost, lost_edges, joined).and_then(|r| {
@@ -1663,15 +1669,7 @@ mod tests {
     fn a_rate_step_keeps_the_graph_applies_on_the_grid_and_later_designs_keep_the_rate() {
         use crate::params::AgentParams;
         let rate_of = |a: &Announcement| {
-            let r: BTreeSet<u64> = a
-                .params
-                .values()
-                .map(|p| match p {
-                    AgentParams::Leader(l) => l.control_rate,
-                    AgentParams::Follower(f) => f.control_rate,
-                })
-                .map(|r| r.to_bits())
-                .collect();
+            let r: BTreeSet<u64> = a.params.values().map(|p| p.control_rate().to_bits()).collect();
             assert_eq!(r.len(), 1, "one rate for every member");
             f64::from_bits(*r.first().unwrap())
         };

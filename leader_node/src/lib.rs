@@ -102,7 +102,7 @@ pub struct LeaderStep {
     session: formation_node::wire::SessionWatch,
     /// The control ticks (issue 21, the rate step), by origin: the newest at or before a tick is
     /// its grid. The numbering stays nominal; a prediction holds a command to the next tick.
-    grids: Vec<formation_core::rate::TickGrid>,
+    grids: formation_core::rate::TickGrids,
     pub counters: Counters,
 }
 
@@ -144,7 +144,7 @@ impl LeaderStep {
             rejoin: None,
             newest_fix: None,
             session: Default::default(),
-            grids: vec![Default::default()],
+            grids: Default::default(),
             counters: Counters::default(),
         }
     }
@@ -153,14 +153,12 @@ impl LeaderStep {
     /// `grid.origin` a control tick of the grid before it). Grids from that origin on are
     /// replaced.
     pub fn set_grid(&mut self, grid: formation_core::rate::TickGrid) {
-        self.grids.retain(|g| g.origin < grid.origin);
-        self.grids.push(grid);
+        self.grids.set(grid);
     }
 
     /// The control tick after tick `k`.
     pub fn next_tick(&self, k: u64) -> u64 {
-        let g = self.grids.iter().rev().find(|g| g.origin <= k).copied().unwrap_or_default();
-        g.next(k)
+        self.grids.next(k)
     }
 
     /// Hold a planner sample after `hold` s without a newer one; blend back over `rejoin` s.

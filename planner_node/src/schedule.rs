@@ -22,7 +22,7 @@ pub struct PublishSchedule {
     /// the furthest tick whose sample was published
     ahead_until: Option<i64>,
     /// the team's control ticks (issue 21, the rate step; ticks of `period`), by origin
-    grids: Vec<formation_core::rate::TickGrid>,
+    grids: formation_core::rate::TickGrids,
 }
 
 /// What one tick asks for.
@@ -52,7 +52,7 @@ impl PublishSchedule {
             last_tick: None,
             next_ns: i64::MIN,
             ahead_until: None,
-            grids: vec![Default::default()],
+            grids: Default::default(),
         }
     }
 
@@ -60,11 +60,7 @@ impl PublishSchedule {
     /// step): the horizon is the `lookahead_ticks`-th control tick after a tick, so that a
     /// leader predicting over a longer period still has its samples.
     pub fn set_grid(&mut self, grid: formation_core::rate::TickGrid) {
-        if self.grids.last() == Some(&grid) {
-            return;
-        }
-        self.grids.retain(|g| g.origin < grid.origin);
-        self.grids.push(grid);
+        self.grids.set(grid);
     }
 
     /// The time (ns) of tick `n`.
@@ -80,13 +76,12 @@ impl PublishSchedule {
     /// The `lookahead_ticks`-th control tick after tick `k`.
     fn horizon(&self, k: i64) -> i64 {
         let plain = k.saturating_add(self.lookahead_ticks);
-        if k < 0 || self.grids.len() == 1 && self.grids[0] == Default::default() {
+        if k < 0 || self.grids.is_nominal() {
             return plain;
         }
         let mut n = k as u64;
         for _ in 0..self.lookahead_ticks {
-            let g = self.grids.iter().rev().find(|g| g.origin <= n).copied().unwrap_or_default();
-            n = g.next(n);
+            n = self.grids.next(n);
         }
         plain.max(n as i64)
     }

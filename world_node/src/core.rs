@@ -313,11 +313,14 @@ impl WorldCore {
     /// Is tick `k` a control tick (of the running grid, or of the pending design's from its
     /// apply tick on)? The world senses, waits and records only at control ticks.
     pub fn is_tick(&self, k: u64) -> bool {
+        self.grid_of(k).contains(k)
+    }
+
+    /// The grid of tick `k`: the pending design's from its apply tick on, else the running one.
+    fn grid_of(&self, k: u64) -> formation_core::rate::TickGrid {
         match &self.switch {
-            Some((at, d)) if k >= *at => {
-                formation_core::rate::TickGrid::new(*at, self.stride_of(d.control_rate)).contains(k)
-            }
-            _ => self.grid.contains(k),
+            Some((at, d)) if k >= *at => formation_core::rate::TickGrid::new(*at, self.stride_of(d.control_rate)),
+            _ => self.grid,
         }
     }
 
@@ -339,12 +342,7 @@ impl WorldCore {
 
     /// The control tick after `k`, across a pending rate step.
     fn next_tick(&self, k: u64) -> u64 {
-        match &self.switch {
-            Some((at, d)) if k >= *at => {
-                formation_core::rate::TickGrid::new(*at, self.stride_of(d.control_rate)).next(k)
-            }
-            _ => self.grid.next(k),
-        }
+        self.grid_of(k).next(k)
     }
 
     /// The latest stamp a command or planner sample may carry now (s): the lookahead-th control

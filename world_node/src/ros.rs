@@ -185,15 +185,7 @@ struct DesignRejected(String);
 
 /// The one control rate of an announcement's members (issue 21), or what is wrong with it.
 fn announced_rate(a: &formation_core::reconfig::Announcement, nominal: f64) -> Result<f64, DesignRejected> {
-    use formation_core::params::AgentParams;
-    let rates: Vec<f64> = a
-        .params
-        .values()
-        .map(|p| match p {
-            AgentParams::Leader(l) => l.control_rate,
-            AgentParams::Follower(f) => f.control_rate,
-        })
-        .collect();
+    let rates: Vec<f64> = a.params.values().map(formation_core::params::AgentParams::control_rate).collect();
     let first = *rates.first().ok_or_else(|| DesignRejected("no members".into()))?;
     if let Some(r) = rates.iter().find(|r| (**r - first).abs() > 1e-9) {
         return Err(DesignRejected(format!("members at different control rates ({first} and {r} Hz)")));
